@@ -1,0 +1,230 @@
+//! `support-graph info` and `support-graph load`.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use support_graph::frame::classes::ClassList;
+use support_graph::frame::matlab::{self, MatVersion};
+use support_graph::frame::{Dataset, open_dataset};
+
+/// Summary of one frame.
+#[derive(serde::Serialize)]
+struct FrameSummary {
+    index: usize,
+    name: String,
+    width: u32,
+    height: u32,
+    scene_type: Option<String>,
+    missing_depth_share: f64,
+    depth_range_m: Option<(f32, f32)>,
+    labelled_share: Option<f64>,
+    instances: Option<usize>,
+    instances_derived: Option<bool>,
+    classes: Vec<String>,
+}
+
+fn is_nyu_labeled(path: &Path) -> bool {
+    matches!(matlab::detect_version(path), Ok(MatVersion::V73))
+        && matlab::v73::MatFile73::open(path)
+            .and_then(|f| f.variable_names())
+            .is_ok_and(|v| v.iter().any(|n| n == "images"))
+}
+
+fn list_mat(path: &Path, json: bool) -> Result<()> {
+    let vars: Vec<(String, matlab::MatValue)> = match matlab::detect_version(path)? {
+        MatVersion::V5 => matlab::read_all(path)?,
+        MatVersion::V73 => {
+            // List what decodes; a variable of a kind this reader does not take (complex
+            // numbers, objects) is shown as such instead of failing the whole listing.
+            let file = matlab::v73::MatFile73::open(path)?;
+            file.variable_names()?
+                .into_iter()
+                .map(|n| {
+                    let v = file
+                        .variable(&n)
+                        .unwrap_or_else(|e| matlab::MatValue::Empty {
+                            class: format!("unreadable: {e}"),
+                        });
+                    (n, v)
+                })
+                .collect()
+        }
+    };
+    if json {
+        let out: Vec<_> = vars
+            .iter()
+            .map(|(n, v)| serde_json::json!({"name": n, "class": v.class(), "size": v.dims()}))
+            .collect();
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!("{}: {} variables", path.display(), vars.len());
+        for (name, v) in &vars {
+            println!("  {name:<24} {:<8} {:?}", v.class(), v.dims());
+        }
+    }
+    Ok(())
+}
+
+pub fn run(path: &Path, only: &[usize], json: bool) -> Result<()> {
+    if path.is_file()
+        && path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("mat"))
+        && !is_nyu_labeled(path)
+    {
+        return list_mat(path, json);
+    }
+    let dataset = open_dataset(path)?;
+    let classes = ClassList::builtin();
+    let indices: Vec<usize> = if only.is_empty() {
+        (0..dataset.len()).collect()
+    } else {
+        only.to_vec()
+    };
+    let bar = ProgressBar::new(indices.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} frames {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    if json || indices.len() < 10 {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let mut summaries = Vec::with_capacity(indices.len());
+    for &i in &indices {
+        let frame = dataset.load(i)?;
+        let mut present = BTreeMap::new();
+        let mut labelled = 0_usize;
+        if let Some(l) = &frame.labels {
+            for &v in &l.values {
+                if v != 0 {
+                    labelled += 1;
+                    *present.entry(v).or_insert(0_usize) += 1;
+                }
+            }
+        }
+        let n = (frame.width() * frame.height()) as f64;
+        summaries.push(FrameSummary {
+            index: i,
+            name: frame.source.name.clone(),
+            width: frame.width(),
+            height: frame.height(),
+            scene_type: frame
+                .scene_type
+                .and_then(|s| classes.scene_types.get(s).cloned()),
+            missing_depth_share: frame.depth.missing_share(),
+            depth_range_m: frame.depth.range(),
+            labelled_share: frame.labels.as_ref().map(|_| labelled as f64 / n),
+            instances: frame
+                .instances
+                .as_ref()
+                .map(|m| m.map.values.iter().copied().max().unwrap_or(0) as usize),
+            instances_derived: frame.instances.as_ref().map(|m| m.derived),
+            classes: present
+                .keys()
+                .map(|&c| classes.working_name(c).to_owned())
+                .collect(),
+        });
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    if json {
+        let out = serde_json::json!({
+            "dataset": dataset.describe(),
+            "frames": summaries,
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(());
+    }
+    print_table(dataset.as_ref(), &summaries);
+    Ok(())
+}
+
+fn print_table(dataset: &dyn Dataset, summaries: &[FrameSummary]) {
+    println!("{}: {} frames", dataset.describe(), dataset.len());
+    println!(
+        "{:>5}  {:<12} {:>9}  {:<14} {:>8}  {:>11}  {:>9}  classes",
+        "index", "name", "size", "scene type", "no depth", "depth (m)", "instances"
+    );
+    let mut all_classes = BTreeMap::new();
+    let mut scene_counts = BTreeMap::new();
+    for s in summaries {
+        let range = s
+            .depth_range_m
+            .map_or_else(|| "-".to_owned(), |(lo, hi)| format!("{lo:.2}-{hi:.2}"));
+        let inst = match (s.instances, s.instances_derived) {
+            (Some(n), Some(true)) => format!("{n} (der.)"),
+            (Some(n), _) => n.to_string(),
+            _ => "-".into(),
+        };
+        println!(
+            "{:>5}  {:<12} {:>9}  {:<14} {:>7.1}%  {:>11}  {:>9}  {}",
+            s.index,
+            s.name,
+            format!("{}x{}", s.width, s.height),
+            s.scene_type.as_deref().unwrap_or("-"),
+            100.0 * s.missing_depth_share,
+            range,
+            inst,
+            s.classes.len()
+        );
+        for c in &s.classes {
+            *all_classes.entry(c.clone()).or_insert(0_usize) += 1;
+        }
+        *scene_counts
+            .entry(s.scene_type.clone().unwrap_or_else(|| "unknown".into()))
+            .or_insert(0_usize) += 1;
+    }
+    let scenes: Vec<String> = scene_counts
+        .iter()
+        .map(|(k, v)| format!("{k} {v}"))
+        .collect();
+    println!("scene types: {}", scenes.join(", "));
+    let cls: Vec<String> = all_classes
+        .iter()
+        .map(|(k, v)| format!("{k} ({v})"))
+        .collect();
+    println!("classes present (frames): {}", cls.join(", "));
+}
+
+/// Peak resident memory of this process in KiB (Linux `VmHWM`), if known.
+fn peak_rss_kib() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    status
+        .lines()
+        .find(|l| l.starts_with("VmHWM:"))?
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()
+}
+
+pub fn load_stats(path: &Path, frame: usize) -> Result<()> {
+    let before = peak_rss_kib();
+    let start = Instant::now();
+    let dataset = open_dataset(path)?;
+    let opened = start.elapsed();
+    let f = dataset
+        .load(frame)
+        .with_context(|| format!("loading frame {frame} of {}", path.display()))?;
+    let loaded = start.elapsed();
+    let Some(peak) = peak_rss_kib() else {
+        bail!("cannot read peak memory from /proc/self/status");
+    };
+    println!(
+        "{}",
+        serde_json::json!({
+            "frames": dataset.len(),
+            "frame": frame,
+            "width": f.width(),
+            "height": f.height(),
+            "open_ms": opened.as_secs_f64() * 1e3,
+            "open_and_load_ms": loaded.as_secs_f64() * 1e3,
+            "peak_rss_kib": peak,
+            "peak_rss_before_kib": before,
+        })
+    );
+    Ok(())
+}

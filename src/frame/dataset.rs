@@ -1,0 +1,71 @@
+//! A dataset lists frames and loads one on demand, never the whole set.
+
+use std::path::Path;
+
+use super::{Frame, FrameError};
+
+/// What a dataset knows of a frame without loading its pixels.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct FrameInfo {
+    /// 0-based position in the dataset.
+    pub index: usize,
+    /// The frame's name, such as `nyu-0433` or a folder name.
+    pub name: String,
+    /// Index into the class list's scene types, if known.
+    pub scene_type: Option<usize>,
+}
+
+/// A source of frames.
+pub trait Dataset: Send + Sync {
+    /// A short description: the kind and the path.
+    fn describe(&self) -> String;
+
+    /// The frames, in order.
+    fn frames(&self) -> &[FrameInfo];
+
+    /// Loads frame `index` (0-based position).
+    fn load(&self, index: usize) -> Result<Frame, FrameError>;
+
+    /// Number of frames.
+    fn len(&self) -> usize {
+        self.frames().len()
+    }
+
+    fn is_empty(&self) -> bool {
+        self.frames().is_empty()
+    }
+}
+
+pub(crate) fn check_index(path: &Path, index: usize, len: usize) -> Result<(), FrameError> {
+    if index < len {
+        Ok(())
+    } else {
+        Err(FrameError::IndexOutOfRange {
+            path: path.to_path_buf(),
+            index,
+            len,
+        })
+    }
+}
+
+/// Opens whatever `path` holds: a NYUv2 labeled `.mat` (v7.3), the NYUv2 sample folder of
+/// `../shared/nyuv2`, a folder of frame folders, or a single frame folder.
+pub fn open_dataset(path: &Path) -> Result<Box<dyn Dataset>, FrameError> {
+    let meta = std::fs::metadata(path).map_err(|e| FrameError::io(path, e))?;
+    if meta.is_file() {
+        if path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("mat"))
+        {
+            return Ok(Box::new(super::nyuv2_mat::NyuMatDataset::open(path)?));
+        }
+        return Err(FrameError::format(
+            path,
+            "not a dataset: expected a NYUv2 .mat file or a folder",
+        ));
+    }
+    if super::samples::NyuSamples::looks_like(path) {
+        return Ok(Box::new(super::samples::NyuSamples::open(path)?));
+    }
+    Ok(Box::new(super::folder::FolderDataset::open(path)?))
+}

@@ -1,0 +1,326 @@
+//! NYUv2 as distributed: `nyu_depth_v2_labeled.mat` (MATLAB v7.3). Variables: `images`
+//! 480x640x3xN uint8, `depths` and `rawDepths` 480x640xN single (metres), `labels` 480x640xN
+//! uint16 (894 classes, 0 = unlabeled), `instances` 480x640xN uint8, `names` 894x1 cell of
+//! char, `sceneTypes` and `scenes` Nx1 cells of char. Each frame is read as one hyperslab of
+//! each stack, so loading frame k reads only that frame's chunks.
+
+use std::path::{Path, PathBuf};
+
+use super::classes::ClassList;
+use super::dataset::check_index;
+use super::matlab::MatError;
+use super::matlab::v73::MatFile73;
+use super::{
+    CropOffset, Dataset, DepthMap, Frame, FrameError, FrameInfo, FrameSource, InstanceMap,
+    Intrinsics, LabelMap,
+};
+
+/// Which depth stack to load.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum DepthSource {
+    /// `rawDepths`: the sensor's depth, with holes (NaN). The default.
+    #[default]
+    Raw,
+    /// `depths`: NYU's in-painted depth, no holes.
+    Filled,
+}
+
+/// The labeled NYUv2 file as a dataset.
+pub struct NyuMatDataset {
+    path: PathBuf,
+    file: MatFile73,
+    frames: Vec<FrameInfo>,
+    height: usize,
+    width: usize,
+    depth_source: DepthSource,
+    has_labels: bool,
+    has_instances: bool,
+    /// Working class of each 894-class id (index = id - 1); `None` where the file's name is
+    /// not in the class list.
+    label_map: Vec<Option<u16>>,
+}
+
+fn mat_err(e: MatError) -> FrameError {
+    match e {
+        MatError::Io { path, source } => FrameError::Io { path, source },
+        MatError::Format { path, message } => FrameError::Format { path, message },
+        MatError::MissingVariable { path, name } => FrameError::Format {
+            path,
+            message: format!("no variable '{name}'"),
+        },
+    }
+}
+
+impl NyuMatDataset {
+    /// Opens the file and reads its small variables (names, scene types).
+    pub fn open(path: &Path) -> Result<Self, FrameError> {
+        Self::open_with(path, DepthSource::Raw)
+    }
+
+    pub fn open_with(path: &Path, depth_source: DepthSource) -> Result<Self, FrameError> {
+        let file = MatFile73::open(path).map_err(mat_err)?;
+        let vars = file.variable_names().map_err(mat_err)?;
+        if !vars.iter().any(|v| v == "images") {
+            return Err(FrameError::format(
+                path,
+                format!(
+                    "not a NYUv2 labeled file: no 'images' variable (it has: {})",
+                    vars.join(", ")
+                ),
+            ));
+        }
+        let dims = file.dims("images").map_err(mat_err)?;
+        let [height, width, 3, count] = dims[..] else {
+            return Err(FrameError::format(
+                path,
+                format!("'images' is {dims:?}, expected H x W x 3 x N"),
+            ));
+        };
+        let depth_var = match depth_source {
+            DepthSource::Raw if vars.iter().any(|v| v == "rawDepths") => "rawDepths",
+            _ => "depths",
+        };
+        let depth_source = if depth_var == "rawDepths" {
+            DepthSource::Raw
+        } else {
+            DepthSource::Filled
+        };
+        for var in [depth_var, "labels", "instances"] {
+            if vars.iter().any(|v| v == var) {
+                let d = file.dims(var).map_err(mat_err)?;
+                if d != [height, width, count] {
+                    return Err(FrameError::format(
+                        path,
+                        format!("'{var}' is {d:?}, expected [{height}, {width}, {count}]"),
+                    ));
+                }
+            } else if var == depth_var {
+                return Err(FrameError::format(
+                    path,
+                    "no 'depths' or 'rawDepths' variable",
+                ));
+            }
+        }
+        let classes = ClassList::builtin();
+        let scene_names = if vars.iter().any(|v| v == "sceneTypes") {
+            let v = file.variable("sceneTypes").map_err(mat_err)?;
+            v.cell_texts().ok_or_else(|| {
+                FrameError::format(path, "'sceneTypes' is not a cell array of char")
+            })?
+        } else {
+            Vec::new()
+        };
+        if !scene_names.is_empty() && scene_names.len() != count {
+            return Err(FrameError::format(
+                path,
+                format!(
+                    "'sceneTypes' has {} entries for {count} frames",
+                    scene_names.len()
+                ),
+            ));
+        }
+        let has_labels = vars.iter().any(|v| v == "labels");
+        let label_map = if has_labels && vars.iter().any(|v| v == "names") {
+            let names = file
+                .variable("names")
+                .map_err(mat_err)?
+                .cell_texts()
+                .ok_or_else(|| FrameError::format(path, "'names' is not a cell array of char"))?;
+            names
+                .iter()
+                .map(|n| {
+                    classes
+                        .nyu894
+                        .iter()
+                        .find(|c| c.name == *n)
+                        .and_then(|c| classes.working_of_nyu40(c.nyu40))
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let frames = (0..count)
+            .map(|index| FrameInfo {
+                index,
+                name: format!("nyu-{:04}", index + 1),
+                scene_type: scene_names.get(index).map(|s| classes.scene_type_of_nyu(s)),
+            })
+            .collect();
+        Ok(Self {
+            path: path.to_path_buf(),
+            has_instances: vars.iter().any(|v| v == "instances"),
+            file,
+            frames,
+            height,
+            width,
+            depth_source,
+            has_labels,
+            label_map,
+        })
+    }
+
+    /// Which depth stack frames come from.
+    #[must_use]
+    pub fn depth_source(&self) -> DepthSource {
+        self.depth_source
+    }
+
+    /// Column-major H x W (x C) to row-major, channel-interleaved.
+    fn to_row_major<T: Copy>(&self, col_major: &[T], channels: usize) -> Vec<T> {
+        let (h, w) = (self.height, self.width);
+        let mut out = Vec::with_capacity(col_major.len());
+        for r in 0..h {
+            for c in 0..w {
+                for ch in 0..channels {
+                    out.push(col_major[r + h * c + h * w * ch]);
+                }
+            }
+        }
+        out
+    }
+
+    fn check_len(&self, what: &str, len: usize, channels: usize) -> Result<(), FrameError> {
+        if len == self.height * self.width * channels {
+            Ok(())
+        } else {
+            Err(FrameError::format(
+                &self.path,
+                format!(
+                    "'{what}' slice has {len} values, expected {}",
+                    self.height * self.width * channels
+                ),
+            ))
+        }
+    }
+}
+
+impl Dataset for NyuMatDataset {
+    fn describe(&self) -> String {
+        format!("NYUv2 labeled MAT file {}", self.path.display())
+    }
+
+    fn frames(&self) -> &[FrameInfo] {
+        &self.frames
+    }
+
+    fn load(&self, index: usize) -> Result<Frame, FrameError> {
+        check_index(&self.path, index, self.frames.len())?;
+        let (w, h) = (self.width as u32, self.height as u32);
+        let (rgb, _) = self
+            .file
+            .read_last_dim_slice::<u8>("images", index)
+            .map_err(mat_err)?;
+        self.check_len("images", rgb.len(), 3)?;
+        let rgb = image::RgbImage::from_raw(w, h, self.to_row_major(&rgb, 3))
+            .ok_or_else(|| FrameError::format(&self.path, "image buffer size mismatch"))?;
+        let depth_var = match self.depth_source {
+            DepthSource::Raw => "rawDepths",
+            DepthSource::Filled => "depths",
+        };
+        let (depth, _) = self
+            .file
+            .read_last_dim_slice::<f32>(depth_var, index)
+            .map_err(mat_err)?;
+        self.check_len(depth_var, depth.len(), 1)?;
+        let depth = DepthMap {
+            width: w,
+            height: h,
+            metres: self
+                .to_row_major(&depth, 1)
+                .into_iter()
+                .map(|d| {
+                    if d.is_finite() && d > 0.0 {
+                        d
+                    } else {
+                        f32::NAN
+                    }
+                })
+                .collect(),
+        };
+        let labels = if self.has_labels {
+            let (raw, _) = self
+                .file
+                .read_last_dim_slice::<u16>("labels", index)
+                .map_err(mat_err)?;
+            self.check_len("labels", raw.len(), 1)?;
+            let mut values = Vec::with_capacity(raw.len());
+            for v in self.to_row_major(&raw, 1) {
+                let working = if v == 0 {
+                    0
+                } else {
+                    self.label_map
+                        .get(usize::from(v) - 1)
+                        .copied()
+                        .flatten()
+                        .ok_or(FrameError::LabelOutOfRange {
+                            path: self.path.clone(),
+                            value: u32::from(v),
+                            max: self.label_map.len() as u32,
+                        })?
+                };
+                values.push(working);
+            }
+            Some(LabelMap {
+                width: w,
+                height: h,
+                values,
+            })
+        } else {
+            None
+        };
+        let instances = if self.has_instances {
+            let (raw, _) = self
+                .file
+                .read_last_dim_slice::<u8>("instances", index)
+                .map_err(mat_err)?;
+            self.check_len("instances", raw.len(), 1)?;
+            // NYUv2 instance ids count within each class; combine them with the 894-class label
+            // into one id per object, numbered in order of first appearance.
+            let (labels_raw, _) = if self.has_labels {
+                self.file
+                    .read_last_dim_slice::<u16>("labels", index)
+                    .map_err(mat_err)?
+            } else {
+                (vec![0; raw.len()], Vec::new())
+            };
+            let inst = self.to_row_major(&raw, 1);
+            let lab = self.to_row_major(&labels_raw, 1);
+            let mut ids = std::collections::HashMap::new();
+            let mut values = Vec::with_capacity(inst.len());
+            for (i, l) in inst.iter().zip(&lab) {
+                if *i == 0 || (*l == 0 && self.has_labels) {
+                    values.push(0);
+                    continue;
+                }
+                let next = ids.len() as u16 + 1;
+                values.push(*ids.entry((*l, *i)).or_insert(next));
+            }
+            Some(InstanceMap {
+                map: LabelMap {
+                    width: w,
+                    height: h,
+                    values,
+                },
+                derived: false,
+            })
+        } else {
+            labels.as_ref().map(super::instances::derive_instances)
+        };
+        let frame = Frame {
+            rgb,
+            depth,
+            labels,
+            instances,
+            intrinsics: Intrinsics::NYUV2,
+            crop: CropOffset::default(),
+            scene_type: self.frames[index].scene_type,
+            source: FrameSource {
+                dataset: self.path.display().to_string(),
+                index,
+                name: self.frames[index].name.clone(),
+            },
+        };
+        frame.validate(&self.path)?;
+        Ok(frame)
+    }
+}

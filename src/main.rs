@@ -1,0 +1,69 @@
+//! The `support-graph` command line: a thin layer over the library (and, later, the GUI).
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+
+mod cli;
+
+/// Support relations and semantic scene graphs from RGB-D images of indoor rooms.
+///
+/// With no subcommand, opens the viewer on the built-in sample.
+#[derive(Parser, Debug)]
+#[command(name = "support-graph", version, about, long_about = None)]
+struct Args {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Print what a dataset holds: frames, sizes, classes present, scene types, missing depth.
+    ///
+    /// PATH is a NYUv2 labeled .mat file, the NYUv2 sample folder, a folder of frame folders or
+    /// one frame folder. Any other .mat file has its variables listed.
+    ///
+    /// Example: support-graph info ../shared/nyuv2
+    Info {
+        /// The dataset or .mat file.
+        path: PathBuf,
+        /// Only these frames (0-based positions, comma-separated); all by default.
+        #[arg(long, value_delimiter = ',')]
+        frames: Vec<usize>,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Rebuild the files shipped in assets/.
+    ///
+    /// Example: support-graph assets classes --nyu ../shared/nyuv2 --out assets/classes.json
+    Assets {
+        #[command(subcommand)]
+        what: cli::assets::AssetsCommand,
+    },
+    /// Load one frame and report the time it took and the peak memory of this process.
+    ///
+    /// Used by the loading benchmark; handy for checking a large file too.
+    ///
+    /// Example: support-graph load nyu_depth_v2_labeled.mat --frame 0
+    Load {
+        path: PathBuf,
+        #[arg(long, default_value_t = 0)]
+        frame: usize,
+    },
+}
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    match args.command {
+        None => {
+            cli::default_action();
+            Ok(())
+        }
+        Some(Command::Info { path, frames, json }) => cli::info::run(&path, &frames, json)
+            .with_context(|| format!("support-graph info {}", path.display())),
+        Some(Command::Assets { what }) => cli::assets::run(what),
+        Some(Command::Load { path, frame }) => cli::info::load_stats(&path, frame),
+    }
+}

@@ -1,0 +1,1 @@
+//! Synthetic RGB-D rooms with full ground truth.
