@@ -24,6 +24,7 @@ pub fn read_bytes(bytes: &[u8]) -> Result<Vec<(String, MatValue)>, String> {
             bytes.len()
         ));
     }
+    check_elements(bytes)?;
     // `matrw` panics on some malformed input instead of returning an error; such a panic is
     // turned into an error here so that a corrupt file never takes the program down.
     let parsed = std::panic::catch_unwind(|| matrw::load_matfile_from_u8(bytes));
@@ -39,6 +40,54 @@ pub fn read_bytes(bytes: &[u8]) -> Result<Vec<(String, MatValue)>, String> {
         out.push((name.clone(), value));
     }
     Ok(out)
+}
+
+/// Walks the top-level data elements (tag: type and byte count, then the data, padded to 8
+/// bytes except for compressed elements) and checks that they fill the file exactly, so that a
+/// truncated file is reported as such rather than read as fewer variables.
+fn check_elements(bytes: &[u8]) -> Result<(), String> {
+    let little = match bytes.get(126..128) {
+        Some(b"IM") => true,
+        Some(b"MI") => false,
+        _ => return Err("bad endian mark in the MAT header (expected 'IM' or 'MI')".into()),
+    };
+    let word = |at: usize| -> Option<u32> {
+        let b: [u8; 4] = bytes.get(at..at + 4)?.try_into().ok()?;
+        Some(if little {
+            u32::from_le_bytes(b)
+        } else {
+            u32::from_be_bytes(b)
+        })
+    };
+    let mut offset = 128_usize;
+    while offset < bytes.len() {
+        let (Some(kind), Some(size)) = (word(offset), word(offset + 4)) else {
+            return Err(format!("truncated data element tag at byte {offset}"));
+        };
+        let size = size as usize;
+        let padded = if kind == 15 {
+            size
+        } else {
+            size.div_ceil(8) * 8
+        };
+        let next = offset
+            .checked_add(8)
+            .and_then(|o| o.checked_add(padded))
+            .ok_or_else(|| format!("data element at byte {offset} has an impossible size"))?;
+        if next > bytes.len() {
+            // The last element of a file need not be padded.
+            if kind != 15 && offset + 8 + size == bytes.len() {
+                return Ok(());
+            }
+            return Err(format!(
+                "truncated: the data element at byte {offset} needs {} bytes, the file has {}",
+                8 + padded,
+                bytes.len() - offset
+            ));
+        }
+        offset = next;
+    }
+    Ok(())
 }
 
 fn numbers(value: &MatlabType) -> (String, Vec<f64>) {
