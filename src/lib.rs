@@ -7,3 +7,32 @@
 pub mod frame;
 pub mod synth;
 pub mod util;
+
+use std::path::Path;
+
+/// Opens a dataset by path, as the command line and the viewer take it: `builtin` (the
+/// built-in sample of generated rooms), `synth:SEED:COUNT` (generated rooms made on demand),
+/// or anything [`frame::open_dataset`] reads.
+pub fn open_dataset(path: &Path) -> Result<Box<dyn frame::Dataset>, frame::FrameError> {
+    let text = path.to_string_lossy();
+    if text == "builtin" {
+        return Ok(Box::new(synth::SynthDataset::builtin()));
+    }
+    if let Some(rest) = text.strip_prefix("synth:") {
+        let mut it = rest.split(':');
+        let seed = it.next().and_then(|s| s.parse().ok());
+        let count = it.next().and_then(|s| s.parse().ok());
+        return match (seed, count) {
+            (Some(seed), Some(count)) => Ok(Box::new(synth::SynthDataset::new(
+                seed,
+                count,
+                synth::SynthConfig::default(),
+            ))),
+            _ => Err(frame::FrameError::Format {
+                path: path.to_path_buf(),
+                message: "expected synth:SEED:COUNT".into(),
+            }),
+        };
+    }
+    frame::open_dataset(path)
+}

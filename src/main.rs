@@ -42,6 +42,44 @@ enum Command {
         #[command(subcommand)]
         what: cli::assets::AssetsCommand,
     },
+    /// Generate synthetic RGB-D rooms with full ground truth, in the folder format.
+    ///
+    /// Each frame folder gets rgb.png, depth.png, labels.png, instances.png, frame.json and
+    /// truth.json (support triples, camera, 3D boxes, colours). The same seed gives the same
+    /// bytes.
+    ///
+    /// Example: support-graph generate --count 3 --seed 1 out/
+    Generate {
+        /// Output folder (one sub-folder per frame).
+        out: PathBuf,
+        #[arg(long, default_value_t = 10)]
+        count: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Only rooms of this scene type (bedroom, kitchen, living_room, bathroom, dining_room,
+        /// office, home_office, classroom, bookstore, other).
+        #[arg(long)]
+        scene_type: Option<String>,
+        /// Scales the number of objects (1 = NYUv2-like).
+        #[arg(long, default_value_t = 1.0)]
+        clutter: f64,
+        /// Scales the depth noise (1 = Kinect v1).
+        #[arg(long, default_value_t = 1.0)]
+        noise: f64,
+        /// Index of the first frame (to extend a set, or to split one across machines).
+        #[arg(long, default_value_t = 0)]
+        first: usize,
+    },
+    /// Write a frame's RGB, colour-mapped depth and labels as PNGs (for looking at a frame).
+    ///
+    /// Example: support-graph snapshot builtin --frame 0 --out screenshots/
+    Snapshot {
+        path: PathBuf,
+        #[arg(long, default_value_t = 0)]
+        frame: usize,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Load one frame and report the time it took and the peak memory of this process.
     ///
     /// Used by the loading benchmark; handy for checking a large file too.
@@ -65,5 +103,23 @@ fn main() -> Result<()> {
             .with_context(|| format!("support-graph info {}", path.display())),
         Some(Command::Assets { what }) => cli::assets::run(what),
         Some(Command::Load { path, frame }) => cli::info::load_stats(&path, frame),
+        Some(Command::Generate {
+            out,
+            count,
+            seed,
+            scene_type,
+            clutter,
+            noise,
+            first,
+        }) => cli::generate::run(&cli::generate::GenerateArgs {
+            out,
+            count,
+            seed,
+            scene_type,
+            clutter,
+            noise,
+            first,
+        }),
+        Some(Command::Snapshot { path, frame, out }) => cli::snapshot::run(&path, frame, &out),
     }
 }

@@ -6,9 +6,10 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
+use support_graph::frame::Dataset;
 use support_graph::frame::classes::ClassList;
 use support_graph::frame::matlab::{self, MatVersion};
-use support_graph::frame::{Dataset, open_dataset};
+use support_graph::open_dataset;
 
 /// Summary of one frame.
 #[derive(serde::Serialize)]

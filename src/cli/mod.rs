@@ -1,7 +1,9 @@
 //! The subcommands' work, kept out of `main.rs` so that it stays a thin parser.
 
 pub mod assets;
+pub mod generate;
 pub mod info;
+pub mod snapshot;
 
 /// What `support-graph` does with no arguments: until the viewer exists, say what it would open.
 pub fn default_action() {

@@ -5,6 +5,7 @@
 //! offset against the full sensor frame, the scene type if known, and its provenance.
 
 pub mod classes;
+pub mod colour;
 pub mod dataset;
 mod error;
 pub mod folder;

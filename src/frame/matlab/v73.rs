@@ -44,6 +44,18 @@ impl MatFile73 {
         })
     }
 
+    /// Opens a v7.3 file held in memory; `path` only names it in errors.
+    pub fn from_bytes(path: &Path, bytes: Vec<u8>) -> Result<Self, MatError> {
+        let file = Hdf5File::from_vec(bytes).map_err(|e| {
+            MatError::format(path, format!("not a readable MATLAB v7.3 (HDF5) file: {e}"))
+        })?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            file,
+            refs: std::sync::OnceLock::new(),
+        })
+    }
+
     fn err(&self, message: impl Into<String>) -> MatError {
         MatError::format(&self.path, message)
     }

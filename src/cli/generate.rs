@@ -1,0 +1,72 @@
+//! `support-graph generate`.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use support_graph::frame::classes::ClassList;
+use support_graph::synth::{self, SynthConfig};
+
+pub struct GenerateArgs {
+    pub out: PathBuf,
+    pub count: usize,
+    pub seed: u64,
+    pub scene_type: Option<String>,
+    pub clutter: f64,
+    pub noise: f64,
+    pub first: usize,
+}
+
+pub fn run(args: &GenerateArgs) -> Result<()> {
+    let classes = ClassList::builtin();
+    let scene_type = match &args.scene_type {
+        None => None,
+        Some(name) => Some(classes.scene_type_index(name).with_context(|| {
+            format!(
+                "unknown scene type '{name}'; one of: {}",
+                classes.scene_types.join(", ")
+            )
+        })?),
+    };
+    if !(args.clutter > 0.0 && args.clutter.is_finite()) {
+        bail!("--clutter must be a positive number");
+    }
+    if !(args.noise >= 0.0 && args.noise.is_finite()) {
+        bail!("--noise must be zero or positive");
+    }
+    let cfg = SynthConfig {
+        clutter: args.clutter,
+        noise: args.noise,
+        scene_type,
+        ..SynthConfig::default()
+    };
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let bar = ProgressBar::new(args.count as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} frames {elapsed} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let start = Instant::now();
+    let mut generating = std::time::Duration::ZERO;
+    for k in args.first..args.first + args.count {
+        let t = Instant::now();
+        let frame = synth::generate(args.seed, k, &cfg);
+        generating += t.elapsed();
+        let dir = args.out.join(format!("{k:04}"));
+        synth::write(&frame, &dir)?;
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let n = args.count.max(1) as f64;
+    println!(
+        "wrote {} frames to {} in {:.2} s: {:.1} ms per frame to generate, {:.1} ms with writing",
+        args.count,
+        args.out.display(),
+        start.elapsed().as_secs_f64(),
+        generating.as_secs_f64() * 1e3 / n,
+        start.elapsed().as_secs_f64() * 1e3 / n
+    );
+    Ok(())
+}

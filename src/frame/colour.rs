@@ -1,0 +1,70 @@
+//! Pictures of a frame's channels: depth through a perceptual colour map, labels through a
+//! fixed palette (the same colour for a class everywhere in the program).
+
+use super::{DepthMap, LabelMap};
+
+/// A turbo-like colour map of t in [0, 1] (near = blue, far = red).
+#[must_use]
+pub fn colour_map(t: f64) -> [u8; 3] {
+    let t = t.clamp(0.0, 1.0);
+    // Polynomial fit of Google's Turbo (Mikhailov 2019).
+    let r = 0.135_721_4
+        + t * (4.615_392_6
+            + t * (-42.660_322_2 + t * (132.131_082_8 + t * (-152.942_393_9 + t * 59.286_379_3))));
+    let g = 0.091_402_6
+        + t * (2.194_188_4
+            + t * (4.842_966_6 + t * (-14.185_033_3 + t * (4.277_298_9 + t * 2.829_566_0))));
+    let b = 0.106_673_3
+        + t * (12.641_946_5
+            + t * (-60.582_048_5 + t * (110.362_767_0 + t * (-89.903_109_1 + t * 27.348_249_3))));
+    [
+        (r.clamp(0.0, 1.0) * 255.0) as u8,
+        (g.clamp(0.0, 1.0) * 255.0) as u8,
+        (b.clamp(0.0, 1.0) * 255.0) as u8,
+    ]
+}
+
+/// Depth coloured from 0.5 m to 8 m; missing depth is black.
+#[must_use]
+pub fn depth_image(depth: &DepthMap) -> image::RgbImage {
+    image::RgbImage::from_fn(depth.width, depth.height, |x, y| {
+        let d = depth.at(x, y);
+        if d.is_finite() && d > 0.0 {
+            image::Rgb(colour_map((f64::from(d) - 0.5) / 7.5))
+        } else {
+            image::Rgb([0, 0, 0])
+        }
+    })
+}
+
+/// A distinct colour per class id (0 = unlabeled is black).
+#[must_use]
+pub fn class_colour(id: u16) -> [u8; 3] {
+    if id == 0 {
+        return [0, 0, 0];
+    }
+    // Golden-ratio hues at two lightness levels.
+    let h = (f64::from(id) * 0.618_033_988_75).fract();
+    let v = if id.is_multiple_of(2) { 0.95 } else { 0.75 };
+    let s = 0.65;
+    let i = (h * 6.0).floor();
+    let f = h * 6.0 - i;
+    let (p, q, t) = (v * (1.0 - s), v * (1.0 - f * s), v * (1.0 - (1.0 - f) * s));
+    let (r, g, b) = match i as u32 % 6 {
+        0 => (v, t, p),
+        1 => (q, v, p),
+        2 => (p, v, t),
+        3 => (p, q, v),
+        4 => (t, p, v),
+        _ => (v, p, q),
+    };
+    [(r * 255.0) as u8, (g * 255.0) as u8, (b * 255.0) as u8]
+}
+
+/// Labels coloured by class.
+#[must_use]
+pub fn label_image(labels: &LabelMap) -> image::RgbImage {
+    image::RgbImage::from_fn(labels.width, labels.height, |x, y| {
+        image::Rgb(class_colour(labels.at(x, y)))
+    })
+}

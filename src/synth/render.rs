@@ -1,0 +1,320 @@
+//! Ray casting of a room at the camera's resolution: nearest part per pixel (a z-buffer over
+//! each part's screen rectangle, with exact ray-box intersection), Lambert shading with
+//! texture noise, and depth with Kinect-like errors: axial noise growing with the square of
+//! distance (Nguyen et al. 2012), disparity quantisation, and holes at depth edges, on dark and
+//! glancing surfaces and beyond 10 m.
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::layout::{Aabb, Room};
+use super::rng::{Rng, hash3};
+use crate::frame::Intrinsics;
+
+/// The camera: position in room coordinates and the rotation from room to camera coordinates
+/// (camera x right, y down, z forward).
+#[derive(Clone, Copy, Debug)]
+pub struct Camera {
+    pub position: Vector3<f64>,
+    pub camera_from_room: Matrix3<f64>,
+    pub intrinsics: Intrinsics,
+    pub width: u32,
+    pub height: u32,
+}
+
+/// Kinect-like depth error settings.
+#[derive(Clone, Copy, Debug)]
+pub struct DepthNoise {
+    /// Scales the axial noise (1 = Kinect v1).
+    pub noise: f64,
+    /// Probability that a pixel at a depth edge is missing.
+    pub edge_dropout: f64,
+}
+
+/// What one pixel sees.
+#[derive(Clone, Copy, Debug)]
+pub struct Hit {
+    /// Object index, or `usize::MAX` for nothing.
+    pub object: usize,
+    /// Depth along the camera's z axis, metres.
+    pub z: f64,
+    /// Surface normal in room coordinates (axis-aligned).
+    pub normal: [f64; 3],
+    pub point: [f64; 3],
+}
+
+/// Intersects the ray `o + t d` with a box; returns entry t and the entry face's axis/sign.
+fn ray_box(o: &[f64; 3], inv: &[f64; 3], b: &Aabb) -> Option<(f64, usize, f64)> {
+    let mut t0 = 0.0_f64;
+    let mut t1 = f64::INFINITY;
+    let mut axis = 0;
+    let mut sign = 1.0;
+    for a in 0..3 {
+        let ta = (b.min[a] - o[a]) * inv[a];
+        let tb = (b.max[a] - o[a]) * inv[a];
+        let (lo, hi, s) = if ta < tb {
+            (ta, tb, -1.0)
+        } else {
+            (tb, ta, 1.0)
+        };
+        if lo > t0 {
+            t0 = lo;
+            axis = a;
+            sign = s;
+        }
+        t1 = t1.min(hi);
+        if t0 > t1 {
+            return None;
+        }
+    }
+    (t0 > 1e-6).then_some((t0, axis, sign))
+}
+
+impl Camera {
+    /// The room-coordinate direction of pixel (u, v), scaled so that its camera z is 1.
+    #[must_use]
+    pub fn ray(&self, u: f64, v: f64) -> Vector3<f64> {
+        let k = &self.intrinsics;
+        let c = Vector3::new((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);
+        self.camera_from_room.transpose() * c
+    }
+
+    /// Projects a room point to (u, v, z); `None` behind the camera.
+    #[must_use]
+    pub fn project(&self, p: &Vector3<f64>) -> Option<(f64, f64, f64)> {
+        let c = self.camera_from_room * (p - self.position);
+        if c.z <= 0.05 {
+            return None;
+        }
+        let k = &self.intrinsics;
+        Some((k.fx * c.x / c.z + k.cx, k.fy * c.y / c.z + k.cy, c.z))
+    }
+
+    /// Pixel rectangle (inclusive) that box `b` can cover, or the whole image where a corner is
+    /// behind the camera.
+    fn screen_rect(&self, b: &Aabb) -> Option<(u32, u32, u32, u32)> {
+        let (w, h) = (f64::from(self.width), f64::from(self.height));
+        let mut lo = [f64::INFINITY; 2];
+        let mut hi = [f64::NEG_INFINITY; 2];
+        for k in 0..8 {
+            let p = Vector3::new(
+                if k & 1 == 0 { b.min[0] } else { b.max[0] },
+                if k & 2 == 0 { b.min[1] } else { b.max[1] },
+                if k & 4 == 0 { b.min[2] } else { b.max[2] },
+            );
+            let Some((u, v, _)) = self.project(&p) else {
+                return Some((0, 0, self.width - 1, self.height - 1));
+            };
+            lo = [lo[0].min(u), lo[1].min(v)];
+            hi = [hi[0].max(u), hi[1].max(v)];
+        }
+        if hi[0] < -1.0 || hi[1] < -1.0 || lo[0] > w || lo[1] > h {
+            return None;
+        }
+        let clamp = |x: f64, m: f64| x.floor().clamp(0.0, m - 1.0) as u32;
+        Some((
+            clamp(lo[0] - 1.0, w),
+            clamp(lo[1] - 1.0, h),
+            clamp(hi[0] + 1.0, w),
+            clamp(hi[1] + 1.0, h),
+        ))
+    }
+}
+
+/// Casts every pixel's ray; returns what each pixel sees (row-major).
+#[must_use]
+pub fn cast(room: &Room, cam: &Camera) -> Vec<Hit> {
+    let (w, h) = (cam.width as usize, cam.height as usize);
+    let none = Hit {
+        object: usize::MAX,
+        z: f64::INFINITY,
+        normal: [0.0; 3],
+        point: [0.0; 3],
+    };
+    let mut hits = vec![none; w * h];
+    // Ray directions once per pixel (pixel centres at integer coordinates, 0-based).
+    let dirs: Vec<[f64; 3]> = (0..h)
+        .flat_map(|v| (0..w).map(move |u| (u, v)))
+        .map(|(u, v)| {
+            let d = cam.ray(u as f64, v as f64);
+            [d.x, d.y, d.z]
+        })
+        .collect();
+    let invs: Vec<[f64; 3]> = dirs
+        .iter()
+        .map(|d| [1.0 / d[0], 1.0 / d[1], 1.0 / d[2]])
+        .collect();
+    let o = [cam.position.x, cam.position.y, cam.position.z];
+    for (index, obj) in room.objects.iter().enumerate() {
+        for part in &obj.parts {
+            let Some((u0, v0, u1, v1)) = cam.screen_rect(part) else {
+                continue;
+            };
+            for v in v0..=v1 {
+                for u in u0..=u1 {
+                    let p = v as usize * w + u as usize;
+                    // With the camera z of the direction 1, t is the depth.
+                    if let Some((t, axis, sign)) = ray_box(&o, &invs[p], part)
+                        && t < hits[p].z
+                    {
+                        let mut normal = [0.0; 3];
+                        normal[axis] = sign;
+                        let d = &dirs[p];
+                        hits[p] = Hit {
+                            object: index,
+                            z: t,
+                            normal,
+                            point: [o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]],
+                        };
+                    }
+                }
+            }
+        }
+    }
+    hits
+}
+
+/// Shades the hits: Lambert with a ceiling light and a window light, ambient, and texture
+/// noise; sRGB-encoded u8.
+#[must_use]
+pub fn shade(room: &Room, cam: &Camera, hits: &[Hit], rng: &mut Rng) -> Vec<u8> {
+    let light = Vector3::new(rng.range(-0.4, 0.4), 1.0, rng.range(-0.4, 0.4)).normalize();
+    let exposure = rng.range(0.85, 1.15);
+    let salt = rng.next_u64();
+    let mut out = Vec::with_capacity(hits.len() * 3);
+    for (p, hit) in hits.iter().enumerate() {
+        let Some(obj) = room.objects.get(hit.object) else {
+            out.extend_from_slice(&[0, 0, 0]);
+            continue;
+        };
+        let n = Vector3::from(hit.normal);
+        let view = -(cam.ray(
+            (p % cam.width as usize) as f64,
+            (p / cam.width as usize) as f64,
+        ))
+        .normalize();
+        let lambert = n.dot(&light).max(0.0);
+        let facing = n.dot(&view).max(0.0);
+        let shade = 0.35 + 0.45 * lambert + 0.2 * facing;
+        // Texture: a coarse lattice (5 cm) and fine grain (1 cm).
+        let q = |s: f64| {
+            hash3(
+                (hit.point[0] / s).floor() as i64,
+                (hit.point[1] / s).floor() as i64,
+                (hit.point[2] / s).floor() as i64,
+                salt ^ hit.object as u64,
+            )
+        };
+        let texture = 0.92 + 0.1 * q(0.05) + 0.06 * q(0.01);
+        let pixel_noise = 0.97 + 0.06 * hash3(p as i64, 0, 0, salt);
+        for c in 0..3 {
+            let linear = (obj.albedo[c] * shade * texture * pixel_noise * exposure).clamp(0.0, 1.0);
+            let srgb = if linear <= 0.003_130_8 {
+                12.92 * linear
+            } else {
+                1.055 * linear.powf(1.0 / 2.4) - 0.055
+            };
+            out.push((srgb * 255.0).round() as u8);
+        }
+    }
+    out
+}
+
+/// Kinect v1's focal length times baseline (pixels times metres), for disparity quantisation.
+const FOCAL_BASELINE: f64 = 580.0 * 0.075;
+
+/// Depth in metres per pixel with Kinect-like errors; NaN where missing.
+#[must_use]
+pub fn sense_depth(
+    room: &Room,
+    cam: &Camera,
+    hits: &[Hit],
+    cfg: DepthNoise,
+    rng: &mut Rng,
+) -> Vec<f32> {
+    let (w, h) = (cam.width as usize, cam.height as usize);
+    let mut out = vec![f32::NAN; w * h];
+    // The IR shadow: the projector sits beside the IR camera, so a band left of each near
+    // object's left edge sees no pattern, as wide as the disparity step across the edge.
+    let mut shadow = vec![false; w * h];
+    for v in 0..h {
+        for u in 1..w {
+            let (zl, zr) = (hits[v * w + u - 1].z, hits[v * w + u].z);
+            if zr < 0.92 * zl && zl.is_finite() {
+                let width = (FOCAL_BASELINE * (1.0 / zr - 1.0 / zl.min(12.0))).round() as usize;
+                for k in 0..width.min(u).min(40) {
+                    let q = v * w + u - 1 - k;
+                    if hits[q].z > 0.92 * zl.min(hits[q].z) && hits[q].z > zr * 1.05 {
+                        shadow[q] = true;
+                    }
+                }
+            }
+        }
+    }
+    let salt = rng.next_u64();
+    for v in 0..h {
+        for u in 0..w {
+            let p = v * w + u;
+            let hit = &hits[p];
+            let Some(obj) = room.objects.get(hit.object) else {
+                continue;
+            };
+            let z = hit.z;
+            if !(0.4..=10.0).contains(&z) || shadow[p] {
+                continue;
+            }
+            // Specular and low-texture patches (about 2% of surfaces).
+            let blob = hash3(
+                (hit.point[0] / 0.15).floor() as i64,
+                (hit.point[1] / 0.15).floor() as i64,
+                (hit.point[2] / 0.15).floor() as i64,
+                salt ^ hit.object as u64,
+            );
+            if blob > 0.97 {
+                continue;
+            }
+            // Depth edges: a neighbour much nearer or farther; the IR shadow falls on the far
+            // side of an edge.
+            let mut edge = false;
+            for (du, dv) in [
+                (-1_i64, 0_i64),
+                (1, 0),
+                (0, -1),
+                (0, 1),
+                (-2, 0),
+                (2, 0),
+                (0, -2),
+                (0, 2),
+                (-3, 0),
+                (3, 0),
+            ] {
+                let (nu, nv) = (u as i64 + du, v as i64 + dv);
+                if nu < 0 || nv < 0 || nu >= w as i64 || nv >= h as i64 {
+                    continue;
+                }
+                let nz = hits[nv as usize * w + nu as usize].z;
+                if (nz - z).abs() > 0.04 * z {
+                    edge = true;
+                }
+            }
+            if edge && rng.chance(cfg.edge_dropout) {
+                continue;
+            }
+            // Dark and glancing surfaces return too little light.
+            let luminance =
+                0.2126 * obj.albedo[0] + 0.7152 * obj.albedo[1] + 0.0722 * obj.albedo[2];
+            if luminance < 0.05 && rng.chance(0.35) {
+                continue;
+            }
+            let view = cam.ray(u as f64, v as f64).normalize();
+            let cos = Vector3::from(hit.normal).dot(&view).abs();
+            if cos < 0.12 && rng.chance(0.85) {
+                continue;
+            }
+            let sigma = cfg.noise * (0.0012 + 0.0019 * (z - 0.4).powi(2));
+            let noisy = (z + sigma * rng.normal()).max(0.3);
+            let disparity = (FOCAL_BASELINE / noisy * 8.0).round() / 8.0;
+            out[p] = (FOCAL_BASELINE / disparity) as f32;
+        }
+    }
+    out
+}
