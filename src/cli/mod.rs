@@ -5,10 +5,28 @@ pub mod generate;
 pub mod info;
 pub mod snapshot;
 
-/// What `support-graph` does with no arguments: until the viewer exists, say what it would open.
+use support_graph::frame::Dataset;
+use support_graph::frame::classes::ClassList;
+use support_graph::synth::SynthDataset;
+
+/// What `support-graph` does with no arguments. The viewer is not built yet, so it says what it
+/// would open: the built-in sample of generated rooms.
 pub fn default_action() {
+    let sample = SynthDataset::builtin();
+    let classes = ClassList::builtin();
     println!(
-        "support-graph: the viewer is not built yet; it would open the built-in sample \
-         (generated rooms, seed 1). Try `support-graph --help`."
+        "support-graph: the viewer is not built yet; it would open the built-in sample, {}:",
+        sample.describe()
+    );
+    for f in sample.frames() {
+        let scene = f
+            .scene_type
+            .and_then(|s| classes.scene_types.get(s))
+            .map_or("-", String::as_str);
+        println!("  {:>2}  {}  {scene}", f.index, f.name);
+    }
+    println!(
+        "Look at one with `support-graph snapshot builtin --frame 0 --out DIR`, list it with \
+         `support-graph info builtin`, or see `support-graph --help`."
     );
 }

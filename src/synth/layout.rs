@@ -369,7 +369,7 @@ pub const COLOUR_RGB: [[f64; 3]; 8] = [
 /// Colours a class is usually seen in (indices into [`COLOUR_RGB`]).
 fn colour_choices(class: &str) -> &'static [usize] {
     match class {
-        "wall" | "ceiling" => &[6, 6, 6, 7, 3],
+        "wall" | "ceiling" => &[6, 6, 6, 6, 7, 7, 3],
         "floor" => &[4, 7, 4, 6, 5],
         "bed" | "sofa" | "pillow" | "clothes" | "towel" | "bag" | "curtain" => {
             &[0, 1, 2, 3, 4, 5, 6, 7]

@@ -50,7 +50,7 @@ impl Default for SynthConfig {
             height: 480,
             clutter: 1.0,
             noise: 1.0,
-            edge_dropout: 0.6,
+            edge_dropout: 0.8,
             scene_type: None,
         }
     }
@@ -81,6 +81,8 @@ pub struct ObjectTruth {
     /// 3D box in room coordinates (the whole object, seen or not).
     pub box_min: [f64; 3],
     pub box_max: [f64; 3],
+    /// Heights of the surfaces other objects can rest on (tops of its shelves, seat, top).
+    pub support_surfaces: Vec<f64>,
     /// Visible pixels.
     pub pixels: usize,
     /// Instance id of the supporter; 0 when the supporter is hidden or this is the floor.
@@ -119,45 +121,78 @@ pub struct SynthFrame {
 
 fn place_camera(room: &Room, cfg: &SynthConfig, rng: &mut Rng) -> (Camera, CameraTruth) {
     let [sx, _, sz] = room.size;
-    let mut best = None;
-    for _ in 0..200 {
+    let mut best: Option<(([f64; 3], f64, f64, f64), usize)> = None;
+    let mut tries = 0;
+    for attempt in 0..300 {
         // Stand near one wall and look across the room, as NYUv2's operators did.
         let wall = rng.int(0, 3);
         let back = rng.range(0.3, 1.0);
         let (x, z, facing) = match wall {
             0 => (back, rng.range(0.4, sz - 0.4), std::f64::consts::FRAC_PI_2),
-            1 => (
-                sx - back,
-                rng.range(0.4, sz - 0.4),
-                -std::f64::consts::FRAC_PI_2,
-            ),
+            1 => (sx - back, rng.range(0.4, sz - 0.4), -std::f64::consts::FRAC_PI_2),
             2 => (rng.range(0.4, sx - 0.4), back, 0.0),
             _ => (rng.range(0.4, sx - 0.4), sz - back, std::f64::consts::PI),
         };
         let height = rng.range(1.0, 1.8);
+        let yaw = facing + rng.range(-0.6, 0.6);
+        let pitch = rng.range(0.0, 30.0_f64).to_radians();
+        let roll = rng.range(-5.0, 5.0_f64).to_radians();
         let p = [x, height, z];
-        let clear = room
+        // The camera stands clear of furniture, and nothing tall blocks the first 1.5 m of
+        // its view.
+        let clear = room.objects.iter().filter(|o| o.structure.is_none()).all(|o| {
+            let mut b = o.bounds;
+            for a in 0..3 {
+                b.min[a] -= 0.2;
+                b.max[a] += 0.2;
+            }
+            let ahead = (1..=5).all(|k| {
+                let t = 0.3 * f64::from(k);
+                let q = [
+                    x + t * yaw.sin(),
+                    height - 0.25 - t * pitch.tan(),
+                    z + t * yaw.cos(),
+                ];
+                !b.contains(q, 0.0)
+            });
+            !b.contains(p, 0.05) && (ahead || attempt >= 250)
+        });
+        if !clear && best.is_some() {
+            continue;
+        }
+        // Of the clear views, keep the one that sees the most objects (by their centres).
+        let cam = camera_at(p, yaw, pitch, roll, cfg).0;
+        let seen = room
             .objects
             .iter()
             .filter(|o| o.structure.is_none())
-            .all(|o| {
-                let mut b = o.bounds;
-                for a in 0..3 {
-                    b.min[a] -= 0.25;
-                    b.max[a] += 0.25;
-                }
-                !b.contains(p, 0.0)
-            });
-        best = Some((p, facing));
+            .filter(|o| {
+                let c = Vector3::new(
+                    0.5 * (o.bounds.min[0] + o.bounds.max[0]),
+                    0.5 * (o.bounds.min[1] + o.bounds.max[1]),
+                    0.5 * (o.bounds.min[2] + o.bounds.max[2]),
+                );
+                cam.project(&c).is_some_and(|(u, v, _)| {
+                    u >= 0.0 && v >= 0.0 && u < f64::from(cfg.width) && v < f64::from(cfg.height)
+                })
+            })
+            .count()
+            + usize::from(clear) * 1000;
+        if best.as_ref().is_none_or(|(_, score)| seen > *score) {
+            best = Some(((p, yaw, pitch, roll), seen));
+        }
         if clear {
-            break;
+            tries += 1;
+            if tries >= 24 {
+                break;
+            }
         }
     }
-    let (p, facing) = best.unwrap_or(([sx / 2.0, 1.4, 0.5], 0.0));
-    let yaw = facing + rng.range(-0.6, 0.6);
-    let pitch = rng.range(0.0, 30.0_f64).to_radians();
-    let _ = &cfg;
-    let roll = rng.range(-5.0, 5.0_f64).to_radians();
+    let (p, yaw, pitch, roll) = best.map_or(([sx / 2.0, 1.4, 0.5], 0.0, 0.2, 0.0), |b| b.0);
+    camera_at(p, yaw, pitch, roll, cfg)
+}
+
+fn camera_at(p: [f64; 3], yaw: f64, pitch: f64, roll: f64, cfg: &SynthConfig) -> (Camera, CameraTruth) {
     let f = Vector3::new(
         yaw.sin() * pitch.cos(),
         -pitch.sin(),
@@ -279,6 +314,11 @@ pub fn generate(seed: u64, index: usize, cfg: &SynthConfig) -> SynthFrame {
             colour: classes.colours.get(o.colour).cloned().unwrap_or_default(),
             box_min: o.bounds.min,
             box_max: o.bounds.max,
+            support_surfaces: if o.structure == Some(Structure::Floor) {
+                vec![0.0]
+            } else {
+                o.surfaces.iter().map(|&(part, _)| o.parts[part].max[1]).collect()
+            },
             pixels: pixels[i],
             supporter: sup_inst,
             support_type: st,

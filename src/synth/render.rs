@@ -269,7 +269,7 @@ pub fn sense_depth(
                 (hit.point[2] / 0.15).floor() as i64,
                 salt ^ hit.object as u64,
             );
-            if blob > 0.97 {
+            if blob > 0.96 {
                 continue;
             }
             // Depth edges: a neighbour much nearer or farther; the IR shadow falls on the far

@@ -1,0 +1,187 @@
+//! The generator's ground truth is consistent: supports are physical, there are no cycles,
+//! and depth re-projected with the stored camera lands in the stored 3D boxes.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use nalgebra::{Matrix3, Vector3};
+use support_graph::frame::classes::ClassList;
+use support_graph::synth::layout::SupportType;
+use support_graph::synth::{self, SynthConfig, SynthFrame};
+
+fn frames_of_every_scene_type(per_type: usize) -> Vec<SynthFrame> {
+    let mut out = Vec::new();
+    for scene in 0..10 {
+        let cfg = SynthConfig {
+            scene_type: Some(scene),
+            ..SynthConfig::default()
+        };
+        for k in 0..per_type {
+            out.push(synth::generate(7, scene * 100 + k, &cfg));
+        }
+    }
+    out
+}
+
+fn check_supports(f: &SynthFrame) {
+    let t = &f.truth;
+    let name = &f.frame.source.name;
+    let by_inst = |i: u16| t.objects.iter().find(|o| o.instance == i);
+    // Exactly one row per labelled object.
+    assert_eq!(t.support_labels.len(), t.objects.len(), "{name}");
+    let floors: Vec<_> = t.objects.iter().filter(|o| o.class == "floor").collect();
+    assert!(floors.len() <= 1, "{name}: one floor at most");
+    for o in &t.objects {
+        let rows: Vec<_> = t
+            .support_labels
+            .iter()
+            .filter(|r| r[0] == i32::from(o.instance))
+            .collect();
+        assert_eq!(rows.len(), 1, "{name}: {} has one row", o.class);
+        let row = rows[0];
+        assert_eq!(row[1], i32::from(o.supporter));
+        if o.class == "floor" {
+            assert_eq!(row[1..], [0, 0], "{name}: the floor's own row");
+            assert!(o.support_type.is_none());
+            continue;
+        }
+        let st = o.support_type.expect("every object but the floor is supported");
+        assert_eq!(row[2], if st == SupportType::Below { 1 } else { 2 });
+        if o.supporter == 0 {
+            continue; // hidden supporter
+        }
+        let s = by_inst(o.supporter).expect("supporter is a labelled object");
+        match st {
+            SupportType::Below => {
+                let bottom = o.box_min[1];
+                assert!(
+                    s.support_surfaces.iter().any(|&y| (y - bottom).abs() <= 0.01),
+                    "{name}: {} (bottom {bottom:.3}) rests on a surface of {} {:?}",
+                    o.class,
+                    s.class,
+                    s.support_surfaces
+                );
+                for a in [0, 2] {
+                    assert!(
+                        o.box_min[a] < s.box_max[a] + 0.01 && s.box_min[a] < o.box_max[a] + 0.01,
+                        "{name}: {} lies over {}",
+                        o.class,
+                        s.class
+                    );
+                }
+            }
+            SupportType::Behind => {
+                // In contact: the gap between the boxes is at most 1 cm on every axis.
+                for a in 0..3 {
+                    let gap = (o.box_min[a] - s.box_max[a]).max(s.box_min[a] - o.box_max[a]);
+                    assert!(gap <= 0.01, "{name}: {} touches {} (gap {gap})", o.class, s.class);
+                }
+            }
+        }
+    }
+    // No cycles: every chain ends at the floor or a hidden supporter.
+    for o in &t.objects {
+        let mut cur = o.instance;
+        for _ in 0..=t.objects.len() {
+            let next = by_inst(cur).expect("object").supporter;
+            if next == 0 {
+                break;
+            }
+            cur = next;
+        }
+        assert_eq!(by_inst(cur).map(|x| x.supporter), Some(0), "{name}: cycle from {}", o.class);
+    }
+}
+
+fn check_reprojection(f: &SynthFrame) {
+    let t = &f.truth;
+    let c = &t.camera;
+    let rot = Matrix3::from_fn(|r, k| c.camera_from_room[r][k]);
+    let pos = Vector3::from(c.position);
+    let k = f.frame.intrinsics;
+    let inst = f.frame.instances.as_ref().expect("instances");
+    let (mut inside, mut total) = (0_usize, 0_usize);
+    for v in (0..f.frame.height()).step_by(3) {
+        for u in (0..f.frame.width()).step_by(3) {
+            let id = inst.map.at(u, v);
+            let z = f64::from(f.frame.depth.at(u, v));
+            if id == 0 || !z.is_finite() {
+                continue;
+            }
+            let o = t.objects.iter().find(|o| o.instance == id).expect("object");
+            let cam = Vector3::new((f64::from(u) - k.cx) / k.fx * z, (f64::from(v) - k.cy) / k.fy * z, z);
+            let p = rot.transpose() * cam + pos;
+            // The noise: 4 sigma of the axial noise, the disparity step, and 1 cm.
+            let margin = 4.0 * (0.0012 + 0.0019 * (z - 0.4).powi(2)) + z * z / (43.5 * 8.0) + 0.01;
+            total += 1;
+            if (0..3).all(|a| p[a] >= o.box_min[a] - margin && p[a] <= o.box_max[a] + margin) {
+                inside += 1;
+            }
+        }
+    }
+    assert!(total > 1000, "{}: {total} valid labelled pixels", f.frame.source.name);
+    let share = inside as f64 / total as f64;
+    assert!(share > 0.995, "{}: only {share:.4} of re-projected pixels in their boxes", f.frame.source.name);
+}
+
+#[test]
+fn ground_truth_is_consistent_for_every_scene_type() {
+    let classes = ClassList::builtin();
+    let frames = frames_of_every_scene_type(2);
+    let mut hidden = 0;
+    let mut behind = 0;
+    for f in &frames {
+        assert_eq!(classes.scene_types[f.frame.scene_type.expect("scene")], f.truth.scene_type);
+        f.frame.validate(std::path::Path::new("generated")).expect("valid frame");
+        check_supports(f);
+        check_reprojection(f);
+        hidden += f.truth.objects.iter().filter(|o| o.supporter == 0 && o.class != "floor").count();
+        behind += f
+            .truth
+            .objects
+            .iter()
+            .filter(|o| o.support_type == Some(SupportType::Behind))
+            .count();
+        // Camera as the design asks.
+        let c = &f.truth.camera;
+        assert!((1.0..=1.8).contains(&c.height));
+        assert!((0.0..=30.0).contains(&c.pitch_deg) && c.roll_deg.abs() <= 5.0);
+    }
+    assert!(hidden > 0, "some supporters are hidden");
+    assert!(behind > 10, "support from behind occurs");
+}
+
+#[test]
+fn defaults_resemble_nyuv2() {
+    let cfg = SynthConfig::default();
+    let n = 30;
+    let (mut objects, mut missing) = (0.0, 0.0);
+    for k in 0..n {
+        let f = synth::generate(11, k, &cfg);
+        objects += f.truth.objects.len() as f64;
+        missing += f.frame.depth.missing_share();
+    }
+    let (objects, missing) = (objects / n as f64, missing / n as f64);
+    assert!((10.0..=40.0).contains(&objects), "mean labelled objects {objects}");
+    assert!((0.10..=0.20).contains(&missing), "mean missing depth {missing}");
+}
+
+#[test]
+fn same_seed_gives_the_same_bytes() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let cfg = SynthConfig::default();
+    for run in ["a", "b"] {
+        synth::write(&synth::generate(3, 5, &cfg), &dir.path().join(run)).expect("write");
+    }
+    for file in ["rgb.png", "depth.png", "labels.png", "instances.png", "frame.json", "truth.json"] {
+        let a = std::fs::read(dir.path().join("a").join(file)).expect("a");
+        let b = std::fs::read(dir.path().join("b").join(file)).expect("b");
+        assert!(a == b, "{file} differs between runs");
+    }
+    let other = synth::generate(4, 5, &cfg);
+    assert_ne!(other.frame.rgb, synth::generate(3, 5, &cfg).frame.rgb);
+    // The written frame reads back with its truth.
+    let read = support_graph::frame::folder::read_frame(&dir.path().join("a")).expect("read");
+    assert_eq!(read.labels, synth::generate(3, 5, &cfg).frame.labels);
+    let truth = synth::read_truth(&dir.path().join("a")).expect("truth");
+    assert_eq!(truth.seed, 3);
+}
