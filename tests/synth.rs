@@ -44,7 +44,9 @@ fn check_supports(f: &SynthFrame) {
             assert!(o.support_type.is_none());
             continue;
         }
-        let st = o.support_type.expect("every object but the floor is supported");
+        let st = o
+            .support_type
+            .expect("every object but the floor is supported");
         assert_eq!(row[2], if st == SupportType::Below { 1 } else { 2 });
         if o.supporter == 0 {
             continue; // hidden supporter
@@ -54,7 +56,9 @@ fn check_supports(f: &SynthFrame) {
             SupportType::Below => {
                 let bottom = o.box_min[1];
                 assert!(
-                    s.support_surfaces.iter().any(|&y| (y - bottom).abs() <= 0.01),
+                    s.support_surfaces
+                        .iter()
+                        .any(|&y| (y - bottom).abs() <= 0.01),
                     "{name}: {} (bottom {bottom:.3}) rests on a surface of {} {:?}",
                     o.class,
                     s.class,
@@ -73,7 +77,12 @@ fn check_supports(f: &SynthFrame) {
                 // In contact: the gap between the boxes is at most 1 cm on every axis.
                 for a in 0..3 {
                     let gap = (o.box_min[a] - s.box_max[a]).max(s.box_min[a] - o.box_max[a]);
-                    assert!(gap <= 0.01, "{name}: {} touches {} (gap {gap})", o.class, s.class);
+                    assert!(
+                        gap <= 0.01,
+                        "{name}: {} touches {} (gap {gap})",
+                        o.class,
+                        s.class
+                    );
                 }
             }
         }
@@ -88,7 +97,12 @@ fn check_supports(f: &SynthFrame) {
             }
             cur = next;
         }
-        assert_eq!(by_inst(cur).map(|x| x.supporter), Some(0), "{name}: cycle from {}", o.class);
+        assert_eq!(
+            by_inst(cur).map(|x| x.supporter),
+            Some(0),
+            "{name}: cycle from {}",
+            o.class
+        );
     }
 }
 
@@ -108,7 +122,11 @@ fn check_reprojection(f: &SynthFrame) {
                 continue;
             }
             let o = t.objects.iter().find(|o| o.instance == id).expect("object");
-            let cam = Vector3::new((f64::from(u) - k.cx) / k.fx * z, (f64::from(v) - k.cy) / k.fy * z, z);
+            let cam = Vector3::new(
+                (f64::from(u) - k.cx) / k.fx * z,
+                (f64::from(v) - k.cy) / k.fy * z,
+                z,
+            );
             let p = rot.transpose() * cam + pos;
             // The noise: 4 sigma of the axial noise, the disparity step, and 1 cm.
             let margin = 4.0 * (0.0012 + 0.0019 * (z - 0.4).powi(2)) + z * z / (43.5 * 8.0) + 0.01;
@@ -118,9 +136,17 @@ fn check_reprojection(f: &SynthFrame) {
             }
         }
     }
-    assert!(total > 1000, "{}: {total} valid labelled pixels", f.frame.source.name);
+    assert!(
+        total > 1000,
+        "{}: {total} valid labelled pixels",
+        f.frame.source.name
+    );
     let share = inside as f64 / total as f64;
-    assert!(share > 0.995, "{}: only {share:.4} of re-projected pixels in their boxes", f.frame.source.name);
+    assert!(
+        share > 0.995,
+        "{}: only {share:.4} of re-projected pixels in their boxes",
+        f.frame.source.name
+    );
 }
 
 #[test]
@@ -130,11 +156,21 @@ fn ground_truth_is_consistent_for_every_scene_type() {
     let mut hidden = 0;
     let mut behind = 0;
     for f in &frames {
-        assert_eq!(classes.scene_types[f.frame.scene_type.expect("scene")], f.truth.scene_type);
-        f.frame.validate(std::path::Path::new("generated")).expect("valid frame");
+        assert_eq!(
+            classes.scene_types[f.frame.scene_type.expect("scene")],
+            f.truth.scene_type
+        );
+        f.frame
+            .validate(std::path::Path::new("generated"))
+            .expect("valid frame");
         check_supports(f);
         check_reprojection(f);
-        hidden += f.truth.objects.iter().filter(|o| o.supporter == 0 && o.class != "floor").count();
+        hidden += f
+            .truth
+            .objects
+            .iter()
+            .filter(|o| o.supporter == 0 && o.class != "floor")
+            .count();
         behind += f
             .truth
             .objects
@@ -161,8 +197,14 @@ fn defaults_resemble_nyuv2() {
         missing += f.frame.depth.missing_share();
     }
     let (objects, missing) = (objects / n as f64, missing / n as f64);
-    assert!((10.0..=40.0).contains(&objects), "mean labelled objects {objects}");
-    assert!((0.10..=0.20).contains(&missing), "mean missing depth {missing}");
+    assert!(
+        (10.0..=40.0).contains(&objects),
+        "mean labelled objects {objects}"
+    );
+    assert!(
+        (0.10..=0.20).contains(&missing),
+        "mean missing depth {missing}"
+    );
 }
 
 #[test]
@@ -172,7 +214,14 @@ fn same_seed_gives_the_same_bytes() {
     for run in ["a", "b"] {
         synth::write(&synth::generate(3, 5, &cfg), &dir.path().join(run)).expect("write");
     }
-    for file in ["rgb.png", "depth.png", "labels.png", "instances.png", "frame.json", "truth.json"] {
+    for file in [
+        "rgb.png",
+        "depth.png",
+        "labels.png",
+        "instances.png",
+        "frame.json",
+        "truth.json",
+    ] {
         let a = std::fs::read(dir.path().join("a").join(file)).expect("a");
         let b = std::fs::read(dir.path().join("b").join(file)).expect("b");
         assert!(a == b, "{file} differs between runs");

@@ -119,9 +119,12 @@ pub struct SynthFrame {
     pub truth: GroundTruth,
 }
 
+/// Camera position, yaw, pitch and roll (radians).
+type Pose = ([f64; 3], f64, f64, f64);
+
 fn place_camera(room: &Room, cfg: &SynthConfig, rng: &mut Rng) -> (Camera, CameraTruth) {
     let [sx, _, sz] = room.size;
-    let mut best: Option<(([f64; 3], f64, f64, f64), usize)> = None;
+    let mut best: Option<(Pose, usize)> = None;
     let mut tries = 0;
     for attempt in 0..300 {
         // Stand near one wall and look across the room, as NYUv2's operators did.
@@ -129,7 +132,11 @@ fn place_camera(room: &Room, cfg: &SynthConfig, rng: &mut Rng) -> (Camera, Camer
         let back = rng.range(0.3, 1.0);
         let (x, z, facing) = match wall {
             0 => (back, rng.range(0.4, sz - 0.4), std::f64::consts::FRAC_PI_2),
-            1 => (sx - back, rng.range(0.4, sz - 0.4), -std::f64::consts::FRAC_PI_2),
+            1 => (
+                sx - back,
+                rng.range(0.4, sz - 0.4),
+                -std::f64::consts::FRAC_PI_2,
+            ),
             2 => (rng.range(0.4, sx - 0.4), back, 0.0),
             _ => (rng.range(0.4, sx - 0.4), sz - back, std::f64::consts::PI),
         };
@@ -140,23 +147,27 @@ fn place_camera(room: &Room, cfg: &SynthConfig, rng: &mut Rng) -> (Camera, Camer
         let p = [x, height, z];
         // The camera stands clear of furniture, and nothing tall blocks the first 1.5 m of
         // its view.
-        let clear = room.objects.iter().filter(|o| o.structure.is_none()).all(|o| {
-            let mut b = o.bounds;
-            for a in 0..3 {
-                b.min[a] -= 0.2;
-                b.max[a] += 0.2;
-            }
-            let ahead = (1..=5).all(|k| {
-                let t = 0.3 * f64::from(k);
-                let q = [
-                    x + t * yaw.sin(),
-                    height - 0.25 - t * pitch.tan(),
-                    z + t * yaw.cos(),
-                ];
-                !b.contains(q, 0.0)
+        let clear = room
+            .objects
+            .iter()
+            .filter(|o| o.structure.is_none())
+            .all(|o| {
+                let mut b = o.bounds;
+                for a in 0..3 {
+                    b.min[a] -= 0.2;
+                    b.max[a] += 0.2;
+                }
+                let ahead = (1..=5).all(|k| {
+                    let t = 0.3 * f64::from(k);
+                    let q = [
+                        x + t * yaw.sin(),
+                        height - 0.25 - t * pitch.tan(),
+                        z + t * yaw.cos(),
+                    ];
+                    !b.contains(q, 0.0)
+                });
+                !b.contains(p, 0.05) && (ahead || attempt >= 250)
             });
-            !b.contains(p, 0.05) && (ahead || attempt >= 250)
-        });
         if !clear && best.is_some() {
             continue;
         }
@@ -192,7 +203,13 @@ fn place_camera(room: &Room, cfg: &SynthConfig, rng: &mut Rng) -> (Camera, Camer
     camera_at(p, yaw, pitch, roll, cfg)
 }
 
-fn camera_at(p: [f64; 3], yaw: f64, pitch: f64, roll: f64, cfg: &SynthConfig) -> (Camera, CameraTruth) {
+fn camera_at(
+    p: [f64; 3],
+    yaw: f64,
+    pitch: f64,
+    roll: f64,
+    cfg: &SynthConfig,
+) -> (Camera, CameraTruth) {
     let f = Vector3::new(
         yaw.sin() * pitch.cos(),
         -pitch.sin(),
@@ -317,7 +334,10 @@ pub fn generate(seed: u64, index: usize, cfg: &SynthConfig) -> SynthFrame {
             support_surfaces: if o.structure == Some(Structure::Floor) {
                 vec![0.0]
             } else {
-                o.surfaces.iter().map(|&(part, _)| o.parts[part].max[1]).collect()
+                o.surfaces
+                    .iter()
+                    .map(|&(part, _)| o.parts[part].max[1])
+                    .collect()
             },
             pixels: pixels[i],
             supporter: sup_inst,
