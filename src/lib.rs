@@ -5,6 +5,7 @@
 //! Each stage has its own module, and each stage's types live in that stage.
 
 pub mod frame;
+pub mod geometry;
 pub mod synth;
 pub mod util;
 

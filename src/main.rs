@@ -80,6 +80,27 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Align a frame to its room: up and wall directions, rotation, floor and camera height.
+    ///
+    /// Example: support-graph align ../shared/nyuv2 --frame 0
+    Align {
+        path: PathBuf,
+        #[arg(long, default_value_t = 0)]
+        frame: usize,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Measure the alignment's accuracy on generated rooms (known camera): up error, wall
+    /// rotation error (modulo 90 degrees), camera height error, and the time of each step.
+    ///
+    /// Example: support-graph align-accuracy --count 200 --seed 1000
+    AlignAccuracy {
+        #[arg(long, default_value_t = 200)]
+        count: usize,
+        #[arg(long, default_value_t = 1000)]
+        seed: u64,
+    },
     /// Load one frame and report the time it took and the peak memory of this process.
     ///
     /// Used by the loading benchmark; handy for checking a large file too.
@@ -121,5 +142,7 @@ fn main() -> Result<()> {
             first,
         }),
         Some(Command::Snapshot { path, frame, out }) => cli::snapshot::run(&path, frame, &out),
+        Some(Command::Align { path, frame, json }) => cli::align::run(&path, frame, json),
+        Some(Command::AlignAccuracy { count, seed }) => cli::align::accuracy(count, seed),
     }
 }

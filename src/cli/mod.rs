@@ -1,5 +1,6 @@
 //! The subcommands' work, kept out of `main.rs` so that it stays a thin parser.
 
+pub mod align;
 pub mod assets;
 pub mod generate;
 pub mod info;

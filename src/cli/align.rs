@@ -1,0 +1,158 @@
+//! `support-graph align` and `support-graph align-accuracy`.
+
+use std::path::Path;
+
+use std::fmt::Write as _;
+
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use nalgebra::Vector3;
+use support_graph::geometry::{AlignConfig, Alignment, align_frame};
+use support_graph::synth::{self, SynthConfig};
+
+pub fn run(path: &Path, index: usize, json: bool) -> Result<()> {
+    let dataset = support_graph::open_dataset(path)?;
+    let frame = dataset.load(index)?;
+    let a = align_frame(&frame, &AlignConfig::default())
+        .with_context(|| format!("aligning frame {index} of {}", path.display()))?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&a)?);
+        return Ok(());
+    }
+    let v = |d: [f64; 3]| format!("({:+.4}, {:+.4}, {:+.4})", d[0], d[1], d[2]);
+    println!(
+        "{} (frame {index} of {})",
+        frame.source.name,
+        dataset.describe()
+    );
+    println!("  up (camera coordinates)   {}", v(a.up));
+    println!(
+        "  wall directions           {}  {}",
+        v(a.wall_x),
+        v(a.wall_z)
+    );
+    println!("  rotation room_from_camera {}", v(a.room_from_camera[0]));
+    println!("                            {}", v(a.room_from_camera[1]));
+    println!("                            {}", v(a.room_from_camera[2]));
+    println!(
+        "  floor height              {:+.3} m (rotated camera frame)",
+        a.floor_height
+    );
+    println!(
+        "  camera height             {:.3} m above the floor",
+        a.camera_height
+    );
+    println!(
+        "  confidence                {:.2} ({} normals, {} lines)",
+        a.confidence, a.normals_used, a.lines_used
+    );
+    for w in &a.warnings {
+        println!("  warning: {w}");
+    }
+    let t = &a.timings;
+    println!(
+        "  time (ms)                 cloud {:.1}, normals {:.1}, lines {:.1}, directions {:.1}, floor {:.1}",
+        t.cloud_ms, t.normals_ms, t.lines_ms, t.directions_ms, t.floor_ms
+    );
+    Ok(())
+}
+
+/// Errors of an alignment against a generated frame's camera: up angle (degrees), wall
+/// rotation about up modulo 90 degrees (degrees), camera height (metres).
+#[must_use]
+pub fn errors(a: &Alignment, truth: &synth::GroundTruth) -> (f64, f64, f64) {
+    let c = &truth.camera;
+    let up_true = Vector3::from(c.up_in_camera);
+    let up = Vector3::from(a.up);
+    let up_err = up.dot(&up_true).clamp(-1.0, 1.0).acos().to_degrees();
+    // The room's x axis in camera coordinates is the first column of camera_from_room.
+    let x_true = Vector3::new(
+        c.camera_from_room[0][0],
+        c.camera_from_room[1][0],
+        c.camera_from_room[2][0],
+    );
+    let flat = |d: Vector3<f64>| (d - up_true * d.dot(&up_true)).normalize();
+    let (xt, xe) = (flat(x_true), flat(Vector3::from(a.wall_x)));
+    let angle = xt.cross(&xe).dot(&up_true).atan2(xt.dot(&xe)).to_degrees();
+    let wall_err = {
+        let m = angle.rem_euclid(90.0);
+        m.min(90.0 - m)
+    };
+    (up_err, wall_err, (a.camera_height - c.height).abs())
+}
+
+fn percentile(v: &mut [f64], q: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+pub fn accuracy(count: usize, seed: u64) -> Result<()> {
+    let cfg = AlignConfig::default();
+    let synth_cfg = SynthConfig::default();
+    let bar = ProgressBar::new(count as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} frames {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let (mut ups, mut walls, mut heights) = (Vec::new(), Vec::new(), Vec::new());
+    let mut steps: [Vec<f64>; 6] = Default::default();
+    let mut failed = 0;
+    for k in 0..count {
+        let f = synth::generate(seed, k, &synth_cfg);
+        match align_frame(&f.frame, &cfg) {
+            Ok(a) => {
+                let (u, w, h) = errors(&a, &f.truth);
+                ups.push(u);
+                walls.push(w);
+                heights.push(h);
+                let t = a.timings;
+                let all = [
+                    t.cloud_ms,
+                    t.normals_ms,
+                    t.lines_ms,
+                    t.directions_ms,
+                    t.floor_ms,
+                ];
+                for (i, x) in all.iter().enumerate() {
+                    steps[i].push(*x);
+                }
+                steps[5].push(all.iter().sum());
+            }
+            Err(_) => failed += 1,
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    if failed == count {
+        bail!("no generated frame could be aligned");
+    }
+    println!("alignment on {count} generated frames (seed {seed}), {failed} failed:");
+    println!(
+        "  up error (deg)            median {:.3}  p95 {:.3}  max {:.3}",
+        percentile(&mut ups, 0.5),
+        percentile(&mut ups, 0.95),
+        percentile(&mut ups, 1.0)
+    );
+    println!(
+        "  wall error mod 90 (deg)   median {:.3}  p95 {:.3}  max {:.3}",
+        percentile(&mut walls, 0.5),
+        percentile(&mut walls, 0.95),
+        percentile(&mut walls, 1.0)
+    );
+    println!(
+        "  camera height error (cm)  median {:.2}  p95 {:.2}  max {:.2}",
+        100.0 * percentile(&mut heights, 0.5),
+        100.0 * percentile(&mut heights, 0.95),
+        100.0 * percentile(&mut heights, 1.0)
+    );
+    let names = ["cloud", "normals", "lines", "directions", "floor", "total"];
+    let mut line = String::from("  time per frame (ms)      ");
+    for (n, v) in names.iter().zip(steps.iter_mut()) {
+        let _ = write!(line, " {n} {:.1}", percentile(v, 0.5));
+    }
+    println!("{line} (medians)");
+    Ok(())
+}

@@ -1,0 +1,590 @@
+//! Room alignment after the paper's Section "Coordinate Alignment" (after Silberman et al.
+//! 2012): mean-shift modes of the surface normals and 3D directions of image lines give
+//! candidate triples of orthogonal principal directions; each is scored by
+//! S = sum_j (SN_j + SL_j) with
+//! SN_j = w_N / N_N * sum_i exp(-(N_i . v_j)^2 / sigma^2 + I(y_i) P_i) and
+//! SL_j = w_L / N_L * sum_i exp(-(L_i . v_j)^2 / sigma^2)
+//! (the paper's equations for S, SN and SL), where I(y_i) P_i rewards normals of pixels classed
+//! as floor or wall by their probability. The best triple is refined (an orthogonal Procrustes
+//! fit to the normals and lines near its axes), the axis closest to the camera's up (-Y) is the
+//! room's up, and the floor is the lowest large horizontal surface (or the labelled floor).
+
+use std::time::Instant;
+
+use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use super::GeometryError;
+use super::cloud::PointCloud;
+use super::lines::{self, LineConfig, LineSegment};
+use super::normals::{self, Normals};
+use crate::frame::Frame;
+use crate::frame::classes::ClassList;
+
+/// Every weight and threshold of the alignment, with its default.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AlignConfig {
+    /// Half size of the normal estimation window, pixels (default 4).
+    pub normal_radius: usize,
+    /// Relative depth jump that marks a depth edge for the normals (default 0.05).
+    pub edge_threshold: f64,
+    /// Use every n-th pixel in each direction for scoring and refinement (default 3).
+    pub sample_step: usize,
+    /// sigma of the score, as the sine of an angle (default 0.15, about 8.6 degrees).
+    pub sigma: f64,
+    /// w_N: weight of the normals' score (default 1).
+    pub w_normals: f64,
+    /// w_L: weight of the lines' score (default 0.5).
+    pub w_lines: f64,
+    /// Bandwidth of the mean shift on the sphere, degrees (default 8).
+    pub mean_shift_bandwidth_deg: f64,
+    /// Up candidates lie within this angle of the camera's up, degrees (default 50).
+    pub up_candidate_max_deg: f64,
+    /// Inlier angle of the final refinement, degrees (default 6).
+    pub refine_inlier_deg: f64,
+    /// A normal within this angle of up is horizontal (floor-like), degrees (default 12).
+    pub horizontal_deg: f64,
+    /// Height histogram bin for the floor, metres (default 0.02).
+    pub floor_bin: f64,
+    /// A floor candidate needs this share of the horizontal samples (default 0.02).
+    pub floor_min_share: f64,
+    pub lines: LineConfig,
+}
+
+impl Default for AlignConfig {
+    fn default() -> Self {
+        Self {
+            normal_radius: 4,
+            edge_threshold: 0.05,
+            sample_step: 3,
+            sigma: 0.15,
+            w_normals: 1.0,
+            w_lines: 0.5,
+            mean_shift_bandwidth_deg: 8.0,
+            up_candidate_max_deg: 50.0,
+            refine_inlier_deg: 6.0,
+            horizontal_deg: 12.0,
+            floor_bin: 0.02,
+            floor_min_share: 0.02,
+            lines: LineConfig::default(),
+        }
+    }
+}
+
+/// Milliseconds each step took.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct AlignTimings {
+    pub cloud_ms: f64,
+    pub normals_ms: f64,
+    pub lines_ms: f64,
+    pub directions_ms: f64,
+    pub floor_ms: f64,
+}
+
+/// The result of aligning a frame to its room.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Alignment {
+    /// Rows: the room's x, y (up) and z axes in camera coordinates; `p_room = R p_camera`
+    /// before the floor shift.
+    pub room_from_camera: [[f64; 3]; 3],
+    /// The room's up direction in camera coordinates (x right, y down, z forward).
+    pub up: [f64; 3],
+    /// The two wall directions in camera coordinates.
+    pub wall_x: [f64; 3],
+    pub wall_z: [f64; 3],
+    /// Height of the floor in the rotated camera frame (negative: below the camera); room
+    /// coordinates are `R p - (0, floor_height, 0)`.
+    pub floor_height: f64,
+    /// The camera's height above the floor, metres.
+    pub camera_height: f64,
+    /// In [0, 1]: share of normals that agree with the axes, lowered where the floor or the
+    /// up direction is doubtful.
+    pub confidence: f64,
+    /// Why the confidence is low, if it is.
+    pub warnings: Vec<String>,
+    pub normals_used: usize,
+    pub lines_used: usize,
+    pub timings: AlignTimings,
+}
+
+impl Alignment {
+    /// The rotation as a matrix.
+    #[must_use]
+    pub fn rotation(&self) -> Matrix3<f64> {
+        Matrix3::from_fn(|r, c| self.room_from_camera[r][c])
+    }
+
+    /// A camera point in room coordinates (y up, floor at 0).
+    #[must_use]
+    pub fn to_room(&self, p: [f64; 3]) -> [f64; 3] {
+        let q = self.rotation() * Vector3::from(p);
+        [q.x, q.y - self.floor_height, q.z]
+    }
+}
+
+/// Per-pixel weights of the floor/wall cue: the probability that the pixel belongs to a floor
+/// or wall region (0 where unknown), and whether it is labelled floor.
+#[derive(Clone, Debug, Default)]
+pub struct SurfaceCue {
+    pub floor_or_wall: Vec<f32>,
+    pub floor: Vec<bool>,
+}
+
+impl SurfaceCue {
+    /// From a frame's labels (probability 1 for labelled floor and wall pixels).
+    #[must_use]
+    pub fn from_labels(frame: &Frame) -> Option<Self> {
+        let labels = frame.labels.as_ref()?;
+        let classes = ClassList::builtin();
+        let floor = classes.working_id("floor")?;
+        let wall = classes.working_id("wall")?;
+        Some(Self {
+            floor_or_wall: labels
+                .values
+                .iter()
+                .map(|&v| if v == floor || v == wall { 1.0 } else { 0.0 })
+                .collect(),
+            floor: labels.values.iter().map(|&v| v == floor).collect(),
+        })
+    }
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// Aligns a frame: point cloud, normals, lines, directions, floor. Uses the frame's labels as
+/// the floor/wall cue where it has them.
+pub fn align_frame(frame: &Frame, cfg: &AlignConfig) -> Result<Alignment, GeometryError> {
+    let t = Instant::now();
+    let cloud = PointCloud::from_depth(&frame.depth, &frame.intrinsics);
+    let cloud_ms = ms(t);
+    let valid = cloud.points.iter().filter(|p| p[2].is_finite()).count();
+    if valid == 0 {
+        return Err(GeometryError::NoDepth {
+            frame: frame.source.name.clone(),
+            pixels: cloud.points.len(),
+        });
+    }
+    let t = Instant::now();
+    let normals = normals::estimate(&cloud, cfg.normal_radius, cfg.edge_threshold);
+    let normals_ms = ms(t);
+    let t = Instant::now();
+    let segments = lines::detect(&frame.rgb, &cloud, &cfg.lines);
+    let lines_ms = ms(t);
+    let cue = SurfaceCue::from_labels(frame);
+    let mut out = align(
+        &frame.source.name,
+        &cloud,
+        &normals,
+        &segments,
+        cue.as_ref(),
+        cfg,
+    )?;
+    out.timings.cloud_ms = cloud_ms;
+    out.timings.normals_ms = normals_ms;
+    out.timings.lines_ms = lines_ms;
+    Ok(out)
+}
+
+/// A normal sample: direction, cue bonus I(y)P, pixel index.
+struct Sample {
+    n: Vector3<f64>,
+    bonus: f64,
+    pixel: usize,
+}
+
+/// Aligns from precomputed parts (see [`align_frame`]).
+pub fn align(
+    name: &str,
+    cloud: &PointCloud,
+    normals: &Normals,
+    segments: &[LineSegment],
+    cue: Option<&SurfaceCue>,
+    cfg: &AlignConfig,
+) -> Result<Alignment, GeometryError> {
+    let t = Instant::now();
+    let (w, h) = (cloud.width as usize, cloud.height as usize);
+    let step = cfg.sample_step.max(1);
+    let mut samples = Vec::new();
+    for v in (0..h).step_by(step) {
+        for u in (0..w).step_by(step) {
+            let i = v * w + u;
+            let n = normals.normals[i];
+            if n[0].is_finite() {
+                let bonus = cue.map_or(0.0, |c| f64::from(c.floor_or_wall[i]));
+                samples.push(Sample {
+                    n: Vector3::new(f64::from(n[0]), f64::from(n[1]), f64::from(n[2])),
+                    bonus,
+                    pixel: i,
+                });
+            }
+        }
+    }
+    if samples.len() < 50 {
+        return Err(GeometryError::TooFewNormals {
+            frame: name.to_owned(),
+            found: samples.len(),
+        });
+    }
+    let line_dirs: Vec<Vector3<f64>> = segments
+        .iter()
+        .filter_map(|s| s.direction.map(Vector3::from))
+        .collect();
+
+    // Mean-shift modes of the normals (on a subsample), antipodes as one axis.
+    let sub: Vec<Vector3<f64>> = samples
+        .iter()
+        .step_by((samples.len() / 4000).max(1))
+        .map(|s| s.n)
+        .collect();
+    let modes = mean_shift_modes(&sub, cfg.mean_shift_bandwidth_deg.to_radians());
+
+    // Candidate triples.
+    let cam_up = Vector3::new(0.0, -1.0, 0.0);
+    let cos_up = cfg.up_candidate_max_deg.to_radians().cos();
+    let mut ups: Vec<Vector3<f64>> = modes
+        .iter()
+        .chain(line_dirs.iter())
+        .map(|d| if d.dot(&cam_up) < 0.0 { -d } else { *d })
+        .filter(|d| d.dot(&cam_up) >= cos_up)
+        .collect();
+    ups.push(cam_up);
+    ups.truncate(40);
+    let score_set: Vec<&Sample> = samples
+        .iter()
+        .step_by((samples.len() / 3000).max(1))
+        .collect();
+    let score_lines: Vec<Vector3<f64>> = line_dirs.iter().take(300).copied().collect();
+    let mut best: Option<(f64, Matrix3<f64>)> = None;
+    for up in &ups {
+        let mut seconds: Vec<Vector3<f64>> = Vec::new();
+        for d in modes.iter().chain(line_dirs.iter()) {
+            let p = d - up * d.dot(up);
+            if p.norm() > 0.9 {
+                seconds.push(p.normalize());
+            }
+        }
+        // A sweep of the plane, so that a candidate exists even without modes or lines.
+        let a = up.cross(&Vector3::new(1.0, 0.0, 0.0));
+        let a = if a.norm() < 0.1 {
+            up.cross(&Vector3::new(0.0, 0.0, 1.0))
+        } else {
+            a
+        }
+        .normalize();
+        let b = up.cross(&a);
+        for k in 0..18 {
+            let phi = f64::from(k) * std::f64::consts::PI / 36.0;
+            seconds.push(a * phi.cos() + b * phi.sin());
+        }
+        for v2 in seconds {
+            let v3 = up.cross(&v2);
+            let r = Matrix3::from_rows(&[v2.transpose(), up.transpose(), v3.transpose()]);
+            let s = score(&r, &score_set, &score_lines, cfg);
+            if best.as_ref().is_none_or(|(bs, _)| s > *bs) {
+                best = Some((s, r));
+            }
+        }
+    }
+    let Some((_, mut r)) = best else {
+        return Err(GeometryError::TooFewNormals {
+            frame: name.to_owned(),
+            found: samples.len(),
+        });
+    };
+    // Refinement: orthogonal Procrustes on the inliers, with shrinking inlier angles.
+    for deg in [15.0, 10.0, cfg.refine_inlier_deg, cfg.refine_inlier_deg] {
+        r = refine(&r, &samples, &line_dirs, cfg, f64::to_radians(deg));
+    }
+    // Where the floor is labelled, its normals decide the up axis; otherwise the camera's up.
+    let mut warnings = Vec::new();
+    let floor_normal = cue.and_then(|c| {
+        let mut m = Vector3::zeros();
+        let mut n = 0;
+        for s in &samples {
+            if c.floor[s.pixel] {
+                m += s.n;
+                n += 1;
+            }
+        }
+        (n >= 30 && m.norm() > 1e-9).then(|| m.normalize())
+    });
+    let reference = floor_normal.unwrap_or(cam_up);
+    let axes = [
+        r.row(0).transpose(),
+        r.row(1).transpose(),
+        r.row(2).transpose(),
+    ];
+    let (up_index, up_dot) = axes
+        .iter()
+        .enumerate()
+        .map(|(i, a)| (i, a.dot(&reference).abs()))
+        .fold((1, -1.0), |acc, x| if x.1 > acc.1 { x } else { acc });
+    let mut up = axes[up_index];
+    if up.dot(&reference) < 0.0 {
+        up = -up;
+    }
+    if up.dot(&cam_up) < 50.0_f64.to_radians().cos() {
+        warnings.push(format!(
+            "the up direction is {:.0} degrees from the camera's: a camera looking steeply up or down makes it ambiguous",
+            up.dot(&cam_up).clamp(-1.0, 1.0).acos().to_degrees()
+        ));
+    }
+    let _ = up_dot;
+    // Room x: the remaining axis closest to the camera's x; z = x cross y.
+    let others: Vec<Vector3<f64>> = (0..3).filter(|&i| i != up_index).map(|i| axes[i]).collect();
+    let cam_x = Vector3::new(1.0, 0.0, 0.0);
+    let mut x = if others[0].dot(&cam_x).abs() >= others[1].dot(&cam_x).abs() {
+        others[0]
+    } else {
+        others[1]
+    };
+    if x.dot(&cam_x) < 0.0 {
+        x = -x;
+    }
+    let x = (x - up * x.dot(&up)).normalize();
+    let z = x.cross(&up);
+    let rot = Matrix3::from_rows(&[x.transpose(), up.transpose(), z.transpose()]);
+    let directions_ms = ms(t);
+
+    let t = Instant::now();
+    let (floor_height, floor_warning) = find_floor(&rot, cloud, &samples, cue, cfg);
+    if let Some(wmsg) = floor_warning {
+        warnings.push(wmsg);
+    }
+    let floor_ms = ms(t);
+
+    // Confidence: the share of normals within 10 degrees of an axis.
+    let c10 = 10.0_f64.to_radians().cos();
+    let agree = samples
+        .iter()
+        .filter(|s| (0..3).any(|a| (rot.row(a) * s.n)[0].abs() >= c10))
+        .count() as f64
+        / samples.len() as f64;
+    let mut confidence = agree;
+    if !warnings.is_empty() {
+        confidence *= 0.3;
+    }
+    let rows = |m: &Matrix3<f64>| {
+        [
+            [m[(0, 0)], m[(0, 1)], m[(0, 2)]],
+            [m[(1, 0)], m[(1, 1)], m[(1, 2)]],
+            [m[(2, 0)], m[(2, 1)], m[(2, 2)]],
+        ]
+    };
+    Ok(Alignment {
+        room_from_camera: rows(&rot),
+        up: [up.x, up.y, up.z],
+        wall_x: [x.x, x.y, x.z],
+        wall_z: [z.x, z.y, z.z],
+        floor_height,
+        camera_height: -floor_height,
+        confidence,
+        warnings,
+        normals_used: samples.len(),
+        lines_used: line_dirs.len(),
+        timings: AlignTimings {
+            directions_ms,
+            floor_ms,
+            ..AlignTimings::default()
+        },
+    })
+}
+
+/// S(v1, v2, v3) of the paper for the axes in the rows of `r`.
+fn score(r: &Matrix3<f64>, normals: &[&Sample], lines: &[Vector3<f64>], cfg: &AlignConfig) -> f64 {
+    let inv = 1.0 / (cfg.sigma * cfg.sigma);
+    let mut sn = 0.0;
+    for s in normals {
+        let p = r * s.n;
+        for a in 0..3 {
+            sn += (-(p[a] * p[a]) * inv + s.bonus).exp();
+        }
+    }
+    let mut sl = 0.0;
+    for l in lines {
+        let p = r * l;
+        for a in 0..3 {
+            sl += (-(p[a] * p[a]) * inv).exp();
+        }
+    }
+    let nn = normals.len().max(1) as f64;
+    let nl = lines.len().max(1) as f64;
+    cfg.w_normals / nn * sn + cfg.w_lines / nl * sl
+}
+
+/// One Procrustes step: assign each normal and line within `inlier` of an axis to it, and find
+/// the rotation that best maps them onto their axes.
+fn refine(
+    r: &Matrix3<f64>,
+    samples: &[Sample],
+    lines: &[Vector3<f64>],
+    cfg: &AlignConfig,
+    inlier: f64,
+) -> Matrix3<f64> {
+    let c = inlier.cos();
+    let mut b = Matrix3::<f64>::zeros();
+    let mut count = 0_usize;
+    let mut add = |d: &Vector3<f64>, weight: f64, b: &mut Matrix3<f64>| {
+        let p = r * d;
+        let (a, v) = (0..3).map(|a| (a, p[a])).fold((0, 0.0_f64), |acc, x| {
+            if x.1.abs() > acc.1.abs() { x } else { acc }
+        });
+        if v.abs() >= c {
+            let mut e = Vector3::zeros();
+            e[a] = v.signum();
+            *b += weight * e * d.transpose();
+            count += 1;
+        }
+    };
+    for s in samples {
+        add(&s.n, 1.0 + s.bonus, &mut b);
+    }
+    let line_weight = cfg.w_lines / cfg.w_normals.max(1e-9) * samples.len() as f64
+        / lines.len().max(1) as f64
+        * 0.2;
+    for l in lines {
+        add(l, line_weight, &mut b);
+    }
+    if count < 10 {
+        return *r;
+    }
+    let svd = b.svd(true, true);
+    let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
+        return *r;
+    };
+    let d = (u * vt).determinant().signum();
+    let fix = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d));
+    u * fix * vt
+}
+
+/// Mean-shift modes of axis directions on the sphere (n and -n are one axis).
+fn mean_shift_modes(dirs: &[Vector3<f64>], bandwidth: f64) -> Vec<Vector3<f64>> {
+    let cut = (3.0 * bandwidth).cos();
+    let h2 = bandwidth * bandwidth;
+    let mut modes: Vec<(Vector3<f64>, usize)> = Vec::new();
+    let seeds = dirs.iter().step_by((dirs.len() / 40).max(1));
+    for seed in seeds {
+        let mut m = *seed;
+        let mut support = 0;
+        for _ in 0..12 {
+            let mut acc = Vector3::zeros();
+            support = 0;
+            for d in dirs {
+                let c = d.dot(&m);
+                if c.abs() < cut {
+                    continue;
+                }
+                let ang2 = 2.0 * (1.0 - c.abs());
+                let wgt = (-ang2 / h2).exp();
+                acc += d * (wgt * c.signum());
+                support += 1;
+            }
+            if acc.norm() < 1e-12 {
+                break;
+            }
+            let next = acc.normalize();
+            let moved = 1.0 - next.dot(&m).abs();
+            m = next;
+            if moved < 1e-7 {
+                break;
+            }
+        }
+        if let Some(existing) = modes
+            .iter_mut()
+            .find(|(e, _)| e.dot(&m).abs() > (2.0 * bandwidth).cos())
+        {
+            existing.1 = existing.1.max(support);
+        } else {
+            modes.push((m, support));
+        }
+    }
+    let min_support = (dirs.len() / 100).max(5);
+    modes.sort_by_key(|m| std::cmp::Reverse(m.1));
+    modes
+        .into_iter()
+        .filter(|(_, s)| *s >= min_support)
+        .map(|(m, _)| m)
+        .collect()
+}
+
+/// The floor's height in the rotated frame: the labelled floor's median height where known,
+/// else the lowest large cluster of horizontal (upward-facing) samples.
+fn find_floor(
+    rot: &Matrix3<f64>,
+    cloud: &PointCloud,
+    samples: &[Sample],
+    cue: Option<&SurfaceCue>,
+    cfg: &AlignConfig,
+) -> (f64, Option<String>) {
+    let up = rot.row(1).transpose();
+    let height = |i: usize| {
+        let p = cloud.points[i];
+        up.dot(&Vector3::new(
+            f64::from(p[0]),
+            f64::from(p[1]),
+            f64::from(p[2]),
+        ))
+    };
+    let ch = cfg.horizontal_deg.to_radians().cos();
+    let horizontal: Vec<(f64, bool)> = samples
+        .iter()
+        .filter(|s| s.n.dot(&up) >= ch)
+        .map(|s| (height(s.pixel), cue.is_some_and(|c| c.floor[s.pixel])))
+        .collect();
+    let labelled: Vec<f64> = horizontal
+        .iter()
+        .filter(|(_, f)| *f)
+        .map(|(h, _)| *h)
+        .collect();
+    if labelled.len() >= 30 {
+        return (median(labelled), None);
+    }
+    let below: Vec<f64> = horizontal
+        .iter()
+        .map(|(h, _)| *h)
+        .filter(|h| *h < -0.3)
+        .collect();
+    let need = ((horizontal.len() as f64 * cfg.floor_min_share) as usize).max(40);
+    if below.len() >= need {
+        let lo = below.iter().copied().fold(f64::INFINITY, f64::min);
+        let bins = ((0.0 - lo) / cfg.floor_bin) as usize + 2;
+        let mut hist = vec![0_usize; bins];
+        for &hgt in &below {
+            hist[((hgt - lo) / cfg.floor_bin) as usize] += 1;
+        }
+        // The lowest window of three bins holding enough samples.
+        for b in 0..bins {
+            let c = hist[b]
+                + hist.get(b + 1).copied().unwrap_or(0)
+                + hist.get(b + 2).copied().unwrap_or(0);
+            if c >= need {
+                let centre = lo + (b as f64 + 1.5) * cfg.floor_bin;
+                let near: Vec<f64> = below
+                    .iter()
+                    .copied()
+                    .filter(|hgt| (hgt - centre).abs() <= 2.0 * cfg.floor_bin)
+                    .collect();
+                return (median(near), None);
+            }
+        }
+    }
+    // No floor in view: the lowest points stand in.
+    let mut all: Vec<f64> = (0..cloud.points.len())
+        .filter(|&i| cloud.valid(i))
+        .step_by(7)
+        .map(height)
+        .collect();
+    all.sort_by(f64::total_cmp);
+    let low = all.get(all.len() / 100).copied().unwrap_or(-1.0);
+    (low, Some("no floor in view: no large horizontal surface below the camera; the lowest points stand in for it".into()))
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
