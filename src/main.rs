@@ -100,6 +100,9 @@ enum Command {
         count: usize,
         #[arg(long, default_value_t = 1000)]
         seed: u64,
+        /// Drop the labels, so that normals and lines alone decide (no floor/wall cue).
+        #[arg(long)]
+        without_labels: bool,
     },
     /// Load one frame and report the time it took and the peak memory of this process.
     ///
@@ -143,6 +146,10 @@ fn main() -> Result<()> {
         }),
         Some(Command::Snapshot { path, frame, out }) => cli::snapshot::run(&path, frame, &out),
         Some(Command::Align { path, frame, json }) => cli::align::run(&path, frame, json),
-        Some(Command::AlignAccuracy { count, seed }) => cli::align::accuracy(count, seed),
+        Some(Command::AlignAccuracy {
+            count,
+            seed,
+            without_labels,
+        }) => cli::align::accuracy(count, seed, without_labels),
     }
 }

@@ -89,7 +89,7 @@ fn percentile(v: &mut [f64], q: f64) -> f64 {
     v[((v.len() - 1) as f64 * q).round() as usize]
 }
 
-pub fn accuracy(count: usize, seed: u64) -> Result<()> {
+pub fn accuracy(count: usize, seed: u64, without_labels: bool) -> Result<()> {
     let cfg = AlignConfig::default();
     let synth_cfg = SynthConfig::default();
     let bar = ProgressBar::new(count as u64);
@@ -101,7 +101,10 @@ pub fn accuracy(count: usize, seed: u64) -> Result<()> {
     let mut steps: [Vec<f64>; 6] = Default::default();
     let mut failed = 0;
     for k in 0..count {
-        let f = synth::generate(seed, k, &synth_cfg);
+        let mut f = synth::generate(seed, k, &synth_cfg);
+        if without_labels {
+            f.frame.labels = None;
+        }
         match align_frame(&f.frame, &cfg) {
             Ok(a) => {
                 let (u, w, h) = errors(&a, &f.truth);
@@ -129,7 +132,14 @@ pub fn accuracy(count: usize, seed: u64) -> Result<()> {
     if failed == count {
         bail!("no generated frame could be aligned");
     }
-    println!("alignment on {count} generated frames (seed {seed}), {failed} failed:");
+    println!(
+        "alignment on {count} generated frames (seed {seed}, {}), {failed} failed:",
+        if without_labels {
+            "without labels"
+        } else {
+            "labels as the floor/wall cue"
+        }
+    );
     println!(
         "  up error (deg)            median {:.3}  p95 {:.3}  max {:.3}",
         percentile(&mut ups, 0.5),

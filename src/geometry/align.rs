@@ -235,7 +235,7 @@ pub fn align(
     // Mean-shift modes of the normals (on a subsample), antipodes as one axis.
     let sub: Vec<Vector3<f64>> = samples
         .iter()
-        .step_by((samples.len() / 4000).max(1))
+        .step_by((samples.len() / 2500).max(1))
         .map(|s| s.n)
         .collect();
     let modes = mean_shift_modes(&sub, cfg.mean_shift_bandwidth_deg.to_radians());
@@ -249,17 +249,17 @@ pub fn align(
         .map(|d| if d.dot(&cam_up) < 0.0 { -d } else { *d })
         .filter(|d| d.dot(&cam_up) >= cos_up)
         .collect();
+    ups.truncate(12);
     ups.push(cam_up);
-    ups.truncate(40);
     let score_set: Vec<&Sample> = samples
         .iter()
-        .step_by((samples.len() / 3000).max(1))
+        .step_by((samples.len() / 2000).max(1))
         .collect();
     let score_lines: Vec<Vector3<f64>> = line_dirs.iter().take(300).copied().collect();
     let mut best: Option<(f64, Matrix3<f64>)> = None;
     for up in &ups {
         let mut seconds: Vec<Vector3<f64>> = Vec::new();
-        for d in modes.iter().chain(line_dirs.iter()) {
+        for d in modes.iter().take(12).chain(line_dirs.iter().take(24)) {
             let p = d - up * d.dot(up);
             if p.norm() > 0.9 {
                 seconds.push(p.normalize());
@@ -332,6 +332,17 @@ pub fn align(
         ));
     }
     let _ = up_dot;
+    // One surface filling the view square on (a camera looking straight down at the floor, or
+    // at a wall): the other directions are guesses.
+    let view = Vector3::new(0.0, 0.0, 1.0);
+    let facing =
+        samples.iter().filter(|s| s.n.dot(&view) < -0.9).count() as f64 / samples.len() as f64;
+    if facing > 0.6 {
+        warnings.push(format!(
+            "{:.0}% of the normals face the camera: it looks straight at one surface (down at the floor?), so the room's directions are uncertain",
+            100.0 * facing
+        ));
+    }
     // Room x: the remaining axis closest to the camera's x; z = x cross y.
     let others: Vec<Vector3<f64>> = (0..3).filter(|&i| i != up_index).map(|i| axes[i]).collect();
     let cam_x = Vector3::new(1.0, 0.0, 0.0);
@@ -464,7 +475,7 @@ fn mean_shift_modes(dirs: &[Vector3<f64>], bandwidth: f64) -> Vec<Vector3<f64>> 
     let cut = (3.0 * bandwidth).cos();
     let h2 = bandwidth * bandwidth;
     let mut modes: Vec<(Vector3<f64>, usize)> = Vec::new();
-    let seeds = dirs.iter().step_by((dirs.len() / 40).max(1));
+    let seeds = dirs.iter().step_by((dirs.len() / 30).max(1));
     for seed in seeds {
         let mut m = *seed;
         let mut support = 0;
