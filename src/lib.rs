@@ -6,6 +6,7 @@
 
 pub mod frame;
 pub mod geometry;
+pub mod regions;
 pub mod synth;
 pub mod util;
 

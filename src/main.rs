@@ -104,6 +104,43 @@ enum Command {
         #[arg(long)]
         without_labels: bool,
     },
+    /// Find a frame's regions (from its labels, or from detections plus superpixels) and write
+    /// an overlay PNG and a JSON summary.
+    ///
+    /// Without --detections, detection mode uses the simulated detector on the frame's ground
+    /// truth (real detections come from an external detector, through a detection file).
+    ///
+    /// Example: support-graph regions builtin --frame 3 --source detections --out out/
+    Regions {
+        path: PathBuf,
+        #[arg(long, default_value_t = 0)]
+        frame: usize,
+        #[arg(long, value_enum, default_value_t = cli::regions::Source::Labels)]
+        source: cli::regions::Source,
+        /// A detection file (support-graph/detections JSON) or COCO-style results.
+        #[arg(long)]
+        detections: Option<PathBuf>,
+        /// For COCO results: the categories list naming their category ids.
+        #[arg(long)]
+        coco_categories: Option<PathBuf>,
+        #[command(flatten)]
+        sim: cli::regions::SimArgs,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Measure detection-mode regions on generated rooms: mean IoU of each true object with its
+    /// region (for objects the simulated detector found), and the time of superpixels plus
+    /// segmentation.
+    ///
+    /// Example: support-graph regions-accuracy --count 100 --seed 2000
+    RegionsAccuracy {
+        #[arg(long, default_value_t = 100)]
+        count: usize,
+        #[arg(long, default_value_t = 2000)]
+        seed: u64,
+        #[command(flatten)]
+        sim: cli::regions::SimArgs,
+    },
     /// Load one frame and report the time it took and the peak memory of this process.
     ///
     /// Used by the loading benchmark; handy for checking a large file too.
@@ -146,6 +183,26 @@ fn main() -> Result<()> {
         }),
         Some(Command::Snapshot { path, frame, out }) => cli::snapshot::run(&path, frame, &out),
         Some(Command::Align { path, frame, json }) => cli::align::run(&path, frame, json),
+        Some(Command::Regions {
+            path,
+            frame,
+            source,
+            detections,
+            coco_categories,
+            sim,
+            out,
+        }) => cli::regions::run(&cli::regions::RegionsArgs {
+            path,
+            frame,
+            source,
+            detections,
+            coco_categories,
+            sim,
+            out,
+        }),
+        Some(Command::RegionsAccuracy { count, seed, sim }) => {
+            cli::regions::accuracy(count, seed, &sim)
+        }
         Some(Command::AlignAccuracy {
             count,
             seed,

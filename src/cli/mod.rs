@@ -4,6 +4,7 @@ pub mod align;
 pub mod assets;
 pub mod generate;
 pub mod info;
+pub mod regions;
 pub mod snapshot;
 
 use support_graph::frame::Dataset;

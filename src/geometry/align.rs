@@ -114,6 +114,25 @@ impl Alignment {
         Matrix3::from_fn(|r, c| self.room_from_camera[r][c])
     }
 
+    /// The camera's own axes (up = -y of the camera), floor at the camera, confidence 0: what
+    /// later stages use for a frame that could not be aligned, with the reason.
+    #[must_use]
+    pub fn unaligned(reason: String) -> Self {
+        Self {
+            room_from_camera: [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]],
+            up: [0.0, -1.0, 0.0],
+            wall_x: [1.0, 0.0, 0.0],
+            wall_z: [0.0, 0.0, -1.0],
+            floor_height: 0.0,
+            camera_height: 0.0,
+            confidence: 0.0,
+            warnings: vec![reason],
+            normals_used: 0,
+            lines_used: 0,
+            timings: AlignTimings::default(),
+        }
+    }
+
     /// A camera point in room coordinates (y up, floor at 0).
     #[must_use]
     pub fn to_room(&self, p: [f64; 3]) -> [f64; 3] {

@@ -1,0 +1,307 @@
+//! `support-graph regions` and `support-graph regions-accuracy`.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use support_graph::frame::Frame;
+use support_graph::frame::classes::ClassList;
+use support_graph::frame::colour;
+use support_graph::geometry::{AlignConfig, Alignment, Normals, PointCloud, align_frame, normals};
+use support_graph::regions::detections::{DetectionConfig, DetectionFile, regions_from_detections};
+use support_graph::regions::simulate::SimulatedDetector;
+use support_graph::regions::slic::{SlicConfig, slic};
+use support_graph::regions::{FrameGeometry, Region, RegionConfig, from_labels};
+use support_graph::synth::{self, SynthConfig};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Source {
+    Labels,
+    Detections,
+}
+
+/// The simulated detector's rates.
+#[derive(clap::Args, Debug, Clone)]
+pub struct SimArgs {
+    /// Simulated detector: box jitter (share of the box size).
+    #[arg(long, default_value_t = 0.05)]
+    pub jitter: f64,
+    /// Simulated detector: probability of a class confusion.
+    #[arg(long, default_value_t = 0.1)]
+    pub confusion: f64,
+    /// Simulated detector: probability of missing an object under 600 pixels.
+    #[arg(long, default_value_t = 0.3)]
+    pub miss_small: f64,
+    /// Simulated detector: expected false positives per frame.
+    #[arg(long, default_value_t = 1.0)]
+    pub false_positives: f64,
+    /// Simulated detector: seed.
+    #[arg(long, default_value_t = 1)]
+    pub detector_seed: u64,
+}
+
+impl SimArgs {
+    fn detector(&self) -> SimulatedDetector {
+        SimulatedDetector {
+            seed: self.detector_seed,
+            jitter: self.jitter,
+            confusion: self.confusion,
+            miss_small: self.miss_small,
+            false_positives: self.false_positives,
+            ..SimulatedDetector::default()
+        }
+    }
+}
+
+pub struct RegionsArgs {
+    pub path: PathBuf,
+    pub frame: usize,
+    pub source: Source,
+    pub detections: Option<PathBuf>,
+    pub coco_categories: Option<PathBuf>,
+    pub sim: SimArgs,
+    pub out: PathBuf,
+}
+
+/// The geometry of a frame; a frame that cannot be aligned gets the camera's axes, with the
+/// reason among the warnings.
+pub fn geometry(frame: &Frame) -> (PointCloud, Normals, Alignment) {
+    let cfg = AlignConfig::default();
+    let cloud = PointCloud::from_depth(&frame.depth, &frame.intrinsics);
+    let normals = normals::estimate(&cloud, cfg.normal_radius, cfg.edge_threshold);
+    let alignment =
+        align_frame(frame, &cfg).unwrap_or_else(|e| Alignment::unaligned(e.to_string()));
+    (cloud, normals, alignment)
+}
+
+fn overlay(frame: &Frame, regions: &[Region]) -> image::RgbImage {
+    let mut img = frame.rgb.clone();
+    let w = frame.width() as usize;
+    let mut owner = vec![usize::MAX; w * frame.height() as usize];
+    for r in regions {
+        for &p in &r.pixels {
+            owner[p as usize] = r.id;
+        }
+    }
+    for (p, px) in img.pixels_mut().enumerate() {
+        let o = owner[p];
+        let Some(r) = regions.get(o) else {
+            px.0 = [px.0[0] / 3, px.0[1] / 3, px.0[2] / 3];
+            continue;
+        };
+        let c = colour::class_colour(r.class);
+        let (x, y) = (p % w, p / w);
+        let edge = [(1_i64, 0_i64), (-1, 0), (0, 1), (0, -1)]
+            .iter()
+            .any(|(dx, dy)| {
+                let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+                nx < 0
+                    || ny < 0
+                    || nx >= w as i64
+                    || ny >= frame.height() as i64
+                    || owner[ny as usize * w + nx as usize] != o
+            });
+        px.0 = if edge {
+            [255, 255, 255]
+        } else {
+            [
+                u8::midpoint(px.0[0], c[0]),
+                u8::midpoint(px.0[1], c[1]),
+                u8::midpoint(px.0[2], c[2]),
+            ]
+        };
+    }
+    // Boxes.
+    for r in regions {
+        let c = image::Rgb(colour::class_colour(r.class));
+        let (x0, y0) = (r.bbox.x0 as u32, r.bbox.y0 as u32);
+        let (x1, y1) = (
+            (r.bbox.x1 as u32).saturating_sub(1),
+            (r.bbox.y1 as u32).saturating_sub(1),
+        );
+        for x in x0..=x1 {
+            img.put_pixel(x, y0, c);
+            img.put_pixel(x, y1, c);
+        }
+        for y in y0..=y1 {
+            img.put_pixel(x0, y, c);
+            img.put_pixel(x1, y, c);
+        }
+    }
+    img
+}
+
+#[allow(clippy::single_match_else)]
+pub fn run(args: &RegionsArgs) -> Result<()> {
+    let dataset = support_graph::open_dataset(&args.path)?;
+    let frame = dataset.load(args.frame)?;
+    let (cloud, normals, alignment) = geometry(&frame);
+    let geo = FrameGeometry {
+        cloud: &cloud,
+        normals: &normals,
+        alignment: &alignment,
+    };
+    let rcfg = RegionConfig::default();
+    let mut warnings = alignment.warnings.clone();
+    let regions = match args.source {
+        Source::Labels => {
+            if frame.labels.is_none() {
+                bail!(
+                    "{} has no labels; use --source detections",
+                    frame.source.name
+                );
+            }
+            from_labels(&frame, &geo, &rcfg)
+        }
+        Source::Detections => {
+            let dets = match &args.detections {
+                Some(p) => DetectionFile::read(p, args.coco_categories.as_deref())?
+                    .for_frame(p, &frame.source.name, args.frame)?
+                    .clone(),
+                None => {
+                    if frame.labels.is_none() {
+                        bail!(
+                            "{} has no ground truth for the simulated detector; pass --detections FILE",
+                            frame.source.name
+                        );
+                    }
+                    println!(
+                        "no --detections: using the simulated detector on the frame's ground truth"
+                    );
+                    args.sim.detector().detect(&frame)
+                }
+            };
+            let sp = slic(&frame.rgb, &frame.depth, &SlicConfig::default());
+            let (regions, w) = regions_from_detections(
+                &frame,
+                &geo,
+                &dets,
+                &sp,
+                &DetectionConfig::default(),
+                &rcfg,
+            );
+            warnings.extend(w);
+            regions
+        }
+    };
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let name = &frame.source.name;
+    let png = args.out.join(format!("{name}-regions.png"));
+    overlay(&frame, &regions)
+        .save(&png)
+        .with_context(|| format!("writing {}", png.display()))?;
+    let json = args.out.join(format!("{name}-regions.json"));
+    let classes = ClassList::builtin();
+    let summary = serde_json::json!({
+        "frame": name,
+        "source": format!("{:?}", args.source).to_lowercase(),
+        "warnings": warnings,
+        "regions": regions.iter().map(|r| serde_json::json!({
+            "id": r.id,
+            "origin": r.origin,
+            "class": classes.working_name(r.class),
+            "class_probability": r.class_probs.get(usize::from(r.class).saturating_sub(1)),
+            "pixels": r.pixel_count,
+            "bbox": [r.bbox.x0, r.bbox.y0, r.bbox.x1, r.bbox.y1],
+            "bottom": r.bottom, "top": r.top, "min": r.min, "max": r.max,
+            "horizontal_pixels": r.horizontal_pixels, "vertical_pixels": r.vertical_pixels,
+            "floor_hull": r.floor_hull, "neighbours": r.neighbours, "touches_border": r.touches_border,
+        })).collect::<Vec<_>>(),
+    });
+    support_graph::util::write_atomic(&json, serde_json::to_string_pretty(&summary)?.as_bytes())
+        .with_context(|| format!("writing {}", json.display()))?;
+    println!(
+        "{} regions; wrote {} and {}",
+        regions.len(),
+        png.display(),
+        json.display()
+    );
+    for w in &warnings {
+        println!("warning: {w}");
+    }
+    Ok(())
+}
+
+fn write_path(p: &Path) -> String {
+    p.display().to_string()
+}
+
+pub fn accuracy(count: usize, seed: u64, sim: &SimArgs) -> Result<()> {
+    let bar = ProgressBar::new(count as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} frames {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let detector = sim.detector();
+    let (mut ious, mut found, mut total) = (Vec::new(), 0_usize, 0_usize);
+    let mut times = Vec::new();
+    for k in 0..count {
+        let f = synth::generate(seed, k, &SynthConfig::default()).frame;
+        let (cloud, normals, alignment) = geometry(&f);
+        let geo = FrameGeometry {
+            cloud: &cloud,
+            normals: &normals,
+            alignment: &alignment,
+        };
+        let dets = detector.detect(&f);
+        let t = Instant::now();
+        let sp = slic(&f.rgb, &f.depth, &SlicConfig::default());
+        let (regions, _) = regions_from_detections(
+            &f,
+            &geo,
+            &dets,
+            &sp,
+            &DetectionConfig::default(),
+            &RegionConfig::default(),
+        );
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+        let truth = from_labels(&f, &geo, &RegionConfig::default());
+        for t in &truth {
+            total += 1;
+            let set: std::collections::HashSet<u32> = t.pixels.iter().copied().collect();
+            let best = regions
+                .iter()
+                .map(|r| {
+                    let inter = r.pixels.iter().filter(|p| set.contains(p)).count();
+                    inter as f64 / (t.pixels.len() + r.pixels.len() - inter) as f64
+                })
+                .fold(0.0, f64::max);
+            // "Found": some detection box overlaps the object's box well.
+            let detected = dets.detections.iter().any(|d| {
+                let b = support_graph::regions::Box2 {
+                    x0: d.bbox[0],
+                    y0: d.bbox[1],
+                    x1: d.bbox[2],
+                    y1: d.bbox[3],
+                };
+                b.iou(&t.bbox) > 0.5
+            });
+            if detected {
+                found += 1;
+                ious.push(best);
+            }
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    if ious.is_empty() {
+        bail!("no object was detected");
+    }
+    let mean = ious.iter().sum::<f64>() / ious.len() as f64;
+    times.sort_by(f64::total_cmp);
+    println!("detection-mode regions on {count} generated frames (seed {seed}):");
+    println!(
+        "  objects {total}, found by the simulated detector {found} ({:.1}%)",
+        100.0 * found as f64 / total.max(1) as f64
+    );
+    println!("  mean IoU of found objects with their best region: {mean:.3}");
+    println!(
+        "  superpixels + segmentation per frame: median {:.1} ms, p95 {:.1} ms",
+        times[times.len() / 2],
+        times[(times.len() - 1) * 95 / 100]
+    );
+    let _ = write_path;
+    Ok(())
+}

@@ -1,0 +1,494 @@
+//! Regions from detections ("object segmentation", the paper's Section 3): a detection file
+//! format, COCO-style results, weighted non-maximum suppression, and segmentation of each kept
+//! box by superpixels.
+//!
+//! The detection file (`support-graph/detections`, version 1):
+//!
+//! ```json
+//! { "format": "support-graph/detections", "version": 1,
+//!   "frames": [ { "frame": "nyu-0433", "width": 640, "height": 480,
+//!     "detections": [ { "box": [120.0, 200.0, 260.0, 410.0], "sb": 0.93,
+//!                       "sc": { "chair": 0.81, "sofa": 0.12 } } ] } ] }
+//! ```
+//!
+//! `box` is [x0, y0, x1, y1] in pixels, `sb` the box confidence and `sc` per-class scores over
+//! working class names. COCO results (`[{"image_id", "category_id", "bbox": [x, y, w, h],
+//! "score"}]`) are read too; `category_id` is the working class id unless a categories list
+//! (`{"categories": [{"id", "name"}]}`) names them.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::slic::Superpixels;
+use super::{Box2, FrameGeometry, Region, RegionConfig, RegionSource, build_region, finish};
+use crate::frame::classes::ClassList;
+use crate::frame::{DepthMap, Frame};
+
+/// One detection.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Detection {
+    /// [x0, y0, x1, y1] in pixels.
+    #[serde(rename = "box")]
+    pub bbox: [f64; 4],
+    /// Box confidence.
+    pub sb: f64,
+    /// Per-class scores by working class name.
+    pub sc: BTreeMap<String, f64>,
+}
+
+/// The detections of one frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FrameDetections {
+    pub frame: String,
+    pub width: u32,
+    pub height: u32,
+    pub detections: Vec<Detection>,
+}
+
+/// A detection file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DetectionFile {
+    pub format: String,
+    pub version: u32,
+    pub frames: Vec<FrameDetections>,
+}
+
+/// Format name of detection files.
+pub const DETECTIONS_FORMAT: &str = "support-graph/detections";
+
+/// Errors reading detections; each names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum DetectionError {
+    #[error("{path}: {source}")]
+    Io {
+        path: std::path::PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: {message}")]
+    Format {
+        path: std::path::PathBuf,
+        message: String,
+    },
+}
+
+#[derive(Deserialize)]
+struct CocoResult {
+    image_id: serde_json::Value,
+    category_id: u32,
+    bbox: [f64; 4],
+    score: f64,
+}
+
+#[derive(Deserialize)]
+struct CocoCategory {
+    id: u32,
+    name: String,
+}
+
+#[derive(Deserialize)]
+struct CocoCategories {
+    categories: Vec<CocoCategory>,
+}
+
+impl DetectionFile {
+    /// Reads a detection file or COCO results (told apart by their shape). `categories`
+    /// optionally names COCO category ids.
+    pub fn read(path: &Path, categories: Option<&Path>) -> Result<Self, DetectionError> {
+        let fmt = |message: String| DetectionError::Format {
+            path: path.to_path_buf(),
+            message,
+        };
+        let text = std::fs::read_to_string(path).map_err(|source| DetectionError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let value: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| fmt(format!("invalid JSON: {e}")))?;
+        if value.is_array() {
+            let results: Vec<CocoResult> = serde_json::from_value(value)
+                .map_err(|e| fmt(format!("not COCO detection results: {e}")))?;
+            let names = match categories {
+                Some(c) => {
+                    let t = std::fs::read_to_string(c).map_err(|source| DetectionError::Io {
+                        path: c.to_path_buf(),
+                        source,
+                    })?;
+                    let cats: CocoCategories =
+                        serde_json::from_str(&t).map_err(|e| DetectionError::Format {
+                            path: c.to_path_buf(),
+                            message: format!("not a COCO categories list: {e}"),
+                        })?;
+                    cats.categories
+                        .into_iter()
+                        .map(|c| (c.id, c.name))
+                        .collect()
+                }
+                None => ClassList::builtin()
+                    .working
+                    .iter()
+                    .map(|c| (u32::from(c.id), c.name.clone()))
+                    .collect::<BTreeMap<_, _>>(),
+            };
+            let mut frames: BTreeMap<String, FrameDetections> = BTreeMap::new();
+            for (k, r) in results.into_iter().enumerate() {
+                let name = names.get(&r.category_id).ok_or_else(|| {
+                    fmt(format!(
+                        "detection {k}: unknown category_id {}",
+                        r.category_id
+                    ))
+                })?;
+                let image = match &r.image_id {
+                    serde_json::Value::String(s) => s.clone(),
+                    other => other.to_string(),
+                };
+                let [x, y, bw, bh] = r.bbox;
+                frames
+                    .entry(image.clone())
+                    .or_insert_with(|| FrameDetections {
+                        frame: image,
+                        width: 0,
+                        height: 0,
+                        detections: Vec::new(),
+                    })
+                    .detections
+                    .push(Detection {
+                        bbox: [x, y, x + bw, y + bh],
+                        sb: r.score,
+                        sc: BTreeMap::from([(name.clone(), r.score)]),
+                    });
+            }
+            return Ok(Self {
+                format: DETECTIONS_FORMAT.into(),
+                version: 1,
+                frames: frames.into_values().collect(),
+            });
+        }
+        let file: DetectionFile =
+            serde_json::from_value(value).map_err(|e| fmt(format!("not a detection file: {e}")))?;
+        if file.format != DETECTIONS_FORMAT {
+            return Err(fmt(format!(
+                "format is '{}', expected '{DETECTIONS_FORMAT}'",
+                file.format
+            )));
+        }
+        if file.version > 1 {
+            return Err(fmt(format!(
+                "version {} is newer than this program reads (1)",
+                file.version
+            )));
+        }
+        Ok(file)
+    }
+
+    /// The detections of a frame by name, or by its index in the dataset (COCO image ids).
+    pub fn for_frame(
+        &self,
+        path: &Path,
+        name: &str,
+        index: usize,
+    ) -> Result<&FrameDetections, DetectionError> {
+        self.frames
+            .iter()
+            .find(|f| f.frame == name || f.frame == index.to_string())
+            .ok_or_else(|| DetectionError::Format {
+                path: path.to_path_buf(),
+                message: format!(
+                    "no detections for frame '{name}' (the file has: {})",
+                    self.frames
+                        .iter()
+                        .map(|f| f.frame.as_str())
+                        .take(10)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            })
+    }
+}
+
+/// A checked detection: clipped box, scores over working classes.
+#[derive(Clone, Debug)]
+pub struct CleanDetection {
+    pub index: usize,
+    pub bbox: Box2,
+    pub sb: f64,
+    /// Score per working class (index = id - 1).
+    pub scores: Vec<f64>,
+    /// The best class id and its score.
+    pub class: u16,
+    pub class_score: f64,
+}
+
+/// Checks detections against the frame: boxes are clipped to the image, and empty boxes, NaN
+/// scores and unknown class names are dropped with a warning that names the detection.
+#[must_use]
+pub fn clean(
+    dets: &FrameDetections,
+    width: u32,
+    height: u32,
+) -> (Vec<CleanDetection>, Vec<String>) {
+    let classes = ClassList::builtin();
+    let mut out = Vec::new();
+    let mut warnings = Vec::new();
+    for (k, d) in dets.detections.iter().enumerate() {
+        let [x0, y0, x1, y1] = d.bbox;
+        if !d.bbox.iter().all(|v| v.is_finite()) || !d.sb.is_finite() {
+            warnings.push(format!(
+                "detection {k} of '{}': NaN or infinite box or score; dropped",
+                dets.frame
+            ));
+            continue;
+        }
+        let b = Box2 {
+            x0: x0.min(x1).clamp(0.0, f64::from(width)),
+            y0: y0.min(y1).clamp(0.0, f64::from(height)),
+            x1: x1.max(x0).clamp(0.0, f64::from(width)),
+            y1: y1.max(y0).clamp(0.0, f64::from(height)),
+        };
+        if b.x0 != x0.min(x1) || b.x1 != x1.max(x0) || b.y0 != y0.min(y1) || b.y1 != y1.max(y0) {
+            warnings.push(format!(
+                "detection {k} of '{}': box reaches outside the image; clipped",
+                dets.frame
+            ));
+        }
+        if b.area() < 1.0 {
+            warnings.push(format!(
+                "detection {k} of '{}': empty box; dropped",
+                dets.frame
+            ));
+            continue;
+        }
+        let mut scores = vec![0.0; classes.working.len()];
+        for (name, &s) in &d.sc {
+            match classes.working_id(name) {
+                Some(id) if s.is_finite() => scores[usize::from(id) - 1] = s.clamp(0.0, 1.0),
+                Some(_) => warnings.push(format!(
+                    "detection {k} of '{}': NaN score for '{name}'; ignored",
+                    dets.frame
+                )),
+                None => warnings.push(format!(
+                    "detection {k} of '{}': unknown class '{name}'; ignored",
+                    dets.frame
+                )),
+            }
+        }
+        let (best, &score) = scores
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .unwrap_or((0, &0.0));
+        if score <= 0.0 {
+            warnings.push(format!(
+                "detection {k} of '{}': no known class with a score; dropped",
+                dets.frame
+            ));
+            continue;
+        }
+        out.push(CleanDetection {
+            index: k,
+            bbox: b,
+            sb: d.sb,
+            scores,
+            class: best as u16 + 1,
+            class_score: score,
+        });
+    }
+    (out, warnings)
+}
+
+/// Detection settings.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DetectionConfig {
+    /// w of the weighted score sw = sb + w * sc that ranks boxes in suppression (the paper
+    /// leaves it open; see NOTES.md, 9).
+    pub score_weight: f64,
+    /// Boxes of one class overlapping more than this (IoU) are suppressed.
+    pub nms_iou: f64,
+    /// A superpixel goes to a box when more than this share of its area lies inside.
+    pub inside_share: f64,
+}
+
+impl Default for DetectionConfig {
+    fn default() -> Self {
+        Self {
+            score_weight: 1.0,
+            nms_iou: 0.5,
+            inside_share: 0.8,
+        }
+    }
+}
+
+/// Non-maximum suppression per class, ranking by sw = sb + w * sc.
+#[must_use]
+pub fn suppress(mut dets: Vec<CleanDetection>, cfg: &DetectionConfig) -> Vec<CleanDetection> {
+    let sw = |d: &CleanDetection| d.sb + cfg.score_weight * d.class_score;
+    dets.sort_by(|a, b| sw(b).total_cmp(&sw(a)).then(a.index.cmp(&b.index)));
+    let mut kept: Vec<CleanDetection> = Vec::new();
+    for d in dets {
+        if !kept
+            .iter()
+            .any(|k| k.class == d.class && k.bbox.iou(&d.bbox) > cfg.nms_iou)
+        {
+            kept.push(d);
+        }
+    }
+    kept
+}
+
+/// Segments the kept boxes with superpixels: from the smallest box up, a superpixel goes to a
+/// box when more than `inside_share` of its area lies inside, and stays with the first (smaller)
+/// box that takes it (NOTES.md, 10). With depth, a superpixel also has to lie at the depth of
+/// the box's object (within 2.5 median absolute deviations plus 15 cm of the candidates'
+/// median depth), so that a small box in front of a larger object does not take the pieces of
+/// it that show around its own object. Returns one pixel list per detection (maybe empty).
+#[must_use]
+pub fn segment(
+    dets: &[CleanDetection],
+    sp: &Superpixels,
+    depth: Option<&DepthMap>,
+    cfg: &DetectionConfig,
+) -> Vec<Vec<u32>> {
+    let w = sp.width as usize;
+    let mut sizes = vec![0_u32; sp.count];
+    let mut depth_sum = vec![0.0_f64; sp.count];
+    let mut depth_n = vec![0_u32; sp.count];
+    for (p, &l) in sp.labels.iter().enumerate() {
+        sizes[l as usize] += 1;
+        if let Some(d) = depth
+            .map(|d| d.metres[p])
+            .filter(|d| d.is_finite() && *d > 0.0)
+        {
+            depth_sum[l as usize] += f64::from(d);
+            depth_n[l as usize] += 1;
+        }
+    }
+    let sp_depth: Vec<f64> = depth_sum
+        .iter()
+        .zip(&depth_n)
+        .map(|(s, &n)| if n > 0 { s / f64::from(n) } else { f64::NAN })
+        .collect();
+    let mut taken = vec![false; sp.count];
+    let mut order: Vec<usize> = (0..dets.len()).collect();
+    order.sort_by(|&a, &b| {
+        dets[a]
+            .bbox
+            .area()
+            .total_cmp(&dets[b].bbox.area())
+            .then(a.cmp(&b))
+    });
+    let mut members: Vec<Vec<u32>> = vec![Vec::new(); dets.len()];
+    let mut inside = vec![0_u32; sp.count];
+    for k in order {
+        let b = dets[k].bbox;
+        let (x0, y0, x1, y1) = (
+            b.x0 as usize,
+            b.y0 as usize,
+            (b.x1.ceil() as usize).min(w),
+            (b.y1.ceil() as usize).min(sp.height as usize),
+        );
+        let mut touched = Vec::new();
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let l = sp.labels[y * w + x] as usize;
+                if inside[l] == 0 {
+                    touched.push(l);
+                }
+                inside[l] += 1;
+            }
+        }
+        let mut chosen: Vec<usize> = touched
+            .iter()
+            .copied()
+            .filter(|&l| !taken[l] && f64::from(inside[l]) > cfg.inside_share * f64::from(sizes[l]))
+            .collect();
+        // Depth consistency, weighted by superpixel size.
+        let mut ds: Vec<(f64, u32)> = chosen
+            .iter()
+            .filter(|&&l| sp_depth[l].is_finite())
+            .map(|&l| (sp_depth[l], sizes[l]))
+            .collect();
+        if ds.len() >= 3 {
+            let wmedian = |v: &mut Vec<(f64, u32)>| {
+                v.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let total: u64 = v.iter().map(|x| u64::from(x.1)).sum();
+                let mut acc = 0;
+                for x in v.iter() {
+                    acc += u64::from(x.1);
+                    if 2 * acc >= total {
+                        return x.0;
+                    }
+                }
+                v.last().map_or(0.0, |x| x.0)
+            };
+            let med = wmedian(&mut ds);
+            let mut dev: Vec<(f64, u32)> = ds.iter().map(|(d, n)| ((d - med).abs(), *n)).collect();
+            let mad = wmedian(&mut dev);
+            let limit = 2.5 * mad + 0.15;
+            chosen.retain(|&l| !sp_depth[l].is_finite() || (sp_depth[l] - med).abs() <= limit);
+        }
+        for &l in &touched {
+            inside[l] = 0;
+        }
+        for l in chosen {
+            taken[l] = true;
+            members[k].push(l as u32);
+        }
+    }
+    // Pixel lists in one pass.
+    let mut owner = vec![u32::MAX; sp.count];
+    for (k, m) in members.iter().enumerate() {
+        for &l in m {
+            owner[l as usize] = k as u32;
+        }
+    }
+    let mut out: Vec<Vec<u32>> = vec![Vec::new(); dets.len()];
+    for (p, &l) in sp.labels.iter().enumerate() {
+        let o = owner[l as usize];
+        if o != u32::MAX {
+            out[o as usize].push(p as u32);
+        }
+    }
+    out
+}
+
+/// Regions from detections: clean, suppress, segment, build. Returns the regions and the
+/// warnings about the detections.
+#[must_use]
+pub fn regions_from_detections(
+    frame: &Frame,
+    geo: &FrameGeometry<'_>,
+    dets: &FrameDetections,
+    sp: &Superpixels,
+    cfg: &DetectionConfig,
+    rcfg: &RegionConfig,
+) -> (Vec<Region>, Vec<String>) {
+    let (clean, warnings) = clean(dets, frame.width(), frame.height());
+    let kept = suppress(clean, cfg);
+    let masks = segment(&kept, sp, Some(&frame.depth), cfg);
+    let mut regions = Vec::new();
+    for (d, pixels) in kept.iter().zip(masks) {
+        // Class probabilities: the detector's scores, normalised, with a floor so no class is
+        // impossible.
+        let total: f64 = d.scores.iter().sum::<f64>() + 1e-3 * d.scores.len() as f64;
+        let probs: Vec<f32> = d
+            .scores
+            .iter()
+            .map(|s| ((s + 1e-3) / total) as f32)
+            .collect();
+        if let Some(r) = build_region(
+            frame,
+            geo,
+            RegionSource::Detection,
+            d.index,
+            pixels,
+            probs,
+            rcfg,
+        ) {
+            regions.push(r);
+        }
+    }
+    finish(&mut regions, frame.width(), frame.height());
+    (regions, warnings)
+}
