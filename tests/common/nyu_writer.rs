@@ -38,12 +38,22 @@ pub fn make_frame(k: usize, w: usize, h: usize, n_names: usize) -> TestFrame {
         instances: Vec::with_capacity(w * h),
         scene_type: ["bedroom", "kitchen", "playroom"][k % 3].to_owned(),
     };
+    // Sensor-like noise keeps the data from compressing to nothing, so that file sizes are
+    // closer to the real file's.
+    let mut state = 0x9e37_79b9_7f4a_7c15_u64 ^ (k as u64).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    let mut noise = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
     for y in 0..h {
         for x in 0..w {
-            let v = (x * 7 + y * 13 + k * 31) % 251;
+            let r = noise();
+            let v = ((x * 7 + y * 13 + k * 31) % 240 + (r % 16) as usize) % 256;
             f.rgb
                 .extend_from_slice(&[v as u8, (v / 2) as u8, (255 - v) as u8]);
-            let d = 1.0 + (x + y + k) as f32 / (w + h) as f32;
+            let d = 1.0 + (x + y + k) as f32 / (w + h) as f32 + ((r >> 8) % 1000) as f32 * 1e-5;
             f.depth.push(d);
             f.raw_depth.push(if (x + 3 * y + k).is_multiple_of(5) {
                 0.0
