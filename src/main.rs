@@ -66,6 +66,9 @@ enum Command {
         /// Scales the depth noise (1 = Kinect v1).
         #[arg(long, default_value_t = 1.0)]
         noise: f64,
+        /// Probability of each of two foreground objects in front of the camera.
+        #[arg(long, default_value_t = 0.3)]
+        occlusion: f64,
         /// Index of the first frame (to extend a set, or to split one across machines).
         #[arg(long, default_value_t = 0)]
         first: usize,
@@ -125,6 +128,12 @@ enum Command {
         coco_categories: Option<PathBuf>,
         #[command(flatten)]
         sim: cli::regions::SimArgs,
+        /// SLIC grid step (superpixel size) in pixels.
+        #[arg(long, default_value_t = 12)]
+        superpixel_step: usize,
+        /// SLIC compactness (weight of distance against colour).
+        #[arg(long, default_value_t = 5.0)]
+        compactness: f64,
         #[arg(long)]
         out: PathBuf,
     },
@@ -171,6 +180,7 @@ fn main() -> Result<()> {
             scene_type,
             clutter,
             noise,
+            occlusion,
             first,
         }) => cli::generate::run(&cli::generate::GenerateArgs {
             out,
@@ -179,6 +189,7 @@ fn main() -> Result<()> {
             scene_type,
             clutter,
             noise,
+            occlusion,
             first,
         }),
         Some(Command::Snapshot { path, frame, out }) => cli::snapshot::run(&path, frame, &out),
@@ -190,6 +201,8 @@ fn main() -> Result<()> {
             detections,
             coco_categories,
             sim,
+            superpixel_step,
+            compactness,
             out,
         }) => cli::regions::run(&cli::regions::RegionsArgs {
             path,
@@ -198,6 +211,8 @@ fn main() -> Result<()> {
             detections,
             coco_categories,
             sim,
+            superpixel_step,
+            compactness,
             out,
         }),
         Some(Command::RegionsAccuracy { count, seed, sim }) => {

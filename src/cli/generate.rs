@@ -15,6 +15,7 @@ pub struct GenerateArgs {
     pub scene_type: Option<String>,
     pub clutter: f64,
     pub noise: f64,
+    pub occlusion: f64,
     pub first: usize,
 }
 
@@ -35,9 +36,13 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
     if !(args.noise >= 0.0 && args.noise.is_finite()) {
         bail!("--noise must be zero or positive");
     }
+    if !(0.0..=1.0).contains(&args.occlusion) {
+        bail!("--occlusion must be a probability in [0, 1]");
+    }
     let cfg = SynthConfig {
         clutter: args.clutter,
         noise: args.noise,
+        occlusion: args.occlusion,
         scene_type,
         ..SynthConfig::default()
     };

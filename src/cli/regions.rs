@@ -8,8 +8,12 @@ use indicatif::{ProgressBar, ProgressStyle};
 use support_graph::frame::Frame;
 use support_graph::frame::classes::ClassList;
 use support_graph::frame::colour;
-use support_graph::geometry::{AlignConfig, Alignment, Normals, PointCloud, align_frame, normals};
-use support_graph::regions::detections::{DetectionConfig, DetectionFile, regions_from_detections};
+use support_graph::geometry::{
+    AlignConfig, Alignment, Normals, PointCloud, SurfaceCue, align_frame_with, normals,
+};
+use support_graph::regions::detections::{
+    DetectionConfig, DetectionFile, regions_from_detections, surface_cue,
+};
 use support_graph::regions::simulate::SimulatedDetector;
 use support_graph::regions::slic::{SlicConfig, slic};
 use support_graph::regions::{FrameGeometry, Region, RegionConfig, from_labels};
@@ -61,17 +65,19 @@ pub struct RegionsArgs {
     pub detections: Option<PathBuf>,
     pub coco_categories: Option<PathBuf>,
     pub sim: SimArgs,
+    pub superpixel_step: usize,
+    pub compactness: f64,
     pub out: PathBuf,
 }
 
 /// The geometry of a frame; a frame that cannot be aligned gets the camera's axes, with the
 /// reason among the warnings.
-pub fn geometry(frame: &Frame) -> (PointCloud, Normals, Alignment) {
+pub fn geometry(frame: &Frame, cue: Option<&SurfaceCue>) -> (PointCloud, Normals, Alignment) {
     let cfg = AlignConfig::default();
     let cloud = PointCloud::from_depth(&frame.depth, &frame.intrinsics);
     let normals = normals::estimate(&cloud, cfg.normal_radius, cfg.edge_threshold);
     let alignment =
-        align_frame(frame, &cfg).unwrap_or_else(|e| Alignment::unaligned(e.to_string()));
+        align_frame_with(frame, cue, &cfg).unwrap_or_else(|e| Alignment::unaligned(e.to_string()));
     (cloud, normals, alignment)
 }
 
@@ -136,15 +142,16 @@ fn overlay(frame: &Frame, regions: &[Region]) -> image::RgbImage {
 pub fn run(args: &RegionsArgs) -> Result<()> {
     let dataset = support_graph::open_dataset(&args.path)?;
     let frame = dataset.load(args.frame)?;
-    let (cloud, normals, alignment) = geometry(&frame);
-    let geo = FrameGeometry {
-        cloud: &cloud,
-        normals: &normals,
-        alignment: &alignment,
-    };
     let rcfg = RegionConfig::default();
-    let mut warnings = alignment.warnings.clone();
-    let regions = match args.source {
+    let dcfg = DetectionConfig::default();
+    let scfg = SlicConfig {
+        step: args.superpixel_step,
+        compactness: args.compactness,
+        ..SlicConfig::default()
+    };
+    let regions;
+    let mut warnings;
+    match args.source {
         Source::Labels => {
             if frame.labels.is_none() {
                 bail!(
@@ -152,7 +159,15 @@ pub fn run(args: &RegionsArgs) -> Result<()> {
                     frame.source.name
                 );
             }
-            from_labels(&frame, &geo, &rcfg)
+            let (cloud, normals, alignment) =
+                geometry(&frame, SurfaceCue::from_labels(&frame).as_ref());
+            let geo = FrameGeometry {
+                cloud: &cloud,
+                normals: &normals,
+                alignment: &alignment,
+            };
+            warnings = alignment.warnings.clone();
+            regions = from_labels(&frame, &geo, &rcfg);
         }
         Source::Detections => {
             let dets = match &args.detections {
@@ -172,19 +187,21 @@ pub fn run(args: &RegionsArgs) -> Result<()> {
                     args.sim.detector().detect(&frame)
                 }
             };
-            let sp = slic(&frame.rgb, &frame.depth, &SlicConfig::default());
-            let (regions, w) = regions_from_detections(
-                &frame,
-                &geo,
-                &dets,
-                &sp,
-                &DetectionConfig::default(),
-                &rcfg,
-            );
+            let sp = slic(&frame.rgb, &frame.depth, &scfg);
+            // The detections' floor and wall scores are the alignment's cue here.
+            let cue = surface_cue(&frame, &dets, &sp, &dcfg);
+            let (cloud, normals, alignment) = geometry(&frame, Some(&cue));
+            let geo = FrameGeometry {
+                cloud: &cloud,
+                normals: &normals,
+                alignment: &alignment,
+            };
+            warnings = alignment.warnings.clone();
+            let (r, w) = regions_from_detections(&frame, &geo, &dets, &sp, &dcfg, &rcfg);
             warnings.extend(w);
-            regions
+            regions = r;
         }
-    };
+    }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let name = &frame.source.name;
@@ -239,7 +256,7 @@ pub fn accuracy(count: usize, seed: u64, sim: &SimArgs) -> Result<()> {
     let mut times = Vec::new();
     for k in 0..count {
         let f = synth::generate(seed, k, &SynthConfig::default()).frame;
-        let (cloud, normals, alignment) = geometry(&f);
+        let (cloud, normals, alignment) = geometry(&f, SurfaceCue::from_labels(&f).as_ref());
         let geo = FrameGeometry {
             cloud: &cloud,
             normals: &normals,

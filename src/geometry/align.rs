@@ -168,13 +168,39 @@ impl SurfaceCue {
     }
 }
 
+impl SurfaceCue {
+    /// From per-pixel probabilities of floor and of wall, as detections' class scores give
+    /// them over their masks; a pixel counts as floor where its floor probability exceeds 0.5.
+    #[must_use]
+    pub fn from_probabilities(floor: &[f32], wall: &[f32]) -> Self {
+        Self {
+            floor_or_wall: floor
+                .iter()
+                .zip(wall)
+                .map(|(f, w)| (f + w).clamp(0.0, 1.0))
+                .collect(),
+            floor: floor.iter().map(|&f| f > 0.5).collect(),
+        }
+    }
+}
+
 fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
 /// Aligns a frame: point cloud, normals, lines, directions, floor. Uses the frame's labels as
-/// the floor/wall cue where it has them.
+/// the floor/wall cue where it has them; with neither labels nor a cue, normals and lines alone
+/// decide.
 pub fn align_frame(frame: &Frame, cfg: &AlignConfig) -> Result<Alignment, GeometryError> {
+    align_frame_with(frame, SurfaceCue::from_labels(frame).as_ref(), cfg)
+}
+
+/// [`align_frame`] with a given floor/wall cue (for example from detections), or none.
+pub fn align_frame_with(
+    frame: &Frame,
+    cue: Option<&SurfaceCue>,
+    cfg: &AlignConfig,
+) -> Result<Alignment, GeometryError> {
     let t = Instant::now();
     let cloud = PointCloud::from_depth(&frame.depth, &frame.intrinsics);
     let cloud_ms = ms(t);
@@ -191,15 +217,7 @@ pub fn align_frame(frame: &Frame, cfg: &AlignConfig) -> Result<Alignment, Geomet
     let t = Instant::now();
     let segments = lines::detect(&frame.rgb, &cloud, &cfg.lines);
     let lines_ms = ms(t);
-    let cue = SurfaceCue::from_labels(frame);
-    let mut out = align(
-        &frame.source.name,
-        &cloud,
-        &normals,
-        &segments,
-        cue.as_ref(),
-        cfg,
-    )?;
+    let mut out = align(&frame.source.name, &cloud, &normals, &segments, cue, cfg)?;
     out.timings.cloud_ms = cloud_ms;
     out.timings.normals_ms = normals_ms;
     out.timings.lines_ms = lines_ms;

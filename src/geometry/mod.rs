@@ -7,7 +7,7 @@ pub mod cloud;
 pub mod lines;
 pub mod normals;
 
-pub use align::{AlignConfig, Alignment, align_frame};
+pub use align::{AlignConfig, Alignment, SurfaceCue, align_frame, align_frame_with};
 pub use cloud::PointCloud;
 pub use normals::Normals;
 

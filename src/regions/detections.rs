@@ -453,6 +453,35 @@ pub fn segment(
     out
 }
 
+/// The floor/wall cue of the alignment from detections: each kept detection's floor and wall
+/// probabilities over its superpixel mask (the paper's I(y) P term where only detections exist).
+#[must_use]
+pub fn surface_cue(
+    frame: &Frame,
+    dets: &FrameDetections,
+    sp: &Superpixels,
+    cfg: &DetectionConfig,
+) -> crate::geometry::SurfaceCue {
+    let classes = ClassList::builtin();
+    let n = (frame.width() * frame.height()) as usize;
+    let (mut floor, mut wall) = (vec![0.0_f32; n], vec![0.0_f32; n]);
+    let (clean, _) = clean(dets, frame.width(), frame.height());
+    let kept = suppress(clean, cfg);
+    let masks = segment(&kept, sp, Some(&frame.depth), cfg);
+    let idx = |name: &str| classes.working_id(name).map(|id| usize::from(id) - 1);
+    let (fi, wi) = (idx("floor"), idx("wall"));
+    for (d, mask) in kept.iter().zip(&masks) {
+        let total: f64 = d.scores.iter().sum::<f64>().max(1e-9);
+        let pf = fi.map_or(0.0, |i| d.scores[i] / total) as f32;
+        let pw = wi.map_or(0.0, |i| d.scores[i] / total) as f32;
+        for &p in mask {
+            floor[p as usize] = pf;
+            wall[p as usize] = pw;
+        }
+    }
+    crate::geometry::SurfaceCue::from_probabilities(&floor, &wall)
+}
+
 /// Regions from detections: clean, suppress, segment, build. Returns the regions and the
 /// warnings about the detections.
 #[must_use]

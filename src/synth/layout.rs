@@ -859,3 +859,53 @@ fn place_prop(
     };
     Some(new_object(class, vec![b], surfaces, s, SupportType::Below))
 }
+
+/// Adds up to two foreground objects on the floor 1-2.2 m in front of a camera at `camera`
+/// looking along `yaw`, each with probability `p`, where they fit.
+pub fn add_occluders(room: &mut Room, camera: [f64; 3], yaw: f64, p: f64, rng: &mut Rng) {
+    for _ in 0..2 {
+        if !rng.chance(p) {
+            continue;
+        }
+        let class = *rng
+            .pick(&["chair", "box", "other furniture"])
+            .unwrap_or(&"box");
+        for _attempt in 0..10 {
+            let t = rng.range(1.0, 2.2);
+            let side = rng.range(-0.6, 0.6);
+            let (cx, cz) = (
+                camera[0] + t * yaw.sin() + side * yaw.cos(),
+                camera[2] + t * yaw.cos() - side * yaw.sin(),
+            );
+            let [w, d, h] = furniture_size(class, rng);
+            let b = Aabb::new(
+                [cx - w / 2.0, 0.0, cz - d / 2.0],
+                [cx + w / 2.0, h, cz + d / 2.0],
+            );
+            if b.min[0] < 0.05
+                || b.min[2] < 0.05
+                || b.max[0] > room.size[0] - 0.05
+                || b.max[2] > room.size[2] - 0.05
+            {
+                continue;
+            }
+            // Clear of the camera (0.5 m) and of everything else.
+            let mut around = b;
+            for a in [0, 2] {
+                around.min[a] -= 0.5;
+                around.max[a] += 0.5;
+            }
+            if around.contains([camera[0], b.min[1], camera[2]], 0.0)
+                || collides(&b, &room.objects, 0.03)
+            {
+                continue;
+            }
+            let (parts, surfaces) = furniture_parts(class, b, 2, rng.chance(0.5), rng);
+            let mut o = new_object(class, parts, surfaces, 0, SupportType::Below);
+            o.colour = *rng.pick(colour_choices(class)).unwrap_or(&7);
+            o.albedo = albedo_of(o.colour, rng);
+            room.objects.push(o);
+            break;
+        }
+    }
+}

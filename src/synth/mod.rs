@@ -39,6 +39,9 @@ pub struct SynthConfig {
     pub noise: f64,
     /// Probability that a pixel at a depth edge is missing.
     pub edge_dropout: f64,
+    /// Probability of each of two foreground objects (a chair, box or other furniture) standing
+    /// 1-2.2 m in front of the camera, hiding part of the room.
+    pub occlusion: f64,
     /// Forces a scene type (program index) instead of drawing one.
     pub scene_type: Option<usize>,
 }
@@ -51,6 +54,7 @@ impl Default for SynthConfig {
             clutter: 1.0,
             noise: 1.0,
             edge_dropout: 0.8,
+            occlusion: 0.3,
             scene_type: None,
         }
     }
@@ -258,6 +262,14 @@ pub fn generate(seed: u64, index: usize, cfg: &SynthConfig) -> SynthFrame {
         .unwrap_or_else(|| rng.int(0, classes.scene_types.len().saturating_sub(1)));
     let room = layout::build_room(scene, cfg.clutter, &mut rng);
     let (cam, camera) = place_camera(&room, cfg, &mut rng);
+    let mut room = room;
+    layout::add_occluders(
+        &mut room,
+        camera.position,
+        camera.yaw_deg.to_radians(),
+        cfg.occlusion,
+        &mut rng,
+    );
     let hits = render::cast(&room, &cam);
     let rgb = render::shade(&room, &cam, &hits, &mut rng);
     let depth = render::sense_depth(
