@@ -4,9 +4,13 @@
 //! frame -> geometry -> regions -> features -> support inference -> scene graph -> evaluation.
 //! Each stage has its own module, and each stage's types live in that stage.
 
+pub mod eval;
+pub mod features;
 pub mod frame;
 pub mod geometry;
+pub mod learn;
 pub mod regions;
+pub mod support;
 pub mod synth;
 pub mod util;
 

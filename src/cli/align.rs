@@ -98,6 +98,7 @@ pub fn accuracy(count: usize, seed: u64, without_labels: bool) -> Result<()> {
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let (mut ups, mut walls, mut heights) = (Vec::new(), Vec::new(), Vec::new());
+    let mut worst: Vec<(f64, usize, f64, usize)> = Vec::new();
     let mut steps: [Vec<f64>; 6] = Default::default();
     let mut failed = 0;
     for k in 0..count {
@@ -108,6 +109,14 @@ pub fn accuracy(count: usize, seed: u64, without_labels: bool) -> Result<()> {
         match align_frame(&f.frame, &cfg) {
             Ok(a) => {
                 let (u, w, h) = errors(&a, &f.truth);
+                let floor_pixels = f
+                    .truth
+                    .objects
+                    .iter()
+                    .filter(|o| o.class == "floor")
+                    .map(|o| o.pixels)
+                    .sum();
+                worst.push((h, k, u, floor_pixels));
                 ups.push(u);
                 walls.push(w);
                 heights.push(h);
@@ -158,6 +167,13 @@ pub fn accuracy(count: usize, seed: u64, without_labels: bool) -> Result<()> {
         100.0 * percentile(&mut heights, 0.95),
         100.0 * percentile(&mut heights, 1.0)
     );
+    worst.sort_by(|a, b| b.0.total_cmp(&a.0));
+    for (h, k, u, fp) in worst.iter().take(3) {
+        println!(
+            "  worst: frame {k}: camera height off by {:.1} cm, up by {u:.2} deg ({fp} floor pixels in view)",
+            100.0 * h
+        );
+    }
     let names = ["cloud", "normals", "lines", "directions", "floor", "total"];
     let mut line = String::from("  time per frame (ms)      ");
     for (n, v) in names.iter().zip(steps.iter_mut()) {

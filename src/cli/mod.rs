@@ -3,9 +3,11 @@
 pub mod align;
 pub mod assets;
 pub mod generate;
+pub mod infer;
 pub mod info;
 pub mod regions;
 pub mod snapshot;
+pub mod train;
 
 use support_graph::frame::Dataset;
 use support_graph::frame::classes::ClassList;

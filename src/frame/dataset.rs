@@ -26,6 +26,14 @@ pub trait Dataset: Send + Sync {
     /// Loads frame `index` (0-based position).
     fn load(&self, index: usize) -> Result<Frame, FrameError>;
 
+    /// Loads frame `index` with its support annotation, where the dataset has one.
+    fn load_annotated(
+        &self,
+        index: usize,
+    ) -> Result<(Frame, Option<super::support::FrameAnnotation>), FrameError> {
+        Ok((self.load(index)?, None))
+    }
+
     /// Number of frames.
     fn len(&self) -> usize {
         self.frames().len()

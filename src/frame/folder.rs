@@ -333,4 +333,15 @@ impl Dataset for FolderDataset {
         }
         Ok(frame)
     }
+
+    fn load_annotated(
+        &self,
+        index: usize,
+    ) -> Result<(Frame, Option<super::support::FrameAnnotation>), FrameError> {
+        let frame = self.load(index)?;
+        Ok((
+            frame,
+            super::support::read_folder_annotation(&self.dirs[index])?,
+        ))
+    }
 }

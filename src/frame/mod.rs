@@ -13,6 +13,7 @@ pub mod instances;
 pub mod matlab;
 pub mod nyuv2_mat;
 pub mod samples;
+pub mod support;
 
 pub use dataset::{Dataset, FrameInfo, open_dataset};
 pub use error::FrameError;

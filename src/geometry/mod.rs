@@ -3,11 +3,13 @@
 //! the walls.
 
 pub mod align;
+pub mod analysis;
 pub mod cloud;
 pub mod lines;
 pub mod normals;
 
 pub use align::{AlignConfig, Alignment, SurfaceCue, align_frame, align_frame_with};
+pub use analysis::{FrameAnalysis, analyse};
 pub use cloud::PointCloud;
 pub use normals::Normals;
 

@@ -50,6 +50,67 @@ pub fn inside(hull: &[[f64; 2]], q: [f64; 2]) -> bool {
     })
 }
 
+fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let len2 = dx * dx + dy * dy;
+    let t = if len2 > 0.0 {
+        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    ((p[0] - a[0] - t * dx).powi(2) + (p[1] - a[1] - t * dy).powi(2)).sqrt()
+}
+
+fn segments_cross(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
+    let orient = |p: [f64; 2], q: [f64; 2], r: [f64; 2]| {
+        (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
+    };
+    let (o1, o2, o3, o4) = (
+        orient(a, b, c),
+        orient(a, b, d),
+        orient(c, d, a),
+        orient(c, d, b),
+    );
+    o1 * o2 < 0.0 && o3 * o4 < 0.0
+}
+
+/// The edges of a polygon given as a point list (a single point is one degenerate edge).
+fn edges(p: &[[f64; 2]]) -> Vec<([f64; 2], [f64; 2])> {
+    match p.len() {
+        0 => Vec::new(),
+        1 => vec![(p[0], p[0])],
+        2 => vec![(p[0], p[1])],
+        n => (0..n).map(|i| (p[i], p[(i + 1) % n])).collect(),
+    }
+}
+
+/// The smallest distance between two convex polygons (0 where they overlap); infinite when
+/// either is empty.
+#[must_use]
+pub fn distance(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
+    if a.is_empty() || b.is_empty() {
+        return f64::INFINITY;
+    }
+    if a.iter().any(|q| inside(b, *q)) || b.iter().any(|q| inside(a, *q)) {
+        return 0.0;
+    }
+    let (ea, eb) = (edges(a), edges(b));
+    let mut best = f64::INFINITY;
+    for &(p, q) in &ea {
+        for &(r, s) in &eb {
+            if segments_cross(p, q, r, s) {
+                return 0.0;
+            }
+            best = best
+                .min(segment_distance(p, r, s))
+                .min(segment_distance(q, r, s))
+                .min(segment_distance(r, p, q))
+                .min(segment_distance(s, p, q));
+        }
+    }
+    best
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -69,5 +130,20 @@ mod tests {
         assert!(inside(&h, [0.5, 0.5]));
         assert!(inside(&h, [1.0, 0.5]));
         assert!(!inside(&h, [1.1, 0.5]));
+    }
+
+    #[test]
+    fn distance_between_squares() {
+        let a = convex_hull(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]);
+        let b = convex_hull(&[[3.0, 0.0], [4.0, 0.0], [4.0, 1.0], [3.0, 1.0]]);
+        assert!((distance(&a, &b) - 2.0).abs() < 1e-12);
+        let c = convex_hull(&[[0.5, 0.5], [2.0, 0.5], [2.0, 2.0], [0.5, 2.0]]);
+        assert_eq!(distance(&a, &c), 0.0);
+        // A cross of two thin bars overlaps with no vertex inside the other.
+        let h = convex_hull(&[[-2.0, -0.1], [2.0, -0.1], [2.0, 0.1], [-2.0, 0.1]]);
+        let v = convex_hull(&[[-0.1, -2.0], [0.1, -2.0], [0.1, 2.0], [-0.1, 2.0]]);
+        assert_eq!(distance(&h, &v), 0.0);
+        assert!(distance(&a, &[]).is_infinite());
+        assert!((distance(&[[0.0, 3.0]], &a) - 2.0).abs() < 1e-12);
     }
 }

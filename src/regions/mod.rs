@@ -6,6 +6,7 @@ pub mod detections;
 pub mod hull;
 pub mod simulate;
 pub mod slic;
+pub mod truth;
 
 use serde::{Deserialize, Serialize};
 
@@ -89,6 +90,9 @@ pub struct Region {
     pub vertical_pixels: usize,
     /// Convex hull of the points' floor projection (x, z), counter-clockwise.
     pub floor_hull: Vec<[f64; 2]>,
+    /// Convex hull of the floor projection of the horizontal points only (empty if none).
+    #[serde(default)]
+    pub horizontal_hull: Vec<[f64; 2]>,
     /// Ids of regions adjacent in the image, ascending.
     pub neighbours: Vec<usize>,
     pub touches_border: bool,
@@ -152,6 +156,7 @@ pub fn build_region(
     let sv = cfg.vertical_deg.to_radians().sin();
     let (mut horizontal, mut vertical) = (0, 0);
     let mut points = Vec::new();
+    let mut horizontal_floor = Vec::new();
     for &p in &pixels {
         let (x, y) = (p as usize % w, p as usize / w);
         x0 = x0.min(x);
@@ -162,10 +167,11 @@ pub fn build_region(
             touches_border = true;
         }
         let c = geo.cloud.points[p as usize];
-        if c[2].is_finite() {
-            let r = geo
-                .alignment
-                .to_room([f64::from(c[0]), f64::from(c[1]), f64::from(c[2])]);
+        let room = c[2].is_finite().then(|| {
+            geo.alignment
+                .to_room([f64::from(c[0]), f64::from(c[1]), f64::from(c[2])])
+        });
+        if let Some(r) = room {
             points.push([r[0] as f32, r[1] as f32, r[2] as f32]);
         }
         let n = geo.normals.normals[p as usize];
@@ -177,6 +183,9 @@ pub fn build_region(
             ));
             if d >= ch {
                 horizontal += 1;
+                if let Some(r) = room {
+                    horizontal_floor.push([r[0], r[2]]);
+                }
             } else if d.abs() <= sv {
                 vertical += 1;
             }
@@ -224,6 +233,13 @@ pub fn build_region(
         horizontal_pixels: horizontal,
         vertical_pixels: vertical,
         floor_hull: hull::convex_hull(&floor_points),
+        horizontal_hull: hull::convex_hull(
+            &horizontal_floor
+                .iter()
+                .step_by((horizontal_floor.len() / 2000).max(1))
+                .copied()
+                .collect::<Vec<_>>(),
+        ),
         points,
         neighbours: Vec::new(),
         touches_border,

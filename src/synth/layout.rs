@@ -42,13 +42,7 @@ impl Aabb {
     }
 }
 
-/// How an object is held up (the paper's support types, plus the floor that needs none).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum SupportType {
-    Below,
-    Behind,
-}
+pub use crate::frame::support::SupportType;
 
 /// The kind of a structure element.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

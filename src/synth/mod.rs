@@ -116,6 +116,21 @@ pub struct GroundTruth {
     pub objects: Vec<ObjectTruth>,
 }
 
+impl GroundTruth {
+    /// The support rows and colours as a frame annotation.
+    #[must_use]
+    pub fn annotation(&self) -> crate::frame::support::FrameAnnotation {
+        crate::frame::support::FrameAnnotation {
+            support_labels: self.support_labels.clone(),
+            colours: self
+                .objects
+                .iter()
+                .map(|o| (o.instance, o.colour.clone()))
+                .collect(),
+        }
+    }
+}
+
 /// A generated frame and its ground truth.
 #[derive(Clone, Debug)]
 pub struct SynthFrame {
@@ -493,5 +508,14 @@ impl Dataset for SynthDataset {
 
     fn load(&self, index: usize) -> Result<Frame, FrameError> {
         self.generate(index).map(|f| f.frame)
+    }
+
+    fn load_annotated(
+        &self,
+        index: usize,
+    ) -> Result<(Frame, Option<crate::frame::support::FrameAnnotation>), FrameError> {
+        let f = self.generate(index)?;
+        let annotation = f.truth.annotation();
+        Ok((f.frame, Some(annotation)))
     }
 }

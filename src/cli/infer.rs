@@ -1,0 +1,186 @@
+//! `support-graph infer` (supporters, types and classes of every region, per frame) and
+//! `support-graph support-accuracy` (the three methods scored on annotated frames).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use support_graph::eval::{SupportScore, score_frame};
+use support_graph::learn::data::AnnotatedFrame;
+use support_graph::support::energy::FrameInference;
+use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
+
+#[derive(clap::Args, Debug)]
+pub struct InferArgs {
+    /// A frame folder or any dataset (`builtin`, `synth:SEED:COUNT`, a NYUv2 .mat, folders).
+    pub path: PathBuf,
+    /// Only these frames (default: all).
+    #[arg(long, value_delimiter = ',')]
+    pub frames: Vec<usize>,
+    #[arg(long, value_enum, default_value_t = Method::Full)]
+    pub method: Method,
+    /// The folder of the five models (default: the shipped `assets/`).
+    #[arg(long)]
+    pub models: Option<PathBuf>,
+    /// A configuration JSON (as `support-graph tune` writes it).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Solve to the proven optimum (branch and bound).
+    #[arg(long)]
+    pub exact: bool,
+    /// Process shard K of N (K in 1..=N): frames whose position is K-1 modulo N.
+    #[arg(long)]
+    pub shard: Option<String>,
+    /// Write `FRAME.support.json` per frame here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+pub fn load_models(dir: Option<&Path>) -> Result<Models> {
+    match dir {
+        Some(d) => Models::load(d).with_context(|| format!("loading the models in {}", d.display())),
+        None => Models::shipped().context(
+            "loading the shipped models (rebuild them with `support-graph train all --data synth:7:400 --out assets`)",
+        ),
+    }
+}
+
+pub fn load_config(path: Option<&Path>) -> Result<SupportConfig> {
+    let Some(p) = path else {
+        return Ok(SupportConfig::default());
+    };
+    let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+    serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a support configuration", p.display()))
+}
+
+fn parse_shard(s: &str) -> Result<(usize, usize)> {
+    let (k, n) = s
+        .split_once('/')
+        .context("--shard takes K/N, for example 2/8")?;
+    let (k, n): (usize, usize) = (
+        k.parse().context("--shard K")?,
+        n.parse().context("--shard N")?,
+    );
+    if n == 0 || k == 0 || k > n {
+        bail!("--shard {s}: K must be in 1..=N");
+    }
+    Ok((k, n))
+}
+
+/// Runs inference on one prepared frame.
+#[must_use]
+pub fn infer_frame(
+    f: &AnnotatedFrame,
+    models: &Models,
+    cfg: &SupportConfig,
+    method: Method,
+) -> FrameInference {
+    infer(
+        &InferenceInput {
+            frame: &f.frame,
+            analysis: &f.analysis,
+            regions: &f.regions,
+        },
+        models,
+        cfg,
+        method,
+    )
+}
+
+fn progress(n: usize, what: &str) -> ProgressBar {
+    let bar = ProgressBar::new(n as u64).with_message(what.to_owned());
+    bar.set_style(
+        ProgressStyle::with_template("{msg} {bar:30} {pos}/{len} {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar
+}
+
+pub fn run(a: &InferArgs) -> Result<()> {
+    let models = load_models(a.models.as_deref())?;
+    let mut cfg = load_config(a.config.as_deref())?;
+    cfg.exact |= a.exact;
+    let dataset = support_graph::open_dataset(&a.path)
+        .with_context(|| format!("opening {}", a.path.display()))?;
+    let mut indices: Vec<usize> = if a.frames.is_empty() {
+        (0..dataset.len()).collect()
+    } else {
+        a.frames.clone()
+    };
+    if let Some(s) = &a.shard {
+        let (k, n) = parse_shard(s)?;
+        indices = indices
+            .into_iter()
+            .enumerate()
+            .filter(|(p, _)| p % n == k - 1)
+            .map(|(_, i)| i)
+            .collect();
+    }
+    if let Some(out) = &a.out {
+        std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    }
+    let bar = progress(indices.len(), "inferring");
+    let results = support_graph::util::parallel_map(
+        indices.len(),
+        0,
+        |k| -> Result<(FrameInference, SupportScore)> {
+            let index = indices[k];
+            let (frame, annotation) = dataset
+                .load_annotated(index)
+                .with_context(|| format!("loading frame {index}"))?;
+            let f = AnnotatedFrame::prepare(index, frame, annotation.as_ref());
+            let inf = infer_frame(&f, &models, &cfg, a.method);
+            let pred: Vec<_> = inf.regions.iter().map(|r| r.supporter).collect();
+            let score = score_frame(&pred, &f.supporters);
+            if let Some(out) = &a.out {
+                let path = out.join(format!("{}.support.json", f.frame.source.name));
+                let text = serde_json::to_string_pretty(&inf)?;
+                support_graph::util::write_atomic(&path, text.as_bytes())
+                    .with_context(|| format!("writing {}", path.display()))?;
+            }
+            bar.inc(1);
+            Ok((inf, score))
+        },
+    );
+    bar.finish_and_clear();
+    let mut total = SupportScore::default();
+    let mut integral = 0;
+    let mut frames = 0;
+    for r in results {
+        let (inf, score) = r?;
+        frames += 1;
+        integral += usize::from(inf.optimality == support_graph::support::lp::Optimality::Integral);
+        total.add(score);
+        if indices.len() <= 20 {
+            println!(
+                "{}: {} regions, energy {:.3} (LP bound {:.3}, {:?}), {} variables, {} constraints, {} iterations, build {:.1} ms, solve {:.1} ms{}",
+                inf.frame,
+                inf.regions.len(),
+                inf.energy,
+                inf.lp_bound,
+                inf.optimality,
+                inf.lp.variables,
+                inf.lp.constraints,
+                inf.lp.iterations,
+                inf.build_ms,
+                inf.solve_ms,
+                if inf.flags.is_empty() {
+                    String::new()
+                } else {
+                    format!("; {}", inf.flags.join("; "))
+                }
+            );
+        }
+    }
+    println!("{frames} frames, LP integral in {integral}");
+    if total.objects > 0 {
+        println!(
+            "support accuracy {:.3} (with type {:.3}) over {} annotated objects",
+            total.accuracy(),
+            total.accuracy_with_type(),
+            total.objects
+        );
+    }
+    Ok(())
+}

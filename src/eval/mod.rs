@@ -1,0 +1,6 @@
+//! Evaluation: support accuracy against ground truth (Silberman et al.'s measure, as the
+//! paper counts it).
+
+pub mod support;
+
+pub use support::{SupportScore, score_frame};

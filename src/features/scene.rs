@@ -1,0 +1,275 @@
+//! Dense local descriptors for the scene classifier: HOG-like gradient orientation histograms
+//! of the grey image and of the depth map on a regular grid, with the patch's mean colour,
+//! quantised by a k-means codebook into a spatial pyramid (levels 0, 1, 2) of visual words
+//! (Lazebnik et al. 2006).
+
+use serde::{Deserialize, Serialize};
+
+use crate::frame::Frame;
+use crate::synth::rng::Rng;
+
+use super::colour::lab;
+
+/// Working resolution of the descriptors (the frame is resampled to it).
+const WIDTH: usize = 160;
+const HEIGHT: usize = 120;
+/// Cell size in working pixels; a descriptor covers 2 x 2 cells, on a grid of one cell.
+const CELL: usize = 8;
+const ORIENTATIONS: usize = 8;
+/// Length of one descriptor: grey and depth histograms, and the patch's mean Lab.
+pub const DESCRIPTOR_LEN: usize = 2 * 4 * ORIENTATIONS + 3;
+
+/// One descriptor and its position in the image (0..1 on both axes).
+#[derive(Clone, Debug)]
+pub struct Descriptor {
+    pub x: f64,
+    pub y: f64,
+    pub values: [f32; DESCRIPTOR_LEN],
+}
+
+/// Area-averaged resampling of a channel to the working resolution; NaN values are skipped.
+fn resample(width: usize, height: usize, value: impl Fn(usize, usize) -> f32) -> Vec<f32> {
+    let mut out = vec![f32::NAN; WIDTH * HEIGHT];
+    for (v, row) in out.chunks_mut(WIDTH).enumerate() {
+        let (y0, y1) = (
+            v * height / HEIGHT,
+            ((v + 1) * height / HEIGHT).max(v * height / HEIGHT + 1),
+        );
+        for (u, o) in row.iter_mut().enumerate() {
+            let (x0, x1) = (
+                u * width / WIDTH,
+                ((u + 1) * width / WIDTH).max(u * width / WIDTH + 1),
+            );
+            let (mut s, mut n) = (0.0, 0.0);
+            for y in y0..y1.min(height) {
+                for x in x0..x1.min(width) {
+                    let q = value(x, y);
+                    if q.is_finite() {
+                        s += q;
+                        n += 1.0;
+                    }
+                }
+            }
+            if n > 0.0 {
+                *o = s / n;
+            }
+        }
+    }
+    out
+}
+
+/// Gradient orientation histograms (unsigned, 8 bins, magnitude-weighted) of the 2 x 2 cells
+/// whose top-left cell is (cx, cy), L2-normalised with SIFT's clipping at 0.2.
+fn hog(channel: &[f32], cx: usize, cy: usize, out: &mut [f32]) {
+    for v in out.iter_mut() {
+        *v = 0.0;
+    }
+    for y in cy * CELL..(cy + 2) * CELL {
+        for x in cx * CELL..(cx + 2) * CELL {
+            if x == 0 || y == 0 || x + 1 >= WIDTH || y + 1 >= HEIGHT {
+                continue;
+            }
+            let at = |xx: usize, yy: usize| channel[yy * WIDTH + xx];
+            let gx = at(x + 1, y) - at(x - 1, y);
+            let gy = at(x, y + 1) - at(x, y - 1);
+            if !gx.is_finite() || !gy.is_finite() {
+                continue;
+            }
+            let m = gx.hypot(gy);
+            let angle = gy.atan2(gx).rem_euclid(std::f32::consts::PI);
+            let bin = ((angle / std::f32::consts::PI * ORIENTATIONS as f32) as usize)
+                .min(ORIENTATIONS - 1);
+            let cell = (y / CELL - cy) * 2 + (x / CELL - cx);
+            out[cell * ORIENTATIONS + bin] += m;
+        }
+    }
+    for _ in 0..2 {
+        let norm = out.iter().map(|v| v * v).sum::<f32>().sqrt();
+        if norm > 1e-9 {
+            for v in out.iter_mut() {
+                *v = (*v / norm).min(0.2);
+            }
+        }
+    }
+    let norm = out.iter().map(|v| v * v).sum::<f32>().sqrt();
+    if norm > 1e-9 {
+        for v in out.iter_mut() {
+            *v /= norm;
+        }
+    }
+}
+
+/// The dense descriptors of a frame.
+#[must_use]
+pub fn dense_descriptors(frame: &Frame) -> Vec<Descriptor> {
+    let (w, h) = (frame.width() as usize, frame.height() as usize);
+    let grey = resample(w, h, |x, y| {
+        let p = frame.rgb.get_pixel(x as u32, y as u32).0;
+        (0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2])) / 255.0
+    });
+    // Depth in log scale, so that gradients are comparable near and far.
+    let depth = resample(w, h, |x, y| {
+        let d = frame.depth.metres[y * w + x];
+        if d.is_finite() && d > 0.0 {
+            d.ln()
+        } else {
+            f32::NAN
+        }
+    });
+    let colour: Vec<[f32; 3]> = (0..WIDTH * HEIGHT)
+        .map(|i| {
+            let (u, v) = (i % WIDTH, i / WIDTH);
+            let p = frame
+                .rgb
+                .get_pixel((u * w / WIDTH) as u32, (v * h / HEIGHT) as u32)
+                .0;
+            let l = lab(p);
+            [
+                (l[0] / 100.0) as f32,
+                (l[1] / 100.0) as f32,
+                (l[2] / 100.0) as f32,
+            ]
+        })
+        .collect();
+    let mut out = Vec::new();
+    for cy in 0..HEIGHT / CELL - 1 {
+        for cx in 0..WIDTH / CELL - 1 {
+            let mut values = [0.0f32; DESCRIPTOR_LEN];
+            hog(&grey, cx, cy, &mut values[..4 * ORIENTATIONS]);
+            hog(
+                &depth,
+                cx,
+                cy,
+                &mut values[4 * ORIENTATIONS..8 * ORIENTATIONS],
+            );
+            let mut mean = [0.0f32; 3];
+            for y in cy * CELL..(cy + 2) * CELL {
+                for x in cx * CELL..(cx + 2) * CELL {
+                    for (m, c) in mean.iter_mut().zip(colour[y * WIDTH + x]) {
+                        *m += c / (4 * CELL * CELL) as f32;
+                    }
+                }
+            }
+            values[8 * ORIENTATIONS..].copy_from_slice(&mean);
+            out.push(Descriptor {
+                x: ((cx + 1) * CELL) as f64 / WIDTH as f64,
+                y: ((cy + 1) * CELL) as f64 / HEIGHT as f64,
+                values,
+            });
+        }
+    }
+    out
+}
+
+/// A k-means codebook of visual words.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Codebook {
+    pub centres: Vec<Vec<f32>>,
+}
+
+fn distance2(a: &[f32], b: &[f32]) -> f32 {
+    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
+}
+
+impl Codebook {
+    /// k-means (k-means++ seeding, Lloyd iterations) over the descriptors, seeded.
+    #[must_use]
+    pub fn train(
+        descriptors: &[[f32; DESCRIPTOR_LEN]],
+        k: usize,
+        iterations: usize,
+        seed: u64,
+    ) -> Self {
+        let mut rng = Rng::new(seed);
+        let mut centres: Vec<Vec<f32>> = Vec::new();
+        if descriptors.is_empty() || k == 0 {
+            return Self { centres };
+        }
+        centres.push(descriptors[rng.int(0, descriptors.len() - 1)].to_vec());
+        let mut nearest: Vec<f32> = descriptors
+            .iter()
+            .map(|d| distance2(d, &centres[0]))
+            .collect();
+        while centres.len() < k.min(descriptors.len()) {
+            let total: f64 = nearest.iter().map(|&v| f64::from(v)).sum();
+            let mut target = rng.unit() * total;
+            let mut pick = descriptors.len() - 1;
+            for (i, &v) in nearest.iter().enumerate() {
+                target -= f64::from(v);
+                if target <= 0.0 {
+                    pick = i;
+                    break;
+                }
+            }
+            let c = descriptors[pick].to_vec();
+            for (n, d) in nearest.iter_mut().zip(descriptors) {
+                *n = n.min(distance2(d, &c));
+            }
+            centres.push(c);
+        }
+        let mut book = Self { centres };
+        for _ in 0..iterations {
+            let mut sums = vec![vec![0.0f64; DESCRIPTOR_LEN]; book.centres.len()];
+            let mut counts = vec![0usize; book.centres.len()];
+            for d in descriptors {
+                let w = book.word(d);
+                counts[w] += 1;
+                for (s, v) in sums[w].iter_mut().zip(d) {
+                    *s += f64::from(*v);
+                }
+            }
+            for ((c, s), n) in book.centres.iter_mut().zip(&sums).zip(&counts) {
+                if *n > 0 {
+                    for (cv, sv) in c.iter_mut().zip(s) {
+                        *cv = (sv / *n as f64) as f32;
+                    }
+                }
+            }
+        }
+        book
+    }
+
+    /// The nearest visual word.
+    #[must_use]
+    pub fn word(&self, d: &[f32]) -> usize {
+        let mut best = (0, f32::INFINITY);
+        for (i, c) in self.centres.iter().enumerate() {
+            let v = distance2(d, c);
+            if v < best.1 {
+                best = (i, v);
+            }
+        }
+        best.0
+    }
+
+    /// The spatial pyramid: word histograms over the whole image (level 0), 2 x 2 (level 1)
+    /// and 4 x 4 cells (level 2), each normalised to sum 1 per cell and weighted 1/4, 1/4,
+    /// 1/2 (Lazebnik et al.), then square-rooted (Hellinger), 21 k values.
+    #[must_use]
+    pub fn pyramid(&self, descriptors: &[Descriptor]) -> Vec<f64> {
+        let k = self.centres.len();
+        let mut out = Vec::with_capacity(21 * k);
+        let words: Vec<usize> = descriptors.iter().map(|d| self.word(&d.values)).collect();
+        for (level, weight) in [(1usize, 0.25_f64), (2, 0.25), (4, 0.5)] {
+            let mut hist = vec![0.0_f64; level * level * k];
+            let mut counts = vec![0.0_f64; level * level];
+            for (d, &w) in descriptors.iter().zip(&words) {
+                let cx = ((d.x * level as f64) as usize).min(level - 1);
+                let cy = ((d.y * level as f64) as usize).min(level - 1);
+                hist[(cy * level + cx) * k + w] += 1.0;
+                counts[cy * level + cx] += 1.0;
+            }
+            for (cell, n) in counts.iter().enumerate() {
+                for v in &mut hist[cell * k..(cell + 1) * k] {
+                    *v = if *n > 0.0 {
+                        (weight * *v / n).sqrt()
+                    } else {
+                        0.0
+                    };
+                }
+            }
+            out.extend(hist);
+        }
+        out
+    }
+}

@@ -1,0 +1,120 @@
+//! The region class classifier P_C for regions without detector scores: multinomial logistic
+//! regression on the region features of [`crate::features::region`] over the working classes.
+
+use serde::{Deserialize, Serialize};
+
+use crate::features::region::{region_feature_names, region_features};
+use crate::frame::classes::ClassList;
+
+use super::data::AnnotatedFrame;
+use super::logistic::{FitConfig, LogisticModel};
+use super::{Evaluation, LearnError};
+
+/// A trained P_C.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ClassClassifier {
+    pub model: LogisticModel,
+    /// Working class ids never seen in training: they get only the smoothing floor.
+    pub unseen: Vec<u16>,
+}
+
+/// Smallest probability any class gets, so that a class never seen in training is not
+/// impossible downstream.
+pub const PROBABILITY_FLOOR: f64 = 1e-4;
+
+fn samples(frames: &[AnnotatedFrame]) -> (Vec<Vec<f64>>, Vec<usize>) {
+    let mut x = Vec::new();
+    let mut y = Vec::new();
+    for f in frames {
+        for r in &f.regions {
+            if r.class == 0 {
+                continue;
+            }
+            x.push(region_features(
+                &f.frame,
+                &f.analysis.normals,
+                &f.analysis.alignment,
+                r,
+            ));
+            y.push(usize::from(r.class) - 1);
+        }
+    }
+    (x, y)
+}
+
+impl ClassClassifier {
+    pub fn train(frames: &[AnnotatedFrame], cfg: &FitConfig) -> Result<Self, LearnError> {
+        let (mut x, y) = samples(frames);
+        // Regions without depth have NaN geometry; they train with the column means.
+        let names = region_feature_names();
+        let std = super::logistic::Standardizer::fit(
+            &x.iter()
+                .filter(|r| r.iter().all(|v| v.is_finite()))
+                .cloned()
+                .collect::<Vec<_>>(),
+            names.len(),
+        );
+        for row in &mut x {
+            for (v, m) in row.iter_mut().zip(&std.mean) {
+                if !v.is_finite() {
+                    *v = *m;
+                }
+            }
+        }
+        let cl = ClassList::builtin();
+        let mut seen = vec![false; cl.working.len()];
+        for &l in &y {
+            seen[l] = true;
+        }
+        let unseen = cl
+            .working
+            .iter()
+            .filter(|c| !seen[usize::from(c.id) - 1])
+            .map(|c| c.id)
+            .collect();
+        let model = LogisticModel::fit(
+            &x,
+            &y,
+            cl.working.iter().map(|c| c.name.clone()).collect(),
+            names,
+            cfg,
+        )?;
+        Ok(Self { model, unseen })
+    }
+
+    /// P_C over the working classes (index = id - 1), floored at [`PROBABILITY_FLOOR`] and
+    /// renormalised.
+    #[must_use]
+    pub fn probabilities(&self, features: &[f64]) -> Vec<f64> {
+        let mut p = self.model.predict(features);
+        for v in &mut p {
+            *v = v.max(PROBABILITY_FLOOR);
+        }
+        let s: f64 = p.iter().sum();
+        for v in &mut p {
+            *v /= s;
+        }
+        p
+    }
+
+    #[must_use]
+    pub fn evaluate(&self, frames: &[AnnotatedFrame]) -> Evaluation {
+        let (x, y) = samples(frames);
+        Evaluation::new(
+            self.model.labels.clone(),
+            x.iter()
+                .zip(y)
+                .map(|(r, l)| (l, self.model.predict_label(r))),
+        )
+    }
+
+    pub fn check(&self) -> Result<(), LearnError> {
+        self.model.check()?;
+        if self.model.feature_names != region_feature_names() {
+            return Err(LearnError::Invalid(
+                "class model: features differ from this build's region features".into(),
+            ));
+        }
+        Ok(())
+    }
+}

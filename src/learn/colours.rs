@@ -1,0 +1,70 @@
+//! The colour attribute: one of the paper's eight colour names for a region, from its CIELAB
+//! statistics, by logistic regression trained on generated objects with known colours.
+
+use serde::{Deserialize, Serialize};
+
+use crate::features::colour::{COLOUR_FEATURE_NAMES, colour_features};
+use crate::frame::classes::ClassList;
+
+use super::data::AnnotatedFrame;
+use super::logistic::{FitConfig, LogisticModel};
+use super::{Evaluation, LearnError};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ColourClassifier {
+    pub model: LogisticModel,
+}
+
+fn samples(frames: &[AnnotatedFrame]) -> (Vec<Vec<f64>>, Vec<usize>) {
+    let mut x = Vec::new();
+    let mut y = Vec::new();
+    for f in frames {
+        for (r, c) in f.regions.iter().zip(&f.colours) {
+            if let Some(c) = c {
+                x.push(colour_features(&f.frame, &r.pixels).to_vec());
+                y.push(*c);
+            }
+        }
+    }
+    (x, y)
+}
+
+impl ColourClassifier {
+    pub fn train(frames: &[AnnotatedFrame], cfg: &FitConfig) -> Result<Self, LearnError> {
+        let (x, y) = samples(frames);
+        let model = LogisticModel::fit(
+            &x,
+            &y,
+            ClassList::builtin().colours.clone(),
+            COLOUR_FEATURE_NAMES
+                .iter()
+                .map(|s| (*s).to_owned())
+                .collect(),
+            cfg,
+        )?;
+        Ok(Self { model })
+    }
+
+    /// The colour (index into the class list's colours) and its probability.
+    #[must_use]
+    pub fn classify(&self, frame: &crate::frame::Frame, pixels: &[u32]) -> (usize, f64) {
+        let p = self.model.predict(&colour_features(frame, pixels));
+        let k = super::logistic::argmax(&p);
+        (k, p[k])
+    }
+
+    #[must_use]
+    pub fn evaluate(&self, frames: &[AnnotatedFrame]) -> Evaluation {
+        let (x, y) = samples(frames);
+        Evaluation::new(
+            self.model.labels.clone(),
+            x.iter()
+                .zip(y)
+                .map(|(r, l)| (l, self.model.predict_label(r))),
+        )
+    }
+
+    pub fn check(&self) -> Result<(), LearnError> {
+        self.model.check()
+    }
+}

@@ -1,0 +1,88 @@
+//! Annotated frames for training and evaluation: the frame, its geometry, its regions from
+//! labels, and each region's supporter and colour from the annotation.
+
+use crate::frame::classes::ClassList;
+use crate::frame::support::FrameAnnotation;
+use crate::frame::{Dataset, Frame};
+use crate::geometry::{AlignConfig, FrameAnalysis, analyse};
+use crate::regions::truth::{RegionSupporter, region_supporters};
+use crate::regions::{FrameGeometry, Region, RegionConfig, from_labels};
+
+use super::LearnError;
+
+/// One frame prepared for learning.
+pub struct AnnotatedFrame {
+    pub index: usize,
+    pub frame: Frame,
+    pub analysis: FrameAnalysis,
+    pub regions: Vec<Region>,
+    /// Per region (by id): its ground-truth supporter.
+    pub supporters: Vec<RegionSupporter>,
+    /// Per region: index into the class list's colours, where annotated.
+    pub colours: Vec<Option<usize>>,
+}
+
+impl AnnotatedFrame {
+    /// Geometry and label regions of a frame, with its annotation mapped onto the regions.
+    #[must_use]
+    pub fn prepare(index: usize, frame: Frame, annotation: Option<&FrameAnnotation>) -> Self {
+        let analysis = analyse(&frame, None, &AlignConfig::default());
+        let geo = FrameGeometry {
+            cloud: &analysis.cloud,
+            normals: &analysis.normals,
+            alignment: &analysis.alignment,
+        };
+        let regions = from_labels(&frame, &geo, &RegionConfig::default());
+        let classes = ClassList::builtin();
+        let (supporters, colours) = match annotation {
+            Some(a) => (
+                region_supporters(&regions, &a.support_labels),
+                regions
+                    .iter()
+                    .map(|r| {
+                        u16::try_from(r.origin)
+                            .ok()
+                            .and_then(|i| a.colours.get(&i))
+                            .and_then(|c| classes.colours.iter().position(|n| n == c))
+                    })
+                    .collect(),
+            ),
+            None => (
+                vec![RegionSupporter::Unknown; regions.len()],
+                vec![None; regions.len()],
+            ),
+        };
+        Self {
+            index,
+            frame,
+            analysis,
+            regions,
+            supporters,
+            colours,
+        }
+    }
+}
+
+/// Loads and prepares frames `indices` of a dataset on every core, in index order. A frame
+/// that fails to load is an error naming it.
+pub fn load_annotated(
+    dataset: &dyn Dataset,
+    indices: &[usize],
+    progress: &(dyn Fn() + Sync),
+) -> Result<Vec<AnnotatedFrame>, LearnError> {
+    let all = crate::util::parallel_map(indices.len(), 0, |k| {
+        let index = indices[k];
+        let r = dataset
+            .load_annotated(index)
+            .map(|(f, a)| AnnotatedFrame::prepare(index, f, a.as_ref()))
+            .map_err(LearnError::from);
+        progress();
+        r
+    });
+    if all.len() != indices.len() {
+        return Err(LearnError::Invalid(
+            "a worker thread panicked while preparing frames".into(),
+        ));
+    }
+    all.into_iter().collect()
+}

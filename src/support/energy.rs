@@ -1,0 +1,538 @@
+//! The energy of the paper's Section 4 turned into a [`SupportProblem`], and inference on one
+//! frame: E(S, ST, C) = E_SP + E_C + E_PC with
+//! - E_SP = -sum_i log D_SP(F_SP(i, S_i) | ST_i),
+//! - E_C = -sum_i log(P_Ci * P(C_i | scene) D_SC(scene)), the scene marginalised over D_SC,
+//! - E_PC = alpha_C C_C + alpha_dist C_dist + alpha_SPC C_SPC.
+
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::features::region::region_features;
+use crate::features::{SupportContext, support_features, support_features_hidden};
+use crate::frame::Frame;
+use crate::frame::classes::{ClassList, StructureClass};
+use crate::frame::support::SupportType;
+use crate::geometry::FrameAnalysis;
+use crate::regions::truth::RegionSupporter;
+use crate::regions::{Region, hull};
+
+use super::lp::{Fix, Lp, LpStats, Optimality, solve_exact, solve_rounded};
+use super::models::Models;
+use super::problem::{OptionSupporter, ProblemRegion, SupportOption, SupportProblem};
+use super::{Method, SupportConfig};
+
+/// What inference reads of a frame.
+pub struct InferenceInput<'a> {
+    pub frame: &'a Frame,
+    pub analysis: &'a FrameAnalysis,
+    pub regions: &'a [Region],
+}
+
+/// The answer for one region with its share of the energy.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RegionInference {
+    pub region: usize,
+    pub class: u16,
+    pub class_name: String,
+    pub supporter: RegionSupporter,
+    /// -log D_SP of the chosen supporter and type (0 for the floor).
+    pub e_sp: f64,
+    /// -log(P_C P(C | scene)).
+    pub e_c: f64,
+    /// alpha_C C_C.
+    pub c_class_pair: f64,
+    /// C_dist (unweighted): squared vertical gap (below) or horizontal distance (behind).
+    pub c_dist: f64,
+    /// Whether C_SPC charged a hidden supporter.
+    pub hidden: bool,
+    pub colour: String,
+    pub colour_probability: f64,
+}
+
+/// The answer for a frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FrameInference {
+    pub frame: String,
+    pub index: usize,
+    pub method: Method,
+    /// The most probable scene type (index into the class list's) and D_SC.
+    pub scene_type: usize,
+    pub scene_probabilities: Vec<f64>,
+    pub regions: Vec<RegionInference>,
+    pub energy: f64,
+    pub lp_bound: f64,
+    pub optimality: Optimality,
+    pub lp: LpStats,
+    pub solves: usize,
+    /// Time building the problem (features, classifiers) and solving it.
+    pub build_ms: f64,
+    pub solve_ms: f64,
+    /// Why the answer is doubtful, if it is (empty frame, solver trouble, no floor).
+    pub flags: Vec<String>,
+}
+
+/// Parts of an option's cost kept for the report.
+#[derive(Clone, Copy, Debug, Default)]
+struct OptionParts {
+    e_sp: f64,
+    c_dist: f64,
+}
+
+fn nlog(p: f64) -> f64 {
+    -p.max(1e-12).ln()
+}
+
+fn type_index(t: SupportType) -> usize {
+    match t {
+        SupportType::Below => 0,
+        SupportType::Behind => 1,
+    }
+}
+
+/// The problem of a frame, with per-option cost parts aligned with the problem's options.
+struct Built {
+    problem: SupportProblem,
+    parts: Vec<Vec<OptionParts>>,
+    scene: Vec<f64>,
+    flags: Vec<String>,
+}
+
+/// P_SP for the chosen method: the 35-class prior, or (structure baseline) the prior of the
+/// four structure classes, pooled from the same counts.
+struct PairPrior<'a> {
+    models: &'a Models,
+    method: Method,
+    structure: Vec<StructureClass>,
+    pooled: std::collections::BTreeMap<(StructureClass, Option<StructureClass>, usize), f64>,
+    pooled_total: std::collections::BTreeMap<StructureClass, f64>,
+}
+
+impl<'a> PairPrior<'a> {
+    fn new(models: &'a Models, method: Method) -> Self {
+        let cl = ClassList::builtin();
+        let structure: Vec<StructureClass> = cl.working.iter().map(|c| c.structure).collect();
+        let mut pooled = std::collections::BTreeMap::new();
+        let mut pooled_total = std::collections::BTreeMap::new();
+        for (a, row) in models.priors.support.iter().enumerate() {
+            for (b, counts) in row.iter().enumerate() {
+                let sb = structure.get(b).copied();
+                for (t, n) in counts.iter().enumerate() {
+                    *pooled.entry((structure[a], sb, t)).or_insert(0.0) += n;
+                    *pooled_total.entry(structure[a]).or_insert(0.0) += n;
+                }
+            }
+        }
+        Self {
+            models,
+            method,
+            structure,
+            pooled,
+            pooled_total,
+        }
+    }
+
+    /// -log P_SP(supporter class, type | supported class); supporter None = hidden.
+    fn cost(&self, supported: u16, supporter: Option<u16>, t: SupportType) -> f64 {
+        if self.method == Method::Structure {
+            let s = |c: u16| self.structure.get(usize::from(c).wrapping_sub(1)).copied();
+            let (Some(a), b) = (s(supported), supporter.and_then(s)) else {
+                return nlog(0.25);
+            };
+            let n = self
+                .pooled
+                .get(&(a, b, type_index(t)))
+                .copied()
+                .unwrap_or(0.0);
+            let total = self.pooled_total.get(&a).copied().unwrap_or(0.0);
+            // Four structure classes and hidden, two types.
+            return nlog((n + 1.0) / (total + 10.0));
+        }
+        nlog(
+            self.models
+                .priors
+                .support_given_supported(supported, supporter, t),
+        )
+    }
+}
+
+fn build_problem(
+    input: &InferenceInput<'_>,
+    models: &Models,
+    cfg: &SupportConfig,
+    method: Method,
+) -> Built {
+    let cl = ClassList::builtin();
+    let floor_class = cl.working_id("floor").unwrap_or(1);
+    let mut flags = Vec::new();
+    let scene = models.scenes.probabilities(input.frame);
+    let regions = input.regions;
+    let prior = PairPrior::new(models, method);
+    // Candidate classes with E_C.
+    let lowest = regions
+        .iter()
+        .map(|r| r.bottom)
+        .filter(|b| b.is_finite())
+        .fold(f64::INFINITY, f64::min);
+    let classes: Vec<Vec<(u16, f64)>> = regions
+        .iter()
+        .map(|r| {
+            let probs: Vec<f64> = if r.class_probs.iter().any(|&p| p > 0.0) {
+                r.class_probs.iter().map(|&p| f64::from(p)).collect()
+            } else {
+                models.classes.probabilities(&region_features(
+                    input.frame,
+                    &input.analysis.normals,
+                    &input.analysis.alignment,
+                    r,
+                ))
+            };
+            let mut ranked: Vec<(u16, f64)> = probs
+                .iter()
+                .enumerate()
+                .filter(|(_, p)| **p > 1e-6)
+                .map(|(k, p)| (k as u16 + 1, *p))
+                .collect();
+            ranked.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+            let can_be_floor = !r.bottom.is_finite() || r.bottom <= lowest + cfg.floor_tolerance;
+            let mut kept: Vec<(u16, f64)> = ranked
+                .iter()
+                .copied()
+                .filter(|(c, _)| *c != floor_class || can_be_floor)
+                .take(cfg.top_classes.max(1))
+                .collect();
+            if kept.is_empty() {
+                // Only the floor class, but not the lowest region: keep it, and say so.
+                kept = ranked.into_iter().take(1).collect();
+            }
+            kept.into_iter()
+                .map(|(c, p)| {
+                    let scene_prior: f64 = if method == Method::Structure {
+                        1.0
+                    } else {
+                        scene
+                            .iter()
+                            .enumerate()
+                            .map(|(s, d)| d * models.priors.class_given_scene(c, s))
+                            .sum()
+                    };
+                    (c, nlog(p) + nlog(scene_prior))
+                })
+                .collect()
+        })
+        .collect();
+    let ctx = SupportContext::new(regions, input.analysis.camera());
+    let mut problem_regions = Vec::with_capacity(regions.len());
+    let mut parts = Vec::with_capacity(regions.len());
+    for (i, r) in regions.iter().enumerate() {
+        let mut options: Vec<(SupportOption, OptionParts, f64)> = Vec::new();
+        let has_floor = classes[i].iter().any(|(c, _)| *c == floor_class);
+        if has_floor {
+            if r.bottom.is_finite() && r.bottom > lowest + cfg.floor_tolerance {
+                flags.push(format!(
+                    "region {i}: classed floor but {:.2} m above the lowest region",
+                    r.bottom - lowest
+                ));
+            }
+            options.push((
+                SupportOption {
+                    supporter: OptionSupporter::Floor,
+                    cost: 0.0,
+                    pair_cost: Vec::new(),
+                },
+                OptionParts::default(),
+                f64::NEG_INFINITY,
+            ));
+        }
+        let hidden_p = models.support.probabilities(&support_features_hidden(r));
+        for t in [SupportType::Below, SupportType::Behind] {
+            let e_sp = nlog(hidden_p[type_index(t)]);
+            let pair_cost = classes[i]
+                .iter()
+                .map(|(c, _)| vec![cfg.alpha_class * prior.cost(*c, None, t)])
+                .collect();
+            options.push((
+                SupportOption {
+                    supporter: OptionSupporter::Hidden { support_type: t },
+                    cost: e_sp + cfg.alpha_spc * cfg.k_hidden,
+                    pair_cost,
+                },
+                OptionParts { e_sp, c_dist: 0.0 },
+                f64::NEG_INFINITY,
+            ));
+        }
+        let mut region_options = Vec::new();
+        for (j, s) in regions.iter().enumerate() {
+            if i == j
+                || (s.bottom.is_finite()
+                    && r.top.is_finite()
+                    && s.bottom > r.top + cfg.height_tolerance)
+            {
+                continue;
+            }
+            let f = support_features(&ctx, r, s);
+            let p = models.support.probabilities(&f);
+            for t in [SupportType::Below, SupportType::Behind] {
+                let e_sp = nlog(p[type_index(t)]);
+                // The paper's equation pairs the squared vertical gap with its "behind" code and
+                // the horizontal distance with "below"; the physically sensible pairing is the
+                // other way round, used here: from below, the gap between the supported
+                // region's bottom and the supporter's top; from behind, how far apart they are
+                // across the floor.
+                let c_dist = match t {
+                    SupportType::Below => {
+                        let g = r.bottom - s.top;
+                        if g.is_finite() { g * g } else { 0.0 }
+                    }
+                    SupportType::Behind => {
+                        let d = hull::distance(&r.floor_hull, &s.floor_hull);
+                        if d.is_finite() { d } else { 0.0 }
+                    }
+                };
+                let pair_cost: Vec<Vec<f64>> = classes[i]
+                    .iter()
+                    .map(|(ci, _)| {
+                        classes[j]
+                            .iter()
+                            .map(|(cj, _)| {
+                                if *cj == floor_class && t == SupportType::Behind {
+                                    f64::INFINITY
+                                } else {
+                                    cfg.alpha_class * prior.cost(*ci, Some(*cj), t)
+                                }
+                            })
+                            .collect()
+                    })
+                    .collect();
+                let cheapest_pair = pair_cost
+                    .iter()
+                    .flatten()
+                    .copied()
+                    .fold(f64::INFINITY, f64::min);
+                if !cheapest_pair.is_finite() {
+                    continue;
+                }
+                let cost = e_sp + cfg.alpha_dist * c_dist;
+                region_options.push((
+                    SupportOption {
+                        supporter: OptionSupporter::Region {
+                            region: j,
+                            support_type: t,
+                        },
+                        cost,
+                        pair_cost,
+                    },
+                    OptionParts { e_sp, c_dist },
+                    cost + cheapest_pair,
+                ));
+            }
+        }
+        region_options.sort_by(|a, b| a.2.total_cmp(&b.2));
+        region_options.truncate(cfg.max_supporters);
+        options.extend(region_options);
+        let (opts, p): (Vec<SupportOption>, Vec<OptionParts>) =
+            options.into_iter().map(|(o, p, _)| (o, p)).unzip();
+        problem_regions.push(ProblemRegion {
+            classes: classes[i].clone(),
+            options: opts,
+        });
+        parts.push(p);
+    }
+    if !regions.is_empty() && !classes.iter().flatten().any(|(c, _)| *c == floor_class) {
+        flags.push(
+            "no region can be the floor: every region is supported by another or hidden".into(),
+        );
+    }
+    Built {
+        problem: SupportProblem {
+            regions: problem_regions,
+            floor_class,
+        },
+        parts,
+        scene,
+        flags,
+    }
+}
+
+/// Infers supporters, types and classes for the regions of a frame.
+#[must_use]
+pub fn infer(
+    input: &InferenceInput<'_>,
+    models: &Models,
+    cfg: &SupportConfig,
+    method: Method,
+) -> FrameInference {
+    infer_with(input, models, cfg, method, &[])
+}
+
+/// A region's supporter held fixed during inference (an annotator's edit).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HeldSupport {
+    pub region: usize,
+    pub supporter: RegionSupporter,
+}
+
+/// [`infer`] with some supporters held fixed: they become constraints of the LP.
+#[must_use]
+pub fn infer_with(
+    input: &InferenceInput<'_>,
+    models: &Models,
+    cfg: &SupportConfig,
+    method: Method,
+    held: &[HeldSupport],
+) -> FrameInference {
+    let t = Instant::now();
+    if method == Method::Nearest {
+        return super::baselines::nearest_surface(input, models);
+    }
+    let built = build_problem(input, models, cfg, method);
+    let build_ms = t.elapsed().as_secs_f64() * 1000.0;
+    let mut flags = built.flags.clone();
+    let cl = ClassList::builtin();
+    let scene_type = crate::learn::logistic::argmax(&built.scene);
+    let mut out = FrameInference {
+        frame: input.frame.source.name.clone(),
+        index: input.frame.source.index,
+        method,
+        scene_type,
+        scene_probabilities: built.scene.clone(),
+        regions: Vec::new(),
+        energy: 0.0,
+        lp_bound: 0.0,
+        optimality: Optimality::Integral,
+        lp: LpStats::default(),
+        solves: 0,
+        build_ms,
+        solve_ms: 0.0,
+        flags: Vec::new(),
+    };
+    if input.regions.is_empty() {
+        flags.push("no regions".into());
+        out.flags = flags;
+        return out;
+    }
+    let t = Instant::now();
+    let lp = Lp::new(&built.problem);
+    let mut fixes = Vec::new();
+    for h in held {
+        let Some(r) = built.problem.regions.get(h.region) else {
+            continue;
+        };
+        let want = match h.supporter {
+            RegionSupporter::Floor => Some(OptionSupporter::Floor),
+            RegionSupporter::Hidden { support_type } => {
+                Some(OptionSupporter::Hidden { support_type })
+            }
+            RegionSupporter::Region {
+                region,
+                support_type,
+            } => Some(OptionSupporter::Region {
+                region,
+                support_type,
+            }),
+            RegionSupporter::Unknown => None,
+        };
+        match want.and_then(|w| r.options.iter().position(|o| o.supporter == w)) {
+            Some(o) => fixes.push(Fix {
+                var: lp.b_sp(h.region, o),
+                value: 1.0,
+            }),
+            None => flags.push(format!(
+                "region {}: the held supporter is not a possible option; ignored",
+                h.region
+            )),
+        }
+    }
+    let solved = if cfg.exact {
+        solve_exact(&built.problem, &lp, &fixes)
+    } else {
+        solve_rounded(&built.problem, &lp, &fixes)
+    };
+    out.solve_ms = t.elapsed().as_secs_f64() * 1000.0;
+    let assignment = match solved {
+        Ok(s) => {
+            out.energy = s.energy;
+            out.lp_bound = s.lp_bound;
+            out.optimality = s.optimality;
+            out.lp = s.stats;
+            out.solves = s.solves;
+            s.assignment
+        }
+        Err(e) => {
+            // A defined answer: every region on a hidden supporter from below, in its most
+            // probable class, flagged.
+            flags.push(format!(
+                "LP failed ({e}): every region set to a hidden supporter"
+            ));
+            built
+                .problem
+                .regions
+                .iter()
+                .map(|r| {
+                    let o = r
+                        .options
+                        .iter()
+                        .position(|o| {
+                            matches!(
+                                o.supporter,
+                                OptionSupporter::Hidden {
+                                    support_type: SupportType::Below
+                                }
+                            )
+                        })
+                        .unwrap_or(0);
+                    (o, 0)
+                })
+                .collect()
+        }
+    };
+    for (i, &(o, c)) in assignment.iter().enumerate() {
+        let pr = &built.problem.regions[i];
+        let opt = &pr.options[o];
+        let parts = built.parts[i][o];
+        let (class, e_c) = pr.classes[c];
+        let (supporter, pair) = match opt.supporter {
+            OptionSupporter::Floor => (RegionSupporter::Floor, 0.0),
+            OptionSupporter::Hidden { support_type } => (
+                RegionSupporter::Hidden { support_type },
+                opt.pair_cost
+                    .get(c)
+                    .and_then(|r| r.first())
+                    .copied()
+                    .unwrap_or(0.0),
+            ),
+            OptionSupporter::Region {
+                region,
+                support_type,
+            } => (
+                RegionSupporter::Region {
+                    region,
+                    support_type,
+                },
+                opt.pair_cost
+                    .get(c)
+                    .and_then(|r| r.get(assignment[region].1))
+                    .copied()
+                    .unwrap_or(0.0),
+            ),
+        };
+        let (colour, colour_probability) = models
+            .colours
+            .classify(input.frame, &input.regions[i].pixels);
+        out.regions.push(RegionInference {
+            region: i,
+            class,
+            class_name: cl.working_name(class).to_owned(),
+            supporter,
+            e_sp: parts.e_sp,
+            e_c,
+            c_class_pair: pair,
+            c_dist: parts.c_dist,
+            hidden: matches!(opt.supporter, OptionSupporter::Hidden { .. }),
+            colour: cl.colours.get(colour).cloned().unwrap_or_default(),
+            colour_probability,
+        });
+    }
+    out.flags = flags;
+    out
+}

@@ -1,0 +1,80 @@
+//! The five learned inputs of the energy, loaded together.
+
+use std::path::{Path, PathBuf};
+
+use crate::learn::classes::ClassClassifier;
+use crate::learn::colours::ColourClassifier;
+use crate::learn::priors::Priors;
+use crate::learn::scenes::SceneClassifier;
+use crate::learn::support::SupportClassifier;
+use crate::learn::{LearnError, ModelFile, ModelKind};
+
+/// D_SP, P_C, D_SC, the priors and the colour classifier.
+#[derive(Clone, Debug)]
+pub struct Models {
+    pub support: SupportClassifier,
+    pub classes: ClassClassifier,
+    pub scenes: SceneClassifier,
+    pub priors: Priors,
+    pub colours: ColourClassifier,
+}
+
+/// The folder of the shipped models: `assets/` of the source tree this binary was built
+/// from, or `SUPPORT_GRAPH_ASSETS` where set.
+#[must_use]
+pub fn assets_dir() -> PathBuf {
+    std::env::var_os("SUPPORT_GRAPH_ASSETS").map_or_else(
+        || PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/assets")),
+        PathBuf::from,
+    )
+}
+
+impl Models {
+    /// Loads `KIND-model.json` for each of the five kinds
+    /// (the model files `support-graph train all --out DIR` writes) from a folder, checking
+    /// each model's version, class list and sizes.
+    pub fn load(dir: &Path) -> Result<Self, LearnError> {
+        let support = ModelFile::<SupportClassifier>::load(
+            &dir.join(ModelKind::Support.asset_file()),
+            ModelKind::Support,
+        )?
+        .model;
+        support.check()?;
+        let classes = ModelFile::<ClassClassifier>::load(
+            &dir.join(ModelKind::Classes.asset_file()),
+            ModelKind::Classes,
+        )?
+        .model;
+        classes.check()?;
+        let scenes = ModelFile::<SceneClassifier>::load(
+            &dir.join(ModelKind::Scenes.asset_file()),
+            ModelKind::Scenes,
+        )?
+        .model;
+        scenes.check()?;
+        let priors = ModelFile::<Priors>::load(
+            &dir.join(ModelKind::Priors.asset_file()),
+            ModelKind::Priors,
+        )?
+        .model;
+        priors.check()?;
+        let colours = ModelFile::<ColourClassifier>::load(
+            &dir.join(ModelKind::Colours.asset_file()),
+            ModelKind::Colours,
+        )?
+        .model;
+        colours.check()?;
+        Ok(Self {
+            support,
+            classes,
+            scenes,
+            priors,
+            colours,
+        })
+    }
+
+    /// The shipped defaults ([`assets_dir`]).
+    pub fn shipped() -> Result<Self, LearnError> {
+        Self::load(&assets_dir())
+    }
+}
