@@ -40,8 +40,16 @@ pub struct TrainArgs {
     /// L2 penalty of the logistic regressions.
     #[arg(long, default_value_t = 1e-3)]
     pub l2: f64,
+    /// Balance the labels (inverse-frequency sample weights) instead of weighting samples
+    /// equally. Equal weights are the default: on generated rooms they give the better
+    /// support inference (see the README).
+    #[arg(long)]
+    pub balanced: bool,
+    /// L2 penalty of the scene classifier (many more features than frames).
+    #[arg(long, default_value_t = 1.0)]
+    pub scene_l2: f64,
     /// Scene classifier: visual words.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = 128)]
     pub words: usize,
     /// Priors: Laplace smoothing.
     #[arg(long, default_value_t = 1.0)]
@@ -130,6 +138,7 @@ fn save<T: serde::Serialize + serde::de::DeserializeOwned>(
 pub fn run(a: &TrainArgs) -> Result<()> {
     let fit = FitConfig {
         l2: a.l2,
+        balanced: a.balanced,
         ..FitConfig::default()
     };
     let data_name = a
@@ -181,8 +190,15 @@ pub fn run(a: &TrainArgs) -> Result<()> {
             words: a.words,
             ..SceneConfig::default()
         };
-        let m =
-            SceneClassifier::train(&train, &cfg, &fit).context("training the scene classifier")?;
+        let m = SceneClassifier::train(
+            &train,
+            &cfg,
+            &FitConfig {
+                l2: a.scene_l2,
+                ..fit
+            },
+        )
+        .context("training the scene classifier")?;
         let acc = report("scene types", &m.evaluate(&test), true);
         save(
             ModelKind::Scenes,

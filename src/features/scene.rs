@@ -1,11 +1,13 @@
 //! Dense local descriptors for the scene classifier: HOG-like gradient orientation histograms
-//! of the grey image and of the depth map on a regular grid, with the patch's mean colour,
+//! of the grey image and of the depth map on a regular grid, with the patch's mean colour and
+//! its room geometry (height above the floor, shares of horizontal and vertical normals),
 //! quantised by a k-means codebook into a spatial pyramid (levels 0, 1, 2) of visual words
 //! (Lazebnik et al. 2006).
 
 use serde::{Deserialize, Serialize};
 
 use crate::frame::Frame;
+use crate::geometry::FrameAnalysis;
 use crate::synth::rng::Rng;
 
 use super::colour::lab;
@@ -16,8 +18,9 @@ const HEIGHT: usize = 120;
 /// Cell size in working pixels; a descriptor covers 2 x 2 cells, on a grid of one cell.
 const CELL: usize = 8;
 const ORIENTATIONS: usize = 8;
-/// Length of one descriptor: grey and depth histograms, and the patch's mean Lab.
-pub const DESCRIPTOR_LEN: usize = 2 * 4 * ORIENTATIONS + 3;
+/// Length of one descriptor: grey and depth histograms, the patch's mean Lab, and its mean
+/// height, horizontal share and vertical share.
+pub const DESCRIPTOR_LEN: usize = 2 * 4 * ORIENTATIONS + 6;
 
 /// One descriptor and its position in the image (0..1 on both axes).
 #[derive(Clone, Debug)]
@@ -99,9 +102,9 @@ fn hog(channel: &[f32], cx: usize, cy: usize, out: &mut [f32]) {
     }
 }
 
-/// The dense descriptors of a frame.
+/// The dense descriptors of a frame, with its geometry.
 #[must_use]
-pub fn dense_descriptors(frame: &Frame) -> Vec<Descriptor> {
+pub fn dense_descriptors(frame: &Frame, analysis: &FrameAnalysis) -> Vec<Descriptor> {
     let (w, h) = (frame.width() as usize, frame.height() as usize);
     let grey = resample(w, h, |x, y| {
         let p = frame.rgb.get_pixel(x as u32, y as u32).0;
@@ -116,6 +119,40 @@ pub fn dense_descriptors(frame: &Frame) -> Vec<Descriptor> {
             f32::NAN
         }
     });
+    // Per pixel: height above the floor / 3 m, horizontal (1) or vertical (1) normal.
+    let rot = analysis.alignment.rotation();
+    let up = rot.row(1).transpose();
+    let geometry: Vec<[f32; 3]> = (0..w * h)
+        .map(|i| {
+            let c = analysis.cloud.points[i];
+            let height = if c[2].is_finite() {
+                (analysis
+                    .alignment
+                    .to_room([f64::from(c[0]), f64::from(c[1]), f64::from(c[2])])[1]
+                    / 3.0) as f32
+            } else {
+                f32::NAN
+            };
+            let n = analysis.normals.normals[i];
+            let (hz, vt) = if n[0].is_finite() {
+                let d = up.dot(&nalgebra::Vector3::new(
+                    f64::from(n[0]),
+                    f64::from(n[1]),
+                    f64::from(n[2]),
+                ));
+                (
+                    f32::from(u8::from(d > 0.94)),
+                    f32::from(u8::from(d.abs() < 0.34)),
+                )
+            } else {
+                (f32::NAN, f32::NAN)
+            };
+            [height, hz, vt]
+        })
+        .collect();
+    let geo: Vec<Vec<f32>> = (0..3)
+        .map(|k| resample(w, h, |x, y| geometry[y * w + x][k]))
+        .collect();
     let colour: Vec<[f32; 3]> = (0..WIDTH * HEIGHT)
         .map(|i| {
             let (u, v) = (i % WIDTH, i / WIDTH);
@@ -150,7 +187,20 @@ pub fn dense_descriptors(frame: &Frame) -> Vec<Descriptor> {
                     }
                 }
             }
-            values[8 * ORIENTATIONS..].copy_from_slice(&mean);
+            values[8 * ORIENTATIONS..8 * ORIENTATIONS + 3].copy_from_slice(&mean);
+            for (k, channel) in geo.iter().enumerate() {
+                let (mut sum, mut n) = (0.0f32, 0.0f32);
+                for y in cy * CELL..(cy + 2) * CELL {
+                    for x in cx * CELL..(cx + 2) * CELL {
+                        let v = channel[y * WIDTH + x];
+                        if v.is_finite() {
+                            sum += v;
+                            n += 1.0;
+                        }
+                    }
+                }
+                values[8 * ORIENTATIONS + 3 + k] = if n > 0.0 { sum / n } else { 0.0 };
+            }
             out.push(Descriptor {
                 x: ((cx + 1) * CELL) as f64 / WIDTH as f64,
                 y: ((cy + 1) * CELL) as f64 / HEIGHT as f64,
@@ -161,9 +211,17 @@ pub fn dense_descriptors(frame: &Frame) -> Vec<Descriptor> {
     out
 }
 
-/// A k-means codebook of visual words.
+/// The part of a descriptor that describes appearance (the two gradient histograms) and the
+/// part that describes colour and surface (mean Lab, height, normal shares). Each gets its own
+/// codebook, so that the few surface values are not drowned by the 64 histogram bins.
+pub const APPEARANCE: std::ops::Range<usize> = 0..8 * ORIENTATIONS;
+pub const SURFACE: std::ops::Range<usize> = 8 * ORIENTATIONS..DESCRIPTOR_LEN;
+
+/// A k-means codebook of visual words over one part (`start..end`) of the descriptor.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Codebook {
+    pub start: usize,
+    pub end: usize,
     pub centres: Vec<Vec<f32>>,
 }
 
@@ -175,15 +233,22 @@ impl Codebook {
     /// k-means (k-means++ seeding, Lloyd iterations) over the descriptors, seeded.
     #[must_use]
     pub fn train(
-        descriptors: &[[f32; DESCRIPTOR_LEN]],
+        all: &[[f32; DESCRIPTOR_LEN]],
+        part: std::ops::Range<usize>,
         k: usize,
         iterations: usize,
         seed: u64,
     ) -> Self {
         let mut rng = Rng::new(seed);
         let mut centres: Vec<Vec<f32>> = Vec::new();
-        if descriptors.is_empty() || k == 0 {
-            return Self { centres };
+        let (start, end) = (part.start.min(DESCRIPTOR_LEN), part.end.min(DESCRIPTOR_LEN));
+        let descriptors: Vec<&[f32]> = all.iter().map(|d| &d[start..end]).collect();
+        if descriptors.is_empty() || k == 0 || start >= end {
+            return Self {
+                start,
+                end,
+                centres,
+            };
         }
         centres.push(descriptors[rng.int(0, descriptors.len() - 1)].to_vec());
         let mut nearest: Vec<f32> = descriptors
@@ -202,19 +267,23 @@ impl Codebook {
                 }
             }
             let c = descriptors[pick].to_vec();
-            for (n, d) in nearest.iter_mut().zip(descriptors) {
+            for (n, d) in nearest.iter_mut().zip(&descriptors) {
                 *n = n.min(distance2(d, &c));
             }
             centres.push(c);
         }
-        let mut book = Self { centres };
+        let mut book = Self {
+            start,
+            end,
+            centres,
+        };
         for _ in 0..iterations {
-            let mut sums = vec![vec![0.0f64; DESCRIPTOR_LEN]; book.centres.len()];
+            let mut sums = vec![vec![0.0f64; end - start]; book.centres.len()];
             let mut counts = vec![0usize; book.centres.len()];
-            for d in descriptors {
-                let w = book.word(d);
+            for d in &descriptors {
+                let w = book.nearest(d);
                 counts[w] += 1;
-                for (s, v) in sums[w].iter_mut().zip(d) {
+                for (s, v) in sums[w].iter_mut().zip(d.iter()) {
                     *s += f64::from(*v);
                 }
             }
@@ -229,9 +298,14 @@ impl Codebook {
         book
     }
 
-    /// The nearest visual word.
+    /// The visual word of a whole descriptor.
     #[must_use]
     pub fn word(&self, d: &[f32]) -> usize {
+        self.nearest(d.get(self.start..self.end).unwrap_or(&[]))
+    }
+
+    /// The nearest centre to a descriptor part.
+    fn nearest(&self, d: &[f32]) -> usize {
         let mut best = (0, f32::INFINITY);
         for (i, c) in self.centres.iter().enumerate() {
             let v = distance2(d, c);

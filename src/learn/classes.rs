@@ -46,21 +46,8 @@ impl ClassClassifier {
     pub fn train(frames: &[AnnotatedFrame], cfg: &FitConfig) -> Result<Self, LearnError> {
         let (mut x, y) = samples(frames);
         // Regions without depth have NaN geometry; they train with the column means.
+        super::logistic::impute_missing(&mut x);
         let names = region_feature_names();
-        let std = super::logistic::Standardizer::fit(
-            &x.iter()
-                .filter(|r| r.iter().all(|v| v.is_finite()))
-                .cloned()
-                .collect::<Vec<_>>(),
-            names.len(),
-        );
-        for row in &mut x {
-            for (v, m) in row.iter_mut().zip(&std.mean) {
-                if !v.is_finite() {
-                    *v = *m;
-                }
-            }
-        }
         let cl = ClassList::builtin();
         let mut seen = vec![false; cl.working.len()];
         for &l in &y {

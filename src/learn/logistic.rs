@@ -59,6 +59,32 @@ impl Standardizer {
     }
 }
 
+/// Replaces non-finite values (regions without depth have no heights) by the mean of the
+/// finite values of their column, the same fallback [`Standardizer::apply`] uses at
+/// prediction. Returns how many values were replaced.
+pub fn impute_missing(x: &mut [Vec<f64>]) -> usize {
+    let dims = x.first().map_or(0, Vec::len);
+    let mut sums = vec![(0.0, 0usize); dims];
+    for row in x.iter() {
+        for (s, v) in sums.iter_mut().zip(row) {
+            if v.is_finite() {
+                s.0 += v;
+                s.1 += 1;
+            }
+        }
+    }
+    let mut replaced = 0;
+    for row in x.iter_mut() {
+        for (v, s) in row.iter_mut().zip(&sums) {
+            if !v.is_finite() {
+                *v = if s.1 > 0 { s.0 / s.1 as f64 } else { 0.0 };
+                replaced += 1;
+            }
+        }
+    }
+    replaced
+}
+
 /// Settings of a fit.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FitConfig {

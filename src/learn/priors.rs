@@ -294,7 +294,14 @@ impl Priors {
                 continue;
             };
             for m in 0..rel.len() {
-                let text = |f: &str| rel.field(m, f).and_then(|v| v.text()).map(str::to_owned);
+                // Names are char arrays, or 1 x 1 cells holding one.
+                let text = |f: &str| {
+                    rel.field(m, f).and_then(|v| {
+                        v.text()
+                            .or_else(|| v.items().and_then(|i| i.first()).and_then(|x| x.text()))
+                            .map(str::to_owned)
+                    })
+                };
                 let t = rel
                     .field(m, "type")
                     .and_then(|v| v.numbers())

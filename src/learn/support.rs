@@ -80,11 +80,12 @@ pub fn frame_pairs(f: &AnnotatedFrame) -> Vec<([f64; 20], usize)> {
 impl SupportClassifier {
     /// Fits on the pairs of the frames.
     pub fn train(frames: &[AnnotatedFrame], cfg: &FitConfig) -> Result<Self, LearnError> {
-        let (x, y): (Vec<Vec<f64>>, Vec<usize>) = frames
+        let (mut x, y): (Vec<Vec<f64>>, Vec<usize>) = frames
             .iter()
             .flat_map(frame_pairs)
             .map(|(f, l)| (f.to_vec(), l))
             .unzip();
+        super::logistic::impute_missing(&mut x);
         if !y.contains(&BELOW) && !y.contains(&BEHIND) {
             return Err(LearnError::EmptyTrainingSet);
         }

@@ -165,7 +165,7 @@ fn build_problem(
     let cl = ClassList::builtin();
     let floor_class = cl.working_id("floor").unwrap_or(1);
     let mut flags = Vec::new();
-    let scene = models.scenes.probabilities(input.frame);
+    let scene = models.scenes.probabilities(input.frame, input.analysis);
     let regions = input.regions;
     let prior = PairPrior::new(models, method);
     // Candidate classes with E_C.
