@@ -11,4 +11,5 @@ if [ -d ../shared/nyuv2 ]; then
 else
     echo "../shared/nyuv2 is missing: keeping assets/classes.json" >&2
 fi
+"$bin" assets graph-schema --out assets/graph.schema.json
 "$bin" train all --data synth:7:400 --out assets

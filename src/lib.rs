@@ -8,6 +8,7 @@ pub mod eval;
 pub mod features;
 pub mod frame;
 pub mod geometry;
+pub mod graph;
 pub mod learn;
 pub mod regions;
 pub mod support;

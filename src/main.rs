@@ -155,6 +155,10 @@ enum Command {
     /// Used by the loading benchmark; handy for checking a large file too.
     ///
     /// Example: support-graph load nyu_depth_v2_labeled.mat --frame 0
+    /// One frame's scene graph: print its adjacency matrix, write JSON, DOT, CSV, VG JSON.
+    Graph(cli::graph::GraphArgs),
+    /// Every frame's scene graph in one bundle file.
+    Export(cli::graph::ExportArgs),
     /// Infer supporters, support types and classes of every region (the paper's energy).
     Infer(cli::infer::InferArgs),
     /// Train a learned part on annotated frames (held-out split: every fifth frame).
@@ -176,6 +180,8 @@ fn main() -> Result<()> {
         Some(Command::Info { path, frames, json }) => cli::info::run(&path, &frames, json)
             .with_context(|| format!("support-graph info {}", path.display())),
         Some(Command::Assets { what }) => cli::assets::run(what),
+        Some(Command::Graph(a)) => cli::graph::run(&a),
+        Some(Command::Export(a)) => cli::graph::export(&a),
         Some(Command::Infer(a)) => cli::infer::run(&a),
         Some(Command::Train(a)) => cli::train::run(&a),
         Some(Command::Load { path, frame }) => cli::info::load_stats(&path, frame),

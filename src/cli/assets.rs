@@ -22,10 +22,25 @@ pub enum AssetsCommand {
         #[arg(long, default_value = "assets/classes.json")]
         out: PathBuf,
     },
+    /// Write the JSON Schema of `*.graph.json`.
+    ///
+    /// Example: support-graph assets graph-schema --out assets/graph.schema.json
+    GraphSchema {
+        #[arg(long, default_value = "assets/graph.schema.json")]
+        out: PathBuf,
+    },
 }
 
 pub fn run(command: AssetsCommand) -> Result<()> {
     match command {
+        AssetsCommand::GraphSchema { out } => {
+            let text =
+                serde_json::to_string_pretty(&support_graph::graph::schema::graph_schema())? + "\n";
+            support_graph::util::write_atomic(&out, text.as_bytes())
+                .with_context(|| format!("writing {}", out.display()))?;
+            println!("wrote {}", out.display());
+            Ok(())
+        }
         AssetsCommand::Classes { nyu, out } => {
             let list = build_class_list(&nyu)?;
             let text = serde_json::to_string_pretty(&list)? + "\n";

@@ -154,7 +154,7 @@ pub fn run(a: &InferArgs) -> Result<()> {
         total.add(score);
         if indices.len() <= 20 {
             println!(
-                "{}: {} regions, energy {:.3} (LP bound {:.3}, {:?}), {} variables, {} constraints, {} iterations, build {:.1} ms, solve {:.1} ms{}",
+                "{}: {} regions, energy {:.3} (LP bound {:.3}, {:?}), {} variables, {} constraints, {} iterations, build {:.1} ms (scene {:.1}), solve {:.1} ms{}",
                 inf.frame,
                 inf.regions.len(),
                 inf.energy,
@@ -164,6 +164,7 @@ pub fn run(a: &InferArgs) -> Result<()> {
                 inf.lp.constraints,
                 inf.lp.iterations,
                 inf.build_ms,
+                inf.scene_ms,
                 inf.solve_ms,
                 if inf.flags.is_empty() {
                     String::new()

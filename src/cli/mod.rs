@@ -3,6 +3,7 @@
 pub mod align;
 pub mod assets;
 pub mod generate;
+pub mod graph;
 pub mod infer;
 pub mod info;
 pub mod regions;

@@ -119,40 +119,42 @@ pub fn dense_descriptors(frame: &Frame, analysis: &FrameAnalysis) -> Vec<Descrip
             f32::NAN
         }
     });
-    // Per pixel: height above the floor / 3 m, horizontal (1) or vertical (1) normal.
+    // Height above the floor / 3 m, horizontal (1) or vertical (1) normal.
     let rot = analysis.alignment.rotation();
     let up = rot.row(1).transpose();
-    let geometry: Vec<[f32; 3]> = (0..w * h)
-        .map(|i| {
-            let c = analysis.cloud.points[i];
-            let height = if c[2].is_finite() {
-                (analysis
-                    .alignment
-                    .to_room([f64::from(c[0]), f64::from(c[1]), f64::from(c[2])])[1]
-                    / 3.0) as f32
-            } else {
-                f32::NAN
-            };
-            let n = analysis.normals.normals[i];
-            let (hz, vt) = if n[0].is_finite() {
-                let d = up.dot(&nalgebra::Vector3::new(
-                    f64::from(n[0]),
-                    f64::from(n[1]),
-                    f64::from(n[2]),
-                ));
-                (
-                    f32::from(u8::from(d > 0.94)),
-                    f32::from(u8::from(d.abs() < 0.34)),
-                )
-            } else {
-                (f32::NAN, f32::NAN)
-            };
-            [height, hz, vt]
-        })
-        .collect();
-    let geo: Vec<Vec<f32>> = (0..3)
-        .map(|k| resample(w, h, |x, y| geometry[y * w + x][k]))
-        .collect();
+    // Sampled at the centre of each working pixel (not averaged: it is the costly part).
+    let room_y = rot.row(1);
+    let geo: Vec<Vec<f32>> = {
+        let mut channels = vec![vec![f32::NAN; WIDTH * HEIGHT]; 3];
+        for v in 0..HEIGHT {
+            for u in 0..WIDTH {
+                let (x, y) = (
+                    (2 * u + 1) * w / (2 * WIDTH),
+                    (2 * v + 1) * h / (2 * HEIGHT),
+                );
+                let i = y * w + x;
+                let c = analysis.cloud.points[i];
+                if c[2].is_finite() {
+                    let q =
+                        nalgebra::Vector3::new(f64::from(c[0]), f64::from(c[1]), f64::from(c[2]));
+                    channels[0][v * WIDTH + u] = ((room_y.transpose().dot(&q)
+                        - analysis.alignment.floor_height)
+                        / 3.0) as f32;
+                }
+                let n = analysis.normals.normals[i];
+                if n[0].is_finite() {
+                    let d = up.dot(&nalgebra::Vector3::new(
+                        f64::from(n[0]),
+                        f64::from(n[1]),
+                        f64::from(n[2]),
+                    ));
+                    channels[1][v * WIDTH + u] = f32::from(u8::from(d > 0.94));
+                    channels[2][v * WIDTH + u] = f32::from(u8::from(d.abs() < 0.34));
+                }
+            }
+        }
+        channels
+    };
     let colour: Vec<[f32; 3]> = (0..WIDTH * HEIGHT)
         .map(|i| {
             let (u, v) = (i % WIDTH, i / WIDTH);

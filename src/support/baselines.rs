@@ -124,6 +124,7 @@ pub fn nearest_surface(input: &InferenceInput<'_>, models: &Models) -> FrameInfe
         lp: LpStats::default(),
         solves: 0,
         build_ms: 0.0,
+        scene_ms: 0.0,
         solve_ms: 0.0,
         flags: Vec::new(),
     }

@@ -65,8 +65,11 @@ pub struct FrameInference {
     pub optimality: Optimality,
     pub lp: LpStats,
     pub solves: usize,
-    /// Time building the problem (features, classifiers) and solving it.
+    /// Time building the problem (features, classifiers; the scene classifier's share
+    /// separately) and solving it.
     pub build_ms: f64,
+    #[serde(default)]
+    pub scene_ms: f64,
     pub solve_ms: f64,
     /// Why the answer is doubtful, if it is (empty frame, solver trouble, no floor).
     pub flags: Vec<String>,
@@ -92,6 +95,7 @@ fn type_index(t: SupportType) -> usize {
 
 /// The problem of a frame, with per-option cost parts aligned with the problem's options.
 struct Built {
+    scene_ms: f64,
     problem: SupportProblem,
     parts: Vec<Vec<OptionParts>>,
     scene: Vec<f64>,
@@ -165,7 +169,9 @@ fn build_problem(
     let cl = ClassList::builtin();
     let floor_class = cl.working_id("floor").unwrap_or(1);
     let mut flags = Vec::new();
+    let t = Instant::now();
     let scene = models.scenes.probabilities(input.frame, input.analysis);
+    let scene_ms = t.elapsed().as_secs_f64() * 1000.0;
     let regions = input.regions;
     let prior = PairPrior::new(models, method);
     // Candidate classes with E_C.
@@ -344,6 +350,7 @@ fn build_problem(
         );
     }
     Built {
+        scene_ms,
         problem: SupportProblem {
             regions: problem_regions,
             floor_class,
@@ -387,6 +394,7 @@ pub fn infer_with(
     }
     let built = build_problem(input, models, cfg, method);
     let build_ms = t.elapsed().as_secs_f64() * 1000.0;
+    let scene_ms = built.scene_ms;
     let mut flags = built.flags.clone();
     let cl = ClassList::builtin();
     let scene_type = crate::learn::logistic::argmax(&built.scene);
@@ -403,6 +411,7 @@ pub fn infer_with(
         lp: LpStats::default(),
         solves: 0,
         build_ms,
+        scene_ms,
         solve_ms: 0.0,
         flags: Vec::new(),
     };

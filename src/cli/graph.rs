@@ -1,0 +1,149 @@
+//! `support-graph graph` (one frame's scene graph and its exports) and `support-graph export`
+//! (every frame's graph in one bundle).
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use support_graph::graph::build::{GraphConfig, from_inference, from_truth};
+use support_graph::graph::{SceneGraph, export, file, validate};
+use support_graph::learn::data::AnnotatedFrame;
+use support_graph::support::{Method, Models, SupportConfig};
+
+use super::infer::{infer_frame, load_models};
+
+#[derive(clap::Args, Debug)]
+pub struct GraphArgs {
+    /// A frame folder or any dataset.
+    pub path: PathBuf,
+    #[arg(long, default_value_t = 0)]
+    pub frame: usize,
+    /// The ground-truth graph (from the frame's annotation) instead of the inferred one.
+    #[arg(long)]
+    pub truth: bool,
+    #[arg(long, value_enum, default_value_t = Method::Full)]
+    pub method: Method,
+    #[arg(long)]
+    pub models: Option<PathBuf>,
+    /// Write the graph (`*.graph.json`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Write Graphviz DOT.
+    #[arg(long)]
+    pub dot: Option<PathBuf>,
+    /// Write the adjacency matrix as CSV.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+    /// Write Visual Genome-style JSON.
+    #[arg(long)]
+    pub vg: Option<PathBuf>,
+}
+
+fn frame_graph(
+    f: &AnnotatedFrame,
+    truth: bool,
+    models: Option<&Models>,
+    method: Method,
+) -> SceneGraph {
+    let cfg = GraphConfig::default();
+    match (truth, models) {
+        (false, Some(m)) => {
+            let inf = infer_frame(f, m, &SupportConfig::default(), method);
+            from_inference(&f.frame, &f.analysis, &f.regions, &inf, &cfg)
+        }
+        _ => from_truth(f, &cfg),
+    }
+}
+
+fn write(path: &std::path::Path, text: &str) -> Result<()> {
+    support_graph::util::write_atomic(path, text.as_bytes())
+        .with_context(|| format!("writing {}", path.display()))?;
+    println!("wrote {}", path.display());
+    Ok(())
+}
+
+pub fn run(a: &GraphArgs) -> Result<()> {
+    let dataset = support_graph::open_dataset(&a.path)
+        .with_context(|| format!("opening {}", a.path.display()))?;
+    let (frame, annotation) = dataset
+        .load_annotated(a.frame)
+        .with_context(|| format!("loading frame {}", a.frame))?;
+    if a.truth && annotation.is_none() {
+        anyhow::bail!(
+            "{}: frame {} has no support annotation for a ground-truth graph",
+            a.path.display(),
+            a.frame
+        );
+    }
+    let f = AnnotatedFrame::prepare(a.frame, frame, annotation.as_ref());
+    let models = if a.truth {
+        None
+    } else {
+        Some(load_models(a.models.as_deref())?)
+    };
+    let g = frame_graph(&f, a.truth, models.as_ref(), a.method);
+    print!("{}", export::adjacency_csv(&g));
+    for r in &g.relations {
+        println!(
+            "{} ({}) {} {} ({})",
+            g.vertices[r.subject].class,
+            r.subject,
+            r.relation.words(),
+            g.vertices[r.object].class,
+            r.object
+        );
+    }
+    for p in validate(&g) {
+        println!("problem: {} {:?}", p.message, p.vertices);
+    }
+    if let Some(p) = &a.out {
+        file::save(&g, p)?;
+        println!("wrote {}", p.display());
+    }
+    if let Some(p) = &a.dot {
+        write(p, &export::dot(&g))?;
+    }
+    if let Some(p) = &a.csv {
+        write(p, &export::adjacency_csv(&g))?;
+    }
+    if let Some(p) = &a.vg {
+        write(
+            p,
+            &serde_json::to_string_pretty(&export::visual_genome(&g))?,
+        )?;
+    }
+    Ok(())
+}
+
+#[derive(clap::Args, Debug)]
+pub struct ExportArgs {
+    pub path: PathBuf,
+    /// The bundle file to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Ground-truth graphs (from the annotations) instead of inferred ones.
+    #[arg(long)]
+    pub truth: bool,
+    #[arg(long)]
+    pub models: Option<PathBuf>,
+}
+
+pub fn export(a: &ExportArgs) -> Result<()> {
+    let dataset = support_graph::open_dataset(&a.path)
+        .with_context(|| format!("opening {}", a.path.display()))?;
+    let models = if a.truth {
+        None
+    } else {
+        Some(load_models(a.models.as_deref())?)
+    };
+    let graphs = support_graph::util::parallel_map(dataset.len(), 0, |k| -> Result<SceneGraph> {
+        let (frame, annotation) = dataset
+            .load_annotated(k)
+            .with_context(|| format!("loading frame {k}"))?;
+        let f = AnnotatedFrame::prepare(k, frame, annotation.as_ref());
+        Ok(frame_graph(&f, a.truth, models.as_ref(), Method::Full))
+    });
+    let graphs: Vec<SceneGraph> = graphs.into_iter().collect::<Result<_>>()?;
+    export::write_bundle(&dataset.describe(), &graphs, &a.out)?;
+    println!("wrote {} graphs to {}", graphs.len(), a.out.display());
+    Ok(())
+}

@@ -1,0 +1,240 @@
+//! The `*.graph.json` file: format name and version, the frame, the scene type, vertices,
+//! support edges with type, relative positions, provenance, and the adjacency matrix exactly
+//! as the paper's tables draw it, with its labels. Loading checks everything and reports every
+//! problem with its place in the file; saving is atomic.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::frame::classes::ClassList;
+
+use super::model::{
+    FrameRef, GRAPH_FORMAT, GRAPH_VERSION, Provenance, RelationEdge, SceneGraph, SupportEdge,
+    Vertex, VertexKind,
+};
+
+/// Why a graph file could not be read or written.
+#[derive(Debug, thiserror::Error)]
+pub enum GraphError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: {message}")]
+    Format { path: PathBuf, message: String },
+    #[error("{path}: {} problem(s):\n  {}", problems.len(), problems.join("\n  "))]
+    Invalid {
+        path: PathBuf,
+        problems: Vec<String>,
+    },
+}
+
+/// The adjacency matrix as stored.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AdjacencyMatrix {
+    /// Rows and columns: the vertices' classes, the root first.
+    pub labels: Vec<String>,
+    /// Rows supported, columns supporting.
+    pub rows: Vec<Vec<u8>>,
+}
+
+/// The file's layout.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GraphFile {
+    pub format: String,
+    pub version: u32,
+    pub frame: FrameRef,
+    pub scene_type: String,
+    pub vertices: Vec<Vertex>,
+    pub supports: Vec<SupportEdge>,
+    #[serde(default)]
+    pub relations: Vec<RelationEdge>,
+    #[serde(default)]
+    pub provenance: Provenance,
+    pub adjacency: AdjacencyMatrix,
+}
+
+impl GraphFile {
+    #[must_use]
+    pub fn of(g: &SceneGraph) -> Self {
+        Self {
+            format: GRAPH_FORMAT.into(),
+            version: GRAPH_VERSION,
+            frame: g.frame.clone(),
+            scene_type: g.scene_type.clone(),
+            vertices: g.vertices.clone(),
+            supports: g.supports.clone(),
+            relations: g.relations.clone(),
+            provenance: g.provenance.clone(),
+            adjacency: AdjacencyMatrix {
+                labels: g.labels(),
+                rows: g.adjacency(),
+            },
+        }
+    }
+}
+
+/// The graph as JSON text.
+#[must_use]
+pub fn to_json(g: &SceneGraph) -> String {
+    serde_json::to_string_pretty(&GraphFile::of(g)).unwrap_or_default()
+}
+
+/// Writes a graph atomically (a temporary file, then rename): a good file is never left
+/// half-written.
+pub fn save(g: &SceneGraph, path: &Path) -> Result<(), GraphError> {
+    crate::util::write_atomic(path, to_json(g).as_bytes()).map_err(|e| GraphError::Io {
+        path: path.to_path_buf(),
+        source: e,
+    })
+}
+
+/// Reads a graph file.
+pub fn load(path: &Path) -> Result<SceneGraph, GraphError> {
+    let text = std::fs::read_to_string(path).map_err(|e| GraphError::Io {
+        path: path.to_path_buf(),
+        source: e,
+    })?;
+    parse(&text, path)
+}
+
+/// Checks a parsed file: format, version, classes, vertex ids, edges, adjacency.
+fn check(f: &GraphFile) -> Vec<String> {
+    let cl = ClassList::builtin();
+    let mut problems = Vec::new();
+    if !cl.scene_types.contains(&f.scene_type) {
+        problems.push(format!("scene_type: unknown scene type {:?}", f.scene_type));
+    }
+    let n = f.vertices.len();
+    let mut seen = std::collections::BTreeSet::new();
+    for (k, v) in f.vertices.iter().enumerate() {
+        if !seen.insert(v.id) {
+            problems.push(format!("vertices[{k}].id: duplicate vertex id {}", v.id));
+        } else if v.id != k {
+            problems.push(format!(
+                "vertices[{k}].id: is {} but vertices are numbered by position",
+                v.id
+            ));
+        }
+        let known = match v.kind {
+            VertexKind::Root => v.class == f.scene_type,
+            VertexKind::Hidden => v.class == "hidden",
+            _ => cl.working_id(&v.class).is_some(),
+        };
+        if !known {
+            problems.push(format!(
+                "vertices[{k}].class: unknown class {:?} for a {:?} vertex",
+                v.class, v.kind
+            ));
+        }
+        if let Some(c) = &v.colour
+            && !cl.colours.contains(c)
+        {
+            problems.push(format!("vertices[{k}].colour: unknown colour {c:?}"));
+        }
+    }
+    if f.vertices
+        .first()
+        .is_none_or(|v| v.kind != VertexKind::Root)
+    {
+        problems.push("vertices[0]: the first vertex must be the scene root".into());
+    }
+    for (k, e) in f.supports.iter().enumerate() {
+        for (field, v) in [("supporter", e.supporter), ("supported", e.supported)] {
+            if v >= n {
+                problems.push(format!(
+                    "supports[{k}].{field}: no vertex {v} ({n} vertices)"
+                ));
+            }
+        }
+    }
+    for (k, e) in f.relations.iter().enumerate() {
+        for (field, v) in [("subject", e.subject), ("object", e.object)] {
+            if v >= n {
+                problems.push(format!(
+                    "relations[{k}].{field}: no vertex {v} ({n} vertices)"
+                ));
+            }
+        }
+    }
+    if problems.is_empty() {
+        let g = SceneGraph {
+            frame: f.frame.clone(),
+            scene_type: f.scene_type.clone(),
+            vertices: f.vertices.clone(),
+            supports: f.supports.clone(),
+            relations: f.relations.clone(),
+            provenance: f.provenance.clone(),
+        };
+        if f.adjacency.labels != g.labels() {
+            problems.push("adjacency.labels: do not match the vertices' classes".into());
+        }
+        let m = g.adjacency();
+        if f.adjacency.rows.len() != m.len() || f.adjacency.rows.iter().any(|r| r.len() != m.len())
+        {
+            problems.push(format!("adjacency.rows: expected a {n} x {n} matrix"));
+        } else {
+            for (r, (a, b)) in f.adjacency.rows.iter().zip(&m).enumerate() {
+                for (c, (x, y)) in a.iter().zip(b).enumerate() {
+                    if x != y {
+                        problems.push(format!(
+                            "adjacency.rows[{r}][{c}]: is {x} but the support edges give {y}"
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    problems
+}
+
+/// Parses graph JSON; `path` names the file in errors.
+pub fn parse(text: &str, path: &Path) -> Result<SceneGraph, GraphError> {
+    let err = |message: String| GraphError::Format {
+        path: path.to_path_buf(),
+        message,
+    };
+    let value: serde_json::Value =
+        serde_json::from_str(text).map_err(|e| err(format!("invalid JSON: {e}")))?;
+    let format = value.get("format").and_then(|v| v.as_str()).unwrap_or("");
+    if format != GRAPH_FORMAT {
+        return Err(err(format!(
+            "format: {format:?}, expected {GRAPH_FORMAT:?}"
+        )));
+    }
+    let version = value
+        .get("version")
+        .and_then(serde_json::Value::as_u64)
+        .unwrap_or(0);
+    if version > u64::from(GRAPH_VERSION) {
+        return Err(err(format!(
+            "version: {version} is newer than this build reads ({GRAPH_VERSION}); update support-graph"
+        )));
+    }
+    if version != u64::from(GRAPH_VERSION) {
+        return Err(err(format!(
+            "version: {version} is not a version this build reads ({GRAPH_VERSION})"
+        )));
+    }
+    let f: GraphFile = serde_path_to_error::deserialize(value)
+        .map_err(|e| err(format!("{}: {}", e.path(), e.inner())))?;
+    let problems = check(&f);
+    if !problems.is_empty() {
+        return Err(GraphError::Invalid {
+            path: path.to_path_buf(),
+            problems,
+        });
+    }
+    Ok(SceneGraph {
+        frame: f.frame,
+        scene_type: f.scene_type,
+        vertices: f.vertices,
+        supports: f.supports,
+        relations: f.relations,
+        provenance: f.provenance,
+    })
+}
