@@ -1,6 +1,8 @@
 //! Evaluation: support accuracy against ground truth (Silberman et al.'s measure, as the
 //! paper counts it).
 
+pub mod compare;
+pub mod measures;
 pub mod support;
 
 pub use support::{SupportScore, score_frame};

@@ -26,7 +26,9 @@ impl AnnotatedFrame {
     /// Geometry and label regions of a frame, with its annotation mapped onto the regions.
     #[must_use]
     pub fn prepare(index: usize, frame: Frame, annotation: Option<&FrameAnnotation>) -> Self {
-        let analysis = analyse(&frame, None, &AlignConfig::default());
+        // Label regions come with labels: they are the alignment's floor/wall cue too.
+        let cue = crate::geometry::SurfaceCue::from_labels(&frame);
+        let analysis = analyse(&frame, cue.as_ref(), &AlignConfig::default());
         let geo = FrameGeometry {
             cloud: &analysis.cloud,
             normals: &analysis.normals,

@@ -1,0 +1,130 @@
+//! Evaluation: the paper's supplementary example, and the graph measures against an
+//! independent implementation (numpy, by tests/measures_check.py).
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use support_graph::eval::compare::{CompareConfig, compare};
+use support_graph::eval::measures::{cheeger, naive, spectral, undirected};
+use support_graph::frame::classes::ClassList;
+use support_graph::frame::support::SupportType;
+use support_graph::graph::SceneGraph;
+use support_graph::graph::build::{GraphConfig, GraphObject, build_graph};
+use support_graph::graph::model::FrameRef;
+use support_graph::regions::truth::RegionSupporter;
+use support_graph::synth::rng::Rng;
+
+fn object(region: usize, class: &str, supporter: RegionSupporter) -> GraphObject {
+    GraphObject {
+        region,
+        instance: Some(region as u16 + 1),
+        class: ClassList::builtin().working_id(class).unwrap(),
+        supporter,
+        colour: None,
+        bbox: None,
+        z_range: None,
+        box_min: None,
+        box_max: None,
+        view: None,
+        neighbours: Vec::new(),
+    }
+}
+
+fn kitchen(table_on_wall: bool) -> SceneGraph {
+    let below = |r| RegionSupporter::Region {
+        region: r,
+        support_type: SupportType::Below,
+    };
+    let behind = |r| RegionSupporter::Region {
+        region: r,
+        support_type: SupportType::Behind,
+    };
+    let objects = vec![
+        object(0, "floor", RegionSupporter::Floor),
+        object(1, "wall", RegionSupporter::Unknown),
+        object(2, "table", if table_on_wall { behind(1) } else { below(0) }),
+        object(3, "chair", below(0)),
+        object(4, "picture", behind(1)),
+        object(5, "other prop", below(2)),
+        object(6, "books", below(2)),
+    ];
+    build_graph(
+        FrameRef::default(),
+        "kitchen",
+        &objects,
+        &GraphConfig::default(),
+    )
+}
+
+#[test]
+fn the_papers_example_measures() {
+    let (gt, err) = (kitchen(false), kitchen(true));
+    let c = compare(&err, &gt, &CompareConfig::default());
+    assert!((c.naive - 0.2).abs() < 1e-12, "naive {}", c.naive);
+    assert!(c.cheeger.abs() < 1e-9, "cheeger {}", c.cheeger);
+    assert!((c.spectral - 0.47).abs() < 0.01, "spectral {}", c.spectral);
+    assert_eq!((c.support.objects, c.support.correct), (5, 4));
+    assert_eq!(c.edit_distance, 2);
+    let same = compare(&gt, &gt, &CompareConfig::default());
+    assert!(
+        same.cheeger == 0.0
+            && same.spectral.abs() < 1e-9
+            && same.naive == 0.0
+            && same.edit_distance == 0
+    );
+    assert_eq!(same.support.accuracy(), 1.0);
+}
+
+fn random_matrix(rng: &mut Rng, n: usize, p: f64) -> Vec<Vec<u8>> {
+    (0..n)
+        .map(|i| (0..n).map(|j| u8::from(i != j && rng.chance(p))).collect())
+        .collect()
+}
+
+/// 100 random graph pairs measured here and by numpy; they agree to 1e-9.
+#[test]
+fn measures_agree_with_an_independent_implementation() {
+    let python = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
+    let numpy = std::process::Command::new(&python)
+        .args(["-c", "import numpy"])
+        .status();
+    if !numpy.is_ok_and(|s| s.success()) {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "needs {python} with numpy (Debian: python3-numpy); CI is set, so this is a failure"
+        );
+        eprintln!(
+            "measures_agree_with_an_independent_implementation: SKIPPED: no {python} with numpy"
+        );
+        return;
+    }
+    let mut rng = Rng::new(11);
+    let mut cases = Vec::new();
+    for k in 0..100 {
+        let n = 1 + k % 12;
+        let (g, h) = (
+            random_matrix(&mut rng, n, 0.25),
+            random_matrix(&mut rng, n, 0.25),
+        );
+        let (ug, uh) = (undirected(&g), undirected(&h));
+        cases.push(serde_json::json!({
+            "g": g, "h": h,
+            "cheeger": cheeger(&ug, &uh), "spectral": spectral(&ug, &uh), "naive": naive(&g, &h),
+        }));
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cases.json");
+    std::fs::write(&path, serde_json::to_string(&cases).unwrap()).unwrap();
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/measures_check.py");
+    let out = std::process::Command::new(&python)
+        .arg(&script)
+        .arg(&path)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(text.contains("100 cases agree"), "{text}");
+}
