@@ -155,12 +155,18 @@ enum Command {
     /// Used by the loading benchmark; handy for checking a large file too.
     ///
     /// Example: support-graph load nyu_depth_v2_labeled.mat --frame 0
+    /// Compare predicted scene graphs with ground-truth ones (folders of *.graph.json).
+    Eval(cli::eval::EvalArgs),
+    /// The paper's Tables 2 and 3 and the time per stage on a dataset with support ground truth.
+    Benchmark(cli::eval::BenchmarkArgs),
     /// One frame's scene graph: print its adjacency matrix, write JSON, DOT, CSV, VG JSON.
     Graph(cli::graph::GraphArgs),
     /// Every frame's scene graph in one bundle file.
     Export(cli::graph::ExportArgs),
     /// Infer supporters, support types and classes of every region (the paper's energy).
     Infer(cli::infer::InferArgs),
+    /// Search the energy's weights on validation frames and write the chosen configuration.
+    Tune(cli::infer::TuneArgs),
     /// Train a learned part on annotated frames (held-out split: every fifth frame).
     Train(cli::train::TrainArgs),
     Load {
@@ -180,9 +186,12 @@ fn main() -> Result<()> {
         Some(Command::Info { path, frames, json }) => cli::info::run(&path, &frames, json)
             .with_context(|| format!("support-graph info {}", path.display())),
         Some(Command::Assets { what }) => cli::assets::run(what),
+        Some(Command::Eval(a)) => cli::eval::eval(&a),
+        Some(Command::Benchmark(a)) => cli::eval::benchmark(&a),
         Some(Command::Graph(a)) => cli::graph::run(&a),
         Some(Command::Export(a)) => cli::graph::export(&a),
         Some(Command::Infer(a)) => cli::infer::run(&a),
+        Some(Command::Tune(a)) => cli::infer::tune(&a),
         Some(Command::Train(a)) => cli::train::run(&a),
         Some(Command::Load { path, frame }) => cli::info::load_stats(&path, frame),
         Some(Command::Generate {

@@ -185,3 +185,73 @@ pub fn run(a: &InferArgs) -> Result<()> {
     }
     Ok(())
 }
+
+#[derive(clap::Args, Debug)]
+pub struct TuneArgs {
+    /// Annotated validation frames (seeds disjoint from the models' training seed).
+    #[arg(long)]
+    pub data: PathBuf,
+    #[arg(long)]
+    pub models: Option<PathBuf>,
+    /// The chosen configuration is written here.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Grid search of alpha_C, alpha_dist and k_hidden (alpha_SPC stays 1: it only scales
+/// k_hidden) by support accuracy with type on the validation frames; prints the table.
+pub fn tune(a: &TuneArgs) -> Result<()> {
+    let models = load_models(a.models.as_deref())?;
+    let dataset = support_graph::open_dataset(&a.data)
+        .with_context(|| format!("opening {}", a.data.display()))?;
+    let indices: Vec<usize> = (0..dataset.len()).collect();
+    let bar = progress(indices.len(), "preparing");
+    let frames =
+        support_graph::learn::data::load_annotated(dataset.as_ref(), &indices, &|| bar.inc(1))?;
+    bar.finish_and_clear();
+    let mut best: Option<(f64, SupportConfig)> = None;
+    println!(
+        "{:>8} {:>10} {:>9} {:>9} {:>9}",
+        "alpha_C", "alpha_dist", "k_hidden", "accuracy", "with type"
+    );
+    for alpha_class in [0.5, 1.0, 2.0] {
+        for alpha_dist in [0.0, 1.0, 4.0] {
+            for k_hidden in [1.0, 2.0, 4.0] {
+                let cfg = SupportConfig {
+                    alpha_class,
+                    alpha_dist,
+                    k_hidden,
+                    ..SupportConfig::default()
+                };
+                let scores = support_graph::util::parallel_map(frames.len(), 0, |k| {
+                    let inf = infer_frame(&frames[k], &models, &cfg, Method::Full);
+                    let pred: Vec<_> = inf.regions.iter().map(|r| r.supporter).collect();
+                    score_frame(&pred, &frames[k].supporters)
+                });
+                let mut s = SupportScore::default();
+                for x in scores {
+                    s.add(x);
+                }
+                println!(
+                    "{alpha_class:>8} {alpha_dist:>10} {k_hidden:>9} {:>9.4} {:>9.4}",
+                    s.accuracy(),
+                    s.accuracy_with_type()
+                );
+                if best.as_ref().is_none_or(|b| s.accuracy_with_type() > b.0) {
+                    best = Some((s.accuracy_with_type(), cfg));
+                }
+            }
+        }
+    }
+    let Some((acc, cfg)) = best else {
+        bail!("nothing searched")
+    };
+    println!(
+        "chosen: alpha_C {}, alpha_dist {}, k_hidden {} (accuracy with type {acc:.4})",
+        cfg.alpha_class, cfg.alpha_dist, cfg.k_hidden
+    );
+    support_graph::util::write_atomic(&a.out, serde_json::to_string_pretty(&cfg)?.as_bytes())
+        .with_context(|| format!("writing {}", a.out.display()))?;
+    println!("wrote {}", a.out.display());
+    Ok(())
+}

@@ -2,6 +2,7 @@
 
 pub mod align;
 pub mod assets;
+pub mod eval;
 pub mod generate;
 pub mod graph;
 pub mod infer;

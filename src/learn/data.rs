@@ -88,3 +88,37 @@ pub fn load_annotated(
     }
     all.into_iter().collect()
 }
+
+/// A frame's geometry and regions from detections plus superpixels (the paper's object
+/// segmentation): the detections' floor and wall scores are the alignment's cue.
+pub struct DetectedFrame {
+    pub analysis: FrameAnalysis,
+    pub regions: Vec<Region>,
+    pub warnings: Vec<String>,
+}
+
+/// Regions of a frame from detections.
+#[must_use]
+pub fn prepare_detected(
+    frame: &Frame,
+    dets: &crate::regions::detections::FrameDetections,
+) -> DetectedFrame {
+    use crate::regions::detections::{DetectionConfig, regions_from_detections, surface_cue};
+    use crate::regions::slic::{SlicConfig, slic};
+    let dcfg = DetectionConfig::default();
+    let sp = slic(&frame.rgb, &frame.depth, &SlicConfig::default());
+    let cue = surface_cue(frame, dets, &sp, &dcfg);
+    let analysis = analyse(frame, Some(&cue), &AlignConfig::default());
+    let geo = FrameGeometry {
+        cloud: &analysis.cloud,
+        normals: &analysis.normals,
+        alignment: &analysis.alignment,
+    };
+    let (regions, warnings) =
+        regions_from_detections(frame, &geo, dets, &sp, &dcfg, &RegionConfig::default());
+    DetectedFrame {
+        analysis,
+        regions,
+        warnings,
+    }
+}

@@ -545,3 +545,15 @@ pub fn infer_with(
     out.flags = flags;
     out
 }
+
+/// The support problem the energy makes of a frame (for benchmarks and tools that solve it
+/// themselves).
+#[must_use]
+pub fn support_problem(
+    input: &InferenceInput<'_>,
+    models: &Models,
+    cfg: &SupportConfig,
+    method: Method,
+) -> SupportProblem {
+    build_problem(input, models, cfg, method).problem
+}

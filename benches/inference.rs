@@ -1,0 +1,90 @@
+//! Support inference and evaluation on generated frames, one core: the scene classifier, the
+//! support problem (features, classifiers, costs), the LP (clarabel, with rounding), the
+//! whole inference, for a frame of about 20 and one of about 40 regions; and comparing an
+//! inferred graph with the ground truth.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use support_graph::eval::compare::{CompareConfig, compare};
+use support_graph::graph::build::{GraphConfig, from_inference, from_truth};
+use support_graph::learn::data::AnnotatedFrame;
+use support_graph::support::energy::support_problem;
+use support_graph::support::lp::{Lp, solve_rounded};
+use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
+use support_graph::synth::{self, SynthConfig};
+
+/// The first generated frame with at least `n` regions.
+fn frame_with(n: usize, clutter: f64) -> AnnotatedFrame {
+    let cfg = SynthConfig {
+        clutter,
+        ..SynthConfig::default()
+    };
+    for k in 0..200 {
+        let f = synth::generate(77, k, &cfg);
+        let a = f.truth.annotation();
+        let af = AnnotatedFrame::prepare(k, f.frame, Some(&a));
+        if af.regions.len() >= n && af.regions.len() <= n + 4 {
+            return af;
+        }
+    }
+    panic!("no frame with about {n} regions");
+}
+
+fn bench(c: &mut Criterion) {
+    let models = Models::shipped().unwrap();
+    let cfg = SupportConfig::default();
+    for (n, clutter) in [(20, 1.0), (40, 2.5)] {
+        let f = frame_with(n, clutter);
+        let input = InferenceInput {
+            frame: &f.frame,
+            analysis: &f.analysis,
+            regions: &f.regions,
+        };
+        let problem = support_problem(&input, &models, &cfg, Method::Full);
+        let lp = Lp::new(&problem);
+        println!(
+            "{} regions: LP of {} variables, {} constraints",
+            f.regions.len(),
+            lp.variables(),
+            lp.constraints()
+        );
+        let mut g = c.benchmark_group(format!("inference_{}_regions", f.regions.len()));
+        g.bench_function("scene_classifier", |b| {
+            b.iter(|| models.scenes.probabilities(&f.frame, &f.analysis));
+        });
+        g.bench_function("support_problem", |b| {
+            b.iter(|| support_problem(&input, &models, &cfg, Method::Full));
+        });
+        g.bench_function("lp_build_and_solve", |b| {
+            b.iter(|| solve_rounded(&problem, &Lp::new(&problem), &[]).unwrap());
+        });
+        g.bench_function("whole_inference", |b| {
+            b.iter(|| infer(&input, &models, &cfg, Method::Full));
+        });
+        g.finish();
+        if n == 20 {
+            let inf = infer(&input, &models, &cfg, Method::Full);
+            let pred = from_inference(
+                &f.frame,
+                &f.analysis,
+                &f.regions,
+                &inf,
+                &GraphConfig::default(),
+            );
+            let truth = from_truth(&f, &GraphConfig::default());
+            let mut g = c.benchmark_group("eval");
+            g.bench_function("compare_one_frame", |b| {
+                b.iter(|| compare(&pred, &truth, &CompareConfig::default()));
+            });
+            g.finish();
+        }
+    }
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(20);
+    targets = bench
+}
+criterion_main!(benches);

@@ -1,0 +1,430 @@
+//! `support-graph eval` (predicted graphs against ground-truth graphs, from folders) and
+//! `support-graph benchmark` (the paper's Tables 2 and 3 on any dataset with support ground
+//! truth, and the time per stage).
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use support_graph::eval::SupportScore;
+use support_graph::eval::compare::{CompareConfig, Comparison, compare, precision_recall_f1};
+use support_graph::graph::build::{GraphConfig, from_inference, from_truth};
+use support_graph::graph::{SceneGraph, file};
+use support_graph::learn::data::{AnnotatedFrame, prepare_detected};
+use support_graph::regions::simulate::SimulatedDetector;
+use support_graph::support::{InferenceInput, Method, SupportConfig, infer};
+
+use super::infer::load_models;
+
+#[derive(clap::Args, Debug)]
+pub struct EvalArgs {
+    /// Folder of predicted `*.graph.json`.
+    #[arg(long)]
+    pub pred: PathBuf,
+    /// Folder of ground-truth `*.graph.json` (matched by file name).
+    #[arg(long)]
+    pub gt: PathBuf,
+    /// Box IoU for matching vertices without a shared instance id.
+    #[arg(long, default_value_t = 0.5)]
+    pub iou: f64,
+    /// The paper's corner rule: an object hung on a wall is right with any wall.
+    #[arg(long)]
+    pub either_wall: bool,
+    /// Write the report as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Write one CSV row per frame here.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+}
+
+/// Mean and (population) variance.
+fn mean_var(v: &[f64]) -> (f64, f64) {
+    if v.is_empty() {
+        return (0.0, 0.0);
+    }
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    (m, v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n)
+}
+
+/// A dataset's comparisons summed up.
+#[derive(Default, serde::Serialize)]
+struct Report {
+    frames: usize,
+    skipped: Vec<String>,
+    support: SupportScore,
+    type_confusion: [[usize; 2]; 2],
+    per_class: BTreeMap<String, (usize, usize)>,
+    per_scene: BTreeMap<String, SupportScore>,
+    cheeger: (f64, f64),
+    spectral: (f64, f64),
+    naive: (f64, f64),
+    edit_distance: (f64, f64),
+    class_triplets: (f64, f64, f64),
+    vertex_triplets: (f64, f64, f64),
+    per_predicate_recall: BTreeMap<String, (usize, f64)>,
+}
+
+fn summarise(items: &[(String, Comparison)], skipped: Vec<String>) -> Report {
+    let mut r = Report {
+        frames: items.len(),
+        skipped,
+        ..Report::default()
+    };
+    let (mut ch, mut sp, mut nv, mut ged) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut ct, mut vt) = ([0usize; 3], [0usize; 3]);
+    let mut pp: BTreeMap<String, (usize, usize)> = BTreeMap::new();
+    for (scene, c) in items {
+        r.support.add(c.support);
+        r.per_scene.entry(scene.clone()).or_default().add(c.support);
+        for a in 0..2 {
+            for b in 0..2 {
+                r.type_confusion[a][b] += c.type_confusion[a][b];
+            }
+        }
+        for (k, v) in &c.per_class {
+            let e = r.per_class.entry(k.clone()).or_insert((0, 0));
+            e.0 += v.0;
+            e.1 += v.1;
+        }
+        ch.push(c.cheeger);
+        sp.push(c.spectral);
+        nv.push(c.naive);
+        ged.push(c.edit_distance as f64);
+        for k in 0..3 {
+            ct[k] += c.class_triplets[k];
+            vt[k] += c.vertex_triplets[k];
+        }
+        for (k, v) in &c.per_predicate {
+            let e = pp.entry(k.clone()).or_insert((0, 0));
+            e.0 += v.0;
+            e.1 += v.1;
+        }
+    }
+    r.cheeger = mean_var(&ch);
+    r.spectral = mean_var(&sp);
+    r.naive = mean_var(&nv);
+    r.edit_distance = mean_var(&ged);
+    r.class_triplets = precision_recall_f1(ct);
+    r.vertex_triplets = precision_recall_f1(vt);
+    r.per_predicate_recall = pp
+        .into_iter()
+        .map(|(k, (n, hit))| (k, (n, if n > 0 { hit as f64 / n as f64 } else { 0.0 })))
+        .collect();
+    r
+}
+
+fn print_report(r: &Report) {
+    println!("{} frames compared, {} skipped", r.frames, r.skipped.len());
+    for s in &r.skipped {
+        println!("  skipped: {s}");
+    }
+    println!(
+        "support accuracy {:.3}, with type {:.3} ({} objects)",
+        r.support.accuracy(),
+        r.support.accuracy_with_type(),
+        r.support.objects
+    );
+    println!("support types of right supporters (rows truth, columns predicted):");
+    println!("          below  behind");
+    println!(
+        "  below  {:>6}  {:>6}",
+        r.type_confusion[0][0], r.type_confusion[0][1]
+    );
+    println!(
+        "  behind {:>6}  {:>6}",
+        r.type_confusion[1][0], r.type_confusion[1][1]
+    );
+    println!("measure     mean      variance");
+    for (name, (m, v)) in [
+        ("Cheeger", r.cheeger),
+        ("Spectral", r.spectral),
+        ("Naive", r.naive),
+        ("edit dist", r.edit_distance),
+    ] {
+        println!("{name:<10} {m:>8.4}  {v:>10.6}");
+    }
+    let (p, rc, f) = r.class_triplets;
+    println!("class triplets: precision {p:.3}, recall {rc:.3}, F1 {f:.3}");
+    let (p, rc, f) = r.vertex_triplets;
+    println!("vertex-pair triplets: precision {p:.3}, recall {rc:.3}, F1 {f:.3}");
+    for (k, (n, rec)) in &r.per_predicate_recall {
+        println!("  recall of {k:<22} {rec:.3} ({n})");
+    }
+    println!("support accuracy per scene type:");
+    for (k, s) in &r.per_scene {
+        println!("  {k:<12} {:.3} ({} objects)", s.accuracy(), s.objects);
+    }
+    println!("support accuracy per class:");
+    for (k, (n, right)) in &r.per_class {
+        println!("  {k:<16} {:.3} ({n})", *right as f64 / (*n).max(1) as f64);
+    }
+}
+
+fn graph_files(dir: &Path) -> Result<BTreeMap<String, PathBuf>> {
+    let mut out = BTreeMap::new();
+    for e in std::fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))? {
+        let p = e?.path();
+        if let Some(name) = p
+            .file_name()
+            .and_then(|n| n.to_str())
+            .and_then(|n| n.strip_suffix(".graph.json"))
+        {
+            out.insert(name.to_owned(), p.clone());
+        }
+    }
+    Ok(out)
+}
+
+pub fn eval(a: &EvalArgs) -> Result<()> {
+    let cfg = CompareConfig {
+        iou_threshold: a.iou,
+        either_wall: a.either_wall,
+    };
+    let pred = graph_files(&a.pred)?;
+    let gt = graph_files(&a.gt)?;
+    if gt.is_empty() {
+        bail!("{}: no *.graph.json files", a.gt.display());
+    }
+    let mut skipped = Vec::new();
+    let mut items = Vec::new();
+    let mut rows = String::from(
+        "frame,objects,correct,correct_with_type,cheeger,spectral,naive,edit_distance\n",
+    );
+    for (name, p) in &pred {
+        let Some(g) = gt.get(name) else {
+            skipped.push(format!("{name}: no ground truth"));
+            continue;
+        };
+        let (pg, gg) = match (file::load(p), file::load(g)) {
+            (Ok(x), Ok(y)) => (x, y),
+            (Err(e), _) | (_, Err(e)) => {
+                skipped.push(format!("{name}: {e}"));
+                continue;
+            }
+        };
+        let c = compare(&pg, &gg, &cfg);
+        let _ = writeln!(
+            rows,
+            "{name},{},{},{},{},{},{},{}",
+            c.support.objects,
+            c.support.correct,
+            c.support.correct_with_type,
+            c.cheeger,
+            c.spectral,
+            c.naive,
+            c.edit_distance
+        );
+        items.push((gg.scene_type.clone(), c));
+    }
+    for name in gt.keys().filter(|n| !pred.contains_key(*n)) {
+        skipped.push(format!("{name}: no prediction"));
+    }
+    let r = summarise(&items, skipped);
+    print_report(&r);
+    if let Some(p) = &a.json {
+        support_graph::util::write_atomic(p, serde_json::to_string_pretty(&r)?.as_bytes())
+            .with_context(|| format!("writing {}", p.display()))?;
+    }
+    if let Some(p) = &a.csv {
+        support_graph::util::write_atomic(p, rows.as_bytes())
+            .with_context(|| format!("writing {}", p.display()))?;
+    }
+    Ok(())
+}
+
+#[derive(clap::Args, Debug)]
+pub struct BenchmarkArgs {
+    /// A dataset with support ground truth (`synth:SEED:COUNT`, folders with truth.json).
+    #[arg(long)]
+    pub data: PathBuf,
+    #[arg(long)]
+    pub models: Option<PathBuf>,
+    /// Seed of the simulated detector for the detected-regions columns.
+    #[arg(long, default_value_t = 1)]
+    pub detector_seed: u64,
+}
+
+const METHODS: [Method; 3] = [Method::Full, Method::Structure, Method::Nearest];
+
+/// One frame's results: per method, ground-truth and detected regions.
+struct FrameResult {
+    gt: [Comparison; 3],
+    det: [Comparison; 3],
+    /// Milliseconds: load, geometry + regions (labels), detection regions, features + problem,
+    /// LP, graph.
+    times: [f64; 6],
+}
+
+fn percentile(v: &mut [f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
+    let models = load_models(a.models.as_deref())?;
+    let dataset = support_graph::open_dataset(&a.data)
+        .with_context(|| format!("opening {}", a.data.display()))?;
+    let scfg = SupportConfig::default();
+    let gcfg = GraphConfig::default();
+    let ccfg = CompareConfig::default();
+    let results =
+        support_graph::util::parallel_map(dataset.len(), 0, |k| -> Result<Option<FrameResult>> {
+            let t = Instant::now();
+            let (frame, annotation) = dataset.load_annotated(k)?;
+            let load = ms(t);
+            let Some(annotation) = annotation else {
+                return Ok(None);
+            };
+            let t = Instant::now();
+            let f = AnnotatedFrame::prepare(k, frame, Some(&annotation));
+            let prep = ms(t);
+            let truth = from_truth(&f, &gcfg);
+            let mut gt: [Comparison; 3] = Default::default();
+            let (mut build, mut solve, mut graph) = (0.0, 0.0, 0.0);
+            for (m, slot) in METHODS.iter().zip(gt.iter_mut()) {
+                let inf = infer(
+                    &InferenceInput {
+                        frame: &f.frame,
+                        analysis: &f.analysis,
+                        regions: &f.regions,
+                    },
+                    &models,
+                    &scfg,
+                    *m,
+                );
+                let t = Instant::now();
+                let g = from_inference(&f.frame, &f.analysis, &f.regions, &inf, &gcfg);
+                if *m == Method::Full {
+                    build = inf.build_ms;
+                    solve = inf.solve_ms;
+                    graph = ms(t);
+                }
+                *slot = compare(&g, &truth, &ccfg);
+            }
+            let t = Instant::now();
+            let dets = SimulatedDetector {
+                seed: a.detector_seed,
+                ..SimulatedDetector::default()
+            }
+            .detect(&f.frame);
+            let d = prepare_detected(&f.frame, &dets);
+            let det_ms = ms(t);
+            let mut det: [Comparison; 3] = Default::default();
+            for (m, slot) in METHODS.iter().zip(det.iter_mut()) {
+                let inf = infer(
+                    &InferenceInput {
+                        frame: &f.frame,
+                        analysis: &d.analysis,
+                        regions: &d.regions,
+                    },
+                    &models,
+                    &scfg,
+                    *m,
+                );
+                let g: SceneGraph = from_inference(&f.frame, &d.analysis, &d.regions, &inf, &gcfg);
+                *slot = compare(&g, &truth, &ccfg);
+            }
+            Ok(Some(FrameResult {
+                gt,
+                det,
+                times: [load, prep, det_ms, build, solve, graph],
+            }))
+        });
+    let mut frames = Vec::new();
+    let mut skipped = 0;
+    for r in results {
+        match r? {
+            Some(x) => frames.push(x),
+            None => skipped += 1,
+        }
+    }
+    if frames.is_empty() {
+        bail!("{}: no frame has support ground truth", a.data.display());
+    }
+    println!(
+        "{}: {} frames with support ground truth ({skipped} without, skipped)",
+        dataset.describe(),
+        frames.len()
+    );
+    println!();
+    println!("Table 2: support accuracy");
+    println!(
+        "{:<34} {:>17} {:>17}",
+        "", "ground-truth regs", "detected regions"
+    );
+    println!(
+        "{:<34} {:>8} {:>8} {:>8} {:>8}",
+        "method", "no type", "type", "no type", "type"
+    );
+    let names = [
+        "this method (the paper's energy)",
+        "Silberman-style (structure classes)",
+        "nearest supporting surface",
+    ];
+    for (k, name) in names.iter().enumerate() {
+        let mut g = SupportScore::default();
+        let mut d = SupportScore::default();
+        for f in &frames {
+            g.add(f.gt[k].support);
+            d.add(f.det[k].support);
+        }
+        println!(
+            "{name:<34} {:>8.3} {:>8.3} {:>8.3} {:>8.3}",
+            g.accuracy(),
+            g.accuracy_with_type(),
+            d.accuracy(),
+            d.accuracy_with_type()
+        );
+    }
+    println!();
+    println!("Table 3: graph measures of this method's graphs, mean (variance)");
+    println!(
+        "{:<20} {:>20} {:>20} {:>20}",
+        "regions", "Cheeger", "Spectral", "Naive"
+    );
+    for (label, pick) in [("ground-truth regions", 0usize), ("detected regions", 1)] {
+        let col = |sel: fn(&Comparison) -> f64| {
+            mean_var(
+                &frames
+                    .iter()
+                    .map(|f| sel(if pick == 0 { &f.gt[0] } else { &f.det[0] }))
+                    .collect::<Vec<_>>(),
+            )
+        };
+        let (c, s, n) = (col(|c| c.cheeger), col(|c| c.spectral), col(|c| c.naive));
+        println!(
+            "{label:<20} {:>10.4} ({:.4}) {:>10.4} ({:.4}) {:>10.4} ({:.4})",
+            c.0, c.1, s.0, s.1, n.0, n.1
+        );
+    }
+    println!();
+    println!("time per frame, ms (median, 95th percentile; 2 threads over frames)");
+    let stages = [
+        "load or generate",
+        "geometry + label regions",
+        "detection regions (SLIC)",
+        "features + problem",
+        "LP (clarabel)",
+        "graph",
+    ];
+    for (s, name) in stages.iter().enumerate() {
+        let mut v: Vec<f64> = frames.iter().map(|f| f.times[s]).collect();
+        println!(
+            "  {name:<26} {:>8.1} {:>8.1}",
+            percentile(&mut v, 0.5),
+            percentile(&mut v, 0.95)
+        );
+    }
+    Ok(())
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1000.0
+}
