@@ -128,3 +128,17 @@ fn measures_agree_with_an_independent_implementation() {
     );
     assert!(text.contains("100 cases agree"), "{text}");
 }
+
+#[test]
+fn empty_and_one_vertex_graphs_compare_without_nan() {
+    let root_only = build_graph(FrameRef::default(), "kitchen", &[], &GraphConfig::default());
+    let c = compare(&root_only, &root_only, &CompareConfig::default());
+    assert!(c.cheeger.is_finite() && c.spectral.is_finite() && c.naive.is_finite());
+    assert_eq!(c.support.objects, 0);
+    assert_eq!(c.support.accuracy(), 0.0);
+    let c = compare(&root_only, &kitchen(false), &CompareConfig::default());
+    assert!(c.cheeger.is_finite() && c.spectral.is_finite() && c.naive.is_finite());
+    // Every ground-truth object is unmatched, so wrong.
+    assert_eq!((c.support.objects, c.support.correct), (5, 0));
+    assert!(c.edit_distance > 0);
+}

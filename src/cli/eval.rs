@@ -8,8 +8,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use support_graph::eval::SupportScore;
 use support_graph::eval::compare::{CompareConfig, Comparison, compare, precision_recall_f1};
+use support_graph::eval::{SupportScore, plots};
 use support_graph::graph::build::{GraphConfig, from_inference, from_truth};
 use support_graph::graph::{SceneGraph, file};
 use support_graph::learn::data::{AnnotatedFrame, prepare_detected};
@@ -38,6 +38,9 @@ pub struct EvalArgs {
     /// Write one CSV row per frame here.
     #[arg(long)]
     pub csv: Option<PathBuf>,
+    /// Draw PNG plots here: a histogram of each measure, support accuracy per class.
+    #[arg(long)]
+    pub plots: Option<PathBuf>,
 }
 
 /// Mean and (population) variance.
@@ -232,6 +235,36 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
     if let Some(p) = &a.csv {
         support_graph::util::write_atomic(p, rows.as_bytes())
             .with_context(|| format!("writing {}", p.display()))?;
+    }
+    if let Some(dir) = &a.plots {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let col = |f: fn(&Comparison) -> f64| items.iter().map(|(_, c)| f(c)).collect::<Vec<f64>>();
+        for (name, values) in [
+            ("cheeger", col(|c| c.cheeger)),
+            ("spectral", col(|c| c.spectral)),
+            ("naive", col(|c| c.naive)),
+            ("edit_distance", col(|c| c.edit_distance as f64)),
+            ("support_accuracy", col(|c| c.support.accuracy())),
+        ] {
+            let path = dir.join(format!("{name}.png"));
+            plots::histogram(
+                &path,
+                &format!("{name} over {} frames", values.len()),
+                &values,
+                20,
+            )?;
+        }
+        let per_class: Vec<(String, f64)> = r
+            .per_class
+            .iter()
+            .map(|(k, (n, right))| (format!("{k} ({n})"), *right as f64 / (*n).max(1) as f64))
+            .collect();
+        plots::bars(
+            &dir.join("accuracy_per_class.png"),
+            "support accuracy per class",
+            &per_class,
+        )?;
+        println!("wrote plots to {}", dir.display());
     }
     Ok(())
 }

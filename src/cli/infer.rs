@@ -6,6 +6,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use support_graph::eval::{SupportScore, score_frame};
+use support_graph::graph::GraphConfig;
+use support_graph::graph::build::{from_inference, from_truth};
+use support_graph::graph::file;
 use support_graph::learn::data::AnnotatedFrame;
 use support_graph::support::energy::FrameInference;
 use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
@@ -31,9 +34,13 @@ pub struct InferArgs {
     /// Process shard K of N (K in 1..=N): frames whose position is K-1 modulo N.
     #[arg(long)]
     pub shard: Option<String>,
-    /// Write `FRAME.support.json` per frame here.
+    /// Write `FRAME.support.json` and the inferred scene graph `FRAME.graph.json` per frame
+    /// here.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Also write each frame's ground-truth graph `FRAME.graph.json` (where annotated) here.
+    #[arg(long)]
+    pub truth_out: Option<PathBuf>,
 }
 
 pub fn load_models(dir: Option<&Path>) -> Result<Models> {
@@ -117,7 +124,7 @@ pub fn run(a: &InferArgs) -> Result<()> {
             .map(|(_, i)| i)
             .collect();
     }
-    if let Some(out) = &a.out {
+    for out in a.out.iter().chain(&a.truth_out) {
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     }
     let bar = progress(indices.len(), "inferring");
@@ -138,6 +145,18 @@ pub fn run(a: &InferArgs) -> Result<()> {
                 let text = serde_json::to_string_pretty(&inf)?;
                 support_graph::util::write_atomic(&path, text.as_bytes())
                     .with_context(|| format!("writing {}", path.display()))?;
+                let g = from_inference(
+                    &f.frame,
+                    &f.analysis,
+                    &f.regions,
+                    &inf,
+                    &GraphConfig::default(),
+                );
+                file::save(&g, &out.join(format!("{}.graph.json", f.frame.source.name)))?;
+            }
+            if let (Some(dir), true) = (&a.truth_out, annotation.is_some()) {
+                let g = from_truth(&f, &GraphConfig::default());
+                file::save(&g, &dir.join(format!("{}.graph.json", f.frame.source.name)))?;
             }
             bar.inc(1);
             Ok((inf, score))

@@ -3,6 +3,7 @@
 
 pub mod compare;
 pub mod measures;
+pub mod plots;
 pub mod support;
 
 pub use support::{SupportScore, score_frame};

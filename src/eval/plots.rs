@@ -1,0 +1,107 @@
+//! PNG plots of an evaluation: a histogram per measure and support accuracy per class
+//! (`plotters`, with egui's Ubuntu Light font, so nothing is read from the system).
+
+use std::path::Path;
+use std::sync::Once;
+
+use plotters::prelude::*;
+
+static FONT: Once = Once::new();
+
+fn register_font() {
+    FONT.call_once(|| {
+        // The font is a valid TTF compiled into the binary; a failure only loses the labels.
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            epaint_default_fonts::UBUNTU_LIGHT,
+        );
+    });
+}
+
+fn err(path: &Path, e: impl std::fmt::Display) -> std::io::Error {
+    std::io::Error::other(format!("{}: {e}", path.display()))
+}
+
+/// A histogram of `values` in `bins` bins over [0, max].
+pub fn histogram(path: &Path, title: &str, values: &[f64], bins: usize) -> std::io::Result<()> {
+    register_font();
+    let bins = bins.max(1);
+    let max = values
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite())
+        .fold(0.0_f64, f64::max)
+        .max(1e-9);
+    let mut counts = vec![0u32; bins];
+    for v in values.iter().filter(|v| v.is_finite()) {
+        counts[((v / max * bins as f64) as usize).min(bins - 1)] += 1;
+    }
+    let top = counts.iter().copied().max().unwrap_or(1).max(1);
+    let root = BitMapBackend::new(path, (640, 400)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(path, e))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(44)
+        .build_cartesian_2d(0.0..max, 0u32..top + 1)
+        .map_err(|e| err(path, e))?;
+    chart
+        .configure_mesh()
+        .x_desc("value")
+        .y_desc("frames")
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(|e| err(path, e))?;
+    let w = max / bins as f64;
+    chart
+        .draw_series(counts.iter().enumerate().map(|(k, &c)| {
+            Rectangle::new(
+                [(k as f64 * w, 0), ((k as f64 + 0.9) * w, c)],
+                RGBColor(40, 120, 200).filled(),
+            )
+        }))
+        .map_err(|e| err(path, e))?;
+    root.present().map_err(|e| err(path, e))
+}
+
+/// Horizontal bars of values in [0, 1] with their labels (accuracy per class).
+pub fn bars(path: &Path, title: &str, items: &[(String, f64)]) -> std::io::Result<()> {
+    register_font();
+    let h = 80 + 22 * items.len().max(1) as u32;
+    let root = BitMapBackend::new(path, (640, h)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(path, e))?;
+    let n = items.len().max(1) as u32;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(30)
+        .y_label_area_size(130)
+        .build_cartesian_2d(0.0..1.0_f64, (0u32..n).into_segmented())
+        .map_err(|e| err(path, e))?;
+    let labels: Vec<String> = items.iter().map(|(l, _)| l.clone()).collect();
+    chart
+        .configure_mesh()
+        .y_labels(items.len())
+        .y_label_formatter(&|v| match v {
+            SegmentValue::CenterOf(k) => labels.get(*k as usize).cloned().unwrap_or_default(),
+            _ => String::new(),
+        })
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(|e| err(path, e))?;
+    chart
+        .draw_series(items.iter().enumerate().map(|(k, (_, v))| {
+            let k = k as u32;
+            Rectangle::new(
+                [
+                    (0.0, SegmentValue::Exact(k)),
+                    (v.clamp(0.0, 1.0), SegmentValue::Exact(k + 1)),
+                ],
+                RGBColor(30, 150, 60).filled(),
+            )
+        }))
+        .map_err(|e| err(path, e))?;
+    root.present().map_err(|e| err(path, e))
+}
