@@ -438,7 +438,10 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
         );
     }
     println!();
-    println!("time per frame, ms (median, 95th percentile; 2 threads over frames)");
+    println!(
+        "time per frame, ms (median, 95th percentile; {} threads over frames)",
+        std::thread::available_parallelism().map_or(1, std::num::NonZero::get)
+    );
     let stages = [
         "load or generate",
         "geometry + label regions",
