@@ -5,6 +5,8 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
+#[cfg(feature = "gui")]
+mod app;
 mod cli;
 
 /// Support relations and semantic scene graphs from RGB-D images of indoor rooms.
@@ -163,6 +165,11 @@ enum Command {
     Graph(cli::graph::GraphArgs),
     /// Every frame's scene graph in one bundle file.
     Export(cli::graph::ExportArgs),
+    /// Open the viewer on a dataset (what `support-graph` with no arguments does on `builtin`).
+    Gui {
+        #[arg(default_value = "builtin")]
+        path: PathBuf,
+    },
     /// Infer supporters, support types and classes of every region (the paper's energy).
     Infer(cli::infer::InferArgs),
     /// Search the energy's weights on validation frames and write the chosen configuration.
@@ -179,10 +186,8 @@ enum Command {
 fn main() -> Result<()> {
     let args = Args::parse();
     match args.command {
-        None => {
-            cli::default_action();
-            Ok(())
-        }
+        None => gui(std::path::Path::new("builtin")),
+        Some(Command::Gui { path }) => gui(&path),
         Some(Command::Info { path, frames, json }) => cli::info::run(&path, &frames, json)
             .with_context(|| format!("support-graph info {}", path.display())),
         Some(Command::Assets { what }) => cli::assets::run(what),
@@ -244,5 +249,28 @@ fn main() -> Result<()> {
             seed,
             without_labels,
         }) => cli::align::accuracy(count, seed, without_labels),
+    }
+}
+
+/// Opens the viewer on a dataset; without the `gui` feature, or without a display, says so
+/// and lists the dataset instead.
+fn gui(path: &std::path::Path) -> Result<()> {
+    let dataset =
+        support_graph::open_dataset(path).with_context(|| format!("opening {}", path.display()))?;
+    #[cfg(feature = "gui")]
+    {
+        let models = support_graph::support::Models::shipped().map_err(|e| e.to_string());
+        if let Err(e) = app::run(dataset, models) {
+            eprintln!("support-graph: could not open a window ({e}); listing the dataset instead");
+            cli::default_action();
+        }
+        Ok(())
+    }
+    #[cfg(not(feature = "gui"))]
+    {
+        drop(dataset);
+        eprintln!("support-graph: built without the `gui` feature; listing the dataset instead");
+        cli::default_action();
+        Ok(())
     }
 }

@@ -15,13 +15,13 @@ use support_graph::frame::Dataset;
 use support_graph::frame::classes::ClassList;
 use support_graph::synth::SynthDataset;
 
-/// What `support-graph` does with no arguments. The viewer is not built yet, so it says what it
-/// would open: the built-in sample of generated rooms.
+/// What `support-graph` does with no arguments where no window can open: it says what the
+/// viewer would show, the built-in sample of generated rooms.
 pub fn default_action() {
     let sample = SynthDataset::builtin();
     let classes = ClassList::builtin();
     println!(
-        "support-graph: the viewer is not built yet; it would open the built-in sample, {}:",
+        "support-graph: the viewer shows the built-in sample, {}:",
         sample.describe()
     );
     for f in sample.frames() {

@@ -1,0 +1,254 @@
+//! The image view: RGB, colour-mapped depth or labels, with zoom and pan, and overlays that
+//! toggle: region outlines coloured by class, boxes, class names, and support arrows from the
+//! supported region to its supporter (green from below, blue from behind, a cross for a
+//! hidden supporter), as in the paper's figures.
+
+use egui::{Align2, Color32, FontId, Pos2, Rect, Sense, Stroke, StrokeKind, TextureHandle, Vec2};
+use support_graph::frame::colour::class_colour;
+use support_graph::frame::support::SupportType;
+use support_graph::regions::truth::RegionSupporter;
+
+use super::worker::FrameResult;
+
+/// Which picture of the frame is shown.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Channel {
+    Rgb,
+    Depth,
+    Labels,
+}
+
+/// The overlays that are on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Overlays {
+    pub outlines: bool,
+    pub boxes: bool,
+    pub class_names: bool,
+    pub arrows: bool,
+}
+
+impl Default for Overlays {
+    fn default() -> Self {
+        Self {
+            outlines: true,
+            boxes: false,
+            class_names: true,
+            arrows: true,
+        }
+    }
+}
+
+/// Zoom and pan of the image view.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ViewTransform {
+    pub zoom: f32,
+    pub pan: Vec2,
+}
+
+impl Default for ViewTransform {
+    fn default() -> Self {
+        Self {
+            zoom: 1.0,
+            pan: Vec2::ZERO,
+        }
+    }
+}
+
+pub const BELOW: Color32 = Color32::from_rgb(40, 200, 60);
+pub const BEHIND: Color32 = Color32::from_rgb(60, 140, 255);
+
+/// An arrow from `from` to `to` with a head of fixed size (egui's own scales its head with
+/// the length).
+pub fn arrow(painter: &egui::Painter, from: Pos2, to: Pos2, stroke: Stroke) {
+    let d = to - from;
+    let len = d.length();
+    if len < 1.0 {
+        return;
+    }
+    let dir = d / len;
+    let head = 8.0_f32.min(len / 2.0);
+    let normal = Vec2::new(-dir.y, dir.x);
+    painter.line_segment([from, to], stroke);
+    painter.line_segment([to, to - dir * head + normal * head * 0.5], stroke);
+    painter.line_segment([to, to - dir * head - normal * head * 0.5], stroke);
+}
+
+/// The textures of a frame, made once per frame change.
+pub struct FrameTextures {
+    pub rgb: TextureHandle,
+    pub depth: TextureHandle,
+    pub labels: TextureHandle,
+    pub outlines: TextureHandle,
+}
+
+fn colour_image(img: &image::RgbImage) -> egui::ColorImage {
+    egui::ColorImage::from_rgb([img.width() as usize, img.height() as usize], img.as_raw())
+}
+
+impl FrameTextures {
+    pub fn new(ctx: &egui::Context, r: &FrameResult) -> Self {
+        let opts = egui::TextureOptions::NEAREST;
+        let w = r.frame.width() as usize;
+        let h = r.frame.height() as usize;
+        let labels = r.frame.labels.as_ref().map_or_else(
+            || image::RgbImage::new(r.frame.width(), r.frame.height()),
+            support_graph::frame::colour::label_image,
+        );
+        // Outlines: pixels whose right or lower neighbour belongs to another region.
+        let mut outline = vec![Color32::TRANSPARENT; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                let o = r.owner[y * w + x];
+                if o == u32::MAX {
+                    continue;
+                }
+                let edge = (x + 1 < w && r.owner[y * w + x + 1] != o)
+                    || (y + 1 < h && r.owner[(y + 1) * w + x] != o)
+                    || (x > 0 && r.owner[y * w + x - 1] != o)
+                    || (y > 0 && r.owner[(y - 1) * w + x] != o);
+                if edge {
+                    let c = r
+                        .regions
+                        .get(o as usize)
+                        .map_or([255, 255, 255], |reg| class_colour(reg.class));
+                    outline[y * w + x] = Color32::from_rgb(c[0], c[1], c[2]);
+                }
+            }
+        }
+        let outlines = egui::ColorImage::new([w, h], outline);
+        Self {
+            rgb: ctx.load_texture("rgb", colour_image(&r.frame.rgb), opts),
+            depth: ctx.load_texture(
+                "depth",
+                colour_image(&support_graph::frame::colour::depth_image(&r.frame.depth)),
+                opts,
+            ),
+            labels: ctx.load_texture("labels", colour_image(&labels), opts),
+            outlines: ctx.load_texture("outlines", outlines, opts),
+        }
+    }
+}
+
+/// The centre of a region's pixels, in image pixels.
+fn centre(r: &support_graph::regions::Region, width: u32) -> Pos2 {
+    let n = r.pixels.len().max(1) as f32;
+    let (mut sx, mut sy) = (0.0, 0.0);
+    for &p in &r.pixels {
+        sx += (p % width) as f32;
+        sy += (p / width) as f32;
+    }
+    Pos2::new(sx / n, sy / n)
+}
+
+/// Draws the view; returns the region under the pointer and the region clicked.
+pub fn show(
+    ui: &mut egui::Ui,
+    r: &FrameResult,
+    tex: &FrameTextures,
+    channel: Channel,
+    overlays: Overlays,
+    view: &mut ViewTransform,
+    selected: Option<usize>,
+) -> (Option<usize>, Option<usize>) {
+    let size = ui.available_size();
+    let (response, painter) = ui.allocate_painter(size, Sense::click_and_drag());
+    let (w, h) = (r.frame.width() as f32, r.frame.height() as f32);
+    if response.hovered() {
+        let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+        if scroll != 0.0 {
+            view.zoom = (view.zoom * (1.0 + scroll * 0.002)).clamp(0.2, 20.0);
+        }
+    }
+    view.pan += response.drag_delta();
+    let fit = (response.rect.width() / w).min(response.rect.height() / h);
+    let scale = fit * view.zoom;
+    let origin = response.rect.center() - Vec2::new(w, h) * scale / 2.0 + view.pan;
+    let to_screen = |p: Pos2| origin + p.to_vec2() * scale;
+    let rect = Rect::from_min_size(origin, Vec2::new(w, h) * scale);
+    let uv = Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0));
+    let texture = match channel {
+        Channel::Rgb => &tex.rgb,
+        Channel::Depth => &tex.depth,
+        Channel::Labels => &tex.labels,
+    };
+    let painter = painter.with_clip_rect(response.rect);
+    painter.image(texture.id(), rect, uv, Color32::WHITE);
+    if overlays.outlines {
+        painter.image(tex.outlines.id(), rect, uv, Color32::WHITE);
+    }
+    let cl = support_graph::frame::classes::ClassList::builtin();
+    let centres: Vec<Pos2> = r
+        .regions
+        .iter()
+        .map(|reg| centre(reg, r.frame.width()))
+        .collect();
+    for reg in &r.regions {
+        let c = class_colour(reg.class);
+        let colour = Color32::from_rgb(c[0], c[1], c[2]);
+        let b = Rect::from_min_max(
+            to_screen(Pos2::new(reg.bbox.x0 as f32, reg.bbox.y0 as f32)),
+            to_screen(Pos2::new(reg.bbox.x1 as f32, reg.bbox.y1 as f32)),
+        );
+        let is_selected = selected == Some(reg.id);
+        if overlays.boxes || is_selected {
+            painter.rect_stroke(
+                b,
+                0.0,
+                Stroke::new(if is_selected { 3.0 } else { 1.0 }, colour),
+                StrokeKind::Inside,
+            );
+        }
+        if overlays.class_names {
+            painter.text(
+                to_screen(centres[reg.id]),
+                Align2::CENTER_CENTER,
+                cl.working_name(reg.class),
+                FontId::proportional(12.0),
+                Color32::WHITE,
+            );
+        }
+    }
+    if overlays.arrows
+        && let Some(inf) = &r.inference
+    {
+        for ri in &inf.regions {
+            let from = to_screen(centres[ri.region]);
+            match ri.supporter {
+                RegionSupporter::Region {
+                    region,
+                    support_type,
+                } => {
+                    let to = to_screen(centres[region]);
+                    let colour = if support_type == SupportType::Below {
+                        BELOW
+                    } else {
+                        BEHIND
+                    };
+                    arrow(&painter, from, to, Stroke::new(2.0, colour));
+                }
+                RegionSupporter::Hidden { .. } => {
+                    let d = 6.0;
+                    let s = Stroke::new(2.0, Color32::RED);
+                    painter.line_segment([from + Vec2::new(-d, -d), from + Vec2::new(d, d)], s);
+                    painter.line_segment([from + Vec2::new(-d, d), from + Vec2::new(d, -d)], s);
+                }
+                _ => {}
+            }
+        }
+    }
+    let region_at = |pos: Pos2| {
+        let p = (pos - origin) / scale;
+        if p.x < 0.0 || p.y < 0.0 || p.x >= w || p.y >= h {
+            return None;
+        }
+        let o = r.owner[p.y as usize * r.frame.width() as usize + p.x as usize];
+        (o != u32::MAX).then_some(o as usize)
+    };
+    let hovered = response.hover_pos().and_then(region_at);
+    let clicked = if response.clicked() {
+        response.interact_pointer_pos().and_then(region_at)
+    } else {
+        None
+    };
+    (hovered, clicked)
+}

@@ -1,0 +1,77 @@
+//! The viewer driven headless by egui_kittest: it loads a generated frame in the background,
+//! shows it, and takes commands.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::sync::Arc;
+
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use support_graph::support::Models;
+use support_graph::synth::SynthDataset;
+
+use super::{Settings, ViewerApp};
+
+fn app() -> ViewerApp {
+    let dataset = Arc::new(SynthDataset::builtin());
+    ViewerApp::new(
+        dataset,
+        Models::shipped().map_err(|e| e.to_string()),
+        Settings::default(),
+    )
+}
+
+#[test]
+fn loads_the_first_frame_in_the_background_and_steps_on() {
+    let mut app = app();
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1400.0, 820.0))
+        .build_ui(|ui| app.show(ui));
+    for _ in 0..600 {
+        harness.run();
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        if harness.query_by_label_contains("regions, camera").is_some() {
+            break;
+        }
+    }
+    assert!(
+        harness.query_by_label_contains("synth-1-0000: ").is_some(),
+        "the first frame never showed"
+    );
+    harness.get_by_label_contains("View").click();
+    harness.run();
+    harness.get_by_label_contains("Next frame").click();
+    for _ in 0..600 {
+        harness.run();
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        if harness.query_by_label_contains("synth-1-0001: ").is_some() {
+            break;
+        }
+    }
+    assert!(
+        harness.query_by_label_contains("synth-1-0001: ").is_some(),
+        "Next frame did not load frame 1"
+    );
+}
+
+/// The viewer on built-in frame 3, rendered by wgpu (Vulkan lavapipe where `WGPU_BACKEND`
+/// pins it) against `tests/snapshots/viewer_builtin_3.png`.
+#[test]
+fn renders_the_viewer_on_a_built_in_frame() {
+    let mut app = app();
+    app.settings.frame = 3;
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1400.0, 820.0))
+        .wgpu()
+        .build_ui(|ui| app.show(ui));
+    for _ in 0..600 {
+        harness.run();
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        if harness.query_by_label_contains("synth-1-0003: ").is_some() {
+            break;
+        }
+    }
+    harness.run();
+    assert!(harness.query_by_label_contains("synth-1-0003: ").is_some());
+    harness.snapshot("viewer_builtin_3");
+}
