@@ -55,7 +55,8 @@ fn loads_the_first_frame_in_the_background_and_steps_on() {
 }
 
 /// The viewer on built-in frame 3, rendered by wgpu (Vulkan lavapipe where `WGPU_BACKEND`
-/// pins it) against `tests/snapshots/viewer_builtin_3.png`.
+/// pins it) against `tests/snapshots/viewer_builtin_3.png`. The measured times in the
+/// inspector are zeroed first: they differ from run to run.
 #[test]
 fn renders_the_viewer_on_a_built_in_frame() {
     let mut app = app();
@@ -63,7 +64,7 @@ fn renders_the_viewer_on_a_built_in_frame() {
     let mut harness = Harness::builder()
         .with_size(egui::vec2(1400.0, 820.0))
         .wgpu()
-        .build_ui(|ui| app.show(ui));
+        .build_ui_state(|ui, app: &mut ViewerApp| app.show(ui), app);
     for _ in 0..600 {
         harness.run();
         std::thread::sleep(std::time::Duration::from_millis(20));
@@ -71,7 +72,16 @@ fn renders_the_viewer_on_a_built_in_frame() {
             break;
         }
     }
-    harness.run();
     assert!(harness.query_by_label_contains("synth-1-0003: ").is_some());
+    if let Some(inf) = harness
+        .state_mut()
+        .current
+        .as_mut()
+        .and_then(|c| c.inference.as_mut())
+    {
+        inf.build_ms = 0.0;
+        inf.solve_ms = 0.0;
+    }
+    harness.run();
     harness.snapshot("viewer_builtin_3");
 }
