@@ -142,3 +142,86 @@ fn empty_and_one_vertex_graphs_compare_without_nan() {
     assert_eq!((c.support.objects, c.support.correct), (5, 0));
     assert!(c.edit_distance > 0);
 }
+
+#[test]
+fn the_papers_two_special_rules_are_options() {
+    let below = |r| RegionSupporter::Region {
+        region: r,
+        support_type: SupportType::Below,
+    };
+    let behind = |r| RegionSupporter::Region {
+        region: r,
+        support_type: SupportType::Behind,
+    };
+    let scene = |picture: RegionSupporter, lonely_cup: bool| {
+        let mut objects = vec![
+            object(0, "floor", RegionSupporter::Floor),
+            object(1, "wall", RegionSupporter::Unknown),
+            object(2, "wall", RegionSupporter::Unknown),
+            object(3, "table", below(0)),
+            object(4, "picture", picture),
+            object(5, "other prop", below(3)),
+        ];
+        for o in &mut objects {
+            o.neighbours = vec![0];
+        }
+        if lonely_cup {
+            objects[5].neighbours.clear();
+        }
+        build_graph(
+            FrameRef::default(),
+            "kitchen",
+            &objects,
+            &GraphConfig::default(),
+        )
+    };
+    // A picture hung in the corner: right with either wall only under the corner rule.
+    let (gt, pred) = (scene(behind(1), false), scene(behind(2), false));
+    let plain = compare(&pred, &gt, &CompareConfig::default());
+    let corner = compare(
+        &pred,
+        &gt,
+        &CompareConfig {
+            either_wall: true,
+            ..CompareConfig::default()
+        },
+    );
+    assert_eq!((plain.support.correct, corner.support.correct), (2, 3));
+    // A cup with no neighbour predicted on something hidden: right only under the rule.
+    let gt = scene(behind(1), true);
+    let mut pred = gt.clone();
+    let cup = pred
+        .vertices
+        .iter()
+        .position(|v| v.class == "other prop")
+        .unwrap();
+    let hidden = pred.vertices.len();
+    pred.vertices.push(support_graph::graph::Vertex {
+        id: hidden,
+        kind: support_graph::graph::VertexKind::Hidden,
+        class: "hidden".into(),
+        colour: None,
+        region: None,
+        instance: None,
+        bbox: None,
+        z_range: None,
+        box_min: None,
+        box_max: None,
+        neighbours: Vec::new(),
+    });
+    for e in &mut pred.supports {
+        if e.supported == cup {
+            e.supporter = hidden;
+        }
+    }
+    let plain = compare(&pred, &gt, &CompareConfig::default());
+    let lonely = compare(
+        &pred,
+        &gt,
+        &CompareConfig {
+            lonely_hidden: true,
+            ..CompareConfig::default()
+        },
+    );
+    assert_eq!((plain.support.correct, lonely.support.correct), (2, 3));
+}

@@ -32,6 +32,9 @@ pub struct EvalArgs {
     /// The paper's corner rule: an object hung on a wall is right with any wall.
     #[arg(long)]
     pub either_wall: bool,
+    /// The paper's rule: an object with no image neighbour is also right with a hidden supporter.
+    #[arg(long)]
+    pub lonely_hidden: bool,
     /// Write the report as JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -186,6 +189,7 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
     let cfg = CompareConfig {
         iou_threshold: a.iou,
         either_wall: a.either_wall,
+        lonely_hidden: a.lonely_hidden,
     };
     let pred = graph_files(&a.pred)?;
     let gt = graph_files(&a.gt)?;

@@ -9,7 +9,9 @@ use support_graph::eval::{SupportScore, score_frame};
 use support_graph::graph::GraphConfig;
 use support_graph::graph::build::{from_inference, from_truth};
 use support_graph::graph::file;
-use support_graph::learn::data::AnnotatedFrame;
+use support_graph::learn::data::{AnnotatedFrame, prepare_detected};
+use support_graph::regions::detections::DetectionFile;
+use support_graph::regions::simulate::SimulatedDetector;
 use support_graph::support::energy::FrameInference;
 use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
 
@@ -22,6 +24,13 @@ pub struct InferArgs {
     pub frames: Vec<usize>,
     #[arg(long, value_enum, default_value_t = Method::Full)]
     pub method: Method,
+    /// Regions from the labels (ground-truth segmentation) or from detections plus superpixels.
+    #[arg(long, value_enum, default_value_t = super::regions::Source::Labels)]
+    pub regions: super::regions::Source,
+    /// With `--regions detections`: a detection file (or COCO results); without one, the
+    /// simulated detector runs on frames with ground truth.
+    #[arg(long)]
+    pub detections: Option<PathBuf>,
     /// The folder of the five models (default: the shipped `assets/`).
     #[arg(long)]
     pub models: Option<PathBuf>,
@@ -110,6 +119,13 @@ pub fn run(a: &InferArgs) -> Result<()> {
     cfg.exact |= a.exact;
     let dataset = support_graph::open_dataset(&a.path)
         .with_context(|| format!("opening {}", a.path.display()))?;
+    let detections = match &a.detections {
+        Some(p) => Some((
+            p.clone(),
+            DetectionFile::read(p, None).with_context(|| format!("reading {}", p.display()))?,
+        )),
+        None => None,
+    };
     let mut indices: Vec<usize> = if a.frames.is_empty() {
         (0..dataset.len()).collect()
     } else {
@@ -136,10 +152,40 @@ pub fn run(a: &InferArgs) -> Result<()> {
             let (frame, annotation) = dataset
                 .load_annotated(index)
                 .with_context(|| format!("loading frame {index}"))?;
-            let f = AnnotatedFrame::prepare(index, frame, annotation.as_ref());
+            let mut f = AnnotatedFrame::prepare(index, frame, annotation.as_ref());
+            let truth = f.supporters.clone();
+            if let (Some(dir), true) = (&a.truth_out, annotation.is_some()) {
+                let g = from_truth(&f, &GraphConfig::default());
+                file::save(&g, &dir.join(format!("{}.graph.json", f.frame.source.name)))?;
+            }
+            let mut score_regions = true;
+            if a.regions == super::regions::Source::Detections {
+                let dets = match &detections {
+                    Some((p, file)) => file.for_frame(p, &f.frame.source.name, index)?.clone(),
+                    None if f.frame.labels.is_some() => {
+                        SimulatedDetector::default().detect(&f.frame)
+                    }
+                    None => bail!(
+                        "{}: no labels for the simulated detector; pass --detections FILE",
+                        f.frame.source.name
+                    ),
+                };
+                let d = prepare_detected(&f.frame, &dets);
+                f.analysis = d.analysis;
+                f.regions = d.regions;
+                f.supporters =
+                    vec![support_graph::regions::truth::RegionSupporter::Unknown; f.regions.len()];
+                score_regions = false;
+            }
             let inf = infer_frame(&f, &models, &cfg, a.method);
             let pred: Vec<_> = inf.regions.iter().map(|r| r.supporter).collect();
-            let score = score_frame(&pred, &f.supporters);
+            // Detected regions are scored against the truth by `benchmark` and `eval`, which
+            // match them to the ground-truth objects.
+            let score = if score_regions {
+                score_frame(&pred, &truth)
+            } else {
+                SupportScore::default()
+            };
             if let Some(out) = &a.out {
                 let path = out.join(format!("{}.support.json", f.frame.source.name));
                 let text = serde_json::to_string_pretty(&inf)?;
@@ -153,10 +199,6 @@ pub fn run(a: &InferArgs) -> Result<()> {
                     &GraphConfig::default(),
                 );
                 file::save(&g, &out.join(format!("{}.graph.json", f.frame.source.name)))?;
-            }
-            if let (Some(dir), true) = (&a.truth_out, annotation.is_some()) {
-                let g = from_truth(&f, &GraphConfig::default());
-                file::save(&g, &dir.join(format!("{}.graph.json", f.frame.source.name)))?;
             }
             bar.inc(1);
             Ok((inf, score))

@@ -20,6 +20,9 @@ pub struct CompareConfig {
     pub iou_threshold: f64,
     /// The paper's corner rule: an object hung on a wall is right with any wall.
     pub either_wall: bool,
+    /// The paper's rule for objects with no neighbour in the image: they count as supported
+    /// by a hidden surface, so a hidden supporter is right for them too.
+    pub lonely_hidden: bool,
 }
 
 impl Default for CompareConfig {
@@ -27,6 +30,7 @@ impl Default for CompareConfig {
         Self {
             iou_threshold: 0.5,
             either_wall: false,
+            lonely_hidden: false,
         }
     }
 }
@@ -258,7 +262,14 @@ pub fn compare(pred: &SceneGraph, gt: &SceneGraph, cfg: &CompareConfig) -> Compa
                 && pred
                     .vertices
                     .get(pe.supporter)
-                    .is_some_and(|v| v.kind == VertexKind::Wall));
+                    .is_some_and(|v| v.kind == VertexKind::Wall))
+            || (cfg.lonely_hidden
+                && gv.neighbours.is_empty()
+                && gv.region.is_some()
+                && pred
+                    .vertices
+                    .get(pe.supporter)
+                    .is_some_and(|v| v.kind == VertexKind::Hidden));
         if right {
             c.support.correct += 1;
             e.1 += 1;

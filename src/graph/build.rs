@@ -172,6 +172,7 @@ pub fn build_graph(
         z_range: o.and_then(|o| o.z_range),
         box_min: o.and_then(|o| o.box_min),
         box_max: o.and_then(|o| o.box_max),
+        neighbours: Vec::new(),
     };
     let mut vertices = vec![vertex(0, VertexKind::Root, None, scene_type.to_owned())];
     // The vertex of each region, once created.
@@ -295,6 +296,18 @@ pub fn build_graph(
         }
     }
     supports.sort_by_key(|e| (e.supported, e.supporter));
+    for o in objects {
+        if let Some(&v) = of_region.get(&o.region) {
+            let mut n: Vec<usize> = o
+                .neighbours
+                .iter()
+                .filter_map(|r| of_region.get(r).copied())
+                .collect();
+            n.sort_unstable();
+            n.dedup();
+            vertices[v].neighbours = n;
+        }
+    }
     // Relative positions among the objects that are near each other.
     let boxes: Vec<(usize, ViewBox)> = objects
         .iter()

@@ -143,6 +143,15 @@ fn check(f: &GraphFile) -> Vec<String> {
     {
         problems.push("vertices[0]: the first vertex must be the scene root".into());
     }
+    for (k, v) in f.vertices.iter().enumerate() {
+        for (j, &w) in v.neighbours.iter().enumerate() {
+            if w >= n {
+                problems.push(format!(
+                    "vertices[{k}].neighbours[{j}]: no vertex {w} ({n} vertices)"
+                ));
+            }
+        }
+    }
     for (k, e) in f.supports.iter().enumerate() {
         for (field, v) in [("supporter", e.supporter), ("supported", e.supported)] {
             if v >= n {

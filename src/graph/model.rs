@@ -64,6 +64,9 @@ pub struct Vertex {
     pub box_min: Option<[f64; 3]>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub box_max: Option<[f64; 3]>,
+    /// Vertices whose regions touch this one's in the image, ascending.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub neighbours: Vec<usize>,
 }
 
 /// A support edge: `supporter` holds up `supported`.

@@ -53,7 +53,8 @@ pub fn graph_schema() -> Value {
                         "bbox": {"type": "array", "items": {"type": "number"}, "minItems": 4, "maxItems": 4},
                         "z_range": {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2},
                         "box_min": vec3,
-                        "box_max": vec3
+                        "box_max": vec3,
+                        "neighbours": {"type": "array", "items": {"type": "integer", "minimum": 0}}
                     }
                 }
             },
