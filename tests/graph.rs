@@ -334,3 +334,97 @@ fn the_shipped_schema_is_the_one_the_program_writes() {
         "rebuild it: support-graph assets graph-schema"
     );
 }
+
+/// A MATLAB v5 file with one variable, a 1 x n cell of double matrices (column-major).
+fn v5_cell_of_matrices(name: &str, cells: &[(usize, usize, Vec<f64>)]) -> Vec<u8> {
+    fn element(kind: u32, data: &[u8]) -> Vec<u8> {
+        let mut v = Vec::new();
+        v.extend(kind.to_le_bytes());
+        v.extend((data.len() as u32).to_le_bytes());
+        v.extend(data);
+        while v.len() % 8 != 0 {
+            v.push(0);
+        }
+        v
+    }
+    fn matrix(class: u32, dims: &[i32], name: &str, body: &[u8]) -> Vec<u8> {
+        let mut m = Vec::new();
+        m.extend(element(6, &[class as u8, 0, 0, 0, 0, 0, 0, 0]));
+        m.extend(element(
+            5,
+            &dims
+                .iter()
+                .flat_map(|d| d.to_le_bytes())
+                .collect::<Vec<u8>>(),
+        ));
+        m.extend(element(1, name.as_bytes()));
+        m.extend(body);
+        element(14, &m)
+    }
+    let mut body = Vec::new();
+    for (r, c, values) in cells {
+        let data: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        body.extend(matrix(6, &[*r as i32, *c as i32], "", &element(9, &data)));
+    }
+    let mut file = vec![b' '; 116];
+    file[..20].copy_from_slice(b"MATLAB 5.0 MAT-file,");
+    file.extend([0u8; 8]);
+    file.extend(0x0100u16.to_le_bytes());
+    file.extend(b"IM");
+    file.extend(matrix(1, &[1, cells.len() as i32], name, &body));
+    file
+}
+
+#[test]
+fn nyu_support_labels_mat_reads_into_a_graph() {
+    // Two images: [[2, 1, 1], [3, 2, 1], [4, 0, 2]] and an empty one; column-major.
+    let bytes = v5_cell_of_matrices(
+        "supportLabels",
+        &[
+            (3, 3, vec![2.0, 3.0, 4.0, 1.0, 2.0, 0.0, 1.0, 1.0, 2.0]),
+            (0, 3, vec![]),
+        ],
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("support_labels.mat");
+    std::fs::write(&path, bytes).unwrap();
+    let rows = support_graph::graph::export::read_support_labels_mat(&path).unwrap();
+    assert_eq!(rows, vec![vec![[2, 1, 1], [3, 2, 1], [4, 0, 2]], vec![]]);
+    // Into a graph over instances 1 (floor), 2 (table), 3 (cup), 4 (picture).
+    let objects = vec![
+        object(0, "floor", RegionSupporter::Floor),
+        object(1, "table", RegionSupporter::Unknown),
+        object(2, "other prop", RegionSupporter::Unknown),
+        object(
+            3,
+            "picture",
+            RegionSupporter::Hidden {
+                support_type: SupportType::Behind,
+            },
+        ),
+    ];
+    let mut g = build_graph(
+        FrameRef::default(),
+        "kitchen",
+        &objects,
+        &GraphConfig::default(),
+    );
+    let problems = apply_support_labels(&mut g, &rows[0]);
+    assert!(problems.is_empty(), "{problems:?}");
+    let table = g.vertices.iter().position(|v| v.class == "table").unwrap();
+    let cup = g
+        .vertices
+        .iter()
+        .position(|v| v.class == "other prop")
+        .unwrap();
+    assert_eq!(g.supporter_of(cup).unwrap().supporter, table);
+    assert_eq!(g.supporter_of(table).unwrap().supporter, 1);
+    // A file without the variable, or with rows of the wrong width, is an error naming it.
+    let bad = v5_cell_of_matrices("supportLabels", &[(2, 2, vec![1.0, 2.0, 3.0, 4.0])]);
+    std::fs::write(&path, bad).unwrap();
+    let e = support_graph::graph::export::read_support_labels_mat(&path).unwrap_err();
+    assert!(
+        e.to_string().contains("support_labels.mat") && e.to_string().contains("N x 3"),
+        "{e}"
+    );
+}

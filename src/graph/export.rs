@@ -330,3 +330,63 @@ pub fn apply_support_labels(g: &mut SceneGraph, rows: &[[i32; 3]]) -> Vec<String
     g.supports = edges;
     problems
 }
+
+/// Reads NYUv2's `support_labels.mat` (Silberman et al.): the variable `supportLabels`, a
+/// cell with one N x 3 matrix per image of rows `[supported, supporting, type]` over region
+/// ids (MATLAB v5 or v7.3). Returns the rows of each image, in file order.
+pub fn read_support_labels_mat(path: &Path) -> Result<Vec<Vec<[i32; 3]>>, GraphError> {
+    use crate::frame::matlab::{MatValue, read_variable};
+    let err = |m: String| GraphError::Format {
+        path: path.to_path_buf(),
+        message: m,
+    };
+    let v = read_variable(path, "supportLabels").map_err(|e| err(e.to_string()))?;
+    let items = v
+        .items()
+        .ok_or_else(|| err(format!("supportLabels is a {}, expected a cell", v.class())))?;
+    let mut out = Vec::with_capacity(items.len());
+    for (k, item) in items.iter().enumerate() {
+        if let MatValue::Empty { .. } = item {
+            out.push(Vec::new());
+            continue;
+        }
+        let dims = item.dims();
+        let values = item.numbers().ok_or_else(|| {
+            err(format!(
+                "supportLabels{{{}}}: a {}, expected numbers",
+                k + 1,
+                item.class()
+            ))
+        })?;
+        let rows = dims.first().copied().unwrap_or(0);
+        if values.is_empty() {
+            out.push(Vec::new());
+            continue;
+        }
+        if dims.len() != 2 || dims[1] != 3 || rows * 3 != values.len() {
+            return Err(err(format!(
+                "supportLabels{{{}}}: {dims:?}, expected N x 3",
+                k + 1
+            )));
+        }
+        // Column-major: column c of row r is values[c * rows + r].
+        let mut image = Vec::with_capacity(rows);
+        for r in 0..rows {
+            let get = |c: usize| values[c * rows + r];
+            let row = [get(0), get(1), get(2)];
+            if row
+                .iter()
+                .any(|x| !x.is_finite() || x.fract() != 0.0 || x.abs() > f64::from(i32::MAX))
+            {
+                return Err(err(format!(
+                    "supportLabels{{{}}} row {}: {row:?} are not integers",
+                    k + 1,
+                    r + 1
+                )));
+            }
+            image.push([row[0] as i32, row[1] as i32, row[2] as i32]);
+        }
+        out.push(image);
+    }
+    Ok(out)
+}
