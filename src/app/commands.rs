@@ -17,10 +17,12 @@ pub enum UiCommand {
     ToggleSupportArrows,
     ResetView,
     Reinfer,
+    TogglePointCloud,
+    NextCloudColour,
 }
 
 impl UiCommand {
-    pub const ALL: [UiCommand; 11] = [
+    pub const ALL: [UiCommand; 13] = [
         UiCommand::NextFrame,
         UiCommand::PreviousFrame,
         UiCommand::ShowRgb,
@@ -32,6 +34,8 @@ impl UiCommand {
         UiCommand::ToggleSupportArrows,
         UiCommand::ResetView,
         UiCommand::Reinfer,
+        UiCommand::TogglePointCloud,
+        UiCommand::NextCloudColour,
     ];
 
     /// The keyboard shortcut.
@@ -49,6 +53,8 @@ impl UiCommand {
             UiCommand::ToggleSupportArrows => key(Key::A),
             UiCommand::ResetView => key(Key::R),
             UiCommand::Reinfer => KeyboardShortcut::new(Modifiers::COMMAND, Key::I),
+            UiCommand::TogglePointCloud => key(Key::C),
+            UiCommand::NextCloudColour => key(Key::K),
         }
     }
 
@@ -66,6 +72,8 @@ impl UiCommand {
             UiCommand::ToggleSupportArrows => "Support arrows",
             UiCommand::ResetView => "Reset zoom and pan",
             UiCommand::Reinfer => "Run inference again",
+            UiCommand::TogglePointCloud => "Image / point cloud",
+            UiCommand::NextCloudColour => "Point colours: RGB, class, region, height",
         }
     }
 }

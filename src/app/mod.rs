@@ -2,6 +2,7 @@
 //! and the scene graph side by side, and an inspector for the selection. It only calls the
 //! library; loading and inference run on a worker thread.
 
+mod cloud_view;
 mod commands;
 mod graph_view;
 mod image_view;
@@ -18,6 +19,7 @@ use support_graph::frame::classes::ClassList;
 use support_graph::regions::truth::RegionSupporter;
 use support_graph::support::Models;
 
+use cloud_view::{CloudColour, CloudData, Orbit};
 use commands::UiCommand;
 use image_view::{Channel, FrameTextures, Overlays, ViewTransform};
 use worker::{FrameResult, Message, Worker};
@@ -31,6 +33,8 @@ pub struct Settings {
     pub frame: usize,
     pub scene_filter: Option<usize>,
     pub show_truth_graph: bool,
+    pub point_cloud: bool,
+    pub cloud_colour: CloudColour,
 }
 
 impl Default for Settings {
@@ -41,6 +45,8 @@ impl Default for Settings {
             frame: 0,
             scene_filter: None,
             show_truth_graph: false,
+            point_cloud: false,
+            cloud_colour: CloudColour::Rgb,
         }
     }
 }
@@ -67,6 +73,10 @@ pub struct ViewerApp {
     view: ViewTransform,
     selected: Option<usize>,
     hovered: Option<usize>,
+    cloud: Option<CloudData>,
+    cloud_key: Option<(usize, CloudColour, Option<usize>)>,
+    cloud_generation: u64,
+    orbit: Orbit,
 }
 
 impl ViewerApp {
@@ -98,6 +108,10 @@ impl ViewerApp {
             view: ViewTransform::default(),
             selected: None,
             hovered: None,
+            cloud: None,
+            cloud_key: None,
+            cloud_generation: 0,
+            orbit: Orbit::default(),
         }
     }
 
@@ -130,7 +144,19 @@ impl ViewerApp {
             UiCommand::ToggleBoxes => o.boxes = !o.boxes,
             UiCommand::ToggleClassNames => o.class_names = !o.class_names,
             UiCommand::ToggleSupportArrows => o.arrows = !o.arrows,
-            UiCommand::ResetView => self.view = ViewTransform::default(),
+            UiCommand::ResetView => {
+                self.view = ViewTransform::default();
+                self.orbit = Orbit::default();
+            }
+            UiCommand::TogglePointCloud => self.settings.point_cloud = !self.settings.point_cloud,
+            UiCommand::NextCloudColour => {
+                self.settings.cloud_colour = match self.settings.cloud_colour {
+                    CloudColour::Rgb => CloudColour::Class,
+                    CloudColour::Class => CloudColour::Region,
+                    CloudColour::Region => CloudColour::Height,
+                    CloudColour::Height => CloudColour::Rgb,
+                };
+            }
             UiCommand::Reinfer => {
                 let f = self.settings.frame;
                 self.loading = None;
@@ -362,18 +388,51 @@ impl ViewerApp {
         };
         let mut clicked = None;
         let mut hovered = None;
+        // The point cloud's vertices are rebuilt only when frame, colouring or selection change.
+        if self.settings.point_cloud {
+            let key = (r.index, self.settings.cloud_colour, self.selected);
+            if self.cloud_key != Some(key) {
+                if self.cloud_key.is_none_or(|k| k.0 != r.index) {
+                    let pts: Vec<[f32; 3]> = r
+                        .room_points
+                        .iter()
+                        .step_by(50)
+                        .filter(|p| p[0].is_finite())
+                        .copied()
+                        .collect();
+                    self.orbit = Orbit::framing(&pts, r.camera);
+                }
+                self.cloud_generation += 1;
+                self.cloud = Some(CloudData::new(
+                    r,
+                    self.settings.cloud_colour,
+                    self.selected,
+                    self.cloud_generation,
+                ));
+                self.cloud_key = Some(key);
+            }
+        }
         ui.columns(2, |cols| {
-            let (h, c) = image_view::show(
-                &mut cols[0],
-                r,
-                tex,
-                self.settings.channel,
-                self.settings.overlays,
-                &mut self.view,
-                self.selected,
-            );
-            hovered = h;
-            clicked = c;
+            cols[0].horizontal(|ui| {
+                ui.selectable_value(&mut self.settings.point_cloud, false, "image");
+                ui.selectable_value(&mut self.settings.point_cloud, true, "point cloud");
+            });
+            if let (Some(data), true) = (&self.cloud, self.settings.point_cloud) {
+                cloud_view::show(&mut cols[0], data, &mut self.orbit);
+            } else {
+                let (h, c) = image_view::show(
+                    &mut cols[0],
+                    r,
+                    tex,
+                    self.settings.channel,
+                    self.settings.overlays,
+                    &mut self.view,
+                    self.selected,
+                );
+                hovered = h;
+                clicked = c;
+            }
+            }
             cols[1].horizontal(|ui| {
                 ui.label("scene graph:");
                 ui.selectable_value(&mut self.settings.show_truth_graph, false, "inferred");
@@ -425,6 +484,9 @@ pub fn run(dataset: Box<dyn Dataset>, models: Result<Models, String>) -> Result<
         "support-graph",
         options,
         Box::new(move |cc| {
+            if let Some(state) = cc.wgpu_render_state.as_ref() {
+                cloud_view::init(state);
+            }
             let settings = cc
                 .storage
                 .and_then(|s| eframe::get_value(s, SETTINGS_KEY))

@@ -85,3 +85,49 @@ fn renders_the_viewer_on_a_built_in_frame() {
     harness.run();
     harness.snapshot("viewer_builtin_3");
 }
+
+/// The point cloud of built-in frame 3, drawn by the wgpu paint callback (the pipeline is
+/// set up on the test renderer as the viewer sets it up on its window).
+#[test]
+fn renders_the_point_cloud_through_wgpu() {
+    let state = egui_kittest::wgpu::create_render_state(
+        egui_kittest::wgpu::default_wgpu_setup(),
+        eframe::egui_wgpu::RendererOptions::PREDICTABLE,
+    );
+    super::cloud_view::init(&state);
+    let mut app = app();
+    app.settings.frame = 3;
+    app.settings.point_cloud = true;
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1400.0, 820.0))
+        .renderer(egui_kittest::wgpu::WgpuTestRenderer::from_render_state(
+            state,
+        ))
+        .build_ui_state(|ui, app: &mut ViewerApp| app.show(ui), app);
+    for _ in 0..600 {
+        harness.run();
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        if harness.query_by_label_contains("synth-1-0003: ").is_some() {
+            break;
+        }
+    }
+    assert!(harness.query_by_label_contains("synth-1-0003: ").is_some());
+    if let Some(inf) = harness
+        .state_mut()
+        .current
+        .as_mut()
+        .and_then(|c| c.inference.as_mut())
+    {
+        inf.build_ms = 0.0;
+        inf.solve_ms = 0.0;
+    }
+    harness.run();
+    assert!(
+        harness
+            .state()
+            .cloud
+            .as_ref()
+            .is_some_and(|c| c.points.len() > 100_000)
+    );
+    harness.snapshot("viewer_point_cloud_3");
+}

@@ -25,6 +25,10 @@ pub struct FrameResult {
     pub graph: Option<SceneGraph>,
     pub truth_graph: Option<SceneGraph>,
     pub camera_height: f64,
+    /// Each pixel's point in room coordinates (NaN where depth is missing).
+    pub room_points: Vec<[f32; 3]>,
+    /// The camera's position in room coordinates.
+    pub camera: [f32; 3],
 }
 
 pub enum Message {
@@ -100,7 +104,28 @@ fn load(
         None => (None, None),
     };
     let truth_graph = annotation.is_some().then(|| from_truth(&f, &gcfg));
+    let room_points = f
+        .analysis
+        .cloud
+        .points
+        .iter()
+        .map(|c| {
+            if c[2].is_finite() {
+                let r = f.analysis.alignment.to_room([
+                    f64::from(c[0]),
+                    f64::from(c[1]),
+                    f64::from(c[2]),
+                ]);
+                [r[0] as f32, r[1] as f32, r[2] as f32]
+            } else {
+                [f32::NAN; 3]
+            }
+        })
+        .collect();
+    let cam = f.analysis.camera();
     Ok(FrameResult {
+        camera: [cam[0] as f32, cam[1] as f32, cam[2] as f32],
+        room_points,
         index,
         camera_height: f.analysis.alignment.camera_height,
         truth: f.supporters.clone(),
