@@ -432,7 +432,6 @@ impl ViewerApp {
                 hovered = h;
                 clicked = c;
             }
-            }
             cols[1].horizontal(|ui| {
                 ui.label("scene graph:");
                 ui.selectable_value(&mut self.settings.show_truth_graph, false, "inferred");
