@@ -106,19 +106,24 @@ fn hog(channel: &[f32], cx: usize, cy: usize, out: &mut [f32]) {
 #[must_use]
 pub fn dense_descriptors(frame: &Frame, analysis: &FrameAnalysis) -> Vec<Descriptor> {
     let (w, h) = (frame.width() as usize, frame.height() as usize);
+    let raw = frame.rgb.as_raw();
     let grey = resample(w, h, |x, y| {
-        let p = frame.rgb.get_pixel(x as u32, y as u32).0;
+        let p = &raw[(y * w + x) * 3..(y * w + x) * 3 + 3];
         (0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2])) / 255.0
     });
-    // Depth in log scale, so that gradients are comparable near and far.
-    let depth = resample(w, h, |x, y| {
+    // Depth in log scale, so that gradients are comparable near and far (the logarithm of
+    // each cell's mean, which is cheaper than the mean of the logarithms).
+    let mut depth = resample(w, h, |x, y| {
         let d = frame.depth.metres[y * w + x];
         if d.is_finite() && d > 0.0 {
-            d.ln()
+            d
         } else {
             f32::NAN
         }
     });
+    for d in &mut depth {
+        *d = d.ln();
+    }
     // Height above the floor / 3 m, horizontal (1) or vertical (1) normal.
     let rot = analysis.alignment.rotation();
     let up = rot.row(1).transpose();
