@@ -191,6 +191,7 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
         either_wall: a.either_wall,
         lonely_hidden: a.lonely_hidden,
     };
+    let started = Instant::now();
     let pred = graph_files(&a.pred)?;
     let gt = graph_files(&a.gt)?;
     if gt.is_empty() {
@@ -232,6 +233,12 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
     }
     let r = summarise(&items, skipped);
     print_report(&r);
+    println!(
+        "loaded and compared {} frame pairs in {:.3} s ({:.2} ms a frame, one thread)",
+        items.len(),
+        started.elapsed().as_secs_f64(),
+        started.elapsed().as_secs_f64() * 1000.0 / items.len().max(1) as f64
+    );
     if let Some(p) = &a.json {
         support_graph::util::write_atomic(p, serde_json::to_string_pretty(&r)?.as_bytes())
             .with_context(|| format!("writing {}", p.display()))?;
