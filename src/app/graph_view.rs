@@ -53,9 +53,12 @@ pub fn show(ui: &mut egui::Ui, g: &SceneGraph, selected: Option<usize>) -> Optio
     let mut pos = vec![Pos2::ZERO; g.vertices.len()];
     for (l, ids) in per_layer.iter().enumerate() {
         let y = r.top() + r.height() * (l as f32 + 0.5) / depth as f32;
+        // Crowded layers alternate between two rows so that the labels do not overlap.
+        let crowded = r.width() / (ids.len().max(1) as f32) < 90.0;
         for (k, &id) in ids.iter().enumerate() {
             let x = r.left() + r.width() * (k as f32 + 0.5) / ids.len() as f32;
-            pos[id] = Pos2::new(x, y);
+            let dy = if crowded && k % 2 == 1 { 22.0 } else { 0.0 };
+            pos[id] = Pos2::new(x, y + dy);
         }
     }
     for v in g.vertices.iter().filter(|v| v.kind.is_structure()) {
