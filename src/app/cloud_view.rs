@@ -3,7 +3,8 @@
 //! selection, not on every repaint; only the 64-byte camera matrix is written per repaint.
 //! Orbit with the left mouse button, pan with the right (or Shift), zoom with the wheel,
 //! double-click to focus the nearest point, R to reset. The floor grid and the room axes are
-//! drawn by egui's painter on top.
+//! drawn by egui's painter on top, with the support arrows in 3D (green from below, blue from
+//! behind, a red cross for a hidden supporter).
 
 use std::sync::Arc;
 
@@ -11,6 +12,10 @@ use eframe::egui_wgpu::{self, wgpu};
 use egui::{Color32, Pos2, Sense, Stroke, Vec2};
 use nalgebra::{Matrix4, Point3, Vector3, Vector4};
 use support_graph::frame::colour::class_colour;
+use support_graph::frame::support::SupportType;
+use support_graph::regions::truth::RegionSupporter;
+
+use super::image_view::{BEHIND, BELOW, arrow};
 
 use super::worker::FrameResult;
 
@@ -74,6 +79,9 @@ pub struct CloudData {
     pub points: Vec<[f32; 3]>,
     /// Vertex bytes: position (3 x f32) and colour (4 x u8) per point.
     pub bytes: Arc<Vec<u8>>,
+    /// Support arrows in room coordinates: from the supported region's centre to its
+    /// supporter's, with the type; a hidden supporter is `None`.
+    pub arrows: Vec<([f32; 3], Option<[f32; 3]>, SupportType)>,
 }
 
 impl CloudData {
@@ -117,10 +125,41 @@ impl CloudData {
             }
             bytes.extend([c[0], c[1], c[2], 255]);
         }
+        let centre = |reg: &support_graph::regions::Region| {
+            let n = reg.points.len().max(1) as f32;
+            let mut c = [0.0f32; 3];
+            for p in &reg.points {
+                for a in 0..3 {
+                    c[a] += p[a] / n;
+                }
+            }
+            c
+        };
+        let centres: Vec<[f32; 3]> = r.regions.iter().map(centre).collect();
+        let arrows = r
+            .inference
+            .iter()
+            .flat_map(|inf| &inf.regions)
+            .filter_map(|ri| match ri.supporter {
+                RegionSupporter::Region {
+                    region,
+                    support_type,
+                } => Some((
+                    centres[ri.region],
+                    centres.get(region).copied(),
+                    support_type,
+                )),
+                RegionSupporter::Hidden { support_type } => {
+                    Some((centres[ri.region], None, support_type))
+                }
+                _ => None,
+            })
+            .collect();
         Self {
             generation,
             points,
             bytes: Arc::new(bytes),
+            arrows,
         }
     }
 }
@@ -389,6 +428,23 @@ pub fn show(ui: &mut egui::Ui, data: &CloudData, orbit: &mut Orbit) {
     ] {
         if let (Some(a), Some(b)) = (project(o), project(axis)) {
             painter.line_segment([a, b], Stroke::new(2.0, colour));
+        }
+    }
+    for (from, to, t) in &data.arrows {
+        let Some(a) = project(*from) else { continue };
+        if let Some(p) = to {
+            let colour = if *t == SupportType::Below {
+                BELOW
+            } else {
+                BEHIND
+            };
+            if let Some(b) = project(*p) {
+                arrow(&painter, a, b, Stroke::new(2.0, colour));
+            }
+        } else {
+            let s = Stroke::new(2.0, Color32::RED);
+            painter.line_segment([a + Vec2::new(-5.0, -5.0), a + Vec2::new(5.0, 5.0)], s);
+            painter.line_segment([a + Vec2::new(-5.0, 5.0), a + Vec2::new(5.0, -5.0)], s);
         }
     }
     painter.text(
