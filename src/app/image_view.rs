@@ -245,6 +245,41 @@ pub fn show(
         (o != u32::MAX).then_some(o as usize)
     };
     let hovered = response.hover_pos().and_then(region_at);
+    // Hovering a region names its class, inferred supporter and support type.
+    let response = match hovered.and_then(|h| r.regions.get(h)) {
+        Some(reg) => {
+            let supporter = r
+                .inference
+                .as_ref()
+                .and_then(|i| i.regions.get(reg.id))
+                .map_or_else(
+                    || "not inferred".to_owned(),
+                    |ri| match ri.supporter {
+                        RegionSupporter::Region {
+                            region,
+                            support_type,
+                        } => format!(
+                            "on {} ({region}), from {}",
+                            r.regions
+                                .get(region)
+                                .map_or("?", |x| cl.working_name(x.class)),
+                            support_type.name()
+                        ),
+                        RegionSupporter::Hidden { support_type } => {
+                            format!("hidden supporter, from {}", support_type.name())
+                        }
+                        RegionSupporter::Floor => "the floor".to_owned(),
+                        RegionSupporter::Unknown => "unknown".to_owned(),
+                    },
+                );
+            response.on_hover_text(format!(
+                "{} ({}): {supporter}",
+                cl.working_name(reg.class),
+                reg.id
+            ))
+        }
+        None => response,
+    };
     let clicked = if response.clicked() {
         response.interact_pointer_pos().and_then(region_at)
     } else {

@@ -35,6 +35,8 @@ pub struct Settings {
     pub show_truth_graph: bool,
     pub point_cloud: bool,
     pub cloud_colour: CloudColour,
+    /// The status filter of the dataset panel.
+    pub only_not_done: bool,
 }
 
 impl Default for Settings {
@@ -47,6 +49,7 @@ impl Default for Settings {
             show_truth_graph: false,
             point_cloud: false,
             cloud_colour: CloudColour::Rgb,
+            only_not_done: false,
         }
     }
 }
@@ -273,11 +276,20 @@ impl ViewerApp {
                     ui.selectable_value(&mut self.settings.scene_filter, Some(k), s);
                 }
             });
+        ui.checkbox(
+            &mut self.settings.only_not_done,
+            "only frames not inferred yet",
+        );
         let mut pick = None;
         egui::ScrollArea::vertical().show(ui, |ui| {
             for f in self.dataset.frames() {
                 if self.settings.scene_filter.is_some()
                     && f.scene_type != self.settings.scene_filter
+                {
+                    continue;
+                }
+                if self.settings.only_not_done
+                    && self.status.get(f.index) == Some(&Status::Inferred)
                 {
                     continue;
                 }
