@@ -3,31 +3,17 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
+
+use common::graph_object as object;
 use support_graph::eval::compare::{CompareConfig, compare};
 use support_graph::eval::measures::{cheeger, naive, spectral, undirected};
-use support_graph::frame::classes::ClassList;
 use support_graph::frame::support::SupportType;
 use support_graph::graph::SceneGraph;
-use support_graph::graph::build::{GraphConfig, GraphObject, build_graph};
+use support_graph::graph::build::{GraphConfig, build_graph};
 use support_graph::graph::model::FrameRef;
 use support_graph::regions::truth::RegionSupporter;
 use support_graph::synth::rng::Rng;
-
-fn object(region: usize, class: &str, supporter: RegionSupporter) -> GraphObject {
-    GraphObject {
-        region,
-        instance: Some(region as u16 + 1),
-        class: ClassList::builtin().working_id(class).unwrap(),
-        supporter,
-        colour: None,
-        bbox: None,
-        z_range: None,
-        box_min: None,
-        box_max: None,
-        view: None,
-        neighbours: Vec::new(),
-    }
-}
 
 fn kitchen(table_on_wall: bool) -> SceneGraph {
     let below = |r| RegionSupporter::Region {

@@ -3,9 +3,12 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
+
+use common::graph_object as object;
 use support_graph::frame::classes::ClassList;
 use support_graph::frame::support::SupportType;
-use support_graph::graph::build::{GraphConfig, GraphObject, build_graph};
+use support_graph::graph::build::{GraphConfig, build_graph};
 use support_graph::graph::export::{
     apply_support_labels, read_bundle, to_support_labels, write_bundle,
 };
@@ -15,26 +18,6 @@ use support_graph::graph::relations::ViewBox;
 use support_graph::graph::{SceneGraph, validate};
 use support_graph::regions::truth::RegionSupporter;
 use support_graph::synth::rng::Rng;
-
-fn id(name: &str) -> u16 {
-    ClassList::builtin().working_id(name).unwrap()
-}
-
-fn object(region: usize, class: &str, supporter: RegionSupporter) -> GraphObject {
-    GraphObject {
-        region,
-        instance: Some(region as u16 + 1),
-        class: id(class),
-        supporter,
-        colour: None,
-        bbox: None,
-        z_range: None,
-        box_min: None,
-        box_max: None,
-        view: None,
-        neighbours: Vec::new(),
-    }
-}
 
 fn on(region: usize) -> RegionSupporter {
     RegionSupporter::Region {

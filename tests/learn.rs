@@ -225,3 +225,45 @@ fn real_priors_against_the_defaults() {
     println!("P(bed | bedroom): real {r:.3}, default {d:.3}");
     assert!(r > 0.5 && d > 0.5, "{r} {d}");
 }
+
+#[test]
+fn a_held_supporter_is_kept_by_inference() {
+    use support_graph::frame::support::SupportType;
+    use support_graph::regions::truth::RegionSupporter;
+    use support_graph::support::energy::{HeldSupport, infer_with};
+    let models = Models::shipped().unwrap();
+    let fs = frames(4243, 1);
+    let f = &fs[0];
+    let input = InferenceInput {
+        frame: &f.frame,
+        analysis: &f.analysis,
+        regions: &f.regions,
+    };
+    let free = infer(&input, &models, &SupportConfig::default(), Method::Full);
+    // Hold the first region that is not on a hidden supporter on a hidden one from behind.
+    let i = free
+        .regions
+        .iter()
+        .position(|r| matches!(r.supporter, RegionSupporter::Region { .. }))
+        .unwrap();
+    let held = HeldSupport {
+        region: i,
+        supporter: RegionSupporter::Hidden {
+            support_type: SupportType::Behind,
+        },
+    };
+    let inf = infer_with(
+        &input,
+        &models,
+        &SupportConfig::default(),
+        Method::Full,
+        &[held],
+    );
+    assert_eq!(inf.regions[i].supporter, held.supporter);
+    assert!(
+        inf.energy >= free.energy - 1e-6,
+        "{} < {}",
+        inf.energy,
+        free.energy
+    );
+}

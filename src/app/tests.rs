@@ -21,19 +21,33 @@ fn app() -> ViewerApp {
     )
 }
 
+/// Runs the UI until a label containing `text` shows (the worker is on another thread), for
+/// at most 12 s.
+fn wait_for<S>(harness: &mut Harness<'_, S>, text: &str) {
+    for _ in 0..600 {
+        harness.run();
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        if harness.query_by_label_contains(text).is_some() {
+            return;
+        }
+    }
+}
+
+/// Zeroes the measured times shown in the inspector: they differ from run to run.
+fn zero_times(app: &mut ViewerApp) {
+    if let Some(inf) = app.current.as_mut().and_then(|c| c.inference.as_mut()) {
+        inf.build_ms = 0.0;
+        inf.solve_ms = 0.0;
+    }
+}
+
 #[test]
 fn loads_the_first_frame_in_the_background_and_steps_on() {
     let mut app = app();
     let mut harness = Harness::builder()
         .with_size(egui::vec2(1400.0, 820.0))
         .build_ui(|ui| app.show(ui));
-    for _ in 0..600 {
-        harness.run();
-        std::thread::sleep(std::time::Duration::from_millis(20));
-        if harness.query_by_label_contains("regions, camera").is_some() {
-            break;
-        }
-    }
+    wait_for(&mut harness, "regions, camera");
     assert!(
         harness.query_by_label_contains("synth-1-0000: ").is_some(),
         "the first frame never showed"
@@ -41,13 +55,7 @@ fn loads_the_first_frame_in_the_background_and_steps_on() {
     harness.get_by_label_contains("View").click();
     harness.run();
     harness.get_by_label_contains("Next frame").click();
-    for _ in 0..600 {
-        harness.run();
-        std::thread::sleep(std::time::Duration::from_millis(20));
-        if harness.query_by_label_contains("synth-1-0001: ").is_some() {
-            break;
-        }
-    }
+    wait_for(&mut harness, "synth-1-0001: ");
     assert!(
         harness.query_by_label_contains("synth-1-0001: ").is_some(),
         "Next frame did not load frame 1"
@@ -65,23 +73,9 @@ fn renders_the_viewer_on_a_built_in_frame() {
         .with_size(egui::vec2(1400.0, 820.0))
         .wgpu()
         .build_ui_state(|ui, app: &mut ViewerApp| app.show(ui), app);
-    for _ in 0..600 {
-        harness.run();
-        std::thread::sleep(std::time::Duration::from_millis(20));
-        if harness.query_by_label_contains("synth-1-0003: ").is_some() {
-            break;
-        }
-    }
+    wait_for(&mut harness, "synth-1-0003: ");
     assert!(harness.query_by_label_contains("synth-1-0003: ").is_some());
-    if let Some(inf) = harness
-        .state_mut()
-        .current
-        .as_mut()
-        .and_then(|c| c.inference.as_mut())
-    {
-        inf.build_ms = 0.0;
-        inf.solve_ms = 0.0;
-    }
+    zero_times(harness.state_mut());
     harness.run();
     harness.snapshot("viewer_builtin_3");
 }
@@ -104,23 +98,9 @@ fn renders_the_point_cloud_through_wgpu() {
             state,
         ))
         .build_ui_state(|ui, app: &mut ViewerApp| app.show(ui), app);
-    for _ in 0..600 {
-        harness.run();
-        std::thread::sleep(std::time::Duration::from_millis(20));
-        if harness.query_by_label_contains("synth-1-0003: ").is_some() {
-            break;
-        }
-    }
+    wait_for(&mut harness, "synth-1-0003: ");
     assert!(harness.query_by_label_contains("synth-1-0003: ").is_some());
-    if let Some(inf) = harness
-        .state_mut()
-        .current
-        .as_mut()
-        .and_then(|c| c.inference.as_mut())
-    {
-        inf.build_ms = 0.0;
-        inf.solve_ms = 0.0;
-    }
+    zero_times(harness.state_mut());
     harness.run();
     assert!(
         harness

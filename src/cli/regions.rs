@@ -8,9 +8,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use support_graph::frame::Frame;
 use support_graph::frame::classes::ClassList;
 use support_graph::frame::colour;
-use support_graph::geometry::{
-    AlignConfig, Alignment, Normals, PointCloud, SurfaceCue, align_frame_with, normals,
-};
+use support_graph::geometry::{AlignConfig, Alignment, Normals, PointCloud, SurfaceCue, analyse};
 use support_graph::regions::detections::{
     DetectionConfig, DetectionFile, regions_from_detections, surface_cue,
 };
@@ -73,12 +71,8 @@ pub struct RegionsArgs {
 /// The geometry of a frame; a frame that cannot be aligned gets the camera's axes, with the
 /// reason among the warnings.
 pub fn geometry(frame: &Frame, cue: Option<&SurfaceCue>) -> (PointCloud, Normals, Alignment) {
-    let cfg = AlignConfig::default();
-    let cloud = PointCloud::from_depth(&frame.depth, &frame.intrinsics);
-    let normals = normals::estimate(&cloud, cfg.normal_radius, cfg.edge_threshold);
-    let alignment =
-        align_frame_with(frame, cue, &cfg).unwrap_or_else(|e| Alignment::unaligned(e.to_string()));
-    (cloud, normals, alignment)
+    let a = analyse(frame, cue, &AlignConfig::default());
+    (a.cloud, a.normals, a.alignment)
 }
 
 fn overlay(frame: &Frame, regions: &[Region]) -> image::RgbImage {

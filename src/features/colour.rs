@@ -1,6 +1,7 @@
 //! Colour statistics of a region in CIELAB, the input of the colour attribute classifier.
 
 use crate::frame::Frame;
+pub use crate::frame::colour::lab;
 
 /// Reference colours of the paper's eight colour names (sRGB), in the class list's order:
 /// red, green, blue, yellow, brown, black, white, gray.
@@ -35,43 +36,6 @@ pub const COLOUR_FEATURE_NAMES: [&str; 17] = [
     "near_white",
     "near_gray",
 ];
-
-/// sRGB component to linear light, for each of the 256 values.
-static SRGB_TO_LINEAR: std::sync::LazyLock<[f64; 256]> = std::sync::LazyLock::new(|| {
-    let mut t = [0.0; 256];
-    for (i, v) in t.iter_mut().enumerate() {
-        let c = i as f64 / 255.0;
-        *v = if c <= 0.040_45 {
-            c / 12.92
-        } else {
-            ((c + 0.055) / 1.055).powf(2.4)
-        };
-    }
-    t
-});
-
-/// CIELAB (D65) of an sRGB colour.
-#[must_use]
-pub fn lab(rgb: [u8; 3]) -> [f64; 3] {
-    let lut = &*SRGB_TO_LINEAR;
-    let (r, g, b) = (
-        lut[usize::from(rgb[0])],
-        lut[usize::from(rgb[1])],
-        lut[usize::from(rgb[2])],
-    );
-    let x = (0.412_456_4 * r + 0.357_576_1 * g + 0.180_437_5 * b) / 0.950_47;
-    let y = 0.212_672_9 * r + 0.715_152_2 * g + 0.072_175 * b;
-    let z = (0.019_333_9 * r + 0.119_192 * g + 0.950_304_1 * b) / 1.088_83;
-    let f = |t: f64| {
-        if t > 0.008_856 {
-            t.cbrt()
-        } else {
-            7.787 * t + 16.0 / 116.0
-        }
-    };
-    let (fx, fy, fz) = (f(x), f(y), f(z));
-    [116.0 * fy - 16.0, 500.0 * (fx - fy), 200.0 * (fy - fz)]
-}
 
 /// Mean, standard deviation and median of L, a, b over the pixels, and the share of pixels
 /// nearest (in Lab) to each of the eight reference colours. At most 2000 pixels are read,

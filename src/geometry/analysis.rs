@@ -35,7 +35,13 @@ pub fn analyse(
         align::align(&frame.source.name, &cloud, &normals, &segments, cue, cfg)
             .unwrap_or_else(|e| Alignment::unaligned(e.to_string()))
     } else {
-        Alignment::unaligned(format!("{}: no valid depth", frame.source.name))
+        Alignment::unaligned(
+            super::GeometryError::NoDepth {
+                frame: frame.source.name.clone(),
+                pixels: cloud.points.len(),
+            }
+            .to_string(),
+        )
     };
     FrameAnalysis {
         cloud,

@@ -87,12 +87,7 @@ impl ClassClassifier {
     #[must_use]
     pub fn evaluate(&self, frames: &[AnnotatedFrame]) -> Evaluation {
         let (x, y) = samples(frames);
-        Evaluation::new(
-            self.model.labels.clone(),
-            x.iter()
-                .zip(y)
-                .map(|(r, l)| (l, self.model.predict_label(r))),
-        )
+        self.model.evaluate(&x, &y)
     }
 
     pub fn check(&self) -> Result<(), LearnError> {

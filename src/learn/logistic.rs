@@ -243,6 +243,15 @@ impl LogisticModel {
         argmax(&self.predict(x))
     }
 
+    /// Accuracy and confusion on labelled rows.
+    #[must_use]
+    pub fn evaluate(&self, x: &[Vec<f64>], y: &[usize]) -> super::Evaluation {
+        super::Evaluation::new(
+            self.labels.clone(),
+            x.iter().zip(y).map(|(r, &l)| (l, self.predict_label(r))),
+        )
+    }
+
     /// Checks that the model is internally consistent (after loading a file).
     pub fn check(&self) -> Result<(), LearnError> {
         let d = self.feature_names.len();

@@ -109,9 +109,10 @@ impl<T: Serialize + DeserializeOwned> ModelFile<T> {
         }
     }
 
-    /// Writes the model atomically.
+    /// Writes the model atomically, as compact JSON (the scene model is about 5,000 weights
+    /// and two codebooks: indented, it would pass 2 MiB).
     pub fn save(&self, path: &Path) -> Result<(), LearnError> {
-        let text = serde_json::to_string_pretty(self).map_err(|e| LearnError::Model {
+        let text = serde_json::to_string(self).map_err(|e| LearnError::Model {
             path: path.to_path_buf(),
             message: e.to_string(),
         })?;

@@ -37,35 +37,11 @@ pub struct Superpixels {
     pub count: usize,
 }
 
-fn srgb_to_linear(c: u8) -> f32 {
-    let c = f32::from(c) / 255.0;
-    if c <= 0.040_45 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
-}
-
-/// CIELAB (D65) of an sRGB pixel.
+/// CIELAB (D65) of an sRGB pixel, in single precision ([`crate::frame::colour::lab`]).
 #[must_use]
 pub fn lab(rgb: [u8; 3]) -> [f32; 3] {
-    let (r, g, b) = (
-        srgb_to_linear(rgb[0]),
-        srgb_to_linear(rgb[1]),
-        srgb_to_linear(rgb[2]),
-    );
-    let x = (0.412_456_4 * r + 0.357_576_1 * g + 0.180_437_5 * b) / 0.950_47;
-    let y = 0.212_672_9 * r + 0.715_152_2 * g + 0.072_175 * b;
-    let z = (0.019_333_9 * r + 0.119_192 * g + 0.950_304_1 * b) / 1.088_83;
-    let f = |t: f32| {
-        if t > 0.008_856 {
-            t.cbrt()
-        } else {
-            7.787 * t + 16.0 / 116.0
-        }
-    };
-    let (fx, fy, fz) = (f(x), f(y), f(z));
-    [116.0 * fy - 16.0, 500.0 * (fx - fy), 200.0 * (fy - fz)]
+    let l = crate::frame::colour::lab(rgb);
+    [l[0] as f32, l[1] as f32, l[2] as f32]
 }
 
 /// Computes superpixels of an RGB image with its depth (missing depth leaves the depth term out).

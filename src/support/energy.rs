@@ -14,8 +14,8 @@ use crate::frame::Frame;
 use crate::frame::classes::{ClassList, StructureClass};
 use crate::frame::support::SupportType;
 use crate::geometry::FrameAnalysis;
+use crate::regions::Region;
 use crate::regions::truth::RegionSupporter;
-use crate::regions::{Region, hull};
 
 use super::lp::{Fix, Lp, LpStats, Optimality, solve_exact, solve_rounded};
 use super::models::Models;
@@ -290,9 +290,13 @@ fn build_problem(
                         let g = r.bottom - s.top;
                         if g.is_finite() { g * g } else { 0.0 }
                     }
+                    // G1's horizontal distance, NaN where a hull is empty.
                     SupportType::Behind => {
-                        let d = hull::distance(&r.floor_hull, &s.floor_hull);
-                        if d.is_finite() { d } else { 0.0 }
+                        if f[1].is_finite() {
+                            f[1]
+                        } else {
+                            0.0
+                        }
                     }
                 };
                 let pair_cost: Vec<Vec<f64>> = classes[i]

@@ -26,3 +26,27 @@ pub fn shared_dir(test: &str) -> Option<PathBuf> {
     );
     None
 }
+
+/// A graph-construction object for region `region` (instance `region + 1`) of a working class,
+/// with no geometry.
+pub fn graph_object(
+    region: usize,
+    class: &str,
+    supporter: support_graph::regions::truth::RegionSupporter,
+) -> support_graph::graph::build::GraphObject {
+    support_graph::graph::build::GraphObject {
+        region,
+        instance: Some(region as u16 + 1),
+        class: support_graph::frame::classes::ClassList::builtin()
+            .working_id(class)
+            .unwrap_or_else(|| panic!("no working class {class}")),
+        supporter,
+        colour: None,
+        bbox: None,
+        z_range: None,
+        box_min: None,
+        box_max: None,
+        view: None,
+        neighbours: Vec::new(),
+    }
+}
