@@ -37,6 +37,7 @@ fn bench(c: &mut Criterion) {
     for (n, clutter) in [(20, 1.0), (40, 2.5)] {
         let f = frame_with(n, clutter);
         let input = InferenceInput {
+            scene: None,
             frame: &f.frame,
             analysis: &f.analysis,
             regions: &f.regions,

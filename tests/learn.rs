@@ -92,6 +92,7 @@ fn inference_beats_both_baselines_on_generated_rooms() {
     let mut scores = [SupportScore::default(); 3];
     for f in &fs {
         let input = InferenceInput {
+            scene: None,
             frame: &f.frame,
             analysis: &f.analysis,
             regions: &f.regions,
@@ -126,6 +127,7 @@ fn no_regions_and_one_region_get_a_defined_answer() {
     let mut fs = frames(77, 1);
     let f = &mut fs[0];
     let input = InferenceInput {
+        scene: None,
         frame: &f.frame,
         analysis: &f.analysis,
         regions: &[],
@@ -146,6 +148,7 @@ fn no_regions_and_one_region_get_a_defined_answer() {
         })
         .collect();
     let input = InferenceInput {
+        scene: None,
         frame: &f.frame,
         analysis: &f.analysis,
         regions: &one,
@@ -235,6 +238,7 @@ fn a_held_supporter_is_kept_by_inference() {
     let fs = frames(4243, 1);
     let f = &fs[0];
     let input = InferenceInput {
+        scene: None,
         frame: &f.frame,
         analysis: &f.analysis,
         regions: &f.regions,

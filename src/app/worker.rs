@@ -90,6 +90,7 @@ fn load(
         Some(m) => {
             let inf = infer(
                 &InferenceInput {
+                    scene: None,
                     frame: &f.frame,
                     analysis: &f.analysis,
                     regions: &f.regions,

@@ -335,6 +335,7 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
             for (m, slot) in METHODS.iter().zip(gt.iter_mut()) {
                 let inf = infer(
                     &InferenceInput {
+                        scene: None,
                         frame: &f.frame,
                         analysis: &f.analysis,
                         regions: &f.regions,
@@ -364,6 +365,7 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
             for (m, slot) in METHODS.iter().zip(det.iter_mut()) {
                 let inf = infer(
                     &InferenceInput {
+                        scene: None,
                         frame: &f.frame,
                         analysis: &d.analysis,
                         regions: &d.regions,

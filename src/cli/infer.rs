@@ -94,6 +94,7 @@ pub fn infer_frame(
 ) -> FrameInference {
     infer(
         &InferenceInput {
+            scene: None,
             frame: &f.frame,
             analysis: &f.analysis,
             regions: &f.regions,

@@ -27,6 +27,9 @@ pub struct InferenceInput<'a> {
     pub frame: &'a Frame,
     pub analysis: &'a FrameAnalysis,
     pub regions: &'a [Region],
+    /// The scene classifier's D_SC when already known (the GUI runs inference again on
+    /// every edit, and the image has not changed); `None` computes it.
+    pub scene: Option<&'a [f64]>,
 }
 
 /// The answer for one region with its share of the energy.
@@ -170,7 +173,10 @@ fn build_problem(
     let floor_class = cl.working_id("floor").unwrap_or(1);
     let mut flags = Vec::new();
     let t = Instant::now();
-    let scene = models.scenes.probabilities(input.frame, input.analysis);
+    let scene = match input.scene {
+        Some(s) => s.to_vec(),
+        None => models.scenes.probabilities(input.frame, input.analysis),
+    };
     let scene_ms = t.elapsed().as_secs_f64() * 1000.0;
     let regions = input.regions;
     let prior = PairPrior::new(models, method);

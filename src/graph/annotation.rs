@@ -1,0 +1,752 @@
+//! Authoring a ground-truth scene graph: an annotation of one frame's objects (their class,
+//! colour, supporter and support type), the edits an annotator makes to it, and the regions
+//! and graph it stands for. The GUI keeps one [`Annotation`] per open frame and runs every
+//! change through [`Annotation::apply`]; undo is a stack of earlier annotations (they are
+//! small: no pixels, only region ids).
+//!
+//! Objects are numbered once and keep their number: a deleted object stays in the list,
+//! marked deleted, so that supporters and undo history never point at the wrong object.
+
+use serde::{Deserialize, Serialize};
+
+use crate::frame::Frame;
+use crate::frame::classes::ClassList;
+use crate::frame::support::SupportType;
+use crate::geometry::FrameAnalysis;
+use crate::regions::truth::RegionSupporter;
+use crate::regions::{FrameGeometry, Region, RegionConfig, RegionSource, build_region, finish};
+use crate::support::energy::{FrameInference, HeldSupport};
+
+use super::build::{GraphConfig, build_graph, objects_from_regions};
+use super::model::{FrameRef, Provenance, Relation, RelationEdge, SceneGraph};
+
+/// Format name of `*.annotation.json`.
+pub const ANNOTATION_FORMAT: &str = "support-graph/annotation";
+/// The version this build reads and writes.
+pub const ANNOTATION_VERSION: u32 = 1;
+
+/// One object of the annotation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnnotatedObject {
+    /// The frame's regions (ids in the region list the annotation was started from) this
+    /// object is made of: one, several after a merge, none for an object drawn as a box.
+    pub parts: Vec<usize>,
+    /// A box the annotator drew, [x0, y0, x1, y1] in pixels: the object takes the pixels in
+    /// it that no other object has.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drawn_box: Option<[f64; 4]>,
+    /// Working class id.
+    pub class: u16,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub colour: Option<String>,
+    /// The supporter; `Region { region }` names another object by its index here.
+    pub supporter: RegionSupporter,
+    /// The annotator set the class (held fixed when inference runs again).
+    #[serde(default)]
+    pub class_held: bool,
+    /// The annotator set the supporter (held fixed when inference runs again).
+    #[serde(default)]
+    pub supporter_held: bool,
+    #[serde(default)]
+    pub deleted: bool,
+}
+
+/// An annotator's word on the relative position of two objects, over what the geometry
+/// says: `Some` sets it (both directions), `None` removes any relation between them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RelationOverride {
+    pub subject: usize,
+    pub object: usize,
+    pub relation: Option<Relation>,
+}
+
+/// The annotation of one frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Annotation {
+    pub format: String,
+    pub version: u32,
+    pub frame: FrameRef,
+    pub scene_type: String,
+    pub objects: Vec<AnnotatedObject>,
+    #[serde(default)]
+    pub relations: Vec<RelationOverride>,
+    pub provenance: Provenance,
+}
+
+/// One change an annotator makes. Objects are named by their index in
+/// [`Annotation::objects`].
+#[derive(Clone, Debug, PartialEq)]
+pub enum Edit {
+    SetClass {
+        object: usize,
+        class: u16,
+    },
+    SetColour {
+        object: usize,
+        colour: Option<String>,
+    },
+    /// Set the supporter (`Region { region }` names an object).
+    SetSupporter {
+        object: usize,
+        supporter: RegionSupporter,
+    },
+    /// From below to from behind and back.
+    FlipSupportType {
+        object: usize,
+    },
+    /// Supported by something hidden, keeping the support type.
+    MarkHidden {
+        object: usize,
+    },
+    /// A new object for what the regions missed, from a box in pixels.
+    AddObject {
+        drawn_box: [f64; 4],
+        class: u16,
+    },
+    Delete {
+        object: usize,
+    },
+    /// `from` becomes part of `into`; whatever `from` supported, `into` supports.
+    Merge {
+        into: usize,
+        from: usize,
+    },
+    SetRelation {
+        subject: usize,
+        object: usize,
+        relation: Option<Relation>,
+    },
+    SetSceneType {
+        scene_type: String,
+    },
+    SetVerified {
+        verified: bool,
+    },
+}
+
+/// Why an edit was refused.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum EditError {
+    #[error("there is no object {0}")]
+    NoObject(usize),
+    #[error("object {0} cannot support itself")]
+    SelfSupport(usize),
+    #[error("object {0} has no support type to flip (it is the floor or its supporter is unknown)")]
+    NoSupportType(usize),
+    #[error("unknown class id {0}")]
+    UnknownClass(u16),
+    #[error("unknown colour {0:?}")]
+    UnknownColour(String),
+    #[error("unknown scene type {0:?}")]
+    UnknownSceneType(String),
+    #[error("an object cannot be merged with itself")]
+    MergeSelf,
+    #[error("the box {0:?} is empty")]
+    EmptyBox([f64; 4]),
+}
+
+/// Something an annotator must fix, with the objects involved.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct AnnotationProblem {
+    pub message: String,
+    pub objects: Vec<usize>,
+}
+
+/// The regions an annotation stands for and which object each came from.
+#[derive(Clone, Debug, Default)]
+pub struct Derived {
+    pub regions: Vec<Region>,
+    /// `object_of[k]`: the object of region `k`.
+    pub object_of: Vec<usize>,
+    /// `region_of[o]`: the region of object `o` (none when deleted or empty).
+    pub region_of: Vec<Option<usize>>,
+    /// Objects that have no pixels left (a box over other objects only).
+    pub empty: Vec<usize>,
+}
+
+impl Annotation {
+    /// An annotation that starts from an inference over `regions`.
+    #[must_use]
+    pub fn from_inference(frame: &Frame, regions: &[Region], inference: &FrameInference) -> Self {
+        let cl = ClassList::builtin();
+        let objects = regions
+            .iter()
+            .map(|r| {
+                let ri = inference.regions.get(r.id);
+                AnnotatedObject {
+                    parts: vec![r.id],
+                    drawn_box: None,
+                    class: ri.map_or(r.class, |x| x.class),
+                    colour: ri.map(|x| x.colour.clone()).filter(|c| !c.is_empty()),
+                    supporter: ri.map_or(RegionSupporter::Unknown, |x| x.supporter),
+                    class_held: false,
+                    supporter_held: false,
+                    deleted: false,
+                }
+            })
+            .collect();
+        Self {
+            format: ANNOTATION_FORMAT.into(),
+            version: ANNOTATION_VERSION,
+            frame: frame_ref(frame),
+            scene_type: cl
+                .scene_types
+                .get(inference.scene_type)
+                .cloned()
+                .unwrap_or_else(|| "other".into()),
+            objects,
+            relations: Vec::new(),
+            provenance: Provenance {
+                inferred_by: Some(format!(
+                    "support-graph {} ({:?})",
+                    env!("CARGO_PKG_VERSION"),
+                    inference.method
+                )),
+                ..Provenance::default()
+            },
+        }
+    }
+
+    /// An annotation that starts from the regions' own classes and the given supporters
+    /// (ground truth, or unknown for a frame nobody has annotated).
+    #[must_use]
+    pub fn from_regions(
+        frame: &Frame,
+        regions: &[Region],
+        supporters: &[RegionSupporter],
+        colours: &[Option<String>],
+    ) -> Self {
+        let cl = ClassList::builtin();
+        let objects = regions
+            .iter()
+            .map(|r| AnnotatedObject {
+                parts: vec![r.id],
+                drawn_box: None,
+                class: r.class,
+                colour: colours.get(r.id).cloned().flatten(),
+                supporter: supporters
+                    .get(r.id)
+                    .copied()
+                    .unwrap_or(RegionSupporter::Unknown),
+                class_held: false,
+                supporter_held: false,
+                deleted: false,
+            })
+            .collect();
+        Self {
+            format: ANNOTATION_FORMAT.into(),
+            version: ANNOTATION_VERSION,
+            frame: frame_ref(frame),
+            scene_type: frame
+                .scene_type
+                .and_then(|s| cl.scene_types.get(s).cloned())
+                .unwrap_or_else(|| "other".into()),
+            objects,
+            relations: Vec::new(),
+            provenance: Provenance::default(),
+        }
+    }
+
+    fn live(&self, o: usize) -> Result<&AnnotatedObject, EditError> {
+        self.objects
+            .get(o)
+            .filter(|x| !x.deleted)
+            .ok_or(EditError::NoObject(o))
+    }
+
+    fn live_mut(&mut self, o: usize) -> Result<&mut AnnotatedObject, EditError> {
+        self.objects
+            .get_mut(o)
+            .filter(|x| !x.deleted)
+            .ok_or(EditError::NoObject(o))
+    }
+
+    /// Applies one edit; on an error nothing has changed. Every accepted edit marks the
+    /// annotation edited (verification apart).
+    pub fn apply(&mut self, edit: &Edit) -> Result<(), EditError> {
+        let cl = ClassList::builtin();
+        match edit {
+            Edit::SetClass { object, class } => {
+                if usize::from(*class) == 0 || usize::from(*class) > cl.working.len() {
+                    return Err(EditError::UnknownClass(*class));
+                }
+                let o = self.live_mut(*object)?;
+                o.class = *class;
+                o.class_held = true;
+            }
+            Edit::SetColour { object, colour } => {
+                if let Some(c) = colour
+                    && !cl.colours.contains(c)
+                {
+                    return Err(EditError::UnknownColour(c.clone()));
+                }
+                self.live_mut(*object)?.colour.clone_from(colour);
+            }
+            Edit::SetSupporter { object, supporter } => {
+                if let RegionSupporter::Region { region, .. } = supporter {
+                    if region == object {
+                        return Err(EditError::SelfSupport(*object));
+                    }
+                    self.live(*region)?;
+                }
+                let o = self.live_mut(*object)?;
+                o.supporter = *supporter;
+                o.supporter_held = true;
+            }
+            Edit::FlipSupportType { object } => {
+                let o = self.live_mut(*object)?;
+                let flip = |t: SupportType| match t {
+                    SupportType::Below => SupportType::Behind,
+                    SupportType::Behind => SupportType::Below,
+                };
+                o.supporter = match o.supporter {
+                    RegionSupporter::Region {
+                        region,
+                        support_type,
+                    } => RegionSupporter::Region {
+                        region,
+                        support_type: flip(support_type),
+                    },
+                    RegionSupporter::Hidden { support_type } => RegionSupporter::Hidden {
+                        support_type: flip(support_type),
+                    },
+                    _ => return Err(EditError::NoSupportType(*object)),
+                };
+                o.supporter_held = true;
+            }
+            Edit::MarkHidden { object } => {
+                let o = self.live_mut(*object)?;
+                let support_type = o.supporter.support_type().unwrap_or(SupportType::Below);
+                o.supporter = RegionSupporter::Hidden { support_type };
+                o.supporter_held = true;
+            }
+            Edit::AddObject { drawn_box, class } => {
+                let [x0, y0, x1, y1] = *drawn_box;
+                if !(x1 - x0 >= 1.0 && y1 - y0 >= 1.0) {
+                    return Err(EditError::EmptyBox(*drawn_box));
+                }
+                if usize::from(*class) == 0 || usize::from(*class) > cl.working.len() {
+                    return Err(EditError::UnknownClass(*class));
+                }
+                self.objects.push(AnnotatedObject {
+                    parts: Vec::new(),
+                    drawn_box: Some(*drawn_box),
+                    class: *class,
+                    colour: None,
+                    supporter: RegionSupporter::Unknown,
+                    class_held: true,
+                    supporter_held: false,
+                    deleted: false,
+                });
+            }
+            Edit::Delete { object } => {
+                self.live(*object)?;
+                self.objects[*object].deleted = true;
+                for o in &mut self.objects {
+                    if matches!(o.supporter, RegionSupporter::Region { region, .. } if region == *object)
+                    {
+                        o.supporter = RegionSupporter::Unknown;
+                    }
+                }
+                self.relations
+                    .retain(|r| r.subject != *object && r.object != *object);
+            }
+            Edit::Merge { into, from } => {
+                if into == from {
+                    return Err(EditError::MergeSelf);
+                }
+                self.live(*into)?;
+                let taken = self.live(*from)?.clone();
+                let target = &mut self.objects[*into];
+                target.parts.extend(taken.parts);
+                target.parts.sort_unstable();
+                target.parts.dedup();
+                if target.drawn_box.is_none() {
+                    target.drawn_box = taken.drawn_box;
+                }
+                self.objects[*from].deleted = true;
+                for (k, o) in self.objects.iter_mut().enumerate() {
+                    if let RegionSupporter::Region {
+                        region,
+                        support_type,
+                    } = o.supporter
+                        && region == *from
+                    {
+                        o.supporter = if k == *into {
+                            RegionSupporter::Unknown
+                        } else {
+                            RegionSupporter::Region {
+                                region: *into,
+                                support_type,
+                            }
+                        };
+                    }
+                }
+                self.relations
+                    .retain(|r| r.subject != *from && r.object != *from);
+            }
+            Edit::SetRelation {
+                subject,
+                object,
+                relation,
+            } => {
+                self.live(*subject)?;
+                self.live(*object)?;
+                if subject == object {
+                    return Err(EditError::SelfSupport(*subject));
+                }
+                self.relations.retain(|r| {
+                    !((r.subject == *subject && r.object == *object)
+                        || (r.subject == *object && r.object == *subject))
+                });
+                self.relations.push(RelationOverride {
+                    subject: *subject,
+                    object: *object,
+                    relation: *relation,
+                });
+            }
+            Edit::SetSceneType { scene_type } => {
+                if !cl.scene_types.contains(scene_type) {
+                    return Err(EditError::UnknownSceneType(scene_type.clone()));
+                }
+                self.scene_type.clone_from(scene_type);
+            }
+            Edit::SetVerified { verified } => {
+                self.provenance.verified = *verified;
+                return Ok(());
+            }
+        }
+        self.provenance.edited = true;
+        Ok(())
+    }
+
+    /// The objects not deleted, in order.
+    pub fn live_objects(&self) -> impl Iterator<Item = (usize, &AnnotatedObject)> {
+        self.objects.iter().enumerate().filter(|(_, o)| !o.deleted)
+    }
+
+    /// The first live object (from `after`, wrapping) whose supporter is unknown.
+    #[must_use]
+    pub fn next_unsupported(&self, after: Option<usize>) -> Option<usize> {
+        let n = self.objects.len();
+        let start = after.map_or(0, |a| a + 1);
+        (0..n).map(|k| (start + k) % n.max(1)).find(|&k| {
+            self.objects
+                .get(k)
+                .is_some_and(|o| !o.deleted && o.supporter == RegionSupporter::Unknown)
+        })
+    }
+
+    /// What an annotator must fix before the annotation is ground truth: objects whose
+    /// supporter is unknown, support cycles, more than one floor, a floor that is supported
+    /// or an object that claims to be the floor. Each problem names its objects.
+    #[must_use]
+    pub fn problems(&self) -> Vec<AnnotationProblem> {
+        let cl = ClassList::builtin();
+        let floor_class = cl.working_id("floor").unwrap_or(1);
+        let name = |o: usize| {
+            format!(
+                "{} ({o})",
+                self.objects
+                    .get(o)
+                    .map_or("?", |x| cl.working_name(x.class))
+            )
+        };
+        let mut out = Vec::new();
+        let floors: Vec<usize> = self
+            .live_objects()
+            .filter(|(_, o)| o.class == floor_class)
+            .map(|(k, _)| k)
+            .collect();
+        if floors.len() > 1 {
+            out.push(AnnotationProblem {
+                message: format!("{} floors", floors.len()),
+                objects: floors,
+            });
+        }
+        for (k, o) in self.live_objects() {
+            let problem = match (o.class == floor_class, o.supporter) {
+                (false, RegionSupporter::Unknown) => Some(format!("{} has no supporter", name(k))),
+                (false, RegionSupporter::Floor) => Some(format!(
+                    "{} is marked as the floor but its class is not floor",
+                    name(k)
+                )),
+                (true, RegionSupporter::Region { .. } | RegionSupporter::Hidden { .. }) => {
+                    Some(format!("{} is the floor but has a supporter", name(k)))
+                }
+                _ => None,
+            };
+            if let Some(message) = problem {
+                out.push(AnnotationProblem {
+                    message,
+                    objects: vec![k],
+                });
+            }
+        }
+        // Cycles along "supported by".
+        let next = |k: usize| match self.objects.get(k).map(|o| o.supporter) {
+            Some(RegionSupporter::Region { region, .. })
+                if self.objects.get(region).is_some_and(|o| !o.deleted) =>
+            {
+                Some(region)
+            }
+            _ => None,
+        };
+        let mut state = vec![0u8; self.objects.len()];
+        for (start, _) in self.live_objects() {
+            let mut path = Vec::new();
+            let mut v = start;
+            while state[v] == 0 {
+                state[v] = 1;
+                path.push(v);
+                match next(v) {
+                    Some(s) => v = s,
+                    None => break,
+                }
+            }
+            if state[v] == 1
+                && let Some(from) = path.iter().position(|&x| x == v)
+            {
+                let cycle = path[from..].to_vec();
+                let names: Vec<String> = cycle.iter().map(|&c| name(c)).collect();
+                out.push(AnnotationProblem {
+                    message: format!("support cycle: {}", names.join(" -> ")),
+                    objects: cycle,
+                });
+            }
+            for x in path {
+                state[x] = 2;
+            }
+        }
+        out
+    }
+
+    /// The regions the objects stand for: an object of one region keeps it as it is; merged
+    /// and drawn objects are rebuilt from their pixels. Region ids are renumbered in object
+    /// order; supporters map through [`Derived::region_of`].
+    #[must_use]
+    pub fn derive(&self, frame: &Frame, analysis: &FrameAnalysis, base: &[Region]) -> Derived {
+        let w = frame.width() as usize;
+        let n_pixels = frame.depth.metres.len();
+        let n_classes = ClassList::builtin().working.len();
+        // Pixels owned by the live objects' parts, for drawn boxes to avoid.
+        let mut taken = vec![false; n_pixels];
+        for (_, o) in self.live_objects() {
+            for p in o.parts.iter().filter_map(|&r| base.get(r)) {
+                for &px in &p.pixels {
+                    taken[px as usize] = true;
+                }
+            }
+        }
+        let geo = FrameGeometry {
+            cloud: &analysis.cloud,
+            normals: &analysis.normals,
+            alignment: &analysis.alignment,
+        };
+        let mut out = Derived {
+            region_of: vec![None; self.objects.len()],
+            ..Derived::default()
+        };
+        for (k, o) in self.live_objects() {
+            let one_hot = || {
+                let mut p = vec![0.0f32; n_classes];
+                if let Some(x) = p.get_mut(usize::from(o.class).saturating_sub(1)) {
+                    *x = 1.0;
+                }
+                p
+            };
+            let region = if let ([r], None) = (o.parts.as_slice(), o.drawn_box) {
+                base.get(*r).cloned().map(|mut reg| {
+                    if o.class_held {
+                        reg.class_probs = one_hot();
+                    }
+                    reg
+                })
+            } else {
+                let mut pixels: Vec<u32> = o
+                    .parts
+                    .iter()
+                    .filter_map(|&r| base.get(r))
+                    .flat_map(|r| r.pixels.iter().copied())
+                    .collect();
+                if let Some([x0, y0, x1, y1]) = o.drawn_box {
+                    let h = n_pixels / w.max(1);
+                    let clamp = |v: f64, hi: usize| (v.max(0.0) as usize).min(hi);
+                    for y in clamp(y0, h)..clamp(y1, h) {
+                        for x in clamp(x0, w)..clamp(x1, w) {
+                            let p = y * w + x;
+                            if !taken[p] {
+                                pixels.push(p as u32);
+                            }
+                        }
+                    }
+                }
+                pixels.sort_unstable();
+                pixels.dedup();
+                build_region(
+                    frame,
+                    &geo,
+                    RegionSource::Labels,
+                    o.parts
+                        .first()
+                        .map_or(0, |&r| base.get(r).map_or(0, |b| b.origin)),
+                    pixels,
+                    one_hot(),
+                    &RegionConfig::default(),
+                )
+            };
+            match region {
+                Some(mut r) => {
+                    r.class = o.class;
+                    out.region_of[k] = Some(out.regions.len());
+                    out.object_of.push(k);
+                    out.regions.push(r);
+                }
+                None => out.empty.push(k),
+            }
+        }
+        finish(&mut out.regions, frame.width(), frame.height());
+        out
+    }
+
+    /// The supporter of each derived region, in region ids.
+    #[must_use]
+    pub fn region_supporters(&self, d: &Derived) -> Vec<RegionSupporter> {
+        d.object_of
+            .iter()
+            .map(|&o| match self.objects[o].supporter {
+                RegionSupporter::Region {
+                    region,
+                    support_type,
+                } => match d.region_of.get(region).copied().flatten() {
+                    Some(r) => RegionSupporter::Region {
+                        region: r,
+                        support_type,
+                    },
+                    None => RegionSupporter::Unknown,
+                },
+                s => s,
+            })
+            .collect()
+    }
+
+    /// The supporters the annotator set, as constraints for inference over the derived
+    /// regions.
+    #[must_use]
+    pub fn held(&self, d: &Derived) -> Vec<HeldSupport> {
+        let sup = self.region_supporters(d);
+        d.object_of
+            .iter()
+            .enumerate()
+            .filter(|(_, o)| self.objects[**o].supporter_held)
+            .map(|(r, _)| HeldSupport {
+                region: r,
+                supporter: sup[r],
+            })
+            .collect()
+    }
+
+    /// Takes what an inference over the derived regions found for every class and supporter
+    /// the annotator has not set.
+    pub fn update_from_inference(&mut self, d: &Derived, inference: &FrameInference) {
+        let cl = ClassList::builtin();
+        for ri in &inference.regions {
+            let Some(&o) = d.object_of.get(ri.region) else {
+                continue;
+            };
+            let obj = &mut self.objects[o];
+            if !obj.class_held {
+                obj.class = ri.class;
+            }
+            if obj.colour.is_none() && !ri.colour.is_empty() {
+                obj.colour = Some(ri.colour.clone());
+            }
+            if !obj.supporter_held {
+                obj.supporter = match ri.supporter {
+                    RegionSupporter::Region {
+                        region,
+                        support_type,
+                    } => match d.object_of.get(region) {
+                        Some(&s) => RegionSupporter::Region {
+                            region: s,
+                            support_type,
+                        },
+                        None => RegionSupporter::Unknown,
+                    },
+                    s => s,
+                };
+            }
+        }
+        if !self.provenance.edited
+            && let Some(s) = cl.scene_types.get(inference.scene_type)
+        {
+            self.scene_type.clone_from(s);
+        }
+    }
+
+    /// The scene graph of the annotation (Algorithm 1 over the derived regions, then the
+    /// annotator's relative positions), with the annotation's provenance.
+    #[must_use]
+    pub fn graph(&self, analysis: &FrameAnalysis, d: &Derived, cfg: &GraphConfig) -> SceneGraph {
+        let classes: Vec<u16> = d.object_of.iter().map(|&o| self.objects[o].class).collect();
+        let colours: Vec<Option<String>> = d
+            .object_of
+            .iter()
+            .map(|&o| self.objects[o].colour.clone())
+            .collect();
+        let supporters = self.region_supporters(d);
+        let objects = objects_from_regions(
+            &d.regions,
+            &classes,
+            &supporters,
+            &colours,
+            &analysis.alignment,
+        );
+        let mut g = build_graph(self.frame.clone(), &self.scene_type, &objects, cfg);
+        let vertex_of_object = |o: usize| {
+            let r = d.region_of.get(o).copied().flatten()?;
+            g.vertices
+                .iter()
+                .find(|v| v.region == Some(r))
+                .map(|v| v.id)
+        };
+        let mut relations = g.relations.clone();
+        for ov in &self.relations {
+            let (Some(a), Some(b)) = (vertex_of_object(ov.subject), vertex_of_object(ov.object))
+            else {
+                continue;
+            };
+            relations.retain(|e| {
+                !((e.subject == a && e.object == b) || (e.subject == b && e.object == a))
+            });
+            if let Some(rel) = ov.relation {
+                relations.push(RelationEdge {
+                    subject: a,
+                    relation: rel,
+                    object: b,
+                });
+                relations.push(RelationEdge {
+                    subject: b,
+                    relation: rel.mirror(),
+                    object: a,
+                });
+            }
+        }
+        relations.sort_unstable();
+        relations.dedup();
+        g.relations = relations;
+        g.provenance = self.provenance.clone();
+        g
+    }
+}
+
+fn frame_ref(frame: &Frame) -> FrameRef {
+    FrameRef {
+        dataset: frame.source.dataset.clone(),
+        index: frame.source.index,
+        name: frame.source.name.clone(),
+    }
+}

@@ -1,0 +1,246 @@
+//! The annotation folder: per frame, the ground-truth graph `NAME.graph.json` (what the
+//! evaluation reads), the editable annotation `NAME.annotation.json` (what the GUI reopens),
+//! an autosaved recovery file under `.recovery/`, and `status.json` with each frame's status.
+//! Every file is written atomically through a [`FileWriter`], so that a failing disk leaves
+//! the previous file as it was.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::annotation::{ANNOTATION_FORMAT, ANNOTATION_VERSION, Annotation};
+use super::file::{GraphError, to_json};
+use super::model::SceneGraph;
+
+/// Writes a whole file (the store's only way to write).
+pub trait FileWriter: Send + Sync {
+    /// Replaces `path` with `bytes`, all or nothing.
+    fn write(&self, path: &Path, bytes: &[u8]) -> std::io::Result<()>;
+}
+
+/// The real writer: a temporary file beside the target, then rename.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct AtomicWriter;
+
+impl FileWriter for AtomicWriter {
+    fn write(&self, path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)?;
+        }
+        crate::util::write_atomic(path, bytes)
+    }
+}
+
+/// A frame's annotation status.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FrameStatus {
+    Edited,
+    Verified,
+}
+
+/// An annotation folder.
+#[derive(Clone, Debug)]
+pub struct AnnotationFolder {
+    pub dir: PathBuf,
+}
+
+/// A file name for a frame: its name with anything but letters, digits, `-`, `_` and `.`
+/// replaced by `_`.
+#[must_use]
+pub fn file_stem(frame_name: &str) -> String {
+    let s: String = frame_name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.') {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if s.is_empty() { "frame".into() } else { s }
+}
+
+fn io(path: &Path) -> impl Fn(std::io::Error) -> GraphError + '_ {
+    move |source| GraphError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+impl AnnotationFolder {
+    #[must_use]
+    pub fn new(dir: impl Into<PathBuf>) -> Self {
+        Self { dir: dir.into() }
+    }
+
+    #[must_use]
+    pub fn graph_path(&self, frame_name: &str) -> PathBuf {
+        self.dir
+            .join(format!("{}.graph.json", file_stem(frame_name)))
+    }
+
+    #[must_use]
+    pub fn annotation_path(&self, frame_name: &str) -> PathBuf {
+        self.dir
+            .join(format!("{}.annotation.json", file_stem(frame_name)))
+    }
+
+    #[must_use]
+    pub fn recovery_path(&self, frame_name: &str) -> PathBuf {
+        self.dir
+            .join(".recovery")
+            .join(format!("{}.annotation.json", file_stem(frame_name)))
+    }
+
+    #[must_use]
+    pub fn status_path(&self) -> PathBuf {
+        self.dir.join("status.json")
+    }
+
+    /// Saves the graph, then the annotation, then the status, each atomically. On an error
+    /// the files already written stay (each is whole); the caller keeps the edits.
+    pub fn save(
+        &self,
+        annotation: &Annotation,
+        graph: &SceneGraph,
+        writer: &dyn FileWriter,
+    ) -> Result<Vec<PathBuf>, GraphError> {
+        let name = &annotation.frame.name;
+        let gp = self.graph_path(name);
+        writer
+            .write(&gp, to_json(graph).as_bytes())
+            .map_err(io(&gp))?;
+        let ap = self.annotation_path(name);
+        writer
+            .write(&ap, annotation_json(annotation).as_bytes())
+            .map_err(io(&ap))?;
+        let status = if annotation.provenance.verified {
+            FrameStatus::Verified
+        } else {
+            FrameStatus::Edited
+        };
+        let mut all = self.statuses()?;
+        all.insert(name.clone(), status);
+        let sp = self.status_path();
+        let text = serde_json::to_string_pretty(&all).unwrap_or_default();
+        writer.write(&sp, text.as_bytes()).map_err(io(&sp))?;
+        Ok(vec![gp, ap, sp])
+    }
+
+    /// The saved annotation of a frame, if there is one.
+    pub fn load_annotation(&self, frame_name: &str) -> Result<Option<Annotation>, GraphError> {
+        read_annotation(&self.annotation_path(frame_name))
+    }
+
+    /// Writes the recovery file of unsaved edits.
+    pub fn autosave(
+        &self,
+        annotation: &Annotation,
+        writer: &dyn FileWriter,
+    ) -> Result<PathBuf, GraphError> {
+        let p = self.recovery_path(&annotation.frame.name);
+        writer
+            .write(&p, annotation_json(annotation).as_bytes())
+            .map_err(io(&p))?;
+        Ok(p)
+    }
+
+    /// Unsaved edits from a recovery file, when it is newer than the saved annotation and
+    /// differs from it.
+    pub fn recovery(&self, frame_name: &str) -> Result<Option<Annotation>, GraphError> {
+        let rp = self.recovery_path(frame_name);
+        let Some(recovered) = read_annotation(&rp)? else {
+            return Ok(None);
+        };
+        let saved = self.load_annotation(frame_name).ok().flatten();
+        let newer = match (
+            std::fs::metadata(&rp).and_then(|m| m.modified()),
+            std::fs::metadata(self.annotation_path(frame_name)).and_then(|m| m.modified()),
+        ) {
+            (Ok(r), Ok(s)) => r >= s,
+            _ => true,
+        };
+        Ok((newer && saved.as_ref() != Some(&recovered)).then_some(recovered))
+    }
+
+    /// Removes a frame's recovery file (after a save, or when the user declines it).
+    pub fn discard_recovery(&self, frame_name: &str) -> Result<(), GraphError> {
+        let p = self.recovery_path(frame_name);
+        match std::fs::remove_file(&p) {
+            Ok(()) => Ok(()),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+            Err(e) => Err(io(&p)(e)),
+        }
+    }
+
+    /// Every frame's status (an absent file: none yet).
+    pub fn statuses(&self) -> Result<BTreeMap<String, FrameStatus>, GraphError> {
+        let p = self.status_path();
+        match std::fs::read_to_string(&p) {
+            Ok(text) => serde_json::from_str(&text).map_err(|e| GraphError::Format {
+                path: p.clone(),
+                message: format!("invalid status file: {e}"),
+            }),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(BTreeMap::new()),
+            Err(e) => Err(io(&p)(e)),
+        }
+    }
+
+    /// The saved graphs of the folder, in file name order.
+    pub fn graphs(&self) -> Result<Vec<SceneGraph>, GraphError> {
+        let mut paths: Vec<PathBuf> = std::fs::read_dir(&self.dir)
+            .map_err(io(&self.dir))?
+            .filter_map(Result::ok)
+            .map(|e| e.path())
+            .filter(|p| {
+                p.file_name()
+                    .and_then(|n| n.to_str())
+                    .is_some_and(|n| n.ends_with(".graph.json"))
+            })
+            .collect();
+        paths.sort();
+        paths.iter().map(|p| super::file::load(p)).collect()
+    }
+}
+
+/// The annotation as JSON text.
+#[must_use]
+pub fn annotation_json(a: &Annotation) -> String {
+    serde_json::to_string_pretty(a).unwrap_or_default()
+}
+
+/// Reads an annotation file; `Ok(None)` when there is none.
+pub fn read_annotation(path: &Path) -> Result<Option<Annotation>, GraphError> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(io(path)(e)),
+    };
+    let err = |message: String| GraphError::Format {
+        path: path.to_path_buf(),
+        message,
+    };
+    let value: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| err(format!("invalid JSON: {e}")))?;
+    let format = value.get("format").and_then(|v| v.as_str()).unwrap_or("");
+    if format != ANNOTATION_FORMAT {
+        return Err(err(format!(
+            "format: {format:?}, expected {ANNOTATION_FORMAT:?}"
+        )));
+    }
+    let version = value
+        .get("version")
+        .and_then(serde_json::Value::as_u64)
+        .unwrap_or(0);
+    if version != u64::from(ANNOTATION_VERSION) {
+        return Err(err(format!(
+            "version: {version} is not a version this build reads ({ANNOTATION_VERSION})"
+        )));
+    }
+    let a: Annotation = serde_path_to_error::deserialize(value)
+        .map_err(|e| err(format!("{}: {}", e.path(), e.inner())))?;
+    Ok(Some(a))
+}

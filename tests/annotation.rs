@@ -1,0 +1,331 @@
+//! Authoring: edits on an annotation, the regions and graph it stands for, re-inference with
+//! the annotator's edits held, and the annotation folder's files.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::path::Path;
+
+use support_graph::frame::classes::ClassList;
+use support_graph::frame::support::SupportType;
+use support_graph::graph::annotation::{Annotation, Edit, EditError};
+use support_graph::graph::build::GraphConfig;
+use support_graph::graph::store::{AnnotationFolder, AtomicWriter, FileWriter, FrameStatus};
+use support_graph::learn::data::{AnnotatedFrame, load_annotated};
+use support_graph::regions::truth::RegionSupporter;
+use support_graph::support::energy::infer_with;
+use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
+use support_graph::synth::{SynthConfig, SynthDataset};
+
+fn frame(seed: u64) -> AnnotatedFrame {
+    let d = SynthDataset::new(seed, 1, SynthConfig::default());
+    load_annotated(&d, &[0], &|| {})
+        .unwrap()
+        .into_iter()
+        .next()
+        .unwrap()
+}
+
+fn inferred(f: &AnnotatedFrame, models: &Models) -> Annotation {
+    let inf = infer(
+        &InferenceInput {
+            frame: &f.frame,
+            analysis: &f.analysis,
+            regions: &f.regions,
+            scene: None,
+        },
+        models,
+        &SupportConfig::default(),
+        Method::Full,
+    );
+    Annotation::from_inference(&f.frame, &f.regions, &inf)
+}
+
+/// The first object (not floor, wall or ceiling) supported by another object.
+fn supported_object(a: &Annotation) -> (usize, usize) {
+    let cl = ClassList::builtin();
+    a.live_objects()
+        .filter(|(_, o)| !["floor", "wall", "ceiling"].contains(&cl.working_name(o.class)))
+        .find_map(|(k, o)| match o.supporter {
+            RegionSupporter::Region { region, .. } => Some((k, region)),
+            _ => None,
+        })
+        .unwrap()
+}
+
+#[test]
+fn edits_change_the_graph_and_refuse_nonsense() {
+    let models = Models::shipped().unwrap();
+    let f = frame(6100);
+    let mut a = inferred(&f, &models);
+    assert!(!a.provenance.edited);
+    let (obj, sup) = supported_object(&a);
+    // A wall, which can hold anything up from behind.
+    let wall = ClassList::builtin().working_id("wall").unwrap();
+    let other = a
+        .live_objects()
+        .map(|(k, _)| k)
+        .find(|&k| k != obj && k != sup && a.objects[k].class == wall)
+        .unwrap();
+    a.apply(&Edit::SetSupporter {
+        object: obj,
+        supporter: RegionSupporter::Region {
+            region: other,
+            support_type: SupportType::Behind,
+        },
+    })
+    .unwrap();
+    assert!(a.provenance.edited && a.objects[obj].supporter_held);
+    let d = a.derive(&f.frame, &f.analysis, &f.regions);
+    let g = a.graph(&f.analysis, &d, &GraphConfig::default());
+    let v_obj = g
+        .vertices
+        .iter()
+        .find(|v| v.region == d.region_of[obj])
+        .unwrap()
+        .id;
+    let v_other = g
+        .vertices
+        .iter()
+        .find(|v| v.region == d.region_of[other])
+        .unwrap()
+        .id;
+    assert_eq!(g.adjacency()[v_obj][v_other], 1);
+    let e = g.supporter_of(v_obj).unwrap();
+    assert_eq!(e.support_type, SupportType::Behind);
+    // Nonsense is refused and changes nothing.
+    let before = a.clone();
+    assert_eq!(
+        a.apply(&Edit::SetSupporter {
+            object: obj,
+            supporter: RegionSupporter::Region {
+                region: obj,
+                support_type: SupportType::Below
+            }
+        }),
+        Err(EditError::SelfSupport(obj))
+    );
+    assert_eq!(
+        a.apply(&Edit::SetClass {
+            object: obj,
+            class: 999
+        }),
+        Err(EditError::UnknownClass(999))
+    );
+    assert_eq!(
+        a.apply(&Edit::Delete { object: 10_000 }),
+        Err(EditError::NoObject(10_000))
+    );
+    assert_eq!(a, before);
+    // Flip twice is the identity on the supporter.
+    a.apply(&Edit::FlipSupportType { object: obj }).unwrap();
+    a.apply(&Edit::FlipSupportType { object: obj }).unwrap();
+    assert_eq!(a.objects[obj].supporter, before.objects[obj].supporter);
+}
+
+#[test]
+fn delete_merge_and_a_drawn_object_keep_supporters_consistent() {
+    let models = Models::shipped().unwrap();
+    let f = frame(6101);
+    let mut a = inferred(&f, &models);
+    let n_regions = f.regions.len();
+    let (obj, sup) = supported_object(&a);
+    // Merging the supporter into another object: whatever it held up now rests on that one.
+    let other = a
+        .live_objects()
+        .map(|(k, _)| k)
+        .find(|&k| k != obj && k != sup)
+        .unwrap();
+    a.apply(&Edit::Merge {
+        into: other,
+        from: sup,
+    })
+    .unwrap();
+    assert!(a.objects[sup].deleted);
+    assert!(matches!(
+        a.objects[obj].supporter,
+        RegionSupporter::Region { region, .. } if region == other
+    ));
+    let d = a.derive(&f.frame, &f.analysis, &f.regions);
+    assert_eq!(d.regions.len(), n_regions - 1);
+    let merged = &d.regions[d.region_of[other].unwrap()];
+    assert_eq!(
+        merged.pixel_count,
+        f.regions[other].pixel_count + f.regions[sup].pixel_count
+    );
+    // Deleting it leaves what it supported unknown, and validation says so.
+    a.apply(&Edit::Delete { object: other }).unwrap();
+    assert_eq!(a.objects[obj].supporter, RegionSupporter::Unknown);
+    assert_eq!(a.next_unsupported(obj.checked_sub(1)), Some(obj));
+    // A drawn object takes the free pixels of its box.
+    let cl = ClassList::builtin();
+    let cup = cl
+        .working_id("cup")
+        .or_else(|| cl.working_id("box"))
+        .unwrap();
+    let w = f64::from(f.frame.width());
+    let h = f64::from(f.frame.height());
+    a.apply(&Edit::AddObject {
+        drawn_box: [0.0, 0.0, w, h],
+        class: cup,
+    })
+    .unwrap();
+    let d = a.derive(&f.frame, &f.analysis, &f.regions);
+    let drawn = a.objects.len() - 1;
+    let r = &d.regions[d.region_of[drawn].unwrap()];
+    assert_eq!(r.class, cup);
+    let owned: usize = d
+        .regions
+        .iter()
+        .filter(|x| x.id != r.id)
+        .map(|x| x.pixel_count)
+        .sum();
+    assert!(r.pixel_count + owned <= f.frame.depth.metres.len());
+    assert!(r.pixel_count > 0);
+    let problems = a.problems();
+    assert!(
+        problems
+            .iter()
+            .any(|p| p.objects == vec![obj] && p.message.contains("no supporter")),
+        "{problems:?}"
+    );
+    // A cycle is found and names its objects.
+    let x = a
+        .live_objects()
+        .map(|(k, _)| k)
+        .find(|&k| k != obj && a.objects[k].class != 1)
+        .unwrap();
+    for (s, t) in [(obj, x), (x, obj)] {
+        a.apply(&Edit::SetSupporter {
+            object: s,
+            supporter: RegionSupporter::Region {
+                region: t,
+                support_type: SupportType::Below,
+            },
+        })
+        .unwrap();
+    }
+    let problems = a.problems();
+    assert!(
+        problems
+            .iter()
+            .any(|p| p.message.starts_with("support cycle") && p.objects.len() == 2),
+        "{problems:?}"
+    );
+}
+
+#[test]
+fn inference_again_keeps_what_the_annotator_set() {
+    let models = Models::shipped().unwrap();
+    let f = frame(6102);
+    let mut a = inferred(&f, &models);
+    let (obj, _) = supported_object(&a);
+    let cl = ClassList::builtin();
+    let chair = cl.working_id("chair").unwrap();
+    a.apply(&Edit::MarkHidden { object: obj }).unwrap();
+    let target = a
+        .live_objects()
+        .map(|(k, _)| k)
+        .find(|&k| k != obj && a.objects[k].class != chair)
+        .unwrap();
+    a.apply(&Edit::SetClass {
+        object: target,
+        class: chair,
+    })
+    .unwrap();
+    let d = a.derive(&f.frame, &f.analysis, &f.regions);
+    let held = a.held(&d);
+    let inf = infer_with(
+        &InferenceInput {
+            frame: &f.frame,
+            analysis: &f.analysis,
+            regions: &d.regions,
+            scene: None,
+        },
+        &models,
+        &SupportConfig::default(),
+        Method::Full,
+        &held,
+    );
+    let before = a.clone();
+    a.update_from_inference(&d, &inf);
+    assert_eq!(a.objects[obj].supporter, before.objects[obj].supporter);
+    assert!(matches!(
+        a.objects[obj].supporter,
+        RegionSupporter::Hidden { .. }
+    ));
+    assert_eq!(a.objects[target].class, chair);
+    let r = d.region_of[target].unwrap();
+    assert_eq!(
+        inf.regions[r].class, chair,
+        "the held class is a constraint"
+    );
+}
+
+/// A writer that always fails, like a full disk.
+struct FullDisk;
+
+impl FileWriter for FullDisk {
+    fn write(&self, _: &Path, _: &[u8]) -> std::io::Result<()> {
+        Err(std::io::Error::other("No space left on device"))
+    }
+}
+
+#[test]
+fn the_folder_saves_recovers_and_survives_a_full_disk() {
+    let models = Models::shipped().unwrap();
+    let f = frame(6103);
+    let dir = std::env::temp_dir().join(format!("sg-annotation-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let folder = AnnotationFolder::new(&dir);
+    let mut a = inferred(&f, &models);
+    let (obj, _) = supported_object(&a);
+    a.apply(&Edit::FlipSupportType { object: obj }).unwrap();
+    let d = a.derive(&f.frame, &f.analysis, &f.regions);
+    let g = a.graph(&f.analysis, &d, &GraphConfig::default());
+    folder.save(&a, &g, &AtomicWriter).unwrap();
+    let loaded = support_graph::graph::file::load(&folder.graph_path(&a.frame.name)).unwrap();
+    assert_eq!(loaded.adjacency(), g.adjacency());
+    assert_eq!(
+        folder.load_annotation(&a.frame.name).unwrap(),
+        Some(a.clone())
+    );
+    assert_eq!(
+        folder.statuses().unwrap().get(&a.frame.name),
+        Some(&FrameStatus::Edited)
+    );
+    // Unsaved edits: the recovery file brings them back; an equal one is not offered.
+    assert_eq!(folder.recovery(&a.frame.name).unwrap(), None);
+    let mut b = a.clone();
+    b.apply(&Edit::MarkHidden { object: obj }).unwrap();
+    folder.autosave(&b, &AtomicWriter).unwrap();
+    assert_eq!(folder.recovery(&a.frame.name).unwrap(), Some(b.clone()));
+    // A full disk: an error naming the file, and the saved files as they were.
+    let saved = std::fs::read(folder.graph_path(&a.frame.name)).unwrap();
+    let gb = b.graph(
+        &f.analysis,
+        &b.derive(&f.frame, &f.analysis, &f.regions),
+        &GraphConfig::default(),
+    );
+    let err = folder.save(&b, &gb, &FullDisk).unwrap_err().to_string();
+    assert!(
+        err.contains("graph.json") && err.contains("No space"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read(folder.graph_path(&a.frame.name)).unwrap(),
+        saved
+    );
+    // A hand-broken annotation file: a clear error with its path.
+    std::fs::write(folder.annotation_path(&a.frame.name), "{ not json").unwrap();
+    let err = folder
+        .load_annotation(&a.frame.name)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("annotation.json") && err.contains("invalid JSON"),
+        "{err}"
+    );
+    folder.discard_recovery(&a.frame.name).unwrap();
+    assert_eq!(folder.recovery(&a.frame.name).unwrap(), None);
+    let _ = std::fs::remove_dir_all(&dir);
+}
