@@ -166,9 +166,34 @@ enum Command {
     /// Every frame's scene graph in one bundle file.
     Export(cli::graph::ExportArgs),
     /// Open the viewer on a dataset (what `support-graph` with no arguments does on `builtin`).
+    ///
+    /// Annotations are saved to --annotations, by default a folder beside the dataset
+    /// (`DATASET-annotations`; `support-graph-annotations` here for generated datasets).
     Gui {
         #[arg(default_value = "builtin")]
         path: PathBuf,
+        /// The annotation folder (created on the first save).
+        #[arg(long)]
+        annotations: Option<PathBuf>,
+    },
+    /// Render the viewer offscreen (wgpu; software Vulkan works) on one frame to a PNG.
+    ///
+    /// Example: support-graph render builtin --frame 3 --view all --out screenshots/viewer.png
+    #[cfg(feature = "gui")]
+    Render {
+        path: PathBuf,
+        #[arg(long, default_value_t = 0)]
+        frame: usize,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, value_enum, default_value = "all")]
+        view: app::render::RenderView,
+        /// Window size, WIDTHxHEIGHT.
+        #[arg(long, default_value = "1400x820")]
+        size: String,
+        /// Compare mode: the inferred graph over the ground truth.
+        #[arg(long)]
+        compare: bool,
     },
     /// Infer supporters, support types and classes of every region (the paper's energy).
     Infer(cli::infer::InferArgs),
@@ -186,8 +211,17 @@ enum Command {
 fn main() -> Result<()> {
     let args = Args::parse();
     match args.command {
-        None => gui(std::path::Path::new("builtin")),
-        Some(Command::Gui { path }) => gui(&path),
+        None => gui(std::path::Path::new("builtin"), None),
+        Some(Command::Gui { path, annotations }) => gui(&path, annotations),
+        #[cfg(feature = "gui")]
+        Some(Command::Render {
+            path,
+            frame,
+            out,
+            view,
+            size,
+            compare,
+        }) => render(&path, frame, &out, view, &size, compare),
         Some(Command::Info { path, frames, json }) => cli::info::run(&path, &frames, json)
             .with_context(|| format!("support-graph info {}", path.display())),
         Some(Command::Assets { what }) => cli::assets::run(what),
@@ -254,13 +288,16 @@ fn main() -> Result<()> {
 
 /// Opens the viewer on a dataset; without the `gui` feature, or without a display, says so
 /// and lists the dataset instead.
-fn gui(path: &std::path::Path) -> Result<()> {
+fn gui(path: &std::path::Path, annotations: Option<PathBuf>) -> Result<()> {
     let dataset =
         support_graph::open_dataset(path).with_context(|| format!("opening {}", path.display()))?;
     #[cfg(feature = "gui")]
     {
         let models = support_graph::support::Models::shipped().map_err(|e| e.to_string());
-        if let Err(e) = app::run(dataset, models) {
+        let folder = support_graph::graph::store::AnnotationFolder::new(
+            annotations.unwrap_or_else(|| default_annotation_dir(path)),
+        );
+        if let Err(e) = app::run(dataset, models, folder) {
             eprintln!("support-graph: could not open a window ({e}); listing the dataset instead");
             cli::default_action();
         }
@@ -268,9 +305,62 @@ fn gui(path: &std::path::Path) -> Result<()> {
     }
     #[cfg(not(feature = "gui"))]
     {
-        drop(dataset);
+        drop((dataset, annotations));
         eprintln!("support-graph: built without the `gui` feature; listing the dataset instead");
         cli::default_action();
         Ok(())
     }
+}
+
+/// The default annotation folder: `DATASET-annotations` beside a dataset on disk, or
+/// `support-graph-annotations` in the working folder for generated datasets.
+#[cfg(feature = "gui")]
+fn default_annotation_dir(path: &std::path::Path) -> PathBuf {
+    if path.exists()
+        && let Some(name) = path.file_name()
+    {
+        let mut n = name.to_os_string();
+        n.push("-annotations");
+        return path.with_file_name(n);
+    }
+    PathBuf::from("support-graph-annotations")
+}
+
+#[cfg(feature = "gui")]
+fn render(
+    path: &std::path::Path,
+    frame: usize,
+    out: &std::path::Path,
+    view: app::render::RenderView,
+    size: &str,
+    compare: bool,
+) -> Result<()> {
+    let parse = || -> Option<[f32; 2]> {
+        let (w, h) = size.split_once('x')?;
+        Some([w.trim().parse().ok()?, h.trim().parse().ok()?])
+    };
+    let size = parse()
+        .filter(|s| s[0] >= 100.0 && s[1] >= 100.0 && s[0] <= 8192.0 && s[1] <= 8192.0)
+        .with_context(|| format!("--size {size:?}: expected WIDTHxHEIGHT, 100 to 8192 each"))?;
+    let dataset =
+        support_graph::open_dataset(path).with_context(|| format!("opening {}", path.display()))?;
+    let models = support_graph::support::Models::shipped().map_err(|e| e.to_string());
+    let stats = app::render::render(dataset, models, frame, view, size, compare, out)
+        .map_err(anyhow::Error::msg)
+        .with_context(|| format!("rendering frame {frame} of {}", path.display()))?;
+    println!(
+        "wrote {} ({}x{}): frame loaded in {:.0} ms; one UI frame {:.1} ms (median of {}, software or GPU renderer as wgpu chose){}",
+        out.display(),
+        size[0],
+        size[1],
+        stats.load_ms,
+        stats.frame_ms,
+        stats.frames,
+        if stats.points > 0 {
+            format!(", {} points", stats.points)
+        } else {
+            String::new()
+        }
+    );
+    Ok(())
 }

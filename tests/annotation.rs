@@ -329,3 +329,17 @@ fn the_folder_saves_recovers_and_survives_a_full_disk() {
     assert_eq!(folder.recovery(&a.frame.name).unwrap(), None);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn an_inferred_annotation_of_a_generated_room_has_no_false_cycle() {
+    let models = Models::shipped().unwrap();
+    let f = frame(3);
+    let a = inferred(&f, &models);
+    let problems = a.problems();
+    assert!(
+        problems
+            .iter()
+            .all(|p| !p.message.starts_with("support cycle")),
+        "{problems:?}"
+    );
+}

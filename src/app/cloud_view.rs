@@ -137,21 +137,16 @@ impl CloudData {
         };
         let centres: Vec<[f32; 3]> = r.regions.iter().map(centre).collect();
         let arrows = r
-            .inference
+            .supporters
             .iter()
-            .flat_map(|inf| &inf.regions)
-            .filter_map(|ri| match ri.supporter {
+            .enumerate()
+            .filter(|(k, _)| *k < centres.len())
+            .filter_map(|(k, s)| match *s {
                 RegionSupporter::Region {
                     region,
                     support_type,
-                } => Some((
-                    centres[ri.region],
-                    centres.get(region).copied(),
-                    support_type,
-                )),
-                RegionSupporter::Hidden { support_type } => {
-                    Some((centres[ri.region], None, support_type))
-                }
+                } => Some((centres[k], centres.get(region).copied(), support_type)),
+                RegionSupporter::Hidden { support_type } => Some((centres[k], None, support_type)),
                 _ => None,
             })
             .collect();

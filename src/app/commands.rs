@@ -1,10 +1,12 @@
-//! Every UI command with its shortcut, in one place: the menu, the keyboard and the tests go
-//! through [`UiCommand`].
+//! Every UI command with its shortcut, in one place: the menu, the keyboard, the help overlay
+//! and the tests go through [`UiCommand`]. Edits of the annotation are commands too
+//! ([`UiCommand::Edit`]), so that undo, redo and saving see every change the same way.
 
 use egui::{Key, KeyboardShortcut, Modifiers};
+use support_graph::graph::annotation::Edit;
 
 /// What the user can ask the viewer to do.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum UiCommand {
     NextFrame,
     PreviousFrame,
@@ -16,13 +18,46 @@ pub enum UiCommand {
     ToggleClassNames,
     ToggleSupportArrows,
     ResetView,
-    Reinfer,
     TogglePointCloud,
     NextCloudColour,
+    ToggleCompare,
+    /// Inference again on this frame, the annotator's edits held fixed.
+    Reinfer,
+    InferAllFrames,
+    /// Leaves a picking mode, closes a dialog, or stops a run over all frames.
+    Cancel,
+    Undo,
+    Redo,
+    Save,
+    ToggleVerified,
+    FlipSupportType,
+    MarkHidden,
+    AcceptInferred,
+    NextUnsupported,
+    DeleteObject,
+    /// Opens the class list with its search field, to set the selected object's class.
+    PickClass,
+    /// The next region or vertex clicked becomes the selected object's supporter.
+    PickSupporter,
+    /// The next region or vertex clicked is merged into the selected object.
+    MergeWith,
+    /// A box dragged on the image becomes a new object.
+    DrawObject,
+    OpenDataset,
+    ChooseAnnotationFolder,
+    ExportAnnotations,
+    Help,
+    /// One change of the annotation.
+    Edit(Edit),
 }
 
 impl UiCommand {
-    pub const ALL: [UiCommand; 13] = [
+    /// The commands with a shortcut and a menu entry, in menu order.
+    pub const ALL: [UiCommand; 33] = [
+        UiCommand::OpenDataset,
+        UiCommand::ChooseAnnotationFolder,
+        UiCommand::Save,
+        UiCommand::ExportAnnotations,
         UiCommand::NextFrame,
         UiCommand::PreviousFrame,
         UiCommand::ShowRgb,
@@ -33,33 +68,72 @@ impl UiCommand {
         UiCommand::ToggleClassNames,
         UiCommand::ToggleSupportArrows,
         UiCommand::ResetView,
-        UiCommand::Reinfer,
         UiCommand::TogglePointCloud,
         UiCommand::NextCloudColour,
+        UiCommand::ToggleCompare,
+        UiCommand::Reinfer,
+        UiCommand::InferAllFrames,
+        UiCommand::Cancel,
+        UiCommand::Undo,
+        UiCommand::Redo,
+        UiCommand::ToggleVerified,
+        UiCommand::FlipSupportType,
+        UiCommand::MarkHidden,
+        UiCommand::AcceptInferred,
+        UiCommand::NextUnsupported,
+        UiCommand::DeleteObject,
+        UiCommand::PickClass,
+        UiCommand::PickSupporter,
+        UiCommand::MergeWith,
+        UiCommand::DrawObject,
+        UiCommand::Help,
     ];
 
-    /// The keyboard shortcut.
-    pub fn shortcut(self) -> KeyboardShortcut {
+    /// The keyboard shortcuts (the first is the one the menu shows).
+    pub fn shortcuts(&self) -> Vec<KeyboardShortcut> {
         let key = |k| KeyboardShortcut::new(Modifiers::NONE, k);
+        let cmd = |k| KeyboardShortcut::new(Modifiers::COMMAND, k);
+        let cmd_shift = |k| KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, k);
         match self {
-            UiCommand::NextFrame => key(Key::N),
-            UiCommand::PreviousFrame => key(Key::P),
-            UiCommand::ShowRgb => key(Key::Num1),
-            UiCommand::ShowDepth => key(Key::Num2),
-            UiCommand::ShowLabels => key(Key::Num3),
-            UiCommand::ToggleOutlines => key(Key::O),
-            UiCommand::ToggleBoxes => key(Key::B),
-            UiCommand::ToggleClassNames => key(Key::L),
-            UiCommand::ToggleSupportArrows => key(Key::A),
-            UiCommand::ResetView => key(Key::R),
-            UiCommand::Reinfer => KeyboardShortcut::new(Modifiers::COMMAND, Key::I),
-            UiCommand::TogglePointCloud => key(Key::C),
-            UiCommand::NextCloudColour => key(Key::K),
+            UiCommand::NextFrame => vec![key(Key::N), key(Key::PageDown)],
+            UiCommand::PreviousFrame => vec![key(Key::P), key(Key::PageUp)],
+            UiCommand::ShowRgb => vec![key(Key::Num1)],
+            UiCommand::ShowDepth => vec![key(Key::Num2)],
+            UiCommand::ShowLabels => vec![key(Key::Num3)],
+            UiCommand::ToggleOutlines => vec![key(Key::O)],
+            UiCommand::ToggleBoxes => vec![key(Key::B)],
+            UiCommand::ToggleClassNames => vec![key(Key::L)],
+            UiCommand::ToggleSupportArrows => vec![key(Key::A)],
+            UiCommand::ResetView => vec![key(Key::R)],
+            UiCommand::TogglePointCloud => vec![key(Key::C)],
+            UiCommand::NextCloudColour => vec![key(Key::K)],
+            UiCommand::ToggleCompare => vec![key(Key::G)],
+            UiCommand::Reinfer => vec![cmd(Key::I)],
+            UiCommand::InferAllFrames => vec![cmd_shift(Key::I)],
+            UiCommand::Cancel => vec![key(Key::Escape)],
+            UiCommand::Undo => vec![cmd(Key::Z)],
+            UiCommand::Redo => vec![cmd_shift(Key::Z), cmd(Key::Y)],
+            UiCommand::Save => vec![cmd(Key::S)],
+            UiCommand::ToggleVerified => vec![key(Key::V)],
+            UiCommand::FlipSupportType => vec![key(Key::F)],
+            UiCommand::MarkHidden => vec![key(Key::H)],
+            UiCommand::AcceptInferred => vec![key(Key::Y)],
+            UiCommand::NextUnsupported => vec![key(Key::U)],
+            UiCommand::DeleteObject => vec![key(Key::Delete)],
+            UiCommand::PickClass => vec![key(Key::T)],
+            UiCommand::PickSupporter => vec![key(Key::S)],
+            UiCommand::MergeWith => vec![key(Key::M)],
+            UiCommand::DrawObject => vec![key(Key::D)],
+            UiCommand::OpenDataset => vec![cmd(Key::O)],
+            UiCommand::ChooseAnnotationFolder => vec![cmd_shift(Key::O)],
+            UiCommand::ExportAnnotations => vec![cmd(Key::E)],
+            UiCommand::Help => vec![key(Key::F1), key(Key::Questionmark)],
+            UiCommand::Edit(_) => Vec::new(),
         }
     }
 
-    /// The menu text.
-    pub fn label(self) -> &'static str {
+    /// The menu and help text.
+    pub fn label(&self) -> &'static str {
         match self {
             UiCommand::NextFrame => "Next frame",
             UiCommand::PreviousFrame => "Previous frame",
@@ -71,9 +145,76 @@ impl UiCommand {
             UiCommand::ToggleClassNames => "Class names",
             UiCommand::ToggleSupportArrows => "Support arrows",
             UiCommand::ResetView => "Reset zoom and pan",
-            UiCommand::Reinfer => "Run inference again",
             UiCommand::TogglePointCloud => "Image / point cloud",
             UiCommand::NextCloudColour => "Point colours: RGB, class, region, height",
+            UiCommand::ToggleCompare => "Compare inferred with ground truth",
+            UiCommand::Reinfer => "Run inference again, edits held",
+            UiCommand::InferAllFrames => "Run inference on all frames",
+            UiCommand::Cancel => "Cancel (picking, dialog, run)",
+            UiCommand::Undo => "Undo",
+            UiCommand::Redo => "Redo",
+            UiCommand::Save => "Save ground truth",
+            UiCommand::ToggleVerified => "Mark verified / not verified",
+            UiCommand::FlipSupportType => "Flip support type",
+            UiCommand::MarkHidden => "Supported by something hidden",
+            UiCommand::AcceptInferred => "Accept the inferred supporter",
+            UiCommand::NextUnsupported => "Next object without supporter",
+            UiCommand::DeleteObject => "Delete object",
+            UiCommand::PickClass => "Set class by typing",
+            UiCommand::PickSupporter => "Pick supporter (click it)",
+            UiCommand::MergeWith => "Merge with (click it)",
+            UiCommand::DrawObject => "Draw a missed object (drag a box)",
+            UiCommand::OpenDataset => "Open dataset...",
+            UiCommand::ChooseAnnotationFolder => "Annotation folder...",
+            UiCommand::ExportAnnotations => "Export annotations (bundle and CSVs)",
+            UiCommand::Help => "Keyboard shortcuts",
+            UiCommand::Edit(_) => "Edit",
+        }
+    }
+
+    /// The menu the command is listed in.
+    pub fn menu(&self) -> &'static str {
+        match self {
+            UiCommand::OpenDataset
+            | UiCommand::ChooseAnnotationFolder
+            | UiCommand::Save
+            | UiCommand::ExportAnnotations => "File",
+            UiCommand::Undo
+            | UiCommand::Redo
+            | UiCommand::ToggleVerified
+            | UiCommand::FlipSupportType
+            | UiCommand::MarkHidden
+            | UiCommand::AcceptInferred
+            | UiCommand::NextUnsupported
+            | UiCommand::DeleteObject
+            | UiCommand::PickClass
+            | UiCommand::PickSupporter
+            | UiCommand::MergeWith
+            | UiCommand::DrawObject
+            | UiCommand::Edit(_) => "Edit",
+            UiCommand::Reinfer | UiCommand::InferAllFrames | UiCommand::Cancel => "Inference",
+            UiCommand::Help => "Help",
+            _ => "View",
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::UiCommand;
+
+    #[test]
+    fn no_two_commands_share_a_shortcut() {
+        let mut seen = std::collections::BTreeMap::new();
+        for c in UiCommand::ALL {
+            for s in c.shortcuts() {
+                let key = format!("{:?}+{:?}", s.modifiers, s.logical_key);
+                assert!(
+                    seen.insert(key.clone(), c.label()).is_none(),
+                    "{key} is taken twice"
+                );
+            }
+            assert!(!c.shortcuts().is_empty(), "{} has no shortcut", c.label());
         }
     }
 }

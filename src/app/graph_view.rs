@@ -1,7 +1,9 @@
 //! The scene graph view, drawn with egui's painter in the paper's layers: the scene root on
 //! top, the structure layer below it, then the objects by their depth in the support tree.
 //! Support edges are green (dashed blue from behind), relative positions are not drawn here
-//! (they are listed in the inspector). Clicking a vertex selects its region.
+//! (they are listed in the inspector). Clicking a vertex selects its region; the view pans,
+//! zooms and lets vertices be dragged; a drag with the secondary button (or Shift) from one
+//! vertex onto another sets the first one's supporter.
 
 use egui::{Align2, Color32, FontId, Pos2, Rect, Sense, Stroke, StrokeKind, Vec2};
 use support_graph::frame::support::SupportType;
@@ -39,17 +41,47 @@ fn layers(g: &SceneGraph) -> Vec<usize> {
         .collect()
 }
 
-/// Draws the graph; returns the region of a clicked vertex.
-pub fn show(ui: &mut egui::Ui, g: &SceneGraph, selected: Option<usize>) -> Option<usize> {
-    let size = ui.available_size();
-    let (response, painter) = ui.allocate_painter(size, Sense::click());
+/// Pan, zoom and moved vertices of the graph view (reset when the frame changes).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct GraphViewState {
+    pub pan: Vec2,
+    pub zoom: f32,
+    /// Vertices the user dragged, by vertex id: their offset from the layered place.
+    pub moved: std::collections::BTreeMap<usize, Vec2>,
+    /// The vertex a support drag started from (secondary button, or Shift with the primary).
+    pub support_from: Option<usize>,
+}
+
+/// What the user did in the graph view.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct GraphOutput {
+    /// A vertex clicked.
+    pub clicked: Option<usize>,
+    /// A support drag from the first vertex onto the second: "this rests on that".
+    pub support_drag: Option<(usize, usize)>,
+}
+
+/// How each support edge is drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum EdgeLook {
+    Plain,
+    Right,
+    Wrong,
+    Missing,
+}
+
+const RIGHT: Color32 = Color32::from_rgb(40, 210, 60);
+const WRONG: Color32 = Color32::from_rgb(230, 50, 50);
+const MISSING: Color32 = Color32::from_rgb(240, 200, 40);
+
+/// The place of every vertex, before the user's moves, pan and zoom: layers top to bottom.
+fn layout(g: &SceneGraph, r: Rect) -> Vec<Pos2> {
     let layer = layers(g);
     let depth = layer.iter().copied().max().unwrap_or(0) + 1;
     let mut per_layer: Vec<Vec<usize>> = vec![Vec::new(); depth];
     for v in &g.vertices {
         per_layer[layer[v.id]].push(v.id);
     }
-    let r = response.rect;
     let mut pos = vec![Pos2::ZERO; g.vertices.len()];
     for (l, ids) in per_layer.iter().enumerate() {
         let y = r.top() + r.height() * (l as f32 + 0.5) / depth as f32;
@@ -61,31 +93,148 @@ pub fn show(ui: &mut egui::Ui, g: &SceneGraph, selected: Option<usize>) -> Optio
             pos[id] = Pos2::new(x, y + dy);
         }
     }
+    pos
+}
+
+/// Draws the graph with pan (drag the background), zoom (scroll), vertices that move with
+/// a drag, and support drags; with `judged` the support edges are coloured right (green),
+/// wrong (red) and missing (dashed yellow) against a ground truth.
+pub fn show(
+    ui: &mut egui::Ui,
+    g: &SceneGraph,
+    selected: Option<usize>,
+    state: &mut GraphViewState,
+    judged: Option<&support_graph::eval::compare::EdgeJudgements>,
+) -> GraphOutput {
+    let size = ui.available_size();
+    let (response, painter) = ui.allocate_painter(size, Sense::click_and_drag());
+    let painter = painter.with_clip_rect(response.rect);
+    if state.zoom <= 0.0 {
+        state.zoom = 1.0;
+    }
+    if response.hovered() {
+        let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+        if scroll != 0.0 {
+            state.zoom = (state.zoom * (1.0 + scroll * 0.002)).clamp(0.3, 5.0);
+        }
+    }
+    let r = response.rect;
+    let base = layout(g, r);
+    let centre = r.center();
+    let place = |id: usize, state: &GraphViewState| {
+        let p = base[id] + state.moved.get(&id).copied().unwrap_or(Vec2::ZERO);
+        centre + (p - centre) * state.zoom + state.pan
+    };
+    let font = FontId::proportional(11.0 * state.zoom.clamp(0.6, 2.0));
+    let labels: Vec<String> = g
+        .vertices
+        .iter()
+        .map(|v| match &v.colour {
+            Some(c) => format!("{} ({c})", v.class),
+            None => v.class.clone(),
+        })
+        .collect();
+    let rects = |state: &GraphViewState| -> Vec<Rect> {
+        g.vertices
+            .iter()
+            .map(|v| {
+                let galley =
+                    painter.layout_no_wrap(labels[v.id].clone(), font.clone(), Color32::WHITE);
+                Rect::from_center_size(place(v.id, state), galley.size() + Vec2::new(10.0, 6.0))
+            })
+            .collect()
+    };
+    let vertex_at = |p: Pos2, rects: &[Rect]| rects.iter().rposition(|x| x.contains(p));
+    let mut out = GraphOutput::default();
+    // Dragging: a vertex moves, the background pans; the secondary button (or Shift) drags
+    // a support from one vertex to another.
+    let support_button =
+        ui.input(|i| i.pointer.button_down(egui::PointerButton::Secondary) || i.modifiers.shift);
+    if response.drag_started() {
+        let current = rects(state);
+        let at = response
+            .interact_pointer_pos()
+            .and_then(|p| vertex_at(p, &current));
+        if support_button {
+            state.support_from = at;
+        } else if let Some(v) = at {
+            // The vertex that follows this drag.
+            ui.memory_mut(|m| m.data.insert_temp(response.id, Some(v)));
+        } else {
+            ui.memory_mut(|m| m.data.insert_temp::<Option<usize>>(response.id, None));
+        }
+    }
+    if response.dragged() && state.support_from.is_none() {
+        let dragging: Option<usize> = ui.memory(|m| m.data.get_temp(response.id)).flatten();
+        let d = response.drag_delta();
+        match dragging {
+            Some(v) => *state.moved.entry(v).or_insert(Vec2::ZERO) += d / state.zoom,
+            None => state.pan += d,
+        }
+    }
+    let current = rects(state);
+    if response.drag_stopped()
+        && let Some(from) = state.support_from.take()
+        && let Some(to) = response
+            .interact_pointer_pos()
+            .and_then(|p| vertex_at(p, &current))
+        && to != from
+    {
+        out.support_drag = Some((from, to));
+    }
+    let pos: Vec<Pos2> = (0..g.vertices.len()).map(|id| place(id, state)).collect();
     for v in g.vertices.iter().filter(|v| v.kind.is_structure()) {
         painter.line_segment([pos[0], pos[v.id]], Stroke::new(1.0, Color32::GRAY));
     }
-    for e in g.supports.iter().filter(|e| !e.structural) {
-        let colour = if e.support_type == SupportType::Below {
-            BELOW
-        } else {
-            BEHIND
+    let mut edges: Vec<(usize, usize, SupportType, EdgeLook)> = g
+        .supports
+        .iter()
+        .filter(|e| !e.structural)
+        .map(|e| {
+            let look = match judged {
+                Some(j) if j.right.contains(&(e.supporter, e.supported)) => EdgeLook::Right,
+                Some(_) => EdgeLook::Wrong,
+                None => EdgeLook::Plain,
+            };
+            (e.supporter, e.supported, e.support_type, look)
+        })
+        .collect();
+    if let Some(j) = judged {
+        edges.extend(
+            j.missing
+                .iter()
+                .map(|&(s, d)| (s, d, SupportType::Below, EdgeLook::Missing)),
+        );
+    }
+    for (s, d, t, look) in edges {
+        if s >= pos.len() || d >= pos.len() {
+            continue;
+        }
+        let colour = match look {
+            EdgeLook::Plain if t == SupportType::Below => BELOW,
+            EdgeLook::Plain => BEHIND,
+            EdgeLook::Right => RIGHT,
+            EdgeLook::Wrong => WRONG,
+            EdgeLook::Missing => MISSING,
         };
         // From below the supporter's label to above the supported one's.
-        let (a, b) = (
-            pos[e.supporter] + Vec2::new(0.0, 10.0),
-            pos[e.supported] - Vec2::new(0.0, 11.0),
-        );
-        arrow(&painter, a, b, Stroke::new(1.5, colour));
+        let (a, b) = (pos[s] + Vec2::new(0.0, 10.0), pos[d] - Vec2::new(0.0, 11.0));
+        if look == EdgeLook::Missing {
+            painter.extend(egui::Shape::dashed_line(
+                &[a, b],
+                Stroke::new(1.5, colour),
+                6.0,
+                4.0,
+            ));
+        } else {
+            arrow(&painter, a, b, Stroke::new(1.5, colour));
+        }
     }
-    let mut clicked = None;
-    let font = FontId::proportional(11.0);
+    if let (Some(from), Some(p)) = (state.support_from, response.hover_pos()) {
+        arrow(&painter, pos[from], p, Stroke::new(2.0, Color32::YELLOW));
+    }
     for v in &g.vertices {
-        let label = match &v.colour {
-            Some(c) => format!("{} ({c})", v.class),
-            None => v.class.clone(),
-        };
-        let galley = painter.layout_no_wrap(label.clone(), font.clone(), Color32::WHITE);
-        let rect = Rect::from_center_size(pos[v.id], galley.size() + Vec2::new(10.0, 6.0));
+        let rect = current[v.id];
         let fill = match v.kind {
             VertexKind::Root => Color32::from_gray(90),
             k if k.is_structure() => Color32::from_rgb(50, 50, 90),
@@ -109,17 +258,15 @@ pub fn show(ui: &mut egui::Ui, g: &SceneGraph, selected: Option<usize>) -> Optio
         painter.text(
             pos[v.id],
             Align2::CENTER_CENTER,
-            label,
+            &labels[v.id],
             font.clone(),
             Color32::WHITE,
         );
-        if response.clicked()
-            && response
-                .interact_pointer_pos()
-                .is_some_and(|p| rect.contains(p))
-        {
-            clicked = v.region;
-        }
     }
-    clicked
+    if response.clicked() {
+        out.clicked = response
+            .interact_pointer_pos()
+            .and_then(|p| vertex_at(p, &current));
+    }
+    out
 }

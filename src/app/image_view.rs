@@ -43,6 +43,8 @@ impl Default for Overlays {
 pub struct ViewTransform {
     pub zoom: f32,
     pub pan: Vec2,
+    /// Where image pixel (0, 0) was last drawn on screen, and the pixel's size.
+    pub screen: Option<(Pos2, f32)>,
 }
 
 impl Default for ViewTransform {
@@ -50,6 +52,7 @@ impl Default for ViewTransform {
         Self {
             zoom: 1.0,
             pan: Vec2::ZERO,
+            screen: None,
         }
     }
 }
@@ -88,13 +91,35 @@ fn colour_image(img: &image::RgbImage) -> egui::ColorImage {
 impl FrameTextures {
     pub fn new(ctx: &egui::Context, r: &FrameResult) -> Self {
         let opts = egui::TextureOptions::NEAREST;
-        let w = r.frame.width() as usize;
-        let h = r.frame.height() as usize;
         let labels = r.frame.labels.as_ref().map_or_else(
             || image::RgbImage::new(r.frame.width(), r.frame.height()),
             support_graph::frame::colour::label_image,
         );
-        // Outlines: pixels whose right or lower neighbour belongs to another region.
+        let outlines = outline_image(r);
+        Self {
+            rgb: ctx.load_texture("rgb", colour_image(&r.frame.rgb), opts),
+            depth: ctx.load_texture(
+                "depth",
+                colour_image(&support_graph::frame::colour::depth_image(&r.frame.depth)),
+                opts,
+            ),
+            labels: ctx.load_texture("labels", colour_image(&labels), opts),
+            outlines: ctx.load_texture("outlines", outlines, opts),
+        }
+    }
+
+    /// Redraws the outlines after the regions changed (an edit).
+    pub fn update_outlines(&mut self, r: &FrameResult) {
+        self.outlines
+            .set(outline_image(r), egui::TextureOptions::NEAREST);
+    }
+}
+
+/// Outlines: pixels with a 4-neighbour in another region, in the region's class colour.
+fn outline_image(r: &FrameResult) -> egui::ColorImage {
+    let w = r.frame.width() as usize;
+    let h = r.frame.height() as usize;
+    {
         let mut outline = vec![Color32::TRANSPARENT; w * h];
         for y in 0..h {
             for x in 0..w {
@@ -115,22 +140,12 @@ impl FrameTextures {
                 }
             }
         }
-        let outlines = egui::ColorImage::new([w, h], outline);
-        Self {
-            rgb: ctx.load_texture("rgb", colour_image(&r.frame.rgb), opts),
-            depth: ctx.load_texture(
-                "depth",
-                colour_image(&support_graph::frame::colour::depth_image(&r.frame.depth)),
-                opts,
-            ),
-            labels: ctx.load_texture("labels", colour_image(&labels), opts),
-            outlines: ctx.load_texture("outlines", outlines, opts),
-        }
+        egui::ColorImage::new([w, h], outline)
     }
 }
 
 /// The centre of a region's pixels, in image pixels.
-fn centre(r: &support_graph::regions::Region, width: u32) -> Pos2 {
+pub fn centre(r: &support_graph::regions::Region, width: u32) -> Pos2 {
     let n = r.pixels.len().max(1) as f32;
     let (mut sx, mut sy) = (0.0, 0.0);
     for &p in &r.pixels {
@@ -140,7 +155,33 @@ fn centre(r: &support_graph::regions::Region, width: u32) -> Pos2 {
     Pos2::new(sx / n, sy / n)
 }
 
-/// Draws the view; returns the region under the pointer and the region clicked.
+/// What the user did in the image view.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ImageOutput {
+    pub hovered: Option<usize>,
+    pub clicked: Option<usize>,
+    /// A drag from the first region onto the second: "this rests on that".
+    pub support_drag: Option<(usize, usize)>,
+    /// A box drawn in draw mode, [x0, y0, x1, y1] in pixels.
+    pub drawn_box: Option<[f64; 4]>,
+}
+
+/// Where a drag on the image started (kept between frames of the UI).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DragState {
+    /// The region a support drag started on.
+    pub from_region: Option<usize>,
+    /// The image point a box drag started at.
+    pub box_start: Option<Pos2>,
+    /// The last screen point the pointer was seen at during the drag (the pointer may be
+    /// gone when the button is released).
+    pub last: Option<Pos2>,
+}
+
+/// Draws the view. The primary button drags a support from a region to its supporter (or,
+/// with `draw` on, a box for a new object); the secondary or middle button pans; the wheel
+/// zooms.
+#[allow(clippy::too_many_arguments)]
 pub fn show(
     ui: &mut egui::Ui,
     r: &FrameResult,
@@ -149,7 +190,9 @@ pub fn show(
     overlays: Overlays,
     view: &mut ViewTransform,
     selected: Option<usize>,
-) -> (Option<usize>, Option<usize>) {
+    drag: &mut DragState,
+    draw: bool,
+) -> ImageOutput {
     let size = ui.available_size();
     let (response, painter) = ui.allocate_painter(size, Sense::click_and_drag());
     let (w, h) = (r.frame.width() as f32, r.frame.height() as f32);
@@ -159,10 +202,14 @@ pub fn show(
             view.zoom = (view.zoom * (1.0 + scroll * 0.002)).clamp(0.2, 20.0);
         }
     }
-    view.pan += response.drag_delta();
+    let primary = ui.input(|i| i.pointer.primary_down() || i.pointer.primary_released());
+    if !primary {
+        view.pan += response.drag_delta();
+    }
     let fit = (response.rect.width() / w).min(response.rect.height() / h);
     let scale = fit * view.zoom;
     let origin = response.rect.center() - Vec2::new(w, h) * scale / 2.0 + view.pan;
+    view.screen = Some((origin, scale));
     let to_screen = |p: Pos2| origin + p.to_vec2() * scale;
     let rect = Rect::from_min_size(origin, Vec2::new(w, h) * scale);
     let uv = Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0));
@@ -208,17 +255,19 @@ pub fn show(
             );
         }
     }
-    if overlays.arrows
-        && let Some(inf) = &r.inference
-    {
-        for ri in &inf.regions {
-            let from = to_screen(centres[ri.region]);
-            match ri.supporter {
+    if overlays.arrows {
+        for (k, s) in r.supporters.iter().enumerate() {
+            let Some(&c) = centres.get(k) else { continue };
+            let from = to_screen(c);
+            match *s {
                 RegionSupporter::Region {
                     region,
                     support_type,
                 } => {
-                    let to = to_screen(centres[region]);
+                    let Some(&t) = centres.get(region) else {
+                        continue;
+                    };
+                    let to = to_screen(t);
                     let colour = if support_type == SupportType::Below {
                         BELOW
                     } else {
@@ -245,33 +294,78 @@ pub fn show(
         (o != u32::MAX).then_some(o as usize)
     };
     let hovered = response.hover_pos().and_then(region_at);
-    // Hovering a region names its class, inferred supporter and support type.
+    let to_image = |pos: Pos2| {
+        let p = (pos - origin) / scale;
+        Pos2::new(p.x.clamp(0.0, w), p.y.clamp(0.0, h))
+    };
+    let mut out = ImageOutput::default();
+    if response.drag_started() && primary {
+        let at = response.interact_pointer_pos();
+        if draw {
+            drag.box_start = at.map(to_image);
+        } else {
+            drag.from_region = at.and_then(region_at);
+        }
+    }
+    let pointer = response.interact_pointer_pos().or(response.hover_pos());
+    if pointer.is_some() && (drag.from_region.is_some() || drag.box_start.is_some()) {
+        drag.last = pointer;
+    }
+    if let (Some(from), Some(p)) = (drag.from_region, pointer)
+        && let Some(&c) = centres.get(from)
+    {
+        arrow(&painter, to_screen(c), p, Stroke::new(2.5, Color32::YELLOW));
+    }
+    if let (Some(a), Some(p)) = (drag.box_start, pointer) {
+        let b = to_image(p);
+        painter.rect_stroke(
+            Rect::from_two_pos(to_screen(a), to_screen(b)),
+            0.0,
+            Stroke::new(2.0, Color32::YELLOW),
+            StrokeKind::Inside,
+        );
+    }
+    if response.drag_stopped() {
+        let end = drag.last.take();
+        if let Some(from) = drag.from_region.take()
+            && let Some(to) = end.and_then(region_at)
+            && to != from
+        {
+            out.support_drag = Some((from, to));
+        }
+        if let (Some(a), Some(p)) = (drag.box_start.take(), end) {
+            let b = to_image(p);
+            out.drawn_box = Some([
+                f64::from(a.x.min(b.x)),
+                f64::from(a.y.min(b.y)),
+                f64::from(a.x.max(b.x)),
+                f64::from(a.y.max(b.y)),
+            ]);
+        }
+    }
+    // Hovering a region names its class, supporter and support type.
     let response = match hovered.and_then(|h| r.regions.get(h)) {
         Some(reg) => {
-            let supporter = r
-                .inference
-                .as_ref()
-                .and_then(|i| i.regions.get(reg.id))
-                .map_or_else(
-                    || "not inferred".to_owned(),
-                    |ri| match ri.supporter {
-                        RegionSupporter::Region {
-                            region,
-                            support_type,
-                        } => format!(
-                            "on {} ({region}), from {}",
-                            r.regions
-                                .get(region)
-                                .map_or("?", |x| cl.working_name(x.class)),
-                            support_type.name()
-                        ),
-                        RegionSupporter::Hidden { support_type } => {
-                            format!("hidden supporter, from {}", support_type.name())
-                        }
-                        RegionSupporter::Floor => "the floor".to_owned(),
-                        RegionSupporter::Unknown => "unknown".to_owned(),
-                    },
-                );
+            let supporter = r.supporters.get(reg.id).map_or_else(
+                || "not inferred".to_owned(),
+                |s| match *s {
+                    RegionSupporter::Region {
+                        region,
+                        support_type,
+                    } => format!(
+                        "on {} ({region}), from {}",
+                        r.regions
+                            .get(region)
+                            .map_or("?", |x| cl.working_name(x.class)),
+                        support_type.name()
+                    ),
+                    RegionSupporter::Hidden { support_type } => {
+                        format!("hidden supporter, from {}", support_type.name())
+                    }
+                    RegionSupporter::Floor => "the floor".to_owned(),
+                    RegionSupporter::Unknown => "unknown".to_owned(),
+                },
+            );
             response.on_hover_text(format!(
                 "{} ({}): {supporter}",
                 cl.working_name(reg.class),
@@ -280,10 +374,9 @@ pub fn show(
         }
         None => response,
     };
-    let clicked = if response.clicked() {
-        response.interact_pointer_pos().and_then(region_at)
-    } else {
-        None
-    };
-    (hovered, clicked)
+    if response.clicked() {
+        out.clicked = response.interact_pointer_pos().and_then(region_at);
+    }
+    out.hovered = hovered;
+    out
 }

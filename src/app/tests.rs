@@ -10,15 +10,29 @@ use egui_kittest::kittest::Queryable;
 use support_graph::support::Models;
 use support_graph::synth::SynthDataset;
 
-use super::{Settings, ViewerApp};
+use super::{Settings, UiCommand, ViewerApp};
 
-fn app() -> ViewerApp {
+/// A fresh annotation folder for one test.
+fn folder(test: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("sg-app-{test}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn app_in(dir: &std::path::Path) -> ViewerApp {
     let dataset = Arc::new(SynthDataset::builtin());
     ViewerApp::new(
         dataset,
         Models::shipped().map_err(|e| e.to_string()),
         Settings::default(),
+        support_graph::graph::store::AnnotationFolder::new(dir),
     )
+}
+
+/// An app whose annotation folder (shown in the inspector, so in snapshots) has a fixed
+/// name; these tests never save.
+fn app() -> ViewerApp {
+    app_in(&std::env::temp_dir().join("sg-app-snapshots"))
 }
 
 /// Runs the UI until a label containing `text` shows (the worker is on another thread), for
@@ -38,6 +52,9 @@ fn zero_times(app: &mut ViewerApp) {
     if let Some(inf) = app.current.as_mut().and_then(|c| c.inference.as_mut()) {
         inf.build_ms = 0.0;
         inf.solve_ms = 0.0;
+    }
+    if let Some(c) = app.current.as_mut() {
+        c.load_ms = 0.0;
     }
 }
 
@@ -110,4 +127,257 @@ fn renders_the_point_cloud_through_wgpu() {
             .is_some_and(|c| c.points.len() > 100_000)
     );
     harness.snapshot("viewer_point_cloud_3");
+}
+
+/// Where region `region` of the shown frame is on screen: one of its own pixels (a centroid
+/// may fall on another region).
+fn region_on_screen(app: &ViewerApp, region: usize) -> egui::Pos2 {
+    let r = app.current.as_ref().unwrap();
+    let (origin, scale) = app.view.screen.unwrap();
+    let w = r.frame.width();
+    let px = &r.regions[region].pixels;
+    let p = px[px.len() / 2];
+    assert_eq!(r.owner[p as usize] as usize, region);
+    origin + egui::vec2((p % w) as f32 + 0.5, (p / w) as f32 + 0.5) * scale
+}
+
+/// Drags with the primary button from `a` to `b` in a few steps.
+fn drag<S>(harness: &mut Harness<'_, S>, a: egui::Pos2, b: egui::Pos2) {
+    harness.hover_at(a);
+    harness.run();
+    harness.drag_at(a);
+    harness.run();
+    for k in 1..=5 {
+        harness.hover_at(a + (b - a) * (k as f32 / 5.0));
+        harness.run();
+    }
+    harness.drop_at(b);
+    harness.run();
+}
+
+/// Loads built-in frame 3 in an app on `dir`, waiting for it.
+fn open_frame_3(dir: &std::path::Path) -> Harness<'static, ViewerApp> {
+    let mut app = app_in(dir);
+    app.settings.frame = 3;
+    app.autosave_after = 0.0;
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1400.0, 820.0))
+        .build_ui_state(|ui, app: &mut ViewerApp| app.show(ui), app);
+    wait_for(&mut harness, "synth-1-0003: ");
+    assert!(harness.state().editor.is_some(), "no annotation opened");
+    harness
+}
+
+/// An object supported by another object, and a wall that is neither, as shown regions.
+fn supported_and_wall(app: &ViewerApp) -> (usize, usize) {
+    let cl = support_graph::frame::classes::ClassList::builtin();
+    let ed = app.editor.as_ref().unwrap();
+    let wall = cl.working_id("wall").unwrap();
+    let (obj, sup) = ed
+        .annotation
+        .live_objects()
+        .filter(|(_, o)| !["floor", "wall", "ceiling"].contains(&cl.working_name(o.class)))
+        .find_map(|(k, o)| match o.supporter {
+            RegionSupporter::Region { region, .. } => Some((k, region)),
+            _ => None,
+        })
+        .unwrap();
+    let w = ed
+        .annotation
+        .live_objects()
+        .find(|(k, o)| *k != sup && o.class == wall)
+        .map(|(k, _)| k)
+        .unwrap();
+    (ed.region_of(obj).unwrap(), ed.region_of(w).unwrap())
+}
+
+use support_graph::frame::support::SupportType;
+use support_graph::graph::annotation::Edit;
+use support_graph::regions::truth::RegionSupporter;
+
+#[test]
+fn drag_a_supporter_flip_undo_redo_and_save() {
+    let dir = folder("author");
+    let mut harness = open_frame_3(&dir);
+    let (obj, wall) = supported_and_wall(harness.state());
+    let (a, b) = (
+        region_on_screen(harness.state(), obj),
+        region_on_screen(harness.state(), wall),
+    );
+    drag(&mut harness, a, b);
+    let object = |h: &Harness<'_, ViewerApp>| {
+        let ed = h.state().editor.as_ref().unwrap();
+        ed.annotation.objects[ed.object_of(obj).unwrap()].clone()
+    };
+    let wall_object = harness
+        .state()
+        .editor
+        .as_ref()
+        .unwrap()
+        .object_of(wall)
+        .unwrap();
+    let dragged = object(&harness).supporter;
+    assert!(
+        matches!(dragged, RegionSupporter::Region { region, .. } if region == wall_object),
+        "the drag did not set the supporter: {dragged:?}"
+    );
+    // Select it, flip its type with F, undo (Ctrl+Z) and redo (Ctrl+Shift+Z).
+    harness.get_by_label_contains("View"); // The UI is up.
+    harness.state_mut().selected = Some(obj);
+    harness.key_press(egui::Key::F);
+    harness.run();
+    let flipped = object(&harness).supporter;
+    assert_ne!(flipped.support_type(), dragged.support_type());
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    harness.run();
+    assert_eq!(object(&harness).supporter, dragged);
+    harness.key_press_modifiers(
+        egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+        egui::Key::Z,
+    );
+    harness.run();
+    assert_eq!(object(&harness).supporter, flipped);
+    // The same edits on the library's annotation give the expected matrix.
+    let expected = {
+        let app = harness.state();
+        let r = app.current.as_ref().unwrap();
+        let inf = r.inference.as_ref().unwrap();
+        let mut a = support_graph::graph::annotation::Annotation::from_inference(
+            &r.frame,
+            &r.base_regions,
+            inf,
+        );
+        let o = app.editor.as_ref().unwrap().object_of(obj).unwrap();
+        a.apply(&Edit::SetSupporter {
+            object: o,
+            supporter: dragged,
+        })
+        .unwrap();
+        a.apply(&Edit::FlipSupportType { object: o }).unwrap();
+        let d = a.derive(&r.frame, &r.analysis, &r.base_regions);
+        a.graph(
+            &r.analysis,
+            &d,
+            &support_graph::graph::build::GraphConfig::default(),
+        )
+        .adjacency()
+    };
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
+    harness.run();
+    let path = dir.join("synth-1-0003.graph.json");
+    let saved = support_graph::graph::file::load(&path).unwrap();
+    assert_eq!(saved.adjacency(), expected);
+    let flipped_type = flipped.support_type().unwrap();
+    assert!(
+        saved
+            .supports
+            .iter()
+            .any(|e| !e.structural && e.support_type == flipped_type),
+    );
+    assert!(saved.provenance.edited && saved.provenance.modified.is_some());
+    assert!(!harness.state().editor.as_ref().unwrap().dirty);
+    let _ = SupportType::Below;
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn unsaved_edits_survive_a_crash_and_are_offered_back() {
+    let dir = folder("recover");
+    let edited = {
+        let mut harness = open_frame_3(&dir);
+        let (obj, _) = supported_and_wall(harness.state());
+        harness.state_mut().selected = Some(obj);
+        harness.key_press(egui::Key::H);
+        harness.run();
+        harness.key_press(egui::Key::F);
+        harness.run();
+        // The autosave runs on the next frame after the (zero) delay.
+        harness.run();
+        let ed = harness.state().editor.as_ref().unwrap();
+        assert!(ed.dirty && !ed.since_autosave, "not autosaved");
+        ed.annotation.clone()
+        // The harness and app are dropped here without saving: the crash.
+    };
+    let mut harness = open_frame_3(&dir);
+    wait_for(&mut harness, "Unsaved edits found");
+    harness.get_by_label("Recover").click();
+    harness.run();
+    let ed = harness.state().editor.as_ref().unwrap();
+    assert_eq!(ed.annotation, edited, "the recovered edits differ");
+    assert!(ed.dirty);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A writer that always fails, like a full disk.
+struct FullDisk;
+
+impl support_graph::graph::store::FileWriter for FullDisk {
+    fn write(&self, _: &std::path::Path, _: &[u8]) -> std::io::Result<()> {
+        Err(std::io::Error::other("No space left on device"))
+    }
+}
+
+#[test]
+fn a_full_disk_a_folder_that_cannot_be_made_and_broken_json_are_told_not_fatal() {
+    // A full disk: the message shows, the saved file stays as it was, the edits stay.
+    let dir = folder("fail");
+    let mut harness = open_frame_3(&dir);
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
+    harness.run();
+    let path = dir.join("synth-1-0003.graph.json");
+    let before = std::fs::read(&path).unwrap();
+    let (obj, _) = supported_and_wall(harness.state());
+    harness.state_mut().selected = Some(obj);
+    harness.key_press(egui::Key::H);
+    harness.run();
+    harness.state_mut().set_writer(Arc::new(FullDisk));
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
+    harness.run();
+    assert!(
+        harness
+            .query_by_label_contains("not saved (edits kept)")
+            .is_some()
+    );
+    assert!(harness.query_by_label_contains("No space left").is_some());
+    assert_eq!(std::fs::read(&path).unwrap(), before);
+    assert!(harness.state().editor.as_ref().unwrap().dirty);
+    drop(harness);
+    // An annotation folder that cannot be made (a file is in its place).
+    let blocked = folder("blocked");
+    std::fs::write(&blocked, "not a folder").unwrap();
+    let mut harness = open_frame_3(&blocked);
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
+    harness.run();
+    assert!(
+        harness
+            .query_by_label_contains("not saved (edits kept)")
+            .is_some()
+    );
+    drop(harness);
+    let _ = std::fs::remove_file(&blocked);
+    // An annotation file broken by hand: a message naming it, the file left alone, and the
+    // frame opens from inference.
+    let ann = dir.join("synth-1-0003.annotation.json");
+    std::fs::write(&ann, "{ \"format\": ").unwrap();
+    let _ = std::fs::remove_dir_all(dir.join(".recovery"));
+    let mut harness = open_frame_3(&dir);
+    harness.run();
+    assert!(
+        harness
+            .query_by_label_contains("synth-1-0003.annotation.json: invalid JSON")
+            .is_some()
+    );
+    assert_eq!(std::fs::read_to_string(&ann).unwrap(), "{ \"format\": ");
+    assert!(
+        !harness
+            .state()
+            .editor
+            .as_ref()
+            .unwrap()
+            .annotation
+            .provenance
+            .edited
+    );
+    let _ = UiCommand::Save;
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -2,44 +2,111 @@
 //! and the scene graph. Results come back through a channel; the UI asks for a repaint.
 
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, Sender, channel};
+use std::time::Instant;
 
 use support_graph::frame::{Dataset, Frame};
+use support_graph::geometry::FrameAnalysis;
 use support_graph::graph::SceneGraph;
 use support_graph::graph::build::{GraphConfig, from_inference, from_truth};
 use support_graph::learn::data::AnnotatedFrame;
 use support_graph::regions::Region;
 use support_graph::regions::truth::RegionSupporter;
-use support_graph::support::energy::FrameInference;
+use support_graph::support::energy::{FrameInference, HeldSupport, infer_with};
 use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
 
 /// Everything the views show of one frame.
 pub struct FrameResult {
     pub index: usize,
-    pub frame: Frame,
+    pub frame: Arc<Frame>,
+    pub analysis: Arc<FrameAnalysis>,
+    /// The regions the frame was loaded with (from labels); annotations name them.
+    pub base_regions: Arc<Vec<Region>>,
+    /// What the views show: the annotation's regions (or the base regions), with the
+    /// region under each pixel (`u32::MAX` for none), each region's supporter and the graph.
     pub regions: Vec<Region>,
-    /// The region under each pixel (`u32::MAX` for none).
     pub owner: Vec<u32>,
-    pub truth: Vec<RegionSupporter>,
-    pub inference: Option<FrameInference>,
+    pub supporters: Vec<RegionSupporter>,
     pub graph: Option<SceneGraph>,
+    /// The dataset's ground truth over the base regions.
+    pub truth: Vec<RegionSupporter>,
+    pub truth_colours: Vec<Option<String>>,
+    pub inference: Option<FrameInference>,
+    pub inferred_graph: Option<SceneGraph>,
     pub truth_graph: Option<SceneGraph>,
     pub camera_height: f64,
     /// Each pixel's point in room coordinates (NaN where depth is missing).
     pub room_points: Vec<[f32; 3]>,
     /// The camera's position in room coordinates.
     pub camera: [f32; 3],
+    /// Loading, geometry, regions and inference, milliseconds.
+    pub load_ms: f64,
+}
+
+impl FrameResult {
+    /// Shows `regions` with their supporters and graph.
+    pub fn show(
+        &mut self,
+        regions: Vec<Region>,
+        supporters: Vec<RegionSupporter>,
+        graph: Option<SceneGraph>,
+    ) {
+        self.owner = owner_map(&regions, self.frame.depth.metres.len());
+        self.regions = regions;
+        self.supporters = supporters;
+        self.graph = graph;
+    }
+}
+
+fn owner_map(regions: &[Region], n: usize) -> Vec<u32> {
+    let mut owner = vec![u32::MAX; n];
+    for r in regions {
+        for &p in &r.pixels {
+            if let Some(o) = owner.get_mut(p as usize) {
+                *o = r.id as u32;
+            }
+        }
+    }
+    owner
 }
 
 pub enum Message {
     Loaded(Box<FrameResult>),
-    Failed { index: usize, error: String },
+    Failed {
+        index: usize,
+        error: String,
+    },
+    /// Inference again over an annotation's regions with its edits held.
+    Reinferred {
+        index: usize,
+        generation: u64,
+        inference: FrameInference,
+        ms: f64,
+    },
+    /// One frame of a run over all frames.
+    Inferred {
+        index: usize,
+        inference: Box<FrameInference>,
+    },
+    /// A run over all frames ended (finished or cancelled).
+    AllDone {
+        done: usize,
+        cancelled: bool,
+    },
+}
+
+/// Progress of a run over all frames, shared with its thread.
+pub struct BatchProgress {
+    pub total: usize,
+    pub done: AtomicUsize,
+    pub cancel: AtomicBool,
 }
 
 /// Runs one job per request on its own thread.
 pub struct Worker {
     dataset: Arc<dyn Dataset>,
-    models: Option<Arc<Models>>,
+    pub models: Option<Arc<Models>>,
     sender: Sender<Message>,
     pub receiver: Receiver<Message>,
 }
@@ -55,13 +122,19 @@ impl Worker {
         }
     }
 
-    /// Starts loading frame `index`; `repaint` is called when the result is ready.
-    pub fn request(&self, index: usize, repaint: impl Fn() + Send + 'static) {
+    /// Starts loading frame `index` (with its inference if already known); `repaint` is
+    /// called when the result is ready.
+    pub fn request(
+        &self,
+        index: usize,
+        cached: Option<FrameInference>,
+        repaint: impl Fn() + Send + 'static,
+    ) {
         let dataset = Arc::clone(&self.dataset);
         let models = self.models.clone();
         let sender = self.sender.clone();
         std::thread::spawn(move || {
-            let message = match load(dataset.as_ref(), models.as_deref(), index) {
+            let message = match load(dataset.as_ref(), models.as_deref(), index, cached) {
                 Ok(r) => Message::Loaded(Box::new(r)),
                 Err(error) => Message::Failed { index, error },
             };
@@ -70,40 +143,146 @@ impl Worker {
             repaint();
         });
     }
+
+    /// Runs inference over an annotation's regions with `held` fixed.
+    pub fn reinfer(
+        &self,
+        r: &FrameResult,
+        regions: Arc<Vec<Region>>,
+        held: Vec<HeldSupport>,
+        generation: u64,
+        repaint: impl Fn() + Send + 'static,
+    ) {
+        let Some(models) = self.models.clone() else {
+            return;
+        };
+        let (frame, analysis) = (Arc::clone(&r.frame), Arc::clone(&r.analysis));
+        let scene = r.inference.as_ref().map(|i| i.scene_probabilities.clone());
+        let (index, sender) = (r.index, self.sender.clone());
+        std::thread::spawn(move || {
+            let t = Instant::now();
+            let inference = infer_with(
+                &InferenceInput {
+                    frame: &frame,
+                    analysis: &analysis,
+                    regions: &regions,
+                    scene: scene.as_deref(),
+                },
+                &models,
+                &SupportConfig::default(),
+                Method::Full,
+                &held,
+            );
+            let _ = sender.send(Message::Reinferred {
+                index,
+                generation,
+                inference,
+                ms: t.elapsed().as_secs_f64() * 1000.0,
+            });
+            repaint();
+        });
+    }
+
+    /// Infers every frame of `indices` on a background thread (all cores), reporting each;
+    /// stops early when `progress.cancel` is set.
+    pub fn infer_all(
+        &self,
+        indices: Vec<usize>,
+        repaint: impl Fn() + Send + Sync + 'static,
+    ) -> Option<Arc<BatchProgress>> {
+        let models = self.models.clone()?;
+        let progress = Arc::new(BatchProgress {
+            total: indices.len(),
+            done: AtomicUsize::new(0),
+            cancel: AtomicBool::new(false),
+        });
+        let (dataset, sender, p) = (
+            Arc::clone(&self.dataset),
+            self.sender.clone(),
+            Arc::clone(&progress),
+        );
+        std::thread::spawn(move || {
+            let sender = std::sync::Mutex::new(sender);
+            let threads = std::thread::available_parallelism()
+                .map_or(1, std::num::NonZero::get)
+                .saturating_sub(1)
+                .max(1);
+            support_graph::util::parallel_map(indices.len(), threads, |k| {
+                if p.cancel.load(Ordering::Relaxed) {
+                    return;
+                }
+                let index = indices[k];
+                if let Ok(inference) = infer_frame(dataset.as_ref(), &models, index)
+                    && let Ok(s) = sender.lock()
+                {
+                    let _ = s.send(Message::Inferred {
+                        index,
+                        inference: Box::new(inference),
+                    });
+                }
+                p.done.fetch_add(1, Ordering::Relaxed);
+                repaint();
+            });
+            if let Ok(s) = sender.lock() {
+                let _ = s.send(Message::AllDone {
+                    done: p.done.load(Ordering::Relaxed),
+                    cancelled: p.cancel.load(Ordering::Relaxed),
+                });
+            }
+            repaint();
+        });
+        Some(progress)
+    }
+}
+
+fn infer_frame(
+    dataset: &dyn Dataset,
+    models: &Models,
+    index: usize,
+) -> Result<FrameInference, String> {
+    let (frame, annotation) = dataset.load_annotated(index).map_err(|e| e.to_string())?;
+    let f = AnnotatedFrame::prepare(index, frame, annotation.as_ref());
+    Ok(infer(
+        &InferenceInput {
+            frame: &f.frame,
+            analysis: &f.analysis,
+            regions: &f.regions,
+            scene: None,
+        },
+        models,
+        &SupportConfig::default(),
+        Method::Full,
+    ))
 }
 
 fn load(
     dataset: &dyn Dataset,
     models: Option<&Models>,
     index: usize,
+    cached: Option<FrameInference>,
 ) -> Result<FrameResult, String> {
+    let t = Instant::now();
     let (frame, annotation) = dataset.load_annotated(index).map_err(|e| e.to_string())?;
     let f = AnnotatedFrame::prepare(index, frame, annotation.as_ref());
-    let mut owner = vec![u32::MAX; f.frame.depth.metres.len()];
-    for r in &f.regions {
-        for &p in &r.pixels {
-            owner[p as usize] = r.id as u32;
-        }
-    }
     let gcfg = GraphConfig::default();
-    let (inference, graph) = match models {
-        Some(m) => {
-            let inf = infer(
+    let inference = cached.or_else(|| {
+        models.map(|m| {
+            infer(
                 &InferenceInput {
-                    scene: None,
                     frame: &f.frame,
                     analysis: &f.analysis,
                     regions: &f.regions,
+                    scene: None,
                 },
                 m,
                 &SupportConfig::default(),
                 Method::Full,
-            );
-            let g = from_inference(&f.frame, &f.analysis, &f.regions, &inf, &gcfg);
-            (Some(inf), Some(g))
-        }
-        None => (None, None),
-    };
+            )
+        })
+    });
+    let inferred_graph = inference
+        .as_ref()
+        .map(|inf| from_inference(&f.frame, &f.analysis, &f.regions, inf, &gcfg));
     let truth_graph = annotation.is_some().then(|| from_truth(&f, &gcfg));
     let room_points = f
         .analysis
@@ -124,17 +303,40 @@ fn load(
         })
         .collect();
     let cam = f.analysis.camera();
-    Ok(FrameResult {
+    let cl = support_graph::frame::classes::ClassList::builtin();
+    let truth_colours = f
+        .colours
+        .iter()
+        .map(|c| c.and_then(|c| cl.colours.get(c).cloned()))
+        .collect();
+    let supporters = inference.as_ref().map_or_else(
+        || f.supporters.clone(),
+        |i| i.regions.iter().map(|r| r.supporter).collect(),
+    );
+    let mut out = FrameResult {
         camera: [cam[0] as f32, cam[1] as f32, cam[2] as f32],
         room_points,
         index,
         camera_height: f.analysis.alignment.camera_height,
         truth: f.supporters.clone(),
-        frame: f.frame,
-        regions: f.regions,
-        owner,
+        truth_colours,
+        regions: Vec::new(),
+        owner: Vec::new(),
+        supporters: Vec::new(),
+        graph: None,
+        base_regions: Arc::new(f.regions.clone()),
+        frame: Arc::new(f.frame),
+        analysis: Arc::new(f.analysis),
         inference,
-        graph,
+        inferred_graph: inferred_graph.clone(),
         truth_graph,
-    })
+        load_ms: 0.0,
+    };
+    out.show(
+        f.regions,
+        supporters,
+        inferred_graph.or(out.truth_graph.clone()),
+    );
+    out.load_ms = t.elapsed().as_secs_f64() * 1000.0;
+    Ok(out)
 }

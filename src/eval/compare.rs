@@ -343,3 +343,51 @@ pub fn precision_recall_f1(t: [usize; 3]) -> (f64, f64, f64) {
     };
     (p, r, f)
 }
+
+/// Each support edge of a prediction judged against the ground truth, for drawing: the
+/// prediction's edges that are right and wrong, and the ground truth's edges the prediction
+/// misses, in the prediction's vertex ids (where both ends have a partner there).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct EdgeJudgements {
+    /// (supporter, supported) pairs in the prediction.
+    pub right: Vec<(usize, usize)>,
+    pub wrong: Vec<(usize, usize)>,
+    pub missing: Vec<(usize, usize)>,
+}
+
+/// Judges every non-structural support edge of `pred` against `gt`: an edge is right when
+/// the supported vertex's partner in the ground truth has the supporter's partner as its
+/// supporter (the type aside).
+#[must_use]
+pub fn judge_edges(pred: &SceneGraph, gt: &SceneGraph, cfg: &CompareConfig) -> EdgeJudgements {
+    let m = match_vertices(pred, gt, cfg);
+    let mut g_of_p = BTreeMap::new();
+    let mut p_of_g = BTreeMap::new();
+    for (p, g) in &m.pairs {
+        if let (Some(p), Some(g)) = (p, g) {
+            g_of_p.insert(*p, *g);
+            p_of_g.insert(*g, *p);
+        }
+    }
+    let mut out = EdgeJudgements::default();
+    for e in pred.supports.iter().filter(|e| !e.structural) {
+        let truth = g_of_p
+            .get(&e.supported)
+            .and_then(|g| gt.supporter_of(*g))
+            .map(|t| t.supporter);
+        let right = truth.is_some() && truth == g_of_p.get(&e.supporter).copied();
+        if right {
+            out.right.push((e.supporter, e.supported));
+        } else {
+            out.wrong.push((e.supporter, e.supported));
+        }
+    }
+    for t in gt.supports.iter().filter(|e| !e.structural) {
+        if let (Some(&s), Some(&d)) = (p_of_g.get(&t.supporter), p_of_g.get(&t.supported))
+            && !out.right.contains(&(s, d))
+        {
+            out.missing.push((s, d));
+        }
+    }
+    out
+}

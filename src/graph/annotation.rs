@@ -499,15 +499,21 @@ impl Annotation {
         for (start, _) in self.live_objects() {
             let mut path = Vec::new();
             let mut v = start;
+            // The vertex the walk came back to, if it did.
+            let mut back_at = None;
             while state[v] == 0 {
                 state[v] = 1;
                 path.push(v);
                 match next(v) {
+                    Some(s) if state[s] == 1 => {
+                        back_at = Some(s);
+                        break;
+                    }
                     Some(s) => v = s,
                     None => break,
                 }
             }
-            if state[v] == 1
+            if let Some(v) = back_at
                 && let Some(from) = path.iter().position(|&x| x == v)
             {
                 let cycle = path[from..].to_vec();

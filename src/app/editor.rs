@@ -1,0 +1,172 @@
+//! The annotation being edited on the open frame: every change goes through
+//! [`Editor::edit`] (or undo and redo), which keeps the regions, graph and problems the views
+//! show in step with the annotation.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use support_graph::graph::SceneGraph;
+use support_graph::graph::annotation::{Annotation, AnnotationProblem, Derived, Edit, EditError};
+use support_graph::graph::build::GraphConfig;
+use support_graph::regions::Region;
+use support_graph::support::energy::FrameInference;
+
+use super::worker::FrameResult;
+
+/// How many edits undo remembers.
+const UNDO_DEPTH: usize = 500;
+
+pub struct Editor {
+    pub index: usize,
+    pub annotation: Annotation,
+    undo: Vec<Annotation>,
+    redo: Vec<Annotation>,
+    pub derived: Derived,
+    pub graph: SceneGraph,
+    pub problems: Vec<AnnotationProblem>,
+    /// Changed since the last save.
+    pub dirty: bool,
+    /// Changed since the last autosave.
+    pub since_autosave: bool,
+    pub last_change: Instant,
+    /// Counts changes, so that a late re-inference can tell it is stale.
+    pub generation: u64,
+    /// How long the last edit took to show (derive, graph), milliseconds.
+    pub edit_ms: f64,
+}
+
+impl Editor {
+    /// An editor on `annotation`; it fills the views of `r` at once.
+    pub fn new(annotation: Annotation, r: &mut FrameResult, dirty: bool) -> Self {
+        let mut e = Self {
+            index: r.index,
+            annotation,
+            undo: Vec::new(),
+            redo: Vec::new(),
+            derived: Derived::default(),
+            graph: SceneGraph {
+                frame: support_graph::graph::model::FrameRef::default(),
+                scene_type: String::new(),
+                vertices: Vec::new(),
+                supports: Vec::new(),
+                relations: Vec::new(),
+                provenance: support_graph::graph::model::Provenance::default(),
+            },
+            problems: Vec::new(),
+            dirty,
+            since_autosave: dirty,
+            last_change: Instant::now(),
+            generation: 0,
+            edit_ms: 0.0,
+        };
+        e.refresh(r);
+        e
+    }
+
+    /// Recomputes what the views show from the annotation.
+    pub fn refresh(&mut self, r: &mut FrameResult) {
+        let t = Instant::now();
+        self.derived = self
+            .annotation
+            .derive(&r.frame, &r.analysis, &r.base_regions);
+        self.graph = self
+            .annotation
+            .graph(&r.analysis, &self.derived, &GraphConfig::default());
+        self.problems = self.annotation.problems();
+        let supporters = self.annotation.region_supporters(&self.derived);
+        r.show(
+            self.derived.regions.clone(),
+            supporters,
+            Some(self.graph.clone()),
+        );
+        self.edit_ms = t.elapsed().as_secs_f64() * 1000.0;
+    }
+
+    fn changed(&mut self, r: &mut FrameResult) {
+        self.dirty = true;
+        self.since_autosave = true;
+        self.last_change = Instant::now();
+        self.generation += 1;
+        self.refresh(r);
+    }
+
+    /// Applies one edit, undoably; on an error nothing changes.
+    pub fn edit(&mut self, edit: &Edit, r: &mut FrameResult) -> Result<(), EditError> {
+        let before = self.annotation.clone();
+        self.annotation.apply(edit)?;
+        if self.annotation == before {
+            return Ok(());
+        }
+        self.push_undo(before);
+        self.changed(r);
+        Ok(())
+    }
+
+    fn push_undo(&mut self, before: Annotation) {
+        self.undo.push(before);
+        if self.undo.len() > UNDO_DEPTH {
+            self.undo.remove(0);
+        }
+        self.redo.clear();
+    }
+
+    pub fn can_undo(&self) -> bool {
+        !self.undo.is_empty()
+    }
+
+    pub fn can_redo(&self) -> bool {
+        !self.redo.is_empty()
+    }
+
+    pub fn undo(&mut self, r: &mut FrameResult) -> bool {
+        let Some(a) = self.undo.pop() else {
+            return false;
+        };
+        self.redo.push(std::mem::replace(&mut self.annotation, a));
+        self.changed(r);
+        true
+    }
+
+    pub fn redo(&mut self, r: &mut FrameResult) -> bool {
+        let Some(a) = self.redo.pop() else {
+            return false;
+        };
+        self.undo.push(std::mem::replace(&mut self.annotation, a));
+        self.changed(r);
+        true
+    }
+
+    /// Takes a re-inference's answer for everything not held (one undoable step).
+    pub fn take_inference(&mut self, inference: &FrameInference, r: &mut FrameResult) {
+        let before = self.annotation.clone();
+        self.annotation
+            .update_from_inference(&self.derived, inference);
+        if self.annotation != before {
+            self.push_undo(before);
+            self.changed(r);
+        }
+    }
+
+    /// The regions to run inference on, shared with the worker.
+    pub fn regions(&self) -> Arc<Vec<Region>> {
+        Arc::new(self.derived.regions.clone())
+    }
+
+    /// The object shown as region `region`.
+    pub fn object_of(&self, region: usize) -> Option<usize> {
+        self.derived.object_of.get(region).copied()
+    }
+
+    /// The region that shows object `object`.
+    pub fn region_of(&self, object: usize) -> Option<usize> {
+        self.derived.region_of.get(object).copied().flatten()
+    }
+
+    /// The object made of base region `base` (where inference named it), if any.
+    pub fn object_of_base(&self, base: usize) -> Option<usize> {
+        self.annotation
+            .live_objects()
+            .find(|(_, o)| o.parts.contains(&base))
+            .map(|(k, _)| k)
+    }
+}
