@@ -152,11 +152,6 @@ enum Command {
         #[command(flatten)]
         sim: cli::regions::SimArgs,
     },
-    /// Load one frame and report the time it took and the peak memory of this process.
-    ///
-    /// Used by the loading benchmark; handy for checking a large file too.
-    ///
-    /// Example: support-graph load nyu_depth_v2_labeled.mat --frame 0
     /// Compare predicted scene graphs with ground-truth ones (folders of *.graph.json).
     Eval(cli::eval::EvalArgs),
     /// The paper's Tables 2 and 3 and the time per stage on a dataset with support ground truth.
@@ -194,13 +189,25 @@ enum Command {
         /// Compare mode: the inferred graph over the ground truth.
         #[arg(long)]
         compare: bool,
+        /// In the whole-window view, the point cloud in place of the image.
+        #[arg(long)]
+        point_cloud: bool,
     },
+    /// Time an annotator's wait: one edit shown, then inference again with the edit held.
+    ///
+    /// Example: support-graph edit-bench synth:5000:40
+    EditBench(cli::annotate::EditBenchArgs),
     /// Infer supporters, support types and classes of every region (the paper's energy).
     Infer(cli::infer::InferArgs),
     /// Search the energy's weights on validation frames and write the chosen configuration.
     Tune(cli::infer::TuneArgs),
     /// Train a learned part on annotated frames (held-out split: every fifth frame).
     Train(cli::train::TrainArgs),
+    /// Load one frame and report the time it took and the peak memory of this process.
+    ///
+    /// Used by the loading benchmark; handy for checking a large file too.
+    ///
+    /// Example: support-graph load nyu_depth_v2_labeled.mat --frame 0
     Load {
         path: PathBuf,
         #[arg(long, default_value_t = 0)]
@@ -221,7 +228,8 @@ fn main() -> Result<()> {
             view,
             size,
             compare,
-        }) => render(&path, frame, &out, view, &size, compare),
+            point_cloud,
+        }) => render(&path, frame, &out, view, &size, [compare, point_cloud]),
         Some(Command::Info { path, frames, json }) => cli::info::run(&path, &frames, json)
             .with_context(|| format!("support-graph info {}", path.display())),
         Some(Command::Assets { what }) => cli::assets::run(what),
@@ -230,6 +238,7 @@ fn main() -> Result<()> {
         Some(Command::Graph(a)) => cli::graph::run(&a),
         Some(Command::Export(a)) => cli::graph::export(&a),
         Some(Command::Infer(a)) => cli::infer::run(&a),
+        Some(Command::EditBench(a)) => cli::annotate::run(&a),
         Some(Command::Tune(a)) => cli::infer::tune(&a),
         Some(Command::Train(a)) => cli::train::run(&a),
         Some(Command::Load { path, frame }) => cli::info::load_stats(&path, frame),
@@ -333,7 +342,7 @@ fn render(
     out: &std::path::Path,
     view: app::render::RenderView,
     size: &str,
-    compare: bool,
+    [compare, point_cloud]: [bool; 2],
 ) -> Result<()> {
     let parse = || -> Option<[f32; 2]> {
         let (w, h) = size.split_once('x')?;
@@ -345,9 +354,18 @@ fn render(
     let dataset =
         support_graph::open_dataset(path).with_context(|| format!("opening {}", path.display()))?;
     let models = support_graph::support::Models::shipped().map_err(|e| e.to_string());
-    let stats = app::render::render(dataset, models, frame, view, size, compare, out)
-        .map_err(anyhow::Error::msg)
-        .with_context(|| format!("rendering frame {frame} of {}", path.display()))?;
+    let stats = app::render::render(
+        dataset,
+        models,
+        frame,
+        view,
+        size,
+        compare,
+        point_cloud,
+        out,
+    )
+    .map_err(anyhow::Error::msg)
+    .with_context(|| format!("rendering frame {frame} of {}", path.display()))?;
     println!(
         "wrote {} ({}x{}): frame loaded in {:.0} ms; one UI frame {:.1} ms (median of {}, software or GPU renderer as wgpu chose){}",
         out.display(),

@@ -35,7 +35,9 @@ pub struct RenderStats {
     pub points: usize,
 }
 
-/// Renders frame `index` of `dataset` as the viewer shows it and writes a PNG to `out`.
+/// Renders frame `index` of `dataset` as the viewer shows it and writes a PNG to `out`;
+/// `point_cloud` shows the cloud in place of the image in the whole-window view.
+#[allow(clippy::too_many_arguments)]
 pub fn render(
     dataset: Box<dyn Dataset>,
     models: Result<Models, String>,
@@ -43,6 +45,7 @@ pub fn render(
     view: RenderView,
     size: [f32; 2],
     compare: bool,
+    point_cloud: bool,
     out: &Path,
 ) -> Result<RenderStats, String> {
     if index >= dataset.len() {
@@ -58,7 +61,7 @@ pub fn render(
     super::cloud_view::init(&state);
     let settings = Settings {
         frame: index,
-        point_cloud: view == RenderView::Cloud,
+        point_cloud: point_cloud || view == RenderView::Cloud,
         compare,
         ..Settings::default()
     };

@@ -381,3 +381,92 @@ fn a_full_disk_a_folder_that_cannot_be_made_and_broken_json_are_told_not_fatal()
     let _ = UiCommand::Save;
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The annotator's view mid-edit, rendered by wgpu against `tests/snapshots/viewer_editing_3.png`:
+/// an object selected, its supporter dragged onto a wall, the class list open.
+#[test]
+fn renders_the_viewer_while_editing() {
+    let dir = folder("editing-snapshot");
+    let mut app = app_in(&dir);
+    app.settings.frame = 3;
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1400.0, 820.0))
+        .wgpu()
+        .build_ui_state(|ui, app: &mut ViewerApp| app.show(ui), app);
+    wait_for(&mut harness, "synth-1-0003: ");
+    let (obj, wall) = supported_and_wall(harness.state());
+    let (a, b) = (
+        region_on_screen(harness.state(), obj),
+        region_on_screen(harness.state(), wall),
+    );
+    drag(&mut harness, a, b);
+    harness.state_mut().selected = Some(obj);
+    harness.key_press(egui::Key::T);
+    harness.run();
+    zero_times(harness.state_mut());
+    harness.state_mut().folder = support_graph::graph::store::AnnotationFolder::new(
+        std::env::temp_dir().join("sg-app-snapshots"),
+    );
+    harness.run();
+    harness.snapshot("viewer_editing_3");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Real frame 433 of the NYUv2 samples in `../shared`, rendered in each view into
+/// `screenshots/nyu-0433-*.png` (not committed: the data is not ours to ship). Skips with a
+/// message where `../shared` is missing, fails when `CI` is set.
+#[test]
+fn renders_real_frame_433_in_every_view() {
+    let shared = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/nyuv2");
+    if !shared.join("README.md").is_file() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "renders_real_frame_433_in_every_view: needs {}; CI is set, so this is a failure",
+            shared.display()
+        );
+        eprintln!(
+            "renders_real_frame_433_in_every_view: SKIPPED: no {}",
+            shared.display()
+        );
+        return;
+    }
+    let out = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("screenshots");
+    for (view, name) in [
+        (super::render::RenderView::Image, "image"),
+        (super::render::RenderView::Cloud, "cloud"),
+        (super::render::RenderView::Graph, "graph"),
+        (super::render::RenderView::All, "all"),
+    ] {
+        let dataset = support_graph::open_dataset(&shared).unwrap();
+        assert_eq!(dataset.frames()[0].name, "nyu-0433");
+        let path = out.join(format!("nyu-0433-{name}.png"));
+        let stats = super::render::render(
+            dataset,
+            Models::shipped().map_err(|e| e.to_string()),
+            0,
+            view,
+            [1400.0, 820.0],
+            false,
+            false,
+            &path,
+        )
+        .unwrap();
+        let img = image::open(&path).unwrap().to_rgba8();
+        assert_eq!(img.dimensions(), (1400, 820));
+        // Something was drawn: many distinct colours, not one flat panel.
+        let distinct: std::collections::BTreeSet<[u8; 4]> =
+            img.pixels().step_by(97).map(|p| p.0).collect();
+        assert!(
+            distinct.len() > 50,
+            "{name}: only {} colours",
+            distinct.len()
+        );
+        if view == super::render::RenderView::Cloud {
+            assert!(stats.points > 100_000, "{} points", stats.points);
+        }
+        println!(
+            "nyu-0433 {name}: loaded in {:.0} ms, one UI frame {:.1} ms",
+            stats.load_ms, stats.frame_ms
+        );
+    }
+}

@@ -1,6 +1,7 @@
 //! The subcommands' work, kept out of `main.rs` so that it stays a thin parser.
 
 pub mod align;
+pub mod annotate;
 pub mod assets;
 pub mod eval;
 pub mod generate;
