@@ -50,6 +50,8 @@ pub struct GraphViewState {
     pub moved: std::collections::BTreeMap<usize, Vec2>,
     /// The vertex a support drag started from (secondary button, or Shift with the primary).
     pub support_from: Option<usize>,
+    /// Where each vertex was last drawn (for tests and tools that point at vertices).
+    pub drawn: Vec<Rect>,
 }
 
 /// What the user did in the graph view.
@@ -173,6 +175,7 @@ pub fn show(
         }
     }
     let current = rects(state);
+    state.drawn.clone_from(&current);
     if response.drag_stopped()
         && let Some(from) = state.support_from.take()
         && let Some(to) = response

@@ -637,6 +637,12 @@ impl ViewerApp {
         };
         let out = self.folder.dir.join("export");
         let result = (|| -> Result<(), support_graph::graph::file::GraphError> {
+            std::fs::create_dir_all(&out).map_err(|source| {
+                support_graph::graph::file::GraphError::Io {
+                    path: out.clone(),
+                    source,
+                }
+            })?;
             support_graph::graph::export::write_bundle(
                 &self.dataset.describe(),
                 &graphs,

@@ -470,3 +470,50 @@ fn renders_real_frame_433_in_every_view() {
         );
     }
 }
+
+#[test]
+fn a_vertex_click_selects_its_region_and_view_commands_switch_views() {
+    let dir = folder("select");
+    let mut harness = open_frame_3(&dir);
+    harness.run();
+    let (vertex, region, rect) = {
+        let app = harness.state();
+        let g = app.current.as_ref().unwrap().graph.as_ref().unwrap();
+        let v = g
+            .vertices
+            .iter()
+            .find(|v| v.kind == support_graph::graph::VertexKind::Object)
+            .unwrap();
+        (v.id, v.region.unwrap(), app.graph_state.drawn[v.id])
+    };
+    harness.get_by_label_contains("View");
+    harness.hover_at(rect.center());
+    harness.run();
+    harness.drag_at(rect.center());
+    harness.drop_at(rect.center());
+    harness.run();
+    assert_eq!(
+        harness.state().selected,
+        Some(region),
+        "clicking vertex {vertex} did not select region {region}"
+    );
+    // The image view outlines the selected region: its box is drawn whatever the overlays.
+    assert!(harness.state().view.screen.is_some());
+    // C switches to the point cloud, K cycles the colouring, G turns compare mode on.
+    let colour = harness.state().settings.cloud_colour;
+    harness.key_press(egui::Key::C);
+    harness.key_press(egui::Key::K);
+    harness.key_press(egui::Key::G);
+    harness.run();
+    let s = &harness.state().settings;
+    assert!(s.point_cloud && s.compare && s.cloud_colour != colour);
+    // Saved graphs export as a bundle and CSVs.
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::E);
+    harness.run();
+    let bundle =
+        support_graph::graph::export::read_bundle(&dir.join("export/bundle.json")).unwrap();
+    assert_eq!(bundle.len(), 1);
+    assert!(dir.join("export/synth-1-0003.adjacency.csv").is_file());
+    let _ = std::fs::remove_dir_all(&dir);
+}
