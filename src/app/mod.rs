@@ -167,6 +167,16 @@ pub struct ViewerApp {
     solo: Option<render::RenderView>,
     /// Seconds after the last change that unsaved edits go to the recovery file.
     autosave_after: f32,
+    /// Compare mode's figures and edge judgements for (frame, dropped reference or not):
+    /// eigenvalues are not worth recomputing on every repaint.
+    compare_cache: Option<CompareCache>,
+}
+
+/// What compare mode shows for one frame.
+struct CompareCache {
+    key: (usize, bool),
+    comparison: support_graph::eval::compare::Comparison,
+    judged: support_graph::eval::compare::EdgeJudgements,
 }
 
 impl ViewerApp {
@@ -224,6 +234,7 @@ impl ViewerApp {
             reinfer_ms: None,
             solo: None,
             autosave_after: AUTOSAVE_SECS,
+            compare_cache: None,
         };
         app.read_statuses();
         app
@@ -701,6 +712,7 @@ impl ViewerApp {
                     self.selected = None;
                     self.mode = Mode::Normal;
                     self.graph_state = GraphViewState::default();
+                    self.compare_cache = None;
                     self.current = Some(r);
                 }
                 Message::Failed { index, error } => {
@@ -790,6 +802,7 @@ impl ViewerApp {
                 match support_graph::graph::file::load(&p) {
                     Ok(g) => {
                         self.reference = Some(g);
+                        self.compare_cache = None;
                         self.settings.compare = true;
                         self.tell(format!("comparing with {}", p.display()));
                     }
@@ -1482,17 +1495,26 @@ impl ViewerApp {
         let mut image_out = image_view::ImageOutput::default();
         let mut graph_out = graph_view::GraphOutput::default();
         let mut shown_graph = None;
-        let mut judged = None;
         let reference = self.reference.as_ref().or(r.truth_graph.as_ref());
+        let key = (r.index, self.reference.is_some());
         let compare = match (self.settings.compare, r.inferred_graph.as_ref(), reference) {
             (true, Some(p), Some(g)) => {
-                let cfg = support_graph::eval::compare::CompareConfig::default();
-                let c = support_graph::eval::compare::compare(p, g, &cfg);
-                judged = Some(support_graph::eval::compare::judge_edges(p, g, &cfg));
-                Some((p, c))
+                if self.compare_cache.as_ref().is_none_or(|c| c.key != key) {
+                    let cfg = support_graph::eval::compare::CompareConfig::default();
+                    self.compare_cache = Some(CompareCache {
+                        key,
+                        comparison: support_graph::eval::compare::compare(p, g, &cfg),
+                        judged: support_graph::eval::compare::judge_edges(p, g, &cfg),
+                    });
+                }
+                self.compare_cache.as_ref().map(|c| (p, &c.comparison))
             }
             _ => None,
         };
+        let judged = compare
+            .is_some()
+            .then(|| self.compare_cache.as_ref().map(|c| &c.judged))
+            .flatten();
         // Which column shows the image (or cloud) and which the graph; one alone when
         // rendering a single view.
         let (image_col, graph_col, n_cols) = match self.solo {
@@ -1564,7 +1586,7 @@ impl ViewerApp {
                         g,
                         self.selected,
                         &mut self.graph_state,
-                        judged.as_ref(),
+                        judged,
                     );
                     if let Some((_, c)) = &compare {
                         let text = format!(

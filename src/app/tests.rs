@@ -10,7 +10,7 @@ use egui_kittest::kittest::Queryable;
 use support_graph::support::Models;
 use support_graph::synth::SynthDataset;
 
-use super::{Settings, UiCommand, ViewerApp};
+use super::{Settings, ViewerApp};
 
 /// A fresh annotation folder for one test.
 fn folder(test: &str) -> std::path::PathBuf {
@@ -191,7 +191,6 @@ fn supported_and_wall(app: &ViewerApp) -> (usize, usize) {
     (ed.region_of(obj).unwrap(), ed.region_of(w).unwrap())
 }
 
-use support_graph::frame::support::SupportType;
 use support_graph::graph::annotation::Edit;
 use support_graph::regions::truth::RegionSupporter;
 
@@ -276,7 +275,6 @@ fn drag_a_supporter_flip_undo_redo_and_save() {
     );
     assert!(saved.provenance.edited && saved.provenance.modified.is_some());
     assert!(!harness.state().editor.as_ref().unwrap().dirty);
-    let _ = SupportType::Below;
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -378,7 +376,6 @@ fn a_full_disk_a_folder_that_cannot_be_made_and_broken_json_are_told_not_fatal()
             .provenance
             .edited
     );
-    let _ = UiCommand::Save;
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -235,24 +235,38 @@ impl Worker {
     }
 }
 
+/// A frame with its geometry and label regions, and its inference where models are given.
+fn prepare(
+    dataset: &dyn Dataset,
+    models: Option<&Models>,
+    index: usize,
+) -> Result<(AnnotatedFrame, bool, Option<FrameInference>), String> {
+    let (frame, annotation) = dataset.load_annotated(index).map_err(|e| e.to_string())?;
+    let f = AnnotatedFrame::prepare(index, frame, annotation.as_ref());
+    let inference = models.map(|m| {
+        infer(
+            &InferenceInput {
+                frame: &f.frame,
+                analysis: &f.analysis,
+                regions: &f.regions,
+                scene: None,
+            },
+            m,
+            &SupportConfig::default(),
+            Method::Full,
+        )
+    });
+    Ok((f, annotation.is_some(), inference))
+}
+
 fn infer_frame(
     dataset: &dyn Dataset,
     models: &Models,
     index: usize,
 ) -> Result<FrameInference, String> {
-    let (frame, annotation) = dataset.load_annotated(index).map_err(|e| e.to_string())?;
-    let f = AnnotatedFrame::prepare(index, frame, annotation.as_ref());
-    Ok(infer(
-        &InferenceInput {
-            frame: &f.frame,
-            analysis: &f.analysis,
-            regions: &f.regions,
-            scene: None,
-        },
-        models,
-        &SupportConfig::default(),
-        Method::Full,
-    ))
+    prepare(dataset, Some(models), index)?
+        .2
+        .ok_or_else(|| "no inference".to_owned())
 }
 
 fn load(
@@ -262,28 +276,15 @@ fn load(
     cached: Option<FrameInference>,
 ) -> Result<FrameResult, String> {
     let t = Instant::now();
-    let (frame, annotation) = dataset.load_annotated(index).map_err(|e| e.to_string())?;
-    let f = AnnotatedFrame::prepare(index, frame, annotation.as_ref());
+    // A cached inference is used as it is: the frame is not inferred again.
+    let models = if cached.is_some() { None } else { models };
+    let (f, annotated, inferred) = prepare(dataset, models, index)?;
     let gcfg = GraphConfig::default();
-    let inference = cached.or_else(|| {
-        models.map(|m| {
-            infer(
-                &InferenceInput {
-                    frame: &f.frame,
-                    analysis: &f.analysis,
-                    regions: &f.regions,
-                    scene: None,
-                },
-                m,
-                &SupportConfig::default(),
-                Method::Full,
-            )
-        })
-    });
+    let inference = cached.or(inferred);
     let inferred_graph = inference
         .as_ref()
         .map(|inf| from_inference(&f.frame, &f.analysis, &f.regions, inf, &gcfg));
-    let truth_graph = annotation.is_some().then(|| from_truth(&f, &gcfg));
+    let truth_graph = annotated.then(|| from_truth(&f, &gcfg));
     let room_points = f
         .analysis
         .cloud

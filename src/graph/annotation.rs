@@ -17,7 +17,7 @@ use crate::regions::truth::RegionSupporter;
 use crate::regions::{FrameGeometry, Region, RegionConfig, RegionSource, build_region, finish};
 use crate::support::energy::{FrameInference, HeldSupport};
 
-use super::build::{GraphConfig, build_graph, objects_from_regions};
+use super::build::{GraphConfig, build_graph, frame_ref, objects_from_regions};
 use super::model::{FrameRef, Provenance, Relation, RelationEdge, SceneGraph};
 
 /// Format name of `*.annotation.json`.
@@ -188,18 +188,11 @@ impl Annotation {
                 }
             })
             .collect();
-        Self {
-            format: ANNOTATION_FORMAT.into(),
-            version: ANNOTATION_VERSION,
-            frame: frame_ref(frame),
-            scene_type: cl
-                .scene_types
-                .get(inference.scene_type)
-                .cloned()
-                .unwrap_or_else(|| "other".into()),
+        Self::new(
+            frame,
+            cl.scene_types.get(inference.scene_type).cloned(),
             objects,
-            relations: Vec::new(),
-            provenance: Provenance {
+            Provenance {
                 inferred_by: Some(format!(
                     "support-graph {} ({:?})",
                     env!("CARGO_PKG_VERSION"),
@@ -207,6 +200,23 @@ impl Annotation {
                 )),
                 ..Provenance::default()
             },
+        )
+    }
+
+    fn new(
+        frame: &Frame,
+        scene_type: Option<String>,
+        objects: Vec<AnnotatedObject>,
+        provenance: Provenance,
+    ) -> Self {
+        Self {
+            format: ANNOTATION_FORMAT.into(),
+            version: ANNOTATION_VERSION,
+            frame: frame_ref(frame),
+            scene_type: scene_type.unwrap_or_else(|| "other".into()),
+            objects,
+            relations: Vec::new(),
+            provenance,
         }
     }
 
@@ -236,18 +246,14 @@ impl Annotation {
                 deleted: false,
             })
             .collect();
-        Self {
-            format: ANNOTATION_FORMAT.into(),
-            version: ANNOTATION_VERSION,
-            frame: frame_ref(frame),
-            scene_type: frame
+        Self::new(
+            frame,
+            frame
                 .scene_type
-                .and_then(|s| cl.scene_types.get(s).cloned())
-                .unwrap_or_else(|| "other".into()),
+                .and_then(|s| cl.scene_types.get(s).cloned()),
             objects,
-            relations: Vec::new(),
-            provenance: Provenance::default(),
-        }
+            Provenance::default(),
+        )
     }
 
     fn live(&self, o: usize) -> Result<&AnnotatedObject, EditError> {
@@ -540,7 +546,8 @@ impl Annotation {
         let n_classes = ClassList::builtin().working.len();
         // Pixels owned by the live objects' parts, for drawn boxes to avoid.
         let mut taken = vec![false; n_pixels];
-        for (_, o) in self.live_objects() {
+        let any_box = self.live_objects().any(|(_, o)| o.drawn_box.is_some());
+        for (_, o) in self.live_objects().filter(|_| any_box) {
             for p in o.parts.iter().filter_map(|&r| base.get(r)) {
                 for &px in &p.pixels {
                     taken[px as usize] = true;
@@ -746,13 +753,5 @@ impl Annotation {
         g.relations = relations;
         g.provenance = self.provenance.clone();
         g
-    }
-}
-
-fn frame_ref(frame: &Frame) -> FrameRef {
-    FrameRef {
-        dataset: frame.source.dataset.clone(),
-        index: frame.source.index,
-        name: frame.source.name.clone(),
     }
 }

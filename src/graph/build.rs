@@ -399,7 +399,8 @@ pub fn from_truth(f: &crate::learn::data::AnnotatedFrame, cfg: &GraphConfig) -> 
     build_graph(frame_ref(&f.frame), &scene, &objects, cfg)
 }
 
-fn frame_ref(frame: &crate::frame::Frame) -> FrameRef {
+/// Which frame a graph of `frame` belongs to.
+pub(crate) fn frame_ref(frame: &crate::frame::Frame) -> FrameRef {
     FrameRef {
         dataset: frame.source.dataset.clone(),
         index: frame.source.index,
