@@ -50,9 +50,22 @@ fn bench(c: &mut Criterion) {
             lp.variables(),
             lp.constraints()
         );
+        let region_probs: Vec<Vec<f64>> = f
+            .regions
+            .iter()
+            .map(|r| {
+                models
+                    .classes
+                    .region_probabilities(&f.frame, &f.analysis, r)
+            })
+            .collect();
         let mut g = c.benchmark_group(format!("inference_{}_regions", f.regions.len()));
         g.bench_function("scene_classifier", |b| {
-            b.iter(|| models.scenes.probabilities(&f.frame, &f.analysis));
+            b.iter(|| {
+                models
+                    .scenes
+                    .probabilities(&f.frame, &f.analysis, &region_probs)
+            });
         });
         g.bench_function("support_problem", |b| {
             b.iter(|| support_problem(&input, &models, &cfg, Method::Full));

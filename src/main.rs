@@ -192,6 +192,10 @@ enum Command {
         /// In the whole-window view, the point cloud in place of the image.
         #[arg(long)]
         point_cloud: bool,
+        /// After the picture, time an edit and its re-inference through the UI (a supporter
+        /// set by hand, then inference again with it held), each until its frame is rendered.
+        #[arg(long)]
+        edit: bool,
     },
     /// Time an annotator's wait: one edit shown, then inference again with the edit held.
     ///
@@ -229,7 +233,15 @@ fn main() -> Result<()> {
             size,
             compare,
             point_cloud,
-        }) => render(&path, frame, &out, view, &size, [compare, point_cloud]),
+            edit,
+        }) => render(
+            &path,
+            frame,
+            &out,
+            view,
+            &size,
+            [compare, point_cloud, edit],
+        ),
         Some(Command::Info { path, frames, json }) => cli::info::run(&path, &frames, json)
             .with_context(|| format!("support-graph info {}", path.display())),
         Some(Command::Assets { what }) => cli::assets::run(what),
@@ -342,7 +354,7 @@ fn render(
     out: &std::path::Path,
     view: app::render::RenderView,
     size: &str,
-    [compare, point_cloud]: [bool; 2],
+    [compare, point_cloud, edit]: [bool; 3],
 ) -> Result<()> {
     let parse = || -> Option<[f32; 2]> {
         let (w, h) = size.split_once('x')?;
@@ -362,23 +374,32 @@ fn render(
         size,
         compare,
         point_cloud,
+        edit,
         out,
     )
     .map_err(anyhow::Error::msg)
     .with_context(|| format!("rendering frame {frame} of {}", path.display()))?;
     println!(
-        "wrote {} ({}x{}): frame loaded in {:.0} ms; one UI frame {:.1} ms (median of {}, software or GPU renderer as wgpu chose){}",
+        "wrote {} ({}x{}): frame loaded in {:.0} ms; one UI frame {:.1} ms (median of {}: UI {:.1} ms, render and read-back {:.1} ms, software or GPU renderer as wgpu chose){}",
         out.display(),
         size[0],
         size[1],
         stats.load_ms,
         stats.frame_ms,
         stats.frames,
+        stats.ui_ms,
+        stats.draw_ms,
         if stats.points > 0 {
             format!(", {} points", stats.points)
         } else {
             String::new()
         }
     );
+    if let Some(e) = stats.edit {
+        println!(
+            "edit on {} regions: shown {:.1} ms after the command; inference again shown {:.1} ms after its command ({:.1} ms of it on the worker)",
+            e.regions, e.edit_shown_ms, e.reinference_shown_ms, e.reinference_ms
+        );
+    }
     Ok(())
 }

@@ -10,6 +10,11 @@ use support_graph::frame::Dataset;
 use support_graph::graph::store::AnnotationFolder;
 use support_graph::support::Models;
 
+use support_graph::frame::support::SupportType;
+use support_graph::graph::annotation::Edit;
+use support_graph::regions::truth::RegionSupporter;
+
+use super::commands::UiCommand;
 use super::{Settings, ViewerApp};
 
 /// Which part of the UI to render.
@@ -30,9 +35,83 @@ pub struct RenderStats {
     /// One whole UI frame (layout, paint, software render and read-back), milliseconds:
     /// the median of `frames` renders.
     pub frame_ms: f64,
+    /// Of it, the UI's own work (layout and paint, as egui runs it each frame): the median.
+    pub ui_ms: f64,
+    /// Of it, tessellation, the renderer and the read-back of the image: the median.
+    pub draw_ms: f64,
     pub frames: usize,
     /// Points in the cloud, where it was drawn.
     pub points: usize,
+    /// With `edit`: how long the annotator waits, from the edit to the rendered frame.
+    pub edit: Option<EditLatency>,
+}
+
+/// One edit as the annotator sees it, through the real UI: a supporter set by hand (the
+/// first object resting on another now rests on a hidden supporter), then inference again
+/// on the worker with the edit held.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EditLatency {
+    pub regions: usize,
+    /// From the edit command to its frame rendered (derivation, graph, layout, paint,
+    /// render and read-back), milliseconds.
+    pub edit_shown_ms: f64,
+    /// From the re-inference command to the frame that shows its answer rendered.
+    pub reinference_shown_ms: f64,
+    /// Of it, inference on the worker as it reported.
+    pub reinference_ms: f64,
+}
+
+/// Times an edit and its re-inference through the UI of `harness`.
+fn time_edit(harness: &mut Harness<'_, ViewerApp>) -> Result<EditLatency, String> {
+    let (object, regions) = {
+        let ed = harness
+            .state()
+            .editor
+            .as_ref()
+            .ok_or("no annotation open to edit")?;
+        let object = ed
+            .annotation
+            .live_objects()
+            .find(|(_, o)| matches!(o.supporter, RegionSupporter::Region { .. }))
+            .map(|(k, _)| k)
+            .ok_or("no object rests on another: nothing to edit")?;
+        (object, ed.derived.regions.len())
+    };
+    let ctx = harness.ctx.clone();
+    let t = Instant::now();
+    harness.state_mut().apply(
+        &ctx,
+        UiCommand::Edit(Edit::SetSupporter {
+            object,
+            supporter: RegionSupporter::Hidden {
+                support_type: SupportType::Below,
+            },
+        }),
+    );
+    harness.step();
+    harness.render()?;
+    let edit_shown_ms = t.elapsed().as_secs_f64() * 1000.0;
+    harness.state_mut().reinfer_ms = None;
+    let t = Instant::now();
+    harness.state_mut().apply(&ctx, UiCommand::Reinfer);
+    loop {
+        harness.step();
+        if let Some(ms) = harness.state().reinfer_ms {
+            harness.render()?;
+            return Ok(EditLatency {
+                regions,
+                edit_shown_ms,
+                reinference_shown_ms: t.elapsed().as_secs_f64() * 1000.0,
+                reinference_ms: ms,
+            });
+        }
+        if let Some(e) = &harness.state().error {
+            return Err(e.clone());
+        }
+        if t.elapsed() > Duration::from_mins(1) {
+            return Err("inference again did not answer within 60 s".into());
+        }
+    }
 }
 
 /// Renders frame `index` of `dataset` as the viewer shows it and writes a PNG to `out`;
@@ -46,6 +125,7 @@ pub fn render(
     size: [f32; 2],
     compare: bool,
     point_cloud: bool,
+    edit: bool,
     out: &Path,
 ) -> Result<RenderStats, String> {
     if index >= dataset.len() {
@@ -91,15 +171,22 @@ pub fn render(
     }
     let load_ms = harness.state().current.as_ref().map_or(0.0, |c| c.load_ms);
     harness.run_steps(4);
-    let mut times = Vec::new();
+    let (mut times, mut ui, mut draw) = (Vec::new(), Vec::new(), Vec::new());
     let mut image = None;
     for _ in 0..5 {
         let t = Instant::now();
         harness.step();
+        let stepped = t.elapsed();
         image = Some(harness.render()?);
-        times.push(t.elapsed().as_secs_f64() * 1000.0);
+        let all = t.elapsed();
+        times.push(all.as_secs_f64() * 1000.0);
+        ui.push(stepped.as_secs_f64() * 1000.0);
+        draw.push(all.saturating_sub(stepped).as_secs_f64() * 1000.0);
     }
-    times.sort_by(f64::total_cmp);
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
     let image = image.ok_or("nothing rendered")?;
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
@@ -107,9 +194,17 @@ pub fn render(
     image
         .save(out)
         .map_err(|e| format!("{}: {e}", out.display()))?;
+    let edit = if edit {
+        Some(time_edit(&mut harness)?)
+    } else {
+        None
+    };
     Ok(RenderStats {
+        edit,
         load_ms,
-        frame_ms: times[times.len() / 2],
+        frame_ms: median(&mut times),
+        ui_ms: median(&mut ui),
+        draw_ms: median(&mut draw),
         frames: times.len(),
         points: harness.state().cloud.as_ref().map_or(0, |c| c.points.len()),
     })

@@ -445,9 +445,21 @@ fn renders_real_frame_433_in_every_view() {
             [1400.0, 820.0],
             false,
             false,
+            view == super::render::RenderView::Image,
             &path,
         )
         .unwrap();
+        // The image view also times an edit and its re-inference through the UI.
+        if let Some(e) = stats.edit {
+            assert!(e.regions > 3 && e.reinference_ms > 0.0, "{e:?}");
+            assert!(e.reinference_shown_ms >= e.reinference_ms, "{e:?}");
+            println!(
+                "nyu-0433 edit on {} regions: shown in {:.0} ms, inference again shown in {:.0} ms",
+                e.regions, e.edit_shown_ms, e.reinference_shown_ms
+            );
+        } else {
+            assert!(view != super::render::RenderView::Image, "no edit timed");
+        }
         let img = image::open(&path).unwrap().to_rgba8();
         assert_eq!(img.dimensions(), (1400, 820));
         // Something was drawn: many distinct colours, not one flat panel.

@@ -51,6 +51,9 @@ pub struct TrainArgs {
     /// Scene classifier: visual words.
     #[arg(long, default_value_t = 128)]
     pub words: usize,
+    /// Scene classifier: the spatial pyramids only, without the object presence.
+    #[arg(long)]
+    pub no_object_presence: bool,
     /// Priors: Laplace smoothing.
     #[arg(long, default_value_t = 1.0)]
     pub smoothing: f64,
@@ -174,6 +177,7 @@ pub fn run(a: &TrainArgs) -> Result<()> {
             &out_for(ModelKind::Support),
         )?;
     }
+    let mut class_model = None;
     if wants(TrainWhat::Classes) {
         let m = ClassClassifier::train(&train, &fit).context("training the class classifier")?;
         let acc = report("region classes", &m.evaluate(&test), false);
@@ -181,17 +185,27 @@ pub fn run(a: &TrainArgs) -> Result<()> {
             ModelKind::Classes,
             &data_name,
             acc,
-            m,
+            m.clone(),
             &out_for(ModelKind::Classes),
         )?;
+        class_model = Some(m);
     }
     if wants(TrainWhat::Scenes) {
         let cfg = SceneConfig {
             words: a.words,
+            object_presence: !a.no_object_presence,
             ..SceneConfig::default()
+        };
+        // The object presence reads P_C of the regions: from the class classifier of the
+        // same training frames.
+        let classes = match class_model {
+            Some(m) => m,
+            None => ClassClassifier::train(&train, &fit)
+                .context("training the class classifier for the scene classifier")?,
         };
         let m = SceneClassifier::train(
             &train,
+            &classes,
             &cfg,
             &FitConfig {
                 l2: a.scene_l2,
@@ -199,7 +213,7 @@ pub fn run(a: &TrainArgs) -> Result<()> {
             },
         )
         .context("training the scene classifier")?;
-        let acc = report("scene types", &m.evaluate(&test), true);
+        let acc = report("scene types", &m.evaluate(&test, &classes), true);
         save(
             ModelKind::Scenes,
             &data_name,

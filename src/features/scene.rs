@@ -7,10 +7,9 @@
 use serde::{Deserialize, Serialize};
 
 use crate::frame::Frame;
+use crate::frame::colour::{lab_of_linear, linear_rgb};
 use crate::geometry::FrameAnalysis;
 use crate::synth::rng::Rng;
-
-use super::colour::lab;
 
 /// Working resolution of the descriptors (the frame is resampled to it).
 const WIDTH: usize = 160;
@@ -61,29 +60,67 @@ fn resample(width: usize, height: usize, value: impl Fn(usize, usize) -> f32) ->
     out
 }
 
-/// Gradient orientation histograms (unsigned, 8 bins, magnitude-weighted) of the 2 x 2 cells
-/// whose top-left cell is (cx, cy), L2-normalised with SIFT's clipping at 0.2.
-fn hog(channel: &[f32], cx: usize, cy: usize, out: &mut [f32]) {
-    for v in out.iter_mut() {
-        *v = 0.0;
+/// The unsigned orientation bin (0..8 over 0..pi) of a gradient, by which side of each bin
+/// boundary it lies on (no arctangent: this runs for every working pixel of two channels).
+fn orientation_bin(gx: f32, gy: f32) -> u8 {
+    // Fold onto the upper half plane: orientation is unsigned.
+    let (gx, gy) = if gy < 0.0 || (gy == 0.0 && gx < 0.0) {
+        (-gx, -gy)
+    } else {
+        (gx, gy)
+    };
+    let mut bin = 0u8;
+    for &(c, s) in &BOUNDARIES {
+        // The angle of (gx, gy) is at least the boundary's where the cross product is >= 0.
+        if c * gy - s * gx >= 0.0 {
+            bin += 1;
+        }
     }
-    for y in cy * CELL..(cy + 2) * CELL {
-        for x in cx * CELL..(cx + 2) * CELL {
-            if x == 0 || y == 0 || x + 1 >= WIDTH || y + 1 >= HEIGHT {
-                continue;
-            }
+    bin.min(ORIENTATIONS as u8 - 1)
+}
+
+/// cos and sin of the bin boundaries k pi / 8, k = 1..7.
+const BOUNDARIES: [(f32, f32); ORIENTATIONS - 1] = [
+    (0.923_879_5, 0.382_683_43),
+    (0.707_106_77, 0.707_106_77),
+    (0.382_683_43, 0.923_879_5),
+    (0.0, 1.0),
+    (-0.382_683_43, 0.923_879_5),
+    (-0.707_106_77, 0.707_106_77),
+    (-0.923_879_5, 0.382_683_43),
+];
+
+/// The gradient of a channel at every working pixel: its magnitude and its unsigned
+/// orientation bin (8 bins over 0..pi), or magnitude 0 where a neighbour is missing or the
+/// pixel is on the border. Computed once per channel, not once per overlapping descriptor.
+fn gradients(channel: &[f32]) -> Vec<(f32, u8)> {
+    let mut out = vec![(0.0, 0); WIDTH * HEIGHT];
+    for y in 1..HEIGHT - 1 {
+        for x in 1..WIDTH - 1 {
             let at = |xx: usize, yy: usize| channel[yy * WIDTH + xx];
             let gx = at(x + 1, y) - at(x - 1, y);
             let gy = at(x, y + 1) - at(x, y - 1);
             if !gx.is_finite() || !gy.is_finite() {
                 continue;
             }
-            let m = gx.hypot(gy);
-            let angle = gy.atan2(gx).rem_euclid(std::f32::consts::PI);
-            let bin = ((angle / std::f32::consts::PI * ORIENTATIONS as f32) as usize)
-                .min(ORIENTATIONS - 1);
+            out[y * WIDTH + x] = (gx.hypot(gy), orientation_bin(gx, gy));
+        }
+    }
+    out
+}
+
+/// Gradient orientation histograms (unsigned, 8 bins, magnitude-weighted) of the 2 x 2 cells
+/// whose top-left cell is (cx, cy), L2-normalised with SIFT's clipping at 0.2.
+fn hog(gradients: &[(f32, u8)], cx: usize, cy: usize, out: &mut [f32]) {
+    for v in out.iter_mut() {
+        *v = 0.0;
+    }
+    for y in cy * CELL..(cy + 2) * CELL {
+        let row = &gradients[y * WIDTH + cx * CELL..y * WIDTH + (cx + 2) * CELL];
+        for (dx, &(m, bin)) in row.iter().enumerate() {
+            let x = cx * CELL + dx;
             let cell = (y / CELL - cy) * 2 + (x / CELL - cx);
-            out[cell * ORIENTATIONS + bin] += m;
+            out[cell * ORIENTATIONS + usize::from(bin)] += m;
         }
     }
     for _ in 0..2 {
@@ -160,6 +197,8 @@ pub fn dense_descriptors(frame: &Frame, analysis: &FrameAnalysis) -> Vec<Descrip
         }
         channels
     };
+    // Linear-light RGB at the centre of each working pixel; a descriptor's colour is the
+    // Lab of its pixels' mean (one Lab conversion per descriptor, not per pixel).
     let colour: Vec<[f32; 3]> = (0..WIDTH * HEIGHT)
         .map(|i| {
             let (u, v) = (i % WIDTH, i / WIDTH);
@@ -167,17 +206,33 @@ pub fn dense_descriptors(frame: &Frame, analysis: &FrameAnalysis) -> Vec<Descrip
                 .rgb
                 .get_pixel((u * w / WIDTH) as u32, (v * h / HEIGHT) as u32)
                 .0;
-            let l = lab(p);
-            [
-                (l[0] / 100.0) as f32,
-                (l[1] / 100.0) as f32,
-                (l[2] / 100.0) as f32,
-            ]
+            linear_rgb(p).map(|c| c as f32)
         })
         .collect();
+    let (grey, depth) = (gradients(&grey), gradients(&depth));
+    // Per cell: the sums of the mean Lab's three channels and of the geometry's three
+    // channels with their finite counts, so that each descriptor adds four cells.
+    let (cells_x, cells_y) = (WIDTH / CELL, HEIGHT / CELL);
+    let mut cell_sums = vec![[0.0f32; 9]; cells_x * cells_y];
+    for y in 0..cells_y * CELL {
+        for x in 0..cells_x * CELL {
+            let sums = &mut cell_sums[(y / CELL) * cells_x + x / CELL];
+            let i = y * WIDTH + x;
+            for (m, c) in sums[..3].iter_mut().zip(colour[i]) {
+                *m += c;
+            }
+            for (k, channel) in geo.iter().enumerate() {
+                let v = channel[i];
+                if v.is_finite() {
+                    sums[3 + k] += v;
+                    sums[6 + k] += 1.0;
+                }
+            }
+        }
+    }
     let mut out = Vec::new();
-    for cy in 0..HEIGHT / CELL - 1 {
-        for cx in 0..WIDTH / CELL - 1 {
+    for cy in 0..cells_y - 1 {
+        for cx in 0..cells_x - 1 {
             let mut values = [0.0f32; DESCRIPTOR_LEN];
             hog(&grey, cx, cy, &mut values[..4 * ORIENTATIONS]);
             hog(
@@ -186,27 +241,28 @@ pub fn dense_descriptors(frame: &Frame, analysis: &FrameAnalysis) -> Vec<Descrip
                 cy,
                 &mut values[4 * ORIENTATIONS..8 * ORIENTATIONS],
             );
-            let mut mean = [0.0f32; 3];
-            for y in cy * CELL..(cy + 2) * CELL {
-                for x in cx * CELL..(cx + 2) * CELL {
-                    for (m, c) in mean.iter_mut().zip(colour[y * WIDTH + x]) {
-                        *m += c / (4 * CELL * CELL) as f32;
-                    }
+            let mut sums = [0.0f32; 9];
+            for (dy, dx) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                for (s, c) in sums
+                    .iter_mut()
+                    .zip(cell_sums[(cy + dy) * cells_x + cx + dx])
+                {
+                    *s += c;
                 }
             }
-            values[8 * ORIENTATIONS..8 * ORIENTATIONS + 3].copy_from_slice(&mean);
-            for (k, channel) in geo.iter().enumerate() {
-                let (mut sum, mut n) = (0.0f32, 0.0f32);
-                for y in cy * CELL..(cy + 2) * CELL {
-                    for x in cx * CELL..(cx + 2) * CELL {
-                        let v = channel[y * WIDTH + x];
-                        if v.is_finite() {
-                            sum += v;
-                            n += 1.0;
-                        }
-                    }
-                }
-                values[8 * ORIENTATIONS + 3 + k] = if n > 0.0 { sum / n } else { 0.0 };
+            let n = (4 * CELL * CELL) as f64;
+            let mean = lab_of_linear([
+                f64::from(sums[0]) / n,
+                f64::from(sums[1]) / n,
+                f64::from(sums[2]) / n,
+            ]);
+            for k in 0..3 {
+                values[8 * ORIENTATIONS + k] = (mean[k] / 100.0) as f32;
+                values[8 * ORIENTATIONS + 3 + k] = if sums[6 + k] > 0.0 {
+                    sums[3 + k] / sums[6 + k]
+                } else {
+                    0.0
+                };
             }
             out.push(Descriptor {
                 x: ((cx + 1) * CELL) as f64 / WIDTH as f64,
@@ -232,8 +288,21 @@ pub struct Codebook {
     pub centres: Vec<Vec<f32>>,
 }
 
+/// Squared Euclidean distance, summed in eight lanes so that the compiler can vectorise it
+/// (a single running sum forces one addition after another): word assignment is most of
+/// the scene classifier's time.
 fn distance2(a: &[f32], b: &[f32]) -> f32 {
-    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
+    let mut lanes = [0.0f32; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for k in 0..8 {
+            let d = x[k] - y[k];
+            lanes[k] += d * d;
+        }
+    }
+    let tail: f32 = ra.iter().zip(rb).map(|(x, y)| (x - y) * (x - y)).sum();
+    lanes.iter().sum::<f32>() + tail
 }
 
 impl Codebook {
@@ -352,5 +421,35 @@ impl Codebook {
             out.extend(hist);
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{ORIENTATIONS, orientation_bin};
+
+    /// The boundary test gives the bin of the arctangent formula it replaced, for gradients
+    /// in every direction (away from the boundaries, where rounding may differ).
+    #[test]
+    fn orientation_bins_match_the_arctangent() {
+        let pi = std::f32::consts::PI;
+        for k in 0..3600 {
+            let angle = k as f32 / 3600.0 * 2.0 * pi;
+            let folded = angle.rem_euclid(pi);
+            let edge = folded / pi * ORIENTATIONS as f32;
+            if (edge - edge.round()).abs() < 1e-3 {
+                continue;
+            }
+            for m in [0.01f32, 1.0, 50.0] {
+                let (gx, gy) = (m * angle.cos(), m * angle.sin());
+                let expected = ((gy.atan2(gx).rem_euclid(pi) / pi * ORIENTATIONS as f32) as usize)
+                    .min(ORIENTATIONS - 1);
+                assert_eq!(
+                    usize::from(orientation_bin(gx, gy)),
+                    expected,
+                    "angle {angle}"
+                );
+            }
+        }
     }
 }

@@ -84,25 +84,74 @@ static SRGB_TO_LINEAR: std::sync::LazyLock<[f64; 256]> = std::sync::LazyLock::ne
     t
 });
 
-/// CIELAB (D65) of an sRGB colour.
+/// The cube root of a positive finite number, to within a few units in the last place: an
+/// exponent-thirding first guess and Newton steps. Lab conversion runs for thousands of
+/// pixels per region, and the standard library's correctly rounded `cbrt` is several
+/// times slower.
 #[must_use]
-pub fn lab(rgb: [u8; 3]) -> [f64; 3] {
+pub fn cube_root(t: f64) -> f64 {
+    if !(t.is_finite() && t > 0.0) {
+        return t.cbrt();
+    }
+    // A guess within a few percent: a third of the exponent (the bit pattern's division by
+    // three, Kahan's trick).
+    let mut y = f64::from_bits(t.to_bits() / 3 + 0x2a9f_7893_782d_a1ce);
+    for _ in 0..4 {
+        y -= (y - t / (y * y)) / 3.0;
+    }
+    y
+}
+
+/// Linear-light RGB (0..1) of an sRGB colour.
+#[must_use]
+pub fn linear_rgb(rgb: [u8; 3]) -> [f64; 3] {
     let lut = &*SRGB_TO_LINEAR;
-    let (r, g, b) = (
+    [
         lut[usize::from(rgb[0])],
         lut[usize::from(rgb[1])],
         lut[usize::from(rgb[2])],
-    );
+    ]
+}
+
+/// CIELAB (D65) of an sRGB colour.
+#[must_use]
+pub fn lab(rgb: [u8; 3]) -> [f64; 3] {
+    lab_of_linear(linear_rgb(rgb))
+}
+
+/// CIELAB (D65) of a linear-light RGB colour (0..1), such as the mean of several pixels.
+#[must_use]
+pub fn lab_of_linear([r, g, b]: [f64; 3]) -> [f64; 3] {
     let x = (0.412_456_4 * r + 0.357_576_1 * g + 0.180_437_5 * b) / 0.950_47;
     let y = 0.212_672_9 * r + 0.715_152_2 * g + 0.072_175 * b;
     let z = (0.019_333_9 * r + 0.119_192 * g + 0.950_304_1 * b) / 1.088_83;
     let f = |t: f64| {
         if t > 0.008_856 {
-            t.cbrt()
+            cube_root(t)
         } else {
             7.787 * t + 16.0 / 116.0
         }
     };
     let (fx, fy, fz) = (f(x), f(y), f(z));
     [116.0 * fy - 16.0, 500.0 * (fx - fy), 200.0 * (fy - fz)]
+}
+
+#[cfg(test)]
+mod cube_root_tests {
+    use super::cube_root;
+
+    /// Within 1e-14 relative of the correctly rounded cube root over the range Lab needs
+    /// (and beyond); non-positive and non-finite inputs fall back to `cbrt`.
+    #[test]
+    fn cube_root_matches_cbrt() {
+        let mut t = 1e-6;
+        while t < 1e6 {
+            let (got, want) = (cube_root(t), t.cbrt());
+            assert!(((got - want) / want).abs() < 1e-14, "{t}: {got} vs {want}");
+            t *= 1.0137;
+        }
+        assert_eq!(cube_root(0.0), 0.0);
+        assert_eq!(cube_root(-8.0), -2.0);
+        assert!(cube_root(f64::NAN).is_nan());
+    }
 }

@@ -84,6 +84,27 @@ impl ClassClassifier {
         p
     }
 
+    /// P_C of a region as the energy uses it: the detector's scores where the region has
+    /// them, else this classifier on the region's features.
+    #[must_use]
+    pub fn region_probabilities(
+        &self,
+        frame: &crate::frame::Frame,
+        analysis: &crate::geometry::FrameAnalysis,
+        region: &crate::regions::Region,
+    ) -> Vec<f64> {
+        if region.class_probs.iter().any(|&p| p > 0.0) {
+            region.class_probs.iter().map(|&p| f64::from(p)).collect()
+        } else {
+            self.probabilities(&region_features(
+                frame,
+                &analysis.normals,
+                &analysis.alignment,
+                region,
+            ))
+        }
+    }
+
     #[must_use]
     pub fn evaluate(&self, frames: &[AnnotatedFrame]) -> Evaluation {
         let (x, y) = samples(frames);

@@ -36,7 +36,7 @@ pub enum LearnError {
 /// The format name of every model file.
 pub const MODEL_FORMAT: &str = "support-graph/model";
 /// The schema version of model files this build reads and writes.
-pub const MODEL_VERSION: u32 = 1;
+pub const MODEL_VERSION: u32 = 2;
 
 /// The five kinds of model.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]

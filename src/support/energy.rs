@@ -8,7 +8,6 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use crate::features::region::region_features;
 use crate::features::{SupportContext, support_features, support_features_hidden};
 use crate::frame::Frame;
 use crate::frame::classes::{ClassList, StructureClass};
@@ -172,13 +171,23 @@ fn build_problem(
     let cl = ClassList::builtin();
     let floor_class = cl.working_id("floor").unwrap_or(1);
     let mut flags = Vec::new();
-    let t = Instant::now();
+    let regions = input.regions;
+    let region_probs: Vec<Vec<f64>> = regions
+        .iter()
+        .map(|r| {
+            models
+                .classes
+                .region_probabilities(input.frame, input.analysis, r)
+        })
+        .collect();
+    let t_scene = Instant::now();
     let scene = match input.scene {
         Some(s) => s.to_vec(),
-        None => models.scenes.probabilities(input.frame, input.analysis),
+        None => models
+            .scenes
+            .probabilities(input.frame, input.analysis, &region_probs),
     };
-    let scene_ms = t.elapsed().as_secs_f64() * 1000.0;
-    let regions = input.regions;
+    let scene_ms = t_scene.elapsed().as_secs_f64() * 1000.0;
     let prior = PairPrior::new(models, method);
     // Candidate classes with E_C.
     let lowest = regions
@@ -188,17 +197,8 @@ fn build_problem(
         .fold(f64::INFINITY, f64::min);
     let classes: Vec<Vec<(u16, f64)>> = regions
         .iter()
-        .map(|r| {
-            let probs: Vec<f64> = if r.class_probs.iter().any(|&p| p > 0.0) {
-                r.class_probs.iter().map(|&p| f64::from(p)).collect()
-            } else {
-                models.classes.probabilities(&region_features(
-                    input.frame,
-                    &input.analysis.normals,
-                    &input.analysis.alignment,
-                    r,
-                ))
-            };
+        .zip(&region_probs)
+        .map(|(r, probs)| {
             let mut ranked: Vec<(u16, f64)> = probs
                 .iter()
                 .enumerate()
