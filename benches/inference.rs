@@ -76,6 +76,15 @@ fn bench(c: &mut Criterion) {
         g.bench_function("whole_inference", |b| {
             b.iter(|| infer(&input, &models, &cfg, Method::Full));
         });
+        // Inference again after an edit, as the GUI runs it: the scene probabilities kept.
+        let scene = infer(&input, &models, &cfg, Method::Full).scene_probabilities;
+        let again = InferenceInput {
+            scene: Some(&scene),
+            ..input
+        };
+        g.bench_function("whole_inference_scene_kept", |b| {
+            b.iter(|| infer(&again, &models, &cfg, Method::Full));
+        });
         g.finish();
         if n == 20 {
             let inf = infer(&input, &models, &cfg, Method::Full);

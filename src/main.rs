@@ -170,6 +170,10 @@ enum Command {
         /// The annotation folder (created on the first save).
         #[arg(long)]
         annotations: Option<PathBuf>,
+        /// Time the window: frames while repainting, then an edit and its re-inference until
+        /// shown; print the figures and close.
+        #[arg(long)]
+        time_window: bool,
     },
     /// Render the viewer offscreen (wgpu; software Vulkan works) on one frame to a PNG.
     ///
@@ -222,8 +226,12 @@ enum Command {
 fn main() -> Result<()> {
     let args = Args::parse();
     match args.command {
-        None => gui(std::path::Path::new("builtin"), None),
-        Some(Command::Gui { path, annotations }) => gui(&path, annotations),
+        None => gui(std::path::Path::new("builtin"), None, false),
+        Some(Command::Gui {
+            path,
+            annotations,
+            time_window,
+        }) => gui(&path, annotations, time_window),
         #[cfg(feature = "gui")]
         Some(Command::Render {
             path,
@@ -309,7 +317,7 @@ fn main() -> Result<()> {
 
 /// Opens the viewer on a dataset; without the `gui` feature, or without a display, says so
 /// and lists the dataset instead.
-fn gui(path: &std::path::Path, annotations: Option<PathBuf>) -> Result<()> {
+fn gui(path: &std::path::Path, annotations: Option<PathBuf>, time_window: bool) -> Result<()> {
     let dataset =
         support_graph::open_dataset(path).with_context(|| format!("opening {}", path.display()))?;
     #[cfg(feature = "gui")]
@@ -318,7 +326,7 @@ fn gui(path: &std::path::Path, annotations: Option<PathBuf>) -> Result<()> {
         let folder = support_graph::graph::store::AnnotationFolder::new(
             annotations.unwrap_or_else(|| default_annotation_dir(path)),
         );
-        if let Err(e) = app::run(dataset, models, folder) {
+        if let Err(e) = app::run(dataset, models, folder, time_window) {
             eprintln!("support-graph: could not open a window ({e}); listing the dataset instead");
             cli::default_action();
         }
@@ -326,7 +334,7 @@ fn gui(path: &std::path::Path, annotations: Option<PathBuf>) -> Result<()> {
     }
     #[cfg(not(feature = "gui"))]
     {
-        drop((dataset, annotations));
+        drop((dataset, annotations, time_window));
         eprintln!("support-graph: built without the `gui` feature; listing the dataset instead");
         cli::default_action();
         Ok(())

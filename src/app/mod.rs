@@ -8,6 +8,7 @@ mod editor;
 mod graph_view;
 mod image_view;
 pub mod render;
+mod timing;
 mod worker;
 
 #[cfg(test)]
@@ -163,6 +164,8 @@ pub struct ViewerApp {
     reference: Option<SceneGraph>,
     /// How long the last re-inference took, milliseconds.
     reinfer_ms: Option<f64>,
+    /// `gui --time-window`: frame and edit timings of the real window.
+    window_timing: Option<timing::WindowTiming>,
     /// Only this view, filling the window (headless rendering).
     solo: Option<render::RenderView>,
     /// Seconds after the last change that unsaved edits go to the recovery file.
@@ -232,6 +235,7 @@ impl ViewerApp {
             notice: None,
             reference: None,
             reinfer_ms: None,
+            window_timing: None,
             solo: None,
             autosave_after: AUTOSAVE_SECS,
             compare_cache: None,
@@ -1721,7 +1725,20 @@ fn cl_default_class() -> u16 {
 
 impl eframe::App for ViewerApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        if let Some(mut timing) = self.window_timing.take() {
+            if let Some(cmd) = timing.step(self, ui.ctx()) {
+                if matches!(cmd, UiCommand::Reinfer) {
+                    self.reinfer_ms = None;
+                }
+                let ctx = ui.ctx().clone();
+                self.apply(&ctx, cmd);
+            }
+            self.window_timing = Some(timing);
+        }
         self.show(ui);
+        if let Some(timing) = &self.window_timing {
+            timing.after_frame(self, ui.ctx());
+        }
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
@@ -1738,18 +1755,24 @@ impl eframe::App for ViewerApp {
 
 /// Opens the viewer on a dataset (blocks until the window closes); annotations go to
 /// `folder` unless the settings name another.
+/// `time_window` times frames and one edit in the window, prints them and closes it
+/// ([`timing`]; vsync off, so that frames are as fast as the renderer allows).
 pub fn run(
     dataset: Box<dyn Dataset>,
     models: Result<Models, String>,
     folder: AnnotationFolder,
+    time_window: bool,
 ) -> Result<(), eframe::Error> {
     let dataset: Arc<dyn Dataset> = Arc::from(dataset);
-    let options = eframe::NativeOptions {
+    let mut options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_inner_size([1400.0, 820.0])
             .with_title("support-graph"),
         ..eframe::NativeOptions::default()
     };
+    if time_window {
+        options.wgpu_options.surface.present_mode = eframe::wgpu::PresentMode::AutoNoVsync;
+    }
     eframe::run_native(
         "support-graph",
         options,
@@ -1761,7 +1784,11 @@ pub fn run(
                 .storage
                 .and_then(|s| eframe::get_value(s, SETTINGS_KEY))
                 .unwrap_or_default();
-            Ok(Box::new(ViewerApp::new(dataset, models, settings, folder)))
+            let mut app = ViewerApp::new(dataset, models, settings, folder);
+            if time_window {
+                app.window_timing = Some(timing::WindowTiming::default());
+            }
+            Ok(Box::new(app))
         }),
     )
 }

@@ -10,10 +10,6 @@ use support_graph::frame::Dataset;
 use support_graph::graph::store::AnnotationFolder;
 use support_graph::support::Models;
 
-use support_graph::frame::support::SupportType;
-use support_graph::graph::annotation::Edit;
-use support_graph::regions::truth::RegionSupporter;
-
 use super::commands::UiCommand;
 use super::{Settings, ViewerApp};
 
@@ -46,9 +42,8 @@ pub struct RenderStats {
     pub edit: Option<EditLatency>,
 }
 
-/// One edit as the annotator sees it, through the real UI: a supporter set by hand (the
-/// first object resting on another now rests on a hidden supporter), then inference again
-/// on the worker with the edit held.
+/// One edit as the annotator sees it, through the real UI: a supporter set by hand
+/// ([`super::timing::edit_to_time`]), then inference again on the worker with the edit held.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EditLatency {
     pub regions: usize,
@@ -63,31 +58,11 @@ pub struct EditLatency {
 
 /// Times an edit and its re-inference through the UI of `harness`.
 fn time_edit(harness: &mut Harness<'_, ViewerApp>) -> Result<EditLatency, String> {
-    let (object, regions) = {
-        let ed = harness
-            .state()
-            .editor
-            .as_ref()
-            .ok_or("no annotation open to edit")?;
-        let object = ed
-            .annotation
-            .live_objects()
-            .find(|(_, o)| matches!(o.supporter, RegionSupporter::Region { .. }))
-            .map(|(k, _)| k)
-            .ok_or("no object rests on another: nothing to edit")?;
-        (object, ed.derived.regions.len())
-    };
+    let (command, regions) = super::timing::edit_to_time(harness.state())
+        .ok_or("no object rests on another: nothing to edit")?;
     let ctx = harness.ctx.clone();
     let t = Instant::now();
-    harness.state_mut().apply(
-        &ctx,
-        UiCommand::Edit(Edit::SetSupporter {
-            object,
-            supporter: RegionSupporter::Hidden {
-                support_type: SupportType::Below,
-            },
-        }),
-    );
+    harness.state_mut().apply(&ctx, command);
     harness.step();
     harness.render()?;
     let edit_shown_ms = t.elapsed().as_secs_f64() * 1000.0;

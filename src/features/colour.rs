@@ -59,10 +59,12 @@ pub fn colour_features(frame: &Frame, pixels: &[u32]) -> [f64; 17] {
         let mut v: Vec<f64> = labs.iter().map(|l| l[c]).collect();
         let mean = v.iter().sum::<f64>() / n;
         let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n;
-        v.sort_by(f64::total_cmp);
+        // The median by selection, not a full sort.
+        let mid = v.len() / 2;
+        let (_, median, _) = v.select_nth_unstable_by(mid, f64::total_cmp);
         out[c] = mean;
         out[3 + c] = var.sqrt();
-        out[6 + c] = v[v.len() / 2];
+        out[6 + c] = *median;
     }
     for l in &labs {
         let mut best = (0, f64::INFINITY);

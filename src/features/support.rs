@@ -44,6 +44,8 @@ pub struct SupportContext {
 struct Summary {
     centroid: [f64; 3],
     sample: Vec<[f64; 3]>,
+    /// The sample's distances to the camera, sorted (G4 counts those beyond a distance).
+    distances: Vec<f64>,
     /// Median distance of the sample to the camera.
     median_distance: f64,
 }
@@ -75,6 +77,7 @@ impl SupportContext {
                 Summary {
                     centroid,
                     sample,
+                    distances: d,
                     median_distance,
                 }
             })
@@ -109,12 +112,27 @@ fn shape(r: &Region) -> [f64; 4] {
 
 /// Share of the points of `sample` whose floor projection lies inside `polygon` (G5, G6).
 fn inside_share(sample: &[[f64; 3]], polygon: &[[f64; 2]]) -> f64 {
-    if sample.is_empty() {
+    if sample.is_empty() || polygon.len() < 3 {
         return 0.0;
+    }
+    // The polygon's bounding box, widened by a micrometre for the inside test's tolerance,
+    // rejects most points before the edge tests.
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for v in polygon {
+        for k in 0..2 {
+            lo[k] = lo[k].min(v[k] - 1e-6);
+            hi[k] = hi[k].max(v[k] + 1e-6);
+        }
     }
     let n = sample
         .iter()
-        .filter(|p| hull::inside(polygon, [p[0], p[2]]))
+        .filter(|p| {
+            p[0] >= lo[0]
+                && p[0] <= hi[0]
+                && p[2] >= lo[1]
+                && p[2] <= hi[1]
+                && hull::inside(polygon, [p[0], p[2]])
+        })
         .count();
     n as f64 / sample.len() as f64
 }
@@ -134,17 +152,16 @@ pub fn floor_chi_squared(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
             hi[k] = hi[k].max(p[axis]);
         }
     }
+    let span = [(hi[0] - lo[0]).max(1e-9), (hi[1] - lo[1]).max(1e-9)];
     let hist = |pts: &[[f64; 3]]| {
-        let mut h = [0.0; BINS * BINS];
+        let mut counts = [0u32; BINS * BINS];
         for p in pts {
-            let mut cell = [0usize; 2];
-            for (k, axis) in [0, 2].into_iter().enumerate() {
-                let span = (hi[k] - lo[k]).max(1e-9);
-                cell[k] = (((p[axis] - lo[k]) / span * BINS as f64) as usize).min(BINS - 1);
-            }
-            h[cell[1] * BINS + cell[0]] += 1.0 / pts.len() as f64;
+            let bin =
+                |k: usize, v: f64| (((v - lo[k]) / span[k] * BINS as f64) as usize).min(BINS - 1);
+            counts[bin(1, p[2]) * BINS + bin(0, p[0])] += 1;
         }
-        h
+        let n = pts.len() as f64;
+        counts.map(|c| f64::from(c) / n)
     };
     let (ha, hb) = (hist(a), hist(b));
     0.5 * ha
@@ -188,11 +205,10 @@ pub fn support_features(ctx: &SupportContext, i: &Region, j: &Region) -> [f64; 2
     let farther = if sj.sample.is_empty() || !si.median_distance.is_finite() {
         0.0
     } else {
-        sj.sample
-            .iter()
-            .filter(|p| dist(**p, ctx.camera) > si.median_distance)
-            .count() as f64
-            / sj.sample.len() as f64
+        let nearer = sj
+            .distances
+            .partition_point(|d| d.total_cmp(&si.median_distance).is_le());
+        (sj.distances.len() - nearer) as f64 / sj.sample.len() as f64
     };
     let horizontal = hull::distance(&i.floor_hull, &j.floor_hull);
     [

@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::features::colour::colour_features;
 use crate::features::region::{region_feature_names, region_features};
 use crate::frame::classes::ClassList;
 
@@ -93,15 +94,32 @@ impl ClassClassifier {
         analysis: &crate::geometry::FrameAnalysis,
         region: &crate::regions::Region,
     ) -> Vec<f64> {
+        self.region_probabilities_and_colour(frame, analysis, region)
+            .0
+    }
+
+    /// [`Self::region_probabilities`] and the region's colour statistics
+    /// ([`colour_features`], the tail of its region features), computed once for both P_C
+    /// and the colour attribute.
+    #[must_use]
+    pub fn region_probabilities_and_colour(
+        &self,
+        frame: &crate::frame::Frame,
+        analysis: &crate::geometry::FrameAnalysis,
+        region: &crate::regions::Region,
+    ) -> (Vec<f64>, [f64; 17]) {
         if region.class_probs.iter().any(|&p| p > 0.0) {
-            region.class_probs.iter().map(|&p| f64::from(p)).collect()
+            (
+                region.class_probs.iter().map(|&p| f64::from(p)).collect(),
+                colour_features(frame, &region.pixels),
+            )
         } else {
-            self.probabilities(&region_features(
-                frame,
-                &analysis.normals,
-                &analysis.alignment,
-                region,
-            ))
+            let f = region_features(frame, &analysis.normals, &analysis.alignment, region);
+            let mut colour = [0.0; 17];
+            if let Some(tail) = f.get(f.len().saturating_sub(17)..) {
+                colour.copy_from_slice(tail);
+            }
+            (self.probabilities(&f), colour)
         }
     }
 

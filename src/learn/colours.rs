@@ -48,7 +48,13 @@ impl ColourClassifier {
     /// The colour (index into the class list's colours) and its probability.
     #[must_use]
     pub fn classify(&self, frame: &crate::frame::Frame, pixels: &[u32]) -> (usize, f64) {
-        let p = self.model.predict(&colour_features(frame, pixels));
+        self.classify_features(&colour_features(frame, pixels))
+    }
+
+    /// [`Self::classify`] from the region's colour statistics, already computed.
+    #[must_use]
+    pub fn classify_features(&self, features: &[f64; 17]) -> (usize, f64) {
+        let p = self.model.predict(features);
         let k = super::logistic::argmax(&p);
         (k, p[k])
     }

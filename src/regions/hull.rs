@@ -44,10 +44,9 @@ pub fn inside(hull: &[[f64; 2]], q: [f64; 2]) -> bool {
     if hull.len() < 3 {
         return false;
     }
-    (0..hull.len()).all(|i| {
-        let (a, b) = (hull[i], hull[(i + 1) % hull.len()]);
-        (b[0] - a[0]) * (q[1] - a[1]) - (b[1] - a[1]) * (q[0] - a[0]) >= -1e-12
-    })
+    hull.iter()
+        .zip(hull.iter().cycle().skip(1))
+        .all(|(a, b)| (b[0] - a[0]) * (q[1] - a[1]) - (b[1] - a[1]) * (q[0] - a[0]) >= -1e-12)
 }
 
 fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {

@@ -101,6 +101,8 @@ struct Built {
     problem: SupportProblem,
     parts: Vec<Vec<OptionParts>>,
     scene: Vec<f64>,
+    /// Per region: its colour statistics, for the colour attribute.
+    colour_features: Vec<[f64; 17]>,
     flags: Vec<String>,
 }
 
@@ -172,14 +174,14 @@ fn build_problem(
     let floor_class = cl.working_id("floor").unwrap_or(1);
     let mut flags = Vec::new();
     let regions = input.regions;
-    let region_probs: Vec<Vec<f64>> = regions
+    let (region_probs, colour_features): (Vec<Vec<f64>>, Vec<[f64; 17]>) = regions
         .iter()
         .map(|r| {
             models
                 .classes
-                .region_probabilities(input.frame, input.analysis, r)
+                .region_probabilities_and_colour(input.frame, input.analysis, r)
         })
-        .collect();
+        .unzip();
     let t_scene = Instant::now();
     let scene = match input.scene {
         Some(s) => s.to_vec(),
@@ -367,6 +369,7 @@ fn build_problem(
         },
         parts,
         scene,
+        colour_features,
         flags,
     }
 }
@@ -535,9 +538,12 @@ pub fn infer_with(
                     .unwrap_or(0.0),
             ),
         };
-        let (colour, colour_probability) = models
-            .colours
-            .classify(input.frame, &input.regions[i].pixels);
+        let (colour, colour_probability) = match built.colour_features.get(i) {
+            Some(f) => models.colours.classify_features(f),
+            None => models
+                .colours
+                .classify(input.frame, &input.regions[i].pixels),
+        };
         out.regions.push(RegionInference {
             region: i,
             class,
