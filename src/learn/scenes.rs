@@ -294,3 +294,30 @@ impl SceneClassifier {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{fuse, object_presence};
+
+    /// Two regions over three classes: presence is 1 - the product of absences.
+    #[test]
+    fn presence_of_each_class() {
+        let p = object_presence(&[vec![0.5, 0.5, 0.0], vec![0.2, 0.0, 0.8]], 3);
+        let want = [1.0 - 0.5 * 0.8, 0.5, 0.8];
+        for (a, b) in p.iter().zip(want) {
+            assert!((a - b).abs() < 1e-12, "{p:?}");
+        }
+        assert_eq!(object_presence(&[], 2), vec![0.0, 0.0]);
+    }
+
+    /// Fusion with weight 0 is the presence model; with weight 1 the normalised product.
+    #[test]
+    fn fusion_weights_the_pyramid() {
+        let (a, b) = ([0.8, 0.2], [0.4, 0.6]);
+        let f0 = fuse(&a, &b, 0.0);
+        assert!((f0[0] - 0.4).abs() < 1e-12 && (f0[1] - 0.6).abs() < 1e-12);
+        let f1 = fuse(&a, &b, 1.0);
+        let z = 0.8 * 0.4 + 0.2 * 0.6;
+        assert!((f1[0] - 0.32 / z).abs() < 1e-12 && (f1[1] - 0.12 / z).abs() < 1e-12);
+    }
+}
