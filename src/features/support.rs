@@ -48,6 +48,9 @@ struct Summary {
     distances: Vec<f64>,
     /// Median distance of the sample to the camera.
     median_distance: f64,
+    /// The sample's floor-projection bounds, (x, z) (S5's grid spans both regions').
+    floor_lo: [f64; 2],
+    floor_hi: [f64; 2],
 }
 
 impl SupportContext {
@@ -74,11 +77,14 @@ impl SupportContext {
                 let mut d: Vec<f64> = sample.iter().map(|p| dist(*p, camera)).collect();
                 d.sort_by(f64::total_cmp);
                 let median_distance = d.get(d.len() / 2).copied().unwrap_or(f64::NAN);
+                let (floor_lo, floor_hi) = floor_bounds(&sample);
                 Summary {
                     centroid,
                     sample,
                     distances: d,
                     median_distance,
+                    floor_lo,
+                    floor_hi,
                 }
             })
             .collect();
@@ -145,19 +151,40 @@ pub fn floor_chi_squared(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
     if a.is_empty() || b.is_empty() {
         return 1.0;
     }
+    let (la, ha) = floor_bounds(a);
+    let (lb, hb) = floor_bounds(b);
+    chi_squared_within(
+        a,
+        b,
+        [la[0].min(lb[0]), la[1].min(lb[1])],
+        [ha[0].max(hb[0]), ha[1].max(hb[1])],
+    )
+}
+
+/// The (x, z) bounds of points' floor projections.
+fn floor_bounds(points: &[[f64; 3]]) -> ([f64; 2], [f64; 2]) {
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for p in a.iter().chain(b) {
+    for p in points {
         for (k, axis) in [0, 2].into_iter().enumerate() {
             lo[k] = lo[k].min(p[axis]);
             hi[k] = hi[k].max(p[axis]);
         }
     }
-    let span = [(hi[0] - lo[0]).max(1e-9), (hi[1] - lo[1]).max(1e-9)];
+    (lo, hi)
+}
+
+/// S5 on the grid spanning `lo..hi` (both regions' bounds, which the support context keeps
+/// per region).
+fn chi_squared_within(a: &[[f64; 3]], b: &[[f64; 3]], lo: [f64; 2], hi: [f64; 2]) -> f64 {
+    // Bins per metre on each axis: a multiplication per point, not a division.
+    let scale = [
+        BINS as f64 / (hi[0] - lo[0]).max(1e-9),
+        BINS as f64 / (hi[1] - lo[1]).max(1e-9),
+    ];
     let hist = |pts: &[[f64; 3]]| {
         let mut counts = [0u32; BINS * BINS];
         for p in pts {
-            let bin =
-                |k: usize, v: f64| (((v - lo[k]) / span[k] * BINS as f64) as usize).min(BINS - 1);
+            let bin = |k: usize, v: f64| (((v - lo[k]) * scale[k]) as usize).min(BINS - 1);
             counts[bin(1, p[2]) * BINS + bin(0, p[0])] += 1;
         }
         let n = pts.len() as f64;
@@ -232,7 +259,22 @@ pub fn support_features(ctx: &SupportContext, i: &Region, j: &Region) -> [f64; 2
         b2,
         b3,
         b4,
-        floor_chi_squared(&si.sample, &sj.sample),
+        if si.sample.is_empty() || sj.sample.is_empty() {
+            1.0
+        } else {
+            chi_squared_within(
+                &si.sample,
+                &sj.sample,
+                [
+                    si.floor_lo[0].min(sj.floor_lo[0]),
+                    si.floor_lo[1].min(sj.floor_lo[1]),
+                ],
+                [
+                    si.floor_hi[0].max(sj.floor_hi[0]),
+                    si.floor_hi[1].max(sj.floor_hi[1]),
+                ],
+            )
+        },
         (i.pixel_count.max(1) as f64 / j.pixel_count.max(1) as f64).ln(),
         if i.neighbours.binary_search(&j.id).is_ok() {
             1.0

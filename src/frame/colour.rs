@@ -84,10 +84,10 @@ static SRGB_TO_LINEAR: std::sync::LazyLock<[f64; 256]> = std::sync::LazyLock::ne
     t
 });
 
-/// The cube root of a positive finite number, to within a few units in the last place: an
-/// exponent-thirding first guess and Newton steps. Lab conversion runs for thousands of
-/// pixels per region, and the standard library's correctly rounded `cbrt` is several
-/// times slower.
+/// The cube root of a positive finite number, to about 1e-12 relative: an exponent-thirding
+/// first guess (a few percent off) and two Halley steps, whose error cubes each time. Lab
+/// conversion runs for thousands of pixels per region, and the standard library's correctly
+/// rounded `cbrt` is several times slower.
 #[must_use]
 pub fn cube_root(t: f64) -> f64 {
     if !(t.is_finite() && t > 0.0) {
@@ -96,8 +96,9 @@ pub fn cube_root(t: f64) -> f64 {
     // A guess within a few percent: a third of the exponent (the bit pattern's division by
     // three, Kahan's trick).
     let mut y = f64::from_bits(t.to_bits() / 3 + 0x2a9f_7893_782d_a1ce);
-    for _ in 0..4 {
-        y -= (y - t / (y * y)) / 3.0;
+    for _ in 0..2 {
+        let y3 = y * y * y;
+        y *= (y3 + 2.0 * t) / (2.0 * y3 + t);
     }
     y
 }
@@ -140,14 +141,14 @@ pub fn lab_of_linear([r, g, b]: [f64; 3]) -> [f64; 3] {
 mod cube_root_tests {
     use super::cube_root;
 
-    /// Within 1e-14 relative of the correctly rounded cube root over the range Lab needs
+    /// Within 1e-11 relative of the correctly rounded cube root over the range Lab needs
     /// (and beyond); non-positive and non-finite inputs fall back to `cbrt`.
     #[test]
     fn cube_root_matches_cbrt() {
         let mut t = 1e-6;
         while t < 1e6 {
             let (got, want) = (cube_root(t), t.cbrt());
-            assert!(((got - want) / want).abs() < 1e-14, "{t}: {got} vs {want}");
+            assert!(((got - want) / want).abs() < 1e-11, "{t}: {got} vs {want}");
             t *= 1.0137;
         }
         assert_eq!(cube_root(0.0), 0.0);
