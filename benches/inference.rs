@@ -14,8 +14,8 @@ use support_graph::support::lp::{Lp, solve_rounded};
 use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
 use support_graph::synth::{self, SynthConfig};
 
-/// The first generated frame with at least `n` regions.
-fn frame_with(n: usize, clutter: f64) -> AnnotatedFrame {
+/// The first generated frame with `n` to `n + slack` regions.
+fn frame_with(n: usize, slack: usize, clutter: f64) -> AnnotatedFrame {
     let cfg = SynthConfig {
         clutter,
         ..SynthConfig::default()
@@ -24,7 +24,7 @@ fn frame_with(n: usize, clutter: f64) -> AnnotatedFrame {
         let f = synth::generate(77, k, &cfg);
         let a = f.truth.annotation();
         let af = AnnotatedFrame::prepare(k, f.frame, Some(&a));
-        if af.regions.len() >= n && af.regions.len() <= n + 4 {
+        if af.regions.len() >= n && af.regions.len() <= n + slack {
             return af;
         }
     }
@@ -34,8 +34,9 @@ fn frame_with(n: usize, clutter: f64) -> AnnotatedFrame {
 fn bench(c: &mut Criterion) {
     let models = Models::shipped().unwrap();
     let cfg = SupportConfig::default();
-    for (n, clutter) in [(20, 1.0), (40, 2.5)] {
-        let f = frame_with(n, clutter);
+    // The speed aims are for 20 and 40 regions: exactly 20, and 40 to 44.
+    for (n, slack, clutter) in [(20, 0, 1.0), (40, 4, 2.5)] {
+        let f = frame_with(n, slack, clutter);
         let input = InferenceInput {
             scene: None,
             frame: &f.frame,

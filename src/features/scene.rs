@@ -30,34 +30,28 @@ pub struct Descriptor {
 }
 
 /// Area-averaged resampling of a channel to the working resolution; NaN values are skipped.
+/// One pass over the input in row order, each pixel added to the working pixel it falls in
+/// (for 640x480, blocks of 4 x 4, summed in the same order as block by block).
 fn resample(width: usize, height: usize, value: impl Fn(usize, usize) -> f32) -> Vec<f32> {
-    let mut out = vec![f32::NAN; WIDTH * HEIGHT];
-    for (v, row) in out.chunks_mut(WIDTH).enumerate() {
-        let (y0, y1) = (
-            v * height / HEIGHT,
-            ((v + 1) * height / HEIGHT).max(v * height / HEIGHT + 1),
-        );
-        for (u, o) in row.iter_mut().enumerate() {
-            let (x0, x1) = (
-                u * width / WIDTH,
-                ((u + 1) * width / WIDTH).max(u * width / WIDTH + 1),
-            );
-            let (mut s, mut n) = (0.0, 0.0);
-            for y in y0..y1.min(height) {
-                for x in x0..x1.min(width) {
-                    let q = value(x, y);
-                    if q.is_finite() {
-                        s += q;
-                        n += 1.0;
-                    }
-                }
-            }
-            if n > 0.0 {
-                *o = s / n;
+    let mut sum = vec![0.0f32; WIDTH * HEIGHT];
+    let mut count = vec![0u32; WIDTH * HEIGHT];
+    let column: Vec<usize> = (0..width)
+        .map(|x| (x * WIDTH / width.max(1)).min(WIDTH - 1))
+        .collect();
+    for y in 0..height {
+        let row = (y * HEIGHT / height.max(1)).min(HEIGHT - 1) * WIDTH;
+        for (x, &u) in column.iter().enumerate() {
+            let q = value(x, y);
+            if q.is_finite() {
+                sum[row + u] += q;
+                count[row + u] += 1;
             }
         }
     }
-    out
+    sum.iter()
+        .zip(&count)
+        .map(|(&s, &n)| if n > 0 { s / n as f32 } else { f32::NAN })
+        .collect()
 }
 
 /// The unsigned orientation bin (0..8 over 0..pi) of a gradient, by which side of each bin
