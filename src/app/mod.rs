@@ -858,22 +858,39 @@ impl ViewerApp {
         if self.batch.is_some() {
             ctx.request_repaint_after(std::time::Duration::from_millis(200));
         }
+        // The panels draw no background: the window is cleared to the panel colour
+        // (`clear_color`), and a software renderer pays for every filled pixel.
+        let (side, central) = {
+            let style = ui.style();
+            (
+                egui::Frame::side_top_panel(style).fill(egui::Color32::TRANSPARENT),
+                egui::Frame::central_panel(style).fill(egui::Color32::TRANSPARENT),
+            )
+        };
         if self.solo.is_some() {
-            egui::CentralPanel::default().show(ui, |ui| self.views(ui));
+            egui::CentralPanel::default()
+                .frame(central)
+                .show(ui, |ui| self.views(ui));
             return;
         }
-        egui::Panel::top("menu").show(ui, |ui| self.menu(ui));
+        egui::Panel::top("menu")
+            .frame(side)
+            .show(ui, |ui| self.menu(ui));
         egui::Panel::left("dataset")
+            .frame(side)
             .resizable(true)
             .default_size(220.0)
             .show(ui, |ui| self.dataset_panel(ui));
         egui::Panel::right("inspector")
+            .frame(side)
             .resizable(true)
             .default_size(280.0)
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| self.inspector(ui));
             });
-        egui::CentralPanel::default().show(ui, |ui| self.views(ui));
+        egui::CentralPanel::default()
+            .frame(central)
+            .show(ui, |ui| self.views(ui));
         self.windows(&ctx);
     }
 
@@ -1724,6 +1741,11 @@ fn cl_default_class() -> u16 {
 }
 
 impl eframe::App for ViewerApp {
+    /// The panel colour: the panels draw no background of their own.
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        visuals.panel_fill.to_normalized_gamma_f32()
+    }
+
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         if let Some(mut timing) = self.window_timing.take() {
             if let Some(cmd) = timing.step(self, ui.ctx()) {
