@@ -526,3 +526,67 @@ fn a_vertex_click_selects_its_region_and_view_commands_switch_views() {
     assert!(dir.join("export/synth-1-0003.adjacency.csv").is_file());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A file dropped on the window, as a native integration hands it to egui.
+#[derive(Debug)]
+struct Dropped(std::path::PathBuf);
+
+impl egui::DroppedFile for Dropped {
+    fn path(&self) -> &std::path::Path {
+        &self.0
+    }
+
+    fn bytes(&self) -> Result<Vec<u8>, String> {
+        std::fs::read(&self.0).map_err(|e| e.to_string())
+    }
+}
+
+/// Drops a file onto the window.
+fn drop_file(harness: &mut Harness<'_, ViewerApp>, path: &std::path::Path) {
+    harness
+        .input_mut()
+        .dropped_files
+        .push(Arc::new(Dropped(path.to_path_buf())));
+    harness.run();
+}
+
+/// Drag-and-drop: a `*.graph.json` dropped on the window becomes the reference of compare
+/// mode; a broken one is told, naming the file, and the reference stays; a dataset folder
+/// dropped on the window opens, its first frame loading.
+#[test]
+fn dropped_graph_files_compare_and_dropped_datasets_open() {
+    let dir = folder("drop");
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1400.0, 820.0))
+        .build_ui_state(|ui, app: &mut ViewerApp| app.show(ui), app_in(&dir));
+    wait_for(&mut harness, "synth-1-0000: ");
+    let graph = harness.state().editor.as_ref().unwrap().graph.clone();
+    let good = dir.join("reference.graph.json");
+    support_graph::graph::file::save(&graph, &good).unwrap();
+    drop_file(&mut harness, &good);
+    assert!(harness.state().settings.compare, "compare mode not on");
+    assert_eq!(harness.state().reference.as_ref(), Some(&graph));
+
+    let broken = dir.join("broken.graph.json");
+    std::fs::write(&broken, "{ not json").unwrap();
+    drop_file(&mut harness, &broken);
+    let notice = harness.state().notice.as_ref().unwrap();
+    assert!(notice.error, "{}", notice.text);
+    assert!(notice.text.contains("broken.graph.json"), "{}", notice.text);
+    assert_eq!(harness.state().reference.as_ref(), Some(&graph));
+
+    let data = dir.join("dropped-dataset");
+    for k in 0..2 {
+        let f = support_graph::synth::generate(9, k, &support_graph::synth::SynthConfig::default());
+        support_graph::synth::write(&f, &data.join(format!("{k:04}"))).unwrap();
+    }
+    drop_file(&mut harness, &data);
+    assert_eq!(harness.state().dataset.len(), 2);
+    wait_for(&mut harness, "synth-9-0000: ");
+    assert!(
+        harness.query_by_label_contains("synth-9-0000: ").is_some(),
+        "the dropped dataset's first frame never showed"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
