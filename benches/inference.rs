@@ -1,7 +1,8 @@
 //! Support inference and evaluation on generated frames, one core: the scene classifier, the
 //! support problem (features, classifiers, costs), the LP (clarabel, with rounding), the
-//! whole inference, for a frame of about 20 and one of about 40 regions; and comparing an
-//! inferred graph with the ground truth.
+//! whole inference and inference again with the scene kept (as after an edit in the GUI),
+//! for a frame of exactly 20 regions and one of 40 to 44; and comparing an inferred graph
+//! with the ground truth.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
