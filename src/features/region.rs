@@ -49,6 +49,25 @@ pub fn region_features(
     alignment: &Alignment,
     r: &Region,
 ) -> Vec<f64> {
+    region_features_with_colour(
+        frame,
+        normals,
+        alignment,
+        r,
+        &colour_features(frame, &r.pixels),
+    )
+}
+
+/// [`region_features`] with the region's colour statistics ([`colour_features`]) already
+/// computed, so that inference computes them once for P_C and the colour attribute.
+#[must_use]
+pub fn region_features_with_colour(
+    frame: &Frame,
+    normals: &Normals,
+    alignment: &Alignment,
+    r: &Region,
+    colour: &[f64; 17],
+) -> Vec<f64> {
     let rot = alignment.rotation();
     let mut sum = nalgebra::Vector3::zeros();
     let mut count = 0usize;
@@ -94,7 +113,7 @@ pub fn region_features(
         if r.touches_border { 1.0 } else { 0.0 },
         d.get(d.len() / 2).copied().unwrap_or(f64::NAN),
     ];
-    out.extend(colour_features(frame, &r.pixels));
+    out.extend(colour);
     out
 }
 

@@ -44,10 +44,9 @@ pub struct SupportContext {
 struct Summary {
     centroid: [f64; 3],
     sample: Vec<[f64; 3]>,
-    /// The sample's distances to the camera, sorted (G4 counts those beyond a distance).
+    /// The sample's distances to the camera, sorted (G4 counts those beyond the other
+    /// region's median).
     distances: Vec<f64>,
-    /// Median distance of the sample to the camera.
-    median_distance: f64,
     /// The sample's floor-projection bounds, (x, z) (S5's grid spans both regions').
     floor_lo: [f64; 2],
     floor_hi: [f64; 2],
@@ -76,13 +75,11 @@ impl SupportContext {
                 }
                 let mut d: Vec<f64> = sample.iter().map(|p| dist(*p, camera)).collect();
                 d.sort_by(f64::total_cmp);
-                let median_distance = d.get(d.len() / 2).copied().unwrap_or(f64::NAN);
                 let (floor_lo, floor_hi) = floor_bounds(&sample);
                 Summary {
                     centroid,
                     sample,
                     distances: d,
-                    median_distance,
                     floor_lo,
                     floor_hi,
                 }
@@ -148,9 +145,6 @@ fn inside_share(sample: &[[f64; 3]], polygon: &[[f64; 2]]) -> f64 {
 /// either region has no points.
 #[must_use]
 pub fn floor_chi_squared(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
-    if a.is_empty() || b.is_empty() {
-        return 1.0;
-    }
     let (la, ha) = floor_bounds(a);
     let (lb, hb) = floor_bounds(b);
     chi_squared_within(
@@ -174,8 +168,11 @@ fn floor_bounds(points: &[[f64; 3]]) -> ([f64; 2], [f64; 2]) {
 }
 
 /// S5 on the grid spanning `lo..hi` (both regions' bounds, which the support context keeps
-/// per region).
+/// per region); 1 when either has no points.
 fn chi_squared_within(a: &[[f64; 3]], b: &[[f64; 3]], lo: [f64; 2], hi: [f64; 2]) -> f64 {
+    if a.is_empty() || b.is_empty() {
+        return 1.0;
+    }
     // Bins per metre on each axis: a multiplication per point, not a division.
     let scale = [
         BINS as f64 / (hi[0] - lo[0]).max(1e-9),
@@ -229,13 +226,13 @@ pub fn support_features(ctx: &SupportContext, i: &Region, j: &Region) -> [f64; 2
     let (si, sj) = (&ctx.summaries[i.id], &ctx.summaries[j.id]);
     let [a1, a2, a3, a4] = shape(i);
     let [b1, b2, b3, b4] = shape(j);
-    let farther = if sj.sample.is_empty() || !si.median_distance.is_finite() {
-        0.0
-    } else {
-        let nearer = sj
-            .distances
-            .partition_point(|d| d.total_cmp(&si.median_distance).is_le());
-        (sj.distances.len() - nearer) as f64 / sj.sample.len() as f64
+    let median = si.distances.get(si.distances.len() / 2).copied();
+    let farther = match median {
+        Some(m) if m.is_finite() && !sj.sample.is_empty() => {
+            let nearer = sj.distances.partition_point(|d| d.total_cmp(&m).is_le());
+            (sj.distances.len() - nearer) as f64 / sj.sample.len() as f64
+        }
+        _ => 0.0,
     };
     let horizontal = hull::distance(&i.floor_hull, &j.floor_hull);
     [
@@ -259,22 +256,18 @@ pub fn support_features(ctx: &SupportContext, i: &Region, j: &Region) -> [f64; 2
         b2,
         b3,
         b4,
-        if si.sample.is_empty() || sj.sample.is_empty() {
-            1.0
-        } else {
-            chi_squared_within(
-                &si.sample,
-                &sj.sample,
-                [
-                    si.floor_lo[0].min(sj.floor_lo[0]),
-                    si.floor_lo[1].min(sj.floor_lo[1]),
-                ],
-                [
-                    si.floor_hi[0].max(sj.floor_hi[0]),
-                    si.floor_hi[1].max(sj.floor_hi[1]),
-                ],
-            )
-        },
+        chi_squared_within(
+            &si.sample,
+            &sj.sample,
+            [
+                si.floor_lo[0].min(sj.floor_lo[0]),
+                si.floor_lo[1].min(sj.floor_lo[1]),
+            ],
+            [
+                si.floor_hi[0].max(sj.floor_hi[0]),
+                si.floor_hi[1].max(sj.floor_hi[1]),
+            ],
+        ),
         (i.pixel_count.max(1) as f64 / j.pixel_count.max(1) as f64).ln(),
         if i.neighbours.binary_search(&j.id).is_ok() {
             1.0

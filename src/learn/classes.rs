@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::features::colour::colour_features;
-use crate::features::region::{region_feature_names, region_features};
+use crate::features::region::{region_feature_names, region_features, region_features_with_colour};
 use crate::frame::classes::ClassList;
 
 use super::data::AnnotatedFrame;
@@ -108,19 +108,19 @@ impl ClassClassifier {
         analysis: &crate::geometry::FrameAnalysis,
         region: &crate::regions::Region,
     ) -> (Vec<f64>, [f64; 17]) {
-        if region.class_probs.iter().any(|&p| p > 0.0) {
-            (
-                region.class_probs.iter().map(|&p| f64::from(p)).collect(),
-                colour_features(frame, &region.pixels),
-            )
+        let colour = colour_features(frame, &region.pixels);
+        let probs = if region.class_probs.iter().any(|&p| p > 0.0) {
+            region.class_probs.iter().map(|&p| f64::from(p)).collect()
         } else {
-            let f = region_features(frame, &analysis.normals, &analysis.alignment, region);
-            let mut colour = [0.0; 17];
-            if let Some(tail) = f.get(f.len().saturating_sub(17)..) {
-                colour.copy_from_slice(tail);
-            }
-            (self.probabilities(&f), colour)
-        }
+            self.probabilities(&region_features_with_colour(
+                frame,
+                &analysis.normals,
+                &analysis.alignment,
+                region,
+                &colour,
+            ))
+        };
+        (probs, colour)
     }
 
     #[must_use]

@@ -1,7 +1,6 @@
 //! Baselines for the comparison rows: the nearest supporting surface, below or behind, with
 //! no learning. (The Silberman-style baseline is [`super::Method::Structure`] of the energy.)
 
-use crate::features::region::region_features;
 use crate::frame::classes::ClassList;
 use crate::frame::support::SupportType;
 use crate::regions::hull;
@@ -25,21 +24,23 @@ pub fn nearest_surface(input: &InferenceInput<'_>, models: &Models) -> FrameInfe
     let cl = ClassList::builtin();
     let floor_class = cl.working_id("floor").unwrap_or(1);
     let regions = input.regions;
-    let class_of = |i: usize| {
-        let r = &regions[i];
-        if r.class_probs.iter().any(|&p| p > 0.0) {
-            r.class
-        } else {
-            let p = models.classes.probabilities(&region_features(
-                input.frame,
-                &input.analysis.normals,
-                &input.analysis.alignment,
-                r,
-            ));
-            crate::learn::logistic::argmax(&p) as u16 + 1
-        }
-    };
-    let classes: Vec<u16> = (0..regions.len()).map(class_of).collect();
+    // Each region's class (the detector's where it has scores) and colour statistics, the
+    // latter computed once for the class classifier and the colour attribute.
+    let (classes, colour_features): (Vec<u16>, Vec<[f64; 17]>) = regions
+        .iter()
+        .map(|r| {
+            let (p, colour) =
+                models
+                    .classes
+                    .region_probabilities_and_colour(input.frame, input.analysis, r);
+            let class = if r.class_probs.iter().any(|&q| q > 0.0) {
+                r.class
+            } else {
+                crate::learn::logistic::argmax(&p) as u16 + 1
+            };
+            (class, colour)
+        })
+        .unzip();
     let floor = (0..regions.len()).find(|&i| classes[i] == floor_class);
     let mut out = Vec::with_capacity(regions.len());
     for (i, r) in regions.iter().enumerate() {
@@ -96,7 +97,7 @@ pub fn nearest_surface(input: &InferenceInput<'_>, models: &Models) -> FrameInfe
                 },
             }
         };
-        let (colour, colour_probability) = models.colours.classify(input.frame, &r.pixels);
+        let (colour, colour_probability) = models.colours.classify_features(&colour_features[i]);
         out.push(RegionInference {
             region: i,
             class: classes[i],

@@ -538,12 +538,8 @@ pub fn infer_with(
                     .unwrap_or(0.0),
             ),
         };
-        let (colour, colour_probability) = match built.colour_features.get(i) {
-            Some(f) => models.colours.classify_features(f),
-            None => models
-                .colours
-                .classify(input.frame, &input.regions[i].pixels),
-        };
+        let (colour, colour_probability) =
+            models.colours.classify_features(&built.colour_features[i]);
         out.regions.push(RegionInference {
             region: i,
             class,
