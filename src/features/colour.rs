@@ -46,17 +46,43 @@ pub fn colour_features(frame: &Frame, pixels: &[u32]) -> [f64; 17] {
     if pixels.is_empty() {
         return out;
     }
-    let protos: Vec<[f64; 3]> = PROTOTYPES.iter().map(|p| lab(*p)).collect();
-    let w = frame.width();
+    let protos: [[f64; 3]; 8] = PROTOTYPES.map(lab);
+    let raw = frame.rgb.as_raw();
     let step = (pixels.len() / 2000).max(1);
-    let labs: Vec<[f64; 3]> = pixels
-        .iter()
-        .step_by(step)
-        .map(|&p| lab(frame.rgb.get_pixel(p % w, p / w).0))
-        .collect();
-    let n = labs.len() as f64;
-    for c in 0..3 {
-        let mut v: Vec<f64> = labs.iter().map(|l| l[c]).collect();
+    // L, a and b of the read pixels, a channel each (the medians select within them).
+    let mut nearest = [0u32; 8];
+    let mut channels: [Vec<f64>; 3] =
+        std::array::from_fn(|_| Vec::with_capacity(2000.min(pixels.len())));
+    for &p in pixels.iter().step_by(step) {
+        let k = 3 * p as usize;
+        let Some(&[r, g, b]) = raw.get(k..k + 3).and_then(|s| <&[u8; 3]>::try_from(s).ok()) else {
+            continue;
+        };
+        let l = lab([r, g, b]);
+        let mut best = (0, f64::INFINITY);
+        for (k, q) in protos.iter().enumerate() {
+            let d = (l[0] - q[0]).powi(2) + (l[1] - q[1]).powi(2) + (l[2] - q[2]).powi(2);
+            if d < best.1 {
+                best = (k, d);
+            }
+        }
+        nearest[best.0] += 1;
+        for (c, v) in channels.iter_mut().zip(l) {
+            c.push(v);
+        }
+    }
+    let n = channels[0].len() as f64;
+    if channels[0].is_empty() {
+        return [0.0; 17];
+    }
+    // Each share as n additions of 1/n, as it was first summed pixel by pixel, so that the
+    // features (and the models trained on them) keep their exact values.
+    for (share, count) in out[9..].iter_mut().zip(nearest) {
+        for _ in 0..count {
+            *share += 1.0 / n;
+        }
+    }
+    for (c, v) in channels.iter_mut().enumerate() {
         let mean = v.iter().sum::<f64>() / n;
         let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n;
         // The median by selection, not a full sort.
@@ -65,16 +91,6 @@ pub fn colour_features(frame: &Frame, pixels: &[u32]) -> [f64; 17] {
         out[c] = mean;
         out[3 + c] = var.sqrt();
         out[6 + c] = *median;
-    }
-    for l in &labs {
-        let mut best = (0, f64::INFINITY);
-        for (k, p) in protos.iter().enumerate() {
-            let d = (l[0] - p[0]).powi(2) + (l[1] - p[1]).powi(2) + (l[2] - p[2]).powi(2);
-            if d < best.1 {
-                best = (k, d);
-            }
-        }
-        out[9 + best.0] += 1.0 / n;
     }
     out
 }

@@ -91,7 +91,13 @@ pub fn region_features_with_colour(
             .sqrt()
         })
         .collect();
-    d.sort_by(f64::total_cmp);
+    // The median by selection, not a full sort.
+    let mid = d.len() / 2;
+    let median = if d.is_empty() {
+        f64::NAN
+    } else {
+        *d.select_nth_unstable_by(mid, f64::total_cmp).1
+    };
     let (w, h) = (f64::from(frame.width()), f64::from(frame.height()));
     let n = r.pixel_count.max(1) as f64;
     let mut out = vec![
@@ -111,7 +117,7 @@ pub fn region_features_with_colour(
         (r.bbox.y1 - r.bbox.y0) / h,
         n.ln(),
         if r.touches_border { 1.0 } else { 0.0 },
-        d.get(d.len() / 2).copied().unwrap_or(f64::NAN),
+        median,
     ];
     out.extend(colour);
     out

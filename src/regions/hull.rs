@@ -49,15 +49,18 @@ pub fn inside(hull: &[[f64; 2]], q: [f64; 2]) -> bool {
         .all(|(a, b)| (b[0] - a[0]) * (q[1] - a[1]) - (b[1] - a[1]) * (q[0] - a[0]) >= -1e-12)
 }
 
-fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+/// The squared distance from `p` to the segment from `a` to `b`. The division is only for
+/// a foot strictly inside the segment; the ends are the clamped cases.
+fn segment_distance2(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     let len2 = dx * dx + dy * dy;
-    let t = if len2 > 0.0 {
-        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+    let dot = (p[0] - a[0]) * dx + (p[1] - a[1]) * dy;
+    let t = if len2 > 0.0 && dot > 0.0 {
+        if dot >= len2 { 1.0 } else { dot / len2 }
     } else {
         0.0
     };
-    ((p[0] - a[0] - t * dx).powi(2) + (p[1] - a[1] - t * dy).powi(2)).sqrt()
+    (p[0] - a[0] - t * dx).powi(2) + (p[1] - a[1] - t * dy).powi(2)
 }
 
 fn segments_cross(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
@@ -94,20 +97,22 @@ pub fn distance(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
         return 0.0;
     }
     let (ea, eb) = (edges(a), edges(b));
-    let mut best = f64::INFINITY;
     for &(p, q) in &ea {
         for &(r, s) in &eb {
             if segments_cross(p, q, r, s) {
                 return 0.0;
             }
-            best = best
-                .min(segment_distance(p, r, s))
-                .min(segment_distance(q, r, s))
-                .min(segment_distance(r, p, q))
-                .min(segment_distance(s, p, q));
         }
     }
-    best
+    // Apart: the nearest pair is a vertex of one and a point on an edge of the other. Each
+    // vertex once, squared distances compared, one square root at the end (it is monotone).
+    let nearest = |vertices: &[[f64; 2]], edges: &[([f64; 2], [f64; 2])]| {
+        vertices
+            .iter()
+            .flat_map(|&v| edges.iter().map(move |&(r, s)| segment_distance2(v, r, s)))
+            .fold(f64::INFINITY, f64::min)
+    };
+    nearest(a, &eb).min(nearest(b, &ea)).sqrt()
 }
 
 #[cfg(test)]
@@ -144,5 +149,62 @@ mod tests {
         assert_eq!(distance(&h, &v), 0.0);
         assert!(distance(&a, &[]).is_infinite());
         assert!((distance(&[[0.0, 3.0]], &a) - 2.0).abs() < 1e-12);
+    }
+
+    /// The distance the way it was first written: every edge pair, all four end-to-segment
+    /// distances with their square roots.
+    fn distance_by_edge_pairs(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
+        if a.is_empty() || b.is_empty() {
+            return f64::INFINITY;
+        }
+        if a.iter().any(|q| inside(b, *q)) || b.iter().any(|q| inside(a, *q)) {
+            return 0.0;
+        }
+        let d = |p: [f64; 2], a: [f64; 2], b: [f64; 2]| {
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let len2 = dx * dx + dy * dy;
+            let t = if len2 > 0.0 {
+                (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            ((p[0] - a[0] - t * dx).powi(2) + (p[1] - a[1] - t * dy).powi(2)).sqrt()
+        };
+        let mut best = f64::INFINITY;
+        for &(p, q) in &edges(a) {
+            for &(r, s) in &edges(b) {
+                if segments_cross(p, q, r, s) {
+                    return 0.0;
+                }
+                best = best
+                    .min(d(p, r, s))
+                    .min(d(q, r, s))
+                    .min(d(r, p, q))
+                    .min(d(s, p, q));
+            }
+        }
+        best
+    }
+
+    /// Each vertex once with squared distances gives the same bits as every edge pair.
+    #[test]
+    fn distance_equals_the_edge_pair_form() {
+        let mut rng = crate::synth::rng::Rng::new(11);
+        for case in 0..2000 {
+            let mut polygon = |n: usize| {
+                let (cx, cz, r) = (
+                    rng.range(-3.0, 3.0),
+                    rng.range(-3.0, 3.0),
+                    rng.range(0.01, 1.5),
+                );
+                let pts: Vec<[f64; 2]> = (0..n)
+                    .map(|_| [cx + r * rng.range(-1.0, 1.0), cz + r * rng.range(-1.0, 1.0)])
+                    .collect();
+                convex_hull(&pts)
+            };
+            let (a, b) = (polygon(1 + case % 9), polygon(1 + case % 7));
+            let (got, want) = (distance(&a, &b), distance_by_edge_pairs(&a, &b));
+            assert_eq!(got.to_bits(), want.to_bits(), "case {case}: {a:?} {b:?}");
+        }
     }
 }

@@ -217,20 +217,33 @@ impl Lp {
         let a = CscMatrix::new_from_triplets(m, n, rows, cols, vals);
         let p = CscMatrix::<f64>::zeros((n, n));
         let cones = [ZeroConeT(n_eq), NonnegativeConeT(m - n_eq)];
-        let settings = DefaultSettingsBuilder::default()
-            .verbose(false)
-            .max_iter(200)
-            .build()
-            .map_err(|e| LpError::Solver(format!("{e:?}")))?;
-        let mut solver = DefaultSolver::new(&p, &self.cost, &a, &b, &cones, settings)
-            .map_err(|e| LpError::Solver(format!("{e:?}")))?;
-        solver.solve();
+        let run = |refine: bool| -> Result<DefaultSolver<f64>, LpError> {
+            let settings = DefaultSettingsBuilder::default()
+                .verbose(false)
+                .max_iter(200)
+                .iterative_refinement_enable(refine)
+                .build()
+                .map_err(|e| LpError::Solver(format!("{e:?}")))?;
+            let mut solver = DefaultSolver::new(&p, &self.cost, &a, &b, &cones, settings)
+                .map_err(|e| LpError::Solver(format!("{e:?}")))?;
+            solver.solve();
+            Ok(solver)
+        };
+        // Without iterative refinement first: on these 0/1 programs the KKT solves are
+        // accurate enough, and refinement is over a third of the solve time. Anything short
+        // of "solved" is solved again with clarabel's defaults.
+        let mut solver = run(false)?;
+        let mut seconds = solver.solution.solve_time;
+        if solver.solution.status != SolverStatus::Solved {
+            solver = run(true)?;
+            seconds += solver.solution.solve_time;
+        }
         let s = &solver.solution;
         let stats = LpStats {
             variables: n,
             constraints: self.constraints() + fixes.len(),
             iterations: s.iterations,
-            solve_ms: s.solve_time * 1000.0,
+            solve_ms: seconds * 1000.0,
         };
         match s.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(LpSolution {
