@@ -1,6 +1,7 @@
 //! Support inference and evaluation on generated frames, one core: the scene classifier, the
 //! support problem (features, classifiers, costs), the LP (clarabel, with rounding), the
-//! whole inference and inference again with the scene kept (as after an edit in the GUI),
+//! whole inference, inference again with the scene kept, and inference after an edit as the
+//! GUI runs it (the scene and the regions' features kept, one supporter held),
 //! for a frame of exactly 20 regions and one of 40 to 44; and comparing an inferred graph
 //! with the ground truth.
 
@@ -8,9 +9,12 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use support_graph::eval::compare::{CompareConfig, compare};
+use support_graph::frame::support::SupportType;
 use support_graph::graph::build::{GraphConfig, from_inference, from_truth};
 use support_graph::learn::data::AnnotatedFrame;
-use support_graph::support::energy::support_problem;
+use support_graph::regions::truth::RegionSupporter;
+use support_graph::support::cache::FeatureCache;
+use support_graph::support::energy::{HeldSupport, infer_cached, support_problem};
 use support_graph::support::lp::{Lp, solve_rounded};
 use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
 use support_graph::synth::{self, SynthConfig};
@@ -86,6 +90,19 @@ fn bench(c: &mut Criterion) {
         };
         g.bench_function("whole_inference_scene_kept", |b| {
             b.iter(|| infer(&again, &models, &cfg, Method::Full));
+        });
+        // As the GUI runs it after an edit that keeps the regions: the scene and the
+        // regions' features kept from the first inference, one supporter held.
+        let mut cache = FeatureCache::new();
+        let first = infer_cached(&input, &models, &cfg, Method::Full, &[], Some(&mut cache));
+        let held = [HeldSupport {
+            region: first.regions.len() - 1,
+            supporter: RegionSupporter::Hidden {
+                support_type: SupportType::Below,
+            },
+        }];
+        g.bench_function("inference_after_edit_features_kept", |b| {
+            b.iter(|| infer_cached(&again, &models, &cfg, Method::Full, &held, Some(&mut cache)));
         });
         g.finish();
         if n == 20 {

@@ -12,7 +12,8 @@ use support_graph::graph::build::GraphConfig;
 use support_graph::graph::store::{AnnotationFolder, AtomicWriter, FileWriter, FrameStatus};
 use support_graph::learn::data::{AnnotatedFrame, load_annotated};
 use support_graph::regions::truth::RegionSupporter;
-use support_graph::support::energy::infer_with;
+use support_graph::support::cache::FeatureCache;
+use support_graph::support::energy::{FrameInference, infer_cached, infer_with};
 use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
 use support_graph::synth::{SynthConfig, SynthDataset};
 
@@ -342,4 +343,74 @@ fn an_inferred_annotation_of_a_generated_room_has_no_false_cycle() {
             .all(|p| !p.message.starts_with("support cycle")),
         "{problems:?}"
     );
+}
+
+/// The inference without its timings.
+fn untimed(mut i: FrameInference) -> FrameInference {
+    i.build_ms = 0.0;
+    i.scene_ms = 0.0;
+    i.solve_ms = 0.0;
+    i.lp.solve_ms = 0.0;
+    i
+}
+
+/// Inference with the feature cache gives exactly what inference without it gives, through a
+/// supporter set by hand, a class set by hand (its P_C one-hot), a merge (new regions,
+/// renumbered) and a deletion, and the cache serves the regions an edit kept.
+#[test]
+fn cached_inference_equals_inference_through_edits() {
+    let models = Models::shipped().unwrap();
+    let f = frame(6102);
+    let cfg = SupportConfig::default();
+    let mut a = inferred(&f, &models);
+    let mut cache = FeatureCache::new();
+    let (obj, sup) = supported_object(&a);
+    let wall = ClassList::builtin().working_id("wall").unwrap();
+    let edits = [
+        None,
+        Some(Edit::SetSupporter {
+            object: obj,
+            supporter: RegionSupporter::Hidden {
+                support_type: SupportType::Behind,
+            },
+        }),
+        Some(Edit::SetClass {
+            object: sup,
+            class: wall,
+        }),
+        Some(Edit::Merge {
+            into: sup,
+            from: obj,
+        }),
+        Some(Edit::Delete { object: sup }),
+    ];
+    let mut scene = None;
+    for (step, edit) in edits.iter().enumerate() {
+        if let Some(e) = edit {
+            a.apply(e).unwrap();
+        }
+        let d = a.derive(&f.frame, &f.analysis, &f.regions);
+        let input = InferenceInput {
+            frame: &f.frame,
+            analysis: &f.analysis,
+            regions: &d.regions,
+            scene: scene.as_deref(),
+        };
+        let held = a.held(&d);
+        let before = cache.region_hits_and_misses();
+        let cached = infer_cached(&input, &models, &cfg, Method::Full, &held, Some(&mut cache));
+        let plain = infer_with(&input, &models, &cfg, Method::Full, &held);
+        assert_eq!(untimed(cached.clone()), untimed(plain), "step {step}");
+        let (hits, misses) = cache.region_hits_and_misses();
+        let (hits, misses) = (hits - before.0, misses - before.1);
+        match step {
+            0 => assert_eq!((hits, misses), (0, d.regions.len())),
+            // Edits that keep every region's pixels compute nothing again.
+            1 | 2 => assert_eq!((hits, misses), (d.regions.len(), 0), "step {step}"),
+            // A merge makes one new region; a deletion only drops one.
+            3 => assert_eq!((hits, misses), (d.regions.len() - 1, 1)),
+            _ => assert_eq!((hits, misses), (d.regions.len(), 0)),
+        }
+        scene = Some(cached.scene_probabilities);
+    }
 }

@@ -89,6 +89,12 @@ impl Default for Settings {
 const SETTINGS_KEY: &str = "support-graph-viewer";
 /// Unsaved edits go to the recovery file this long after the last change.
 const AUTOSAVE_SECS: f32 = 3.0;
+/// How long a frame that asked for inference again waits for the worker's answer before it
+/// is drawn. With the regions' features kept, inference after an edit takes about 8 ms at 40
+/// regions on one core (13-17 ms in a window sharing the cores with a software renderer), so
+/// the frame that asked shows the answer instead of the one after it; longer work shows a
+/// frame later, and the UI never waits longer than this.
+const REINFER_WAIT: std::time::Duration = std::time::Duration::from_millis(30);
 
 /// Per-frame status in the dataset panel.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -164,6 +170,8 @@ pub struct ViewerApp {
     reference: Option<SceneGraph>,
     /// How long the last re-inference took, milliseconds.
     reinfer_ms: Option<f64>,
+    /// When inference again was asked for in this frame (the frame waits a little for it).
+    reinfer_asked: Option<std::time::Instant>,
     /// `gui --time-window`: frame and edit timings of the real window.
     window_timing: Option<timing::WindowTiming>,
     /// Only this view, filling the window (headless rendering).
@@ -235,6 +243,7 @@ impl ViewerApp {
             notice: None,
             reference: None,
             reinfer_ms: None,
+            reinfer_asked: None,
             window_timing: None,
             solo: None,
             autosave_after: AUTOSAVE_SECS,
@@ -590,6 +599,7 @@ impl ViewerApp {
             .reinfer(r, ed.regions(), held, ed.generation, move || {
                 ctx.request_repaint();
             });
+        self.reinfer_asked = Some(std::time::Instant::now());
         self.tell("inference running, edits held...");
     }
 
@@ -690,9 +700,33 @@ impl ViewerApp {
         }
     }
 
-    #[allow(clippy::too_many_lines)]
     fn receive(&mut self, ctx: &egui::Context) {
         while let Ok(m) = self.worker.receiver.try_recv() {
+            self.take_message(ctx, m);
+        }
+    }
+
+    /// Waits up to [`REINFER_WAIT`] for inference again asked for in this frame, taking
+    /// whatever else arrives meanwhile, so that the frame that asked shows the answer.
+    fn await_reinference(&mut self, ctx: &egui::Context) {
+        let Some(asked) = self.reinfer_asked.take() else {
+            return;
+        };
+        while let Some(left) = REINFER_WAIT.checked_sub(asked.elapsed()) {
+            let Ok(m) = self.worker.receiver.recv_timeout(left) else {
+                break;
+            };
+            let answer = matches!(m, Message::Reinferred { .. });
+            self.take_message(ctx, m);
+            if answer {
+                break;
+            }
+        }
+    }
+
+    #[allow(clippy::too_many_lines)]
+    fn take_message(&mut self, ctx: &egui::Context, m: Message) {
+        {
             match m {
                 Message::Loaded(r) => {
                     if self.loading == Some(r.index) {
@@ -854,6 +888,7 @@ impl ViewerApp {
                 }
             }
         }
+        self.await_reinference(&ctx);
         self.autosave(&ctx);
         if self.batch.is_some() {
             ctx.request_repaint_after(std::time::Duration::from_millis(200));

@@ -1,9 +1,9 @@
 //! Background work, off the UI thread: loading a frame, its geometry and regions, inference
 //! and the scene graph. Results come back through a channel; the UI asks for a repaint.
 
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, Sender, channel};
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use support_graph::frame::{Dataset, Frame};
@@ -13,8 +13,9 @@ use support_graph::graph::build::{GraphConfig, from_inference, from_truth};
 use support_graph::learn::data::AnnotatedFrame;
 use support_graph::regions::Region;
 use support_graph::regions::truth::RegionSupporter;
-use support_graph::support::energy::{FrameInference, HeldSupport, infer_with};
-use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
+use support_graph::support::cache::FeatureCache;
+use support_graph::support::energy::{FrameInference, HeldSupport, infer_cached};
+use support_graph::support::{InferenceInput, Method, Models, SupportConfig};
 
 /// Everything the views show of one frame.
 pub struct FrameResult {
@@ -42,6 +43,8 @@ pub struct FrameResult {
     pub camera: [f32; 3],
     /// Loading, geometry, regions and inference, milliseconds.
     pub load_ms: f64,
+    /// The regions' features from the last inference, for inference again after an edit.
+    pub features: Arc<Mutex<FeatureCache>>,
 }
 
 impl FrameResult {
@@ -159,9 +162,15 @@ impl Worker {
         let (frame, analysis) = (Arc::clone(&r.frame), Arc::clone(&r.analysis));
         let scene = r.inference.as_ref().map(|i| i.scene_probabilities.clone());
         let (index, sender) = (r.index, self.sender.clone());
+        let features = Arc::clone(&r.features);
         std::thread::spawn(move || {
             let t = Instant::now();
-            let inference = infer_with(
+            // A poisoned lock only means an earlier inference panicked: its cache is still
+            // whole (entries are added complete), so it is used.
+            let mut cache = features
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            let inference = infer_cached(
                 &InferenceInput {
                     frame: &frame,
                     analysis: &analysis,
@@ -172,7 +181,9 @@ impl Worker {
                 &SupportConfig::default(),
                 Method::Full,
                 &held,
+                Some(&mut cache),
             );
+            drop(cache);
             let _ = sender.send(Message::Reinferred {
                 index,
                 generation,
@@ -235,16 +246,18 @@ impl Worker {
     }
 }
 
-/// A frame with its geometry and label regions, and its inference where models are given.
+/// A frame with its geometry and label regions, and its inference where models are given
+/// (keeping the regions' features in `cache`).
 fn prepare(
     dataset: &dyn Dataset,
     models: Option<&Models>,
     index: usize,
+    cache: Option<&mut FeatureCache>,
 ) -> Result<(AnnotatedFrame, bool, Option<FrameInference>), String> {
     let (frame, annotation) = dataset.load_annotated(index).map_err(|e| e.to_string())?;
     let f = AnnotatedFrame::prepare(index, frame, annotation.as_ref());
     let inference = models.map(|m| {
-        infer(
+        infer_cached(
             &InferenceInput {
                 frame: &f.frame,
                 analysis: &f.analysis,
@@ -254,6 +267,8 @@ fn prepare(
             m,
             &SupportConfig::default(),
             Method::Full,
+            &[],
+            cache,
         )
     });
     Ok((f, annotation.is_some(), inference))
@@ -264,7 +279,7 @@ fn infer_frame(
     models: &Models,
     index: usize,
 ) -> Result<FrameInference, String> {
-    prepare(dataset, Some(models), index)?
+    prepare(dataset, Some(models), index, None)?
         .2
         .ok_or_else(|| "no inference".to_owned())
 }
@@ -278,7 +293,8 @@ fn load(
     let t = Instant::now();
     // A cached inference is used as it is: the frame is not inferred again.
     let models = if cached.is_some() { None } else { models };
-    let (f, annotated, inferred) = prepare(dataset, models, index)?;
+    let mut features = FeatureCache::new();
+    let (f, annotated, inferred) = prepare(dataset, models, index, Some(&mut features))?;
     let gcfg = GraphConfig::default();
     let inference = cached.or(inferred);
     let inferred_graph = inference
@@ -332,6 +348,7 @@ fn load(
         inferred_graph: inferred_graph.clone(),
         truth_graph,
         load_ms: 0.0,
+        features: Arc::new(Mutex::new(features)),
     };
     out.show(
         f.regions,

@@ -1,7 +1,7 @@
 //! `support-graph edit-bench`: how long an annotator waits after an edit. Per frame: the
 //! annotation from inference, one edit (a supporter set by hand), the regions and graph it
-//! stands for, and inference again with the edit held (the scene probabilities cached, as the
-//! GUI does). Times per frame, by region count.
+//! stands for, and inference again with the edit held (the scene probabilities and the
+//! regions' features kept from the first inference, as the GUI keeps them). Times per frame, by region count.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -12,8 +12,9 @@ use support_graph::graph::annotation::{Annotation, Edit};
 use support_graph::graph::build::GraphConfig;
 use support_graph::learn::data::load_annotated;
 use support_graph::regions::truth::RegionSupporter;
-use support_graph::support::energy::infer_with;
-use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
+use support_graph::support::cache::FeatureCache;
+use support_graph::support::energy::infer_cached;
+use support_graph::support::{InferenceInput, Method, Models, SupportConfig};
 
 #[derive(clap::Args, Debug)]
 pub struct EditBenchArgs {
@@ -43,7 +44,9 @@ pub fn run(args: &EditBenchArgs) -> Result<()> {
             regions: &f.regions,
             scene: None,
         };
-        let inf = infer(&input, &models, &cfg, Method::Full);
+        // The regions' features kept from the first inference, as the GUI keeps them.
+        let mut cache = FeatureCache::new();
+        let inf = infer_cached(&input, &models, &cfg, Method::Full, &[], Some(&mut cache));
         let mut a = Annotation::from_inference(&f.frame, &f.regions, &inf);
         let Some(object) = a
             .live_objects()
@@ -68,7 +71,7 @@ pub fn run(args: &EditBenchArgs) -> Result<()> {
             shown.push(t.elapsed().as_secs_f64() * 1000.0);
             let t = Instant::now();
             let held = a.held(&d);
-            let _ = infer_with(
+            let _ = infer_cached(
                 &InferenceInput {
                     frame: &f.frame,
                     analysis: &f.analysis,
@@ -79,6 +82,7 @@ pub fn run(args: &EditBenchArgs) -> Result<()> {
                 &cfg,
                 Method::Full,
                 &held,
+                Some(&mut cache),
             );
             again.push(t.elapsed().as_secs_f64() * 1000.0);
         }

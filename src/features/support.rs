@@ -269,13 +269,23 @@ pub fn support_features(ctx: &SupportContext, i: &Region, j: &Region) -> [f64; 2
             ],
         ),
         (i.pixel_count.max(1) as f64 / j.pixel_count.max(1) as f64).ln(),
-        if i.neighbours.binary_search(&j.id).is_ok() {
-            1.0
-        } else {
-            0.0
-        },
+        r2_neighbours(i, j),
         0.0,
     ]
+}
+
+/// The index of R2 in [`support_features`].
+pub const R2: usize = 18;
+
+/// R2: 1 if the regions are neighbours in the image, else 0 (the one pair feature that
+/// depends on region ids rather than on the regions' pixels).
+#[must_use]
+pub fn r2_neighbours(i: &Region, j: &Region) -> f64 {
+    if i.neighbours.binary_search(&j.id).is_ok() {
+        1.0
+    } else {
+        0.0
+    }
 }
 
 /// F_SP(i, hidden): the features of a hidden supporter, which has no pixels. Its geometry is

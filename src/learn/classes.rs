@@ -109,8 +109,8 @@ impl ClassClassifier {
         region: &crate::regions::Region,
     ) -> (Vec<f64>, [f64; 17]) {
         let colour = colour_features(frame, &region.pixels);
-        let probs = if region.class_probs.iter().any(|&p| p > 0.0) {
-            region.class_probs.iter().map(|&p| f64::from(p)).collect()
+        let probs = if has_scores(region) {
+            scores(region)
         } else {
             self.probabilities(&region_features_with_colour(
                 frame,
@@ -121,6 +121,17 @@ impl ClassClassifier {
             ))
         };
         (probs, colour)
+    }
+
+    /// P_C of a region whose region features are already computed: the detector's scores
+    /// (or a class set by hand) where it has them, else the classifier's on `features`.
+    #[must_use]
+    pub fn probabilities_of(&self, region: &crate::regions::Region, features: &[f64]) -> Vec<f64> {
+        if has_scores(region) {
+            scores(region)
+        } else {
+            self.probabilities(features)
+        }
     }
 
     #[must_use]
@@ -138,4 +149,13 @@ impl ClassClassifier {
         }
         Ok(())
     }
+}
+
+/// Whether a region carries class scores of its own (a detector's, or a class set by hand).
+fn has_scores(region: &crate::regions::Region) -> bool {
+    region.class_probs.iter().any(|&p| p > 0.0)
+}
+
+fn scores(region: &crate::regions::Region) -> Vec<f64> {
+    region.class_probs.iter().map(|&p| f64::from(p)).collect()
 }

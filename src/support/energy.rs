@@ -8,6 +8,9 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
+use crate::features::colour::colour_features;
+use crate::features::region::region_features_with_colour;
+use crate::features::support::{R2, r2_neighbours};
 use crate::features::{SupportContext, support_features, support_features_hidden};
 use crate::frame::Frame;
 use crate::frame::classes::{ClassList, StructureClass};
@@ -16,6 +19,7 @@ use crate::geometry::FrameAnalysis;
 use crate::regions::Region;
 use crate::regions::truth::RegionSupporter;
 
+use super::cache::{CachedId, FeatureCache};
 use super::lp::{Fix, Lp, LpStats, Optimality, solve_exact, solve_rounded};
 use super::models::Models;
 use super::problem::{OptionSupporter, ProblemRegion, SupportOption, SupportProblem};
@@ -164,24 +168,68 @@ impl<'a> PairPrior<'a> {
     }
 }
 
+/// P_C and the colour statistics of every region, and each region's place in the cache
+/// where one is given.
+fn region_terms(
+    input: &InferenceInput<'_>,
+    models: &Models,
+    cache: Option<&mut FeatureCache>,
+) -> (Vec<Vec<f64>>, Vec<[f64; 17]>, Vec<CachedId>) {
+    let Some(cache) = cache else {
+        let (probs, colour) = input
+            .regions
+            .iter()
+            .map(|r| {
+                models
+                    .classes
+                    .region_probabilities_and_colour(input.frame, input.analysis, r)
+            })
+            .unzip();
+        return (probs, colour, Vec::new());
+    };
+    cache.use_frame(&input.frame.source.name, input.frame.source.index);
+    let ids: Vec<CachedId> = input
+        .regions
+        .iter()
+        .map(|r| {
+            cache.region(r, || {
+                let colour = colour_features(input.frame, &r.pixels);
+                let features = region_features_with_colour(
+                    input.frame,
+                    &input.analysis.normals,
+                    &input.analysis.alignment,
+                    r,
+                    &colour,
+                );
+                (features, colour)
+            })
+        })
+        .collect();
+    let (probs, colour) = input
+        .regions
+        .iter()
+        .zip(&ids)
+        .map(|(r, &id)| {
+            let (features, colour) = cache.features(id);
+            (models.classes.probabilities_of(r, features), *colour)
+        })
+        .unzip();
+    (probs, colour, ids)
+}
+
 fn build_problem(
     input: &InferenceInput<'_>,
     models: &Models,
     cfg: &SupportConfig,
     method: Method,
+    mut cache: Option<&mut FeatureCache>,
 ) -> Built {
     let cl = ClassList::builtin();
     let floor_class = cl.working_id("floor").unwrap_or(1);
     let mut flags = Vec::new();
     let regions = input.regions;
-    let (region_probs, colour_features): (Vec<Vec<f64>>, Vec<[f64; 17]>) = regions
-        .iter()
-        .map(|r| {
-            models
-                .classes
-                .region_probabilities_and_colour(input.frame, input.analysis, r)
-        })
-        .unzip();
+    let (region_probs, colour_features, cached_ids) =
+        region_terms(input, models, cache.as_deref_mut());
     let t_scene = Instant::now();
     let scene = match input.scene {
         Some(s) => s.to_vec(),
@@ -284,7 +332,14 @@ fn build_problem(
             {
                 continue;
             }
-            let f = support_features(&ctx, r, s);
+            let f = match (cache.as_deref_mut(), cached_ids.get(i), cached_ids.get(j)) {
+                (Some(c), Some(&a), Some(&b)) => {
+                    let mut f = c.pair(a, b, || support_features(&ctx, r, s));
+                    f[R2] = r2_neighbours(r, s);
+                    f
+                }
+                _ => support_features(&ctx, r, s),
+            };
             let p = models.support.probabilities(&f);
             for t in [SupportType::Below, SupportType::Behind] {
                 let e_sp = nlog(p[type_index(t)]);
@@ -401,11 +456,25 @@ pub fn infer_with(
     method: Method,
     held: &[HeldSupport],
 ) -> FrameInference {
+    infer_cached(input, models, cfg, method, held, None)
+}
+
+/// [`infer_with`] keeping the regions' features in `cache` (or taking them from it), so that
+/// inference again after an edit that keeps the regions skips the features.
+#[must_use]
+pub fn infer_cached(
+    input: &InferenceInput<'_>,
+    models: &Models,
+    cfg: &SupportConfig,
+    method: Method,
+    held: &[HeldSupport],
+    cache: Option<&mut FeatureCache>,
+) -> FrameInference {
     let t = Instant::now();
     if method == Method::Nearest {
         return super::baselines::nearest_surface(input, models);
     }
-    let built = build_problem(input, models, cfg, method);
+    let built = build_problem(input, models, cfg, method, cache);
     let build_ms = t.elapsed().as_secs_f64() * 1000.0;
     let scene_ms = built.scene_ms;
     let mut flags = built.flags.clone();
@@ -567,5 +636,5 @@ pub fn support_problem(
     cfg: &SupportConfig,
     method: Method,
 ) -> SupportProblem {
-    build_problem(input, models, cfg, method).problem
+    build_problem(input, models, cfg, method, None).problem
 }

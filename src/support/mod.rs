@@ -4,6 +4,7 @@
 //! relaxation of an integer program ([`lp`]).
 
 pub mod baselines;
+pub mod cache;
 pub mod energy;
 pub mod lp;
 pub mod models;
