@@ -23,6 +23,8 @@ pub enum UiCommand {
     ToggleCompare,
     /// Inference again on this frame, the annotator's edits held fixed.
     Reinfer,
+    /// Inference again after every edit, on or off.
+    ToggleReinferOnEdit,
     InferAllFrames,
     /// Leaves a picking mode, closes a dialog, or stops a run over all frames.
     Cancel,
@@ -53,7 +55,7 @@ pub enum UiCommand {
 
 impl UiCommand {
     /// The commands with a shortcut and a menu entry, in menu order.
-    pub const ALL: [UiCommand; 33] = [
+    pub const ALL: [UiCommand; 34] = [
         UiCommand::OpenDataset,
         UiCommand::ChooseAnnotationFolder,
         UiCommand::Save,
@@ -72,6 +74,7 @@ impl UiCommand {
         UiCommand::NextCloudColour,
         UiCommand::ToggleCompare,
         UiCommand::Reinfer,
+        UiCommand::ToggleReinferOnEdit,
         UiCommand::InferAllFrames,
         UiCommand::Cancel,
         UiCommand::Undo,
@@ -109,6 +112,7 @@ impl UiCommand {
             UiCommand::NextCloudColour => vec![key(Key::K)],
             UiCommand::ToggleCompare => vec![key(Key::G)],
             UiCommand::Reinfer => vec![cmd(Key::I)],
+            UiCommand::ToggleReinferOnEdit => vec![KeyboardShortcut::new(Modifiers::ALT, Key::I)],
             UiCommand::InferAllFrames => vec![cmd_shift(Key::I)],
             UiCommand::Cancel => vec![key(Key::Escape)],
             UiCommand::Undo => vec![cmd(Key::Z)],
@@ -149,6 +153,7 @@ impl UiCommand {
             UiCommand::NextCloudColour => "Point colours: RGB, class, region, height",
             UiCommand::ToggleCompare => "Compare inferred with ground truth",
             UiCommand::Reinfer => "Run inference again, edits held",
+            UiCommand::ToggleReinferOnEdit => "Inference again after every edit (on / off)",
             UiCommand::InferAllFrames => "Run inference on all frames",
             UiCommand::Cancel => "Cancel (picking, dialog, run)",
             UiCommand::Undo => "Undo",
@@ -192,7 +197,10 @@ impl UiCommand {
             | UiCommand::MergeWith
             | UiCommand::DrawObject
             | UiCommand::Edit(_) => "Edit",
-            UiCommand::Reinfer | UiCommand::InferAllFrames | UiCommand::Cancel => "Inference",
+            UiCommand::Reinfer
+            | UiCommand::ToggleReinferOnEdit
+            | UiCommand::InferAllFrames
+            | UiCommand::Cancel => "Inference",
             UiCommand::Help => "Help",
             _ => "View",
         }

@@ -136,13 +136,22 @@ impl Editor {
         true
     }
 
-    /// Takes a re-inference's answer for everything not held (one undoable step).
-    pub fn take_inference(&mut self, inference: &FrameInference, r: &mut FrameResult) {
+    /// Takes a re-inference's answer for everything not held: one undoable step, or, with
+    /// `joins_last_edit` (inference after every edit), part of the last edit's step, so that
+    /// one undo takes back the edit and what inference changed with it.
+    pub fn take_inference(
+        &mut self,
+        inference: &FrameInference,
+        r: &mut FrameResult,
+        joins_last_edit: bool,
+    ) {
         let before = self.annotation.clone();
         self.annotation
             .update_from_inference(&self.derived, inference);
         if self.annotation != before {
-            self.push_undo(before);
+            if !joins_last_edit || self.undo.is_empty() {
+                self.push_undo(before);
+            }
             self.changed(r);
         }
     }

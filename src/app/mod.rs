@@ -66,6 +66,8 @@ pub struct Settings {
     pub annotator: String,
     /// The annotation folder chosen in the GUI, over the default.
     pub annotation_dir: Option<PathBuf>,
+    /// Inference again after every edit, its answer part of the edit's undo step.
+    pub reinfer_on_edit: bool,
 }
 
 impl Default for Settings {
@@ -82,6 +84,7 @@ impl Default for Settings {
             compare: false,
             annotator: String::new(),
             annotation_dir: None,
+            reinfer_on_edit: false,
         }
     }
 }
@@ -172,6 +175,9 @@ pub struct ViewerApp {
     reinfer_ms: Option<f64>,
     /// When inference again was asked for in this frame (the frame waits a little for it).
     reinfer_asked: Option<std::time::Instant>,
+    /// The editor generation whose inference again (after an edit, with
+    /// `reinfer_on_edit`) joins the edit's undo step.
+    reinfer_joins: Option<u64>,
     /// `gui --time-window`: frame and edit timings of the real window.
     window_timing: Option<timing::WindowTiming>,
     /// Only this view, filling the window (headless rendering).
@@ -244,6 +250,7 @@ impl ViewerApp {
             reference: None,
             reinfer_ms: None,
             reinfer_asked: None,
+            reinfer_joins: None,
             window_timing: None,
             solo: None,
             autosave_after: AUTOSAVE_SECS,
@@ -409,6 +416,14 @@ impl ViewerApp {
             }
             UiCommand::ToggleCompare => self.settings.compare = !self.settings.compare,
             UiCommand::Reinfer => self.reinfer(ctx),
+            UiCommand::ToggleReinferOnEdit => {
+                self.settings.reinfer_on_edit = !self.settings.reinfer_on_edit;
+                self.tell(if self.settings.reinfer_on_edit {
+                    "inference again after every edit: on (undo takes back both)"
+                } else {
+                    "inference again after every edit: off"
+                });
+            }
             UiCommand::InferAllFrames => self.infer_all(ctx),
             UiCommand::Cancel => {
                 if let Some(b) = &self.batch {
@@ -520,6 +535,7 @@ impl ViewerApp {
             return;
         };
         let keep = self.selected.and_then(|s| ed.object_of(s));
+        let generation = ed.generation;
         match ed.edit(e, r) {
             Ok(()) => {
                 self.selected = keep.and_then(|o| ed.region_of(o));
@@ -530,6 +546,12 @@ impl ViewerApp {
                     t.update_outlines(r);
                 }
                 self.notice = None;
+                if self.settings.reinfer_on_edit
+                    && ed.generation != generation
+                    && self.worker.models.is_some()
+                {
+                    self.start_reinfer(ctx, true);
+                }
             }
             Err(err) => self.tell_error(err.to_string()),
         }
@@ -586,13 +608,20 @@ impl ViewerApp {
     }
 
     fn reinfer(&mut self, ctx: &egui::Context) {
-        let (Some(ed), Some(r)) = (&self.editor, &self.current) else {
-            return;
-        };
         if self.worker.models.is_none() {
             self.tell_error("no models: inference is off");
             return;
         }
+        self.start_reinfer(ctx, false);
+    }
+
+    /// Inference again on the worker with the edits held; `after_edit`: its answer joins
+    /// the last edit's undo step.
+    fn start_reinfer(&mut self, ctx: &egui::Context, after_edit: bool) {
+        let (Some(ed), Some(r)) = (&self.editor, &self.current) else {
+            return;
+        };
+        self.reinfer_joins = after_edit.then_some(ed.generation);
         let held = ed.annotation.held(&ed.derived);
         let ctx = ctx.clone();
         self.worker
@@ -726,77 +755,76 @@ impl ViewerApp {
 
     #[allow(clippy::too_many_lines)]
     fn take_message(&mut self, ctx: &egui::Context, m: Message) {
-        {
-            match m {
-                Message::Loaded(r) => {
-                    if self.loading == Some(r.index) {
-                        self.loading = None;
-                    }
-                    let mut r = *r;
-                    if let Some(inf) = &r.inference {
-                        self.inferences.insert(r.index, inf.clone());
-                        if let Some(s) = self.status.get_mut(r.index)
-                            && *s == Status::NotAnnotated
-                        {
-                            *s = Status::Inferred;
-                        }
-                    }
-                    self.stash_editor();
-                    self.recovery_offer = None;
-                    let (a, dirty) = self.open_annotation(&r);
-                    self.editor = Some(Editor::new(a, &mut r, dirty));
-                    self.textures = Some(FrameTextures::new(ctx, &r));
-                    self.error = None;
-                    self.selected = None;
-                    self.mode = Mode::Normal;
-                    self.graph_state = GraphViewState::default();
-                    self.compare_cache = None;
-                    self.current = Some(r);
+        match m {
+            Message::Loaded(r) => {
+                if self.loading == Some(r.index) {
+                    self.loading = None;
                 }
-                Message::Failed { index, error } => {
-                    if self.loading == Some(index) {
-                        self.loading = None;
-                    }
-                    self.error = Some(format!("frame {index}: {error}"));
-                }
-                Message::Reinferred {
-                    index,
-                    generation,
-                    inference,
-                    ms,
-                } => {
-                    self.reinfer_ms = Some(ms);
-                    if let (Some(ed), Some(r)) = (self.editor.as_mut(), self.current.as_mut())
-                        && ed.index == index
-                    {
-                        if ed.generation == generation {
-                            let keep = self.selected.and_then(|s| ed.object_of(s));
-                            ed.take_inference(&inference, r);
-                            self.selected = keep.and_then(|o| ed.region_of(o));
-                            if let Some(t) = self.textures.as_mut() {
-                                t.update_outlines(r);
-                            }
-                            self.tell(format!("inference again in {ms:.0} ms, edits held"));
-                        } else {
-                            self.tell("edited meanwhile: that inference was dropped");
-                        }
-                    }
-                }
-                Message::Inferred { index, inference } => {
-                    self.inferences.insert(index, *inference);
-                    if let Some(s) = self.status.get_mut(index)
+                let mut r = *r;
+                if let Some(inf) = &r.inference {
+                    self.inferences.insert(r.index, inf.clone());
+                    if let Some(s) = self.status.get_mut(r.index)
                         && *s == Status::NotAnnotated
                     {
                         *s = Status::Inferred;
                     }
                 }
-                Message::AllDone { done, cancelled } => {
-                    self.batch = None;
-                    if cancelled {
-                        self.tell(format!("inference on all frames cancelled after {done}"));
+                self.stash_editor();
+                self.recovery_offer = None;
+                let (a, dirty) = self.open_annotation(&r);
+                self.editor = Some(Editor::new(a, &mut r, dirty));
+                self.textures = Some(FrameTextures::new(ctx, &r));
+                self.error = None;
+                self.selected = None;
+                self.mode = Mode::Normal;
+                self.graph_state = GraphViewState::default();
+                self.compare_cache = None;
+                self.current = Some(r);
+            }
+            Message::Failed { index, error } => {
+                if self.loading == Some(index) {
+                    self.loading = None;
+                }
+                self.error = Some(format!("frame {index}: {error}"));
+            }
+            Message::Reinferred {
+                index,
+                generation,
+                inference,
+                ms,
+            } => {
+                self.reinfer_ms = Some(ms);
+                if let (Some(ed), Some(r)) = (self.editor.as_mut(), self.current.as_mut())
+                    && ed.index == index
+                {
+                    if ed.generation == generation {
+                        let keep = self.selected.and_then(|s| ed.object_of(s));
+                        let joins = self.reinfer_joins.take() == Some(generation);
+                        ed.take_inference(&inference, r, joins);
+                        self.selected = keep.and_then(|o| ed.region_of(o));
+                        if let Some(t) = self.textures.as_mut() {
+                            t.update_outlines(r);
+                        }
+                        self.tell(format!("inference again in {ms:.0} ms, edits held"));
                     } else {
-                        self.tell(format!("inference done on {done} frame(s)"));
+                        self.tell("edited meanwhile: that inference was dropped");
                     }
+                }
+            }
+            Message::Inferred { index, inference } => {
+                self.inferences.insert(index, *inference);
+                if let Some(s) = self.status.get_mut(index)
+                    && *s == Status::NotAnnotated
+                {
+                    *s = Status::Inferred;
+                }
+            }
+            Message::AllDone { done, cancelled } => {
+                self.batch = None;
+                if cancelled {
+                    self.tell(format!("inference on all frames cancelled after {done}"));
+                } else {
+                    self.tell(format!("inference done on {done} frame(s)"));
                 }
             }
         }
@@ -1784,7 +1812,7 @@ impl eframe::App for ViewerApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         if let Some(mut timing) = self.window_timing.take() {
             if let Some(cmd) = timing.step(self, ui.ctx()) {
-                if matches!(cmd, UiCommand::Reinfer) {
+                if matches!(cmd, UiCommand::Reinfer | UiCommand::Edit(_)) {
                     self.reinfer_ms = None;
                 }
                 let ctx = ui.ctx().clone();
@@ -1843,7 +1871,10 @@ pub fn run(
                 .unwrap_or_default();
             let mut app = ViewerApp::new(dataset, models, settings, folder);
             if time_window {
-                app.window_timing = Some(timing::WindowTiming::default());
+                // The first edit is timed without inference after it; the user's setting
+                // is put back at the end.
+                let user = std::mem::take(&mut app.settings.reinfer_on_edit);
+                app.window_timing = Some(timing::WindowTiming::new(user));
             }
             Ok(Box::new(app))
         }),

@@ -590,3 +590,66 @@ fn dropped_graph_files_compare_and_dropped_datasets_open() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// With inference again after every edit (Alt+I), an edit brings inference's answer for
+/// everything not held, and one undo takes back both; redo brings both again.
+#[test]
+fn inference_after_every_edit_joins_the_edits_undo_step() {
+    let dir = folder("reinfer-on-edit");
+    let mut harness = open_frame_3(&dir);
+    let (obj, _) = supported_and_wall(harness.state());
+    // An object inference would class otherwise, not held: inference again restores it.
+    let (stale, inferred_class) = {
+        let ed = harness.state_mut().editor.as_mut().unwrap();
+        let (k, o) = ed
+            .annotation
+            .live_objects()
+            .find(|(k, o)| Some(*k) != ed.object_of(obj) && !o.class_held)
+            .map(|(k, o)| (k, o.clone()))
+            .unwrap();
+        ed.annotation.objects[k].class = if o.class == 2 { 3 } else { 2 };
+        (k, o.class)
+    };
+    let before = harness.state().editor.as_ref().unwrap().annotation.clone();
+    harness.key_press_modifiers(egui::Modifiers::ALT, egui::Key::I);
+    harness.run();
+    assert!(harness.state().settings.reinfer_on_edit);
+    harness.state_mut().reinfer_ms = None;
+    harness.state_mut().selected = Some(obj);
+    harness.key_press(egui::Key::H);
+    for _ in 0..600 {
+        harness.run();
+        if harness.state().reinfer_ms.is_some() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert!(
+        harness.state().reinfer_ms.is_some(),
+        "no inference after the edit"
+    );
+    let after = harness.state().editor.as_ref().unwrap().annotation.clone();
+    let o = harness
+        .state()
+        .editor
+        .as_ref()
+        .unwrap()
+        .object_of(obj)
+        .unwrap();
+    assert!(after.objects[o].supporter_held);
+    assert!(matches!(
+        after.objects[o].supporter,
+        RegionSupporter::Hidden { .. }
+    ));
+    assert_eq!(after.objects[stale].class, inferred_class);
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    harness.run();
+    assert_eq!(harness.state().editor.as_ref().unwrap().annotation, before);
+    harness.key_press_modifiers(
+        egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+        egui::Key::Z,
+    );
+    harness.run();
+    assert_eq!(harness.state().editor.as_ref().unwrap().annotation, after);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,6 +1,7 @@
 //! Timing the real window (`support-graph gui PATH --time-window`): once the frame is open,
-//! the interval between frames while repainting continuously, then one edit and its
-//! re-inference, each until the frame that shows it has been presented (the next frame
+//! the interval between frames while repainting continuously, then one edit, its
+//! re-inference, and (with inference after every edit turned on) one more edit with its
+//! inference, each until the frame that shows it has been presented (the next frame
 //! begins), printed; then the window closes. Offscreen timing (`render --edit`) includes the
 //! read-back of every frame, which a window does not do.
 
@@ -50,6 +51,11 @@ enum Stage {
     /// Re-inference was asked for at this instant; waiting for the frame after the one
     /// that took its answer.
     Reinferring(Instant),
+    /// Inference after every edit is being turned on.
+    TurningOnReinferOnEdit,
+    /// An edit was applied with inference after every edit on; waiting for the frame
+    /// after the one that took inference's answer.
+    EditAndInference(Instant),
     Done,
 }
 
@@ -60,16 +66,34 @@ pub struct WindowTiming {
     regions: usize,
     frame_ms: f64,
     edit_ms: f64,
+    reinfer_ms: f64,
+    reinfer_worker_ms: f64,
+    /// The user's "inference after every edit", put back when the timing ends.
+    user_reinfer_on_edit: bool,
     started: Instant,
+}
+
+impl WindowTiming {
+    /// A timing run; the app must start with inference after every edit off, and
+    /// `user_reinfer_on_edit` is the user's setting, put back at the end.
+    pub fn new(user_reinfer_on_edit: bool) -> Self {
+        Self {
+            user_reinfer_on_edit,
+            ..Self::default()
+        }
+    }
 }
 
 impl Default for WindowTiming {
     fn default() -> Self {
         Self {
+            user_reinfer_on_edit: false,
             stage: Stage::Loading,
             regions: 0,
             frame_ms: 0.0,
             edit_ms: 0.0,
+            reinfer_ms: 0.0,
+            reinfer_worker_ms: 0.0,
             started: Instant::now(),
         }
     }
@@ -88,7 +112,11 @@ impl WindowTiming {
     /// Runs at the end of every frame: the frame that took inference's answer asks for the
     /// next, whose start says it was presented.
     pub fn after_frame(&self, app: &ViewerApp, ctx: &egui::Context) {
-        if matches!(self.stage, Stage::Reinferring(_)) && app.reinfer_ms.is_some() {
+        if matches!(
+            self.stage,
+            Stage::Reinferring(_) | Stage::EditAndInference(_)
+        ) && app.reinfer_ms.is_some()
+        {
             ctx.request_repaint();
         }
     }
@@ -97,7 +125,10 @@ impl WindowTiming {
     pub fn step(&mut self, app: &ViewerApp, ctx: &egui::Context) -> Option<UiCommand> {
         // Repaint continuously, except while inference runs: then the window idles as it
         // does in use, and the worker's answer wakes it.
-        if !matches!(self.stage, Stage::Reinferring(_)) {
+        if !matches!(
+            self.stage,
+            Stage::Reinferring(_) | Stage::EditAndInference(_)
+        ) {
             ctx.request_repaint();
         }
         if self.started.elapsed() > Duration::from_mins(5) {
@@ -149,18 +180,32 @@ impl WindowTiming {
             }
             Stage::Reinferring(t) => {
                 // The answer was taken in the last frame, which has now been presented.
+                self.reinfer_worker_ms = app.reinfer_ms?;
+                self.reinfer_ms = ms(*t);
+                self.stage = Stage::TurningOnReinferOnEdit;
+                (!app.settings.reinfer_on_edit).then_some(UiCommand::ToggleReinferOnEdit)
+            }
+            Stage::TurningOnReinferOnEdit => {
+                let (cmd, _) = edit_to_time(app)?;
+                self.stage = Stage::EditAndInference(Instant::now());
+                Some(cmd)
+            }
+            Stage::EditAndInference(t) => {
                 let worker_ms = app.reinfer_ms?;
                 println!(
-                    "window, {} regions: one frame {:.1} ms (median of {FRAMES}, repainting continuously); edit shown {:.1} ms after the command; inference again shown {:.1} ms after its command ({:.1} ms of it on the worker)",
+                    "window, {} regions: one frame {:.1} ms (median of {FRAMES}, repainting continuously); edit shown {:.1} ms after the command; inference again shown {:.1} ms after its command ({:.1} ms of it on the worker); with inference after every edit, an edit and its inference shown {:.1} ms after the edit ({:.1} ms on the worker)",
                     self.regions,
                     self.frame_ms,
                     self.edit_ms,
+                    self.reinfer_ms,
+                    self.reinfer_worker_ms,
                     ms(*t),
                     worker_ms
                 );
                 self.stage = Stage::Done;
                 ctx.send_viewport_cmd(egui::ViewportCommand::Close);
-                None
+                (app.settings.reinfer_on_edit != self.user_reinfer_on_edit)
+                    .then_some(UiCommand::ToggleReinferOnEdit)
             }
             Stage::Done => None,
         }
