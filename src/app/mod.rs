@@ -4,6 +4,7 @@
 
 mod cloud_view;
 mod commands;
+mod dialogs;
 mod editor;
 mod graph_view;
 mod image_view;
@@ -184,6 +185,8 @@ pub struct ViewerApp {
     solo: Option<render::RenderView>,
     /// Seconds after the last change that unsaved edits go to the recovery file.
     autosave_after: f32,
+    /// Asks for a folder (to open a dataset, to choose the annotation folder).
+    pick_folder: dialogs::FolderDialog,
     /// Compare mode's figures and edge judgements for (frame, dropped reference or not):
     /// eigenvalues are not worth recomputing on every repaint.
     compare_cache: Option<CompareCache>,
@@ -254,6 +257,7 @@ impl ViewerApp {
             window_timing: None,
             solo: None,
             autosave_after: AUTOSAVE_SECS,
+            pick_folder: dialogs::native_folder_dialog(),
             compare_cache: None,
         };
         app.read_statuses();
@@ -338,6 +342,15 @@ impl ViewerApp {
         self.folder = AnnotationFolder::new(dir);
         self.settings.annotation_dir = Some(dir.to_path_buf());
         self.read_statuses();
+        // The open frame's annotation again, from its unsaved edits or the new folder.
+        if let Some(mut r) = self.current.take() {
+            let (a, dirty) = self.open_annotation(&r);
+            self.editor = Some(Editor::new(a, &mut r, dirty));
+            if let Some(t) = self.textures.as_mut() {
+                t.update_outlines(&r);
+            }
+            self.current = Some(r);
+        }
         self.tell(format!("annotations go to {}", dir.display()));
     }
 
@@ -494,15 +507,13 @@ impl ViewerApp {
                 self.tell("drag a box on the image around the missed object (Esc cancels)");
             }
             UiCommand::OpenDataset => {
-                if let Some(p) = rfd::FileDialog::new().pick_folder() {
+                if let Some(p) = (self.pick_folder)(None) {
                     self.open_dataset(&p);
                 }
             }
             UiCommand::ChooseAnnotationFolder => {
-                if let Some(p) = rfd::FileDialog::new()
-                    .set_directory(&self.folder.dir)
-                    .pick_folder()
-                {
+                let start = self.folder.dir.clone();
+                if let Some(p) = (self.pick_folder)(Some(&start)) {
                     self.set_folder(&p);
                 }
             }
@@ -1374,13 +1385,16 @@ impl ViewerApp {
                         .and_then(|x| x.region)
                         .and_then(|r| ed.object_of(r))
                 };
-                for e in ed.graph.relations.iter().filter(|e| e.subject == v) {
+                // A pair can hold several relations (above and left of, say): each row's
+                // id has its place in the list, not only the other vertex.
+                let of_v = ed.graph.relations.iter().filter(|e| e.subject == v);
+                for (k, e) in of_v.enumerate() {
                     let Some(other) = object_of_vertex(e.object) else {
                         continue;
                     };
                     ui.horizontal(|ui| {
                         egui::ComboBox::new(
-                            ("rel", e.object),
+                            ("rel", e.object, k),
                             ed.graph.vertices[e.object].class.as_str(),
                         )
                         .selected_text(e.relation.words())

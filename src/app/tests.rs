@@ -653,3 +653,79 @@ fn inference_after_every_edit_joins_the_edits_undo_step() {
     assert_eq!(harness.state().editor.as_ref().unwrap().annotation, after);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The folder dialogs, answered by the test where the native dialog would ask the user:
+/// File > Open dataset (Ctrl+O) opens the folder picked, Annotation folder (Ctrl+Shift+O)
+/// starts in the current folder and sends the next save to the one picked, and a cancelled
+/// dialog changes nothing.
+#[test]
+fn the_folder_dialogs_open_a_dataset_and_choose_the_annotation_folder() {
+    let dir = folder("dialogs");
+    let data = dir.join("picked-dataset");
+    for k in 0..2 {
+        let f = support_graph::synth::generate(8, k, &support_graph::synth::SynthConfig::default());
+        support_graph::synth::write(&f, &data.join(format!("{k:04}"))).unwrap();
+    }
+    let annotations = dir.join("picked-annotations");
+    let answers = std::rc::Rc::new(std::cell::RefCell::new(vec![
+        Some(annotations.clone()),
+        None,
+        Some(data.clone()),
+    ]));
+    let starts = std::rc::Rc::new(std::cell::RefCell::new(Vec::new()));
+    let mut app = app_in(&dir.join("first-annotations"));
+    app.pick_folder = {
+        let (answers, starts) = (answers.clone(), starts.clone());
+        Box::new(move |start| {
+            starts
+                .borrow_mut()
+                .push(start.map(std::path::Path::to_path_buf));
+            answers.borrow_mut().pop().flatten()
+        })
+    };
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1400.0, 820.0))
+        .build_ui_state(|ui, app: &mut ViewerApp| app.show(ui), app);
+    wait_for(&mut harness, "synth-1-0000: ");
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::O);
+    harness.run();
+    assert_eq!(harness.state().dataset.len(), 2);
+    wait_for(&mut harness, "synth-8-0000: ");
+    assert!(harness.query_by_label_contains("synth-8-0000: ").is_some());
+    // Cancelled: the annotation folder stays.
+    let shift = egui::Modifiers::COMMAND | egui::Modifiers::SHIFT;
+    harness.key_press_modifiers(shift, egui::Key::O);
+    harness.run();
+    assert_eq!(harness.state().folder.dir, dir.join("first-annotations"));
+    // An unsaved edit, then the other folder: the edit stays, and the next save has it.
+    let (obj, _) = supported_and_wall(harness.state());
+    harness.state_mut().selected = Some(obj);
+    harness.key_press(egui::Key::H);
+    harness.run();
+    let edited = harness.state().editor.as_ref().unwrap().annotation.clone();
+    harness.key_press_modifiers(shift, egui::Key::O);
+    harness.run();
+    assert_eq!(harness.state().folder.dir, annotations);
+    let ed = harness.state().editor.as_ref().unwrap();
+    assert!(
+        ed.dirty && ed.annotation == edited,
+        "the unsaved edit was lost"
+    );
+    assert_eq!(
+        starts.borrow().as_slice(),
+        [
+            None,
+            Some(dir.join("first-annotations")),
+            Some(dir.join("first-annotations"))
+        ]
+    );
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
+    harness.run();
+    assert!(annotations.join("synth-8-0000.graph.json").is_file());
+    assert!(
+        !dir.join("first-annotations")
+            .join("synth-8-0000.graph.json")
+            .exists()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
