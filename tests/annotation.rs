@@ -414,3 +414,35 @@ fn cached_inference_equals_inference_through_edits() {
         scene = Some(cached.scene_probabilities);
     }
 }
+
+/// After a merge and a deletion renumber the regions, each derived region's neighbours are
+/// its neighbours under the new numbering only, as if found afresh (regions kept from the
+/// base numbering used to keep the old ids too).
+#[test]
+fn derived_regions_name_neighbours_by_the_new_ids() {
+    let models = Models::shipped().unwrap();
+    let f = frame(6103);
+    let mut a = inferred(&f, &models);
+    let (obj, sup) = supported_object(&a);
+    a.apply(&Edit::Merge {
+        into: sup,
+        from: obj,
+    })
+    .unwrap();
+    let first = a
+        .live_objects()
+        .map(|(k, _)| k)
+        .find(|&k| k != sup)
+        .unwrap();
+    a.apply(&Edit::Delete { object: first }).unwrap();
+    let d = a.derive(&f.frame, &f.analysis, &f.regions);
+    assert!(d.regions.len() < f.regions.len());
+    let mut afresh = d.regions.clone();
+    for r in &mut afresh {
+        r.neighbours.clear();
+    }
+    support_graph::regions::finish(&mut afresh, f.frame.width(), f.frame.height());
+    for (got, want) in d.regions.iter().zip(&afresh) {
+        assert_eq!(got.neighbours, want.neighbours, "region {}", got.id);
+    }
+}

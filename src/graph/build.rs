@@ -106,18 +106,27 @@ pub fn objects_from_regions(
                         .sqrt(),
                     );
                 }
-                let pct = |v: &mut Vec<f64>, q: f64| {
-                    v.sort_by(f64::total_cmp);
-                    v[((v.len() - 1) as f64 * q).round() as usize]
+                // The 2nd and 98th percentiles, by selection: the values a sort would put
+                // at those places, without sorting.
+                let pcts = |v: &mut Vec<f64>| {
+                    let at = |q: f64| ((v.len() - 1) as f64 * q).round() as usize;
+                    let (lo, hi) = (at(0.02), at(0.98));
+                    let (_, low, above) = v.select_nth_unstable_by(lo, f64::total_cmp);
+                    let low = *low;
+                    let high = match hi.checked_sub(lo + 1) {
+                        Some(k) => *above.select_nth_unstable_by(k, f64::total_cmp).1,
+                        None => low,
+                    };
+                    (low, high)
                 };
                 let mut min = [0.0; 3];
                 let mut max = [0.0; 3];
                 for a in 0..3 {
-                    min[a] = pct(&mut axes[a], 0.02);
-                    max[a] = pct(&mut axes[a], 0.98);
+                    (min[a], max[a]) = pcts(&mut axes[a]);
                 }
                 view = Some(ViewBox { min, max });
-                z_range = Some([pct(&mut depth, 0.02), pct(&mut depth, 0.98)]);
+                let (near, far) = pcts(&mut depth);
+                z_range = Some([near, far]);
             }
             let finite = |v: [f64; 3]| v.iter().all(|x| x.is_finite()).then_some(v);
             GraphObject {

@@ -246,12 +246,14 @@ pub fn build_region(
     })
 }
 
-/// Numbers the regions and finds their image neighbours (4-adjacent pixels of two regions).
+/// Numbers the regions and finds their image neighbours (4-adjacent pixels of two regions),
+/// replacing any they had (a region kept from an earlier numbering names old ids).
 pub fn finish(regions: &mut [Region], width: u32, height: u32) {
     let (w, h) = (width as usize, height as usize);
     let mut owner = vec![u32::MAX; w * h];
     for (i, r) in regions.iter_mut().enumerate() {
         r.id = i;
+        r.neighbours.clear();
         for &p in &r.pixels {
             owner[p as usize] = i as u32;
         }
