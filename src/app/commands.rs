@@ -153,7 +153,7 @@ impl UiCommand {
             UiCommand::NextCloudColour => "Point colours: RGB, class, region, height",
             UiCommand::ToggleCompare => "Compare inferred with ground truth",
             UiCommand::Reinfer => "Run inference again, edits held",
-            UiCommand::ToggleReinferOnEdit => "Inference again after every edit (on / off)",
+            UiCommand::ToggleReinferOnEdit => "Inference again after every edit",
             UiCommand::InferAllFrames => "Run inference on all frames",
             UiCommand::Cancel => "Cancel (picking, dialog, run)",
             UiCommand::Undo => "Undo",

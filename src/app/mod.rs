@@ -968,6 +968,25 @@ impl ViewerApp {
         self.windows(&ctx);
     }
 
+    /// Whether a toggle's setting is on, or a channel the one shown (`None` for commands
+    /// with no state), for the menu to show.
+    fn is_on(&self, cmd: &UiCommand) -> Option<bool> {
+        let o = &self.settings.overlays;
+        Some(match cmd {
+            UiCommand::ToggleOutlines => o.outlines,
+            UiCommand::ToggleBoxes => o.boxes,
+            UiCommand::ToggleClassNames => o.class_names,
+            UiCommand::ToggleSupportArrows => o.arrows,
+            UiCommand::TogglePointCloud => self.settings.point_cloud,
+            UiCommand::ToggleCompare => self.settings.compare,
+            UiCommand::ToggleReinferOnEdit => self.settings.reinfer_on_edit,
+            UiCommand::ShowRgb => self.settings.channel == Channel::Rgb,
+            UiCommand::ShowDepth => self.settings.channel == Channel::Depth,
+            UiCommand::ShowLabels => self.settings.channel == Channel::Labels,
+            _ => return None,
+        })
+    }
+
     fn menu(&mut self, ui: &mut egui::Ui) {
         let ctx = ui.ctx().clone();
         ui.horizontal(|ui| {
@@ -982,7 +1001,9 @@ impl ViewerApp {
                                     .first()
                                     .map_or_else(String::new, |s| ctx.format_shortcut(s))
                             );
-                            if ui.button(text).clicked() {
+                            let on = self.is_on(&cmd);
+                            let button = egui::Button::new(text).selected(on == Some(true));
+                            if ui.add(button).clicked() {
                                 self.apply(&ctx, cmd);
                                 ui.close();
                             }
