@@ -35,9 +35,9 @@ pub struct FeatureCache {
     misses: usize,
 }
 
-/// A region's place in a [`FeatureCache`].
+/// A region's place in a [`FeatureCache`], valid until the cache turns to another frame.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct CachedId(usize);
+pub(crate) struct CachedId(usize);
 
 impl FeatureCache {
     #[must_use]
@@ -61,7 +61,7 @@ impl FeatureCache {
 
     /// The region's place, computing its features (class features, colour statistics) with
     /// `compute` if its pixels are new.
-    pub fn region(
+    pub(crate) fn region(
         &mut self,
         r: &Region,
         compute: impl FnOnce() -> (Vec<f64>, [f64; 17]),
@@ -92,13 +92,13 @@ impl FeatureCache {
 
     /// The class features and colour statistics of a cached region.
     #[must_use]
-    pub fn features(&self, id: CachedId) -> (&[f64], &[f64; 17]) {
+    pub(crate) fn features(&self, id: CachedId) -> (&[f64], &[f64; 17]) {
         let r = &self.regions[id.0];
         (&r.features, &r.colour)
     }
 
     /// F_SP(supported, supporter), computed with `compute` the first time.
-    pub fn pair(
+    pub(crate) fn pair(
         &mut self,
         supported: CachedId,
         supporter: CachedId,
