@@ -170,8 +170,8 @@ enum Command {
         /// The annotation folder (created on the first save).
         #[arg(long)]
         annotations: Option<PathBuf>,
-        /// Time the window: frames while repainting, then an edit and its re-inference until
-        /// shown; print the figures and close.
+        /// Time the window: frames while repainting, then an edit, its re-inference, and an
+        /// edit with inference after every edit, each until shown; print the figures and close.
         #[arg(long)]
         time_window: bool,
     },

@@ -3,6 +3,17 @@
 use std::io::Write;
 use std::path::Path;
 
+/// The median of `v` (the middle element, the upper one of an even count), 0 for none;
+/// reorders `v`.
+#[must_use]
+pub fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let mid = v.len() / 2;
+    *v.select_nth_unstable_by(mid, f64::total_cmp).1
+}
+
 /// Writes `bytes` to `path` atomically: a temporary file beside it, flushed to disk, then
 /// renamed over the target, so a failure never leaves a half-written file behind.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {

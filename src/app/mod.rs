@@ -344,8 +344,7 @@ impl ViewerApp {
         self.read_statuses();
         // The open frame's annotation again, from its unsaved edits or the new folder.
         if let Some(mut r) = self.current.take() {
-            let (a, dirty) = self.open_annotation(&r);
-            self.editor = Some(Editor::new(a, &mut r, dirty));
+            self.open_editor(&mut r);
             if let Some(t) = self.textures.as_mut() {
                 t.update_outlines(&r);
             }
@@ -364,6 +363,12 @@ impl ViewerApp {
             }
             self.pending.insert(ed.index, ed.annotation);
         }
+    }
+
+    /// The editor on frame `r`, with the annotation it opens with ([`Self::open_annotation`]).
+    fn open_editor(&mut self, r: &mut FrameResult) {
+        let (a, dirty) = self.open_annotation(r);
+        self.editor = Some(Editor::new(a, r, dirty));
     }
 
     /// The annotation a frame opens with: unsaved edits, a saved annotation, its inference,
@@ -782,8 +787,7 @@ impl ViewerApp {
                 }
                 self.stash_editor();
                 self.recovery_offer = None;
-                let (a, dirty) = self.open_annotation(&r);
-                self.editor = Some(Editor::new(a, &mut r, dirty));
+                self.open_editor(&mut r);
                 self.textures = Some(FrameTextures::new(ctx, &r));
                 self.error = None;
                 self.selected = None;

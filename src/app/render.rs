@@ -158,10 +158,7 @@ pub fn render(
         ui.push(stepped.as_secs_f64() * 1000.0);
         draw.push(all.saturating_sub(stepped).as_secs_f64() * 1000.0);
     }
-    let median = |v: &mut Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
+    let median = support_graph::util::median;
     let image = image.ok_or("nothing rendered")?;
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;

@@ -99,11 +99,6 @@ impl Default for WindowTiming {
     }
 }
 
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v.get(v.len() / 2).copied().unwrap_or(0.0)
-}
-
 fn ms(since: Instant) -> f64 {
     since.elapsed().as_secs_f64() * 1000.0
 }
@@ -159,7 +154,7 @@ impl WindowTiming {
                 if intervals.len() < FRAMES {
                     return None;
                 }
-                self.frame_ms = median(intervals);
+                self.frame_ms = support_graph::util::median(intervals);
                 if let Some((cmd, regions)) = edit_to_time(app) {
                     self.regions = regions;
                     self.stage = Stage::EditShown(Instant::now());

@@ -1,7 +1,8 @@
 //! `support-graph edit-bench`: how long an annotator waits after an edit. Per frame: the
 //! annotation from inference, one edit (a supporter set by hand), the regions and graph it
 //! stands for, and inference again with the edit held (the scene probabilities and the
-//! regions' features kept from the first inference, as the GUI keeps them). Times per frame, by region count.
+//! regions' features kept from the first inference, as the GUI keeps them). Times per frame,
+//! by region count.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -86,10 +87,7 @@ pub fn run(args: &EditBenchArgs) -> Result<()> {
             );
             again.push(t.elapsed().as_secs_f64() * 1000.0);
         }
-        let median = |v: &mut Vec<f64>| {
-            v.sort_by(f64::total_cmp);
-            v[v.len() / 2]
-        };
+        let median = support_graph::util::median;
         rows.push((f.regions.len(), median(&mut shown), median(&mut again)));
     }
     rows.sort_by_key(|r| r.0);

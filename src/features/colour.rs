@@ -71,10 +71,10 @@ pub fn colour_features(frame: &Frame, pixels: &[u32]) -> [f64; 17] {
             c.push(v);
         }
     }
-    let n = channels[0].len() as f64;
     if channels[0].is_empty() {
-        return [0.0; 17];
+        return out;
     }
+    let n = channels[0].len() as f64;
     // Each share as n additions of 1/n, as it was first summed pixel by pixel, so that the
     // features (and the models trained on them) keep their exact values.
     for (share, count) in out[9..].iter_mut().zip(nearest) {

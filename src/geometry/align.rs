@@ -581,13 +581,13 @@ fn find_floor(
         .filter(|s| s.n.dot(&up) >= ch)
         .map(|s| (height(s.pixel), cue.is_some_and(|c| c.floor[s.pixel])))
         .collect();
-    let labelled: Vec<f64> = horizontal
+    let mut labelled: Vec<f64> = horizontal
         .iter()
         .filter(|(_, f)| *f)
         .map(|(h, _)| *h)
         .collect();
     if labelled.len() >= 30 {
-        return (median(labelled), None);
+        return (crate::util::median(&mut labelled), None);
     }
     let below: Vec<f64> = horizontal
         .iter()
@@ -609,12 +609,12 @@ fn find_floor(
                 + hist.get(b + 2).copied().unwrap_or(0);
             if c >= need {
                 let centre = lo + (b as f64 + 1.5) * cfg.floor_bin;
-                let near: Vec<f64> = below
+                let mut near: Vec<f64> = below
                     .iter()
                     .copied()
                     .filter(|hgt| (hgt - centre).abs() <= 2.0 * cfg.floor_bin)
                     .collect();
-                return (median(near), None);
+                return (crate::util::median(&mut near), None);
             }
         }
     }
@@ -627,12 +627,4 @@ fn find_floor(
     all.sort_by(f64::total_cmp);
     let low = all.get(all.len() / 100).copied().unwrap_or(-1.0);
     (low, Some("no floor in view: no large horizontal surface below the camera; the lowest points stand in for it".into()))
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
 }

@@ -109,7 +109,7 @@ impl ClassClassifier {
         region: &crate::regions::Region,
     ) -> (Vec<f64>, [f64; 17]) {
         let colour = colour_features(frame, &region.pixels);
-        let probs = if has_scores(region) {
+        let probs = if region.has_class_scores() {
             scores(region)
         } else {
             self.probabilities(&region_features_with_colour(
@@ -127,7 +127,7 @@ impl ClassClassifier {
     /// (or a class set by hand) where it has them, else the classifier's on `features`.
     #[must_use]
     pub fn probabilities_of(&self, region: &crate::regions::Region, features: &[f64]) -> Vec<f64> {
-        if has_scores(region) {
+        if region.has_class_scores() {
             scores(region)
         } else {
             self.probabilities(features)
@@ -151,11 +151,7 @@ impl ClassClassifier {
     }
 }
 
-/// Whether a region carries class scores of its own (a detector's, or a class set by hand).
-fn has_scores(region: &crate::regions::Region) -> bool {
-    region.class_probs.iter().any(|&p| p > 0.0)
-}
-
+/// A region's own class scores as P_C.
 fn scores(region: &crate::regions::Region) -> Vec<f64> {
     region.class_probs.iter().map(|&p| f64::from(p)).collect()
 }

@@ -246,6 +246,15 @@ pub fn build_region(
     })
 }
 
+impl Region {
+    /// Whether the region carries class scores of its own (a detector's, or a class set by
+    /// hand), which P_C then takes as they are.
+    #[must_use]
+    pub fn has_class_scores(&self) -> bool {
+        self.class_probs.iter().any(|&p| p > 0.0)
+    }
+}
+
 /// Numbers the regions and finds their image neighbours (4-adjacent pixels of two regions),
 /// replacing any they had (a region kept from an earlier numbering names old ids).
 pub fn finish(regions: &mut [Region], width: u32, height: u32) {

@@ -33,7 +33,7 @@ pub fn nearest_surface(input: &InferenceInput<'_>, models: &Models) -> FrameInfe
                 models
                     .classes
                     .region_probabilities_and_colour(input.frame, input.analysis, r);
-            let class = if r.class_probs.iter().any(|&q| q > 0.0) {
+            let class = if r.has_class_scores() {
                 r.class
             } else {
                 crate::learn::logistic::argmax(&p) as u16 + 1
