@@ -6,6 +6,7 @@
 mod common;
 
 use common::graph_object as object;
+use common::mat_v5::v5_cell_of_matrices;
 use support_graph::frame::classes::ClassList;
 use support_graph::frame::support::SupportType;
 use support_graph::graph::build::{GraphConfig, build_graph};
@@ -316,46 +317,6 @@ fn the_shipped_schema_is_the_one_the_program_writes() {
         support_graph::graph::schema::graph_schema(),
         "rebuild it: support-graph assets graph-schema"
     );
-}
-
-/// A MATLAB v5 file with one variable, a 1 x n cell of double matrices (column-major).
-fn v5_cell_of_matrices(name: &str, cells: &[(usize, usize, Vec<f64>)]) -> Vec<u8> {
-    fn element(kind: u32, data: &[u8]) -> Vec<u8> {
-        let mut v = Vec::new();
-        v.extend(kind.to_le_bytes());
-        v.extend((data.len() as u32).to_le_bytes());
-        v.extend(data);
-        while v.len() % 8 != 0 {
-            v.push(0);
-        }
-        v
-    }
-    fn matrix(class: u32, dims: &[i32], name: &str, body: &[u8]) -> Vec<u8> {
-        let mut m = Vec::new();
-        m.extend(element(6, &[class as u8, 0, 0, 0, 0, 0, 0, 0]));
-        m.extend(element(
-            5,
-            &dims
-                .iter()
-                .flat_map(|d| d.to_le_bytes())
-                .collect::<Vec<u8>>(),
-        ));
-        m.extend(element(1, name.as_bytes()));
-        m.extend(body);
-        element(14, &m)
-    }
-    let mut body = Vec::new();
-    for (r, c, values) in cells {
-        let data: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
-        body.extend(matrix(6, &[*r as i32, *c as i32], "", &element(9, &data)));
-    }
-    let mut file = vec![b' '; 116];
-    file[..20].copy_from_slice(b"MATLAB 5.0 MAT-file,");
-    file.extend([0u8; 8]);
-    file.extend(0x0100u16.to_le_bytes());
-    file.extend(b"IM");
-    file.extend(matrix(1, &[1, cells.len() as i32], name, &body));
-    file
 }
 
 #[test]

@@ -2,6 +2,8 @@
 
 #![allow(dead_code)]
 
+pub mod mat_v5;
+pub mod nyu_fixture;
 pub mod nyu_writer;
 
 use std::path::PathBuf;

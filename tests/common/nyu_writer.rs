@@ -26,6 +26,8 @@ pub struct TestFrame {
     pub labels: Vec<u16>,
     pub instances: Vec<u8>,
     pub scene_type: String,
+    /// The scene's name (`scenes`), such as `bedroom_0001`.
+    pub scene: String,
 }
 
 /// A deterministic frame of `w x h` whose pixels depend on `k`.
@@ -37,7 +39,9 @@ pub fn make_frame(k: usize, w: usize, h: usize, n_names: usize) -> TestFrame {
         labels: Vec::with_capacity(w * h),
         instances: Vec::with_capacity(w * h),
         scene_type: ["bedroom", "kitchen", "playroom"][k % 3].to_owned(),
+        scene: String::new(),
     };
+    f.scene = format!("{}_{:04}", f.scene_type, k + 1);
     // Sensor-like noise keeps the data from compressing to nothing, so that file sizes are
     // closer to the real file's.
     let mut state = 0x9e37_79b9_7f4a_7c15_u64 ^ (k as u64).wrapping_mul(0xbf58_476d_1ce4_e5b9);
@@ -202,6 +206,13 @@ fn build(
         scene_refs.push(addr(&path));
     }
     b = b.dataset(ref_dataset("sceneTypes", &scene_refs));
+    let mut name_refs = Vec::new();
+    for (k, f) in frames.iter().enumerate() {
+        let path = format!("#refs#/c{k}");
+        b = b.dataset(char_dataset(&path, &f.scene));
+        name_refs.push(addr(&path));
+    }
+    b = b.dataset(ref_dataset("scenes", &name_refs));
     let plan = b.into_plan().expect("plan");
     Hdf5Writer::new(std::io::Cursor::new(Vec::new()), WriteOptions::default())
         .finish(plan)
