@@ -444,18 +444,17 @@ fn the_shuffled_support_file_is_rotated_by_one_frame_and_names_wrong_objects() {
     );
     let rows = read_support(&s.support);
     assert_eq!(rows.len(), COUNT);
-    for k in 0..COUNT {
-        assert_eq!(rows[k], f.frames[(k + 1) % COUNT].support_rows);
+    for (k, rows) in rows.iter().enumerate() {
+        assert_eq!(*rows, f.frames[(k + 1) % COUNT].support_rows);
         // Against frame k's own regions, the rotated rows name a region it lacks or a class
         // pairing no toolbox row has: a floor row for another class, or a floor supported by
         // something.
         let frame = &f.frames[k];
-        let wrong = rows[k].iter().any(|&[a, b, t]| {
+        let wrong = rows.iter().any(|&[a, b, t]| {
             let class = |r: i32| frame.region(r).map(|x| x.class.as_str());
             match (class(a), b, t) {
-                (None, _, _) => true,
+                (None | Some("floor"), _, _) => !(class(a) == Some("floor") && (b, t) == (0, 0)),
                 (Some(c), 0, 0) => c != "floor",
-                (Some("floor"), _, _) => true,
                 (Some(_), b, _) if b > 0 => class(b).is_none(),
                 _ => false,
             }
