@@ -43,3 +43,15 @@ pub fn open_dataset(path: &Path) -> Result<Box<dyn frame::Dataset>, frame::Frame
     }
     frame::open_dataset(path)
 }
+
+/// [`open_dataset`] with Silberman et al.'s `support_labels.mat` for a NYUv2 labeled `.mat`
+/// ([`frame::open_dataset_with_support`]); `None` behaves as [`open_dataset`].
+pub fn open_dataset_with_support(
+    path: &Path,
+    support: Option<&Path>,
+) -> Result<Box<dyn frame::Dataset>, frame::FrameError> {
+    match support {
+        Some(s) => frame::open_dataset_with_support(path, Some(s)),
+        None => open_dataset(path),
+    }
+}

@@ -49,6 +49,7 @@ impl Editor {
                 scene_type: String::new(),
                 vertices: Vec::new(),
                 supports: Vec::new(),
+                other_supports: Vec::new(),
                 relations: Vec::new(),
                 provenance: support_graph::graph::model::Provenance::default(),
             },

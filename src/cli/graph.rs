@@ -7,6 +7,7 @@ use anyhow::{Context, Result};
 use support_graph::graph::build::{GraphConfig, from_inference, from_truth};
 use support_graph::graph::{SceneGraph, export, file, validate};
 use support_graph::learn::data::AnnotatedFrame;
+use support_graph::regions::ClassCondition;
 use support_graph::support::{Method, Models, SupportConfig};
 
 use super::infer::{infer_frame, load_models};
@@ -24,6 +25,12 @@ pub struct GraphArgs {
     pub method: Method,
     #[arg(long)]
     pub models: Option<PathBuf>,
+    /// Label regions' classes inferred (the paper's protocol) or given (an oracle).
+    #[arg(long, value_enum, default_value_t = ClassCondition::Inferred)]
+    pub classes: ClassCondition,
+    /// NYUv2: Silberman et al.'s support_labels.mat (default: one beside the .mat file).
+    #[arg(long)]
+    pub support: Option<PathBuf>,
     /// Write the graph (`*.graph.json`).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -43,11 +50,12 @@ fn frame_graph(
     truth: bool,
     models: Option<&Models>,
     method: Method,
+    classes: ClassCondition,
 ) -> SceneGraph {
     let cfg = GraphConfig::default();
     match (truth, models) {
         (false, Some(m)) => {
-            let inf = infer_frame(f, m, &SupportConfig::default(), method);
+            let inf = infer_frame(f, m, &SupportConfig::default(), method, classes);
             from_inference(&f.frame, &f.analysis, &f.regions, &inf, &cfg)
         }
         _ => from_truth(f, &cfg),
@@ -62,7 +70,7 @@ fn write(path: &std::path::Path, text: &str) -> Result<()> {
 }
 
 pub fn run(a: &GraphArgs) -> Result<()> {
-    let dataset = support_graph::open_dataset(&a.path)
+    let dataset = support_graph::open_dataset_with_support(&a.path, a.support.as_deref())
         .with_context(|| format!("opening {}", a.path.display()))?;
     let (frame, annotation) = dataset
         .load_annotated(a.frame)
@@ -80,7 +88,12 @@ pub fn run(a: &GraphArgs) -> Result<()> {
     } else {
         Some(load_models(a.models.as_deref())?)
     };
-    let g = frame_graph(&f, a.truth, models.as_ref(), a.method);
+    if let Some(a) = &annotation {
+        for p in &a.problems {
+            eprintln!("warning: support labels: {p} (left out)");
+        }
+    }
+    let g = frame_graph(&f, a.truth, models.as_ref(), a.method, a.classes);
     print!("{}", export::adjacency_csv(&g));
     for r in &g.relations {
         println!(
@@ -120,30 +133,60 @@ pub struct ExportArgs {
     /// The bundle file to write.
     #[arg(long)]
     pub out: PathBuf,
-    /// Ground-truth graphs (from the annotations) instead of inferred ones.
+    /// Ground-truth graphs (from the annotations) instead of inferred ones: only frames
+    /// with a support annotation, as `graph --truth` takes them.
     #[arg(long)]
     pub truth: bool,
     #[arg(long)]
     pub models: Option<PathBuf>,
+    /// Label regions' classes inferred (the paper's protocol) or given (an oracle).
+    #[arg(long, value_enum, default_value_t = ClassCondition::Inferred)]
+    pub classes: ClassCondition,
+    /// NYUv2: Silberman et al.'s support_labels.mat (default: one beside the .mat file).
+    #[arg(long)]
+    pub support: Option<PathBuf>,
 }
 
 pub fn export(a: &ExportArgs) -> Result<()> {
-    let dataset = support_graph::open_dataset(&a.path)
+    let dataset = support_graph::open_dataset_with_support(&a.path, a.support.as_deref())
         .with_context(|| format!("opening {}", a.path.display()))?;
     let models = if a.truth {
         None
     } else {
         Some(load_models(a.models.as_deref())?)
     };
-    let graphs = support_graph::util::parallel_map(dataset.len(), 0, |k| -> Result<SceneGraph> {
-        let (frame, annotation) = dataset
-            .load_annotated(k)
-            .with_context(|| format!("loading frame {k}"))?;
-        let f = AnnotatedFrame::prepare(k, frame, annotation.as_ref());
-        Ok(frame_graph(&f, a.truth, models.as_ref(), Method::Full))
-    });
-    let graphs: Vec<SceneGraph> = graphs.into_iter().collect::<Result<_>>()?;
+    let graphs =
+        support_graph::util::parallel_map(dataset.len(), 0, |k| -> Result<Option<SceneGraph>> {
+            let (frame, annotation) = dataset
+                .load_annotated(k)
+                .with_context(|| format!("loading frame {k}"))?;
+            // One rule for ground truth: a frame has it when its dataset gives a support
+            // annotation (what `graph --truth` asks for).
+            if a.truth && annotation.is_none() {
+                return Ok(None);
+            }
+            let f = AnnotatedFrame::prepare(k, frame, annotation.as_ref());
+            Ok(Some(frame_graph(
+                &f,
+                a.truth,
+                models.as_ref(),
+                Method::Full,
+                a.classes,
+            )))
+        });
+    let all: Vec<Option<SceneGraph>> = graphs.into_iter().collect::<Result<_>>()?;
+    let skipped = all.iter().filter(|g| g.is_none()).count();
+    let graphs: Vec<SceneGraph> = all.into_iter().flatten().collect();
+    if a.truth && graphs.is_empty() {
+        anyhow::bail!(
+            "{}: no frame has a support annotation, so there is no ground truth to export",
+            a.path.display()
+        );
+    }
     export::write_bundle(&dataset.describe(), &graphs, &a.out)?;
     println!("wrote {} graphs to {}", graphs.len(), a.out.display());
+    if skipped > 0 {
+        println!("{skipped} frames without a support annotation were left out");
+    }
     Ok(())
 }

@@ -12,6 +12,7 @@ use support_graph::graph::file;
 use support_graph::learn::data::{AnnotatedFrame, prepare_detected};
 use support_graph::regions::detections::DetectionFile;
 use support_graph::regions::simulate::SimulatedDetector;
+use support_graph::regions::{ClassCondition, for_inference};
 use support_graph::support::energy::FrameInference;
 use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
 
@@ -27,6 +28,13 @@ pub struct InferArgs {
     /// Regions from the labels (ground-truth segmentation) or from detections plus superpixels.
     #[arg(long, value_enum, default_value_t = super::regions::Source::Labels)]
     pub regions: super::regions::Source,
+    /// With label regions: each region's class inferred by the class classifier (the paper's
+    /// protocol), or its true class given (an oracle).
+    #[arg(long, value_enum, default_value_t = ClassCondition::Inferred)]
+    pub classes: ClassCondition,
+    /// NYUv2: Silberman et al.'s support_labels.mat (default: one beside the .mat file).
+    #[arg(long)]
+    pub support: Option<PathBuf>,
     /// With `--regions detections`: a detection file (or COCO results); without one, the
     /// simulated detector runs on frames with ground truth.
     #[arg(long)]
@@ -84,20 +92,21 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
     Ok((k, n))
 }
 
-/// Runs inference on one prepared frame.
+/// Runs inference on one prepared frame, its label regions' classes inferred or given.
 #[must_use]
 pub fn infer_frame(
     f: &AnnotatedFrame,
     models: &Models,
     cfg: &SupportConfig,
     method: Method,
+    classes: ClassCondition,
 ) -> FrameInference {
     infer(
         &InferenceInput {
             scene: None,
             frame: &f.frame,
             analysis: &f.analysis,
-            regions: &f.regions,
+            regions: &for_inference(&f.regions, classes),
         },
         models,
         cfg,
@@ -118,7 +127,7 @@ pub fn run(a: &InferArgs) -> Result<()> {
     let models = load_models(a.models.as_deref())?;
     let mut cfg = load_config(a.config.as_deref())?;
     cfg.exact |= a.exact;
-    let dataset = support_graph::open_dataset(&a.path)
+    let dataset = support_graph::open_dataset_with_support(&a.path, a.support.as_deref())
         .with_context(|| format!("opening {}", a.path.display()))?;
     let detections = match &a.detections {
         Some(p) => Some((
@@ -178,7 +187,7 @@ pub fn run(a: &InferArgs) -> Result<()> {
                     vec![support_graph::regions::truth::RegionSupporter::Unknown; f.regions.len()];
                 score_regions = false;
             }
-            let inf = infer_frame(&f, &models, &cfg, a.method);
+            let inf = infer_frame(&f, &models, &cfg, a.method, a.classes);
             let pred: Vec<_> = inf.regions.iter().map(|r| r.supporter).collect();
             // Detected regions are scored against the truth by `benchmark` and `eval`, which
             // match them to the ground-truth objects.
@@ -236,10 +245,15 @@ pub fn run(a: &InferArgs) -> Result<()> {
             );
         }
     }
-    println!("{frames} frames, LP integral in {integral}");
+    let condition = if a.regions == super::regions::Source::Labels {
+        a.classes.label()
+    } else {
+        "detected regions"
+    };
+    println!("{frames} frames ({condition}), LP integral in {integral}");
     if total.objects > 0 {
         println!(
-            "support accuracy {:.3} (with type {:.3}) over {} annotated objects",
+            "support accuracy {:.3} (with type {:.3}) over {} annotated objects, {condition}",
             total.accuracy(),
             total.accuracy_with_type(),
             total.objects
@@ -258,6 +272,9 @@ pub struct TuneArgs {
     /// The chosen configuration is written here.
     #[arg(long)]
     pub out: PathBuf,
+    /// Label regions' classes inferred (the paper's protocol) or given (an oracle).
+    #[arg(long, value_enum, default_value_t = ClassCondition::Inferred)]
+    pub classes: ClassCondition,
 }
 
 /// Grid search of alpha_C, alpha_dist and k_hidden (alpha_SPC stays 1: it only scales
@@ -286,7 +303,7 @@ pub fn tune(a: &TuneArgs) -> Result<()> {
                     ..SupportConfig::default()
                 };
                 let scores = support_graph::util::parallel_map(frames.len(), 0, |k| {
-                    let inf = infer_frame(&frames[k], &models, &cfg, Method::Full);
+                    let inf = infer_frame(&frames[k], &models, &cfg, Method::Full, a.classes);
                     let pred: Vec<_> = inf.regions.iter().map(|r| r.supporter).collect();
                     score_frame(&pred, &frames[k].supporters)
                 });

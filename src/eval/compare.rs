@@ -255,22 +255,29 @@ pub fn compare(pred: &SceneGraph, gt: &SceneGraph, cfg: &CompareConfig) -> Compa
         let Some(pe) = pred.supporter_of(p) else {
             continue;
         };
-        let right = pi.get(&pe.supporter) == gi.get(&te.supporter)
-            || (cfg.either_wall
-                && te.support_type == SupportType::Behind
-                && gt.vertices[te.supporter].kind == VertexKind::Wall
-                && pred
-                    .vertices
-                    .get(pe.supporter)
-                    .is_some_and(|v| v.kind == VertexKind::Wall))
-            || (cfg.lonely_hidden
-                && gv.neighbours.is_empty()
-                && gv.region.is_some()
-                && pred
-                    .vertices
-                    .get(pe.supporter)
-                    .is_some_and(|v| v.kind == VertexKind::Hidden));
-        if right {
+        let right = |te: &crate::graph::SupportEdge| {
+            pi.get(&pe.supporter) == gi.get(&te.supporter)
+                || (cfg.either_wall
+                    && te.support_type == SupportType::Behind
+                    && gt.vertices[te.supporter].kind == VertexKind::Wall
+                    && pred
+                        .vertices
+                        .get(pe.supporter)
+                        .is_some_and(|v| v.kind == VertexKind::Wall))
+                || (cfg.lonely_hidden
+                    && gv.neighbours.is_empty()
+                    && gv.region.is_some()
+                    && pred
+                        .vertices
+                        .get(pe.supporter)
+                        .is_some_and(|v| v.kind == VertexKind::Hidden))
+        };
+        // Any of the object's ground-truth supporters counts, with the type of the first
+        // that matches (Silberman et al.'s evaluate_support_predictions).
+        let matched = std::iter::once(te)
+            .chain(gt.other_supports.iter().filter(|e| e.supported == gv.id))
+            .find(|t| right(t));
+        if let Some(te) = matched {
             c.support.correct += 1;
             e.1 += 1;
             let t = |s: SupportType| usize::from(s == SupportType::Behind);

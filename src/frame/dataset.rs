@@ -56,6 +56,39 @@ pub(crate) fn check_index(path: &Path, index: usize, len: usize) -> Result<(), F
     }
 }
 
+/// Opens a dataset with Silberman et al.'s `support_labels.mat`: `support` names it, or
+/// (for a NYUv2 labeled `.mat` without it) a `support_labels.mat` beside the file is used
+/// when there is one. Support labels go only with a NYUv2 labeled `.mat`.
+pub fn open_dataset_with_support(
+    path: &Path,
+    support: Option<&Path>,
+) -> Result<Box<dyn Dataset>, FrameError> {
+    let is_mat = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("mat"))
+        && path.is_file();
+    if !is_mat {
+        return match support {
+            Some(s) => Err(FrameError::format(
+                s,
+                format!(
+                    "support labels go with a NYUv2 labeled .mat file, and {} is not one",
+                    path.display()
+                ),
+            )),
+            None => open_dataset(path),
+        };
+    }
+    let d = super::nyuv2_mat::NyuMatDataset::open(path)?;
+    let beside = path.with_file_name("support_labels.mat");
+    let d = match support {
+        Some(s) => d.with_support_labels(s)?,
+        None if beside.is_file() => d.with_support_labels(&beside)?,
+        None => d,
+    };
+    Ok(Box::new(d))
+}
+
 /// Opens whatever `path` holds: a NYUv2 labeled `.mat` (v7.3), the NYUv2 sample folder of
 /// `../shared/nyuv2`, a folder of frame folders, or a single frame folder.
 pub fn open_dataset(path: &Path) -> Result<Box<dyn Dataset>, FrameError> {
@@ -65,7 +98,7 @@ pub fn open_dataset(path: &Path) -> Result<Box<dyn Dataset>, FrameError> {
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("mat"))
         {
-            return Ok(Box::new(super::nyuv2_mat::NyuMatDataset::open(path)?));
+            return open_dataset_with_support(path, None);
         }
         return Err(FrameError::format(
             path,

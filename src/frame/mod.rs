@@ -15,7 +15,7 @@ pub mod nyuv2_mat;
 pub mod samples;
 pub mod support;
 
-pub use dataset::{Dataset, FrameInfo, open_dataset};
+pub use dataset::{Dataset, FrameInfo, open_dataset, open_dataset_with_support};
 pub use error::FrameError;
 
 use serde::{Deserialize, Serialize};

@@ -38,6 +38,8 @@ pub struct NyuMatDataset {
     /// Working class of each 894-class id (index = id - 1); `None` where the file's name is
     /// not in the class list.
     label_map: Vec<Option<u16>>,
+    /// Silberman et al.'s `support_labels.mat` and its rows per frame, where given.
+    support: Option<(PathBuf, Vec<Vec<[i32; 3]>>)>,
 }
 
 fn mat_err(e: MatError) -> FrameError {
@@ -156,7 +158,34 @@ impl NyuMatDataset {
             depth_source,
             has_labels,
             label_map,
+            support: None,
         })
+    }
+
+    /// Takes each frame's support rows from Silberman et al.'s `support_labels.mat`, whose
+    /// cell must have one entry per frame of this file.
+    pub fn with_support_labels(mut self, path: &Path) -> Result<Self, FrameError> {
+        let rows = super::support::read_support_labels_mat(path)?;
+        if rows.len() != self.frames.len() {
+            return Err(FrameError::format(
+                path,
+                format!(
+                    "supportLabels has {} entries but {} has {} frames: not the support labels \
+                     of this file",
+                    rows.len(),
+                    self.path.display(),
+                    self.frames.len()
+                ),
+            ));
+        }
+        self.support = Some((path.to_path_buf(), rows));
+        Ok(self)
+    }
+
+    /// The support labels file, where one is attached.
+    #[must_use]
+    pub fn support_labels_path(&self) -> Option<&Path> {
+        self.support.as_ref().map(|(p, _)| p.as_path())
     }
 
     /// Which depth stack frames come from.
@@ -201,6 +230,45 @@ impl Dataset for NyuMatDataset {
 
     fn frames(&self) -> &[FrameInfo] {
         &self.frames
+    }
+
+    fn load_annotated(
+        &self,
+        index: usize,
+    ) -> Result<(Frame, Option<super::support::FrameAnnotation>), FrameError> {
+        let frame = self.load(index)?;
+        let Some((_, all)) = &self.support else {
+            return Ok((frame, None));
+        };
+        let mut rows = all.get(index).cloned().unwrap_or_default();
+        if rows.is_empty() {
+            return Ok((frame, None));
+        }
+        // Rows that cannot be right are left out, each with its reason.
+        let (Some(l), Some(i)) = (&frame.labels, &frame.instances) else {
+            return Err(FrameError::format(
+                &self.path,
+                format!(
+                    "frame {} has support rows but no labels or instances",
+                    index + 1
+                ),
+            ));
+        };
+        let bad = super::support::check_rows(&rows, l, i);
+        let problems = bad.iter().map(|(_, m)| m.clone()).collect();
+        let mut k = 0;
+        rows.retain(|_| {
+            k += 1;
+            !bad.iter().any(|(b, _)| *b == k - 1)
+        });
+        Ok((
+            frame,
+            Some(super::support::FrameAnnotation {
+                support_labels: rows,
+                problems,
+                ..Default::default()
+            }),
+        ))
     }
 
     fn load(&self, index: usize) -> Result<Frame, FrameError> {
@@ -274,8 +342,6 @@ impl Dataset for NyuMatDataset {
                 .read_last_dim_slice::<u8>("instances", index)
                 .map_err(mat_err)?;
             self.check_len("instances", raw.len(), 1)?;
-            // NYUv2 instance ids count within each class; combine them with the 894-class label
-            // into one id per object, numbered in order of first appearance.
             let (labels_raw, _) = if self.has_labels {
                 self.file
                     .read_last_dim_slice::<u16>("labels", index)
@@ -283,18 +349,11 @@ impl Dataset for NyuMatDataset {
             } else {
                 (vec![0; raw.len()], Vec::new())
             };
-            let inst = self.to_row_major(&raw, 1);
-            let lab = self.to_row_major(&labels_raw, 1);
-            let mut ids = std::collections::HashMap::new();
-            let mut values = Vec::with_capacity(inst.len());
-            for (i, l) in inst.iter().zip(&lab) {
-                if *i == 0 || (*l == 0 && self.has_labels) {
-                    values.push(0);
-                    continue;
-                }
-                let next = ids.len() as u16 + 1;
-                values.push(*ids.entry((*l, *i)).or_insert(next));
-            }
+            let values = region_numbering(
+                &self.to_row_major(&labels_raw, 1),
+                &self.to_row_major(&raw, 1),
+            )
+            .map_err(|m| FrameError::format(&self.path, format!("frame {}: {m}", index + 1)))?;
             Some(InstanceMap {
                 map: LabelMap {
                     width: w,
@@ -322,5 +381,62 @@ impl Dataset for NyuMatDataset {
         };
         frame.validate(&self.path)?;
         Ok(frame)
+    }
+}
+
+/// The region id of every pixel as Silberman et al.'s toolbox numbers a frame's regions
+/// (`get_regions_from_labels` through `get_instance_masks`): the distinct `(label, instance)`
+/// pairs of the frame's 894-class labels and per-class instance ids, without the pair `(0, 0)`,
+/// sorted ascending (label first, then instance); region k (1-based) is the k-th pair. The
+/// rows of `support_labels.mat` name regions by this number.
+pub fn region_numbering(labels: &[u16], instances: &[u8]) -> Result<Vec<u16>, String> {
+    let key = |l: u16, i: u8| (u32::from(l) << 8) | u32::from(i);
+    // Neighbouring pixels mostly share a pair: look a pair up only when it changes.
+    let mut pairs = std::collections::BTreeSet::new();
+    let mut last = None;
+    for (&l, &i) in labels.iter().zip(instances) {
+        let k = key(l, i);
+        if last != Some(k) {
+            pairs.insert(k);
+            last = Some(k);
+        }
+    }
+    pairs.remove(&0);
+    if pairs.len() > usize::from(u16::MAX) {
+        return Err(format!(
+            "{} (label, instance) pairs, at most {} are supported",
+            pairs.len(),
+            u16::MAX
+        ));
+    }
+    // Ascending keys are the pairs in ascending order (label first, then instance).
+    let id_of: std::collections::BTreeMap<u32, u16> = pairs.into_iter().zip(1_u16..).collect();
+    let mut last = (u32::MAX, 0_u16);
+    Ok(labels
+        .iter()
+        .zip(instances)
+        .map(|(&l, &i)| {
+            let k = key(l, i);
+            if k != last.0 {
+                last = (k, id_of.get(&k).copied().unwrap_or(0));
+            }
+            last.1
+        })
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::region_numbering;
+
+    #[test]
+    fn regions_are_numbered_as_sorted_label_instance_pairs() {
+        // Row-major pixels: (label, instance). First appearance order would give
+        // (5,2)=1, (3,1)=2, (5,1)=3, (0,4)=4; the toolbox's order is sorted pairs.
+        let labels = [5, 3, 0, 5, 0, 3, 7];
+        let instances = [2, 1, 0, 1, 4, 1, 0];
+        let ids = region_numbering(&labels, &instances).unwrap_or_default();
+        // Sorted pairs without (0,0): (0,4)=1, (3,1)=2, (5,1)=3, (5,2)=4, (7,0)=5.
+        assert_eq!(ids, vec![4, 2, 0, 3, 1, 2, 5]);
     }
 }

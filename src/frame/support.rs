@@ -1,8 +1,16 @@
-//! Support annotations of a frame in NYUv2's `support_labels` convention: rows
-//! `[supported, supporting, type]` over instance ids, type 1 = from below, 2 = from behind;
-//! supporting 0 with type 0 is the floor's own row, with type 1 or 2 a hidden supporter.
+//! Support annotations of a frame in NYUv2's `support_labels` convention (Silberman et al.'s
+//! toolbox): rows `[supported, supporting, type]` over region ids, type 1 = vertical (from
+//! below), 2 = horizontal (from behind); supporting 0 with type 0 is the floor's own row; a
+//! supporting value of 0 or less (the toolbox writes -1) with type 1 or 2 is a hidden supporter.
+//! The toolbox's labelling code also knows type 3 (hanging), which its evaluation refuses, and
+//! so do we. One region may have several rows (several supporters).
+
+use std::collections::BTreeMap;
+use std::path::Path;
 
 use serde::{Deserialize, Serialize};
+
+use super::{FrameError, InstanceMap, LabelMap};
 
 /// How an object is held up: the paper's two support types.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -51,27 +59,130 @@ pub enum Supporter {
     Hidden(SupportType),
 }
 
-/// Reads one `support_labels` row; `None` for a row NYUv2 would not write (negative ids,
-/// unknown type codes).
+/// Reads one `support_labels` row; `None` for a row the toolbox would not write (see
+/// [`check_row`] for why).
 #[must_use]
 pub fn parse_row(row: [i32; 3]) -> Option<(u16, Supporter)> {
     let supported = u16::try_from(row[0]).ok().filter(|&s| s > 0)?;
     let supporter = match (row[1], row[2]) {
         (0, 0) => Supporter::Floor,
-        (0, t) => Supporter::Hidden(SupportType::from_code(t)?),
+        (s, t) if s <= 0 => Supporter::Hidden(SupportType::from_code(t)?),
         (s, t) => Supporter::Instance(u16::try_from(s).ok()?, SupportType::from_code(t)?),
     };
     Some((supported, supporter))
+}
+
+/// Why a `support_labels` row cannot be used, in words; `None` for a good row.
+#[must_use]
+pub fn check_row(row: [i32; 3]) -> Option<String> {
+    let [supported, supporter, code] = row;
+    if supported <= 0 || supported > i32::from(u16::MAX) {
+        return Some(format!("supported region {supported} is not a region id"));
+    }
+    match code {
+        0 if supporter != 0 => Some(format!(
+            "type 0 (the floor's own row) with supporter {supporter}, expected 0"
+        )),
+        0..=2 => (supporter > i32::from(u16::MAX))
+            .then(|| format!("supporter {supporter} is not a region id")),
+        3 => Some(
+            "type 3 (hanging support), which Silberman et al.'s evaluation refuses; \
+             only 1 (from below) and 2 (from behind) are scored"
+                .to_owned(),
+        ),
+        t => Some(format!(
+            "unknown support type {t} (1 below, 2 behind, 0 the floor's row)"
+        )),
+    }
+}
+
+/// Checks a frame's support rows against its regions: each row must be one the toolbox
+/// writes ([`check_row`]), name regions the frame has, and make sense for the regions'
+/// structure classes (nothing supports the floor; a prop supports no floor or wall). Returns
+/// each bad row's position with a message naming the row (1-based) and its values. Rows of
+/// support labels that belong to another frame fail these checks in numbers.
+#[must_use]
+pub fn check_rows(
+    rows: &[[i32; 3]],
+    labels: &LabelMap,
+    instances: &InstanceMap,
+) -> Vec<(usize, String)> {
+    use super::classes::{ClassList, StructureClass};
+    let classes = ClassList::builtin();
+    // Each region's class: the most frequent label under it.
+    let mut votes: BTreeMap<u16, BTreeMap<u16, usize>> = BTreeMap::new();
+    for (&i, &c) in instances.map.values.iter().zip(&labels.values) {
+        if i != 0 {
+            *votes.entry(i).or_default().entry(c).or_insert(0) += 1;
+        }
+    }
+    let count = votes.keys().next_back().copied().unwrap_or(0);
+    let class_of = |r: i32| {
+        u16::try_from(r)
+            .ok()
+            .and_then(|r| votes.get(&r))
+            .and_then(|v| v.iter().max_by_key(|(c, n)| (**n, std::cmp::Reverse(**c))))
+            .map(|(c, _)| *c)
+    };
+    let name = |c: u16| {
+        if c == 0 {
+            "unlabeled".to_owned()
+        } else {
+            classes.working_name(c).to_owned()
+        }
+    };
+    let mut problems = Vec::new();
+    for (k, &row) in rows.iter().enumerate() {
+        let say = |m: String| (k, format!("row {} {row:?}: {m}", k + 1));
+        if let Some(m) = check_row(row) {
+            problems.push(say(m));
+            continue;
+        }
+        let [a, b, t] = row;
+        let beyond = |r: i32| r > i32::from(count);
+        if beyond(a) || beyond(b) {
+            problems.push(say(format!(
+                "names region {} but the frame has {count} regions",
+                if beyond(a) { a } else { b }
+            )));
+            continue;
+        }
+        let (Some(ca), cb) = (class_of(a), if b > 0 { class_of(b) } else { None }) else {
+            problems.push(say(format!("region {a} has no pixels in the frame")));
+            continue;
+        };
+        let sa = classes.structure_of(ca);
+        if t == 0 && sa != StructureClass::Floor {
+            problems.push(say(format!("a floor row for a {}", name(ca))));
+        } else if t != 0 && sa == StructureClass::Floor {
+            problems.push(say(format!(
+                "a floor supported by {}",
+                cb.map_or("a hidden supporter".to_owned(), name)
+            )));
+        } else if let Some(cb) = cb
+            && classes.structure_of(cb) == StructureClass::Prop
+            && matches!(sa, StructureClass::Structure)
+        {
+            problems.push(say(format!("a {} supported by a {}", name(ca), name(cb))));
+        }
+    }
+    problems
 }
 
 /// The annotations a dataset may hold for a frame beyond its labels: support rows and each
 /// instance's colour name.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct FrameAnnotation {
+    /// Rows in file order; a region with several supporters has several rows, the first of
+    /// which is its supporter for training.
     pub support_labels: Vec<[i32; 3]>,
     /// Colour name per instance id (empty where unknown).
     #[serde(default)]
     pub colours: std::collections::BTreeMap<u16, String>,
+    /// Rows that cannot be right for this frame ([`check_rows`]), one message each; they are
+    /// left out of training and scoring.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub problems: Vec<String>,
 }
 
 /// The part of a generated frame's `truth.json` that a frame folder's annotation needs.
@@ -108,5 +219,165 @@ pub fn read_folder_annotation(
             .filter(|o| !o.colour.is_empty())
             .map(|o| (o.instance, o.colour))
             .collect(),
+        problems: Vec::new(),
     }))
+}
+
+/// Reads NYUv2's `support_labels.mat` (Silberman et al.): the variable `supportLabels`, a
+/// cell with one N x 3 matrix per image of rows `[supported, supporting, type]` over region
+/// ids (MATLAB v5 or v7.3). Returns the rows of each image, in file order.
+pub fn read_support_labels_mat(path: &Path) -> Result<Vec<Vec<[i32; 3]>>, FrameError> {
+    use crate::frame::matlab::{MatValue, read_variable};
+    let err = |m: String| FrameError::format(path, m);
+    let v = read_variable(path, "supportLabels").map_err(|e| err(e.to_string()))?;
+    let items = v
+        .items()
+        .ok_or_else(|| err(format!("supportLabels is a {}, expected a cell", v.class())))?;
+    let mut out = Vec::with_capacity(items.len());
+    for (k, item) in items.iter().enumerate() {
+        if let MatValue::Empty { .. } = item {
+            out.push(Vec::new());
+            continue;
+        }
+        let dims = item.dims();
+        let values = item.numbers().ok_or_else(|| {
+            err(format!(
+                "supportLabels{{{}}}: a {}, expected numbers",
+                k + 1,
+                item.class()
+            ))
+        })?;
+        let rows = dims.first().copied().unwrap_or(0);
+        if values.is_empty() {
+            out.push(Vec::new());
+            continue;
+        }
+        if dims.len() != 2 || dims[1] != 3 || rows * 3 != values.len() {
+            return Err(err(format!(
+                "supportLabels{{{}}}: {dims:?}, expected N x 3",
+                k + 1
+            )));
+        }
+        // Column-major: column c of row r is values[c * rows + r].
+        let mut image = Vec::with_capacity(rows);
+        for r in 0..rows {
+            let get = |c: usize| values[c * rows + r];
+            let row = [get(0), get(1), get(2)];
+            if row
+                .iter()
+                .any(|x| !x.is_finite() || x.fract() != 0.0 || x.abs() > f64::from(i32::MAX))
+            {
+                return Err(err(format!(
+                    "supportLabels{{{}}} row {}: {row:?} are not integers",
+                    k + 1,
+                    r + 1
+                )));
+            }
+            image.push([row[0] as i32, row[1] as i32, row[2] as i32]);
+        }
+        out.push(image);
+    }
+    Ok(out)
+}
+
+/// The official split of NYUv2's 1449 frames (`splits.mat`: `trainNdxs`, `testNdxs`).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Splits {
+    /// 0-based frame positions, in file order.
+    pub train: Vec<usize>,
+    pub test: Vec<usize>,
+}
+
+/// Reads `splits.mat`: its 1-based indices become 0-based positions. Every index must be
+/// a positive integer, at most `frames`, and in one split only.
+pub fn read_splits(path: &Path, frames: usize) -> Result<Splits, FrameError> {
+    let read = |name: &str| -> Result<Vec<usize>, FrameError> {
+        let v = crate::frame::matlab::read_variable(path, name)
+            .map_err(|e| FrameError::format(path, e.to_string()))?;
+        let values = v.numbers().ok_or_else(|| {
+            FrameError::format(
+                path,
+                format!("'{name}' is a {}, expected numbers", v.class()),
+            )
+        })?;
+        values
+            .iter()
+            .map(|&x| {
+                if x.fract() == 0.0 && x >= 1.0 && x <= frames as f64 {
+                    Ok(x as usize - 1)
+                } else {
+                    Err(FrameError::format(
+                        path,
+                        format!("'{name}' holds {x}, not a frame index in 1..={frames}"),
+                    ))
+                }
+            })
+            .collect()
+    };
+    let splits = Splits {
+        train: read("trainNdxs")?,
+        test: read("testNdxs")?,
+    };
+    let train: std::collections::BTreeSet<usize> = splits.train.iter().copied().collect();
+    if let Some(both) = splits.test.iter().find(|k| train.contains(k)) {
+        return Err(FrameError::format(
+            path,
+            format!("frame {} is in both trainNdxs and testNdxs", both + 1),
+        ));
+    }
+    Ok(splits)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn map(values: Vec<u16>) -> LabelMap {
+        LabelMap {
+            width: values.len() as u32,
+            height: 1,
+            values,
+        }
+    }
+
+    #[test]
+    fn rows_follow_the_toolbox_conventions() {
+        assert_eq!(parse_row([3, 0, 0]), Some((3, Supporter::Floor)));
+        // The toolbox writes -1 for a hidden supporter; 0 with a type reads the same.
+        for s in [-1, 0] {
+            assert_eq!(
+                parse_row([3, s, 2]),
+                Some((3, Supporter::Hidden(SupportType::Behind)))
+            );
+        }
+        assert_eq!(
+            parse_row([3, 5, 1]),
+            Some((3, Supporter::Instance(5, SupportType::Below)))
+        );
+        assert_eq!(parse_row([3, 5, 3]), None);
+        assert!(check_row([3, 5, 3]).is_some_and(|m| m.contains("hanging")));
+        assert!(check_row([3, 5, 0]).is_some());
+        assert!(check_row([0, 5, 1]).is_some());
+        assert_eq!(check_row([3, -1, 1]), None);
+    }
+
+    #[test]
+    fn rows_that_make_no_sense_for_the_frame_are_named() {
+        let cl = crate::frame::classes::ClassList::builtin();
+        let id = |n: &str| cl.working_id(n).unwrap_or(0);
+        // Regions 1 floor, 2 table, 3 picture.
+        let labels = map(vec![id("floor"), id("table"), id("picture"), id("wall")]);
+        let instances = InstanceMap {
+            map: map(vec![1, 2, 3, 4]),
+            derived: false,
+        };
+        let good = [[1, 0, 0], [2, 1, 1], [3, 4, 2], [3, -1, 1]];
+        assert!(check_rows(&good, &labels, &instances).is_empty());
+        let bad = [[1, 3, 1], [2, 9, 1], [2, 0, 0], [4, 3, 2], [7, 1, 1]];
+        let problems = check_rows(&bad, &labels, &instances);
+        let rows: Vec<usize> = problems.iter().map(|(k, _)| *k).collect();
+        assert_eq!(rows, vec![0, 1, 2, 3, 4], "{problems:?}");
+        assert!(problems[0].1.contains("a floor supported by picture"));
+        assert!(problems[1].1.contains("the frame has 4 regions"));
+    }
 }

@@ -339,6 +339,7 @@ pub fn build_graph(
         scene_type: scene_type.to_owned(),
         vertices,
         supports,
+        other_supports: Vec::new(),
         relations,
         provenance: Provenance::default(),
     }
@@ -405,7 +406,45 @@ pub fn from_truth(f: &crate::learn::data::AnnotatedFrame, cfg: &GraphConfig) -> 
         .scene_type
         .and_then(|s| cl.scene_types.get(s).cloned())
         .unwrap_or_else(|| "other".into());
-    build_graph(frame_ref(&f.frame), &scene, &objects, cfg)
+    let mut g = build_graph(frame_ref(&f.frame), &scene, &objects, cfg);
+    g.other_supports = other_supports(&g, &f.alternatives);
+    g
+}
+
+/// The graph's edges for further ground-truth supporters of regions ([`SceneGraph::other_supports`]):
+/// region ids become vertex ids; a supporter without a vertex is left out.
+fn other_supports(g: &SceneGraph, alternatives: &[(usize, RegionSupporter)]) -> Vec<SupportEdge> {
+    let vertex_of = |r: usize| {
+        g.vertices
+            .iter()
+            .find(|v| v.region == Some(r))
+            .map(|v| v.id)
+    };
+    let hidden = g
+        .vertices
+        .iter()
+        .find(|v| v.kind == VertexKind::Hidden)
+        .map(|v| v.id);
+    alternatives
+        .iter()
+        .filter_map(|&(region, s)| {
+            let supported = vertex_of(region)?;
+            let (supporter, support_type) = match s {
+                RegionSupporter::Region {
+                    region,
+                    support_type,
+                } => (vertex_of(region)?, support_type),
+                RegionSupporter::Hidden { support_type } => (hidden?, support_type),
+                RegionSupporter::Floor | RegionSupporter::Unknown => return None,
+            };
+            Some(SupportEdge {
+                supporter,
+                supported,
+                support_type,
+                structural: false,
+            })
+        })
+        .collect()
 }
 
 /// Which frame a graph of `frame` belongs to.

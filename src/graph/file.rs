@@ -51,6 +51,9 @@ pub struct GraphFile {
     pub scene_type: String,
     pub vertices: Vec<Vertex>,
     pub supports: Vec<SupportEdge>,
+    /// Further ground-truth supporters ([`SceneGraph::other_supports`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub other_supports: Vec<SupportEdge>,
     #[serde(default)]
     pub relations: Vec<RelationEdge>,
     #[serde(default)]
@@ -68,6 +71,7 @@ impl GraphFile {
             scene_type: g.scene_type.clone(),
             vertices: g.vertices.clone(),
             supports: g.supports.clone(),
+            other_supports: g.other_supports.clone(),
             relations: g.relations.clone(),
             provenance: g.provenance.clone(),
             adjacency: AdjacencyMatrix {
@@ -152,12 +156,15 @@ fn check(f: &GraphFile) -> Vec<String> {
             }
         }
     }
-    for (k, e) in f.supports.iter().enumerate() {
-        for (field, v) in [("supporter", e.supporter), ("supported", e.supported)] {
-            if v >= n {
-                problems.push(format!(
-                    "supports[{k}].{field}: no vertex {v} ({n} vertices)"
-                ));
+    for (list, edges) in [
+        ("supports", &f.supports),
+        ("other_supports", &f.other_supports),
+    ] {
+        for (k, e) in edges.iter().enumerate() {
+            for (field, v) in [("supporter", e.supporter), ("supported", e.supported)] {
+                if v >= n {
+                    problems.push(format!("{list}[{k}].{field}: no vertex {v} ({n} vertices)"));
+                }
             }
         }
     }
@@ -176,6 +183,7 @@ fn check(f: &GraphFile) -> Vec<String> {
             scene_type: f.scene_type.clone(),
             vertices: f.vertices.clone(),
             supports: f.supports.clone(),
+            other_supports: f.other_supports.clone(),
             relations: f.relations.clone(),
             provenance: f.provenance.clone(),
         };
@@ -243,6 +251,7 @@ pub fn parse(text: &str, path: &Path) -> Result<SceneGraph, GraphError> {
         scene_type: f.scene_type,
         vertices: f.vertices,
         supports: f.supports,
+        other_supports: f.other_supports,
         relations: f.relations,
         provenance: f.provenance,
     })

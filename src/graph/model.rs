@@ -178,6 +178,12 @@ pub struct SceneGraph {
     /// Vertex `k` has id `k`: the root first, then the structure layer, then the objects.
     pub vertices: Vec<Vertex>,
     pub supports: Vec<SupportEdge>,
+    /// Ground truth only: further supporters of objects that have several (NYUv2's
+    /// `support_labels` may give one object several rows). `supports` holds each object's
+    /// first; Silberman et al.'s evaluation counts a prediction right when it names any of
+    /// them, with the type of the first that matches. Not part of the adjacency matrix.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub other_supports: Vec<SupportEdge>,
     pub relations: Vec<RelationEdge>,
     pub provenance: Provenance,
 }

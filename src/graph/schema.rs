@@ -72,6 +72,21 @@ pub fn graph_schema() -> Value {
                     }
                 }
             },
+            "other_supports": {
+                "type": "array",
+                "description": "Ground truth only: further supporters of objects with several (NYUv2 support_labels rows beyond an object's first); a prediction naming any of them is right.",
+                "items": {
+                    "type": "object",
+                    "additionalProperties": false,
+                    "required": ["supporter", "supported", "type"],
+                    "properties": {
+                        "supporter": {"type": "integer", "minimum": 0},
+                        "supported": {"type": "integer", "minimum": 0},
+                        "type": {"enum": ["below", "behind"]},
+                        "structural": {"type": "boolean"}
+                    }
+                }
+            },
             "relations": {
                 "type": "array",
                 "items": {

@@ -5,7 +5,7 @@ use crate::frame::classes::ClassList;
 use crate::frame::support::FrameAnnotation;
 use crate::frame::{Dataset, Frame};
 use crate::geometry::{AlignConfig, FrameAnalysis, analyse};
-use crate::regions::truth::{RegionSupporter, region_supporters};
+use crate::regions::truth::{RegionSupporter, region_truth};
 use crate::regions::{FrameGeometry, Region, RegionConfig, from_labels};
 
 use super::LearnError;
@@ -16,8 +16,11 @@ pub struct AnnotatedFrame {
     pub frame: Frame,
     pub analysis: FrameAnalysis,
     pub regions: Vec<Region>,
-    /// Per region (by id): its ground-truth supporter.
+    /// Per region (by id): its ground-truth supporter (the first row of its annotation).
     pub supporters: Vec<RegionSupporter>,
+    /// Further ground-truth supporters of regions with several rows (NYUv2), as
+    /// (region, supporter) in row order; scoring accepts any of a region's supporters.
+    pub alternatives: Vec<(usize, RegionSupporter)>,
     /// Per region: index into the class list's colours, where annotated.
     pub colours: Vec<Option<usize>>,
 }
@@ -36,9 +39,9 @@ impl AnnotatedFrame {
         };
         let regions = from_labels(&frame, &geo, &RegionConfig::default());
         let classes = ClassList::builtin();
-        let (supporters, colours) = match annotation {
+        let (truth, colours) = match annotation {
             Some(a) => (
-                region_supporters(&regions, &a.support_labels),
+                region_truth(&regions, &a.support_labels),
                 regions
                     .iter()
                     .map(|r| {
@@ -50,7 +53,10 @@ impl AnnotatedFrame {
                     .collect(),
             ),
             None => (
-                vec![RegionSupporter::Unknown; regions.len()],
+                crate::regions::truth::RegionTruth {
+                    supporters: vec![RegionSupporter::Unknown; regions.len()],
+                    alternatives: Vec::new(),
+                },
                 vec![None; regions.len()],
             ),
         };
@@ -59,7 +65,8 @@ impl AnnotatedFrame {
             frame,
             analysis,
             regions,
-            supporters,
+            supporters: truth.supporters,
+            alternatives: truth.alternatives,
             colours,
         }
     }

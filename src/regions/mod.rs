@@ -58,6 +58,59 @@ impl Box2 {
     }
 }
 
+/// What inference is told of ground-truth regions' classes. The paper's protocol with
+/// ground-truth regions gives the segmentation, not the classes: each region's class is
+/// inferred (P_C from the class classifier, so E_C, the class prior and the class-pair prior
+/// matter). Giving each region its true class at probability 1 is an oracle.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum ClassCondition {
+    /// Classes inferred by the class classifier (the paper's protocol).
+    #[default]
+    Inferred,
+    /// Each region's true class given (an oracle).
+    Given,
+}
+
+impl ClassCondition {
+    /// How tables and files name the condition.
+    #[must_use]
+    pub fn label(self) -> &'static str {
+        match self {
+            ClassCondition::Inferred => "classes inferred",
+            ClassCondition::Given => "classes given (oracle)",
+        }
+    }
+}
+
+/// The regions as inference sees them under `condition`: with classes inferred, label
+/// regions lose their class and its score (they keep everything else); detection regions and
+/// classes set by hand keep their scores either way.
+#[must_use]
+pub fn for_inference(
+    regions: &[Region],
+    condition: ClassCondition,
+) -> std::borrow::Cow<'_, [Region]> {
+    if condition == ClassCondition::Given
+        || regions.iter().all(|r| r.source != RegionSource::Labels)
+    {
+        return std::borrow::Cow::Borrowed(regions);
+    }
+    std::borrow::Cow::Owned(
+        regions
+            .iter()
+            .map(|r| {
+                let mut r = r.clone();
+                if r.source == RegionSource::Labels {
+                    r.class = 0;
+                    r.class_probs.iter_mut().for_each(|p| *p = 0.0);
+                }
+                r
+            })
+            .collect(),
+    )
+}
+
 /// One region with everything later stages need.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Region {

@@ -34,16 +34,31 @@ impl RegionSupporter {
 }
 
 /// The supporter of each label region (by instance id, its `origin`), from `support_labels`
-/// rows. A supporter instance without a region (too small, not labelled) counts as hidden.
+/// rows, and the other supporters of regions with several rows. A supporter instance without
+/// a region (too small, not labelled) counts as hidden.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RegionTruth {
+    /// Per region (by id): the supporter of its first row (what training learns).
+    pub supporters: Vec<RegionSupporter>,
+    /// (region, supporter) of every further row of a region, in row order: Silberman et al.'s
+    /// evaluation counts a prediction right when it names any of a region's supporters, with
+    /// the type of the first row that matches.
+    pub alternatives: Vec<(usize, RegionSupporter)>,
+}
+
+/// [`RegionTruth`] of label regions from `support_labels` rows.
 #[must_use]
-pub fn region_supporters(regions: &[Region], support_labels: &[[i32; 3]]) -> Vec<RegionSupporter> {
+pub fn region_truth(regions: &[Region], support_labels: &[[i32; 3]]) -> RegionTruth {
     let region_of = |instance: u16| {
         regions
             .iter()
             .find(|r| r.source == RegionSource::Labels && r.origin == usize::from(instance))
             .map(|r| r.id)
     };
-    let mut out = vec![RegionSupporter::Unknown; regions.len()];
+    let mut out = RegionTruth {
+        supporters: vec![RegionSupporter::Unknown; regions.len()],
+        alternatives: Vec::new(),
+    };
     for row in support_labels {
         let Some((supported, supporter)) = parse_row(*row) else {
             continue;
@@ -51,7 +66,7 @@ pub fn region_supporters(regions: &[Region], support_labels: &[[i32; 3]]) -> Vec
         let Some(i) = region_of(supported) else {
             continue;
         };
-        out[i] = match supporter {
+        let s = match supporter {
             Supporter::Floor => RegionSupporter::Floor,
             Supporter::Hidden(t) => RegionSupporter::Hidden { support_type: t },
             Supporter::Instance(s, t) => match region_of(s) {
@@ -62,6 +77,17 @@ pub fn region_supporters(regions: &[Region], support_labels: &[[i32; 3]]) -> Vec
                 _ => RegionSupporter::Hidden { support_type: t },
             },
         };
+        if out.supporters[i] == RegionSupporter::Unknown {
+            out.supporters[i] = s;
+        } else if out.supporters[i] != s && !out.alternatives.contains(&(i, s)) {
+            out.alternatives.push((i, s));
+        }
     }
     out
+}
+
+/// The supporter of each label region: [`region_truth`]'s first rows.
+#[must_use]
+pub fn region_supporters(regions: &[Region], support_labels: &[[i32; 3]]) -> Vec<RegionSupporter> {
+    region_truth(regions, support_labels).supporters
 }

@@ -127,6 +127,7 @@ impl GroundTruth {
                 .iter()
                 .map(|o| (o.instance, o.colour.clone()))
                 .collect(),
+            problems: Vec::new(),
         }
     }
 }
