@@ -155,7 +155,7 @@ enum Command {
     /// Compare predicted scene graphs with ground-truth ones (folders of *.graph.json).
     Eval(cli::eval::EvalArgs),
     /// The paper's Tables 2 and 3 and the time per stage on a dataset with support ground truth.
-    Benchmark(cli::eval::BenchmarkArgs),
+    Benchmark(cli::benchmark::BenchmarkArgs),
     /// One frame's scene graph: print its adjacency matrix, write JSON, DOT, CSV, VG JSON.
     Graph(cli::graph::GraphArgs),
     /// Every frame's scene graph in one bundle file.
@@ -254,7 +254,7 @@ fn main() -> Result<()> {
             .with_context(|| format!("support-graph info {}", path.display())),
         Some(Command::Assets { what }) => cli::assets::run(what),
         Some(Command::Eval(a)) => cli::eval::eval(&a),
-        Some(Command::Benchmark(a)) => cli::eval::benchmark(&a),
+        Some(Command::Benchmark(a)) => cli::benchmark::benchmark(&a),
         Some(Command::Graph(a)) => cli::graph::run(&a),
         Some(Command::Export(a)) => cli::graph::export(&a),
         Some(Command::Infer(a)) => cli::infer::run(&a),

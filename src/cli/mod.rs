@@ -3,6 +3,7 @@
 pub mod align;
 pub mod annotate;
 pub mod assets;
+pub mod benchmark;
 pub mod eval;
 pub mod generate;
 pub mod graph;

@@ -1,0 +1,767 @@
+//! `support-graph benchmark`: the paper's Tables 2 and 3 on a dataset with support ground
+//! truth. On NYUv2 (`--data nyu_depth_v2_labeled.mat --support support_labels.mat --splits
+//! splits.mat`) every learned part is trained on the train split and every method runs on the
+//! test split; elsewhere the given (or shipped) models run on every frame. Per-frame results
+//! are kept in `--out DIR/frames/`, so an interrupted run resumes where it stopped.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::{Deserialize, Serialize};
+use support_graph::eval::compare::{CompareConfig, Comparison, compare};
+use support_graph::eval::{SupportScore, plots};
+use support_graph::frame::Dataset;
+use support_graph::frame::support::read_splits;
+use support_graph::graph::build::{GraphConfig, from_inference, from_truth};
+use support_graph::learn::data::{AnnotatedFrame, prepare_detected};
+use support_graph::regions::simulate::SimulatedDetector;
+use support_graph::regions::{ClassCondition, for_inference};
+use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
+
+use super::infer::load_models;
+
+#[derive(clap::Args, Debug)]
+pub struct BenchmarkArgs {
+    /// A dataset with support ground truth: a NYUv2 labeled .mat (with its support labels),
+    /// `synth:SEED:COUNT`, or folders with truth.json.
+    #[arg(long)]
+    pub data: PathBuf,
+    /// NYUv2: Silberman et al.'s support_labels.mat (default: one beside the .mat file).
+    #[arg(long)]
+    pub support: Option<PathBuf>,
+    /// NYUv2: splits.mat. Every learned part is trained on `trainNdxs` (the models are saved
+    /// in `--out DIR/models/`) and every method runs on `testNdxs`. Without it the models of
+    /// `--models` (default: the shipped ones) run on every frame.
+    #[arg(long)]
+    pub splits: Option<PathBuf>,
+    /// Test these models instead of the shipped ones (or, with --splits, instead of training).
+    #[arg(long)]
+    pub models: Option<PathBuf>,
+    /// Results: `models/`, `frames/` (one result per frame, reused when a run is resumed),
+    /// `benchmark.json`, `table2.csv`, `table3.csv`, `frames.csv` and `plots/`.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Only the first N frames of each split (or of the dataset), for a quick look.
+    #[arg(long)]
+    pub limit: Option<usize>,
+    /// Seed of the simulated detector for the detected-regions columns.
+    #[arg(long, default_value_t = 1)]
+    pub detector_seed: u64,
+}
+
+const METHODS: [Method; 3] = [Method::Full, Method::Structure, Method::Nearest];
+const METHOD_NAMES: [&str; 3] = [
+    "this method (the paper's energy)",
+    "Silberman-style (structure classes)",
+    "nearest supporting surface",
+];
+/// Per-frame results of an older layout are computed again, never misread.
+const RESULT_VERSION: u32 = 1;
+const STAGES: [&str; 6] = [
+    "load",
+    "geometry + label regions",
+    "detection regions (SLIC)",
+    "features + problem",
+    "LP (clarabel)",
+    "graph",
+];
+
+/// One test frame's results: per method, ground-truth regions with classes inferred and
+/// given, and detected regions.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct FrameResult {
+    version: u32,
+    /// What produced the result (models and detector); a resumed run reuses it only when
+    /// this matches.
+    key: String,
+    name: String,
+    index: usize,
+    scene_type: String,
+    inferred: [Comparison; 3],
+    given: [Comparison; 3],
+    detected: [Comparison; 3],
+    /// This method with classes inferred: whether the LP optimum was integral, and the
+    /// rounded energy's gap above the LP bound.
+    lp_integral: bool,
+    lp_gap: f64,
+    /// Milliseconds per stage ([`STAGES`]), classes inferred.
+    times: [f64; 6],
+    /// Support rows left out of this frame (they cannot be right for it).
+    problems: Vec<String>,
+}
+
+fn bar(len: usize, what: &str) -> ProgressBar {
+    let b = ProgressBar::new(len as u64).with_message(what.to_owned());
+    b.set_style(
+        ProgressStyle::with_template("{msg} {bar:30} {pos}/{len} {elapsed} (ETA {eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    b
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1000.0
+}
+
+/// A short fingerprint of the models, so that results of other models are never reused.
+fn fingerprint(models: &Models, detector_seed: u64) -> Result<String> {
+    // FNV-1a over the models' JSON.
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for text in [
+        serde_json::to_string(&models.support)?,
+        serde_json::to_string(&models.classes)?,
+        serde_json::to_string(&models.scenes)?,
+        serde_json::to_string(&models.priors)?,
+        serde_json::to_string(&models.colours)?,
+    ] {
+        for b in text.bytes() {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    Ok(format!("models {h:016x}, detector seed {detector_seed}"))
+}
+
+/// A frame name as one plain file name (frame names come from data).
+fn file_name(name: &str, index: usize) -> String {
+    let plain = !name.is_empty()
+        && !name.starts_with('.')
+        && name
+            .chars()
+            .all(|c| c.is_alphanumeric() || matches!(c, '-' | '_' | '.'));
+    if plain {
+        name.to_owned()
+    } else {
+        format!("frame-{index:05}")
+    }
+}
+
+/// Runs every method on one test frame.
+fn run_frame(
+    dataset: &dyn Dataset,
+    index: usize,
+    models: &Models,
+    key: &str,
+    detector_seed: u64,
+) -> Result<Option<FrameResult>> {
+    let scfg = SupportConfig::default();
+    let gcfg = GraphConfig::default();
+    let ccfg = CompareConfig::default();
+    let t = Instant::now();
+    let (frame, annotation) = dataset.load_annotated(index)?;
+    let load = ms(t);
+    let Some(annotation) = annotation else {
+        return Ok(None);
+    };
+    let t = Instant::now();
+    let f = AnnotatedFrame::prepare(index, frame, Some(&annotation));
+    let prep = ms(t);
+    let truth = from_truth(&f, &gcfg);
+    let mut result = FrameResult {
+        version: RESULT_VERSION,
+        key: key.to_owned(),
+        name: f.frame.source.name.clone(),
+        index,
+        scene_type: truth.scene_type.clone(),
+        inferred: Default::default(),
+        given: Default::default(),
+        detected: Default::default(),
+        lp_integral: false,
+        lp_gap: 0.0,
+        times: [load, prep, 0.0, 0.0, 0.0, 0.0],
+        problems: annotation.problems.clone(),
+    };
+    for condition in [ClassCondition::Inferred, ClassCondition::Given] {
+        let regions = for_inference(&f.regions, condition);
+        for (k, m) in METHODS.iter().enumerate() {
+            let inf = infer(
+                &InferenceInput {
+                    scene: None,
+                    frame: &f.frame,
+                    analysis: &f.analysis,
+                    regions: &regions,
+                },
+                models,
+                &scfg,
+                *m,
+            );
+            let t = Instant::now();
+            let g = from_inference(&f.frame, &f.analysis, &f.regions, &inf, &gcfg);
+            let graph_ms = ms(t);
+            let c = compare(&g, &truth, &ccfg);
+            if condition == ClassCondition::Inferred {
+                if *m == Method::Full {
+                    result.times[3] = inf.build_ms;
+                    result.times[4] = inf.solve_ms;
+                    result.times[5] = graph_ms;
+                    result.lp_integral =
+                        inf.optimality == support_graph::support::lp::Optimality::Integral;
+                    result.lp_gap = (inf.energy - inf.lp_bound).max(0.0);
+                }
+                result.inferred[k] = c;
+            } else {
+                result.given[k] = c;
+            }
+        }
+    }
+    let t = Instant::now();
+    let dets = SimulatedDetector {
+        seed: detector_seed,
+        ..SimulatedDetector::default()
+    }
+    .detect(&f.frame);
+    let d = prepare_detected(&f.frame, &dets);
+    result.times[2] = ms(t);
+    for (k, m) in METHODS.iter().enumerate() {
+        let inf = infer(
+            &InferenceInput {
+                scene: None,
+                frame: &f.frame,
+                analysis: &d.analysis,
+                regions: &d.regions,
+            },
+            models,
+            &scfg,
+            *m,
+        );
+        let g = from_inference(&f.frame, &d.analysis, &d.regions, &inf, &gcfg);
+        result.detected[k] = compare(&g, &truth, &ccfg);
+    }
+    Ok(Some(result))
+}
+
+/// A stored result of `path`, if it is one of this run's.
+fn stored(path: &Path, key: &str) -> Option<FrameResult> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let r: FrameResult = serde_json::from_str(&text).ok()?;
+    (r.version == RESULT_VERSION && r.key == key).then_some(r)
+}
+
+fn mean_var(v: &[f64]) -> (f64, f64) {
+    if v.is_empty() {
+        return (0.0, 0.0);
+    }
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    (m, v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n)
+}
+
+fn percentile(v: &mut [f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+/// Table 2's three region conditions.
+const CONDITIONS: [&str; 3] = [
+    "ground-truth regions, classes inferred",
+    "ground-truth regions, classes given (oracle)",
+    "detected regions (simulated detector: oracle-derived)",
+];
+
+fn column(f: &FrameResult, c: usize) -> &[Comparison; 3] {
+    match c {
+        0 => &f.inferred,
+        1 => &f.given,
+        _ => &f.detected,
+    }
+}
+
+/// Table 2: per method and condition, the support score summed over frames.
+fn table2(frames: &[FrameResult]) -> [[SupportScore; 3]; 3] {
+    let mut t = [[SupportScore::default(); 3]; 3];
+    for f in frames {
+        for (c, row) in t.iter_mut().enumerate() {
+            for (m, s) in row.iter_mut().enumerate() {
+                s.add(column(f, c)[m].support);
+            }
+        }
+    }
+    t
+}
+
+/// Table 3: this method's graph measures, mean and variance, per condition.
+fn table3(frames: &[FrameResult]) -> [[(f64, f64); 3]; 3] {
+    let mut t = [[(0.0, 0.0); 3]; 3];
+    for (c, row) in t.iter_mut().enumerate() {
+        let col = |sel: fn(&Comparison) -> f64| {
+            mean_var(
+                &frames
+                    .iter()
+                    .map(|f| sel(&column(f, c)[0]))
+                    .collect::<Vec<_>>(),
+            )
+        };
+        *row = [col(|x| x.cheeger), col(|x| x.spectral), col(|x| x.naive)];
+    }
+    t
+}
+
+#[derive(Serialize)]
+struct Summary<'a> {
+    dataset: String,
+    models: String,
+    trained_on: Option<String>,
+    test_frames: usize,
+    skipped_without_annotation: usize,
+    frames_with_left_out_rows: usize,
+    accuracy_counts: &'static str,
+    conditions: [&'static str; 3],
+    methods: [&'static str; 3],
+    /// [condition][method].
+    table2: [[SupportScore; 3]; 3],
+    /// [condition][Cheeger, Spectral, Naive] as (mean, variance).
+    table3: [[(f64, f64); 3]; 3],
+    lp_integral: usize,
+    lp_gap_mean: f64,
+    paper: &'a serde_json::Value,
+}
+
+pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
+    let dataset = support_graph::open_dataset_with_support(&a.data, a.support.as_deref())
+        .with_context(|| format!("opening {}", a.data.display()))?;
+    let limit = |v: Vec<usize>| -> Vec<usize> {
+        match a.limit {
+            Some(n) => v.into_iter().take(n).collect(),
+            None => v,
+        }
+    };
+    let (train, test) = match &a.splits {
+        Some(p) => {
+            let s = read_splits(p, dataset.len())?;
+            (Some(limit(s.train)), limit(s.test))
+        }
+        None => (None, limit((0..dataset.len()).collect())),
+    };
+    if let Some(out) = &a.out {
+        std::fs::create_dir_all(out.join("frames"))
+            .with_context(|| format!("creating {}", out.join("frames").display()))?;
+    }
+    let (models, models_name, trained_on) = match (&train, &a.models) {
+        (_, Some(dir)) => (load_models(Some(dir))?, dir.display().to_string(), None),
+        (None, None) => (load_models(None)?, "shipped (assets/)".to_owned(), None),
+        (Some(train), None) => {
+            let Some(out) = &a.out else {
+                bail!("--splits trains models on the train split: give --out DIR to keep them");
+            };
+            let dir = out.join("models");
+            let trained = train_split(dataset.as_ref(), &a.data, train, &dir)?;
+            (
+                load_models(Some(&dir))?,
+                dir.display().to_string(),
+                Some(trained),
+            )
+        }
+    };
+    let key = fingerprint(&models, a.detector_seed)?;
+    let frame_path = |k: usize| {
+        a.out.as_ref().map(|o| {
+            let name = dataset.frames().get(k).map_or("", |f| f.name.as_str());
+            o.join("frames")
+                .join(format!("{}.json", file_name(name, k)))
+        })
+    };
+    let progress = bar(test.len(), "testing");
+    let reused = std::sync::atomic::AtomicUsize::new(0);
+    let results = support_graph::util::parallel_map(test.len(), 0, |k| {
+        let index = test[k];
+        let path = frame_path(index);
+        if let Some(r) = path.as_deref().and_then(|p| stored(p, &key)) {
+            reused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            progress.inc(1);
+            return Ok(Some(r));
+        }
+        let r = run_frame(dataset.as_ref(), index, &models, &key, a.detector_seed)
+            .with_context(|| format!("frame {} of {}", index + 1, a.data.display()))?;
+        if let (Some(r), Some(p)) = (&r, &path) {
+            support_graph::util::write_atomic(p, serde_json::to_string(r)?.as_bytes())
+                .with_context(|| format!("writing {}", p.display()))?;
+        }
+        progress.inc(1);
+        Ok::<_, anyhow::Error>(r)
+    });
+    progress.finish_and_clear();
+    let mut frames = Vec::new();
+    let mut skipped = 0;
+    for r in results {
+        match r? {
+            Some(x) => frames.push(x),
+            None => skipped += 1,
+        }
+    }
+    if frames.is_empty() {
+        bail!(
+            "{}: none of the {} test frames has support ground truth",
+            a.data.display(),
+            test.len()
+        );
+    }
+    let with_problems: Vec<&FrameResult> =
+        frames.iter().filter(|f| !f.problems.is_empty()).collect();
+    // Support labels of another file, or shuffled against the frames, fail the checks on
+    // most frames: refuse to score them.
+    if with_problems.len() * 4 > frames.len() {
+        let mut m = String::new();
+        for f in with_problems.iter().take(5) {
+            let _ = writeln!(m, "  {}: {}", f.name, f.problems.join("; "));
+        }
+        bail!(
+            "the support labels do not fit the frames: {} of {} frames have rows that cannot \
+             be right (are the support labels for this file, in its frame order?)\n{m}",
+            with_problems.len(),
+            frames.len()
+        );
+    }
+    let n_reused = reused.load(std::sync::atomic::Ordering::Relaxed);
+    println!(
+        "{}: {} test frames with support ground truth ({skipped} without, skipped; {n_reused} \
+         results reused from an earlier run)",
+        dataset.describe(),
+        frames.len()
+    );
+    println!("models: {models_name}");
+    for f in &with_problems {
+        for p in &f.problems {
+            println!("  warning: {}: support row left out: {p}", f.name);
+        }
+    }
+    let t2 = table2(&frames);
+    let t3 = table3(&frames);
+    print_tables(&frames, &t2, &t3);
+    if let Some(out) = &a.out {
+        write_outputs(
+            out,
+            &frames,
+            &t2,
+            &t3,
+            &Summary {
+                dataset: dataset.describe(),
+                models: models_name,
+                trained_on,
+                test_frames: frames.len(),
+                skipped_without_annotation: skipped,
+                frames_with_left_out_rows: with_problems.len(),
+                accuracy_counts: "ground-truth objects with a supporter (floor, walls and \
+                                  ceilings not counted); detected regions matched by box IoU \
+                                  >= 0.5, unmatched objects wrong",
+                conditions: CONDITIONS,
+                methods: METHOD_NAMES,
+                table2: t2,
+                table3: t3,
+                lp_integral: frames.iter().filter(|f| f.lp_integral).count(),
+                lp_gap_mean: frames.iter().map(|f| f.lp_gap).sum::<f64>() / frames.len() as f64,
+                paper: &paper_figures(),
+            },
+        )?;
+        println!("wrote {}", out.display());
+    }
+    Ok(())
+}
+
+/// The paper's Table 2 and 3 (NYUv2), for printing beside ours.
+fn paper_figures() -> serde_json::Value {
+    serde_json::json!({
+        "table2": {
+            "columns": ["ground truth", "initial segmentation", "object segmentation"],
+            "liao_2017": {"no_type": [0.884, null, 0.657], "type": [0.821, null, 0.615]},
+            "silberman_2012": {"no_type": [0.759, 0.541, 0.551], "type": [0.726, 0.535, 0.549]},
+            "xue_2015": {"no_type": [0.774, 0.562, 0.586], "type": [0.745, 0.553, 0.560]}
+        },
+        "table3": {"mean": [0.19, 0.20, 0.41], "variance": [0.16, 0.07, 0.15]}
+    })
+}
+
+fn print_tables(frames: &[FrameResult], t2: &[[SupportScore; 3]; 3], t3: &[[(f64, f64); 3]; 3]) {
+    println!();
+    println!(
+        "Table 2: support accuracy over {} ground-truth objects (floor, walls and ceilings not \
+         counted), without / with support type",
+        t2[0][0].objects
+    );
+    println!(
+        "{:<38} {:>17} {:>17} {:>17}",
+        "", "GT regions,", "GT regions,", "detected regions"
+    );
+    println!(
+        "{:<38} {:>17} {:>17} {:>17}",
+        "method", "classes inferred", "classes (oracle)", "(sim. detector)"
+    );
+    for (m, name) in METHOD_NAMES.iter().enumerate() {
+        let mut line = format!("{name:<38}");
+        for c in t2 {
+            let _ = write!(
+                line,
+                " {:>8.3} {:>8.3}",
+                c[m].accuracy(),
+                c[m].accuracy_with_type()
+            );
+        }
+        println!("{line}");
+    }
+    println!(
+        "{:<38} {:>8.3} {:>8.3} {:>17} {:>8.3} {:>8.3}",
+        "paper, NYUv2 (object seg. for detected)", 0.884, 0.821, "", 0.657, 0.615
+    );
+    println!(
+        "{:<38} {:>8.3} {:>8.3} {:>17} {:>8.3} {:>8.3}",
+        "Silberman et al. 2012, NYUv2", 0.759, 0.726, "", 0.551, 0.549
+    );
+    let integral = frames.iter().filter(|f| f.lp_integral).count();
+    let gap = frames.iter().map(|f| f.lp_gap).sum::<f64>() / frames.len().max(1) as f64;
+    println!(
+        "LP optimum integral in {integral} of {} frames with classes inferred (mean rounding \
+         gap above the bound {gap:.4})",
+        frames.len()
+    );
+    println!();
+    println!("Table 3: graph measures of this method's graphs, mean (variance)");
+    println!(
+        "{:<54} {:>17} {:>17} {:>17}",
+        "regions", "Cheeger", "Spectral", "Naive"
+    );
+    for (c, row) in t3.iter().enumerate() {
+        println!(
+            "{:<54} {:>8.4} ({:.4}) {:>8.4} ({:.4}) {:>8.4} ({:.4})",
+            CONDITIONS[c], row[0].0, row[0].1, row[1].0, row[1].1, row[2].0, row[2].1
+        );
+    }
+    println!(
+        "{:<54} {:>8.4} ({:.4}) {:>8.4} ({:.4}) {:>8.4} ({:.4})",
+        "paper, NYUv2", 0.19, 0.16, 0.20, 0.07, 0.41, 0.15
+    );
+    println!();
+    println!(
+        "time per frame, ms (median, 95th percentile; {} threads over frames)",
+        std::thread::available_parallelism().map_or(1, std::num::NonZero::get)
+    );
+    for (s, name) in STAGES.iter().enumerate() {
+        let mut v: Vec<f64> = frames.iter().map(|f| f.times[s]).collect();
+        println!(
+            "  {name:<26} {:>8.1} {:>8.1}",
+            percentile(&mut v, 0.5),
+            percentile(&mut v, 0.95)
+        );
+    }
+}
+
+fn write_outputs(
+    out: &Path,
+    frames: &[FrameResult],
+    t2: &[[SupportScore; 3]; 3],
+    t3: &[[(f64, f64); 3]; 3],
+    summary: &Summary<'_>,
+) -> Result<()> {
+    let write = |name: &str, text: &str| -> Result<()> {
+        let p = out.join(name);
+        support_graph::util::write_atomic(&p, text.as_bytes())
+            .with_context(|| format!("writing {}", p.display()))
+    };
+    write("benchmark.json", &serde_json::to_string_pretty(summary)?)?;
+    let mut csv = String::from(
+        "method,condition,objects,correct,correct_with_type,accuracy,accuracy_with_type\n",
+    );
+    for (m, name) in METHOD_NAMES.iter().enumerate() {
+        for (c, cond) in CONDITIONS.iter().enumerate() {
+            let s = t2[c][m];
+            let _ = writeln!(
+                csv,
+                "\"{name}\",\"{cond}\",{},{},{},{:.6},{:.6}",
+                s.objects,
+                s.correct,
+                s.correct_with_type,
+                s.accuracy(),
+                s.accuracy_with_type()
+            );
+        }
+    }
+    write("table2.csv", &csv)?;
+    let mut csv = String::from(
+        "condition,cheeger_mean,cheeger_variance,spectral_mean,spectral_variance,naive_mean,naive_variance\n",
+    );
+    for (c, row) in t3.iter().enumerate() {
+        let _ = writeln!(
+            csv,
+            "\"{}\",{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}",
+            CONDITIONS[c], row[0].0, row[0].1, row[1].0, row[1].1, row[2].0, row[2].1
+        );
+    }
+    write("table3.csv", &csv)?;
+    let mut csv = String::from(
+        "frame,index,scene_type,objects,correct_inferred,correct_with_type_inferred,correct_given,correct_with_type_given,correct_detected,correct_with_type_detected,cheeger,spectral,naive,lp_integral\n",
+    );
+    for f in frames {
+        let (i, g, d) = (
+            f.inferred[0].support,
+            f.given[0].support,
+            f.detected[0].support,
+        );
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{}",
+            f.name,
+            f.index,
+            f.scene_type,
+            i.objects,
+            i.correct,
+            i.correct_with_type,
+            g.correct,
+            g.correct_with_type,
+            d.correct,
+            d.correct_with_type,
+            f.inferred[0].cheeger,
+            f.inferred[0].spectral,
+            f.inferred[0].naive,
+            f.lp_integral
+        );
+    }
+    write("frames.csv", &csv)?;
+    let dir = out.join("plots");
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let col = |sel: fn(&Comparison) -> f64| {
+        frames
+            .iter()
+            .map(|f| sel(&f.inferred[0]))
+            .collect::<Vec<_>>()
+    };
+    for (name, values) in [
+        ("cheeger", col(|c| c.cheeger)),
+        ("spectral", col(|c| c.spectral)),
+        ("naive", col(|c| c.naive)),
+        ("support_accuracy", col(|c| c.support.accuracy())),
+    ] {
+        let path = dir.join(format!("{name}.png"));
+        plots::histogram(
+            &path,
+            &format!("{name}, classes inferred, {} test frames", values.len()),
+            &values,
+            20,
+        )
+        .with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
+}
+
+/// Trains every learned part on the train split's frames that have support ground truth
+/// (every fifth of them held out for the figures each model records) and saves the five
+/// models in `dir`; returns what they were trained on.
+fn train_split(dataset: &dyn Dataset, data: &Path, train: &[usize], dir: &Path) -> Result<String> {
+    use support_graph::learn::classes::ClassClassifier;
+    use support_graph::learn::colours::ColourClassifier;
+    use support_graph::learn::logistic::FitConfig;
+    use support_graph::learn::priors::Priors;
+    use support_graph::learn::scenes::{SceneClassifier, SceneConfig};
+    use support_graph::learn::support::SupportClassifier;
+    use support_graph::learn::{ModelFile, ModelKind, is_held_out};
+    use support_graph::regions::truth::RegionSupporter;
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let progress = bar(train.len(), "preparing the train split");
+    let frames = support_graph::learn::data::load_annotated(dataset, train, &|| progress.inc(1))?;
+    progress.finish_and_clear();
+    let annotated: Vec<AnnotatedFrame> = frames
+        .into_iter()
+        .filter(|f| f.supporters.iter().any(|s| *s != RegionSupporter::Unknown))
+        .collect();
+    if annotated.is_empty() {
+        bail!(
+            "{}: no frame of the train split has support ground truth",
+            data.display()
+        );
+    }
+    let mut fit_frames = Vec::new();
+    let mut held = Vec::new();
+    for (k, f) in annotated.into_iter().enumerate() {
+        if is_held_out(k) {
+            held.push(f);
+        } else {
+            fit_frames.push(f);
+        }
+    }
+    let trained_on = format!(
+        "{}, train split: {} frames with support ground truth ({} of them held out)",
+        data.display(),
+        fit_frames.len() + held.len(),
+        held.len()
+    );
+    let fit = FitConfig {
+        l2: 1e-3,
+        ..FitConfig::default()
+    };
+    let acc = |e: &support_graph::learn::Evaluation| (e.total() > 0).then(|| e.accuracy());
+    let save =
+        |kind: ModelKind, acc: Option<f64>, text: Result<(), support_graph::learn::LearnError>| {
+            text.with_context(|| format!("saving the {} model in {}", kind.name(), dir.display()))?;
+            eprintln!(
+                "trained the {} model{}",
+                kind.name(),
+                acc.map_or(String::new(), |a| format!(" (held-out accuracy {a:.3})"))
+            );
+            Ok::<(), anyhow::Error>(())
+        };
+    let path = |kind: ModelKind| dir.join(kind.asset_file());
+    let step = bar(5, "training");
+    let support =
+        SupportClassifier::train(&fit_frames, &fit).context("training the support classifier")?;
+    let a = acc(&support.evaluate(&held));
+    save(
+        ModelKind::Support,
+        a,
+        ModelFile::new(ModelKind::Support, trained_on.clone(), a, support)
+            .save(&path(ModelKind::Support)),
+    )?;
+    step.inc(1);
+    let classes =
+        ClassClassifier::train(&fit_frames, &fit).context("training the class classifier")?;
+    let a = acc(&classes.evaluate(&held));
+    save(
+        ModelKind::Classes,
+        a,
+        ModelFile::new(ModelKind::Classes, trained_on.clone(), a, classes.clone())
+            .save(&path(ModelKind::Classes)),
+    )?;
+    step.inc(1);
+    let scenes = SceneClassifier::train(
+        &fit_frames,
+        &classes,
+        &SceneConfig {
+            words: 128,
+            ..SceneConfig::default()
+        },
+        &FitConfig { l2: 1.0, ..fit },
+    )
+    .context("training the scene classifier")?;
+    let a = acc(&scenes.evaluate(&held, &classes));
+    save(
+        ModelKind::Scenes,
+        a,
+        ModelFile::new(ModelKind::Scenes, trained_on.clone(), a, scenes)
+            .save(&path(ModelKind::Scenes)),
+    )?;
+    step.inc(1);
+    let colours =
+        ColourClassifier::train(&fit_frames, &fit).context("training the colour classifier")?;
+    let a = acc(&colours.evaluate(&held));
+    save(
+        ModelKind::Colours,
+        a,
+        ModelFile::new(ModelKind::Colours, trained_on.clone(), a, colours)
+            .save(&path(ModelKind::Colours)),
+    )?;
+    step.inc(1);
+    let mut priors = Priors::empty(1.0);
+    priors.add_frames(&fit_frames);
+    priors.add_frames(&held);
+    priors.sources.push(trained_on.clone());
+    save(
+        ModelKind::Priors,
+        None,
+        ModelFile::new(ModelKind::Priors, trained_on.clone(), None, priors)
+            .save(&path(ModelKind::Priors)),
+    )?;
+    step.finish_and_clear();
+    Ok(trained_on)
+}
