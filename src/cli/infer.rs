@@ -35,6 +35,12 @@ pub struct InferArgs {
     /// NYUv2: Silberman et al.'s support_labels.mat (default: one beside the .mat file).
     #[arg(long)]
     pub support: Option<PathBuf>,
+    /// NYUv2: splits.mat, with --split: only the frames of that split (before --frames and
+    /// --shard, which then count within it).
+    #[arg(long, requires = "split")]
+    pub splits: Option<PathBuf>,
+    #[arg(long, value_enum, requires = "splits")]
+    pub split: Option<Split>,
     /// With `--regions detections`: a detection file (or COCO results); without one, the
     /// simulated detector runs on frames with ground truth.
     #[arg(long)]
@@ -58,6 +64,13 @@ pub struct InferArgs {
     /// Also write each frame's ground-truth graph `FRAME.graph.json` (where annotated) here.
     #[arg(long)]
     pub truth_out: Option<PathBuf>,
+}
+
+/// One of NYUv2's two splits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Split {
+    Train,
+    Test,
 }
 
 pub fn load_models(dir: Option<&Path>) -> Result<Models> {
@@ -136,10 +149,31 @@ pub fn run(a: &InferArgs) -> Result<()> {
         )),
         None => None,
     };
+    let all: Vec<usize> = match (&a.splits, a.split) {
+        (Some(p), Some(split)) => {
+            let s = support_graph::frame::support::read_splits(p, dataset.len())?;
+            if split == Split::Train {
+                s.train
+            } else {
+                s.test
+            }
+        }
+        _ => (0..dataset.len()).collect(),
+    };
     let mut indices: Vec<usize> = if a.frames.is_empty() {
-        (0..dataset.len()).collect()
+        all
     } else {
-        a.frames.clone()
+        a.frames
+            .iter()
+            .map(|&k| {
+                all.get(k).copied().with_context(|| {
+                    format!(
+                        "--frames {k}: there are {} frames to choose from",
+                        all.len()
+                    )
+                })
+            })
+            .collect::<Result<_>>()?
     };
     if let Some(s) = &a.shard {
         let (k, n) = parse_shard(s)?;
