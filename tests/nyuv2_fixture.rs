@@ -207,20 +207,18 @@ fn the_labeled_file_reads_back_as_the_folder_rooms() {
             a.scene_type.map(|s| classes.scene_types[s].clone()),
             Some(f.frames[k].scene_type.clone())
         );
-        // One object of the .mat for each object of the folder, and the same pixels.
+        // Instances are the toolbox's region numbers: each folder object's pixels carry the
+        // number of its (label, instance) pair in sorted order.
         let ia = &a.instances.as_ref().unwrap().map.values;
         let ib = &b.instances.as_ref().unwrap().map.values;
-        let mut pairs = std::collections::BTreeMap::new();
-        for (&x, &y) in ia.iter().zip(ib) {
-            assert_eq!(x == 0, y == 0);
-            assert_eq!(
-                *pairs.entry(y).or_insert(x),
-                x,
-                "frame {k}: instance {y} split"
-            );
+        for (p, (&x, &y)) in ia.iter().zip(ib).enumerate() {
+            let expected = if y == 0 {
+                0
+            } else {
+                f.frames[k].region_of_instance(y).unwrap()
+            };
+            assert_eq!(x, expected, "frame {k} pixel {p}");
         }
-        let distinct: std::collections::BTreeSet<u16> = pairs.values().copied().collect();
-        assert_eq!(distinct.len(), pairs.len(), "frame {k}: objects merged");
     }
     // The filled depth has no holes and agrees with the raw depth where that has a value.
     let filled = NyuMatDataset::open_with(
@@ -386,7 +384,7 @@ fn support_rows_land_on_the_objects_they_name() {
 
 /// The rows of `supportLabels` as the library's reader returns them.
 fn read_support(path: &std::path::Path) -> Vec<Vec<[i32; 3]>> {
-    support_graph::graph::export::read_support_labels_mat(path).unwrap()
+    support_graph::frame::support::read_support_labels_mat(path).unwrap()
 }
 
 #[test]
@@ -405,6 +403,25 @@ fn the_support_file_is_silbermans_format() {
     let rows = read_support(&f.support);
     let expected: Vec<Vec<[i32; 3]>> = f.frames.iter().map(|x| x.support_rows.clone()).collect();
     assert_eq!(rows, expected);
+    // Attached to the labeled file, each frame's rows come with it, all of them good.
+    let mat = NyuMatDataset::open(&f.labeled)
+        .unwrap()
+        .with_support_labels(&f.support)
+        .unwrap();
+    let beside = support_graph::open_dataset(&f.labeled).unwrap();
+    let named = support_graph::open_dataset_with_support(&f.labeled, Some(&f.support)).unwrap();
+    for k in 0..COUNT {
+        for d in [&mat as &dyn Dataset, beside.as_ref(), named.as_ref()] {
+            let (_, annotation) = d.load_annotated(k).unwrap();
+            let annotation = annotation.unwrap();
+            assert_eq!(annotation.support_labels, f.frames[k].support_rows);
+            assert!(
+                annotation.problems.is_empty(),
+                "frame {k}: {:?}",
+                annotation.problems
+            );
+        }
+    }
 }
 
 #[test]
@@ -430,6 +447,11 @@ fn the_splits_file_is_the_real_layout() {
         let one_based: Vec<f64> = ks.iter().map(|&k| (k + 1) as f64).collect();
         assert_eq!(values, &one_based);
     }
+    let splits = support_graph::frame::support::read_splits(&f.splits, COUNT).unwrap();
+    assert_eq!(
+        (splits.train, splits.test),
+        (f.train.clone(), f.test.clone())
+    );
 }
 
 #[test]
@@ -460,5 +482,23 @@ fn the_shuffled_support_file_is_rotated_by_one_frame_and_names_wrong_objects() {
             }
         });
         assert!(wrong, "frame {k}: rotated rows look right");
+    }
+    // The library finds problems in the rotated rows of every frame.
+    let mat = NyuMatDataset::open(&s.labeled)
+        .unwrap()
+        .with_support_labels(&s.support)
+        .unwrap();
+    for k in 0..COUNT {
+        let (_, annotation) = mat.load_annotated(k).unwrap();
+        let problems = annotation.unwrap().problems;
+        assert!(
+            !problems.is_empty(),
+            "frame {k}: rotated rows pass the checks"
+        );
+        eprintln!(
+            "frame {k}: {} problems, first: {}",
+            problems.len(),
+            problems[0]
+        );
     }
 }
