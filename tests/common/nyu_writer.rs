@@ -192,6 +192,15 @@ fn build(
         .filter(deflate())
         .attribute(class_attr("uint8")),
     );
+    // `scenes` before the variables the reader opens first, so that a truncated file
+    // cuts into those.
+    let mut scene_name_refs = Vec::new();
+    for (k, f) in frames.iter().enumerate() {
+        let path = format!("#refs#/c{k}");
+        b = b.dataset(char_dataset(&path, &f.scene));
+        scene_name_refs.push(addr(&path));
+    }
+    b = b.dataset(ref_dataset("scenes", &scene_name_refs));
     let mut name_refs = Vec::new();
     for (i, name) in names.iter().enumerate() {
         let path = format!("#refs#/n{i}");
@@ -206,13 +215,6 @@ fn build(
         scene_refs.push(addr(&path));
     }
     b = b.dataset(ref_dataset("sceneTypes", &scene_refs));
-    let mut name_refs = Vec::new();
-    for (k, f) in frames.iter().enumerate() {
-        let path = format!("#refs#/c{k}");
-        b = b.dataset(char_dataset(&path, &f.scene));
-        name_refs.push(addr(&path));
-    }
-    b = b.dataset(ref_dataset("scenes", &name_refs));
     let plan = b.into_plan().expect("plan");
     Hdf5Writer::new(std::io::Cursor::new(Vec::new()), WriteOptions::default())
         .finish(plan)
