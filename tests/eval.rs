@@ -211,3 +211,54 @@ fn the_papers_two_special_rules_are_options() {
     );
     assert_eq!((plain.support.correct, lonely.support.correct), (2, 3));
 }
+
+/// NYUv2 gives some objects several supporters: a prediction naming any of them is right,
+/// with the type of the first row that matches (Silberman et al.'s
+/// evaluate_support_predictions), and the further supporters survive a file round trip.
+#[test]
+fn any_of_several_ground_truth_supporters_is_right() {
+    use support_graph::graph::SupportEdge;
+    let mut gt = kitchen(false);
+    let vertex =
+        |g: &SceneGraph, class: &str| g.vertices.iter().position(|v| v.class == class).unwrap();
+    let (table, wall) = (vertex(&gt, "table"), vertex(&gt, "wall"));
+    gt.other_supports.push(SupportEdge {
+        supporter: wall,
+        supported: table,
+        support_type: SupportType::Behind,
+        structural: false,
+    });
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("gt.graph.json");
+    support_graph::graph::file::save(&gt, &path).unwrap();
+    let back = support_graph::graph::file::load(&path).unwrap();
+    assert_eq!(back.other_supports, gt.other_supports);
+    assert_eq!(back, gt);
+    let cfg = CompareConfig::default();
+    // On the wall from behind: the second row, type and all.
+    let c = compare(&kitchen(true), &back, &cfg);
+    assert_eq!(
+        (
+            c.support.objects,
+            c.support.correct,
+            c.support.correct_with_type
+        ),
+        (5, 5, 5)
+    );
+    // On the wall from below: the right supporter, the second row's type is behind.
+    let mut below = kitchen(true);
+    let table_there = vertex(&below, "table");
+    for e in &mut below.supports {
+        if e.supported == table_there {
+            e.support_type = SupportType::Below;
+        }
+    }
+    let c = compare(&below, &back, &cfg);
+    assert_eq!((c.support.correct, c.support.correct_with_type), (5, 4));
+    // On the floor: the first row.
+    let c = compare(&kitchen(false), &back, &cfg);
+    assert_eq!((c.support.correct, c.support.correct_with_type), (5, 5));
+    // Without the second row the wall is wrong.
+    let c = compare(&kitchen(true), &kitchen(false), &cfg);
+    assert_eq!(c.support.correct, 4);
+}
