@@ -9,7 +9,9 @@ mod common;
 
 use std::sync::OnceLock;
 
-use common::nyu_fixture::{Fixture, toolbox_regions, write_fixture, write_shuffled};
+use common::nyu_fixture::{
+    Fixture, toolbox_regions, write_fixture, write_shuffled, write_support_labels,
+};
 use support_graph::frame::Dataset;
 use support_graph::frame::classes::{ClassList, StructureClass};
 use support_graph::frame::matlab::{self, MatValue, v73::MatFile73};
@@ -500,5 +502,38 @@ fn the_shuffled_support_file_is_rotated_by_one_frame_and_names_wrong_objects() {
             problems.len(),
             problems[0]
         );
+    }
+}
+
+#[test]
+fn a_hanging_support_row_is_reported_with_its_row() {
+    let f = fixture();
+    let dir = tempfile::tempdir().unwrap();
+    let mut rows: Vec<Vec<[i32; 3]>> = f.frames.iter().map(|x| x.support_rows.clone()).collect();
+    // Frame 3's fourth row becomes type 3 (hanging), which the toolbox's evaluation refuses.
+    let row = &mut rows[2][3];
+    assert!(row[1] > 0, "{row:?}");
+    row[2] = 3;
+    let bad = *row;
+    let path = dir.path().join("support_labels.mat");
+    write_support_labels(&path, &rows);
+    let mat = NyuMatDataset::open(&f.labeled)
+        .unwrap()
+        .with_support_labels(&path)
+        .unwrap();
+    for k in 0..COUNT {
+        let problems = mat.load_annotated(k).unwrap().1.unwrap().problems;
+        if k == 2 {
+            assert_eq!(problems.len(), 1, "{problems:?}");
+            assert!(
+                problems[0].contains("row 4")
+                    && problems[0].contains(&format!("{bad:?}"))
+                    && problems[0].contains("type 3"),
+                "{}",
+                problems[0]
+            );
+        } else {
+            assert!(problems.is_empty(), "frame {k}: {problems:?}");
+        }
     }
 }

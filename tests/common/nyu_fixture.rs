@@ -313,9 +313,19 @@ fn link_or_copy(from: &Path, to: &Path) {
 
 fn support_file(path: &Path, frames: &[FixtureFrame], rotation: usize) {
     let n = frames.len();
+    let rows: Vec<Vec<[i32; 3]>> = (0..n)
+        .map(|k| frames[(k + rotation) % n].support_rows.clone())
+        .collect();
+    write_support_labels(path, &rows);
+}
+
+/// Writes `support_labels.mat` in Silberman et al.'s format (as the fixture does) with the
+/// given rows per frame: for variants of a fixture's support labels.
+pub fn write_support_labels(path: &Path, frames: &[Vec<[i32; 3]>]) {
+    let n = frames.len();
     let items = (0..n)
         .map(|k| {
-            let rows = &frames[(k + rotation) % n].support_rows;
+            let rows = &frames[k];
             let mut values = Vec::with_capacity(rows.len() * 3);
             for c in 0..3 {
                 values.extend(rows.iter().map(|r| f64::from(r[c])));
