@@ -457,7 +457,7 @@ fn the_splits_file_is_the_real_layout() {
 }
 
 #[test]
-fn the_shuffled_support_file_is_rotated_by_one_frame_and_names_wrong_objects() {
+fn the_shuffled_support_file_is_rotated_by_one_frame_and_most_frames_show_it() {
     let f = fixture();
     let dir = tempfile::tempdir().unwrap();
     let s = write_shuffled(f, dir.path());
@@ -468,6 +468,7 @@ fn the_shuffled_support_file_is_rotated_by_one_frame_and_names_wrong_objects() {
     );
     let rows = read_support(&s.support);
     assert_eq!(rows.len(), COUNT);
+    let mut looks_wrong = 0;
     for (k, rows) in rows.iter().enumerate() {
         assert_eq!(*rows, f.frames[(k + 1) % COUNT].support_rows);
         // Against frame k's own regions, the rotated rows name a region it lacks or a class
@@ -483,26 +484,34 @@ fn the_shuffled_support_file_is_rotated_by_one_frame_and_names_wrong_objects() {
                 _ => false,
             }
         });
-        assert!(wrong, "frame {k}: rotated rows look right");
+        looks_wrong += usize::from(wrong);
     }
-    // The library finds problems in the rotated rows of every frame.
+    // Most frames, by far more than the quarter at which `benchmark` refuses the file.
+    assert!(
+        looks_wrong * 4 > COUNT * 3,
+        "{looks_wrong} of {COUNT} frames look wrong"
+    );
+    // The library finds problems in the rotated rows of most frames (rows that happen to fit
+    // a frame of the same make-up can pass its checks).
     let mat = NyuMatDataset::open(&s.labeled)
         .unwrap()
         .with_support_labels(&s.support)
         .unwrap();
+    let mut with_problems = 0;
     for k in 0..COUNT {
         let (_, annotation) = mat.load_annotated(k).unwrap();
         let problems = annotation.unwrap().problems;
-        assert!(
-            !problems.is_empty(),
-            "frame {k}: rotated rows pass the checks"
-        );
         eprintln!(
-            "frame {k}: {} problems, first: {}",
+            "frame {k}: {} problems {:?}",
             problems.len(),
-            problems[0]
+            problems.first()
         );
+        with_problems += usize::from(!problems.is_empty());
     }
+    assert!(
+        with_problems * 4 > COUNT * 3,
+        "{with_problems} of {COUNT} frames have problems"
+    );
 }
 
 #[test]
@@ -536,4 +545,29 @@ fn a_hanging_support_row_is_reported_with_its_row() {
             assert!(problems.is_empty(), "frame {k}: {problems:?}");
         }
     }
+}
+
+#[test]
+fn each_working_class_is_written_as_an_894_name_of_its_own_40_class() {
+    let classes = ClassList::builtin();
+    let map = common::nyu_fixture::nyu894_of_working(classes);
+    assert_eq!(map.len(), classes.working.len());
+    let name = |id: u16| classes.nyu894[usize::from(id) - 1].name.as_str();
+    let nyu40 = |id: u16| {
+        classes.nyu40[usize::from(classes.nyu894[usize::from(id) - 1].nyu40) - 1]
+            .name
+            .as_str()
+    };
+    for w in &classes.working {
+        let id = map[&w.id];
+        assert_eq!(classes.working_of_nyu894(id), Some(w.id), "{}", w.name);
+    }
+    let of = |w: &str| map[&classes.working_id(w).unwrap()];
+    assert_eq!((name(of("floor")), of("floor")), ("floor", 11));
+    assert_eq!((name(of("wall")), of("wall")), ("wall", 21));
+    // Generalised classes take a name of the general 40 class, never a merged one.
+    assert_eq!(nyu40(of("other prop")), "otherprop");
+    assert_eq!(nyu40(of("other furniture")), "otherfurniture");
+    assert_eq!(nyu40(of("curtain")), "curtain");
+    assert_eq!(nyu40(of("table")), "table");
 }

@@ -122,31 +122,31 @@ pub struct Fixture {
     pub support_rotation: usize,
 }
 
-/// The 894-class id written for each working class: the 894-class name equal to the working
-/// class's name, else to the name of one of its 40 classes, else the first 894-class name
-/// whose 40 class maps to it.
+/// The 894-class id written for each working class: one of the 894 names of the working
+/// class's own 40 class (the 40 class of the same name, spaces aside, else the first it
+/// merges), the one of the working class's name where there is one, else the first.
 #[must_use]
 pub fn nyu894_of_working(classes: &ClassList) -> BTreeMap<u16, u16> {
+    let squash = |n: &str| n.replace(' ', "");
     let mut out = BTreeMap::new();
     for w in &classes.working {
-        let maps_here = |c: &&support_graph::frame::classes::Nyu894Class| {
-            classes.working_of_nyu40(c.nyu40) == Some(w.id)
-        };
-        let pick = classes
-            .nyu894
-            .iter()
-            .filter(maps_here)
-            .find(|c| c.name == w.name)
-            .or_else(|| {
-                classes
-                    .nyu894
-                    .iter()
-                    .filter(maps_here)
-                    .find(|c| w.from_nyu40.contains(&c.name))
-            })
-            .or_else(|| classes.nyu894.iter().find(maps_here));
-        if let Some(c) = pick {
-            out.insert(w.id, c.id);
+        let mut nyu40: Vec<&support_graph::frame::classes::Nyu40Class> =
+            classes.nyu40.iter().filter(|c| c.working == w.id).collect();
+        nyu40.sort_by_key(|c| (squash(&c.name) != squash(&w.name), c.id));
+        let pick = nyu40.iter().find_map(|c40| {
+            let names: Vec<_> = classes
+                .nyu894
+                .iter()
+                .filter(|c| c.nyu40 == c40.id)
+                .collect();
+            names
+                .iter()
+                .find(|c| c.name == w.name)
+                .or(names.first())
+                .map(|c| c.id)
+        });
+        if let Some(id) = pick {
+            out.insert(w.id, id);
         }
     }
     out
