@@ -571,3 +571,93 @@ fn each_working_class_is_written_as_an_894_name_of_its_own_40_class() {
     assert_eq!(nyu40(of("curtain")), "curtain");
     assert_eq!(nyu40(of("table")), "table");
 }
+
+fn run_benchmark(
+    data: &std::path::Path,
+    extra: &[&std::path::Path],
+    out: &std::path::Path,
+) -> std::process::Output {
+    let f = fixture();
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_support-graph"));
+    cmd.arg("benchmark").arg("--data").arg(data);
+    for p in extra {
+        cmd.arg("--support").arg(p);
+    }
+    cmd.arg("--splits").arg(&f.splits).arg("--out").arg(out);
+    cmd.output().unwrap()
+}
+
+fn table(out: &std::path::Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(out.join("benchmark.json")).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+/// The whole NYUv2 route (`benchmark --data labeled.mat --support support_labels.mat --splits
+/// splits.mat`: train on the train split, test on the test split) gives exactly what the
+/// same rooms give as a folder dataset, for ground-truth regions under both class conditions;
+/// a second run reuses every frame's result.
+#[test]
+fn the_nyuv2_route_scores_as_the_folder_route() {
+    let f = fixture();
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("mat"), dir.path().join("folder"));
+    let ra = run_benchmark(&f.labeled, &[&f.support], &a);
+    assert!(
+        ra.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ra.stderr)
+    );
+    let rb = run_benchmark(&f.folder, &[], &b);
+    assert!(
+        rb.status.success(),
+        "{}",
+        String::from_utf8_lossy(&rb.stderr)
+    );
+    let (ta, tb) = (table(&a), table(&b));
+    assert_eq!(ta["test_frames"], f.test.len());
+    assert_eq!(ta["test_frames"], tb["test_frames"]);
+    // [condition][method]: conditions 0 and 1 are ground-truth regions.
+    for c in 0..2 {
+        assert_eq!(ta["table2"][c], tb["table2"][c], "condition {c}");
+        for m in 0..3 {
+            let (x, y) = (&ta["table3"][c][m], &tb["table3"][c][m]);
+            for k in 0..2 {
+                let (x, y) = (x[k].as_f64().unwrap(), y[k].as_f64().unwrap());
+                assert!((x - y).abs() < 1e-9, "table 3 [{c}][{m}]: {x} against {y}");
+            }
+        }
+    }
+    let objects = ta["table2"][0][0]["objects"].as_u64().unwrap();
+    assert!(objects > 20, "{objects} objects scored");
+    // The second rows are part of the ground truth both ways: scoring sees them.
+    assert!(
+        f.test
+            .iter()
+            .any(|&k| !f.frames[k].second_supporters.is_empty()),
+        "the test split should hold an object with two supporters"
+    );
+    // Resumed: nothing is computed again.
+    let again = run_benchmark(&f.labeled, &[&f.support], &a);
+    let text = String::from_utf8_lossy(&again.stdout);
+    assert!(
+        text.contains(&format!("{} results reused", f.test.len())),
+        "{text}"
+    );
+    assert_eq!(table(&a)["table2"], ta["table2"]);
+}
+
+/// Support labels rotated by one frame against the frames are refused, not scored.
+#[test]
+fn benchmark_refuses_support_labels_of_other_frames() {
+    let f = fixture();
+    let dir = tempfile::tempdir().unwrap();
+    let shuffled = write_shuffled(f, &dir.path().join("shuffled"));
+    let r = run_benchmark(
+        &shuffled.labeled,
+        &[&shuffled.support],
+        &dir.path().join("out"),
+    );
+    assert!(!r.status.success());
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("do not fit the frames"), "{err}");
+}

@@ -742,15 +742,34 @@ fn train_split(dataset: &dyn Dataset, data: &Path, train: &[usize], dir: &Path) 
             .save(&path(ModelKind::Scenes)),
     )?;
     step.inc(1);
-    let colours =
-        ColourClassifier::train(&fit_frames, &fit).context("training the colour classifier")?;
-    let a = acc(&colours.evaluate(&held));
-    save(
-        ModelKind::Colours,
-        a,
-        ModelFile::new(ModelKind::Colours, trained_on.clone(), a, colours)
-            .save(&path(ModelKind::Colours)),
-    )?;
+    // NYUv2 has no colour names: without any, the shipped colour model is kept.
+    match ColourClassifier::train(&fit_frames, &fit) {
+        Ok(colours) => {
+            let a = acc(&colours.evaluate(&held));
+            save(
+                ModelKind::Colours,
+                a,
+                ModelFile::new(ModelKind::Colours, trained_on.clone(), a, colours)
+                    .save(&path(ModelKind::Colours)),
+            )?;
+        }
+        Err(support_graph::learn::LearnError::EmptyTrainingSet) => {
+            let shipped = Models::shipped().context("loading the shipped colour model")?;
+            eprintln!("no colour names in the train split: the shipped colour model is kept");
+            save(
+                ModelKind::Colours,
+                None,
+                ModelFile::new(
+                    ModelKind::Colours,
+                    "the shipped colour model (the train split names no colours)".to_owned(),
+                    None,
+                    shipped.colours,
+                )
+                .save(&path(ModelKind::Colours)),
+            )?;
+        }
+        Err(e) => return Err(anyhow::Error::new(e).context("training the colour classifier")),
+    }
     step.inc(1);
     let mut priors = Priors::empty(1.0);
     priors.add_frames(&fit_frames);

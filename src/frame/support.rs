@@ -153,17 +153,21 @@ pub fn check_rows(
         };
         let sa = classes.structure_of(ca);
         if t == 0 && sa != StructureClass::Floor {
-            problems.push(say(format!("a floor row for a {}", name(ca))));
+            problems.push(say(format!("a floor row for {}", with_article(&name(ca)))));
         } else if t != 0 && sa == StructureClass::Floor {
             problems.push(say(format!(
                 "a floor supported by {}",
-                cb.map_or("a hidden supporter".to_owned(), name)
+                cb.map_or("a hidden supporter".to_owned(), |c| with_article(&name(c)))
             )));
         } else if let Some(cb) = cb
             && classes.structure_of(cb) == StructureClass::Prop
             && matches!(sa, StructureClass::Structure)
         {
-            problems.push(say(format!("a {} supported by a {}", name(ca), name(cb))));
+            problems.push(say(format!(
+                "{} supported by {}",
+                with_article(&name(ca)),
+                with_article(&name(cb))
+            )));
         }
     }
     problems
@@ -280,6 +284,12 @@ pub fn read_support_labels_mat(path: &Path) -> Result<Vec<Vec<[i32; 3]>>, FrameE
     Ok(out)
 }
 
+/// "a table", "an other prop".
+fn with_article(name: &str) -> String {
+    let vowel = name.starts_with(['a', 'e', 'i', 'o', 'u']);
+    format!("{} {name}", if vowel { "an" } else { "a" })
+}
+
 /// The official split of NYUv2's 1449 frames (`splits.mat`: `trainNdxs`, `testNdxs`).
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Splits {
@@ -377,7 +387,7 @@ mod tests {
         let problems = check_rows(&bad, &labels, &instances);
         let rows: Vec<usize> = problems.iter().map(|(k, _)| *k).collect();
         assert_eq!(rows, vec![0, 1, 2, 3, 4], "{problems:?}");
-        assert!(problems[0].1.contains("a floor supported by picture"));
+        assert!(problems[0].1.contains("a floor supported by a picture"));
         assert!(problems[1].1.contains("the frame has 4 regions"));
     }
 }

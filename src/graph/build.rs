@@ -262,9 +262,40 @@ pub fn build_graph(
             }
         }
         // Objects on a hidden supporter, or not reached (supporter unknown, not a region, or
-        // in a cycle): the first of them goes under the hidden vertex, and the search goes on
-        // from it.
-        let Some(pos) = pending.iter().position(|o| !matches!(o.supporter, RegionSupporter::Region { region, .. } if by_region.contains_key(&region) && region != o.region)).or(if pending.is_empty() { None } else { Some(0) }) else {
+        // in a cycle): one of them goes under the hidden vertex, and the search goes on from
+        // it. The choice must not depend on how regions are numbered (NYUv2's toolbox and a
+        // frame folder number the same objects differently): the lowest object in the room
+        // (then the one lowest in the image, then leftmost).
+        let unreached = |o: &GraphObject| !matches!(o.supporter, RegionSupporter::Region { region, .. } if by_region.contains_key(&region) && region != o.region);
+        let lowest = |a: &&GraphObject, b: &&GraphObject| {
+            let key = |o: &GraphObject| {
+                let b = o.bbox.unwrap_or([0.0; 4]);
+                [o.box_min.map_or(f64::INFINITY, |m| m[1]), -b[3], b[0], b[1]]
+            };
+            let (ka, kb) = (key(a), key(b));
+            ka.iter()
+                .zip(&kb)
+                .map(|(x, y)| x.total_cmp(y))
+                .find(|o| o.is_ne())
+                .unwrap_or(std::cmp::Ordering::Equal)
+                .then(a.region.cmp(&b.region))
+        };
+        let choose = |pool: &[&GraphObject]| {
+            pool.iter()
+                .enumerate()
+                .min_by(|(_, a), (_, b)| lowest(a, b))
+                .map(|(k, _)| k)
+        };
+        let without: Vec<usize> = (0..pending.len())
+            .filter(|&k| unreached(pending[k]))
+            .collect();
+        let pos = if without.is_empty() {
+            choose(&pending)
+        } else {
+            let pool: Vec<&GraphObject> = without.iter().map(|&k| pending[k]).collect();
+            choose(&pool).map(|k| without[k])
+        };
+        let Some(pos) = pos else {
             break;
         };
         let o = pending.remove(pos);

@@ -41,7 +41,13 @@ pub fn nearest_surface(input: &InferenceInput<'_>, models: &Models) -> FrameInfe
             (class, colour)
         })
         .unzip();
-    let floor = (0..regions.len()).find(|&i| classes[i] == floor_class);
+    // The answer must not depend on how regions are numbered (NYUv2's toolbox and a frame
+    // folder number the same objects differently): the largest floor region, and ties
+    // between supporters broken by each region's first pixel.
+    let first_pixel = |j: usize| regions[j].pixels.iter().min().copied().unwrap_or(u32::MAX);
+    let floor = (0..regions.len())
+        .filter(|&i| classes[i] == floor_class)
+        .max_by_key(|&i| (regions[i].pixel_count, std::cmp::Reverse(first_pixel(i))));
     let mut out = Vec::with_capacity(regions.len());
     for (i, r) in regions.iter().enumerate() {
         let supporter = if Some(i) == floor {
@@ -60,6 +66,7 @@ pub fn nearest_surface(input: &InferenceInput<'_>, models: &Models) -> FrameInfe
                     (r.bottom - a.1.top)
                         .abs()
                         .total_cmp(&(r.bottom - b.1.top).abs())
+                        .then(first_pixel(a.0).cmp(&first_pixel(b.0)))
                 })
                 .map(|(j, _)| j);
             let behind = || {
@@ -74,6 +81,7 @@ pub fn nearest_surface(input: &InferenceInput<'_>, models: &Models) -> FrameInfe
                     .min_by(|a, b| {
                         hull::distance(&r.floor_hull, &a.1.floor_hull)
                             .total_cmp(&hull::distance(&r.floor_hull, &b.1.floor_hull))
+                            .then(first_pixel(a.0).cmp(&first_pixel(b.0)))
                     })
                     .map(|(j, _)| j)
             };
