@@ -30,6 +30,13 @@ pub fn open_dataset(path: &Path) -> Result<Box<dyn frame::Dataset>, frame::Frame
         let seed = it.next().and_then(|s| s.parse().ok());
         let count = it.next().and_then(|s| s.parse().ok());
         return match (seed, count) {
+            (Some(_), Some(count)) if count > frame::MAX_FRAMES => Err(frame::FrameError::Format {
+                path: path.to_path_buf(),
+                message: format!(
+                    "{count} frames: at most {} generated frames at a time",
+                    frame::MAX_FRAMES
+                ),
+            }),
             (Some(seed), Some(count)) => Ok(Box::new(synth::SynthDataset::new(
                 seed,
                 count,

@@ -17,6 +17,10 @@ mod cli;
 struct Args {
     #[command(subcommand)]
     command: Option<Command>,
+    /// The longest frame side (pixels) readers accept; larger declared sizes are refused
+    /// before their pixels are read.
+    #[arg(long, global = true, default_value_t = support_graph::frame::DEFAULT_MAX_FRAME_SIDE)]
+    max_frame_side: u32,
 }
 
 #[derive(Subcommand, Debug)]
@@ -225,6 +229,7 @@ enum Command {
 
 fn main() -> Result<()> {
     let args = Args::parse();
+    support_graph::frame::set_max_frame_side(args.max_frame_side);
     match args.command {
         None => gui(std::path::Path::new("builtin"), None, false),
         Some(Command::Gui {
@@ -373,6 +378,11 @@ fn render(
         .with_context(|| format!("--size {size:?}: expected WIDTHxHEIGHT, 100 to 8192 each"))?;
     let dataset =
         support_graph::open_dataset(path).with_context(|| format!("opening {}", path.display()))?;
+    // Check the output before the work: its format, and that it is not an input.
+    support_graph::util::output::ImageKind::of(out)?;
+    let mut inputs = support_graph::util::output::Inputs::new();
+    inputs.add_dataset(path, dataset.as_ref());
+    inputs.check(out)?;
     let models = support_graph::support::Models::shipped().map_err(|e| e.to_string());
     let stats = app::render::render(
         dataset,

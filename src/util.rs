@@ -1,5 +1,8 @@
 //! Small helpers shared by the stages.
 
+pub mod names;
+pub mod output;
+
 use std::io::Write;
 use std::path::Path;
 
@@ -17,14 +20,21 @@ pub fn median(v: &mut [f64]) -> f64 {
 /// Writes `bytes` to `path` atomically: a temporary file beside it, flushed to disk, then
 /// renamed over the target, so a failure never leaves a half-written file behind.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or_else(|| Path::new("."));
-    let name = path
+    // The temporary name stays short (a long target name would make it too long for the
+    // file system) and differs between threads of this process.
+    let name: String = path
         .file_name()
-        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned())
+        .chars()
+        .take(64)
+        .collect();
+    let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let tmp = dir.join(format!(".{name}.tmp-{}-{k}", std::process::id()));
     let result = (|| {
         let mut file = std::fs::File::create(&tmp)?;
         file.write_all(bytes)?;

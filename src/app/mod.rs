@@ -6,6 +6,7 @@ mod cloud_view;
 mod commands;
 mod dialogs;
 mod editor;
+pub mod fonts;
 mod graph_view;
 mod image_view;
 pub mod render;
@@ -1901,6 +1902,7 @@ pub fn run(
         "support-graph",
         options,
         Box::new(move |cc| {
+            fonts::install(&cc.egui_ctx);
             if let Some(state) = cc.wgpu_render_state.as_ref() {
                 cloud_view::init(state);
             }

@@ -89,6 +89,28 @@ fn time_edit(harness: &mut Harness<'_, ViewerApp>) -> Result<EditLatency, String
     }
 }
 
+/// The offscreen renderer, as egui_kittest sets it up (software rasterisers first), or an
+/// error saying that no graphics adapter answered (where egui_kittest would panic).
+pub fn render_state() -> Result<eframe::egui_wgpu::RenderState, String> {
+    let setup = egui_kittest::wgpu::default_wgpu_setup();
+    let instance = pollster::block_on(setup.new_instance());
+    pollster::block_on(eframe::egui_wgpu::RenderState::create(
+        &eframe::egui_wgpu::WgpuConfiguration {
+            wgpu_setup: setup,
+            ..Default::default()
+        },
+        &instance,
+        None,
+        eframe::egui_wgpu::RendererOptions::PREDICTABLE,
+    ))
+    .map_err(|e| {
+        format!(
+            "no graphics adapter to render with ({e}); install Mesa's software Vulkan (lavapipe) \
+             and set WGPU_BACKEND=vulkan, or check WGPU_BACKEND"
+        )
+    })
+}
+
 /// Renders frame `index` of `dataset` as the viewer shows it and writes a PNG to `out`;
 /// `point_cloud` shows the cloud in place of the image in the whole-window view.
 #[allow(clippy::too_many_arguments)]
@@ -109,10 +131,7 @@ pub fn render(
             dataset.len()
         ));
     }
-    let state = egui_kittest::wgpu::create_render_state(
-        egui_kittest::wgpu::default_wgpu_setup(),
-        eframe::egui_wgpu::RendererOptions::PREDICTABLE,
-    );
+    let state = render_state()?;
     super::cloud_view::init(&state);
     let settings = Settings {
         frame: index,
@@ -120,8 +139,13 @@ pub fn render(
         compare,
         ..Settings::default()
     };
-    // A folder nobody writes to: rendering never saves.
-    let folder = AnnotationFolder::new(std::env::temp_dir().join("support-graph-render"));
+    // A fresh private folder (removed when rendering ends): rendering never saves, and
+    // nothing another user left in a shared temporary folder is read as an annotation.
+    let private = tempfile::Builder::new()
+        .prefix("support-graph-render-")
+        .tempdir()
+        .map_err(|e| format!("creating a private temporary folder: {e}"))?;
+    let folder = AnnotationFolder::new(private.path());
     let mut app = ViewerApp::new(Arc::from(dataset), models, settings, folder);
     app.solo = match view {
         RenderView::All => None,
@@ -129,10 +153,12 @@ pub fn render(
     };
     let mut harness = Harness::builder()
         .with_size(egui::vec2(size[0], size[1]))
+        .allow_missing_glyphs()
         .renderer(egui_kittest::wgpu::WgpuTestRenderer::from_render_state(
             state,
         ))
         .build_ui_state(|ui, app: &mut ViewerApp| app.show(ui), app);
+    super::fonts::install(&harness.ctx);
     let t = Instant::now();
     while harness.state().current.is_none() {
         if let Some(e) = &harness.state().error {
@@ -160,12 +186,8 @@ pub fn render(
     }
     let median = support_graph::util::median;
     let image = image.ok_or("nothing rendered")?;
-    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    }
-    image
-        .save(out)
-        .map_err(|e| format!("{}: {e}", out.display()))?;
+    support_graph::util::output::write_image(out, &image::DynamicImage::ImageRgba8(image))
+        .map_err(|e| e.to_string())?;
     let edit = if edit {
         Some(time_edit(&mut harness)?)
     } else {

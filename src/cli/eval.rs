@@ -8,7 +8,9 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use support_graph::eval::compare::{CompareConfig, Comparison, compare, precision_recall_f1};
+use support_graph::eval::compare::{
+    CompareConfig, Comparison, compare, ground_truth_problems, precision_recall_f1,
+};
 use support_graph::eval::{SupportScore, plots};
 use support_graph::graph::build::{GraphConfig, from_inference, from_truth};
 use support_graph::graph::{SceneGraph, file};
@@ -17,13 +19,23 @@ use support_graph::regions::simulate::SimulatedDetector;
 use support_graph::support::{InferenceInput, Method, SupportConfig, infer};
 
 use super::infer::load_models;
+use support_graph::util::output::Inputs;
+
+/// A CSV field: quoted (quotes doubled) when it holds a comma, quote or line break.
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_owned()
+    }
+}
 
 #[derive(clap::Args, Debug)]
 pub struct EvalArgs {
     /// Folder of predicted `*.graph.json`.
     #[arg(long)]
     pub pred: PathBuf,
-    /// Folder of ground-truth `*.graph.json` (matched by file name).
+    /// Folder of ground-truth `*.graph.json` (matched by the frame each file names).
     #[arg(long)]
     pub gt: PathBuf,
     /// Box IoU for matching vertices without a shared instance id.
@@ -170,19 +182,76 @@ fn print_report(r: &Report) {
     }
 }
 
-fn graph_files(dir: &Path) -> Result<BTreeMap<String, PathBuf>> {
-    let mut out = BTreeMap::new();
+/// The `*.graph.json` files of a folder, in file name order.
+fn graph_files(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
     for e in std::fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))? {
-        let p = e?.path();
-        if let Some(name) = p
-            .file_name()
+        let p = e
+            .with_context(|| format!("reading {}", dir.display()))?
+            .path();
+        if p.file_name()
             .and_then(|n| n.to_str())
-            .and_then(|n| n.strip_suffix(".graph.json"))
+            .is_some_and(|n| n.ends_with(".graph.json"))
         {
-            out.insert(name.to_owned(), p.clone());
+            out.push(p);
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
+/// One folder's graphs by the frame each names (its `frame.name`; `NAME (frame INDEX)` for
+/// a name that more than one file of either folder carries). Unreadable files are skipped
+/// with the reason; two files naming the same frame are an error.
+fn graphs_by_frame(
+    files: Vec<(PathBuf, SceneGraph)>,
+    repeated: &std::collections::BTreeSet<String>,
+) -> Result<BTreeMap<String, (PathBuf, SceneGraph)>> {
+    let mut out: BTreeMap<String, (PathBuf, SceneGraph)> = BTreeMap::new();
+    for (p, g) in files {
+        let key = if repeated.contains(&g.frame.name) {
+            format!("{} (frame {})", g.frame.name, g.frame.index)
+        } else {
+            g.frame.name.clone()
+        };
+        if let Some((q, _)) = out.get(&key) {
+            bail!(
+                "{} and {} both hold the graph of frame {key:?}; keep one",
+                q.display(),
+                p.display()
+            );
+        }
+        out.insert(key, (p, g));
+    }
+    Ok(out)
+}
+
+/// Loads every graph file of `dir`; the ones that do not load go to `skipped`.
+fn load_graphs(dir: &Path, skipped: &mut Vec<String>) -> Result<Vec<(PathBuf, SceneGraph)>> {
+    let mut out = Vec::new();
+    for p in graph_files(dir)? {
+        match file::load(&p) {
+            Ok(g) => out.push((p, g)),
+            Err(e) => skipped.push(e.to_string()),
         }
     }
     Ok(out)
+}
+
+/// Frame names that more than one file of a folder carries.
+fn repeated_names<'a>(
+    sides: impl IntoIterator<Item = &'a [(PathBuf, SceneGraph)]>,
+) -> std::collections::BTreeSet<String> {
+    let mut out = std::collections::BTreeSet::new();
+    for side in sides {
+        let mut seen = std::collections::BTreeSet::new();
+        for (_, g) in side {
+            if !seen.insert(g.frame.name.clone()) {
+                out.insert(g.frame.name.clone());
+            }
+        }
+    }
+    out
 }
 
 pub fn eval(a: &EvalArgs) -> Result<()> {
@@ -192,32 +261,40 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
         lonely_hidden: a.lonely_hidden,
     };
     let started = Instant::now();
-    let pred = graph_files(&a.pred)?;
-    let gt = graph_files(&a.gt)?;
-    if gt.is_empty() {
+    let mut skipped = Vec::new();
+    let pred_files = load_graphs(&a.pred, &mut skipped)?;
+    let gt_files = load_graphs(&a.gt, &mut skipped)?;
+    if gt_files.is_empty() && skipped.is_empty() {
         bail!("{}: no *.graph.json files", a.gt.display());
     }
-    let mut skipped = Vec::new();
+    let mut inputs = Inputs::new();
+    inputs.add(pred_files.iter().chain(&gt_files).map(|(p, _)| p));
+    let repeated = repeated_names([pred_files.as_slice(), gt_files.as_slice()]);
+    let pred = graphs_by_frame(pred_files, &repeated)?;
+    let gt = graphs_by_frame(gt_files, &repeated)?;
     let mut items = Vec::new();
     let mut rows = String::from(
         "frame,objects,correct,correct_with_type,cheeger,spectral,naive,edit_distance\n",
     );
-    for (name, p) in &pred {
-        let Some(g) = gt.get(name) else {
-            skipped.push(format!("{name}: no ground truth"));
+    for (name, (pp, pg)) in &pred {
+        let Some((gp, gg)) = gt.get(name) else {
+            skipped.push(format!("{name}: no ground truth ({})", pp.display()));
             continue;
         };
-        let (pg, gg) = match (file::load(p), file::load(g)) {
-            (Ok(x), Ok(y)) => (x, y),
-            (Err(e), _) | (_, Err(e)) => {
-                skipped.push(format!("{name}: {e}"));
-                continue;
-            }
-        };
-        let c = compare(&pg, &gg, &cfg);
+        let problems = ground_truth_problems(gg);
+        if !problems.is_empty() {
+            skipped.push(format!(
+                "{name}: {} is not usable ground truth: {}",
+                gp.display(),
+                problems.join("; ")
+            ));
+            continue;
+        }
+        let c = compare(pg, gg, &cfg);
         let _ = writeln!(
             rows,
-            "{name},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{}",
+            csv_field(name),
             c.support.objects,
             c.support.correct,
             c.support.correct_with_type,
@@ -228,8 +305,19 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
         );
         items.push((gg.scene_type.clone(), c));
     }
-    for name in gt.keys().filter(|n| !pred.contains_key(*n)) {
-        skipped.push(format!("{name}: no prediction"));
+    for (name, (gp, _)) in gt.iter().filter(|(n, _)| !pred.contains_key(*n)) {
+        skipped.push(format!("{name}: no prediction ({})", gp.display()));
+    }
+    if items.is_empty() {
+        for s in &skipped {
+            eprintln!("  skipped: {s}");
+        }
+        bail!(
+            "no frame compared: no frame has both a prediction in {} and usable ground truth in {} ({} skipped)",
+            a.pred.display(),
+            a.gt.display(),
+            skipped.len()
+        );
     }
     let r = summarise(&items, skipped);
     print_report(&r);
@@ -240,12 +328,10 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
         started.elapsed().as_secs_f64() * 1000.0 / items.len().max(1) as f64
     );
     if let Some(p) = &a.json {
-        support_graph::util::write_atomic(p, serde_json::to_string_pretty(&r)?.as_bytes())
-            .with_context(|| format!("writing {}", p.display()))?;
+        inputs.write(p, serde_json::to_string_pretty(&r)?.as_bytes())?;
     }
     if let Some(p) = &a.csv {
-        support_graph::util::write_atomic(p, rows.as_bytes())
-            .with_context(|| format!("writing {}", p.display()))?;
+        inputs.write(p, rows.as_bytes())?;
     }
     if let Some(dir) = &a.plots {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -258,6 +344,7 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
             ("support_accuracy", col(|c| c.support.accuracy())),
         ] {
             let path = dir.join(format!("{name}.png"));
+            inputs.check(&path)?;
             plots::histogram(
                 &path,
                 &format!("{name} over {} frames", values.len()),
@@ -270,11 +357,9 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
             .iter()
             .map(|(k, (n, right))| (format!("{k} ({n})"), *right as f64 / (*n).max(1) as f64))
             .collect();
-        plots::bars(
-            &dir.join("accuracy_per_class.png"),
-            "support accuracy per class",
-            &per_class,
-        )?;
+        let path = dir.join("accuracy_per_class.png");
+        inputs.check(&path)?;
+        plots::bars(&path, "support accuracy per class", &per_class)?;
         println!("wrote plots to {}", dir.display());
     }
     Ok(())

@@ -8,6 +8,7 @@ use support_graph::graph::build::{GraphConfig, from_inference, from_truth};
 use support_graph::graph::{SceneGraph, export, file, validate};
 use support_graph::learn::data::AnnotatedFrame;
 use support_graph::support::{Method, Models, SupportConfig};
+use support_graph::util::output::Inputs;
 
 use super::infer::{infer_frame, load_models};
 
@@ -54,9 +55,8 @@ fn frame_graph(
     }
 }
 
-fn write(path: &std::path::Path, text: &str) -> Result<()> {
-    support_graph::util::write_atomic(path, text.as_bytes())
-        .with_context(|| format!("writing {}", path.display()))?;
+fn write(inputs: &Inputs, path: &std::path::Path, text: &str) -> Result<()> {
+    inputs.write(path, text.as_bytes())?;
     println!("wrote {}", path.display());
     Ok(())
 }
@@ -73,6 +73,9 @@ pub fn run(a: &GraphArgs) -> Result<()> {
             a.path.display(),
             a.frame
         );
+    }
+    if let Some(w) = frame.depth_warning() {
+        eprintln!("warning: {w}");
     }
     let f = AnnotatedFrame::prepare(a.frame, frame, annotation.as_ref());
     let models = if a.truth {
@@ -95,18 +98,21 @@ pub fn run(a: &GraphArgs) -> Result<()> {
     for p in validate(&g) {
         println!("problem: {} {:?}", p.message, p.vertices);
     }
+    let mut inputs = Inputs::new();
+    inputs.add_dataset(&a.path, dataset.as_ref());
+    inputs.add(a.models.iter());
     if let Some(p) = &a.out {
-        file::save(&g, p)?;
-        println!("wrote {}", p.display());
+        write(&inputs, p, &file::to_json(&g))?;
     }
     if let Some(p) = &a.dot {
-        write(p, &export::dot(&g))?;
+        write(&inputs, p, &export::dot(&g))?;
     }
     if let Some(p) = &a.csv {
-        write(p, &export::adjacency_csv(&g))?;
+        write(&inputs, p, &export::adjacency_csv(&g))?;
     }
     if let Some(p) = &a.vg {
         write(
+            &inputs,
             p,
             &serde_json::to_string_pretty(&export::visual_genome(&g))?,
         )?;
@@ -130,6 +136,10 @@ pub struct ExportArgs {
 pub fn export(a: &ExportArgs) -> Result<()> {
     let dataset = support_graph::open_dataset(&a.path)
         .with_context(|| format!("opening {}", a.path.display()))?;
+    let mut inputs = Inputs::new();
+    inputs.add_dataset(&a.path, dataset.as_ref());
+    inputs.add(a.models.iter());
+    inputs.check(&a.out)?;
     let models = if a.truth {
         None
     } else {

@@ -1,6 +1,7 @@
 //! `support-graph infer` (supporters, types and classes of every region, per frame) and
 //! `support-graph support-accuracy` (the three methods scored on annotated frames).
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
@@ -14,6 +15,8 @@ use support_graph::regions::detections::DetectionFile;
 use support_graph::regions::simulate::SimulatedDetector;
 use support_graph::support::energy::FrameInference;
 use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
+use support_graph::util::names::UniqueStems;
+use support_graph::util::output::Inputs;
 
 #[derive(clap::Args, Debug)]
 pub struct InferArgs {
@@ -127,11 +130,7 @@ pub fn run(a: &InferArgs) -> Result<()> {
         )),
         None => None,
     };
-    let mut indices: Vec<usize> = if a.frames.is_empty() {
-        (0..dataset.len()).collect()
-    } else {
-        a.frames.clone()
-    };
+    let mut indices = super::frame_list(&a.frames, dataset.len())?;
     if let Some(s) = &a.shard {
         let (k, n) = parse_shard(s)?;
         indices = indices
@@ -141,6 +140,9 @@ pub fn run(a: &InferArgs) -> Result<()> {
             .map(|(_, i)| i)
             .collect();
     }
+    let mut inputs = Inputs::new();
+    inputs.add_dataset(&a.path, dataset.as_ref());
+    inputs.add(a.detections.iter().chain(&a.config));
     for out in a.out.iter().chain(&a.truth_out) {
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     }
@@ -148,21 +150,30 @@ pub fn run(a: &InferArgs) -> Result<()> {
     let results = support_graph::util::parallel_map(
         indices.len(),
         0,
-        |k| -> Result<(FrameInference, SupportScore)> {
+        |k| -> Result<(FrameInference, SupportScore, FrameOutputs)> {
             let index = indices[k];
             let (frame, annotation) = dataset
                 .load_annotated(index)
                 .with_context(|| format!("loading frame {index}"))?;
             let mut f = AnnotatedFrame::prepare(index, frame, annotation.as_ref());
             let truth = f.supporters.clone();
-            if let (Some(dir), true) = (&a.truth_out, annotation.is_some()) {
-                let g = from_truth(&f, &GraphConfig::default());
-                file::save(&g, &dir.join(format!("{}.graph.json", f.frame.source.name)))?;
+            let mut outputs = FrameOutputs {
+                index,
+                name: f.frame.source.name.clone(),
+                ..FrameOutputs::default()
+            };
+            if a.truth_out.is_some() && annotation.is_some() {
+                outputs.truth = Some(file::to_json(&from_truth(&f, &GraphConfig::default())));
             }
+            let mut warnings: Vec<String> = f.frame.depth_warning().into_iter().collect();
             let mut score_regions = true;
             if a.regions == super::regions::Source::Detections {
                 let dets = match &detections {
-                    Some((p, file)) => file.for_frame(p, &f.frame.source.name, index)?.clone(),
+                    Some((p, file)) => {
+                        let d = file.for_frame(p, &f.frame.source.name, index)?;
+                        d.check_size(p, f.frame.width(), f.frame.height())?;
+                        d.clone()
+                    }
                     None if f.frame.labels.is_some() => {
                         SimulatedDetector::default().detect(&f.frame)
                     }
@@ -172,13 +183,18 @@ pub fn run(a: &InferArgs) -> Result<()> {
                     ),
                 };
                 let d = prepare_detected(&f.frame, &dets);
+                warnings.extend(d.warnings);
                 f.analysis = d.analysis;
                 f.regions = d.regions;
                 f.supporters =
                     vec![support_graph::regions::truth::RegionSupporter::Unknown; f.regions.len()];
                 score_regions = false;
             }
-            let inf = infer_frame(&f, &models, &cfg, a.method);
+            let mut inf = infer_frame(&f, &models, &cfg, a.method);
+            for w in &warnings {
+                eprintln!("warning: {w}");
+            }
+            inf.flags.extend(warnings);
             let pred: Vec<_> = inf.regions.iter().map(|r| r.supporter).collect();
             // Detected regions are scored against the truth by `benchmark` and `eval`, which
             // match them to the ground-truth objects.
@@ -187,11 +203,8 @@ pub fn run(a: &InferArgs) -> Result<()> {
             } else {
                 SupportScore::default()
             };
-            if let Some(out) = &a.out {
-                let path = out.join(format!("{}.support.json", f.frame.source.name));
-                let text = serde_json::to_string_pretty(&inf)?;
-                support_graph::util::write_atomic(&path, text.as_bytes())
-                    .with_context(|| format!("writing {}", path.display()))?;
+            if a.out.is_some() {
+                outputs.support = Some(serde_json::to_string_pretty(&inf)?);
                 let g = from_inference(
                     &f.frame,
                     &f.analysis,
@@ -199,18 +212,24 @@ pub fn run(a: &InferArgs) -> Result<()> {
                     &inf,
                     &GraphConfig::default(),
                 );
-                file::save(&g, &out.join(format!("{}.graph.json", f.frame.source.name)))?;
+                outputs.graph = Some(file::to_json(&g));
             }
             bar.inc(1);
-            Ok((inf, score))
+            Ok((inf, score, outputs))
         },
     );
     bar.finish_and_clear();
+    let mut results = results.into_iter().collect::<Result<Vec<_>>>()?;
+    write_outputs(
+        results.iter_mut().map(|r| &mut r.2),
+        a.out.as_deref(),
+        a.truth_out.as_deref(),
+        &inputs,
+    )?;
     let mut total = SupportScore::default();
     let mut integral = 0;
     let mut frames = 0;
-    for r in results {
-        let (inf, score) = r?;
+    for (inf, score, _) in results {
         frames += 1;
         integral += usize::from(inf.optimality == support_graph::support::lp::Optimality::Integral);
         total.add(score);
@@ -244,6 +263,51 @@ pub fn run(a: &InferArgs) -> Result<()> {
             total.accuracy_with_type(),
             total.objects
         );
+    }
+    Ok(())
+}
+
+/// What one frame's inference writes, held until every frame is done so that file names
+/// are handed out in frame order (two frames of one name never share a file).
+#[derive(Default)]
+struct FrameOutputs {
+    index: usize,
+    name: String,
+    support: Option<String>,
+    graph: Option<String>,
+    truth: Option<String>,
+}
+
+/// Writes each frame's files under a name of its own ([`UniqueStems`]), warning where two
+/// frames share a name, never onto an input.
+fn write_outputs<'a>(
+    frames: impl Iterator<Item = &'a mut FrameOutputs>,
+    out: Option<&Path>,
+    truth_out: Option<&Path>,
+    inputs: &Inputs,
+) -> Result<()> {
+    let mut stems = UniqueStems::new();
+    let mut first: BTreeMap<String, usize> = BTreeMap::new();
+    for f in frames {
+        let (stem, renamed) = stems.claim(&f.name);
+        let earlier = *first.entry(f.name.clone()).or_insert(f.index);
+        if renamed {
+            eprintln!(
+                "warning: frames {earlier} and {} are both named {:?}; frame {}'s files are {stem}.*",
+                f.index, f.name, f.index
+            );
+        }
+        let files = [
+            (out, "support", f.support.take()),
+            (out, "graph", f.graph.take()),
+            (truth_out, "graph", f.truth.take()),
+        ];
+        for (dir, kind, text) in files {
+            if let (Some(dir), Some(text)) = (dir, text) {
+                let path = dir.join(format!("{stem}.{kind}.json"));
+                inputs.write(&path, text.as_bytes())?;
+            }
+        }
     }
     Ok(())
 }
@@ -312,8 +376,10 @@ pub fn tune(a: &TuneArgs) -> Result<()> {
         "chosen: alpha_C {}, alpha_dist {}, k_hidden {} (accuracy with type {acc:.4})",
         cfg.alpha_class, cfg.alpha_dist, cfg.k_hidden
     );
-    support_graph::util::write_atomic(&a.out, serde_json::to_string_pretty(&cfg)?.as_bytes())
-        .with_context(|| format!("writing {}", a.out.display()))?;
+    let mut inputs = Inputs::new();
+    inputs.add_dataset(&a.data, dataset.as_ref());
+    inputs.add(a.models.iter());
+    inputs.write(&a.out, serde_json::to_string_pretty(&cfg)?.as_bytes())?;
     println!("wrote {}", a.out.display());
     Ok(())
 }

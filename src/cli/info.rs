@@ -80,11 +80,7 @@ pub fn run(path: &Path, only: &[usize], json: bool) -> Result<()> {
     }
     let dataset = open_dataset(path)?;
     let classes = ClassList::builtin();
-    let indices: Vec<usize> = if only.is_empty() {
-        (0..dataset.len()).collect()
-    } else {
-        only.to_vec()
-    };
+    let indices = super::frame_list(only, dataset.len())?;
     let bar = ProgressBar::new(indices.len() as u64);
     bar.set_style(
         ProgressStyle::with_template("{bar:30} {pos}/{len} frames {msg}")

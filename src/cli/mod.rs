@@ -16,6 +16,24 @@ use support_graph::frame::Dataset;
 use support_graph::frame::classes::ClassList;
 use support_graph::synth::SynthDataset;
 
+/// The frames `--frames` names (all of the dataset's when it names none), refusing a frame
+/// named twice (it would count twice in every figure) and one outside the dataset.
+pub fn frame_list(requested: &[usize], len: usize) -> anyhow::Result<Vec<usize>> {
+    if requested.is_empty() {
+        return Ok((0..len).collect());
+    }
+    let mut seen = std::collections::BTreeSet::new();
+    for &i in requested {
+        if i >= len {
+            anyhow::bail!("--frames: frame {i} is out of range (the dataset has {len} frames)");
+        }
+        if !seen.insert(i) {
+            anyhow::bail!("--frames: frame {i} is listed more than once");
+        }
+    }
+    Ok(requested.to_vec())
+}
+
 /// What `support-graph` does with no arguments where no window can open: it says what the
 /// viewer would show, the built-in sample of generated rooms.
 pub fn default_action() {

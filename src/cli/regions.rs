@@ -16,6 +16,8 @@ use support_graph::regions::simulate::SimulatedDetector;
 use support_graph::regions::slic::{SlicConfig, slic};
 use support_graph::regions::{FrameGeometry, Region, RegionConfig, from_labels};
 use support_graph::synth::{self, SynthConfig};
+use support_graph::util::names::file_stem;
+use support_graph::util::output::Inputs;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Source {
@@ -165,9 +167,12 @@ pub fn run(args: &RegionsArgs) -> Result<()> {
         }
         Source::Detections => {
             let dets = match &args.detections {
-                Some(p) => DetectionFile::read(p, args.coco_categories.as_deref())?
-                    .for_frame(p, &frame.source.name, args.frame)?
-                    .clone(),
+                Some(p) => {
+                    let file = DetectionFile::read(p, args.coco_categories.as_deref())?;
+                    let d = file.for_frame(p, &frame.source.name, args.frame)?;
+                    d.check_size(p, frame.width(), frame.height())?;
+                    d.clone()
+                }
                 None => {
                     if frame.labels.is_none() {
                         bail!(
@@ -196,14 +201,24 @@ pub fn run(args: &RegionsArgs) -> Result<()> {
             regions = r;
         }
     }
+    warnings.extend(frame.depth_warning());
+    for w in &warnings {
+        eprintln!("warning: {w}");
+    }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let name = &frame.source.name;
-    let png = args.out.join(format!("{name}-regions.png"));
-    overlay(&frame, &regions)
-        .save(&png)
-        .with_context(|| format!("writing {}", png.display()))?;
-    let json = args.out.join(format!("{name}-regions.json"));
+    let stem = file_stem(name);
+    let png = args.out.join(format!("{stem}-regions.png"));
+    let json = args.out.join(format!("{stem}-regions.json"));
+    let mut inputs = Inputs::new();
+    inputs.add_dataset(&args.path, dataset.as_ref());
+    inputs.add(args.detections.iter().chain(&args.coco_categories));
+    inputs.check(&json)?;
+    inputs.write_image(
+        &png,
+        &image::DynamicImage::ImageRgb8(overlay(&frame, &regions)),
+    )?;
     let classes = ClassList::builtin();
     let summary = serde_json::json!({
         "frame": name,
@@ -221,8 +236,7 @@ pub fn run(args: &RegionsArgs) -> Result<()> {
             "floor_hull": r.floor_hull, "neighbours": r.neighbours, "touches_border": r.touches_border,
         })).collect::<Vec<_>>(),
     });
-    support_graph::util::write_atomic(&json, serde_json::to_string_pretty(&summary)?.as_bytes())
-        .with_context(|| format!("writing {}", json.display()))?;
+    inputs.write(&json, serde_json::to_string_pretty(&summary)?.as_bytes())?;
     println!(
         "{} regions; wrote {} and {}",
         regions.len(),

@@ -4,16 +4,19 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 use support_graph::frame::colour;
+use support_graph::util::names::file_stem;
+use support_graph::util::output::Inputs;
 
 pub fn run(path: &Path, index: usize, out: &Path) -> Result<()> {
     let dataset = support_graph::open_dataset(path)?;
     let frame = dataset.load(index)?;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let name = &frame.source.name;
+    let mut inputs = Inputs::new();
+    inputs.add_dataset(path, dataset.as_ref());
+    let name = file_stem(&frame.source.name);
     let save = |img: &image::RgbImage, what: &str| -> Result<()> {
         let p = out.join(format!("{name}-{what}.png"));
-        img.save(&p)
-            .with_context(|| format!("writing {}", p.display()))?;
+        inputs.write_image(&p, &image::DynamicImage::ImageRgb8(img.clone()))?;
         println!("wrote {}", p.display());
         Ok(())
     };

@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use crate::frame::support::SupportType;
-use crate::graph::{SceneGraph, VertexKind};
+use crate::graph::{SceneGraph, SupportEdge, VertexKind};
 
 use super::measures;
 use super::support::SupportScore;
@@ -217,6 +217,71 @@ fn common<T: Ord + Clone>(mut a: Vec<T>, mut b: Vec<T>) -> usize {
     n
 }
 
+/// The one (non-structural) supporter edge of `v`; none when it has none or several.
+fn sole_supporter(g: &SceneGraph, v: usize) -> Option<&SupportEdge> {
+    let mut it = g
+        .supports
+        .iter()
+        .filter(|e| e.supported == v && !e.structural);
+    let first = it.next()?;
+    it.next().is_none().then_some(first)
+}
+
+/// Why a graph cannot serve as ground truth for scoring: a vertex supporting itself, a
+/// vertex with several supporters, or a support cycle (each makes "the" supporter of an
+/// object undefined). Empty when it can.
+#[must_use]
+pub fn ground_truth_problems(g: &SceneGraph) -> Vec<String> {
+    let n = g.vertices.len();
+    let name = |v: usize| {
+        g.vertices
+            .get(v)
+            .map_or_else(|| format!("vertex {v}"), |x| format!("{} ({v})", x.class))
+    };
+    let mut out = Vec::new();
+    let mut supporter: Vec<Option<usize>> = vec![None; n];
+    let mut count = vec![0usize; n];
+    for e in g.supports.iter().filter(|e| !e.structural) {
+        if e.supported >= n {
+            continue;
+        }
+        if e.supporter == e.supported {
+            out.push(format!("{} supports itself", name(e.supported)));
+            continue;
+        }
+        count[e.supported] += 1;
+        supporter[e.supported] = Some(e.supporter);
+    }
+    for (v, &k) in count.iter().enumerate() {
+        if k > 1 {
+            out.push(format!("{} has {k} supporters", name(v)));
+        }
+    }
+    // Cycles along "supported by": 0 unvisited, 1 on the current path, 2 done.
+    let mut state = vec![0u8; n];
+    for start in 0..n {
+        let mut path = Vec::new();
+        let mut v = start;
+        while v < n && state[v] == 0 {
+            state[v] = 1;
+            path.push(v);
+            match supporter[v] {
+                Some(s) => v = s,
+                None => break,
+            }
+        }
+        if v < n && state[v] == 1 && supporter[v].is_some() {
+            let from = path.iter().position(|&x| x == v).unwrap_or(0);
+            let names: Vec<String> = path[from..].iter().map(|&c| name(c)).collect();
+            out.push(format!("support cycle: {}", names.join(" -> ")));
+        }
+        for x in path {
+            state[x] = 2;
+        }
+    }
+    out
+}
+
 /// Compares a prediction with the ground truth.
 #[must_use]
 pub fn compare(pred: &SceneGraph, gt: &SceneGraph, cfg: &CompareConfig) -> Comparison {
@@ -252,7 +317,8 @@ pub fn compare(pred: &SceneGraph, gt: &SceneGraph, cfg: &CompareConfig) -> Compa
         e.0 += 1;
         let k = gi[&gv.id];
         let Some(p) = m.pairs[k].0 else { continue };
-        let Some(pe) = pred.supporter_of(p) else {
+        // An object listed under several supporters is wrong, whichever of them is right.
+        let Some(pe) = sole_supporter(pred, p) else {
             continue;
         };
         let right = pi.get(&pe.supporter) == gi.get(&te.supporter)

@@ -23,6 +23,14 @@ fn err(path: &Path, e: impl std::fmt::Display) -> std::io::Error {
     std::io::Error::other(format!("{}: {e}", path.display()))
 }
 
+/// Writes a drawn RGB buffer as a PNG, atomically.
+fn save(path: &Path, w: u32, h: u32, buf: Vec<u8>) -> std::io::Result<()> {
+    let img = image::RgbImage::from_raw(w, h, buf)
+        .ok_or_else(|| err(path, "the plot buffer has the wrong size"))?;
+    crate::util::output::write_image(path, &image::DynamicImage::ImageRgb8(img))
+        .map_err(std::io::Error::other)
+}
+
 /// A histogram of `values` in `bins` bins over [0, max].
 pub fn histogram(path: &Path, title: &str, values: &[f64], bins: usize) -> std::io::Result<()> {
     register_font();
@@ -38,70 +46,80 @@ pub fn histogram(path: &Path, title: &str, values: &[f64], bins: usize) -> std::
         counts[((v / max * bins as f64) as usize).min(bins - 1)] += 1;
     }
     let top = counts.iter().copied().max().unwrap_or(1).max(1);
-    let root = BitMapBackend::new(path, (640, 400)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(path, e))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22))
-        .margin(12)
-        .x_label_area_size(36)
-        .y_label_area_size(44)
-        .build_cartesian_2d(0.0..max, 0u32..top + 1)
-        .map_err(|e| err(path, e))?;
-    chart
-        .configure_mesh()
-        .x_desc("value")
-        .y_desc("frames")
-        .label_style(("sans-serif", 14))
-        .draw()
-        .map_err(|e| err(path, e))?;
-    let w = max / bins as f64;
-    chart
-        .draw_series(counts.iter().enumerate().map(|(k, &c)| {
-            Rectangle::new(
-                [(k as f64 * w, 0), ((k as f64 + 0.9) * w, c)],
-                RGBColor(40, 120, 200).filled(),
-            )
-        }))
-        .map_err(|e| err(path, e))?;
-    root.present().map_err(|e| err(path, e))
+    let (w, h) = (640, 400);
+    let mut buf = vec![0u8; w as usize * h as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(path, e))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(44)
+            .build_cartesian_2d(0.0..max, 0u32..top + 1)
+            .map_err(|e| err(path, e))?;
+        chart
+            .configure_mesh()
+            .x_desc("value")
+            .y_desc("frames")
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(|e| err(path, e))?;
+        let bw = max / bins as f64;
+        chart
+            .draw_series(counts.iter().enumerate().map(|(k, &c)| {
+                Rectangle::new(
+                    [(k as f64 * bw, 0), ((k as f64 + 0.9) * bw, c)],
+                    RGBColor(40, 120, 200).filled(),
+                )
+            }))
+            .map_err(|e| err(path, e))?;
+        root.present().map_err(|e| err(path, e))?;
+    }
+    save(path, w, h, buf)
 }
 
 /// Horizontal bars of values in [0, 1] with their labels (accuracy per class).
 pub fn bars(path: &Path, title: &str, items: &[(String, f64)]) -> std::io::Result<()> {
     register_font();
     let h = 80 + 22 * items.len().max(1) as u32;
-    let root = BitMapBackend::new(path, (640, h)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(path, e))?;
-    let n = items.len().max(1) as u32;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22))
-        .margin(12)
-        .x_label_area_size(30)
-        .y_label_area_size(130)
-        .build_cartesian_2d(0.0..1.0_f64, (0u32..n).into_segmented())
-        .map_err(|e| err(path, e))?;
-    let labels: Vec<String> = items.iter().map(|(l, _)| l.clone()).collect();
-    chart
-        .configure_mesh()
-        .y_labels(items.len())
-        .y_label_formatter(&|v| match v {
-            SegmentValue::CenterOf(k) => labels.get(*k as usize).cloned().unwrap_or_default(),
-            _ => String::new(),
-        })
-        .label_style(("sans-serif", 14))
-        .draw()
-        .map_err(|e| err(path, e))?;
-    chart
-        .draw_series(items.iter().enumerate().map(|(k, (_, v))| {
-            let k = k as u32;
-            Rectangle::new(
-                [
-                    (0.0, SegmentValue::Exact(k)),
-                    (v.clamp(0.0, 1.0), SegmentValue::Exact(k + 1)),
-                ],
-                RGBColor(30, 150, 60).filled(),
-            )
-        }))
-        .map_err(|e| err(path, e))?;
-    root.present().map_err(|e| err(path, e))
+    let w = 640;
+    let mut buf = vec![0u8; w as usize * h as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(path, e))?;
+        let n = items.len().max(1) as u32;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(30)
+            .y_label_area_size(130)
+            .build_cartesian_2d(0.0..1.0_f64, (0u32..n).into_segmented())
+            .map_err(|e| err(path, e))?;
+        let labels: Vec<String> = items.iter().map(|(l, _)| l.clone()).collect();
+        chart
+            .configure_mesh()
+            .y_labels(items.len())
+            .y_label_formatter(&|v| match v {
+                SegmentValue::CenterOf(k) => labels.get(*k as usize).cloned().unwrap_or_default(),
+                _ => String::new(),
+            })
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(|e| err(path, e))?;
+        chart
+            .draw_series(items.iter().enumerate().map(|(k, (_, v))| {
+                let k = k as u32;
+                Rectangle::new(
+                    [
+                        (0.0, SegmentValue::Exact(k)),
+                        (v.clamp(0.0, 1.0), SegmentValue::Exact(k + 1)),
+                    ],
+                    RGBColor(30, 150, 60).filled(),
+                )
+            }))
+            .map_err(|e| err(path, e))?;
+        root.present().map_err(|e| err(path, e))?;
+    }
+    save(path, w, h, buf)
 }

@@ -34,6 +34,11 @@ pub trait Dataset: Send + Sync {
         Ok((self.load(index)?, None))
     }
 
+    /// The files the dataset reads its frames from (outputs onto them are refused).
+    fn sources(&self) -> Vec<std::path::PathBuf> {
+        Vec::new()
+    }
+
     /// Number of frames.
     fn len(&self) -> usize {
         self.frames().len()

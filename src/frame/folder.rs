@@ -21,6 +21,16 @@ pub const FRAME_FORMAT: &str = "support-graph/frame";
 /// The version of `frame.json` this program writes and reads.
 pub const FRAME_FORMAT_VERSION: u32 = 1;
 
+/// The files of a frame folder that the program reads.
+pub const FRAME_FILES: [&str; 6] = [
+    "frame.json",
+    "rgb.png",
+    "depth.png",
+    "labels.png",
+    "instances.png",
+    "truth.json",
+];
+
 /// The contents of `frame.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FrameMeta {
@@ -43,10 +53,12 @@ pub struct FrameMeta {
 }
 
 fn read_png(path: &Path) -> Result<image::DynamicImage, FrameError> {
-    let reader = image::ImageReader::open(path)
+    crate::util::output::check_regular(path).map_err(|e| FrameError::io(path, e))?;
+    let mut reader = image::ImageReader::open(path)
         .map_err(|e| FrameError::io(path, e))?
         .with_guessed_format()
         .map_err(|e| FrameError::io(path, e))?;
+    reader.limits(super::image_limits());
     reader.decode().map_err(|e| FrameError::image(path, e))
 }
 
@@ -75,7 +87,8 @@ fn read_u16_map(path: &Path) -> Result<LabelMap, FrameError> {
 /// Reads one frame folder.
 pub fn read_frame(dir: &Path) -> Result<Frame, FrameError> {
     let meta_path = dir.join("frame.json");
-    let text = std::fs::read_to_string(&meta_path).map_err(|e| FrameError::io(&meta_path, e))?;
+    let text = crate::util::output::read_regular_string(&meta_path)
+        .map_err(|e| FrameError::io(&meta_path, e))?;
     let meta: FrameMeta =
         serde_json::from_str(&text).map_err(|e| FrameError::json(&meta_path, e))?;
     if meta.format != FRAME_FORMAT {
@@ -102,6 +115,8 @@ pub fn read_frame(dir: &Path) -> Result<Frame, FrameError> {
             ),
         ));
     }
+    super::check_frame_size(&meta_path, meta.width.into(), meta.height.into())?;
+    meta.intrinsics.check(&meta_path, meta.width, meta.height)?;
     let rgb_path = dir.join("rgb.png");
     let rgb = read_png(&rgb_path)?.to_rgb8();
     if rgb.dimensions() != (meta.width, meta.height) {
@@ -118,7 +133,23 @@ pub fn read_frame(dir: &Path) -> Result<Frame, FrameError> {
     }
     let depth_path = dir.join("depth.png");
     let depth = if depth_path.exists() {
-        let raw = read_u16_map(&depth_path)?;
+        let raw = match read_png(&depth_path)? {
+            image::DynamicImage::ImageLuma16(g) => LabelMap {
+                width: g.width(),
+                height: g.height(),
+                values: g.into_raw(),
+            },
+            other => {
+                return Err(FrameError::format(
+                    &depth_path,
+                    format!(
+                        "depth must be a 16-bit single-channel PNG of millimetres, found {:?} \
+                         (an 8-bit depth image cannot hold millimetres)",
+                        other.color()
+                    ),
+                ));
+            }
+        };
         if (raw.width, raw.height) != rgb.dimensions() {
             return Err(FrameError::SizeMismatch {
                 path: depth_path,
@@ -193,8 +224,13 @@ fn write_png<P: image::Pixel<Subpixel = S> + image::PixelWithColorType, S: image
 where
     [S]: image::EncodableLayout,
 {
-    img.save_with_format(path, image::ImageFormat::Png)
-        .map_err(|e| FrameError::image(path, e))
+    let mut bytes = Vec::new();
+    img.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    )
+    .map_err(|e| FrameError::image(path, e))?;
+    crate::util::write_atomic(path, &bytes).map_err(|e| FrameError::io(path, e))
 }
 
 /// Writes a frame as a frame folder (created if needed). Depth is rounded to millimetres;
@@ -265,7 +301,7 @@ pub struct FolderDataset {
 
 fn read_meta(dir: &Path) -> Result<FrameMeta, FrameError> {
     let p = dir.join("frame.json");
-    let text = std::fs::read_to_string(&p).map_err(|e| FrameError::io(&p, e))?;
+    let text = crate::util::output::read_regular_string(&p).map_err(|e| FrameError::io(&p, e))?;
     serde_json::from_str(&text).map_err(|e| FrameError::json(&p, e))
 }
 
@@ -318,6 +354,13 @@ impl FolderDataset {
 impl Dataset for FolderDataset {
     fn describe(&self) -> String {
         format!("frame folders at {}", self.root.display())
+    }
+
+    fn sources(&self) -> Vec<PathBuf> {
+        self.dirs
+            .iter()
+            .flat_map(|d| FRAME_FILES.iter().map(move |f| d.join(f)))
+            .collect()
     }
 
     fn frames(&self) -> &[FrameInfo] {

@@ -20,6 +20,65 @@ pub use error::FrameError;
 
 use serde::{Deserialize, Serialize};
 
+/// The least share of pixels with a valid depth for a frame's geometry to mean anything
+/// (NYUv2's raw depth has about 10 to 20% holes).
+pub const MIN_DEPTH_SHARE: f64 = 0.1;
+
+/// The most frames a dataset may list (NYUv2 has 1449): a larger declared count is refused
+/// before anything is allocated for it.
+pub const MAX_FRAMES: usize = 1_000_000;
+
+/// The longest frame side read by default, in pixels (NYUv2 frames are 640x480).
+pub const DEFAULT_MAX_FRAME_SIDE: u32 = 4096;
+
+static MAX_FRAME_SIDE: std::sync::atomic::AtomicU32 =
+    std::sync::atomic::AtomicU32::new(DEFAULT_MAX_FRAME_SIDE);
+
+/// The longest frame side readers accept (width or height, pixels); a larger declared or
+/// decoded size is refused before its pixels are read.
+#[must_use]
+pub fn max_frame_side() -> u32 {
+    MAX_FRAME_SIDE.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// Sets [`max_frame_side`] for this process (the command line's `--max-frame-side`).
+pub fn set_max_frame_side(side: u32) {
+    MAX_FRAME_SIDE.store(side.max(1), std::sync::atomic::Ordering::Relaxed);
+}
+
+/// An error unless a declared `width` x `height` is within [`max_frame_side`] and not empty.
+pub fn check_frame_size(path: &std::path::Path, width: u64, height: u64) -> Result<(), FrameError> {
+    let max = u64::from(max_frame_side());
+    if width == 0 || height == 0 {
+        return Err(FrameError::format(
+            path,
+            format!("declares an empty {width}x{height} frame"),
+        ));
+    }
+    if width > max || height > max {
+        return Err(FrameError::format(
+            path,
+            format!(
+                "declares a {width}x{height} frame, larger than {max} pixels a side \
+                 (pass --max-frame-side to read it)"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The decoder limits for a frame image: [`max_frame_side`] a side.
+#[must_use]
+pub fn image_limits() -> image::Limits {
+    let mut l = image::Limits::default();
+    l.max_image_width = Some(max_frame_side());
+    l.max_image_height = Some(max_frame_side());
+    l
+}
+
+/// The largest focal length (and principal point offset) accepted, in pixels.
+pub const MAX_FOCAL: f64 = 1e6;
+
 /// Pinhole camera intrinsics in pixels, for 0-based pixel centres of the (possibly cropped)
 /// image the frame holds.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -38,6 +97,36 @@ impl Intrinsics {
         cx: 325.582_449_411_190_3,
         cy: 253.736_166_334_004_6,
     };
+
+    /// An error naming `path` unless these intrinsics can project a `width` x `height`
+    /// image: focal lengths finite, at least 0.05 times the longer image side (a field of
+    /// view under about 170 degrees) and at most [`MAX_FOCAL`]; the principal point finite
+    /// and within [`MAX_FOCAL`] pixels of the image.
+    pub fn check(&self, path: &std::path::Path, width: u32, height: u32) -> Result<(), FrameError> {
+        let least = 0.05 * f64::from(width.max(height).max(1));
+        for (name, f) in [("fx", self.fx), ("fy", self.fy)] {
+            if !(f.is_finite() && f >= least && f <= MAX_FOCAL) {
+                return Err(FrameError::format(
+                    path,
+                    format!(
+                        "intrinsics.{name} is {f}: a focal length must be finite and between \
+                         {least} and {MAX_FOCAL} pixels for a {width}x{height} image"
+                    ),
+                ));
+            }
+        }
+        for (name, c) in [("cx", self.cx), ("cy", self.cy)] {
+            if !(c.is_finite() && c.abs() <= MAX_FOCAL) {
+                return Err(FrameError::format(
+                    path,
+                    format!(
+                        "intrinsics.{name} is {c}: the principal point must be finite and within {MAX_FOCAL} pixels"
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
 
     /// These intrinsics for an image cropped at `crop` from the full frame.
     #[must_use]
@@ -179,6 +268,24 @@ impl Frame {
         self.rgb.height()
     }
 
+    /// A warning when the frame's depth cannot support geometry (fewer than
+    /// [`MIN_DEPTH_SHARE`] of its pixels have a valid depth: none at all, all zero or NaN):
+    /// alignment, 3D positions and the support energy's geometric terms then mean nothing.
+    /// The image and labels can still be looked at and annotated.
+    #[must_use]
+    pub fn depth_warning(&self) -> Option<String> {
+        let valid = 1.0 - self.depth.missing_share();
+        (valid < MIN_DEPTH_SHARE).then(|| {
+            format!(
+                "{}: no usable depth ({:.1}% of pixels have a depth, at least {:.0}% needed); \
+                 geometry, 3D positions and support are not meaningful for this frame",
+                self.source.name,
+                valid * 100.0,
+                MIN_DEPTH_SHARE * 100.0
+            )
+        })
+    }
+
     /// Checks that depth, labels and instances have the RGB image's size, and that every label
     /// is a class of the working class set. `origin` names the file or dataset in errors.
     pub fn validate(&self, origin: &std::path::Path) -> Result<(), FrameError> {
@@ -195,6 +302,7 @@ impl Frame {
                 })
             }
         };
+        self.intrinsics.check(origin, w, h)?;
         check("depth", self.depth.width, self.depth.height)?;
         if self.depth.metres.len() != w as usize * h as usize {
             return Err(FrameError::format(

@@ -29,7 +29,12 @@ pub enum DepthSource {
 pub struct NyuMatDataset {
     path: PathBuf,
     file: MatFile73,
-    frames: Vec<FrameInfo>,
+    /// The frame list, built on the first [`Dataset::frames`] call (loading one frame of a
+    /// large file never lists them all).
+    frames: std::sync::OnceLock<Vec<FrameInfo>>,
+    count: usize,
+    /// Scene type of each frame (empty where the file has none).
+    scene_types: Vec<usize>,
     height: usize,
     width: usize,
     depth_source: DepthSource,
@@ -49,6 +54,47 @@ fn mat_err(e: MatError) -> FrameError {
             message: format!("no variable '{name}'"),
         },
     }
+}
+
+/// The most a deflate stream shrinks its data (about 1032:1): declared stacks larger than
+/// this times the file's size cannot be in the file.
+const MAX_DEFLATE_RATIO: u64 = 1032;
+
+/// Checks the declared frame size and count against the limits and the file's size, before
+/// anything is allocated for them.
+fn check_declared_size(
+    path: &Path,
+    width: usize,
+    height: usize,
+    count: usize,
+) -> Result<(), FrameError> {
+    super::check_frame_size(path, width as u64, height as u64)?;
+    if count > super::MAX_FRAMES {
+        return Err(FrameError::format(
+            path,
+            format!(
+                "declares {count} frames, more than the {} this program reads",
+                super::MAX_FRAMES
+            ),
+        ));
+    }
+    let file_len = std::fs::metadata(path)
+        .map_err(|e| FrameError::io(path, e))?
+        .len();
+    let declared = (width as u64)
+        .saturating_mul(height as u64)
+        .saturating_mul(3)
+        .saturating_mul(count as u64);
+    if declared > file_len.saturating_mul(MAX_DEFLATE_RATIO) {
+        return Err(FrameError::format(
+            path,
+            format!(
+                "declares {count} frames of {width}x{height} ({declared} bytes of images), \
+                 more than a {file_len}-byte file can hold"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 impl NyuMatDataset {
@@ -76,6 +122,7 @@ impl NyuMatDataset {
                 format!("'images' is {dims:?}, expected H x W x 3 x N"),
             ));
         };
+        check_declared_size(path, width, height, count)?;
         let depth_var = match depth_source {
             DepthSource::Raw if vars.iter().any(|v| v == "rawDepths") => "rawDepths",
             _ => "depths",
@@ -139,24 +186,32 @@ impl NyuMatDataset {
         } else {
             Vec::new()
         };
-        let frames = (0..count)
-            .map(|index| FrameInfo {
-                index,
-                name: format!("nyu-{:04}", index + 1),
-                scene_type: scene_names.get(index).map(|s| classes.scene_type_of_nyu(s)),
-            })
+        let scene_types = scene_names
+            .iter()
+            .map(|s| classes.scene_type_of_nyu(s))
             .collect();
         Ok(Self {
             path: path.to_path_buf(),
             has_instances: vars.iter().any(|v| v == "instances"),
             file,
-            frames,
+            frames: std::sync::OnceLock::new(),
+            count,
+            scene_types,
             height,
             width,
             depth_source,
             has_labels,
             label_map,
         })
+    }
+
+    /// What the listing says of frame `index`.
+    fn info(&self, index: usize) -> FrameInfo {
+        FrameInfo {
+            index,
+            name: format!("nyu-{:04}", index + 1),
+            scene_type: self.scene_types.get(index).copied(),
+        }
     }
 
     /// Which depth stack frames come from.
@@ -200,11 +255,16 @@ impl Dataset for NyuMatDataset {
     }
 
     fn frames(&self) -> &[FrameInfo] {
-        &self.frames
+        self.frames
+            .get_or_init(|| (0..self.count).map(|k| self.info(k)).collect())
+    }
+
+    fn len(&self) -> usize {
+        self.count
     }
 
     fn load(&self, index: usize) -> Result<Frame, FrameError> {
-        check_index(&self.path, index, self.frames.len())?;
+        check_index(&self.path, index, self.count)?;
         let (w, h) = (self.width as u32, self.height as u32);
         let (rgb, _) = self
             .file
@@ -313,11 +373,11 @@ impl Dataset for NyuMatDataset {
             instances,
             intrinsics: Intrinsics::NYUV2,
             crop: CropOffset::default(),
-            scene_type: self.frames[index].scene_type,
+            scene_type: self.info(index).scene_type,
             source: FrameSource {
                 dataset: self.path.display().to_string(),
                 index,
-                name: self.frames[index].name.clone(),
+                name: self.info(index).name,
             },
         };
         frame.validate(&self.path)?;

@@ -157,12 +157,13 @@ pub fn read_bts_scene_types(path: &Path) -> HashMap<u32, String> {
 }
 
 fn decode(path: &Path) -> Result<image::DynamicImage, FrameError> {
-    image::ImageReader::open(path)
+    crate::util::output::check_regular(path).map_err(|e| FrameError::io(path, e))?;
+    let mut reader = image::ImageReader::open(path)
         .map_err(|e| FrameError::io(path, e))?
         .with_guessed_format()
-        .map_err(|e| FrameError::io(path, e))?
-        .decode()
-        .map_err(|e| FrameError::image(path, e))
+        .map_err(|e| FrameError::io(path, e))?;
+    reader.limits(super::image_limits());
+    reader.decode().map_err(|e| FrameError::image(path, e))
 }
 
 fn read_labels(
@@ -224,6 +225,17 @@ fn read_labels(
 impl Dataset for NyuSamples {
     fn describe(&self) -> String {
         format!("NYUv2 sample frames at {}", self.root.display())
+    }
+
+    fn sources(&self) -> Vec<PathBuf> {
+        self.samples
+            .iter()
+            .flat_map(|s| {
+                std::iter::once(s.rgb.clone())
+                    .chain(s.depth.clone())
+                    .chain(s.labels.as_ref().map(|l| l.0.clone()))
+            })
+            .collect()
     }
 
     fn frames(&self) -> &[FrameInfo] {

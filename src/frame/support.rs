@@ -97,7 +97,8 @@ pub fn read_folder_annotation(
     if !path.is_file() {
         return Ok(None);
     }
-    let text = std::fs::read_to_string(&path).map_err(|e| super::FrameError::io(&path, e))?;
+    let text = crate::util::output::read_regular_string(&path)
+        .map_err(|e| super::FrameError::io(&path, e))?;
     let t: TruthFile =
         serde_json::from_str(&text).map_err(|e| super::FrameError::json(&path, e))?;
     Ok(Some(FrameAnnotation {

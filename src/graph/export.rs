@@ -195,7 +195,7 @@ pub fn write_bundle(dataset: &str, graphs: &[SceneGraph], path: &Path) -> Result
 
 /// Reads a bundle back, checking every graph as the graph loader does.
 pub fn read_bundle(path: &Path) -> Result<Vec<SceneGraph>, GraphError> {
-    let text = std::fs::read_to_string(path).map_err(|e| GraphError::Io {
+    let text = crate::util::output::read_regular_string(path).map_err(|e| GraphError::Io {
         path: path.to_path_buf(),
         source: e,
     })?;

@@ -95,7 +95,7 @@ pub fn save(g: &SceneGraph, path: &Path) -> Result<(), GraphError> {
 
 /// Reads a graph file.
 pub fn load(path: &Path) -> Result<SceneGraph, GraphError> {
-    let text = std::fs::read_to_string(path).map_err(|e| GraphError::Io {
+    let text = crate::util::output::read_regular_string(path).map_err(|e| GraphError::Io {
         path: path.to_path_buf(),
         source: e,
     })?;

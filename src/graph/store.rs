@@ -46,22 +46,7 @@ pub struct AnnotationFolder {
     pub dir: PathBuf,
 }
 
-/// A file name for a frame: its name with anything but letters, digits, `-`, `_` and `.`
-/// replaced by `_`.
-#[must_use]
-pub fn file_stem(frame_name: &str) -> String {
-    let s: String = frame_name
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.') {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
-    if s.is_empty() { "frame".into() } else { s }
-}
+pub use crate::util::names::file_stem;
 
 fn io(path: &Path) -> impl Fn(std::io::Error) -> GraphError + '_ {
     move |source| GraphError::Io {
@@ -179,7 +164,7 @@ impl AnnotationFolder {
     /// Every frame's status (an absent file: none yet).
     pub fn statuses(&self) -> Result<BTreeMap<String, FrameStatus>, GraphError> {
         let p = self.status_path();
-        match std::fs::read_to_string(&p) {
+        match crate::util::output::read_regular_string(&p) {
             Ok(text) => serde_json::from_str(&text).map_err(|e| GraphError::Format {
                 path: p.clone(),
                 message: format!("invalid status file: {e}"),
@@ -214,7 +199,7 @@ pub fn annotation_json(a: &Annotation) -> String {
 
 /// Reads an annotation file; `Ok(None)` when there is none.
 pub fn read_annotation(path: &Path) -> Result<Option<Annotation>, GraphError> {
-    let text = match std::fs::read_to_string(path) {
+    let text = match crate::util::output::read_regular_string(path) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
         Err(e) => return Err(io(path)(e)),

@@ -101,9 +101,11 @@ impl DetectionFile {
             path: path.to_path_buf(),
             message,
         };
-        let text = std::fs::read_to_string(path).map_err(|source| DetectionError::Io {
-            path: path.to_path_buf(),
-            source,
+        let text = crate::util::output::read_regular_string(path).map_err(|source| {
+            DetectionError::Io {
+                path: path.to_path_buf(),
+                source,
+            }
         })?;
         let value: serde_json::Value =
             serde_json::from_str(&text).map_err(|e| fmt(format!("invalid JSON: {e}")))?;
@@ -112,9 +114,11 @@ impl DetectionFile {
                 .map_err(|e| fmt(format!("not COCO detection results: {e}")))?;
             let names = match categories {
                 Some(c) => {
-                    let t = std::fs::read_to_string(c).map_err(|source| DetectionError::Io {
-                        path: c.to_path_buf(),
-                        source,
+                    let t = crate::util::output::read_regular_string(c).map_err(|source| {
+                        DetectionError::Io {
+                            path: c.to_path_buf(),
+                            source,
+                        }
                     })?;
                     let cats: CocoCategories =
                         serde_json::from_str(&t).map_err(|e| DetectionError::Format {
@@ -145,6 +149,12 @@ impl DetectionFile {
                     other => other.to_string(),
                 };
                 let [x, y, bw, bh] = r.bbox;
+                if bw < 0.0 || bh < 0.0 {
+                    return Err(fmt(format!(
+                        "detection {k}: bbox width {bw} or height {bh} is negative (COCO boxes \
+                         are [x, y, width, height])"
+                    )));
+                }
                 frames
                     .entry(image.clone())
                     .or_insert_with(|| FrameDetections {
@@ -208,6 +218,24 @@ impl DetectionFile {
     }
 }
 
+impl FrameDetections {
+    /// An error naming `path` when these detections were made for an image of another size
+    /// than the frame's `width` x `height` (a size of 0 x 0, as COCO results have, is not
+    /// checked).
+    pub fn check_size(&self, path: &Path, width: u32, height: u32) -> Result<(), DetectionError> {
+        if (self.width, self.height) == (0, 0) || (self.width, self.height) == (width, height) {
+            return Ok(());
+        }
+        Err(DetectionError::Format {
+            path: path.to_path_buf(),
+            message: format!(
+                "the detections of '{}' were made for a {}x{} image, but the frame is {width}x{height}",
+                self.frame, self.width, self.height
+            ),
+        })
+    }
+}
+
 /// A checked detection: clipped box, scores over working classes.
 #[derive(Clone, Debug)]
 pub struct CleanDetection {
@@ -241,6 +269,20 @@ pub fn clean(
             ));
             continue;
         }
+        if x1 < x0 || y1 < y0 {
+            warnings.push(format!(
+                "detection {k} of '{}': box {:?} is inverted (x1 < x0 or y1 < y0); its corners \
+                 were swapped",
+                dets.frame, d.bbox
+            ));
+        }
+        let sb = d.sb.clamp(0.0, 1.0);
+        if sb != d.sb {
+            warnings.push(format!(
+                "detection {k} of '{}': box score sb {} is outside [0, 1]; clamped",
+                dets.frame, d.sb
+            ));
+        }
         let b = Box2 {
             x0: x0.min(x1).clamp(0.0, f64::from(width)),
             y0: y0.min(y1).clamp(0.0, f64::from(height)),
@@ -263,7 +305,16 @@ pub fn clean(
         let mut scores = vec![0.0; classes.working.len()];
         for (name, &s) in &d.sc {
             match classes.working_id(name) {
-                Some(id) if s.is_finite() => scores[usize::from(id) - 1] = s.clamp(0.0, 1.0),
+                Some(id) if s.is_finite() => {
+                    if !(0.0..=1.0).contains(&s) {
+                        warnings.push(format!(
+                            "detection {k} of '{}': score {s} for '{name}' is outside [0, 1]; \
+                             clamped",
+                            dets.frame
+                        ));
+                    }
+                    scores[usize::from(id) - 1] = s.clamp(0.0, 1.0);
+                }
                 Some(_) => warnings.push(format!(
                     "detection {k} of '{}': NaN score for '{name}'; ignored",
                     dets.frame
@@ -289,7 +340,7 @@ pub fn clean(
         out.push(CleanDetection {
             index: k,
             bbox: b,
-            sb: d.sb,
+            sb,
             scores,
             class: best as u16 + 1,
             class_score: score,

@@ -168,6 +168,10 @@ impl MatError {
 /// and carry an HDF5 superblock at byte 512.
 pub fn detect_version(path: &Path) -> Result<MatVersion, MatError> {
     use std::io::Read;
+    crate::util::output::check_regular(path).map_err(|source| MatError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
     let mut file = std::fs::File::open(path).map_err(|source| MatError::Io {
         path: path.to_path_buf(),
         source,

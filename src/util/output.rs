@@ -1,0 +1,240 @@
+//! Every output goes through here: written atomically (a temporary file beside the target,
+//! then rename, by [`super::write_atomic`]), images encoded to memory first so that a wrong
+//! format or a failed encoder never touches the target, and never onto a file the command
+//! read. Inputs are read only from regular files, so a FIFO or a device cannot hang a run.
+
+use std::path::{Path, PathBuf};
+
+/// What can go wrong writing an output or opening an input. Each variant names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    #[error("writing {path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: {message}")]
+    Format { path: PathBuf, message: String },
+    #[error("{path}: is an input of this command ({input}); refusing to overwrite it")]
+    IsInput { path: PathBuf, input: PathBuf },
+}
+
+/// The image formats outputs are written in, chosen by the file's extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ImageKind {
+    Png,
+    Jpeg,
+}
+
+impl ImageKind {
+    /// The format `path`'s extension names (`.png`, `.jpg`, `.jpeg`), or an error naming it.
+    pub fn of(path: &Path) -> Result<Self, OutputError> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        match ext.as_deref() {
+            Some("png") => Ok(Self::Png),
+            Some("jpg" | "jpeg") => Ok(Self::Jpeg),
+            _ => Err(OutputError::Format {
+                path: path.to_path_buf(),
+                message: "an image output must end in .png, .jpg or .jpeg".into(),
+            }),
+        }
+    }
+}
+
+/// Encodes `img` in memory in the format of `path`'s extension (JPEG drops the alpha
+/// channel) and writes it atomically: the old file stays whole when anything fails.
+pub fn write_image(path: &Path, img: &image::DynamicImage) -> Result<(), OutputError> {
+    let kind = ImageKind::of(path)?;
+    let mut bytes = Vec::new();
+    let encoded = match kind {
+        ImageKind::Png => img.write_to(
+            &mut std::io::Cursor::new(&mut bytes),
+            image::ImageFormat::Png,
+        ),
+        ImageKind::Jpeg => image::DynamicImage::ImageRgb8(img.to_rgb8()).write_to(
+            &mut std::io::Cursor::new(&mut bytes),
+            image::ImageFormat::Jpeg,
+        ),
+    };
+    encoded.map_err(|e| OutputError::Format {
+        path: path.to_path_buf(),
+        message: format!("could not encode the image: {e}"),
+    })?;
+    write_bytes(path, &bytes)
+}
+
+/// Writes `bytes` to `path` atomically (creating its folder), the error naming the file.
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    let io = |source| OutputError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(io)?;
+    }
+    super::write_atomic(path, bytes).map_err(io)
+}
+
+/// The canonical form of a path that may not exist yet: its folder canonical, then its name.
+fn canonical(path: &Path) -> Option<PathBuf> {
+    if let Ok(p) = std::fs::canonicalize(path) {
+        return Some(p);
+    }
+    let name = path.file_name()?;
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
+    let dir = std::fs::canonicalize(dir.unwrap_or_else(|| Path::new("."))).ok()?;
+    Some(dir.join(name))
+}
+
+/// The files a command reads; an output onto any of them is refused (compared by canonical
+/// path, so `./a/../a/x` and links to it count too).
+#[derive(Clone, Debug, Default)]
+pub struct Inputs {
+    files: Vec<PathBuf>,
+}
+
+impl Inputs {
+    #[must_use]
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds input files (or folders: then every regular file in them, one level deep).
+    pub fn add<P: AsRef<Path>>(&mut self, paths: impl IntoIterator<Item = P>) {
+        for p in paths {
+            let p = p.as_ref();
+            if p.is_dir() {
+                if let Ok(rd) = std::fs::read_dir(p) {
+                    for e in rd.filter_map(Result::ok) {
+                        if e.file_type().is_ok_and(|t| t.is_file())
+                            && let Ok(c) = std::fs::canonicalize(e.path())
+                        {
+                            self.files.push(c);
+                        }
+                    }
+                }
+            } else if let Ok(c) = std::fs::canonicalize(p) {
+                self.files.push(c);
+            }
+        }
+    }
+
+    /// Adds the files a dataset opened from `path` reads.
+    pub fn add_dataset(&mut self, path: &Path, dataset: &dyn crate::frame::Dataset) {
+        if path.is_file() {
+            self.add([path]);
+        }
+        self.add(dataset.sources());
+    }
+
+    /// An error when `out` is one of the inputs.
+    pub fn check(&self, out: &Path) -> Result<(), OutputError> {
+        let Some(c) = canonical(out) else {
+            return Ok(());
+        };
+        match self.files.iter().find(|f| **f == c) {
+            Some(input) => Err(OutputError::IsInput {
+                path: out.to_path_buf(),
+                input: input.clone(),
+            }),
+            None => Ok(()),
+        }
+    }
+
+    /// [`write_bytes`] after [`Inputs::check`].
+    pub fn write(&self, path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+        self.check(path)?;
+        write_bytes(path, bytes)
+    }
+
+    /// [`write_image`] after [`Inputs::check`].
+    pub fn write_image(&self, path: &Path, img: &image::DynamicImage) -> Result<(), OutputError> {
+        self.check(path)?;
+        write_image(path, img)
+    }
+}
+
+/// An error unless `path` is a regular file (or a link to one): a FIFO, socket or device
+/// where a file is expected would block or never end.
+pub fn check_regular(path: &Path) -> std::io::Result<()> {
+    let meta = std::fs::metadata(path)?;
+    if meta.is_file() {
+        Ok(())
+    } else if meta.is_dir() {
+        Err(std::io::Error::other("is a folder, expected a file"))
+    } else {
+        Err(std::io::Error::other(
+            "is not a regular file (a pipe, socket or device); refusing to read it",
+        ))
+    }
+}
+
+/// Reads a regular file whole (see [`check_regular`]).
+pub fn read_regular(path: &Path) -> std::io::Result<Vec<u8>> {
+    check_regular(path)?;
+    std::fs::read(path)
+}
+
+/// Reads a regular file whole as UTF-8 text (see [`check_regular`]).
+pub fn read_regular_string(path: &Path) -> std::io::Result<String> {
+    check_regular(path)?;
+    std::fs::read_to_string(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_wrong_image_format_leaves_the_target_alone() {
+        let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+        let p = dir.path().join("out.tiff");
+        std::fs::write(&p, b"old").unwrap_or_else(|e| panic!("{e}"));
+        let img = image::DynamicImage::new_rgba8(4, 4);
+        assert!(write_image(&p, &img).is_err());
+        assert_eq!(std::fs::read(&p).unwrap_or_default(), b"old");
+    }
+
+    #[test]
+    fn rgba_images_are_written_as_jpeg() {
+        let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+        let p = dir.path().join("out.jpg");
+        std::fs::write(&p, b"old").unwrap_or_else(|e| panic!("{e}"));
+        write_image(&p, &image::DynamicImage::new_rgba8(8, 8)).unwrap_or_else(|e| panic!("{e}"));
+        let back = image::open(&p).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!((back.width(), back.height()), (8, 8));
+    }
+
+    #[test]
+    fn outputs_onto_inputs_are_refused() {
+        let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+        let input = dir.path().join("in.json");
+        std::fs::write(&input, b"{}").unwrap_or_else(|e| panic!("{e}"));
+        let mut inputs = Inputs::new();
+        inputs.add([dir.path()]);
+        let roundabout = dir.path().join(".").join("in.json");
+        assert!(matches!(
+            inputs.write(&roundabout, b"x"),
+            Err(OutputError::IsInput { .. })
+        ));
+        assert_eq!(std::fs::read(&input).unwrap_or_default(), b"{}");
+        assert!(inputs.write(&dir.path().join("new.json"), b"x").is_ok());
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn fifos_are_refused() {
+        let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+        let p = dir.path().join("fifo");
+        let made = std::process::Command::new("mkfifo").arg(&p).status();
+        if !made.is_ok_and(|s| s.success()) {
+            eprintln!("skipped: mkfifo is not available");
+            return;
+        }
+        assert!(read_regular(&p).is_err());
+    }
+}
