@@ -62,3 +62,28 @@ pub fn install(ctx: &egui::Context) {
     }
     ctx.set_fonts(fonts);
 }
+
+/// The most characters of a name or message laid out; longer text is cut with "…" (a frame
+/// name of megabytes would otherwise take the UI minutes and gigabytes to lay out).
+pub const MAX_SHOWN_CHARS: usize = 160;
+
+/// `text` as shown: at most [`MAX_SHOWN_CHARS`] characters.
+#[must_use]
+pub fn shown(text: &str) -> std::borrow::Cow<'_, str> {
+    match text.char_indices().nth(MAX_SHOWN_CHARS) {
+        None => std::borrow::Cow::Borrowed(text),
+        Some((cut, _)) => std::borrow::Cow::Owned(format!("{}…", &text[..cut])),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn long_text_is_cut_and_short_text_kept() {
+        assert_eq!(super::shown("客厅-1"), "客厅-1");
+        let long = "数".repeat(1_000_000);
+        let s = super::shown(&long);
+        assert_eq!(s.chars().count(), super::MAX_SHOWN_CHARS + 1);
+        assert!(s.ends_with('…'));
+    }
+}

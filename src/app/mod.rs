@@ -290,16 +290,27 @@ impl ViewerApp {
         }
     }
 
+    /// Shows the answer to what the user just did.
     fn tell(&mut self, text: impl Into<String>) {
         self.notice = Some(Notice {
-            text: text.into(),
+            text: fonts::shown(&text.into()).into_owned(),
             error: false,
         });
     }
 
+    /// Shows news from the background (inference finished): never over an error still shown,
+    /// such as a broken annotation file of the frame just opened.
+    fn tell_background(&mut self, text: impl Into<String>) {
+        if !self.notice.as_ref().is_some_and(|n| n.error) {
+            self.tell(text);
+        }
+    }
+
     fn tell_error(&mut self, text: impl Into<String>) {
+        let text = text.into();
+        eprintln!("support-graph: {text}");
         self.notice = Some(Notice {
-            text: text.into(),
+            text: fonts::shown(&text).into_owned(),
             error: true,
         });
     }
@@ -821,9 +832,9 @@ impl ViewerApp {
                         if let Some(t) = self.textures.as_mut() {
                             t.update_outlines(r);
                         }
-                        self.tell(format!("inference again in {ms:.0} ms, edits held"));
+                        self.tell_background(format!("inference again in {ms:.0} ms, edits held"));
                     } else {
-                        self.tell("edited meanwhile: that inference was dropped");
+                        self.tell_background("edited meanwhile: that inference was dropped");
                     }
                 }
             }
@@ -838,9 +849,9 @@ impl ViewerApp {
             Message::AllDone { done, cancelled } => {
                 self.batch = None;
                 if cancelled {
-                    self.tell(format!("inference on all frames cancelled after {done}"));
+                    self.tell_background(format!("inference on all frames cancelled after {done}"));
                 } else {
-                    self.tell(format!("inference done on {done} frame(s)"));
+                    self.tell_background(format!("inference done on {done} frame(s)"));
                 }
             }
         }
@@ -1017,7 +1028,7 @@ impl ViewerApp {
                 }
             });
             ui.separator();
-            ui.label(self.dataset.describe());
+            ui.label(fonts::shown(&self.dataset.describe()));
             if let Some(i) = self.loading {
                 ui.spinner();
                 ui.label(format!("loading frame {i}..."));
@@ -1106,7 +1117,7 @@ impl ViewerApp {
                 let text = format!(
                     "{:>3} {}  {scene}  ({}){unsaved}",
                     f.index,
-                    f.name,
+                    fonts::shown(&f.name),
                     status.name()
                 );
                 if ui
@@ -1128,15 +1139,18 @@ impl ViewerApp {
         let ctx = ui.ctx().clone();
         ui.heading("Inspector");
         if let Some(e) = &self.error {
-            ui.colored_label(Color32::RED, e);
+            ui.colored_label(Color32::RED, fonts::shown(e));
         }
         let Some(r) = &self.current else {
             ui.label("no frame yet");
             return;
         };
+        if let Some(w) = r.frame.depth_warning() {
+            ui.colored_label(Color32::YELLOW, fonts::shown(&w));
+        }
         ui.label(format!(
             "{}: {} regions, camera {:.2} m above the floor",
-            r.frame.source.name,
+            fonts::shown(&r.frame.source.name),
             r.regions.len(),
             r.camera_height
         ));
@@ -1545,7 +1559,7 @@ impl ViewerApp {
                 .show(ctx, |ui| {
                     ui.label(format!(
                         "{} has edits from an earlier session that were never saved.",
-                        a.frame.name
+                        fonts::shown(&a.frame.name)
                     ));
                     ui.horizontal(|ui| {
                         if ui.button("Recover").clicked() {

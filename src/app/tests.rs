@@ -729,3 +729,63 @@ fn the_folder_dialogs_open_a_dataset_and_choose_the_annotation_folder() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 18, items 7 and 9: a dataset path and frame names in scripts the default fonts lack
+/// (CJK, emoji), and a frame name of 10 MB, render without a panic and in bounded time.
+#[test]
+fn names_in_any_script_or_of_any_length_render() {
+    let dir = folder("names").join("数据");
+    let long = "客".repeat(10 << 20 >> 2);
+    for (k, name) in ["客厅-1 🛋", long.as_str()].into_iter().enumerate() {
+        let mut f =
+            support_graph::synth::generate(3, k, &support_graph::synth::SynthConfig::default())
+                .frame;
+        f.source.name = name.to_owned();
+        support_graph::frame::folder::write_frame(&f, &dir.join(format!("f{k}"))).unwrap();
+    }
+    for frame in [0, 1] {
+        let dataset = support_graph::open_dataset(&dir).unwrap();
+        let out = dir.join(format!("render-{frame}.png"));
+        let t = std::time::Instant::now();
+        super::render::render(
+            dataset,
+            Models::shipped().map_err(|e| e.to_string()),
+            frame,
+            super::render::RenderView::All,
+            [1000.0, 700.0],
+            false,
+            false,
+            false,
+            &out,
+        )
+        .unwrap();
+        assert!(
+            t.elapsed() < std::time::Duration::from_mins(1),
+            "frame {frame} took {:?}",
+            t.elapsed()
+        );
+        assert!(image::open(&out).is_ok());
+    }
+    let _ = std::fs::remove_dir_all(dir.parent().unwrap());
+}
+
+/// Issue 18, item 5: news from the background does not hide the message that the frame's
+/// annotation file is broken.
+#[test]
+fn a_broken_annotation_stays_told_over_background_news() {
+    let dir = folder("broken-kept");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("synth-1-0003.annotation.json"), "{ \"format\": ").unwrap();
+    let mut harness = open_frame_3(&dir);
+    harness.run();
+    harness
+        .state_mut()
+        .tell_background("inference done on 12 frame(s)");
+    harness.run();
+    assert!(
+        harness
+            .query_by_label_contains("synth-1-0003.annotation.json: invalid JSON")
+            .is_some()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

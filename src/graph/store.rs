@@ -85,8 +85,9 @@ impl AnnotationFolder {
         self.dir.join("status.json")
     }
 
-    /// Saves the graph, then the annotation, then the status, each atomically. On an error
-    /// the files already written stay (each is whole); the caller keeps the edits.
+    /// Saves the graph, then the annotation, then the status, each atomically. A status file
+    /// that does not read stops the save before anything is written; on a write error the
+    /// files already written stay (each is whole). The caller keeps the edits.
     pub fn save(
         &self,
         annotation: &Annotation,
@@ -94,6 +95,9 @@ impl AnnotationFolder {
         writer: &dyn FileWriter,
     ) -> Result<Vec<PathBuf>, GraphError> {
         let name = &annotation.frame.name;
+        // The status file is read first: when it is broken nothing is written, so that the
+        // graph, the annotation and the status never disagree.
+        let mut all = self.statuses()?;
         let gp = self.graph_path(name);
         writer
             .write(&gp, to_json(graph).as_bytes())
@@ -107,7 +111,6 @@ impl AnnotationFolder {
         } else {
             FrameStatus::Edited
         };
-        let mut all = self.statuses()?;
         all.insert(name.clone(), status);
         let sp = self.status_path();
         let text = serde_json::to_string_pretty(&all).unwrap_or_default();

@@ -1,0 +1,670 @@
+//! Hostile and careless input through the command line (issue 18): file names made from data
+//! stay in their folder, outputs are atomic and never overwrite an input, declared sizes are
+//! checked, special files are refused, frames without depth are flagged, and eval pairs
+//! graphs by the frame each names.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_support-graph"));
+    c.stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    c
+}
+
+/// Runs the command line, failing the test when it runs past `limit` (a hang).
+fn run_within(args: &[&str], limit: Duration) -> Output {
+    let mut child = bin().args(args).spawn().expect("spawn support-graph");
+    let start = Instant::now();
+    loop {
+        if child.try_wait().expect("wait").is_some() {
+            return child.wait_with_output().expect("output");
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("support-graph {args:?} ran past {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn run(args: &[&str]) -> Output {
+    run_within(args, Duration::from_mins(5))
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+fn ok(args: &[&str]) -> String {
+    let o = run(args);
+    assert!(o.status.success(), "{args:?} failed: {}", text(&o));
+    text(&o)
+}
+
+fn fails(args: &[&str]) -> String {
+    let o = run(args);
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{args:?} should fail with a message, not succeed or panic: {}",
+        text(&o)
+    );
+    text(&o)
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("utf-8 path")
+}
+
+/// `count` generated frame folders under `dir/data`, in name order.
+fn generated(dir: &Path, count: usize) -> (PathBuf, Vec<PathBuf>) {
+    let data = dir.join("data");
+    ok(&[
+        "generate",
+        "--count",
+        &count.to_string(),
+        "--seed",
+        "5",
+        s(&data),
+    ]);
+    let mut frames: Vec<PathBuf> = std::fs::read_dir(&data)
+        .expect("read data")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.join("frame.json").is_file())
+        .collect();
+    frames.sort();
+    assert_eq!(frames.len(), count);
+    (data, frames)
+}
+
+/// Edits a frame folder's `frame.json`.
+fn edit_meta(frame: &Path, f: impl FnOnce(&mut serde_json::Value)) {
+    let p = frame.join("frame.json");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&p).expect("read")).expect("json");
+    f(&mut v);
+    std::fs::write(&p, serde_json::to_string_pretty(&v).expect("json")).expect("write");
+}
+
+fn files_under(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return out;
+    };
+    for e in rd {
+        let p = e.expect("entry").path();
+        if p.is_dir() {
+            out.extend(files_under(&p));
+        } else {
+            out.push(p);
+        }
+    }
+    out.sort();
+    out
+}
+
+// 1 and 4: frame names that try to leave the output folder, and two frames of one name.
+#[test]
+fn frame_names_stay_in_the_output_folder_and_repeated_names_keep_both_results() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let (data, frames) = generated(tmp.path(), 3);
+    edit_meta(&frames[0], |v| v["source"]["name"] = "../../escaped".into());
+    let abs = tmp.path().join("absolute");
+    edit_meta(&frames[1], |v| v["source"]["name"] = s(&abs).into());
+    edit_meta(&frames[2], |v| v["source"]["name"] = "../../escaped".into());
+    let out = tmp.path().join("a/b/out");
+    let truth = tmp.path().join("a/b/truth");
+    let log = ok(&[
+        "infer",
+        s(&data),
+        "--out",
+        s(&out),
+        "--truth-out",
+        s(&truth),
+    ]);
+    assert!(log.contains("are both named"), "{log}");
+    // Nothing was written outside the two output folders.
+    let outside: Vec<PathBuf> = files_under(tmp.path())
+        .into_iter()
+        .filter(|p| !p.starts_with(&data) && !p.starts_with(&out) && !p.starts_with(&truth))
+        .collect();
+    assert!(outside.is_empty(), "written outside: {outside:?}");
+    // Three frames, three graphs (the two alike-named ones apart), all plain names.
+    let graphs: Vec<PathBuf> = files_under(&out)
+        .into_iter()
+        .filter(|p| s(p).ends_with(".graph.json"))
+        .collect();
+    assert_eq!(graphs.len(), 3, "{graphs:?}");
+    for g in &graphs {
+        let name = g.file_name().and_then(|n| n.to_str()).expect("name");
+        assert!(!name.starts_with('.') && !name.contains(".."), "{name}");
+    }
+    assert_eq!(files_under(&truth).len(), 3);
+    // And eval tells the two frames of one name apart by their index.
+    let report = ok(&["eval", "--pred", s(&out), "--gt", s(&truth)]);
+    assert!(report.contains("3 frames compared, 0 skipped"), "{report}");
+}
+
+// 2: image outputs are written whole or not at all, in the format their name says.
+#[cfg(unix)]
+#[test]
+fn image_outputs_are_atomic_and_checked_before_the_target_is_touched() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let out = tmp.path().join("snap");
+    ok(&["snapshot", "builtin", "--frame", "0", "--out", s(&out)]);
+    let png = out.join("synth-1-0000-rgb.png");
+    let before = std::fs::read(&png).expect("png");
+    assert!(before.len() > 4096);
+    // A file-size limit of 2 KB kills the process mid-write: the old file stays whole.
+    let o = Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "ulimit -f 2; exec '{}' snapshot builtin --frame 0 --out '{}'",
+            env!("CARGO_BIN_EXE_support-graph"),
+            s(&out)
+        ))
+        .output()
+        .expect("sh");
+    assert!(!o.status.success());
+    assert_eq!(std::fs::read(&png).expect("png"), before);
+    // An image output of an unknown format leaves the file alone.
+    let tiff = tmp.path().join("plot.tiff");
+    std::fs::write(&tiff, b"keep").expect("write");
+    let ann = tmp.path().join("ann");
+    let gt = tmp.path().join("gt");
+    ok(&[
+        "infer",
+        "builtin",
+        "--frames",
+        "0",
+        "--out",
+        s(&ann),
+        "--truth-out",
+        s(&gt),
+    ]);
+    let plots = tmp.path().join("plots");
+    ok(&[
+        "eval",
+        "--pred",
+        s(&ann),
+        "--gt",
+        s(&gt),
+        "--plots",
+        s(&plots),
+    ]);
+    let p = plots.join("cheeger.png");
+    let good = std::fs::read(&p).expect("plot");
+    assert!(image::load_from_memory(&good).is_ok());
+    let o = Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "ulimit -f 2; exec '{}' eval --pred '{}' --gt '{}' --plots '{}'",
+            env!("CARGO_BIN_EXE_support-graph"),
+            s(&ann),
+            s(&gt),
+            s(&plots)
+        ))
+        .output()
+        .expect("sh");
+    drop(o);
+    let after = std::fs::read(&p).expect("plot");
+    assert!(
+        image::load_from_memory(&after).is_ok(),
+        "a plot was left truncated"
+    );
+}
+
+// 3: an output onto an input is refused and the input stays.
+#[test]
+fn outputs_onto_inputs_are_refused() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let (data, frames) = generated(tmp.path(), 1);
+    let meta = frames[0].join("frame.json");
+    let before = std::fs::read(&meta).expect("meta");
+    let msg = fails(&["graph", s(&frames[0]), "--out", s(&meta)]);
+    assert!(msg.contains("is an input"), "{msg}");
+    assert_eq!(std::fs::read(&meta).expect("meta"), before);
+    let rgb = frames[0].join("rgb.png");
+    let rgb_before = std::fs::read(&rgb).expect("rgb");
+    let roundabout = data
+        .join(".")
+        .join(frames[0].file_name().expect("name"))
+        .join("rgb.png");
+    let msg = fails(&["render", s(&data), "--out", s(&roundabout)]);
+    assert!(msg.contains("is an input"), "{msg}");
+    assert_eq!(std::fs::read(&rgb).expect("rgb"), rgb_before);
+    // eval --json onto a ground-truth graph.
+    let pred = tmp.path().join("pred");
+    let gt = tmp.path().join("gt");
+    ok(&["infer", s(&data), "--out", s(&pred), "--truth-out", s(&gt)]);
+    let gt_file = files_under(&gt).into_iter().next().expect("a gt graph");
+    let gt_before = std::fs::read(&gt_file).expect("gt");
+    let msg = fails(&[
+        "eval",
+        "--pred",
+        s(&pred),
+        "--gt",
+        s(&gt),
+        "--json",
+        s(&gt_file),
+    ]);
+    assert!(msg.contains("is an input"), "{msg}");
+    assert_eq!(std::fs::read(&gt_file).expect("gt"), gt_before);
+}
+
+/// Replaces every run of the little-endian u64s `from` in `bytes` by `to`.
+fn patch_u64s(bytes: &mut [u8], from: &[u64], to: &[u64]) -> usize {
+    let pat: Vec<u8> = from.iter().flat_map(|v| v.to_le_bytes()).collect();
+    let rep: Vec<u8> = to.iter().flat_map(|v| v.to_le_bytes()).collect();
+    let mut n = 0;
+    let mut i = 0;
+    while i + pat.len() <= bytes.len() {
+        if bytes[i..i + pat.len()] == pat[..] {
+            bytes[i..i + pat.len()].copy_from_slice(&rep);
+            n += 1;
+            i += pat.len();
+        } else {
+            i += 1;
+        }
+    }
+    n
+}
+
+// 6: declared sizes are checked against limits and the file's size before allocating.
+#[test]
+fn declared_sizes_are_checked_before_anything_is_allocated() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let (w, h) = (8, 6);
+    let frames: Vec<_> = (0..2)
+        .map(|k| common::nyu_writer::make_frame(k, w, h, 3))
+        .collect();
+    let names: Vec<String> = ["bed", "chair", "table"]
+        .iter()
+        .map(|s| (*s).to_owned())
+        .collect();
+    let good = tmp.path().join("good.mat");
+    common::nyu_writer::write_nyu_layout(&good, &frames, w, h, &names);
+    let bytes = std::fs::read(&good).expect("read");
+    // `images` is stored as [N, 3, W, H] (MATLAB's dimensions reversed).
+    for (n, what) in [(1u64 << 40, "frames"), (100_000, "can hold")] {
+        let mut b = bytes.clone();
+        assert!(
+            patch_u64s(
+                &mut b,
+                &[2, 3, w as u64, h as u64],
+                &[n, 3, w as u64, h as u64]
+            ) > 0
+        );
+        let p = tmp.path().join(format!("n{n}.mat"));
+        std::fs::write(&p, &b).expect("write");
+        let msg = fails(&["load", s(&p), "--frame", "0"]);
+        assert!(msg.contains(what), "{msg}");
+    }
+    let mut b = bytes.clone();
+    assert!(
+        patch_u64s(
+            &mut b,
+            &[2, 3, w as u64, h as u64],
+            &[2, 3, 20_000, h as u64]
+        ) > 0
+    );
+    let p = tmp.path().join("wide.mat");
+    std::fs::write(&p, &b).expect("write");
+    let msg = fails(&["load", s(&p), "--frame", "0"]);
+    assert!(msg.contains("--max-frame-side"), "{msg}");
+    // Generated datasets of absurd counts.
+    for spec in ["synth:1:1000000000", "synth:1:18446744073709551615"] {
+        let msg = fails(&["load", spec, "--frame", "0"]);
+        assert!(msg.contains("at most"), "{msg}");
+    }
+    // A frame folder declaring 12000x12000 is refused before its PNGs are decoded.
+    let (data, folders) = generated(tmp.path(), 1);
+    edit_meta(&folders[0], |v| {
+        v["width"] = 12_000.into();
+        v["height"] = 12_000.into();
+    });
+    let msg = fails(&["align", s(&data)]);
+    assert!(msg.contains("--max-frame-side"), "{msg}");
+}
+
+// 8: a FIFO where a file is expected is refused, not waited on.
+#[cfg(unix)]
+#[test]
+fn special_files_are_refused_not_waited_on() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let (data, frames) = generated(tmp.path(), 1);
+    let rgb = frames[0].join("rgb.png");
+    std::fs::remove_file(&rgb).expect("rm");
+    let made = Command::new("mkfifo").arg(&rgb).status();
+    if !made.is_ok_and(|s| s.success()) {
+        eprintln!("SKIPPED: no mkfifo");
+        return;
+    }
+    let o = run_within(&["info", s(&data)], Duration::from_mins(1));
+    assert!(!o.status.success());
+    assert!(text(&o).contains("not a regular file"), "{}", text(&o));
+    let gt = tmp.path().join("gt");
+    std::fs::create_dir_all(&gt).expect("mkdir");
+    let fifo = gt.join("x.graph.json");
+    assert!(
+        Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .is_ok_and(|s| s.success())
+    );
+    let o = run_within(
+        &["eval", "--pred", s(&gt), "--gt", s(&gt)],
+        Duration::from_mins(1),
+    );
+    assert!(!o.status.success());
+}
+
+// 11: intrinsics are validated; frames without usable depth are flagged in every command.
+#[test]
+fn bad_intrinsics_are_refused_and_frames_without_depth_are_flagged() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let (data, frames) = generated(tmp.path(), 1);
+    for fx in [0.0, -500.0, 1e300] {
+        edit_meta(&frames[0], |v| v["intrinsics"]["fx"] = fx.into());
+        let msg = fails(&["align", s(&data)]);
+        assert!(
+            msg.contains("intrinsics.fx") && msg.contains("frame.json"),
+            "{msg}"
+        );
+    }
+    edit_meta(&frames[0], |v| v["intrinsics"]["fx"] = 525.0.into());
+    // All-zero depth: a 16-bit depth.png of zeros.
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(frames[0].join("frame.json")).expect("read"))
+            .expect("json");
+    let (w, h) = (
+        meta["width"].as_u64().expect("w") as u32,
+        meta["height"].as_u64().expect("h") as u32,
+    );
+    image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::new(w, h)
+        .save(frames[0].join("depth.png"))
+        .expect("depth");
+    for args in [
+        vec!["infer", s(&data)],
+        vec!["graph", s(&data)],
+        vec!["align", s(&data)],
+    ] {
+        let o = run(&args);
+        assert!(
+            text(&o).contains("no usable depth"),
+            "{args:?}: {}",
+            text(&o)
+        );
+    }
+    let out = tmp.path().join("out");
+    ok(&["infer", s(&data), "--out", s(&out)]);
+    let support = files_under(&out)
+        .into_iter()
+        .find(|p| s(p).ends_with(".support.json"))
+        .expect("support file");
+    assert!(
+        std::fs::read_to_string(support)
+            .expect("read")
+            .contains("no usable depth")
+    );
+}
+
+// 12: eval pairs files by the frame each names and fails when nothing is compared.
+#[test]
+fn eval_pairs_by_frame_and_fails_when_nothing_compares() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let pred = tmp.path().join("pred");
+    let gt = tmp.path().join("gt");
+    ok(&[
+        "infer",
+        "builtin",
+        "--frames",
+        "0,1",
+        "--out",
+        s(&pred),
+        "--truth-out",
+        s(&gt),
+    ]);
+    let straight = ok(&["eval", "--pred", s(&pred), "--gt", s(&gt)]);
+    // Swap the two predictions' file names: the same report.
+    let a = pred.join("synth-1-0000.graph.json");
+    let b = pred.join("synth-1-0001.graph.json");
+    let t = pred.join("t");
+    std::fs::rename(&a, &t).expect("mv");
+    std::fs::rename(&b, &a).expect("mv");
+    std::fs::rename(&t, &b).expect("mv");
+    let swapped = ok(&["eval", "--pred", s(&pred), "--gt", s(&gt)]);
+    let accuracy = |r: &str| {
+        r.lines()
+            .find(|l| l.starts_with("support accuracy "))
+            .map(str::to_owned)
+            .expect("accuracy line")
+    };
+    assert_eq!(accuracy(&straight), accuracy(&swapped));
+    // No common frame: a failure, not 0.000.
+    let other = tmp.path().join("other");
+    ok(&["infer", "builtin", "--frames", "2", "--out", s(&other)]);
+    let msg = fails(&["eval", "--pred", s(&other), "--gt", s(&gt)]);
+    assert!(msg.contains("no frame compared"), "{msg}");
+    // Ground truth with a self-support is refused (here: the only frame, so a failure).
+    let one = tmp.path().join("one");
+    std::fs::create_dir_all(&one).expect("mkdir");
+    let mut g: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(gt.join("synth-1-0000.graph.json")).expect("read"),
+    )
+    .expect("json");
+    let edges = g["supports"].as_array_mut().expect("supports");
+    let e = edges
+        .iter_mut()
+        .find(|e| e.get("structural").is_none())
+        .expect("an object edge");
+    let old = e["supporter"].as_u64().expect("id") as usize;
+    e["supporter"] = e["supported"].clone();
+    let v = e["supported"].as_u64().expect("id") as usize;
+    g["adjacency"]["rows"][v][old] = 0.into();
+    g["adjacency"]["rows"][v][v] = 1.into();
+    std::fs::write(one.join("synth-1-0000.graph.json"), g.to_string()).expect("write");
+    let msg = fails(&["eval", "--pred", s(&pred), "--gt", s(&one)]);
+    assert!(msg.contains("supports itself"), "{msg}");
+}
+
+// 14: careless values get a clear message naming the file and the value.
+#[test]
+fn careless_values_are_told() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let (data, frames) = generated(tmp.path(), 1);
+    // --frames naming a frame twice.
+    let msg = fails(&["info", s(&data), "--frames", "0,0,0"]);
+    assert!(msg.contains("more than once"), "{msg}");
+    // An 8-bit depth.png.
+    let depth = frames[0].join("depth.png");
+    let d16 = image::open(&depth).expect("depth");
+    image::DynamicImage::ImageLuma8(d16.to_luma8())
+        .save(&depth)
+        .expect("write");
+    let msg = fails(&["info", s(&data)]);
+    assert!(msg.contains("depth.png") && msg.contains("16-bit"), "{msg}");
+}
+
+/// A small kitchen: floor, wall, a table on the floor, books on the table.
+fn kitchen() -> support_graph::graph::SceneGraph {
+    use support_graph::frame::support::SupportType;
+    use support_graph::regions::truth::RegionSupporter;
+    let below = |r| RegionSupporter::Region {
+        region: r,
+        support_type: SupportType::Below,
+    };
+    let objects = vec![
+        common::graph_object(0, "floor", RegionSupporter::Floor),
+        common::graph_object(1, "wall", RegionSupporter::Unknown),
+        common::graph_object(2, "table", below(0)),
+        common::graph_object(3, "books", below(2)),
+        common::graph_object(4, "chair", below(0)),
+    ];
+    support_graph::graph::build::build_graph(
+        support_graph::graph::model::FrameRef::default(),
+        "kitchen",
+        &objects,
+        &support_graph::graph::build::GraphConfig::default(),
+    )
+}
+
+fn vertex_of(g: &support_graph::graph::SceneGraph, class: &str) -> usize {
+    g.vertices
+        .iter()
+        .find(|v| v.class == class)
+        .map(|v| v.id)
+        .expect("vertex")
+}
+
+// 12: a prediction listing one object under several supporters is not right; ground truth
+// with a self-support, two supporters or a cycle is not usable.
+#[test]
+fn several_supporters_never_score_and_bad_truth_is_named() {
+    use support_graph::eval::compare::{CompareConfig, compare, ground_truth_problems};
+    let gt = kitchen();
+    assert!(ground_truth_problems(&gt).is_empty());
+    let cfg = CompareConfig::default();
+    let right = compare(&gt, &gt, &cfg).support;
+    assert_eq!(right.correct, right.objects);
+    let books = vertex_of(&gt, "books");
+    let chair = vertex_of(&gt, "chair");
+    let table = vertex_of(&gt, "table");
+    let mut pred = gt.clone();
+    let mut extra = *pred.supporter_of(books).expect("edge");
+    extra.supporter = chair;
+    pred.supports.push(extra);
+    let c = compare(&pred, &gt, &cfg).support;
+    assert_eq!(
+        c.correct,
+        right.correct - 1,
+        "an object under two supporters scored right"
+    );
+    // The same edits as ground truth are refused.
+    let problems = ground_truth_problems(&pred).join("; ");
+    assert!(problems.contains("2 supporters"), "{problems}");
+    let mut selfish = gt.clone();
+    for e in &mut selfish.supports {
+        if e.supported == books && !e.structural {
+            e.supporter = books;
+        }
+    }
+    assert!(
+        ground_truth_problems(&selfish)
+            .join("; ")
+            .contains("supports itself")
+    );
+    let mut cycle = gt.clone();
+    for e in &mut cycle.supports {
+        if e.supported == table && !e.structural {
+            e.supporter = books;
+        }
+    }
+    let problems = ground_truth_problems(&cycle).join("; ");
+    assert!(problems.contains("support cycle"), "{problems}");
+}
+
+// 5: a broken status file stops a save before anything is written.
+#[test]
+fn a_broken_status_file_stops_the_save_before_anything_is_written() {
+    use support_graph::graph::store::{AnnotationFolder, AtomicWriter};
+    use support_graph::learn::data::load_annotated;
+    use support_graph::synth::{SynthConfig, SynthDataset};
+    let d = SynthDataset::new(7, 1, SynthConfig::default());
+    let f = load_annotated(&d, &[0], &|| {})
+        .expect("frame")
+        .into_iter()
+        .next()
+        .expect("one");
+    let a = support_graph::graph::annotation::Annotation::from_regions(
+        &f.frame,
+        &f.regions,
+        &f.supporters,
+        &vec![None; f.regions.len()],
+    );
+    let g = kitchen();
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let folder = AnnotationFolder::new(tmp.path());
+    std::fs::write(folder.status_path(), "{ broken").expect("write");
+    let e = folder
+        .save(&a, &g, &AtomicWriter)
+        .expect_err("a broken status file");
+    assert!(e.to_string().contains("status.json"), "{e}");
+    assert!(!folder.graph_path(&a.frame.name).exists());
+    assert!(!folder.annotation_path(&a.frame.name).exists());
+}
+
+// 14: detection values out of range, inverted boxes, negative COCO sizes and detections
+// made for another image size.
+#[test]
+fn careless_detections_are_told() {
+    use support_graph::regions::detections::{Detection, DetectionFile, FrameDetections, clean};
+    let det = |bbox, sb| Detection {
+        bbox,
+        sb,
+        sc: [("chair".to_owned(), 1.5)].into_iter().collect(),
+    };
+    let frame = FrameDetections {
+        frame: "f".into(),
+        width: 64,
+        height: 48,
+        detections: vec![
+            det([10.0, 10.0, 30.0, 30.0], 1.7),
+            det([30.0, 30.0, 10.0, 10.0], 0.5),
+        ],
+    };
+    let (kept, warnings) = clean(&frame, 64, 48);
+    let all = warnings.join("\n");
+    assert!(all.contains("sb 1.7"), "{all}");
+    assert!(all.contains("score 1.5"), "{all}");
+    assert!(all.contains("inverted"), "{all}");
+    assert!(kept.iter().all(|d| (0.0..=1.0).contains(&d.sb)));
+    let p = Path::new("dets.json");
+    let e = frame.check_size(p, 640, 480).expect_err("another size");
+    assert!(
+        e.to_string().contains("64x48") && e.to_string().contains("dets.json"),
+        "{e}"
+    );
+    assert!(frame.check_size(p, 64, 48).is_ok());
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let coco = tmp.path().join("coco.json");
+    std::fs::write(
+        &coco,
+        r#"[{"image_id": 0, "category_id": 5, "bbox": [10, 10, -20, 30], "score": 0.9}]"#,
+    )
+    .expect("write");
+    let e = DetectionFile::read(&coco, None).expect_err("negative width");
+    assert!(
+        e.to_string().contains("-20") && e.to_string().contains("coco.json"),
+        "{e}"
+    );
+}
+
+// 10: no graphics adapter is an error, not a panic (DirectX 12 does not exist on Linux).
+#[cfg(target_os = "linux")]
+#[test]
+fn render_without_an_adapter_fails_cleanly() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let out = tmp.path().join("v.png");
+    let o = bin()
+        .env("WGPU_BACKEND", "dx12")
+        .args(["render", "builtin", "--out", s(&out)])
+        .output()
+        .expect("run");
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("no graphics adapter"), "{}", text(&o));
+    assert!(!out.exists());
+}
