@@ -150,7 +150,11 @@ fn frame_names_stay_in_the_output_folder_and_repeated_names_keep_both_results() 
     assert_eq!(graphs.len(), 3, "{graphs:?}");
     for g in &graphs {
         let name = g.file_name().and_then(|n| n.to_str()).expect("name");
-        assert!(!name.starts_with('.') && !name.contains(".."), "{name}");
+        assert!(
+            !name.starts_with('.') && !name.contains(['/', '\\']),
+            "{name}"
+        );
+        assert_eq!(g.parent(), Some(out.as_path()));
     }
     assert_eq!(files_under(&truth).len(), 3);
     // And eval tells the two frames of one name apart by their index.
@@ -283,6 +287,37 @@ fn patch_u64s(bytes: &mut [u8], from: &[u64], to: &[u64]) -> usize {
     n
 }
 
+/// Recomputes the checksum of every HDF5 v2 object header ("OHDR" chunk 0) in `bytes`,
+/// after a patch of the dimensions inside one.
+fn fix_object_header_checksums(bytes: &mut [u8]) {
+    let mut i = 0;
+    while i + 8 < bytes.len() {
+        if &bytes[i..i + 4] != b"OHDR" || bytes[i + 4] != 2 {
+            i += 1;
+            continue;
+        }
+        let flags = bytes[i + 5];
+        let mut at = i + 6;
+        if flags & 0x20 != 0 {
+            at += 16;
+        }
+        if flags & 0x10 != 0 {
+            at += 4;
+        }
+        let width = 1usize << (flags & 0x03);
+        let mut size = 0usize;
+        for k in 0..width {
+            size |= usize::from(bytes[at + k]) << (8 * k);
+        }
+        let end = at + width + size;
+        if end + 4 <= bytes.len() {
+            let sum = hdf5_reader::checksum::jenkins_lookup3(&bytes[i..end]);
+            bytes[end..end + 4].copy_from_slice(&sum.to_le_bytes());
+        }
+        i += 4;
+    }
+}
+
 // 6: declared sizes are checked against limits and the file's size before allocating.
 #[test]
 fn declared_sizes_are_checked_before_anything_is_allocated() {
@@ -299,7 +334,7 @@ fn declared_sizes_are_checked_before_anything_is_allocated() {
     common::nyu_writer::write_nyu_layout(&good, &frames, w, h, &names);
     let bytes = std::fs::read(&good).expect("read");
     // `images` is stored as [N, 3, W, H] (MATLAB's dimensions reversed).
-    for (n, what) in [(1u64 << 40, "frames"), (100_000, "can hold")] {
+    for (n, what) in [(1u64 << 40, "frames"), (900_000, "can hold")] {
         let mut b = bytes.clone();
         assert!(
             patch_u64s(
@@ -308,6 +343,9 @@ fn declared_sizes_are_checked_before_anything_is_allocated() {
                 &[n, 3, w as u64, h as u64]
             ) > 0
         );
+        // The other stacks, [N, W, H], too, so that the file is consistent.
+        patch_u64s(&mut b, &[2, w as u64, h as u64], &[n, w as u64, h as u64]);
+        fix_object_header_checksums(&mut b);
         let p = tmp.path().join(format!("n{n}.mat"));
         std::fs::write(&p, &b).expect("write");
         let msg = fails(&["load", s(&p), "--frame", "0"]);
@@ -321,6 +359,7 @@ fn declared_sizes_are_checked_before_anything_is_allocated() {
             &[2, 3, 20_000, h as u64]
         ) > 0
     );
+    fix_object_header_checksums(&mut b);
     let p = tmp.path().join("wide.mat");
     std::fs::write(&p, &b).expect("write");
     let msg = fails(&["load", s(&p), "--frame", "0"]);
