@@ -268,7 +268,8 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
         bail!("{}: no *.graph.json files", a.gt.display());
     }
     let mut inputs = Inputs::new();
-    inputs.add(pred_files.iter().chain(&gt_files).map(|(p, _)| p));
+    // Every file of both folders, the unreadable ones too.
+    inputs.add([&a.pred, &a.gt]);
     let repeated = repeated_names([pred_files.as_slice(), gt_files.as_slice()]);
     let pred = graphs_by_frame(pred_files, &repeated)?;
     let gt = graphs_by_frame(gt_files, &repeated)?;
