@@ -11,8 +11,15 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
+/// The program under test: this build's, or `SUPPORT_GRAPH_BIN` (to check that the tests
+/// fail on another build, such as one from before the fixes).
+fn bin_path() -> String {
+    std::env::var("SUPPORT_GRAPH_BIN")
+        .unwrap_or_else(|_| env!("CARGO_BIN_EXE_support-graph").to_owned())
+}
+
 fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_support-graph"));
+    let mut c = Command::new(bin_path());
     c.stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped());
@@ -177,7 +184,7 @@ fn image_outputs_are_atomic_and_checked_before_the_target_is_touched() {
         .arg("-c")
         .arg(format!(
             "ulimit -f 2; exec '{}' snapshot builtin --frame 0 --out '{}'",
-            env!("CARGO_BIN_EXE_support-graph"),
+            bin_path(),
             s(&out)
         ))
         .output()
@@ -216,7 +223,7 @@ fn image_outputs_are_atomic_and_checked_before_the_target_is_touched() {
         .arg("-c")
         .arg(format!(
             "ulimit -f 2; exec '{}' eval --pred '{}' --gt '{}' --plots '{}'",
-            env!("CARGO_BIN_EXE_support-graph"),
+            bin_path(),
             s(&ann),
             s(&gt),
             s(&plots)

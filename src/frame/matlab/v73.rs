@@ -34,6 +34,10 @@ const MAX_DEPTH: usize = 16;
 
 impl MatFile73 {
     pub fn open(path: &Path) -> Result<Self, MatError> {
+        crate::util::output::check_regular(path).map_err(|source| MatError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
         let file = Hdf5File::open(path).map_err(|e| {
             MatError::format(path, format!("not a readable MATLAB v7.3 (HDF5) file: {e}"))
         })?;
