@@ -125,20 +125,6 @@ fn fingerprint(models: &Models, detector_seed: u64) -> Result<String> {
     Ok(format!("models {h:016x}, detector seed {detector_seed}"))
 }
 
-/// A frame name as one plain file name (frame names come from data).
-fn file_name(name: &str, index: usize) -> String {
-    let plain = !name.is_empty()
-        && !name.starts_with('.')
-        && name
-            .chars()
-            .all(|c| c.is_alphanumeric() || matches!(c, '-' | '_' | '.'));
-    if plain {
-        name.to_owned()
-    } else {
-        format!("frame-{index:05}")
-    }
-}
-
 /// Runs every method on one test frame.
 fn run_frame(
     dataset: &dyn Dataset,
@@ -359,18 +345,23 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
         }
     };
     let key = fingerprint(&models, a.detector_seed)?;
-    let frame_path = |k: usize| {
-        a.out.as_ref().map(|o| {
+    // One plain, unique file name per test frame (frame names come from data).
+    let mut stems = support_graph::util::names::UniqueStems::new();
+    let frame_paths: Vec<Option<PathBuf>> = test
+        .iter()
+        .map(|&k| {
             let name = dataset.frames().get(k).map_or("", |f| f.name.as_str());
-            o.join("frames")
-                .join(format!("{}.json", file_name(name, k)))
+            let (stem, _) = stems.claim(name);
+            a.out
+                .as_ref()
+                .map(|o| o.join("frames").join(format!("{stem}.json")))
         })
-    };
+        .collect();
     let progress = bar(test.len(), "testing");
     let reused = std::sync::atomic::AtomicUsize::new(0);
     let results = support_graph::util::parallel_map(test.len(), 0, |k| {
         let index = test[k];
-        let path = frame_path(index);
+        let path = frame_paths[k].clone();
         if let Some(r) = path.as_deref().and_then(|p| stored(p, &key)) {
             reused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             progress.inc(1);
