@@ -11,6 +11,7 @@ use support_graph::frame::classes::ClassList;
 use support_graph::learn::data::{AnnotatedFrame, load_annotated};
 use support_graph::learn::logistic::FitConfig;
 use support_graph::learn::priors::Priors;
+use support_graph::learn::samples::FrameSamples;
 use support_graph::learn::support::SupportClassifier;
 use support_graph::learn::{LearnError, MODEL_VERSION, ModelFile, ModelKind};
 use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
@@ -74,7 +75,7 @@ fn a_model_of_another_version_kind_or_class_list_is_refused() {
 
 #[test]
 fn an_empty_training_set_is_an_error() {
-    let e = SupportClassifier::train(&[], &FitConfig::default()).unwrap_err();
+    let e = SupportClassifier::train::<FrameSamples>(&[], &FitConfig::default()).unwrap_err();
     assert!(matches!(e, LearnError::EmptyTrainingSet), "{e}");
 }
 

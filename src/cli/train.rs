@@ -6,14 +6,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use support_graph::learn::classes::ClassClassifier;
-use support_graph::learn::colours::ColourClassifier;
-use support_graph::learn::data::{AnnotatedFrame, load_annotated};
 use support_graph::learn::logistic::FitConfig;
-use support_graph::learn::priors::Priors;
-use support_graph::learn::scenes::{SceneClassifier, SceneConfig};
-use support_graph::learn::support::SupportClassifier;
-use support_graph::learn::{Evaluation, ModelFile, ModelKind, is_held_out};
+use support_graph::learn::samples::{FrameSamples, load_samples};
+use support_graph::learn::scenes::SceneConfig;
+use support_graph::learn::{ModelKind, TrainConfig, Trained, is_held_out, train_all};
 
 /// What to train.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -68,47 +64,44 @@ pub struct TrainArgs {
     pub coca: Option<PathBuf>,
 }
 
-fn prepare(data: &Path) -> Result<(Vec<AnnotatedFrame>, Vec<AnnotatedFrame>)> {
+/// The samples of every frame of the training data, prepared one frame at a time on every
+/// core (each frame is dropped once its samples are taken).
+fn prepare(data: &Path) -> Result<Vec<FrameSamples>> {
     let dataset = support_graph::open_dataset(data)
         .with_context(|| format!("opening training data {}", data.display()))?;
     let indices: Vec<usize> = (0..dataset.len()).collect();
     let bar = ProgressBar::new(indices.len() as u64).with_message("preparing frames");
     bar.set_style(
-        ProgressStyle::with_template("{msg} {bar:30} {pos}/{len} {elapsed}")
+        ProgressStyle::with_template("{msg} {bar:30} {pos}/{len} {elapsed} (eta {eta})")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let frames = load_annotated(dataset.as_ref(), &indices, &|| bar.inc(1))?;
+    let samples = load_samples(dataset.as_ref(), &indices, None, &|| bar.inc(1))?;
     bar.finish_and_clear();
-    let annotated = frames
+    let annotated = samples
         .iter()
-        .filter(|f| {
-            f.supporters
-                .iter()
-                .any(|s| *s != support_graph::regions::truth::RegionSupporter::Unknown)
-        })
+        .filter(|f| f.has_support_annotation())
         .count();
     eprintln!(
         "{}: {} frames ({} with support annotations), {} regions",
         data.display(),
-        frames.len(),
+        samples.len(),
         annotated,
-        frames.iter().map(|f| f.regions.len()).sum::<usize>()
+        samples.iter().map(|f| f.regions.len()).sum::<usize>()
     );
-    let (test, train): (Vec<_>, Vec<_>) = frames.into_iter().partition(|f| is_held_out(f.index));
-    if train.is_empty() {
+    if samples.iter().all(|s| is_held_out(s.index)) {
         bail!(
             "{}: no training frames (the held-out split keeps every fifth frame)",
             data.display()
         );
     }
-    Ok((train, test))
+    Ok(samples)
 }
 
-fn report(name: &str, e: &Evaluation, full_table: bool) -> Option<f64> {
-    if e.total() == 0 {
+fn report<T>(name: &str, t: &Trained<T>, full_table: bool) {
+    let Some(e) = t.held_out.as_ref().filter(|e| e.total() > 0) else {
         println!("{name}: no held-out samples");
-        return None;
-    }
+        return;
+    };
     println!(
         "{name}: held-out accuracy {:.3} over {} samples",
         e.accuracy(),
@@ -121,21 +114,6 @@ fn report(name: &str, e: &Evaluation, full_table: bool) -> Option<f64> {
             println!("  {label:>20}: recall {r:.3} ({n})");
         }
     }
-    Some(e.accuracy())
-}
-
-fn save<T: serde::Serialize + serde::de::DeserializeOwned>(
-    kind: ModelKind,
-    data: &str,
-    acc: Option<f64>,
-    model: T,
-    out: &Path,
-) -> Result<()> {
-    ModelFile::new(kind, data.to_owned(), acc, model)
-        .save(out)
-        .with_context(|| format!("saving the {} model", kind.name()))?;
-    println!("wrote {}", out.display());
-    Ok(())
 }
 
 pub fn run(a: &TrainArgs) -> Result<()> {
@@ -149,99 +127,48 @@ pub fn run(a: &TrainArgs) -> Result<()> {
         .as_ref()
         .map(|d| d.display().to_string())
         .unwrap_or_default();
-    let (train, test) = match &a.data {
+    let samples = match &a.data {
         Some(d) => prepare(d)?,
-        None if a.what == TrainWhat::Priors => (Vec::new(), Vec::new()),
+        None if a.what == TrainWhat::Priors => Vec::new(),
         None => bail!("--data is needed to train {:?}", a.what),
     };
-    let out_for = |kind: ModelKind| {
-        if a.what == TrainWhat::All {
-            a.out.join(kind.asset_file())
-        } else {
-            a.out.clone()
-        }
+    let kinds = match a.what {
+        TrainWhat::Support => vec![ModelKind::Support],
+        TrainWhat::Classes => vec![ModelKind::Classes],
+        TrainWhat::Scenes => vec![ModelKind::Scenes],
+        TrainWhat::Priors => vec![ModelKind::Priors],
+        TrainWhat::Colours => vec![ModelKind::Colours],
+        TrainWhat::All => TrainConfig::all(String::new()).kinds,
     };
-    if a.what == TrainWhat::All {
-        std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    }
-    let wants = |w: TrainWhat| a.what == w || a.what == TrainWhat::All;
-    if wants(TrainWhat::Support) {
-        let m =
-            SupportClassifier::train(&train, &fit).context("training the support classifier")?;
-        let acc = report("support pairs", &m.evaluate(&test), true);
-        save(
-            ModelKind::Support,
-            &data_name,
-            acc,
-            m,
-            &out_for(ModelKind::Support),
-        )?;
-    }
-    let mut class_model = None;
-    if wants(TrainWhat::Classes) {
-        let m = ClassClassifier::train(&train, &fit).context("training the class classifier")?;
-        let acc = report("region classes", &m.evaluate(&test), false);
-        save(
-            ModelKind::Classes,
-            &data_name,
-            acc,
-            m.clone(),
-            &out_for(ModelKind::Classes),
-        )?;
-        class_model = Some(m);
-    }
-    if wants(TrainWhat::Scenes) {
-        let cfg = SceneConfig {
+    let cfg = TrainConfig {
+        dataset: data_name,
+        kinds,
+        fit,
+        scene_fit: FitConfig {
+            l2: a.scene_l2,
+            ..fit
+        },
+        scene: SceneConfig {
             words: a.words,
             object_presence: !a.no_object_presence,
             ..SceneConfig::default()
-        };
-        // The object presence reads P_C of the regions: from the class classifier of the
-        // same training frames.
-        let classes = match class_model {
-            Some(m) => m,
-            None => ClassClassifier::train(&train, &fit)
-                .context("training the class classifier for the scene classifier")?,
-        };
-        let m = SceneClassifier::train(
-            &train,
-            &classes,
-            &cfg,
-            &FitConfig {
-                l2: a.scene_l2,
-                ..fit
-            },
-        )
-        .context("training the scene classifier")?;
-        let acc = report("scene types", &m.evaluate(&test, &classes), true);
-        save(
-            ModelKind::Scenes,
-            &data_name,
-            acc,
-            m,
-            &out_for(ModelKind::Scenes),
-        )?;
+        },
+        smoothing: a.smoothing,
+    };
+    let mut trained = train_all(&samples, is_held_out, &cfg).context("training")?;
+    if let Some(t) = &trained.support {
+        report("support pairs", t, true);
     }
-    if wants(TrainWhat::Colours) {
-        let m = ColourClassifier::train(&train, &fit).context("training the colour classifier")?;
-        let acc = report("colours", &m.evaluate(&test), true);
-        save(
-            ModelKind::Colours,
-            &data_name,
-            acc,
-            m,
-            &out_for(ModelKind::Colours),
-        )?;
+    if let Some(t) = &trained.classes {
+        report("region classes", t, false);
     }
-    if wants(TrainWhat::Priors) {
-        let mut p = Priors::empty(a.smoothing);
-        if !train.is_empty() {
-            // Priors are counts; every frame counts, held-out ones included.
-            p.add_frames(&train);
-            p.add_frames(&test);
-            p.sources
-                .push(format!("{data_name} ({} frames)", train.len() + test.len()));
-        }
+    if let Some(t) = &trained.scenes {
+        report("scene types", t, true);
+    }
+    if let Some(t) = &trained.colours {
+        report("colours", t, true);
+    }
+    if let Some(p) = trained.priors.as_mut().map(|t| &mut t.model) {
         match (&a.nyu_test_labels, &a.bts_list) {
             (Some(t), Some(b)) => {
                 let n = p.add_nyu_test_labels(t, b)?;
@@ -259,13 +186,20 @@ pub fn run(a: &TrainArgs) -> Result<()> {
                 "no source for the priors: give --data, --nyu-test-labels with --bts-list, or --coca"
             );
         }
-        save(
-            ModelKind::Priors,
-            &p.sources.join("; "),
-            None,
-            p,
-            &out_for(ModelKind::Priors),
-        )?;
+    }
+    if a.what == TrainWhat::All {
+        for path in trained.save_all(&a.out).context("saving the models")? {
+            println!("wrote {}", path.display());
+        }
+    } else {
+        for &kind in &cfg.kinds {
+            if trained
+                .save(kind, &a.out)
+                .with_context(|| format!("saving the {} model", kind.name()))?
+            {
+                println!("wrote {}", a.out.display());
+            }
+        }
     }
     Ok(())
 }

@@ -1,14 +1,16 @@
 //! The region class classifier P_C for regions without detector scores: multinomial logistic
 //! regression on the region features of [`crate::features::region`] over the working classes.
 
+use std::borrow::Borrow;
+
 use serde::{Deserialize, Serialize};
 
 use crate::features::colour::colour_features;
-use crate::features::region::{region_feature_names, region_features, region_features_with_colour};
+use crate::features::region::{region_feature_names, region_features_with_colour};
 use crate::frame::classes::ClassList;
 
-use super::data::AnnotatedFrame;
 use super::logistic::{FitConfig, LogisticModel};
+use super::samples::{FrameSamples, RegionSamples};
 use super::{Evaluation, LearnError};
 
 /// A trained P_C.
@@ -23,20 +25,16 @@ pub struct ClassClassifier {
 /// impossible downstream.
 pub const PROBABILITY_FLOOR: f64 = 1e-4;
 
-fn samples(frames: &[AnnotatedFrame]) -> (Vec<Vec<f64>>, Vec<usize>) {
+/// The labelled regions' features and labels (class - 1).
+fn samples<S: Borrow<FrameSamples>>(frames: &[S]) -> (Vec<Vec<f64>>, Vec<usize>) {
     let mut x = Vec::new();
     let mut y = Vec::new();
     for f in frames {
-        for r in &f.regions {
+        for r in &f.borrow().regions {
             if r.class == 0 {
                 continue;
             }
-            x.push(region_features(
-                &f.frame,
-                &f.analysis.normals,
-                &f.analysis.alignment,
-                r,
-            ));
+            x.push(r.features.clone());
             y.push(usize::from(r.class) - 1);
         }
     }
@@ -44,7 +42,11 @@ fn samples(frames: &[AnnotatedFrame]) -> (Vec<Vec<f64>>, Vec<usize>) {
 }
 
 impl ClassClassifier {
-    pub fn train(frames: &[AnnotatedFrame], cfg: &FitConfig) -> Result<Self, LearnError> {
+    /// Fits on the labelled regions of the frames' samples.
+    pub fn train<S: Borrow<FrameSamples>>(
+        frames: &[S],
+        cfg: &FitConfig,
+    ) -> Result<Self, LearnError> {
         let (mut x, y) = samples(frames);
         // Regions without depth have NaN geometry; they train with the column means.
         super::logistic::impute_missing(&mut x);
@@ -134,8 +136,18 @@ impl ClassClassifier {
         }
     }
 
+    /// P_C of a region's samples as the energy uses it: its own class scores where it has
+    /// them, else the classifier's on its region features.
     #[must_use]
-    pub fn evaluate(&self, frames: &[AnnotatedFrame]) -> Evaluation {
+    pub fn probabilities_of_samples(&self, region: &RegionSamples) -> Vec<f64> {
+        match &region.class_scores {
+            Some(s) => s.iter().map(|&p| f64::from(p)).collect(),
+            None => self.probabilities(&region.features),
+        }
+    }
+
+    #[must_use]
+    pub fn evaluate<S: Borrow<FrameSamples>>(&self, frames: &[S]) -> Evaluation {
         let (x, y) = samples(frames);
         self.model.evaluate(&x, &y)
     }

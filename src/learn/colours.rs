@@ -1,13 +1,15 @@
 //! The colour attribute: one of the paper's eight colour names for a region, from its CIELAB
 //! statistics, by logistic regression trained on generated objects with known colours.
 
+use std::borrow::Borrow;
+
 use serde::{Deserialize, Serialize};
 
 use crate::features::colour::{COLOUR_FEATURE_NAMES, colour_features};
 use crate::frame::classes::ClassList;
 
-use super::data::AnnotatedFrame;
 use super::logistic::{FitConfig, LogisticModel};
+use super::samples::FrameSamples;
 use super::{Evaluation, LearnError};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -15,14 +17,15 @@ pub struct ColourClassifier {
     pub model: LogisticModel,
 }
 
-fn samples(frames: &[AnnotatedFrame]) -> (Vec<Vec<f64>>, Vec<usize>) {
+/// The colour statistics and colours of the regions with an annotated colour.
+fn samples<S: Borrow<FrameSamples>>(frames: &[S]) -> (Vec<Vec<f64>>, Vec<usize>) {
     let mut x = Vec::new();
     let mut y = Vec::new();
     for f in frames {
-        for (r, c) in f.regions.iter().zip(&f.colours) {
-            if let Some(c) = c {
-                x.push(colour_features(&f.frame, &r.pixels).to_vec());
-                y.push(*c);
+        for r in &f.borrow().regions {
+            if let Some(c) = r.colour {
+                x.push(r.colour_features.to_vec());
+                y.push(c);
             }
         }
     }
@@ -30,7 +33,11 @@ fn samples(frames: &[AnnotatedFrame]) -> (Vec<Vec<f64>>, Vec<usize>) {
 }
 
 impl ColourClassifier {
-    pub fn train(frames: &[AnnotatedFrame], cfg: &FitConfig) -> Result<Self, LearnError> {
+    /// Fits on the regions of the frames' samples that have an annotated colour.
+    pub fn train<S: Borrow<FrameSamples>>(
+        frames: &[S],
+        cfg: &FitConfig,
+    ) -> Result<Self, LearnError> {
         let (x, y) = samples(frames);
         let model = LogisticModel::fit(
             &x,
@@ -60,7 +67,7 @@ impl ColourClassifier {
     }
 
     #[must_use]
-    pub fn evaluate(&self, frames: &[AnnotatedFrame]) -> Evaluation {
+    pub fn evaluate<S: Borrow<FrameSamples>>(&self, frames: &[S]) -> Evaluation {
         let (x, y) = samples(frames);
         self.model.evaluate(&x, &y)
     }

@@ -8,8 +8,12 @@ pub mod colours;
 pub mod data;
 pub mod logistic;
 pub mod priors;
+pub mod samples;
 pub mod scenes;
 pub mod support;
+pub mod training;
+
+pub use training::{TrainConfig, Trained, TrainedModels, train_all};
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -84,7 +88,27 @@ pub struct ModelFile<T> {
     pub trained_on: String,
     /// Held-out accuracy measured by the train command, if any.
     pub held_out_accuracy: Option<f64>,
+    /// How it was trained: frames, when and how long (absent in files written before it
+    /// was recorded, and in the shipped defaults, which `train all` reproduces byte for byte
+    /// without it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub training: Option<TrainingRecord>,
     pub model: T,
+}
+
+/// What a model was trained on, recorded in its file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainingRecord {
+    /// The dataset, as given to the command.
+    pub dataset: String,
+    /// Frames the model was fitted on.
+    pub frames: usize,
+    /// Frames held out to measure it.
+    pub held_out_frames: usize,
+    /// When training finished (RFC 3339, UTC).
+    pub finished: String,
+    /// Seconds the fit took (after the frames' samples were prepared).
+    pub seconds: f64,
 }
 
 impl<T: Serialize + DeserializeOwned> ModelFile<T> {
@@ -105,8 +129,16 @@ impl<T: Serialize + DeserializeOwned> ModelFile<T> {
             colours: cl.colours.clone(),
             trained_on,
             held_out_accuracy,
+            training: None,
             model,
         }
+    }
+
+    /// The model file with its training record.
+    #[must_use]
+    pub fn with_training(mut self, record: TrainingRecord) -> Self {
+        self.training = Some(record);
+        self
     }
 
     /// Writes the model atomically, as compact JSON (the scene model is about 5,000 weights

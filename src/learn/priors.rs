@@ -2,6 +2,7 @@
 //! (share of frames of a scene type that contain the class) and P_SP(supporter class, type |
 //! supported class), the class-pair prior of C_C.
 
+use std::borrow::Borrow;
 use std::collections::BTreeSet;
 use std::path::Path;
 
@@ -12,7 +13,7 @@ use crate::frame::support::SupportType;
 use crate::regions::truth::RegionSupporter;
 
 use super::LearnError;
-use super::data::AnnotatedFrame;
+use super::samples::FrameSamples;
 
 /// Counts and the smoothing they are read with.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -80,24 +81,26 @@ impl Priors {
         }
     }
 
-    /// Counts the annotated frames: the classes of their labels and their regions' supports.
-    pub fn add_frames(&mut self, frames: &[AnnotatedFrame]) {
+    /// Counts the frames' samples: the classes of their labels and their regions' supports.
+    pub fn add_frames<S: Borrow<FrameSamples>>(&mut self, frames: &[S]) {
         for f in frames {
-            if let (Some(scene), Some(labels)) = (f.frame.scene_type, &f.frame.labels) {
-                let present: BTreeSet<u16> =
-                    labels.values.iter().copied().filter(|&c| c > 0).collect();
+            let f = f.borrow();
+            if let (Some(scene), Some(classes)) = (f.scene_type, &f.label_classes) {
+                let present: BTreeSet<u16> = classes.iter().copied().collect();
                 self.add_presence(scene, &present);
             }
-            for (r, s) in f.regions.iter().zip(&f.supporters) {
-                match s {
+            for r in &f.regions {
+                match r.supporter {
                     RegionSupporter::Region {
                         region,
                         support_type,
                     } => {
-                        self.add_support(r.class, Some(f.regions[*region].class), *support_type);
+                        if let Some(s) = f.regions.get(region) {
+                            self.add_support(r.class, Some(s.class), support_type);
+                        }
                     }
                     RegionSupporter::Hidden { support_type } => {
-                        self.add_support(r.class, None, *support_type);
+                        self.add_support(r.class, None, support_type);
                     }
                     _ => {}
                 }

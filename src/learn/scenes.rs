@@ -4,16 +4,20 @@
 //! et al. 2010: the probability that some region is of the class, from P_C), and logistic
 //! regression over the scene types.
 
+use std::borrow::Borrow;
+
 use serde::{Deserialize, Serialize};
 
-use crate::features::scene::{APPEARANCE, Codebook, DESCRIPTOR_LEN, SURFACE, dense_descriptors};
+use crate::features::scene::{
+    APPEARANCE, Codebook, DESCRIPTOR_LEN, Descriptor, SURFACE, dense_descriptors,
+};
 use crate::frame::Frame;
 use crate::frame::classes::ClassList;
 use crate::geometry::FrameAnalysis;
 
 use super::classes::ClassClassifier;
-use super::data::AnnotatedFrame;
 use super::logistic::{FitConfig, LogisticModel};
+use super::samples::FrameSamples;
 use super::{Evaluation, LearnError};
 
 /// The joined spatial pyramids of every codebook.
@@ -85,11 +89,11 @@ impl Default for SceneConfig {
     }
 }
 
-/// P_C of every region of an annotated frame, as the energy computes it.
-fn frame_region_probs(f: &AnnotatedFrame, classes: &ClassClassifier) -> Vec<Vec<f64>> {
+/// P_C of every region of a frame's samples, as the energy computes it.
+fn frame_region_probs(f: &FrameSamples, classes: &ClassClassifier) -> Vec<Vec<f64>> {
     f.regions
         .iter()
-        .map(|r| classes.region_probabilities(&f.frame, &f.analysis, r))
+        .map(|r| classes.probabilities_of_samples(r))
         .collect()
 }
 
@@ -130,25 +134,23 @@ impl SceneClassifier {
     /// object presence (the class classifier trained on the same frames). The pyramid weight
     /// is chosen by training both models on four fifths of the frames and scoring the
     /// other fifth; the models are then trained again on all of them.
-    pub fn train(
-        frames: &[AnnotatedFrame],
+    pub fn train<S: Borrow<FrameSamples>>(
+        frames: &[S],
         classes: &ClassClassifier,
         cfg: &SceneConfig,
         fit: &FitConfig,
     ) -> Result<Self, LearnError> {
-        let labelled: Vec<&AnnotatedFrame> = frames
+        let labelled: Vec<&FrameSamples> = frames
             .iter()
-            .filter(|f| f.frame.scene_type.is_some())
+            .map(Borrow::borrow)
+            .filter(|f| f.scene_type.is_some())
             .collect();
         if labelled.is_empty() {
             return Err(LearnError::EmptyTrainingSet);
         }
-        let descriptors: Vec<_> = labelled
-            .iter()
-            .map(|f| dense_descriptors(&f.frame, &f.analysis))
-            .collect();
         let mut pool: Vec<[f32; DESCRIPTOR_LEN]> = Vec::new();
-        for d in &descriptors {
+        for f in &labelled {
+            let d = &f.descriptors;
             let step = (d.len() / cfg.per_frame.max(1)).max(1);
             pool.extend(d.iter().step_by(step).map(|x| x.values));
         }
@@ -157,11 +159,11 @@ impl SceneClassifier {
             Codebook::train(&pool, SURFACE, cfg.words, cfg.iterations, cfg.seed + 1),
         ];
         let cl = ClassList::builtin();
-        let x: Vec<Vec<f64>> = descriptors
+        let x: Vec<Vec<f64>> = labelled
             .iter()
-            .map(|d| pyramids(&codebooks, d))
+            .map(|f| pyramids(&codebooks, &f.descriptors))
             .collect();
-        let y: Vec<usize> = labelled.iter().filter_map(|f| f.frame.scene_type).collect();
+        let y: Vec<usize> = labelled.iter().filter_map(|f| f.scene_type).collect();
         let names: Vec<String> = (0..x.first().map_or(0, Vec::len))
             .map(|k| format!("pyramid_{k}"))
             .collect();
@@ -238,10 +240,17 @@ impl SceneClassifier {
         analysis: &FrameAnalysis,
         region_probs: &[Vec<f64>],
     ) -> Vec<f64> {
-        let pyramid = self.model.predict(&pyramids(
-            &self.codebooks,
-            &dense_descriptors(frame, analysis),
-        ));
+        self.probabilities_of_descriptors(&dense_descriptors(frame, analysis), region_probs)
+    }
+
+    /// [`Self::probabilities`] from the frame's dense descriptors, already computed.
+    #[must_use]
+    pub fn probabilities_of_descriptors(
+        &self,
+        descriptors: &[Descriptor],
+        region_probs: &[Vec<f64>],
+    ) -> Vec<f64> {
+        let pyramid = self.model.predict(&pyramids(&self.codebooks, descriptors));
         match &self.presence {
             Some(p) => fuse(
                 &pyramid,
@@ -254,13 +263,19 @@ impl SceneClassifier {
 
     /// Held-out accuracy, with the regions' P_C from `classes`.
     #[must_use]
-    pub fn evaluate(&self, frames: &[AnnotatedFrame], classes: &ClassClassifier) -> Evaluation {
+    pub fn evaluate<S: Borrow<FrameSamples>>(
+        &self,
+        frames: &[S],
+        classes: &ClassClassifier,
+    ) -> Evaluation {
         Evaluation::new(
             self.model.labels.clone(),
-            frames.iter().filter_map(|f| {
-                f.frame.scene_type.map(|s| {
-                    let p =
-                        self.probabilities(&f.frame, &f.analysis, &frame_region_probs(f, classes));
+            frames.iter().map(Borrow::borrow).filter_map(|f| {
+                f.scene_type.map(|s| {
+                    let p = self.probabilities_of_descriptors(
+                        &f.descriptors,
+                        &frame_region_probs(f, classes),
+                    );
                     (s, super::logistic::argmax(&p))
                 })
             }),

@@ -3,6 +3,8 @@
 //! supporter) pair of annotated frames, balanced so that the many "none" pairs weigh as much
 //! as the few supports.
 
+use std::borrow::Borrow;
+
 use serde::{Deserialize, Serialize};
 
 use crate::features::{
@@ -13,6 +15,7 @@ use crate::regions::truth::RegionSupporter;
 
 use super::data::AnnotatedFrame;
 use super::logistic::{FitConfig, LogisticModel};
+use super::samples::FrameSamples;
 use super::{Evaluation, LearnError};
 
 /// The labels, in the model's order.
@@ -78,12 +81,15 @@ pub fn frame_pairs(f: &AnnotatedFrame) -> Vec<([f64; 20], usize)> {
 }
 
 impl SupportClassifier {
-    /// Fits on the pairs of the frames.
-    pub fn train(frames: &[AnnotatedFrame], cfg: &FitConfig) -> Result<Self, LearnError> {
+    /// Fits on the support pairs of the frames' samples.
+    pub fn train<S: Borrow<FrameSamples>>(
+        frames: &[S],
+        cfg: &FitConfig,
+    ) -> Result<Self, LearnError> {
         let (mut x, y): (Vec<Vec<f64>>, Vec<usize>) = frames
             .iter()
-            .flat_map(frame_pairs)
-            .map(|(f, l)| (f.to_vec(), l))
+            .flat_map(|f| &f.borrow().support_pairs)
+            .map(|(f, l)| (f.to_vec(), *l))
             .unzip();
         super::logistic::impute_missing(&mut x);
         if !y.contains(&BELOW) && !y.contains(&BEHIND) {
@@ -109,15 +115,15 @@ impl SupportClassifier {
         [p[BELOW], p[BEHIND], p[NONE]]
     }
 
-    /// Pair accuracy and per-label recall on the frames' pairs.
+    /// Pair accuracy and per-label recall on the frames' support pairs.
     #[must_use]
-    pub fn evaluate(&self, frames: &[AnnotatedFrame]) -> Evaluation {
+    pub fn evaluate<S: Borrow<FrameSamples>>(&self, frames: &[S]) -> Evaluation {
         Evaluation::new(
             SUPPORT_LABELS.iter().map(|s| (*s).to_owned()).collect(),
             frames
                 .iter()
-                .flat_map(frame_pairs)
-                .map(|(f, l)| (l, self.model.predict_label(&f))),
+                .flat_map(|f| &f.borrow().support_pairs)
+                .map(|(f, l)| (*l, self.model.predict_label(f))),
         )
     }
 
