@@ -88,6 +88,12 @@ fn prepare(data: &Path) -> Result<Vec<FrameSamples>> {
         annotated,
         samples.iter().map(|f| f.regions.len()).sum::<usize>()
     );
+    let per_frame = |bytes: usize| bytes as f64 / samples.len().max(1) as f64 / 1024.0;
+    eprintln!(
+        "samples in memory: {:.0} KiB a frame, of which scene descriptors {:.0} KiB",
+        per_frame(samples.iter().map(FrameSamples::memory_bytes).sum()),
+        per_frame(samples.iter().map(FrameSamples::descriptors_bytes).sum())
+    );
     if samples.iter().all(|s| is_held_out(s.index)) {
         bail!(
             "{}: no training frames (the held-out split keeps every fifth frame)",
