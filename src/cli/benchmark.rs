@@ -41,6 +41,7 @@ pub struct BenchmarkArgs {
     #[arg(long)]
     pub models: Option<PathBuf>,
     /// Results: `models/`, `frames/` (one result per frame, reused when a run is resumed),
+    /// `cache/train/` (the train split's training samples, read back when resumed),
     /// `benchmark.json`, `table2.csv`, `table3.csv`, `frames.csv` and `plots/`.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -336,7 +337,13 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
                 bail!("--splits trains models on the train split: give --out DIR to keep them");
             };
             let dir = out.join("models");
-            let trained = train_split(dataset.as_ref(), &a.data, train, &dir)?;
+            let trained = train_split(
+                dataset.as_ref(),
+                &a.data,
+                train,
+                &dir,
+                &out.join("cache").join("train"),
+            )?;
             (
                 load_models(Some(&dir))?,
                 dir.display().to_string(),
@@ -639,23 +646,25 @@ fn write_outputs(
 
 /// Trains every learned part on the train split's frames that have support ground truth
 /// (every fifth of them held out for the figures each model records) and saves the five
-/// models in `dir`; returns what they were trained on.
-fn train_split(dataset: &dyn Dataset, data: &Path, train: &[usize], dir: &Path) -> Result<String> {
-    use support_graph::learn::classes::ClassClassifier;
-    use support_graph::learn::colours::ColourClassifier;
-    use support_graph::learn::logistic::FitConfig;
-    use support_graph::learn::priors::Priors;
-    use support_graph::learn::scenes::{SceneClassifier, SceneConfig};
-    use support_graph::learn::support::SupportClassifier;
-    use support_graph::learn::{ModelFile, ModelKind, is_held_out};
-    use support_graph::regions::truth::RegionSupporter;
+/// models in `dir`; returns what they were trained on. Frames are read one at a time and
+/// turned into training samples, cached in `cache` so that a resumed run reads them back.
+fn train_split(
+    dataset: &dyn Dataset,
+    data: &Path,
+    train: &[usize],
+    dir: &Path,
+    cache: &Path,
+) -> Result<String> {
+    use support_graph::learn::training::{TrainConfig, train_all};
+    use support_graph::learn::{ModelFile, ModelKind, is_held_out, samples::load_samples};
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    std::fs::create_dir_all(cache).with_context(|| format!("creating {}", cache.display()))?;
     let progress = bar(train.len(), "preparing the train split");
-    let frames = support_graph::learn::data::load_annotated(dataset, train, &|| progress.inc(1))?;
+    let samples = load_samples(dataset, train, Some(cache), &|| progress.inc(1))?;
     progress.finish_and_clear();
-    let annotated: Vec<AnnotatedFrame> = frames
+    let annotated: Vec<_> = samples
         .into_iter()
-        .filter(|f| f.supporters.iter().any(|s| *s != RegionSupporter::Unknown))
+        .filter(support_graph::learn::samples::FrameSamples::has_support_annotation)
         .collect();
     if annotated.is_empty() {
         bail!(
@@ -663,115 +672,45 @@ fn train_split(dataset: &dyn Dataset, data: &Path, train: &[usize], dir: &Path) 
             data.display()
         );
     }
-    let mut fit_frames = Vec::new();
-    let mut held = Vec::new();
-    for (k, f) in annotated.into_iter().enumerate() {
-        if is_held_out(k) {
-            held.push(f);
-        } else {
-            fit_frames.push(f);
-        }
-    }
+    // Every fifth annotated frame of the split is held out for the models' own figures.
+    let held: std::collections::BTreeSet<usize> = annotated
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| is_held_out(*k))
+        .map(|(_, s)| s.index)
+        .collect();
     let trained_on = format!(
         "{}, train split: {} frames with support ground truth ({} of them held out)",
         data.display(),
-        fit_frames.len() + held.len(),
+        annotated.len(),
         held.len()
     );
-    let fit = FitConfig {
-        l2: 1e-3,
-        ..FitConfig::default()
-    };
-    let acc = |e: &support_graph::learn::Evaluation| (e.total() > 0).then(|| e.accuracy());
-    let save =
-        |kind: ModelKind, acc: Option<f64>, text: Result<(), support_graph::learn::LearnError>| {
-            text.with_context(|| format!("saving the {} model in {}", kind.name(), dir.display()))?;
-            eprintln!(
-                "trained the {} model{}",
-                kind.name(),
-                acc.map_or(String::new(), |a| format!(" (held-out accuracy {a:.3})"))
-            );
-            Ok::<(), anyhow::Error>(())
-        };
-    let path = |kind: ModelKind| dir.join(kind.asset_file());
-    let step = bar(5, "training");
-    let support =
-        SupportClassifier::train(&fit_frames, &fit).context("training the support classifier")?;
-    let a = acc(&support.evaluate(&held));
-    save(
-        ModelKind::Support,
-        a,
-        ModelFile::new(ModelKind::Support, trained_on.clone(), a, support)
-            .save(&path(ModelKind::Support)),
-    )?;
-    step.inc(1);
-    let classes =
-        ClassClassifier::train(&fit_frames, &fit).context("training the class classifier")?;
-    let a = acc(&classes.evaluate(&held));
-    save(
-        ModelKind::Classes,
-        a,
-        ModelFile::new(ModelKind::Classes, trained_on.clone(), a, classes.clone())
-            .save(&path(ModelKind::Classes)),
-    )?;
-    step.inc(1);
-    let scenes = SceneClassifier::train(
-        &fit_frames,
-        &classes,
-        &SceneConfig {
-            words: 128,
-            ..SceneConfig::default()
-        },
-        &FitConfig { l2: 1.0, ..fit },
-    )
-    .context("training the scene classifier")?;
-    let a = acc(&scenes.evaluate(&held, &classes));
-    save(
-        ModelKind::Scenes,
-        a,
-        ModelFile::new(ModelKind::Scenes, trained_on.clone(), a, scenes)
-            .save(&path(ModelKind::Scenes)),
-    )?;
-    step.inc(1);
-    // NYUv2 has no colour names: without any, the shipped colour model is kept.
-    match ColourClassifier::train(&fit_frames, &fit) {
-        Ok(colours) => {
-            let a = acc(&colours.evaluate(&held));
-            save(
-                ModelKind::Colours,
-                a,
-                ModelFile::new(ModelKind::Colours, trained_on.clone(), a, colours)
-                    .save(&path(ModelKind::Colours)),
-            )?;
-        }
-        Err(support_graph::learn::LearnError::EmptyTrainingSet) => {
-            let shipped = Models::shipped().context("loading the shipped colour model")?;
-            eprintln!("no colour names in the train split: the shipped colour model is kept");
-            save(
-                ModelKind::Colours,
-                None,
-                ModelFile::new(
-                    ModelKind::Colours,
-                    "the shipped colour model (the train split names no colours)".to_owned(),
-                    None,
-                    shipped.colours,
-                )
-                .save(&path(ModelKind::Colours)),
-            )?;
-        }
-        Err(e) => return Err(anyhow::Error::new(e).context("training the colour classifier")),
+    // NYUv2 names no colours: without any, the shipped colour model is kept.
+    let has_colours = annotated
+        .iter()
+        .any(|s| s.regions.iter().any(|r| r.colour.is_some()));
+    let mut cfg = TrainConfig::all(trained_on.clone());
+    if !has_colours {
+        cfg.kinds.retain(|k| *k != ModelKind::Colours);
     }
-    step.inc(1);
-    let mut priors = Priors::empty(1.0);
-    priors.add_frames(&fit_frames);
-    priors.add_frames(&held);
-    priors.sources.push(trained_on.clone());
-    save(
-        ModelKind::Priors,
-        None,
-        ModelFile::new(ModelKind::Priors, trained_on.clone(), None, priors)
-            .save(&path(ModelKind::Priors)),
-    )?;
+    let step = bar(1, "training");
+    let models = train_all(&annotated, |i| held.contains(&i), &cfg)
+        .context("training on the train split")?;
     step.finish_and_clear();
+    models
+        .save_all(dir)
+        .with_context(|| format!("saving the models in {}", dir.display()))?;
+    if !has_colours {
+        let shipped = Models::shipped().context("loading the shipped colour model")?;
+        ModelFile::new(
+            ModelKind::Colours,
+            "the shipped colour model (the train split names no colours)".to_owned(),
+            None,
+            shipped.colours,
+        )
+        .save(&dir.join(ModelKind::Colours.asset_file()))
+        .with_context(|| format!("saving the colour model in {}", dir.display()))?;
+        eprintln!("no colour names in the train split: the shipped colour model is kept");
+    }
     Ok(trained_on)
 }
