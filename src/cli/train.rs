@@ -27,9 +27,17 @@ pub enum TrainWhat {
 pub struct TrainArgs {
     #[arg(value_enum)]
     pub what: TrainWhat,
-    /// Annotated frames: `synth:SEED:COUNT`, or a folder of frame folders with truth.json.
+    /// Annotated frames: `synth:SEED:COUNT`, a folder of frame folders with truth.json, or a
+    /// NYUv2 labeled .mat with its support labels.
     #[arg(long)]
     pub data: Option<PathBuf>,
+    /// NYUv2: Silberman et al.'s support_labels.mat (default: one beside the .mat file).
+    #[arg(long)]
+    pub support: Option<PathBuf>,
+    /// NYUv2: splits.mat: train on the frames of `trainNdxs` only (every fifth of them held
+    /// out for the figures).
+    #[arg(long)]
+    pub splits: Option<PathBuf>,
     /// The model file (or, with `all`, the folder for the five).
     #[arg(long)]
     pub out: PathBuf,
@@ -66,10 +74,17 @@ pub struct TrainArgs {
 
 /// The samples of every frame of the training data, prepared one frame at a time on every
 /// core (each frame is dropped once its samples are taken).
-fn prepare(data: &Path) -> Result<Vec<FrameSamples>> {
-    let dataset = support_graph::open_dataset(data)
+fn prepare(
+    data: &Path,
+    support: Option<&Path>,
+    splits: Option<&Path>,
+) -> Result<Vec<FrameSamples>> {
+    let dataset = support_graph::open_dataset_with_support(data, support)
         .with_context(|| format!("opening training data {}", data.display()))?;
-    let indices: Vec<usize> = (0..dataset.len()).collect();
+    let indices: Vec<usize> = match splits {
+        Some(p) => support_graph::frame::support::read_splits(p, dataset.len())?.train,
+        None => (0..dataset.len()).collect(),
+    };
     let bar = ProgressBar::new(indices.len() as u64).with_message("preparing frames");
     bar.set_style(
         ProgressStyle::with_template("{msg} {bar:30} {pos}/{len} {elapsed} (eta {eta})")
@@ -134,7 +149,7 @@ pub fn run(a: &TrainArgs) -> Result<()> {
         .map(|d| d.display().to_string())
         .unwrap_or_default();
     let samples = match &a.data {
-        Some(d) => prepare(d)?,
+        Some(d) => prepare(d, a.support.as_deref(), a.splits.as_deref())?,
         None if a.what == TrainWhat::Priors => Vec::new(),
         None => bail!("--data is needed to train {:?}", a.what),
     };
