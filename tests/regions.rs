@@ -2,6 +2,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
 use support_graph::frame::classes::ClassList;
 use support_graph::geometry::{AlignConfig, PointCloud, align_frame, normals};
 use support_graph::regions::detections::{
@@ -319,5 +320,69 @@ fn simulated_detections_segment_into_regions_close_to_the_objects() {
     );
     for r in &regions {
         assert!((r.class_probs.iter().sum::<f32>() - 1.0).abs() < 1e-3);
+    }
+}
+
+/// Real frames 433 and 464 (no instance maps: instances are components per class) each have
+/// one floor, which a table or chair divides in the image: its pieces lie on the floor plane of
+/// the aligned room and are one region. Walls in pieces are joined on their planes too.
+#[test]
+fn real_frames_433_and_464_have_one_floor() {
+    let Some(shared) = common::shared_dir("real_frames_433_and_464_have_one_floor") else {
+        return;
+    };
+    let ds = support_graph::frame::open_dataset(&shared.join("nyuv2")).expect("open samples");
+    let classes = ClassList::builtin();
+    for index in [0, 1] {
+        let frame = ds.load(index).expect("load sample");
+        let name = ds.frames()[index].name.clone();
+        let cue = support_graph::geometry::SurfaceCue::from_labels(&frame);
+        let a = support_graph::geometry::analyse(&frame, cue.as_ref(), &AlignConfig::default());
+        let geo = FrameGeometry {
+            cloud: &a.cloud,
+            normals: &a.normals,
+            alignment: &a.alignment,
+        };
+        let regions = from_labels(&frame, &geo, &RegionConfig::default());
+        let count = |class: &str| {
+            regions
+                .iter()
+                .filter(|r| classes.working_name(r.class) == class)
+                .count()
+        };
+        // The floor's components as the labels split them, for the message.
+        let labels = frame.labels.as_ref().expect("labels");
+        let instances = frame.instances.as_ref().expect("instances");
+        let floor = classes.working_id("floor").expect("floor class");
+        let mut pieces: Vec<u16> = instances
+            .map
+            .values
+            .iter()
+            .zip(&labels.values)
+            .filter(|&(&i, &c)| i != 0 && c == floor)
+            .map(|(&i, _)| i)
+            .collect();
+        pieces.sort_unstable();
+        pieces.dedup();
+        eprintln!(
+            "{name}: floor in {} label components -> {} floor regions; walls {}",
+            pieces.len(),
+            count("floor"),
+            count("wall")
+        );
+        assert!(pieces.len() >= 2, "{name}: the labels split the floor");
+        assert_eq!(count("floor"), 1, "{name}: one floor region");
+        // Every floor pixel of the joined components belongs to the floor region.
+        let floor_region = regions
+            .iter()
+            .find(|r| r.class == floor)
+            .expect("floor region");
+        let floor_pixels = labels
+            .values
+            .iter()
+            .zip(&instances.map.values)
+            .filter(|&(&c, &i)| c == floor && i != 0)
+            .count();
+        assert_eq!(floor_region.pixel_count, floor_pixels, "{name}");
     }
 }

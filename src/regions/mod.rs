@@ -4,6 +4,7 @@
 
 pub mod detections;
 pub mod hull;
+pub mod planes;
 pub mod simulate;
 pub mod slic;
 pub mod truth;
@@ -370,13 +371,13 @@ pub fn from_labels(frame: &Frame, geo: &FrameGeometry<'_>, cfg: &RegionConfig) -
         e.0.push(p as u32);
         *e.1.entry(c).or_insert(0) += 1;
     }
+    if instances.derived {
+        by_instance = join_surface_pieces(frame, by_instance, geo);
+    }
     let mut regions = Vec::new();
     for (instance, (pixels, classes)) in by_instance {
         // The instance's class: the most frequent label under it.
-        let class = classes
-            .iter()
-            .max_by_key(|(c, n)| (**n, std::cmp::Reverse(**c)))
-            .map_or(0, |(c, _)| *c);
+        let class = instance_class(&classes);
         let mut probs = vec![0.0_f32; n_classes];
         if let Some(p) = probs.get_mut(usize::from(class).saturating_sub(1)) {
             *p = 1.0;
@@ -395,4 +396,84 @@ pub fn from_labels(frame: &Frame, geo: &FrameGeometry<'_>, cfg: &RegionConfig) -
     }
     finish(&mut regions, frame.width(), frame.height());
     regions
+}
+
+/// The most frequent class under an instance's pixels.
+fn instance_class(classes: &std::collections::BTreeMap<u16, usize>) -> u16 {
+    classes
+        .iter()
+        .max_by_key(|(c, n)| (**n, std::cmp::Reverse(**c)))
+        .map_or(0, |(c, _)| *c)
+}
+
+/// Joins derived instances of the floor, a wall or the ceiling that lie on one plane of the
+/// aligned room ([`planes::group_pieces`]); a joined instance keeps its smallest id. Nothing is
+/// joined when the room could not be aligned.
+fn join_surface_pieces(
+    frame: &Frame,
+    by_instance: std::collections::BTreeMap<u16, InstancePixels>,
+    geo: &FrameGeometry<'_>,
+) -> std::collections::BTreeMap<u16, InstancePixels> {
+    if geo.alignment.confidence <= 0.0 {
+        return by_instance;
+    }
+    let classes = ClassList::builtin();
+    let (w, k) = (frame.width() as usize, frame.intrinsics);
+    let rot = geo.alignment.rotation();
+    // Whether the ray through pixel p runs down, towards the floor in front of the camera.
+    let ray_down = |p: u32| {
+        let (u, v) = ((p as usize % w) as f64, (p as usize / w) as f64);
+        let d = rot * nalgebra::Vector3::new((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);
+        d.y < 0.0
+    };
+    let pieces: Vec<planes::Piece> = by_instance
+        .iter()
+        .filter_map(|(&key, (pixels, counts))| {
+            let class = instance_class(counts);
+            let surface = planes::Surface::of_class(classes.working_name(class))?;
+            let step = (pixels.len() / 1500).max(1);
+            let points: Vec<[f64; 3]> = pixels
+                .iter()
+                .step_by(step)
+                .filter_map(|&p| {
+                    let c = geo.cloud.points.get(p as usize)?;
+                    c[2].is_finite().then(|| {
+                        geo.alignment
+                            .to_room([f64::from(c[0]), f64::from(c[1]), f64::from(c[2])])
+                    })
+                })
+                .collect();
+            let rays_meet_floor = geo.alignment.camera_height > 0.0
+                && pixels.iter().step_by(step).all(|&p| ray_down(p));
+            Some(planes::Piece {
+                key,
+                class,
+                surface,
+                points,
+                rays_meet_floor,
+            })
+        })
+        .collect();
+    let groups = planes::group_pieces(&pieces, &planes::PlaneJoinConfig::default());
+    let mut out = by_instance;
+    for group in groups {
+        let Some((&first, rest)) = group.split_first() else {
+            continue;
+        };
+        for key in rest {
+            let Some((pixels, counts)) = out.remove(key) else {
+                continue;
+            };
+            if let Some(e) = out.get_mut(&first) {
+                e.0.extend(pixels);
+                for (c, n) in counts {
+                    *e.1.entry(c).or_insert(0) += n;
+                }
+            }
+        }
+        if let Some(e) = out.get_mut(&first) {
+            e.0.sort_unstable();
+        }
+    }
+    out
 }
