@@ -2,6 +2,7 @@
 //! and the scene graph side by side, and an inspector for the selection. It only calls the
 //! library; loading and inference run on a worker thread.
 
+pub mod adapter;
 mod cloud_view;
 mod commands;
 mod dialogs;
@@ -1887,6 +1888,12 @@ pub fn run(
     folder: AnnotationFolder,
     time_window: bool,
 ) -> Result<(), eframe::Error> {
+    // Without an adapter the window would fail inside its setup: say what is missing.
+    let info = adapter::probe().map_err(|e| eframe::Error::AppCreation(Box::new(e)))?;
+    if time_window {
+        // Timings are only comparable on one adapter: name it.
+        eprintln!("support-graph: adapter {}", adapter::describe(&info));
+    }
     let dataset: Arc<dyn Dataset> = Arc::from(dataset);
     let mut options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()

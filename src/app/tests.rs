@@ -5,8 +5,8 @@
 
 use std::sync::Arc;
 
-use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
+use egui_kittest::{Harness, SnapshotOptions};
 use support_graph::support::Models;
 use support_graph::synth::SynthDataset;
 
@@ -82,8 +82,40 @@ fn loads_the_first_frame_in_the_background_and_steps_on() {
 /// The viewer on built-in frame 3, rendered by wgpu (Vulkan lavapipe where `WGPU_BACKEND`
 /// pins it) against `tests/snapshots/viewer_builtin_3.png`. The measured times in the
 /// inspector are zeroed first: they differ from run to run.
+/// Pixels a snapshot may differ in: software adapters (Vulkan lavapipe, GL llvmpipe) rasterise
+/// a few dozen edge pixels of the point cloud differently; a view drawn wrong or not at all
+/// differs in tens of thousands of the 1400x820 window's pixels.
+const SNAPSHOT_TOLERANCE_PIXELS: usize = 400;
+
+/// Snapshot comparison with [`SNAPSHOT_TOLERANCE_PIXELS`].
+fn snapshot_options() -> SnapshotOptions {
+    SnapshotOptions::new().max_failed_pixels(SNAPSHOT_TOLERANCE_PIXELS)
+}
+
+/// Whether a graphics adapter answers for the rendering tests, printing which one. Without
+/// one the test fails under `CI` and otherwise says it skipped.
+fn adapter_for(test: &str) -> bool {
+    match super::adapter::probe() {
+        Ok(info) => {
+            eprintln!("{test}: rendering on {}", super::adapter::describe(&info));
+            true
+        }
+        Err(e) => {
+            assert!(
+                std::env::var_os("CI").is_none(),
+                "{test}: {e}; CI is set, so this is a failure"
+            );
+            eprintln!("{test}: SKIPPED: {e}");
+            false
+        }
+    }
+}
+
 #[test]
 fn renders_the_viewer_on_a_built_in_frame() {
+    if !adapter_for("renders_the_viewer_on_a_built_in_frame") {
+        return;
+    }
     let mut app = app();
     app.settings.frame = 3;
     let mut harness = Harness::builder()
@@ -94,13 +126,16 @@ fn renders_the_viewer_on_a_built_in_frame() {
     assert!(harness.query_by_label_contains("synth-1-0003: ").is_some());
     zero_times(harness.state_mut());
     harness.run();
-    harness.snapshot("viewer_builtin_3");
+    harness.snapshot_options("viewer_builtin_3", &snapshot_options());
 }
 
 /// The point cloud of built-in frame 3, drawn by the wgpu paint callback (the pipeline is
 /// set up on the test renderer as the viewer sets it up on its window).
 #[test]
 fn renders_the_point_cloud_through_wgpu() {
+    if !adapter_for("renders_the_point_cloud_through_wgpu") {
+        return;
+    }
     let state = egui_kittest::wgpu::create_render_state(
         egui_kittest::wgpu::default_wgpu_setup(),
         eframe::egui_wgpu::RendererOptions::PREDICTABLE,
@@ -126,7 +161,7 @@ fn renders_the_point_cloud_through_wgpu() {
             .as_ref()
             .is_some_and(|c| c.points.len() > 100_000)
     );
-    harness.snapshot("viewer_point_cloud_3");
+    harness.snapshot_options("viewer_point_cloud_3", &snapshot_options());
 }
 
 /// Where region `region` of the shown frame is on screen: one of its own pixels (a centroid
@@ -383,6 +418,9 @@ fn a_full_disk_a_folder_that_cannot_be_made_and_broken_json_are_told_not_fatal()
 /// an object selected, its supporter dragged onto a wall, the class list open.
 #[test]
 fn renders_the_viewer_while_editing() {
+    if !adapter_for("renders_the_viewer_while_editing") {
+        return;
+    }
     let dir = folder("editing-snapshot");
     let mut app = app_in(&dir);
     app.settings.frame = 3;
@@ -405,7 +443,7 @@ fn renders_the_viewer_while_editing() {
         std::env::temp_dir().join("sg-app-snapshots"),
     );
     harness.run();
-    harness.snapshot("viewer_editing_3");
+    harness.snapshot_options("viewer_editing_3", &snapshot_options());
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -425,6 +463,9 @@ fn renders_real_frame_433_in_every_view() {
             "renders_real_frame_433_in_every_view: SKIPPED: no {}",
             shared.display()
         );
+        return;
+    }
+    if !adapter_for("renders_real_frame_433_in_every_view") {
         return;
     }
     let out = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("screenshots");
