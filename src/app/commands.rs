@@ -148,7 +148,7 @@ impl UiCommand {
             UiCommand::ToggleBoxes => "Boxes",
             UiCommand::ToggleClassNames => "Class names",
             UiCommand::ToggleSupportArrows => "Support arrows",
-            UiCommand::ResetView => "Reset zoom and pan",
+            UiCommand::ResetView => "Reset zoom and pan (the graph fits its panel)",
             UiCommand::TogglePointCloud => "Image / point cloud",
             UiCommand::NextCloudColour => "Point colours: RGB, class, region, height",
             UiCommand::ToggleCompare => "Compare inferred with ground truth",

@@ -9,6 +9,7 @@ use egui::{Align2, Color32, FontId, Pos2, Rect, Sense, Stroke, StrokeKind, Vec2}
 use support_graph::frame::support::SupportType;
 use support_graph::graph::{SceneGraph, VertexKind};
 
+use super::graph_layout;
 use super::image_view::{BEHIND, BELOW, arrow};
 
 /// The layer of each vertex: 0 root, 1 structure, then one more per support step.
@@ -52,6 +53,9 @@ pub struct GraphViewState {
     pub support_from: Option<usize>,
     /// Where each vertex was last drawn (for tests and tools that point at vertices).
     pub drawn: Vec<Rect>,
+    /// Whether zoom and pan were fitted to the panel (done on the first drawing after a
+    /// frame opens or the view is reset).
+    pub fitted: bool,
 }
 
 /// What the user did in the graph view.
@@ -76,26 +80,31 @@ const RIGHT: Color32 = Color32::from_rgb(40, 210, 60);
 const WRONG: Color32 = Color32::from_rgb(230, 50, 50);
 const MISSING: Color32 = Color32::from_rgb(240, 200, 40);
 
-/// The place of every vertex, before the user's moves, pan and zoom: layers top to bottom.
-fn layout(g: &SceneGraph, r: Rect) -> Vec<Pos2> {
-    let layer = layers(g);
-    let depth = layer.iter().copied().max().unwrap_or(0) + 1;
-    let mut per_layer: Vec<Vec<usize>> = vec![Vec::new(); depth];
-    for v in &g.vertices {
-        per_layer[layer[v.id]].push(v.id);
-    }
-    let mut pos = vec![Pos2::ZERO; g.vertices.len()];
-    for (l, ids) in per_layer.iter().enumerate() {
-        let y = r.top() + r.height() * (l as f32 + 0.5) / depth as f32;
-        // Crowded layers alternate between two rows so that the labels do not overlap.
-        let crowded = r.width() / (ids.len().max(1) as f32) < 90.0;
-        for (k, &id) in ids.iter().enumerate() {
-            let x = r.left() + r.width() * (k as f32 + 0.5) / ids.len() as f32;
-            let dy = if crowded && k % 2 == 1 { 22.0 } else { 0.0 };
-            pos[id] = Pos2::new(x, y + dy);
-        }
-    }
-    pos
+/// Font size of the labels at zoom 1.
+const FONT_SIZE: f32 = 11.0;
+
+/// The edges the layered layout orders by: support edges and the root's edges to the
+/// structure layer.
+fn layout_edges(g: &SceneGraph) -> Vec<(usize, usize)> {
+    let mut edges: Vec<(usize, usize)> = g
+        .supports
+        .iter()
+        .filter(|e| !e.structural)
+        .map(|e| (e.supporter, e.supported))
+        .collect();
+    edges.extend(
+        g.vertices
+            .iter()
+            .filter(|v| v.kind.is_structure())
+            .map(|v| (0, v.id)),
+    );
+    edges
+}
+
+/// Support layers and edges of a graph as the layout takes them (for tests and the README's
+/// crossing counts).
+pub fn layout_input(g: &SceneGraph) -> (Vec<usize>, Vec<(usize, usize)>) {
+    (layers(g), layout_edges(g))
 }
 
 /// Draws the graph with pan (drag the background), zoom (scroll), vertices that move with
@@ -117,17 +126,10 @@ pub fn show(
     if response.hovered() {
         let scroll = ui.input(|i| i.smooth_scroll_delta.y);
         if scroll != 0.0 {
-            state.zoom = (state.zoom * (1.0 + scroll * 0.002)).clamp(0.3, 5.0);
+            state.zoom = (state.zoom * (1.0 + scroll * 0.002)).clamp(0.1, 5.0);
         }
     }
     let r = response.rect;
-    let base = layout(g, r);
-    let centre = r.center();
-    let place = |id: usize, state: &GraphViewState| {
-        let p = base[id] + state.moved.get(&id).copied().unwrap_or(Vec2::ZERO);
-        centre + (p - centre) * state.zoom + state.pan
-    };
-    let font = FontId::proportional(11.0 * state.zoom.clamp(0.6, 2.0));
     let labels: Vec<String> = g
         .vertices
         .iter()
@@ -136,14 +138,35 @@ pub fn show(
             None => v.class.clone(),
         })
         .collect();
+    // Vertex sizes from their labels at zoom 1; the drawing scales them with the zoom.
+    let base_font = FontId::proportional(FONT_SIZE);
+    let sizes: Vec<Vec2> = labels
+        .iter()
+        .map(|l| {
+            painter
+                .layout_no_wrap(l.clone(), base_font.clone(), Color32::WHITE)
+                .size()
+                + Vec2::new(10.0, 6.0)
+        })
+        .collect();
+    let (layer, layout_edges) = layout_input(g);
+    let base_rects = graph_layout::layered(&layer, &sizes, &layout_edges, r.min, r.width());
+    if !state.fitted {
+        (state.zoom, state.pan) = graph_layout::fit(graph_layout::bounds(&base_rects), r);
+        state.moved.clear();
+        state.fitted = true;
+    }
+    let base: Vec<Pos2> = base_rects.iter().map(Rect::center).collect();
+    let centre = r.center();
+    let place = |id: usize, state: &GraphViewState| {
+        let p = base[id] + state.moved.get(&id).copied().unwrap_or(Vec2::ZERO);
+        centre + (p - centre) * state.zoom + state.pan
+    };
+    let font = FontId::proportional(FONT_SIZE * state.zoom);
     let rects = |state: &GraphViewState| -> Vec<Rect> {
         g.vertices
             .iter()
-            .map(|v| {
-                let galley =
-                    painter.layout_no_wrap(labels[v.id].clone(), font.clone(), Color32::WHITE);
-                Rect::from_center_size(place(v.id, state), galley.size() + Vec2::new(10.0, 6.0))
-            })
+            .map(|v| Rect::from_center_size(place(v.id, state), sizes[v.id] * state.zoom))
             .collect()
     };
     let vertex_at = |p: Pos2, rects: &[Rect]| rects.iter().rposition(|x| x.contains(p));
@@ -221,7 +244,10 @@ pub fn show(
             EdgeLook::Missing => MISSING,
         };
         // From below the supporter's label to above the supported one's.
-        let (a, b) = (pos[s] + Vec2::new(0.0, 10.0), pos[d] - Vec2::new(0.0, 11.0));
+        let (a, b) = (
+            pos[s] + Vec2::new(0.0, current[s].height() / 2.0),
+            pos[d] - Vec2::new(0.0, current[d].height() / 2.0 + 1.0),
+        );
         if look == EdgeLook::Missing {
             painter.extend(egui::Shape::dashed_line(
                 &[a, b],

@@ -7,6 +7,7 @@ mod cloud_view;
 mod commands;
 mod dialogs;
 mod editor;
+mod graph_layout;
 mod graph_view;
 mod image_view;
 pub mod render;
