@@ -53,6 +53,8 @@ pub struct GraphViewState {
     pub support_from: Option<usize>,
     /// Where each vertex was last drawn (for tests and tools that point at vertices).
     pub drawn: Vec<Rect>,
+    /// The vertex under the pointer: its incoming and outgoing edges are highlighted.
+    pub hovered: Option<usize>,
     /// Whether zoom and pan were fitted to the panel (done on the first drawing after a
     /// frame opens or the view is reset).
     pub fitted: bool,
@@ -79,6 +81,23 @@ enum EdgeLook {
 const RIGHT: Color32 = Color32::from_rgb(40, 210, 60);
 const WRONG: Color32 = Color32::from_rgb(230, 50, 50);
 const MISSING: Color32 = Color32::from_rgb(240, 200, 40);
+
+/// How an edge is drawn while a vertex is hovered.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Emphasis {
+    Normal,
+    Highlighted,
+    Dimmed,
+}
+
+/// A hovered vertex's incoming and outgoing edges stand out, the others fade.
+fn emphasis(supporter: usize, supported: usize, hovered: Option<usize>) -> Emphasis {
+    match hovered {
+        None => Emphasis::Normal,
+        Some(v) if v == supporter || v == supported => Emphasis::Highlighted,
+        Some(_) => Emphasis::Dimmed,
+    }
+}
 
 /// Font size of the labels at zoom 1.
 const FONT_SIZE: f32 = 11.0;
@@ -232,17 +251,25 @@ pub fn show(
                 .map(|&(s, d)| (s, d, SupportType::Below, EdgeLook::Missing)),
         );
     }
+    let hovered = response.hover_pos().and_then(|p| vertex_at(p, &current));
+    state.hovered = hovered;
     for (s, d, t, look) in edges {
         if s >= pos.len() || d >= pos.len() {
             continue;
         }
+        let (width, alpha) = match emphasis(s, d, hovered) {
+            Emphasis::Normal => (1.5, 1.0),
+            Emphasis::Highlighted => (3.0, 1.0),
+            Emphasis::Dimmed => (1.0, 0.3),
+        };
         let colour = match look {
             EdgeLook::Plain if t == SupportType::Below => BELOW,
             EdgeLook::Plain => BEHIND,
             EdgeLook::Right => RIGHT,
             EdgeLook::Wrong => WRONG,
             EdgeLook::Missing => MISSING,
-        };
+        }
+        .gamma_multiply(alpha);
         // From below the supporter's label to above the supported one's.
         let (a, b) = (
             pos[s] + Vec2::new(0.0, current[s].height() / 2.0),
@@ -251,12 +278,12 @@ pub fn show(
         if look == EdgeLook::Missing {
             painter.extend(egui::Shape::dashed_line(
                 &[a, b],
-                Stroke::new(1.5, colour),
+                Stroke::new(width, colour),
                 6.0,
                 4.0,
             ));
         } else {
-            arrow(&painter, a, b, Stroke::new(1.5, colour));
+            arrow(&painter, a, b, Stroke::new(width, colour));
         }
     }
     if let (Some(from), Some(p)) = (state.support_from, response.hover_pos()) {
@@ -298,4 +325,17 @@ pub fn show(
             .and_then(|p| vertex_at(p, &current));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Emphasis, emphasis};
+
+    #[test]
+    fn a_hovered_vertex_highlights_its_own_edges_only() {
+        assert_eq!(emphasis(1, 5, None), Emphasis::Normal);
+        assert_eq!(emphasis(1, 5, Some(1)), Emphasis::Highlighted, "outgoing");
+        assert_eq!(emphasis(1, 5, Some(5)), Emphasis::Highlighted, "incoming");
+        assert_eq!(emphasis(1, 5, Some(3)), Emphasis::Dimmed);
+    }
 }

@@ -539,6 +539,8 @@ fn a_vertex_click_selects_its_region_and_view_commands_switch_views() {
     harness.get_by_label_contains("View");
     harness.hover_at(rect.center());
     harness.run();
+    // Hovering a vertex highlights its edges (the view records which vertex that is).
+    assert_eq!(harness.state().graph_state.hovered, Some(vertex));
     harness.drag_at(rect.center());
     harness.drop_at(rect.center());
     harness.run();
