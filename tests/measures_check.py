@@ -1,10 +1,14 @@
 """Independent check of the graph measures (numpy only), run by tests/eval.rs.
 
 Usage: python3 tests/measures_check.py cases.json
-Each case holds directed 0/1 matrices g and h and the Rust values of the three measures.
-The conventions are the ones src/eval/measures.rs documents: isolated vertices get a
-self-loop, fewer than two vertices give lambda_2 = 1 and a zero projection, the projection
-covers the whole eigenspace of the second smallest Laplacian eigenvalue.
+Each case holds directed 0/1 matrices g (prediction) and h (ground truth) of their own sizes,
+the vertex pairs [g vertex or null, h vertex or null] of the union, and the Rust values of the
+three measures. The conventions are the ones src/eval/measures.rs documents (NOTES 6): Cheeger
+on each graph's own vertices; each graph's projector on its own vertices, extended with zeros
+to the union, normalised by sqrt(|V(h)|) (1 when h is empty); Naive over the union matrices;
+isolated vertices get a self-loop, fewer than two vertices give lambda_2 = 1 and a zero
+projection, the projection covers the whole eigenspace of the second smallest Laplacian
+eigenvalue.
 """
 import json
 import sys
@@ -14,6 +18,8 @@ import numpy as np
 
 def undirected(m):
     a = np.array(m, dtype=float).reshape(len(m), len(m))
+    if a.size == 0:
+        return a
     a = ((a + a.T) > 0).astype(float)
     np.fill_diagonal(a, 0.0)
     return a
@@ -63,16 +69,36 @@ def projection(a):
     return u @ u.T
 
 
-def spectral(g, h):
-    n = h.shape[0]
-    if n == 0:
-        return 0.0
-    return np.linalg.norm(projection(g) - projection(h)) / np.sqrt(n)
+def extend(p, side):
+    """The projector p of one graph over the union: entry (k, l) is p[side[k], side[l]]."""
+    n = len(side)
+    out = np.zeros((n, n))
+    for k, a in enumerate(side):
+        for l, b in enumerate(side):
+            if a is not None and b is not None:
+                out[k, l] = p[a, b]
+    return out
+
+
+def spectral(g, h, pairs):
+    pg = extend(projection(g), [x[0] for x in pairs])
+    ph = extend(projection(h), [x[1] for x in pairs])
+    return np.linalg.norm(pg - ph) / np.sqrt(max(h.shape[0], 1))
+
+
+def union(m, side):
+    n = len(side)
+    out = np.zeros((n, n), dtype=bool)
+    for k, a in enumerate(side):
+        for l, b in enumerate(side):
+            if a is not None and b is not None:
+                out[k, l] = m[a][b] > 0
+    return out
 
 
 def naive(g, h):
-    g = np.array(g, dtype=bool)
-    h = np.array(h, dtype=bool)
+    g = np.asarray(g, dtype=bool)
+    h = np.asarray(h, dtype=bool)
     union = np.logical_or(g, h).sum()
     return 0.0 if union == 0 else np.logical_xor(g, h).sum() / union
 
@@ -82,7 +108,10 @@ def main():
     bad = 0
     for k, c in enumerate(cases):
         ug, uh = undirected(c["g"]), undirected(c["h"])
-        mine = {"cheeger": cheeger(ug, uh), "spectral": spectral(ug, uh), "naive": naive(c["g"], c["h"])}
+        pairs = c["pairs"]
+        mg = union(c["g"], [x[0] for x in pairs])
+        mh = union(c["h"], [x[1] for x in pairs])
+        mine = {"cheeger": cheeger(ug, uh), "spectral": spectral(ug, uh, pairs), "naive": naive(mg, mh)}
         for name, value in mine.items():
             if abs(value - c[name]) > 1e-9:
                 bad += 1

@@ -36,7 +36,7 @@ impl Default for CompareConfig {
 }
 
 /// The union vertex set: each entry is (prediction vertex, ground-truth vertex), either
-/// missing where a vertex has no partner (it stays isolated in the other graph).
+/// missing where a vertex has no partner (the other graph has no vertex there).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct VertexMatch {
     pub pairs: Vec<(Option<usize>, Option<usize>)>,
@@ -150,22 +150,6 @@ fn predicate(t: SupportType) -> &'static str {
     }
 }
 
-/// Directed adjacency over the union vertex set, for one side.
-fn union_matrix(g: &SceneGraph, index: &BTreeMap<usize, usize>, n: usize) -> Vec<Vec<u8>> {
-    let own = g.adjacency();
-    let mut m = vec![vec![0u8; n]; n];
-    for (i, row) in own.iter().enumerate() {
-        for (j, &v) in row.iter().enumerate() {
-            if v > 0
-                && let (Some(&a), Some(&b)) = (index.get(&i), index.get(&j))
-            {
-                m[a][b] = 1;
-            }
-        }
-    }
-    m
-}
-
 /// Triplets of a graph, with vertex ids mapped by `index`.
 fn triplets(
     g: &SceneGraph,
@@ -232,13 +216,14 @@ pub fn compare(pred: &SceneGraph, gt: &SceneGraph, cfg: &CompareConfig) -> Compa
             gi.insert(*g, k);
         }
     }
-    let mp = union_matrix(pred, &pi, n);
-    let mg = union_matrix(gt, &gi, n);
-    let (up, ug) = (measures::undirected(&mp), measures::undirected(&mg));
+    let (own_p, own_g) = (pred.adjacency(), gt.adjacency());
+    let mp = measures::union_matrix(&own_p, &m.pairs.iter().map(|x| x.0).collect::<Vec<_>>());
+    let mg = measures::union_matrix(&own_g, &m.pairs.iter().map(|x| x.1).collect::<Vec<_>>());
+    let gm = measures::measure(&own_p, &own_g, &m.pairs);
     let mut c = Comparison {
-        cheeger: measures::cheeger(&up, &ug),
-        spectral: measures::spectral(&up, &ug),
-        naive: measures::naive(&mp, &mg),
+        cheeger: gm.cheeger,
+        spectral: gm.spectral,
+        naive: gm.naive,
         vertices: n,
         ..Comparison::default()
     };

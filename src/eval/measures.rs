@@ -1,19 +1,29 @@
-//! The paper's graph measures on the undirected versions of two graphs over one vertex set
-//! (Section 6 and the supplement), with these definitions (NOTES 6, 7):
+//! The paper's graph measures of a predicted scene graph G against the ground truth H
+//! (Section 6 and the supplement), on the undirected versions of the graphs, with these
+//! definitions (NOTES 6, 7):
 //! - Cheeger: |(u_G - l_G) - (u_H - l_H)| with l = (1 - lambda_2)/2 and u = sqrt(2 - 2 lambda_2),
-//!   lambda_2 the second largest eigenvalue of the random walk matrix D^-1 A;
-//! - Spectral: ||P_G - P_H||_F / sqrt(|V(H)|), P the orthogonal projection onto the eigenspace
-//!   of the second smallest eigenvalue of the normalised Laplacian I - D^-1/2 A D^-1/2 (the
-//!   whole eigenspace where the eigenvalue repeats, so the solver's choice does not matter);
-//! - Naive: |M_G xor M_H| / |M_G or M_H| on the (directed) adjacency matrices.
+//!   lambda_2 the second largest eigenvalue of the random walk matrix D^-1 A, each graph's
+//!   bounds computed **on its own vertices** (a difference of two numbers: nothing is padded);
+//! - Spectral: ||P_G - P_H||_F / sqrt(|V(H)|), P a graph's orthogonal projection onto the
+//!   eigenspace of the second smallest eigenvalue of its own normalised Laplacian
+//!   I - D^-1/2 A D^-1/2 (the whole eigenspace where the eigenvalue repeats, so the solver's
+//!   choice does not matter), computed on its own vertex set and extended with zeros to the
+//!   union of matched and unmatched vertices; |V(H)| is the ground truth's vertex count;
+//! - Naive: |M_G xor M_H| / |M_G or M_H| on the (directed) adjacency matrices over the union
+//!   (a vertex without a partner has an empty row and column in the other graph).
 //!
-//! Conventions, so that no measure is ever NaN: an isolated vertex gets a self-loop in the
-//! random walk (it stays put: P_ii = 1, its Laplacian row is 0), so each connected component,
-//! isolated vertices included, adds an eigenvalue 1 to D^-1 A and 0 to the Laplacian; a graph
-//! of fewer than two vertices has lambda_2 = 1 (l = u = 0) and P = 0; Naive of two empty
-//! matrices is 0; lambda_2 within 1e-10 of 1 is 1 (see [`lambda2`]).
+//! Degenerate cases, so that no measure is ever NaN: a graph of fewer than two vertices has
+//! lambda_2 = 1 (l = u = 0: there is no cut) and P = 0 (there is no second eigenvalue); an
+//! isolated vertex (only in a hand-made graph: a scene graph is connected through its root)
+//! gets a self-loop in the random walk (it stays put: P_ii = 1, its Laplacian row is 0), so each
+//! connected component adds an eigenvalue 1 to D^-1 A and 0 to the Laplacian; Spectral with an
+//! empty ground truth divides by 1 instead of 0; Naive of two empty matrices is 0; lambda_2 within
+//! 1e-10 of 1 is 1 (see [`lambda2`]).
 
 use nalgebra::{DMatrix, SymmetricEigen};
+
+/// How the measures are computed, for the output that prints them (NOTES 6: state it).
+pub const MEASURES_DEFINITION: &str = "Cheeger on each graph's own vertices; Spectral: each graph's own normalised-Laplacian projector, extended with zeros to the matched union, / sqrt(|V(truth)|)";
 
 /// Eigenvalues closer than this count as one (repeated) eigenvalue.
 const EIGEN_TOLERANCE: f64 = 1e-9;
@@ -102,14 +112,110 @@ pub fn fiedler_projection(a: &DMatrix<f64>) -> DMatrix<f64> {
     p
 }
 
-/// The spectral measure of a prediction `g` against the ground truth `h`.
+/// One side of a vertex matching: for each union vertex, the graph's own vertex (if any).
+type Side = Vec<Option<usize>>;
+
+/// The spectral measure of a prediction `g` against the ground truth `h` whose vertices are
+/// paired by `pairs` (union vertex k is `g`'s vertex `pairs[k].0` and `h`'s `pairs[k].1`,
+/// either missing where a vertex has no partner): each projector on its own graph, extended
+/// with zeros to the union, normalised by sqrt(|V(H)|) (NOTES 6). Pairs naming a vertex
+/// outside its graph count as missing.
+#[must_use]
+pub fn spectral_matched(
+    g: &DMatrix<f64>,
+    h: &DMatrix<f64>,
+    pairs: &[(Option<usize>, Option<usize>)],
+) -> f64 {
+    let (pg, ph) = (fiedler_projection(g), fiedler_projection(h));
+    let sg: Side = pairs
+        .iter()
+        .map(|x| x.0.filter(|&i| i < g.nrows()))
+        .collect();
+    let sh: Side = pairs
+        .iter()
+        .map(|x| x.1.filter(|&i| i < h.nrows()))
+        .collect();
+    let entry = |p: &DMatrix<f64>, s: &Side, k: usize, l: usize| match (s[k], s[l]) {
+        (Some(i), Some(j)) => p[(i, j)],
+        _ => 0.0,
+    };
+    let mut sum = 0.0;
+    for k in 0..pairs.len() {
+        for l in 0..pairs.len() {
+            let d = entry(&pg, &sg, k, l) - entry(&ph, &sh, k, l);
+            sum += d * d;
+        }
+    }
+    // Vertices of either graph that no pair names still carry their projector's mass.
+    let unnamed = |p: &DMatrix<f64>, s: &Side| {
+        let named: Vec<bool> = (0..p.nrows()).map(|i| s.contains(&Some(i))).collect();
+        let mut extra = 0.0;
+        for i in 0..p.nrows() {
+            for j in 0..p.nrows() {
+                if !named[i] || !named[j] {
+                    extra += p[(i, j)] * p[(i, j)];
+                }
+            }
+        }
+        extra
+    };
+    sum += unnamed(&pg, &sg) + unnamed(&ph, &sh);
+    sum.sqrt() / (h.nrows().max(1) as f64).sqrt()
+}
+
+/// The spectral measure of two graphs on one vertex set (vertex i of `g` is vertex i of
+/// `h`); see [`spectral_matched`].
 #[must_use]
 pub fn spectral(g: &DMatrix<f64>, h: &DMatrix<f64>) -> f64 {
-    let n = h.nrows();
-    if n == 0 {
-        return 0.0;
+    let n = g.nrows().max(h.nrows());
+    let pairs: Vec<(Option<usize>, Option<usize>)> = (0..n).map(|i| (Some(i), Some(i))).collect();
+    spectral_matched(g, h, &pairs)
+}
+
+/// The three measures of one prediction against its ground truth.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct GraphMeasures {
+    pub cheeger: f64,
+    pub spectral: f64,
+    pub naive: f64,
+}
+
+/// A directed adjacency over the union vertex set, from one graph's own matrix and its side
+/// of the matching (vertices without a partner elsewhere keep their edges; vertices of the
+/// other graph get empty rows and columns).
+#[must_use]
+pub fn union_matrix(own: &[Vec<u8>], side: &[Option<usize>]) -> Vec<Vec<u8>> {
+    let n = side.len();
+    let mut m = vec![vec![0u8; n]; n];
+    for (k, a) in side.iter().enumerate() {
+        for (l, b) in side.iter().enumerate() {
+            if let (Some(i), Some(j)) = (a, b)
+                && own.get(*i).and_then(|r| r.get(*j)).is_some_and(|&v| v > 0)
+            {
+                m[k][l] = 1;
+            }
+        }
     }
-    (fiedler_projection(g) - fiedler_projection(h)).norm() / (n as f64).sqrt()
+    m
+}
+
+/// Cheeger, Spectral and Naive of a prediction (own directed adjacency `g`) against the
+/// ground truth (`h`), their vertices paired by `pairs` as in [`spectral_matched`]: Cheeger
+/// and each projector on the graph's own vertices, Naive over the union.
+#[must_use]
+pub fn measure(
+    g: &[Vec<u8>],
+    h: &[Vec<u8>],
+    pairs: &[(Option<usize>, Option<usize>)],
+) -> GraphMeasures {
+    let (ug, uh) = (undirected(g), undirected(h));
+    let side_g: Vec<Option<usize>> = pairs.iter().map(|x| x.0).collect();
+    let side_h: Vec<Option<usize>> = pairs.iter().map(|x| x.1).collect();
+    GraphMeasures {
+        cheeger: cheeger(&ug, &uh),
+        spectral: spectral_matched(&ug, &uh, pairs),
+        naive: naive(&union_matrix(g, &side_g), &union_matrix(h, &side_h)),
+    }
 }
 
 /// The naive measure |M_G xor M_H| / |M_G or M_H| of two directed 0/1 matrices of one size.
