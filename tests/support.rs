@@ -156,3 +156,107 @@ fn one_region_and_no_regions() {
     let s = solve_rounded(&p, &lp, &[]).unwrap();
     assert_eq!(s.assignment.len(), 1);
 }
+
+/// A region whose cheap class (b) cannot be supported by anything, and whose supported class
+/// (a) is dear: the integer optimum pays for a. The per-option form of the marginalisation
+/// (sum over c_j of chi <= B_C(i, c_i) for each supporter option) lets the LP put half of B_C
+/// on b while both options' chi use a, a bound of 2.25 below the optimum 3; the tight form of
+/// NOTES 4 (summed over the supporters, equal to B_C) gives the optimum, integral. (The two
+/// options' costs differ so that the optimum is unique.)
+#[test]
+fn the_tight_marginalisation_closes_the_per_option_gap() {
+    let hidden = || SupportOption {
+        supporter: OptionSupporter::Hidden {
+            support_type: SupportType::Below,
+        },
+        cost: 0.0,
+        pair_cost: vec![vec![0.0]],
+    };
+    let on = |region, cost| SupportOption {
+        supporter: OptionSupporter::Region {
+            region,
+            support_type: SupportType::Below,
+        },
+        cost,
+        pair_cost: vec![vec![0.0], vec![f64::INFINITY]],
+    };
+    let p = SupportProblem {
+        regions: vec![
+            ProblemRegion {
+                classes: vec![(4, 2.0), (5, 0.0)],
+                options: vec![on(1, 1.0), on(2, 1.5)],
+            },
+            ProblemRegion {
+                classes: vec![(2, 0.0)],
+                options: vec![hidden()],
+            },
+            ProblemRegion {
+                classes: vec![(3, 0.0)],
+                options: vec![hidden()],
+            },
+        ],
+        floor_class: FLOOR,
+    };
+    let (_, brute) = p.brute_force().unwrap();
+    assert!((brute - 3.0).abs() < 1e-9, "{brute}");
+    let lp = Lp::new(&p);
+    let s = solve_rounded(&p, &lp, &[]).unwrap();
+    assert!(
+        (s.lp_bound - brute).abs() < 1e-6,
+        "LP bound {} below the optimum {brute}",
+        s.lp_bound
+    );
+    assert_eq!(s.optimality, Optimality::Integral);
+    assert!((s.energy - brute).abs() < 1e-6);
+}
+
+/// The mirror constraint summed over both support types: region 0 can rest on region 1 from
+/// below or from behind, either only if region 1 is of the dear class 2 (its cheap class 3
+/// supports nothing). A per-option mirror (sum over c_i of chi <= B_C(j, c_j) for each option)
+/// lets half of each type use class 2 while region 1 pays half of it, a bound of 1.25 below the
+/// optimum 2; summed over the types by region j (at most one holds) the LP gives the optimum.
+#[test]
+fn the_supporter_class_is_one_class_over_both_support_types() {
+    let on = |support_type, cost| SupportOption {
+        supporter: OptionSupporter::Region {
+            region: 1,
+            support_type,
+        },
+        cost,
+        pair_cost: vec![vec![0.0, f64::INFINITY]],
+    };
+    let hidden = |cost, classes: usize| SupportOption {
+        supporter: OptionSupporter::Hidden {
+            support_type: SupportType::Below,
+        },
+        cost,
+        pair_cost: vec![vec![0.0]; classes],
+    };
+    let p = SupportProblem {
+        regions: vec![
+            ProblemRegion {
+                classes: vec![(4, 0.0)],
+                options: vec![
+                    on(SupportType::Below, 0.0),
+                    on(SupportType::Behind, 0.5),
+                    hidden(5.0, 1),
+                ],
+            },
+            ProblemRegion {
+                classes: vec![(2, 2.0), (3, 0.0)],
+                options: vec![hidden(0.0, 2)],
+            },
+        ],
+        floor_class: FLOOR,
+    };
+    let (_, brute) = p.brute_force().unwrap();
+    assert!((brute - 2.0).abs() < 1e-9, "{brute}");
+    let lp = Lp::new(&p);
+    let s = solve_rounded(&p, &lp, &[]).unwrap();
+    assert!(
+        (s.lp_bound - brute).abs() < 1e-6,
+        "LP bound {} below the optimum {brute}",
+        s.lp_bound
+    );
+    assert_eq!(s.optimality, Optimality::Integral);
+}

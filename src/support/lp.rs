@@ -7,8 +7,17 @@
 //! - sum_o B_SP(i, o) = 1 and sum_c B_C(i, c) = 1 (one supporter and one class each);
 //! - B_SP(i, floor) = B_C(i, floor class) (the floor, and only the floor, needs no support);
 //! - sum_{c_i, c_j} chi(i, o, c_i, c_j) = B_SP(i, o);
-//! - sum_{c_j} chi(i, o, c_i, c_j) <= B_C(i, c_i) and sum_{c_i} chi(i, o, c_i, c_j) <= B_C(j, c_j);
+//! - the supported region's class, summed over all its supporters (NOTES 4, the tight form):
+//!   sum_{o, c_j} chi(i, o, c_i, c_j) = B_C(i, c_i), with B_SP(i, floor) standing for the floor
+//!   option's (class-free) chi under the floor class: one supporter per region, so the class
+//!   chosen for i is the class every one of its chi carries;
+//! - the supporter's class, summed over both support types by region j (at most one of them
+//!   holds): sum_{o by j, c_i} chi(i, o, c_i, c_j) <= B_C(j, c_j);
 //! - all variables in [0, 1] (the relaxation; the upper bounds follow from the equalities).
+//!
+//! A per-option form (sum_{c_j} chi(i, o, c_i, c_j) <= B_C(i, c_i) for each o) has the same
+//! integer points but a weaker relaxation: it lets a region spread B_C over a cheap class while
+//! its chi use another class's pair costs under several options.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -85,6 +94,11 @@ impl Lp {
         let mut ineq = Vec::new();
         for (i, r) in p.regions.iter().enumerate() {
             let mut opts = Vec::with_capacity(r.options.len());
+            // The supported side, per class of i, over every option (NOTES 4).
+            let mut by_ci: Vec<Vec<(Var, f64)>> = vec![Vec::new(); r.classes.len()];
+            // The supporter side, per (supporter region, its class), over both types.
+            let mut by_cj: std::collections::BTreeMap<(usize, usize), Vec<(Var, f64)>> =
+                std::collections::BTreeMap::new();
             for o in &r.options {
                 let v = var(o.cost, &mut cost);
                 opts.push(v);
@@ -93,6 +107,7 @@ impl Lp {
                         // B_SP(i, floor) = B_C(i, floor class).
                         if let Some(c) = (0..r.classes.len()).find(|&c| p.is_floor_class(i, c)) {
                             eq.push((vec![(v, 1.0), (b_c[i][c], -1.0)], 0.0));
+                            by_ci[c].push((v, 1.0));
                         } else {
                             eq.push((vec![(v, 1.0)], 0.0));
                         }
@@ -102,44 +117,40 @@ impl Lp {
                         for (ci, row) in o.pair_cost.iter().enumerate() {
                             if let Some(&pc) = row.first()
                                 && pc.is_finite()
+                                && ci < by_ci.len()
                             {
                                 let x = var(pc, &mut cost);
                                 link.push((x, 1.0));
-                                ineq.push((vec![(x, 1.0), (b_c[i][ci], -1.0)], 0.0));
+                                by_ci[ci].push((x, 1.0));
                             }
                         }
                         eq.push((link, 0.0));
                     }
                     OptionSupporter::Region { region: j, .. } => {
                         let mut link = vec![(v, -1.0)];
-                        let mut by_ci: Vec<Vec<(Var, f64)>> = vec![Vec::new(); r.classes.len()];
-                        let mut by_cj: Vec<Vec<(Var, f64)>> =
-                            vec![Vec::new(); p.regions[j].classes.len()];
+                        let classes_j = p.regions.get(j).map_or(0, |rj| rj.classes.len());
                         for (ci, row) in o.pair_cost.iter().enumerate() {
                             for (cj, &pc) in row.iter().enumerate() {
-                                if pc.is_finite() && ci < by_ci.len() && cj < by_cj.len() {
+                                if pc.is_finite() && ci < by_ci.len() && cj < classes_j {
                                     let x = var(pc, &mut cost);
                                     link.push((x, 1.0));
                                     by_ci[ci].push((x, 1.0));
-                                    by_cj[cj].push((x, 1.0));
+                                    by_cj.entry((j, cj)).or_default().push((x, 1.0));
                                 }
                             }
                         }
                         eq.push((link, 0.0));
-                        for (ci, mut row) in by_ci.into_iter().enumerate() {
-                            if !row.is_empty() {
-                                row.push((b_c[i][ci], -1.0));
-                                ineq.push((row, 0.0));
-                            }
-                        }
-                        for (cj, mut row) in by_cj.into_iter().enumerate() {
-                            if !row.is_empty() {
-                                row.push((b_c[j][cj], -1.0));
-                                ineq.push((row, 0.0));
-                            }
-                        }
                     }
                 }
+            }
+            // Every class gets its row: a class no option can carry is ruled out.
+            for (ci, mut row) in by_ci.into_iter().enumerate() {
+                row.push((b_c[i][ci], -1.0));
+                eq.push((row, 0.0));
+            }
+            for ((j, cj), mut row) in by_cj {
+                row.push((b_c[j][cj], -1.0));
+                ineq.push((row, 0.0));
             }
             // One supporter, one class.
             eq.push((opts.iter().map(|&v| (v, 1.0)).collect(), 1.0));
