@@ -5,9 +5,11 @@
 
 mod common;
 
+use support_graph::eval::compare::{CompareConfig, compare};
 use support_graph::eval::{SupportScore, score_frame};
 use support_graph::frame::Dataset;
 use support_graph::frame::classes::ClassList;
+use support_graph::graph::build::{GraphConfig, from_inference, from_truth};
 use support_graph::learn::data::{AnnotatedFrame, load_annotated};
 use support_graph::learn::logistic::FitConfig;
 use support_graph::learn::priors::Priors;
@@ -89,6 +91,7 @@ fn inference_beats_both_baselines_on_generated_rooms() {
     let models = Models::shipped().unwrap();
     let cfg = SupportConfig::default();
     let fs = frames(4242, 12);
+    let gcfg = GraphConfig::default();
     let mut scores = [SupportScore::default(); 3];
     for f in &fs {
         let input = InferenceInput {
@@ -109,7 +112,13 @@ fn inference_beats_both_baselines_on_generated_rooms() {
                 inf.flags
             );
             let pred: Vec<_> = inf.regions.iter().map(|r| r.supporter).collect();
-            scores[k].add(score_frame(&pred, &f.supporters));
+            let classes: Vec<u16> = f.regions.iter().map(|r| r.class).collect();
+            let s = score_frame(&pred, &f.supporters, &classes);
+            // One accuracy definition: the benchmark's, over the graphs' object vertices.
+            let graph = from_inference(&f.frame, &f.analysis, &f.regions, &inf, &gcfg);
+            let c = compare(&graph, &from_truth(f, &gcfg), &CompareConfig::default());
+            assert_eq!(s, c.support, "frame {} method {k}", f.index);
+            scores[k].add(s);
         }
     }
     let [full, structure, nearest] = scores.map(|s| s.accuracy());

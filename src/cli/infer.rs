@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
+use support_graph::eval::support::ACCURACY_DEFINITION;
 use support_graph::eval::{SupportScore, score_frame};
 use support_graph::graph::GraphConfig;
 use support_graph::graph::build::{from_inference, from_truth};
@@ -155,6 +156,7 @@ pub fn run(a: &InferArgs) -> Result<()> {
                 .with_context(|| format!("loading frame {index}"))?;
             let mut f = AnnotatedFrame::prepare(index, frame, annotation.as_ref());
             let truth = f.supporters.clone();
+            let truth_classes: Vec<u16> = f.regions.iter().map(|r| r.class).collect();
             if let (Some(dir), true) = (&a.truth_out, annotation.is_some()) {
                 let g = from_truth(&f, &GraphConfig::default());
                 file::save(&g, &dir.join(format!("{}.graph.json", f.frame.source.name)))?;
@@ -183,7 +185,7 @@ pub fn run(a: &InferArgs) -> Result<()> {
             // Detected regions are scored against the truth by `benchmark` and `eval`, which
             // match them to the ground-truth objects.
             let score = if score_regions {
-                score_frame(&pred, &truth)
+                score_frame(&pred, &truth, &truth_classes)
             } else {
                 SupportScore::default()
             };
@@ -239,7 +241,7 @@ pub fn run(a: &InferArgs) -> Result<()> {
     println!("{frames} frames, LP integral in {integral}");
     if total.objects > 0 {
         println!(
-            "support accuracy {:.3} (with type {:.3}) over {} annotated objects",
+            "support accuracy {:.3} (with type {:.3}) over {} annotated objects ({ACCURACY_DEFINITION})",
             total.accuracy(),
             total.accuracy_with_type(),
             total.objects
@@ -273,6 +275,10 @@ pub fn tune(a: &TuneArgs) -> Result<()> {
     bar.finish_and_clear();
     let mut best: Option<(f64, SupportConfig)> = None;
     println!(
+        "support accuracy ({ACCURACY_DEFINITION}) on {} validation frames",
+        frames.len()
+    );
+    println!(
         "{:>8} {:>10} {:>9} {:>9} {:>9}",
         "alpha_C", "alpha_dist", "k_hidden", "accuracy", "with type"
     );
@@ -288,7 +294,8 @@ pub fn tune(a: &TuneArgs) -> Result<()> {
                 let scores = support_graph::util::parallel_map(frames.len(), 0, |k| {
                     let inf = infer_frame(&frames[k], &models, &cfg, Method::Full);
                     let pred: Vec<_> = inf.regions.iter().map(|r| r.supporter).collect();
-                    score_frame(&pred, &frames[k].supporters)
+                    let classes: Vec<u16> = frames[k].regions.iter().map(|r| r.class).collect();
+                    score_frame(&pred, &frames[k].supporters, &classes)
                 });
                 let mut s = SupportScore::default();
                 for x in scores {
@@ -309,7 +316,7 @@ pub fn tune(a: &TuneArgs) -> Result<()> {
         bail!("nothing searched")
     };
     println!(
-        "chosen: alpha_C {}, alpha_dist {}, k_hidden {} (accuracy with type {acc:.4})",
+        "chosen: alpha_C {}, alpha_dist {}, k_hidden {} (support accuracy with type {acc:.4}, {ACCURACY_DEFINITION})",
         cfg.alpha_class, cfg.alpha_dist, cfg.k_hidden
     );
     support_graph::util::write_atomic(&a.out, serde_json::to_string_pretty(&cfg)?.as_bytes())
