@@ -285,9 +285,12 @@ fn simulated_detections_segment_into_regions_close_to_the_objects() {
         normals: &normals,
         alignment: &alignment,
     };
-    let dets = SimulatedDetector::default().detect(&f);
+    // The segmentation is measured on the `good` detector's boxes: how well the default
+    // detector finds objects is the test below.
+    let detector = SimulatedDetector::preset("good").unwrap();
+    let dets = detector.detect(&f);
     assert!(!dets.detections.is_empty());
-    let again = SimulatedDetector::default().detect(&f);
+    let again = detector.detect(&f);
     assert_eq!(dets, again, "seeded");
     let sp = slic(&f.rgb, &f.depth, &SlicConfig::default());
     let (regions, _) = regions_from_detections(
@@ -300,7 +303,21 @@ fn simulated_detections_segment_into_regions_close_to_the_objects() {
     );
     let truth = from_labels(&f, &geo, &RegionConfig::default());
     let mut ious = Vec::new();
-    for t in &truth {
+    let cl = ClassList::builtin();
+    // Objects the detector found (a box at IoU 0.5), and the floor and walls from geometry.
+    let found = |t: &support_graph::regions::Region| {
+        ["floor", "wall"].contains(&cl.working_name(t.class))
+            || dets.detections.iter().any(|d| {
+                let b = Box2 {
+                    x0: d.bbox[0],
+                    y0: d.bbox[1],
+                    x1: d.bbox[2],
+                    y1: d.bbox[3],
+                };
+                b.iou(&t.bbox) >= 0.5
+            })
+    };
+    for t in truth.iter().filter(|t| found(t)) {
         let set: std::collections::HashSet<u32> = t.pixels.iter().copied().collect();
         let best = regions
             .iter()
@@ -313,11 +330,255 @@ fn simulated_detections_segment_into_regions_close_to_the_objects() {
     }
     let mean = ious.iter().sum::<f64>() / ious.len() as f64;
     assert!(
-        mean > 0.55,
-        "mean IoU {mean:.3} over {} objects",
+        mean > 0.55 && ious.len() >= 5,
+        "mean IoU {mean:.3} over {} found objects",
         ious.len()
     );
     for r in &regions {
         assert!((r.class_probs.iter().sum::<f32>() - 1.0).abs() < 1e-3);
     }
+}
+
+/// The best box IoU of `b` among the label regions, and that region's class.
+fn best_truth(b: &Box2, truth: &[support_graph::regions::Region]) -> Option<(f64, u16)> {
+    truth
+        .iter()
+        .map(|t| (t.bbox.iou(b), t.class))
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+}
+
+/// What the detector test counts: (found, total) pairs, top-class scores, box counts.
+#[derive(Default, Debug)]
+struct Stats {
+    found_small: (usize, usize),
+    found_large: (usize, usize),
+    found_bed: (usize, usize),
+    found_props: (usize, usize),
+    right: Vec<f64>,
+    wrong: Vec<f64>,
+    cross_structure: usize,
+    false_positives: usize,
+    structure_boxes: usize,
+}
+
+/// The default detector behaves like a real one over 30 generated rooms: no floor, wall or
+/// ceiling boxes; misses by size and by class; confusions across structure classes; right and
+/// wrong top classes with overlapping scores; false positives; and the `good` and `poor`
+/// settings on either side of it.
+#[test]
+fn the_simulated_detector_models_a_real_one() {
+    let cl = ClassList::builtin();
+    let frames: Vec<_> = (0..30)
+        .map(|k| synth::generate(31, k, &SynthConfig::default()).frame)
+        .collect();
+    let truths: Vec<_> = frames
+        .iter()
+        .map(|f| {
+            let cfg = AlignConfig::default();
+            let cloud = PointCloud::from_depth(&f.depth, &f.intrinsics);
+            let normals = normals::estimate(&cloud, cfg.normal_radius, cfg.edge_threshold);
+            let alignment = align_frame(f, &cfg).unwrap();
+            let geo = FrameGeometry {
+                cloud: &cloud,
+                normals: &normals,
+                alignment: &alignment,
+            };
+            from_labels(f, &geo, &RegionConfig::default())
+        })
+        .collect();
+    let run = |d: &SimulatedDetector| {
+        let mut s = Stats::default();
+        for (f, truth) in frames.iter().zip(&truths) {
+            let dets = d.detect(f);
+            let boxes: Vec<(Box2, String, f64)> = dets
+                .detections
+                .iter()
+                .map(|x| {
+                    let (name, score) =
+                        x.sc.iter()
+                            .max_by(|a, b| a.1.total_cmp(b.1))
+                            .map(|(n, v)| (n.clone(), *v))
+                            .unwrap();
+                    let b = Box2 {
+                        x0: x.bbox[0],
+                        y0: x.bbox[1],
+                        x1: x.bbox[2],
+                        y1: x.bbox[3],
+                    };
+                    (b, name, score)
+                })
+                .collect();
+            for (b, name, score) in &boxes {
+                if ["floor", "wall", "ceiling"].contains(&name.as_str()) {
+                    s.structure_boxes += 1;
+                }
+                match best_truth(b, truth) {
+                    Some((iou, class)) if iou >= 0.5 => {
+                        let truth_name = cl.working_name(class);
+                        if truth_name == name {
+                            s.right.push(*score);
+                        } else {
+                            s.wrong.push(*score);
+                            let id = cl.working_id(name).unwrap();
+                            if cl.structure_of(id) != cl.structure_of(class) {
+                                s.cross_structure += 1;
+                            }
+                        }
+                    }
+                    _ => s.false_positives += 1,
+                }
+            }
+            for t in truth {
+                let name = cl.working_name(t.class);
+                if ["floor", "wall", "ceiling"].contains(&name) {
+                    continue;
+                }
+                let found = usize::from(boxes.iter().any(|(b, _, _)| b.iou(&t.bbox) >= 0.5));
+                let add = |x: &mut (usize, usize)| {
+                    x.0 += found;
+                    x.1 += 1;
+                };
+                if t.pixel_count < 500 {
+                    add(&mut s.found_small);
+                } else if t.pixel_count > 5000 {
+                    add(&mut s.found_large);
+                }
+                if name == "bed" {
+                    add(&mut s.found_bed);
+                }
+                if ["books", "paper", "box", "other prop"].contains(&name) {
+                    add(&mut s.found_props);
+                }
+            }
+        }
+        s
+    };
+    let rate = |x: (usize, usize)| x.0 as f64 / x.1.max(1) as f64;
+    let d = run(&SimulatedDetector::default());
+    println!("{d:?}");
+    assert_eq!(
+        d.structure_boxes, 0,
+        "object detectors box no floor or walls"
+    );
+    assert!(
+        rate(d.found_small) + 0.2 < rate(d.found_large),
+        "misses by size: {:?} {:?}",
+        d.found_small,
+        d.found_large
+    );
+    assert!(
+        d.found_bed.1 > 5 && rate(d.found_props) + 0.2 < rate(d.found_bed),
+        "misses by class: beds {:?}, props {:?}",
+        d.found_bed,
+        d.found_props
+    );
+    let share_wrong = d.wrong.len() as f64 / (d.wrong.len() + d.right.len()) as f64;
+    assert!(
+        (0.1..0.5).contains(&share_wrong),
+        "confusions {share_wrong:.3}"
+    );
+    assert!(d.cross_structure > 0, "confusions across structure classes");
+    // Overlapping scores: some wrong top classes score above the median right one.
+    let mut right = d.right.clone();
+    right.sort_by(f64::total_cmp);
+    let median = right[right.len() / 2];
+    assert!(d.wrong.iter().filter(|&&w| w > median).count() * 10 > d.wrong.len());
+    assert!(
+        d.false_positives >= 30,
+        "{} false positives",
+        d.false_positives
+    );
+    let good = run(&SimulatedDetector::preset("good").unwrap());
+    let poor = run(&SimulatedDetector::preset("poor").unwrap());
+    let found = |s: &Stats| s.right.len() + s.wrong.len();
+    assert!(found(&good) > found(&d) && found(&d) > found(&poor));
+    let wrong = |s: &Stats| s.wrong.len() as f64 / found(s) as f64;
+    assert!(wrong(&good) < wrong(&d) && wrong(&d) < wrong(&poor));
+    assert!(good.false_positives < d.false_positives && d.false_positives < poor.false_positives);
+    assert!(SimulatedDetector::preset("perfect").is_none());
+    // Boxing the structure is a knob.
+    let with = run(&SimulatedDetector {
+        box_structure: true,
+        ..SimulatedDetector::default()
+    });
+    assert!(with.structure_boxes > 30);
+}
+
+/// A detector that boxes no floor or walls still gives a floor and walls, from geometry (the
+/// aligned floor plane and the wall planes), close to the true ones; turned off, they vanish.
+#[test]
+fn floor_and_walls_come_from_geometry_when_no_box_holds_them() {
+    let cl = ClassList::builtin();
+    let (floor, wall) = (
+        cl.working_id("floor").unwrap(),
+        cl.working_id("wall").unwrap(),
+    );
+    let mut floors = Vec::new();
+    let mut walls = Vec::new();
+    for k in 0..6 {
+        let f = synth::generate(9, k, &SynthConfig::default()).frame;
+        let cfg = AlignConfig::default();
+        let cloud = PointCloud::from_depth(&f.depth, &f.intrinsics);
+        let normals = normals::estimate(&cloud, cfg.normal_radius, cfg.edge_threshold);
+        let alignment = align_frame(&f, &cfg).unwrap();
+        let geo = FrameGeometry {
+            cloud: &cloud,
+            normals: &normals,
+            alignment: &alignment,
+        };
+        let dets = SimulatedDetector::default().detect(&f);
+        let sp = slic(&f.rgb, &f.depth, &SlicConfig::default());
+        let (regions, _) = regions_from_detections(
+            &f,
+            &geo,
+            &dets,
+            &sp,
+            &DetectionConfig::default(),
+            &RegionConfig::default(),
+        );
+        let truth = from_labels(&f, &geo, &RegionConfig::default());
+        let pixel_iou = |a: &[u32], b: &[u32]| {
+            let set: std::collections::HashSet<u32> = a.iter().copied().collect();
+            let inter = b.iter().filter(|p| set.contains(p)).count();
+            inter as f64 / (a.len() + b.len() - inter) as f64
+        };
+        for t in truth.iter().filter(|t| t.class == floor || t.class == wall) {
+            // Walls that show only a sliver are not asked for.
+            if t.pixel_count < 10_000 {
+                continue;
+            }
+            let best = regions
+                .iter()
+                .filter(|r| r.class == t.class)
+                .map(|r| pixel_iou(&t.pixels, &r.pixels))
+                .fold(0.0, f64::max);
+            if t.class == floor {
+                floors.push(best);
+            } else {
+                walls.push(best);
+            }
+        }
+        for r in regions
+            .iter()
+            .filter(|r| r.class == floor || r.class == wall)
+        {
+            assert_eq!(r.source, support_graph::regions::RegionSource::Geometry);
+        }
+        let (off, _) = regions_from_detections(
+            &f,
+            &geo,
+            &dets,
+            &sp,
+            &DetectionConfig {
+                structure_from_geometry: false,
+                ..DetectionConfig::default()
+            },
+            &RegionConfig::default(),
+        );
+        assert!(off.iter().all(|r| r.class != floor && r.class != wall));
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    println!("floor IoU {floors:?}, wall IoU {walls:?}");
+    assert!(floors.len() >= 4 && mean(&floors) > 0.6, "{floors:?}");
+    assert!(walls.len() >= 6 && mean(&walls) > 0.5, "{walls:?}");
 }

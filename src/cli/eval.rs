@@ -9,11 +9,13 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use support_graph::eval::compare::{CompareConfig, Comparison, compare, precision_recall_f1};
+use support_graph::eval::measures::MEASURES_DEFINITION;
+use support_graph::eval::support::ACCURACY_DEFINITION;
 use support_graph::eval::{SupportScore, plots};
 use support_graph::graph::build::{GraphConfig, from_inference, from_truth};
 use support_graph::graph::{SceneGraph, file};
 use support_graph::learn::data::{AnnotatedFrame, prepare_detected};
-use support_graph::regions::simulate::SimulatedDetector;
+use support_graph::regions::simulate::{PRESETS, SimulatedDetector};
 use support_graph::support::{InferenceInput, Method, SupportConfig, infer};
 
 use super::infer::load_models;
@@ -129,7 +131,7 @@ fn print_report(r: &Report) {
         println!("  skipped: {s}");
     }
     println!(
-        "support accuracy {:.3}, with type {:.3} ({} objects)",
+        "support accuracy {:.3}, with type {:.3} ({} objects; {ACCURACY_DEFINITION})",
         r.support.accuracy(),
         r.support.accuracy_with_type(),
         r.support.objects
@@ -144,7 +146,7 @@ fn print_report(r: &Report) {
         "  behind {:>6}  {:>6}",
         r.type_confusion[1][0], r.type_confusion[1][1]
     );
-    println!("measure     mean      variance");
+    println!("measure     mean      variance   ({MEASURES_DEFINITION})");
     for (name, (m, v)) in [
         ("Cheeger", r.cheeger),
         ("Spectral", r.spectral),
@@ -290,6 +292,9 @@ pub struct BenchmarkArgs {
     /// Seed of the simulated detector for the detected-regions columns.
     #[arg(long, default_value_t = 1)]
     pub detector_seed: u64,
+    /// Setting of the simulated detector for the detected-regions columns.
+    #[arg(long, default_value = "default", value_parser = clap::builder::PossibleValuesParser::new(PRESETS))]
+    pub detector: String,
 }
 
 const METHODS: [Method; 3] = [Method::Full, Method::Structure, Method::Nearest];
@@ -356,7 +361,7 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
             let t = Instant::now();
             let dets = SimulatedDetector {
                 seed: a.detector_seed,
-                ..SimulatedDetector::default()
+                ..SimulatedDetector::preset(&a.detector).unwrap_or_default()
             }
             .detect(&f.frame);
             let d = prepare_detected(&f.frame, &dets);
@@ -400,7 +405,11 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
         frames.len()
     );
     println!();
-    println!("Table 2: support accuracy");
+    println!("Table 2: support accuracy ({ACCURACY_DEFINITION})");
+    println!(
+        "detected regions: the simulated detector, setting {} (seed {})",
+        a.detector, a.detector_seed
+    );
     println!(
         "{:<34} {:>17} {:>17}",
         "", "ground-truth regs", "detected regions"
@@ -430,7 +439,9 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
         );
     }
     println!();
-    println!("Table 3: graph measures of this method's graphs, mean (variance)");
+    println!(
+        "Table 3: graph measures of this method's graphs, mean (variance) ({MEASURES_DEFINITION})"
+    );
     println!(
         "{:<20} {:>20} {:>20} {:>20}",
         "regions", "Cheeger", "Spectral", "Naive"

@@ -12,7 +12,7 @@ use support_graph::geometry::{AlignConfig, Alignment, Normals, PointCloud, Surfa
 use support_graph::regions::detections::{
     DetectionConfig, DetectionFile, regions_from_detections, surface_cue,
 };
-use support_graph::regions::simulate::SimulatedDetector;
+use support_graph::regions::simulate::{PRESETS, SimulatedDetector};
 use support_graph::regions::slic::{SlicConfig, slic};
 use support_graph::regions::{FrameGeometry, Region, RegionConfig, from_labels};
 use support_graph::synth::{self, SynthConfig};
@@ -23,35 +23,43 @@ pub enum Source {
     Detections,
 }
 
-/// The simulated detector's rates.
+/// The simulated detector: a named setting, and any knob overridden.
 #[derive(clap::Args, Debug, Clone)]
 pub struct SimArgs {
-    /// Simulated detector: box jitter (share of the box size).
-    #[arg(long, default_value_t = 0.05)]
-    pub jitter: f64,
-    /// Simulated detector: probability of a class confusion.
-    #[arg(long, default_value_t = 0.1)]
-    pub confusion: f64,
-    /// Simulated detector: probability of missing an object under 600 pixels.
-    #[arg(long, default_value_t = 0.3)]
-    pub miss_small: f64,
-    /// Simulated detector: expected false positives per frame.
-    #[arg(long, default_value_t = 1.0)]
-    pub false_positives: f64,
+    /// Simulated detector setting: default (after Gupta et al. 2014's RGB-D R-CNN), good, poor.
+    #[arg(long, default_value = "default", value_parser = clap::builder::PossibleValuesParser::new(PRESETS))]
+    pub detector: String,
+    /// Simulated detector: box jitter (share of the box size), overriding the setting's.
+    #[arg(long)]
+    pub jitter: Option<f64>,
+    /// Simulated detector: confusion rate for a class of quality 0 (times 1 - quality).
+    #[arg(long)]
+    pub confusion: Option<f64>,
+    /// Simulated detector: multiplies every class's recall.
+    #[arg(long)]
+    pub recall_scale: Option<f64>,
+    /// Simulated detector: expected false positives per frame (on clutter).
+    #[arg(long)]
+    pub false_positives: Option<f64>,
+    /// Simulated detector: box the floor, walls and ceiling too (object detectors do not).
+    #[arg(long)]
+    pub box_structure: bool,
     /// Simulated detector: seed.
     #[arg(long, default_value_t = 1)]
     pub detector_seed: u64,
 }
 
 impl SimArgs {
-    fn detector(&self) -> SimulatedDetector {
+    pub fn detector(&self) -> SimulatedDetector {
+        let d = SimulatedDetector::preset(&self.detector).unwrap_or_default();
         SimulatedDetector {
             seed: self.detector_seed,
-            jitter: self.jitter,
-            confusion: self.confusion,
-            miss_small: self.miss_small,
-            false_positives: self.false_positives,
-            ..SimulatedDetector::default()
+            jitter: self.jitter.unwrap_or(d.jitter),
+            confusion: self.confusion.unwrap_or(d.confusion),
+            recall_scale: self.recall_scale.unwrap_or(d.recall_scale),
+            false_positives: self.false_positives.unwrap_or(d.false_positives),
+            box_structure: self.box_structure || d.box_structure,
+            ..d
         }
     }
 }
@@ -304,7 +312,8 @@ pub fn accuracy(count: usize, seed: u64, sim: &SimArgs) -> Result<()> {
     times.sort_by(f64::total_cmp);
     println!("detection-mode regions on {count} generated frames (seed {seed}):");
     println!(
-        "  objects {total}, found by the simulated detector {found} ({:.1}%)",
+        "  objects {total}, found by the simulated detector ({} setting) {found} ({:.1}%)",
+        sim.detector,
         100.0 * found as f64 / total.max(1) as f64
     );
     println!("  mean IoU of found objects with their best region: {mean:.3}");

@@ -300,6 +300,7 @@ pub fn clean(
 
 /// Detection settings.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct DetectionConfig {
     /// w of the weighted score sw = sb + w * sc that ranks boxes in suppression (the paper
     /// leaves it open; see NOTES.md, 9).
@@ -308,6 +309,9 @@ pub struct DetectionConfig {
     pub nms_iou: f64,
     /// A superpixel goes to a box when more than this share of its area lies inside.
     pub inside_share: f64,
+    /// When no kept detection is of the floor (or of a wall), take the floor (the walls) from
+    /// geometry: [`structure_from_geometry`].
+    pub structure_from_geometry: bool,
 }
 
 impl Default for DetectionConfig {
@@ -316,6 +320,7 @@ impl Default for DetectionConfig {
             score_weight: 1.0,
             nms_iou: 0.5,
             inside_share: 0.8,
+            structure_from_geometry: true,
         }
     }
 }
@@ -496,6 +501,24 @@ pub fn regions_from_detections(
     let (clean, warnings) = clean(dets, frame.width(), frame.height());
     let kept = suppress(clean, cfg);
     let masks = segment(&kept, sp, Some(&frame.depth), cfg);
+    let classes = ClassList::builtin();
+    let boxed = |name: &str| {
+        let id = classes.working_id(name);
+        kept.iter().any(|d| Some(d.class) == id)
+    };
+    // Object detectors box no floor or walls: then they come from geometry, from the pixels
+    // no detection took (the smallest-box-first rule, walls and floor being the largest).
+    let mut taken = vec![false; (frame.width() * frame.height()) as usize];
+    for m in &masks {
+        for &p in m {
+            taken[p as usize] = true;
+        }
+    }
+    let structure = if cfg.structure_from_geometry {
+        structure_from_geometry(frame, geo, &taken, !boxed("floor"), !boxed("wall"))
+    } else {
+        Vec::new()
+    };
     let mut regions = Vec::new();
     for (d, pixels) in kept.iter().zip(masks) {
         // Class probabilities: the detector's scores, normalised, with a floor so no class is
@@ -518,6 +541,149 @@ pub fn regions_from_detections(
             regions.push(r);
         }
     }
+    for (k, (class, pixels)) in structure.into_iter().enumerate() {
+        let n = classes.working.len();
+        let mut probs = vec![0.1 / (n.max(2) - 1) as f32; n];
+        if let Some(p) = probs.get_mut(usize::from(class).saturating_sub(1)) {
+            *p = 0.9;
+        }
+        if let Some(r) = build_region(frame, geo, RegionSource::Geometry, k, pixels, probs, rcfg) {
+            regions.push(r);
+        }
+    }
     finish(&mut regions, frame.width(), frame.height());
     (regions, warnings)
 }
+
+/// A pixel in room coordinates: its point, its normal (where known) and its camera depth.
+type RoomPixel = ([f64; 3], Option<[f64; 3]>, f64);
+
+/// Tolerance of the floor and wall planes at camera depth `z` (metres): 3 cm plus 1 cm a metre,
+/// about the sensor's noise at range.
+fn plane_tolerance(z: f64) -> f64 {
+    0.03 + 0.01 * z
+}
+
+/// The floor and the walls from geometry, for detectors that box neither (most do not): the
+/// floor is the pixels on the aligned floor plane (height within [`plane_tolerance`], normal
+/// within 25 degrees of up where known); each wall is the farthest plane along one of the four
+/// wall directions (room x and z, both ways) that holds at least [`MIN_WALL_PIXELS`] vertical
+/// pixels facing it, at least 30 cm from the camera: nothing stands beyond a wall. Only pixels
+/// `taken` by no detection are used. Returns (working class id, pixels) per region, the floor
+/// first, walls in the order +x, -x, +z, -z.
+#[must_use]
+pub fn structure_from_geometry(
+    frame: &Frame,
+    geo: &FrameGeometry<'_>,
+    taken: &[bool],
+    floor: bool,
+    walls: bool,
+) -> Vec<(u16, Vec<u32>)> {
+    let classes = ClassList::builtin();
+    let (Some(floor_id), Some(wall_id)) = (classes.working_id("floor"), classes.working_id("wall"))
+    else {
+        return Vec::new();
+    };
+    let n = (frame.width() * frame.height()) as usize;
+    let rot = geo.alignment.rotation();
+    let (cos_floor, cos_wall) = (25f64.to_radians().cos(), 30f64.to_radians().cos());
+    // Room coordinates, room normals (None where unknown) and camera depth of each pixel.
+    let mut room: Vec<Option<RoomPixel>> = Vec::with_capacity(n);
+    for p in 0..n {
+        let c = geo.cloud.points.get(p).copied().unwrap_or([f32::NAN; 3]);
+        if taken.get(p).copied().unwrap_or(true) || !c[2].is_finite() {
+            room.push(None);
+            continue;
+        }
+        let r = geo
+            .alignment
+            .to_room([f64::from(c[0]), f64::from(c[1]), f64::from(c[2])]);
+        let nn = geo.normals.normals.get(p).copied().unwrap_or([f32::NAN; 3]);
+        let normal = nn[0].is_finite().then(|| {
+            let v =
+                rot * nalgebra::Vector3::new(f64::from(nn[0]), f64::from(nn[1]), f64::from(nn[2]));
+            [v.x, v.y, v.z]
+        });
+        room.push(Some((r, normal, f64::from(c[2]))));
+    }
+    let mut out = Vec::new();
+    let mut used = vec![false; n];
+    if floor {
+        let pixels: Vec<u32> = (0..n)
+            .filter(|&p| {
+                room[p].is_some_and(|(r, normal, z)| {
+                    r[1].abs() <= plane_tolerance(z) && normal.is_none_or(|v| v[1] >= cos_floor)
+                })
+            })
+            .map(|p| p as u32)
+            .collect();
+        for &p in &pixels {
+            used[p as usize] = true;
+        }
+        if !pixels.is_empty() {
+            out.push((floor_id, pixels));
+        }
+    }
+    if !walls {
+        return out;
+    }
+    let camera = geo.alignment.to_room([0.0, 0.0, 0.0]);
+    for (axis, sign) in [(0usize, 1.0f64), (0, -1.0), (2, 1.0), (2, -1.0)] {
+        // Vertical pixels facing along this direction, by their distance from the camera.
+        let mut bins: BTreeMap<i64, usize> = BTreeMap::new();
+        for (p, x) in room.iter().enumerate() {
+            if let Some((r, Some(v), _)) = x
+                && !used[p]
+                && r[1] > 0.05
+                && v[axis].abs() >= cos_wall
+            {
+                let d = sign * (r[axis] - camera[axis]);
+                if d > 0.3 {
+                    *bins.entry((d / BIN).floor() as i64).or_insert(0) += 1;
+                }
+            }
+        }
+        // The farthest bin that, with its two neighbours, holds enough pixels.
+        let Some(&plane_bin) = bins.keys().rev().find(|&&b| {
+            (b - 1..=b + 1)
+                .map(|k| bins.get(&k).copied().unwrap_or(0))
+                .sum::<usize>()
+                >= MIN_WALL_PIXELS
+        }) else {
+            continue;
+        };
+        // The plane's distance: the pixel-weighted mean of the three bins.
+        let (mut sum, mut count) = (0.0, 0usize);
+        for k in plane_bin - 1..=plane_bin + 1 {
+            let c = bins.get(&k).copied().unwrap_or(0);
+            sum += (k as f64 + 0.5) * BIN * c as f64;
+            count += c;
+        }
+        let plane = sum / count.max(1) as f64;
+        let pixels: Vec<u32> = (0..n)
+            .filter(|&p| {
+                !used[p]
+                    && room[p].is_some_and(|(r, normal, z)| {
+                        r[1] > plane_tolerance(z)
+                            && (sign * (r[axis] - camera[axis]) - plane).abs()
+                                <= plane_tolerance(z) + BIN
+                            && normal.is_none_or(|v| v[axis].abs() >= cos_wall)
+                    })
+            })
+            .map(|p| p as u32)
+            .collect();
+        for &p in &pixels {
+            used[p as usize] = true;
+        }
+        if !pixels.is_empty() {
+            out.push((wall_id, pixels));
+        }
+    }
+    out
+}
+
+/// Width of the distance bins in which wall planes are looked for, metres.
+const BIN: f64 = 0.04;
+
+/// Vertical pixels a wall plane needs to count as a wall (about 1% of a 640x480 frame).
+pub const MIN_WALL_PIXELS: usize = 3000;

@@ -22,6 +22,9 @@ pub enum RegionSource {
     Labels,
     /// A detection segmented with superpixels.
     Detection,
+    /// The floor or a wall found from geometry (the aligned floor plane, wall planes) where
+    /// the detector boxed none.
+    Geometry,
 }
 
 /// A 2D box in pixels: columns x0..x1, rows y0..y1 (exclusive ends).
