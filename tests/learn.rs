@@ -280,3 +280,99 @@ fn a_held_supporter_is_kept_by_inference() {
         free.energy
     );
 }
+
+/// Per class, how many generated objects are supported from below and from behind, over
+/// `rooms` rooms of every scene type.
+fn generated_type_counts(rooms: usize) -> std::collections::BTreeMap<&'static str, (usize, usize)> {
+    use support_graph::frame::support::SupportType;
+    let mut counts = std::collections::BTreeMap::new();
+    let mut rng = support_graph::synth::rng::Rng::new(2024);
+    for k in 0..rooms {
+        let room = support_graph::synth::layout::build_room(k % 10, 1.0, &mut rng);
+        for o in room.objects.iter().filter(|o| o.structure.is_none()) {
+            let e = counts.entry(o.class).or_insert((0, 0));
+            match o.support_type {
+                SupportType::Below => e.0 += 1,
+                SupportType::Behind => e.1 += 1,
+            }
+        }
+    }
+    counts
+}
+
+/// Generated rooms hold objects of one class both ways, so that the support type is not
+/// fixed by the class: pictures and mirrors hung and standing, towels on counters and on
+/// rails, bags on the floor and on hooks, televisions on cabinets and on walls, props on
+/// surfaces and on walls.
+#[test]
+fn generated_rooms_hold_objects_of_one_class_both_ways() {
+    let counts = generated_type_counts(400);
+    let mut both = Vec::new();
+    for (class, (below, behind)) in &counts {
+        let n = below + behind;
+        if n >= 30 && *below * 20 >= n && *behind * 20 >= n {
+            both.push(*class);
+        }
+    }
+    println!("held both ways (at least 5% each): {both:?}");
+    for c in [
+        "picture",
+        "mirror",
+        "towel",
+        "bag",
+        "television",
+        "other prop",
+    ] {
+        assert!(both.contains(&c), "{c}: {:?}", counts.get(c));
+    }
+}
+
+/// The generator's share of support from behind per class against COCA's real NYUv2
+/// support lists (bedrooms), for the classes it holds both ways (doors, which COCA mostly
+/// has standing on the floor, stay hung on their wall here).
+#[test]
+fn generated_support_types_follow_the_real_rates() {
+    let Some(shared) = common::shared_dir("generated_support_types_follow_the_real_rates") else {
+        return;
+    };
+    let mut real = Priors::empty(1.0);
+    real.add_coca_bedrooms(
+        &shared
+            .join("nyuv2/maandaan-COCA_GI16/data/training/SUNRGBD/bedroom_support_labels_v2.mat"),
+    )
+    .unwrap();
+    let cl = ClassList::builtin();
+    let generated = generated_type_counts(400);
+    let (mut compared, mut off) = (0, Vec::new());
+    for c in &cl.working {
+        let (below, behind) = real.type_counts(c.id);
+        if below + behind < 20.0 {
+            continue;
+        }
+        let real_share = behind / (below + behind);
+        let Some(&(gb, gh)) = generated.get(c.name.as_str()) else {
+            continue;
+        };
+        let gen_share = gh as f64 / (gb + gh).max(1) as f64;
+        println!(
+            "{:<14} COCA {:>4} supports, {:.2} from behind; generated {:>5}, {:.2}",
+            c.name,
+            below + behind,
+            real_share,
+            gb + gh,
+            gen_share
+        );
+        // Classes the generator holds both ways are near the real share.
+        if gb * 20 >= gb + gh && gh * 20 >= gb + gh && gb + gh >= 30 {
+            compared += 1;
+            if (gen_share - real_share).abs() > 0.15 {
+                off.push(format!(
+                    "{}: generated {gen_share:.2} from behind, COCA {real_share:.2}",
+                    c.name
+                ));
+            }
+        }
+    }
+    assert!(off.is_empty(), "{off:?}");
+    assert!(compared >= 3, "{compared} classes compared");
+}

@@ -182,8 +182,28 @@ fn ground_truth_is_consistent_for_every_scene_type() {
         assert!((1.0..=1.8).contains(&c.height));
         assert!((0.0..=30.0).contains(&c.pitch_deg) && c.roll_deg.abs() <= 5.0);
     }
-    assert!(hidden > 0, "some supporters are hidden");
     assert!(behind > 10, "support from behind occurs");
+    // Hidden supporters are rare in open default views (a few per thousand objects): look for
+    // them where foreground occluders and clutter block the view.
+    for k in 0..20 {
+        let f = synth::generate(
+            7,
+            k,
+            &SynthConfig {
+                occlusion: 1.0,
+                clutter: 2.0,
+                ..SynthConfig::default()
+            },
+        );
+        check_supports(&f);
+        hidden += f
+            .truth
+            .objects
+            .iter()
+            .filter(|o| o.supporter == 0 && o.class != "floor")
+            .count();
+    }
+    assert!(hidden > 0, "some supporters are hidden");
 }
 
 #[test]

@@ -164,6 +164,17 @@ impl Priors {
         all
     }
 
+    /// Support counts of a supported class by type, over every supporter: (from below, from
+    /// behind).
+    #[must_use]
+    pub fn type_counts(&self, supported: u16) -> (f64, f64) {
+        self.support
+            .get(usize::from(supported).wrapping_sub(1))
+            .map_or((0.0, 0.0), |r| {
+                r.iter().fold((0.0, 0.0), |(b, h), c| (b + c[0], h + c[1]))
+            })
+    }
+
     /// Total support counts of a supported class.
     #[must_use]
     pub fn support_count(&self, supported: u16) -> f64 {

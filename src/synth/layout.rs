@@ -120,6 +120,46 @@ const fn row(
 
 use Placement::{FloorFree as FF, FloorWall as FW, On, Wall as WL};
 
+/// Classes that real rooms hold both ways (books on a shelf and books on a wall rack, a
+/// picture hung on a wall and one standing on a dresser, a lamp on a table and one fixed to a
+/// wall, a towel on a counter and one on a rail, a bag on the floor and one on a hook): each
+/// object of the class takes the other placement with this probability. The rates follow the
+/// share of the other support type in COCA's real NYUv2 support lists (bedrooms, Sadeghipour
+/// et al.; `tests/learn.rs` compares them), so that the support type is not fixed by the class.
+const OTHER_WAY: &[(&str, f64, Placement)] = &[
+    // COCA: 510 pictures, 60% from behind.
+    (
+        "picture",
+        0.4,
+        On(&["cabinet", "night stand", "table", "counter", "shelves"]),
+    ),
+    // 37 mirrors, 62% from behind.
+    ("mirror", 0.38, On(&["cabinet", "counter", "table"])),
+    // 42 televisions, 12% from behind.
+    ("television", 0.12, WL),
+    // 207 lamps, 1% from behind.
+    ("lamp", 0.02, WL),
+    // 21 towels, 29% from behind.
+    ("towel", 0.29, WL),
+    // 257 books, none from behind.
+    ("books", 0.02, WL),
+    // 86 bags, 27% from behind.
+    ("bag", 0.27, WL),
+    // 136 clothes, 4% from behind.
+    ("clothes", 0.04, WL),
+    // 1474 other props, 9% from behind.
+    ("other prop", 0.09, WL),
+];
+
+/// The placement of one object of row `r`: its row's, or with [`OTHER_WAY`]'s probability
+/// the other one.
+fn placement_of(r: &ClassRow, rng: &mut Rng) -> Placement {
+    match OTHER_WAY.iter().find(|x| x.0 == r.class) {
+        Some(&(_, p, other)) if rng.chance(p) => other,
+        _ => r.placement,
+    }
+}
+
 const TOPS: &[&str] = &[
     "table",
     "cabinet",
@@ -419,6 +459,9 @@ fn prop_size(class: &str, rng: &mut Rng) -> [f64; 3] {
         "clothes" => ((0.3, 0.6), (0.3, 0.5), (0.05, 0.15)),
         "television" => ((0.4, 0.9), (0.06, 0.2), (0.3, 0.6)),
         "sink" => ((0.45, 0.6), (0.38, 0.48), (0.12, 0.22)),
+        // Standing on a surface, upright.
+        "picture" => ((0.2, 0.45), (0.02, 0.05), (0.2, 0.45)),
+        "mirror" => ((0.3, 0.5), (0.02, 0.04), (0.4, 0.6)),
         _ => ((0.06, 0.3), (0.06, 0.3), (0.05, 0.35)),
     };
     [
@@ -438,6 +481,14 @@ fn wall_item(class: &str, rng: &mut Rng, ceiling: f64) -> ([f64; 3], f64) {
         "curtain" => ((0.6, 1.5), (1.8, 2.2), 0.06, (0.05, 0.3)),
         "door" => ((0.8, 0.95), (2.0, 2.1), 0.04, (0.0, 0.0)),
         "television" => ((0.8, 1.3), (0.5, 0.8), 0.06, (1.0, 1.4)),
+        // Props held from behind: a wall lamp, a towel on a rail, books on a wall rack, a
+        // bag or clothes on a hook, a clock.
+        "lamp" => ((0.15, 0.3), (0.2, 0.35), 0.15, (1.5, 1.9)),
+        "towel" => ((0.3, 0.6), (0.4, 0.7), 0.04, (0.8, 1.2)),
+        "books" => ((0.15, 0.4), (0.15, 0.3), 0.2, (1.2, 1.6)),
+        "bag" => ((0.3, 0.45), (0.3, 0.45), 0.12, (1.0, 1.5)),
+        "clothes" => ((0.4, 0.6), (0.6, 1.0), 0.1, (0.6, 1.2)),
+        "other prop" => ((0.2, 0.4), (0.2, 0.4), 0.05, (1.3, 1.9)),
         _ => ((0.6, 1.2), (0.6, 0.8), 0.35, (1.45, 1.55)),
     };
     let h = rng.range(h0, h1).min(ceiling - 0.1);
@@ -649,11 +700,12 @@ pub fn build_room(scene: usize, clutter: f64, rng: &mut Rng) -> Room {
             .round()
             .max(1.0) as usize;
         for _ in 0..n {
+            let placement = placement_of(r, rng);
             for _attempt in 0..25 {
-                let placed = match r.placement {
+                let placed = match placement {
                     Placement::FloorWall | Placement::FloorFree => place_furniture(
                         r.class,
-                        r.placement == Placement::FloorWall,
+                        placement == Placement::FloorWall,
                         size,
                         &objects,
                         rng,
