@@ -300,7 +300,11 @@ pub fn show(
     };
     let mut out = ImageOutput::default();
     if response.drag_started() && primary {
-        let at = response.interact_pointer_pos();
+        // Where the button went down: egui tells a drag only once the pointer has moved past
+        // its threshold, by when it may be over another region.
+        let at = ui
+            .input(|i| i.pointer.press_origin())
+            .or(response.interact_pointer_pos());
         if draw {
             drag.box_start = at.map(to_image);
         } else {
