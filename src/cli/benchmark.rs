@@ -12,12 +12,13 @@ use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use support_graph::eval::compare::{CompareConfig, Comparison, compare};
+use support_graph::eval::measures::MEASURES_DEFINITION;
 use support_graph::eval::{SupportScore, plots};
 use support_graph::frame::Dataset;
 use support_graph::frame::support::read_splits;
 use support_graph::graph::build::{GraphConfig, from_inference, from_truth};
 use support_graph::learn::data::{AnnotatedFrame, prepare_detected};
-use support_graph::regions::simulate::SimulatedDetector;
+use support_graph::regions::simulate::{PRESETS, SimulatedDetector};
 use support_graph::regions::{ClassCondition, for_inference};
 use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
 
@@ -51,6 +52,9 @@ pub struct BenchmarkArgs {
     /// Seed of the simulated detector for the detected-regions columns.
     #[arg(long, default_value_t = 1)]
     pub detector_seed: u64,
+    /// Setting of the simulated detector for the detected-regions columns.
+    #[arg(long, default_value = "default", value_parser = clap::builder::PossibleValuesParser::new(PRESETS))]
+    pub detector: String,
 }
 
 const METHODS: [Method; 3] = [Method::Full, Method::Structure, Method::Nearest];
@@ -59,8 +63,9 @@ const METHOD_NAMES: [&str; 3] = [
     "Silberman-style (structure classes)",
     "nearest supporting surface",
 ];
-/// Per-frame results of an older layout are computed again, never misread.
-const RESULT_VERSION: u32 = 1;
+/// Per-frame results of an older layout, or of older measures (2: Cheeger and Spectral on
+/// each graph's own vertices, the tight LP), are computed again, never misread.
+const RESULT_VERSION: u32 = 2;
 const STAGES: [&str; 6] = [
     "load",
     "geometry + label regions",
@@ -108,7 +113,7 @@ fn ms(t: Instant) -> f64 {
 }
 
 /// A short fingerprint of the models, so that results of other models are never reused.
-fn fingerprint(models: &Models, detector_seed: u64) -> Result<String> {
+fn fingerprint(models: &Models, detector: &SimulatedDetector) -> Result<String> {
     // FNV-1a over the models' JSON.
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for text in [
@@ -123,7 +128,10 @@ fn fingerprint(models: &Models, detector_seed: u64) -> Result<String> {
             h = h.wrapping_mul(0x0100_0000_01b3);
         }
     }
-    Ok(format!("models {h:016x}, detector seed {detector_seed}"))
+    Ok(format!(
+        "models {h:016x}, detector {}",
+        serde_json::to_string(detector)?
+    ))
 }
 
 /// Runs every method on one test frame.
@@ -132,7 +140,7 @@ fn run_frame(
     index: usize,
     models: &Models,
     key: &str,
-    detector_seed: u64,
+    detector: &SimulatedDetector,
 ) -> Result<Option<FrameResult>> {
     let scfg = SupportConfig::default();
     let gcfg = GraphConfig::default();
@@ -195,11 +203,7 @@ fn run_frame(
         }
     }
     let t = Instant::now();
-    let dets = SimulatedDetector {
-        seed: detector_seed,
-        ..SimulatedDetector::default()
-    }
-    .detect(&f.frame);
+    let dets = detector.detect(&f.frame);
     let d = prepare_detected(&f.frame, &dets);
     result.times[2] = ms(t);
     for (k, m) in METHODS.iter().enumerate() {
@@ -351,7 +355,11 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
             )
         }
     };
-    let key = fingerprint(&models, a.detector_seed)?;
+    let detector = SimulatedDetector {
+        seed: a.detector_seed,
+        ..SimulatedDetector::preset(&a.detector).unwrap_or_default()
+    };
+    let key = fingerprint(&models, &detector)?;
     // One plain, unique file name per test frame (frame names come from data).
     let mut stems = support_graph::util::names::UniqueStems::new();
     let frame_paths: Vec<Option<PathBuf>> = test
@@ -374,7 +382,7 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
             progress.inc(1);
             return Ok(Some(r));
         }
-        let r = run_frame(dataset.as_ref(), index, &models, &key, a.detector_seed)
+        let r = run_frame(dataset.as_ref(), index, &models, &key, &detector)
             .with_context(|| format!("frame {} of {}", index + 1, a.data.display()))?;
         if let (Some(r), Some(p)) = (&r, &path) {
             support_graph::util::write_atomic(p, serde_json::to_string(r)?.as_bytes())
@@ -423,6 +431,11 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
         frames.len()
     );
     println!("models: {models_name}");
+    println!(
+        "detected regions: the simulated detector, setting {} (seed {}; floor and walls from \
+         geometry unless boxed)",
+        a.detector, a.detector_seed
+    );
     for f in &with_problems {
         for p in &f.problems {
             println!("  warning: {}: support row left out: {p}", f.name);
@@ -517,7 +530,9 @@ fn print_tables(frames: &[FrameResult], t2: &[[SupportScore; 3]; 3], t3: &[[(f64
         frames.len()
     );
     println!();
-    println!("Table 3: graph measures of this method's graphs, mean (variance)");
+    println!(
+        "Table 3: graph measures of this method's graphs, mean (variance); {MEASURES_DEFINITION}"
+    );
     println!(
         "{:<54} {:>17} {:>17} {:>17}",
         "regions", "Cheeger", "Spectral", "Naive"

@@ -9,6 +9,8 @@ use anyhow::{Context, Result, bail};
 use support_graph::eval::compare::{
     CompareConfig, Comparison, compare, ground_truth_problems, precision_recall_f1,
 };
+use support_graph::eval::measures::MEASURES_DEFINITION;
+use support_graph::eval::support::ACCURACY_DEFINITION;
 use support_graph::eval::{SupportScore, plots};
 use support_graph::graph::{SceneGraph, file};
 use support_graph::util::output::Inputs;
@@ -133,7 +135,7 @@ fn print_report(r: &Report) {
         println!("  skipped: {s}");
     }
     println!(
-        "support accuracy {:.3}, with type {:.3} ({} objects)",
+        "support accuracy {:.3}, with type {:.3} ({} objects; {ACCURACY_DEFINITION})",
         r.support.accuracy(),
         r.support.accuracy_with_type(),
         r.support.objects
@@ -148,7 +150,7 @@ fn print_report(r: &Report) {
         "  behind {:>6}  {:>6}",
         r.type_confusion[1][0], r.type_confusion[1][1]
     );
-    println!("measure     mean      variance");
+    println!("measure     mean      variance   ({MEASURES_DEFINITION})");
     for (name, (m, v)) in [
         ("Cheeger", r.cheeger),
         ("Spectral", r.spectral),
