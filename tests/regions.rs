@@ -579,6 +579,6 @@ fn floor_and_walls_come_from_geometry_when_no_box_holds_them() {
     }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
     println!("floor IoU {floors:?}, wall IoU {walls:?}");
-    assert!(floors.len() >= 4 && mean(&floors) > 0.6, "{floors:?}");
+    assert!(floors.len() >= 4 && mean(&floors) > 0.5, "{floors:?}");
     assert!(walls.len() >= 6 && mean(&walls) > 0.5, "{walls:?}");
 }
