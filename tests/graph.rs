@@ -372,3 +372,53 @@ fn nyu_support_labels_mat_reads_into_a_graph() {
         "{e}"
     );
 }
+
+/// One rule for ground truth: a frame has it when its dataset gives a support annotation, so
+/// `export --truth` on the NYUv2 samples (labels, no support rows) writes nothing and says why,
+/// as `graph --truth` does; on generated rooms it exports every frame.
+#[test]
+fn export_truth_takes_only_annotated_frames() {
+    let bin = env!("CARGO_BIN_EXE_support-graph");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("bundle.json");
+    let ok = std::process::Command::new(bin)
+        .args(["export", "synth:3:2", "--truth", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    assert!(String::from_utf8_lossy(&ok.stdout).contains("wrote 2 graphs"));
+    let Some(shared) = common::shared_dir("export_truth_takes_only_annotated_frames") else {
+        return;
+    };
+    let samples = shared.join("nyuv2");
+    let out = dir.path().join("samples.json");
+    let r = std::process::Command::new(bin)
+        .arg("export")
+        .arg(&samples)
+        .args(["--truth", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        !r.status.success(),
+        "exported ground truth nobody annotated"
+    );
+    assert!(
+        String::from_utf8_lossy(&r.stderr).contains("no frame has a support annotation"),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    assert!(!out.exists());
+    let g = std::process::Command::new(bin)
+        .arg("graph")
+        .arg(&samples)
+        .args(["--frame", "0", "--truth"])
+        .output()
+        .unwrap();
+    assert!(!g.status.success());
+}
