@@ -22,6 +22,7 @@ use support_graph::regions::simulate::{PRESETS, SimulatedDetector};
 use support_graph::regions::{ClassCondition, for_inference};
 use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
 
+use super::eval::mean_var;
 use super::infer::load_models;
 
 #[derive(clap::Args, Debug)]
@@ -229,15 +230,6 @@ fn stored(path: &Path, key: &str) -> Option<FrameResult> {
     let text = std::fs::read_to_string(path).ok()?;
     let r: FrameResult = serde_json::from_str(&text).ok()?;
     (r.version == RESULT_VERSION && r.key == key).then_some(r)
-}
-
-fn mean_var(v: &[f64]) -> (f64, f64) {
-    if v.is_empty() {
-        return (0.0, 0.0);
-    }
-    let n = v.len() as f64;
-    let m = v.iter().sum::<f64>() / n;
-    (m, v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n)
 }
 
 fn percentile(v: &mut [f64], q: f64) -> f64 {

@@ -53,7 +53,8 @@ pub struct EvalArgs {
 }
 
 /// Mean and (population) variance.
-fn mean_var(v: &[f64]) -> (f64, f64) {
+/// Mean and variance (0, 0 for no values).
+pub(super) fn mean_var(v: &[f64]) -> (f64, f64) {
     if v.is_empty() {
         return (0.0, 0.0);
     }

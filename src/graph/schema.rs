@@ -14,6 +14,17 @@ pub fn graph_schema() -> Value {
     let mut classes: Vec<String> = cl.working.iter().map(|c| c.name.clone()).collect();
     classes.push("hidden".into());
     classes.extend(cl.scene_types.iter().cloned());
+    let support_edge = json!({
+        "type": "object",
+        "additionalProperties": false,
+        "required": ["supporter", "supported", "type"],
+        "properties": {
+            "supporter": {"type": "integer", "minimum": 0},
+            "supported": {"type": "integer", "minimum": 0},
+            "type": {"enum": ["below", "behind"]},
+            "structural": {"type": "boolean"}
+        }
+    });
     let vec3 = json!({"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3});
     json!({
         "$schema": "https://json-schema.org/draft/2020-12/schema",
@@ -60,32 +71,12 @@ pub fn graph_schema() -> Value {
             },
             "supports": {
                 "type": "array",
-                "items": {
-                    "type": "object",
-                    "additionalProperties": false,
-                    "required": ["supporter", "supported", "type"],
-                    "properties": {
-                        "supporter": {"type": "integer", "minimum": 0},
-                        "supported": {"type": "integer", "minimum": 0},
-                        "type": {"enum": ["below", "behind"]},
-                        "structural": {"type": "boolean"}
-                    }
-                }
+                "items": support_edge
             },
             "other_supports": {
                 "type": "array",
                 "description": "Ground truth only: further supporters of objects with several (NYUv2 support_labels rows beyond an object's first); a prediction naming any of them is right.",
-                "items": {
-                    "type": "object",
-                    "additionalProperties": false,
-                    "required": ["supporter", "supported", "type"],
-                    "properties": {
-                        "supporter": {"type": "integer", "minimum": 0},
-                        "supported": {"type": "integer", "minimum": 0},
-                        "type": {"enum": ["below", "behind"]},
-                        "structural": {"type": "boolean"}
-                    }
-                }
+                "items": support_edge
             },
             "relations": {
                 "type": "array",
