@@ -178,6 +178,10 @@ enum Command {
         /// edit with inference after every edit, each until shown; print the figures and close.
         #[arg(long)]
         time_window: bool,
+        /// Label regions' classes inferred by the class classifier (the paper's protocol) or
+        /// given from the labels (an oracle; classes the annotator sets are always held).
+        #[arg(long, value_enum, default_value_t = support_graph::regions::ClassCondition::Inferred)]
+        classes: support_graph::regions::ClassCondition,
     },
     /// Render the viewer offscreen (wgpu; software Vulkan works) on one frame to a PNG.
     ///
@@ -231,12 +235,18 @@ fn main() -> Result<()> {
     let args = Args::parse();
     support_graph::frame::set_max_frame_side(args.max_frame_side);
     match args.command {
-        None => gui(std::path::Path::new("builtin"), None, false),
+        None => gui(
+            std::path::Path::new("builtin"),
+            None,
+            false,
+            support_graph::regions::ClassCondition::default(),
+        ),
         Some(Command::Gui {
             path,
             annotations,
             time_window,
-        }) => gui(&path, annotations, time_window),
+            classes,
+        }) => gui(&path, annotations, time_window, classes),
         #[cfg(feature = "gui")]
         Some(Command::Render {
             path,
@@ -322,7 +332,12 @@ fn main() -> Result<()> {
 
 /// Opens the viewer on a dataset; without the `gui` feature, or without a display, says so
 /// and lists the dataset instead.
-fn gui(path: &std::path::Path, annotations: Option<PathBuf>, time_window: bool) -> Result<()> {
+fn gui(
+    path: &std::path::Path,
+    annotations: Option<PathBuf>,
+    time_window: bool,
+    classes: support_graph::regions::ClassCondition,
+) -> Result<()> {
     let dataset =
         support_graph::open_dataset(path).with_context(|| format!("opening {}", path.display()))?;
     #[cfg(feature = "gui")]
@@ -331,7 +346,7 @@ fn gui(path: &std::path::Path, annotations: Option<PathBuf>, time_window: bool) 
         let folder = support_graph::graph::store::AnnotationFolder::new(
             annotations.unwrap_or_else(|| default_annotation_dir(path)),
         );
-        if let Err(e) = app::run(dataset, models, folder, time_window) {
+        if let Err(e) = app::run(dataset, models, folder, time_window, classes) {
             eprintln!("support-graph: could not open a window ({e}); listing the dataset instead");
             cli::default_action();
         }

@@ -157,9 +157,29 @@ impl Editor {
         }
     }
 
-    /// The regions to run inference on, shared with the worker.
-    pub fn regions(&self) -> Arc<Vec<Region>> {
-        Arc::new(self.derived.regions.clone())
+    /// The derived regions as inference sees them under `classes`: with classes inferred,
+    /// label regions lose their class and its score, except where the annotator set the
+    /// class (held). Shared with the worker.
+    pub fn regions_for_inference(
+        &self,
+        classes: support_graph::regions::ClassCondition,
+    ) -> Arc<Vec<Region>> {
+        let mut regions = self.derived.regions.clone();
+        if classes == support_graph::regions::ClassCondition::Inferred {
+            for (k, r) in regions.iter_mut().enumerate() {
+                let held = self
+                    .derived
+                    .object_of
+                    .get(k)
+                    .and_then(|&o| self.annotation.objects.get(o))
+                    .is_some_and(|o| o.class_held);
+                if !held && r.source == support_graph::regions::RegionSource::Labels {
+                    r.class = 0;
+                    r.class_probs.iter_mut().for_each(|p| *p = 0.0);
+                }
+            }
+        }
+        Arc::new(regions)
     }
 
     /// The object shown as region `region`.

@@ -336,7 +336,9 @@ impl ViewerApp {
             Ok(d) => {
                 self.stash_editor();
                 let d: Arc<dyn Dataset> = Arc::from(d);
+                let classes = self.worker.classes;
                 self.worker = Worker::new(Arc::clone(&d), self.worker.models.clone());
+                self.worker.classes = classes;
                 self.dataset = d;
                 self.settings.frame = 0;
                 self.current = None;
@@ -654,10 +656,15 @@ impl ViewerApp {
         self.reinfer_joins = after_edit.then_some(ed.generation);
         let held = ed.annotation.held(&ed.derived);
         let ctx = ctx.clone();
-        self.worker
-            .reinfer(r, ed.regions(), held, ed.generation, move || {
+        self.worker.reinfer(
+            r,
+            ed.regions_for_inference(self.worker.classes),
+            held,
+            ed.generation,
+            move || {
                 ctx.request_repaint();
-            });
+            },
+        );
         self.reinfer_asked = Some(std::time::Instant::now());
         self.tell("inference running, edits held...");
     }
@@ -1903,6 +1910,7 @@ pub fn run(
     models: Result<Models, String>,
     folder: AnnotationFolder,
     time_window: bool,
+    classes: support_graph::regions::ClassCondition,
 ) -> Result<(), eframe::Error> {
     // Without an adapter the window would fail inside its setup: say what is missing.
     let info = adapter::probe().map_err(|e| eframe::Error::AppCreation(Box::new(e)))?;
@@ -1933,6 +1941,7 @@ pub fn run(
                 .and_then(|s| eframe::get_value(s, SETTINGS_KEY))
                 .unwrap_or_default();
             let mut app = ViewerApp::new(dataset, models, settings, folder);
+            app.worker.classes = classes;
             if time_window {
                 // The first edit is timed without inference after it; the user's setting
                 // is put back at the end.

@@ -5,6 +5,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
+use support_graph::regions::{ClassCondition, for_inference};
 
 use support_graph::frame::{Dataset, Frame};
 use support_graph::geometry::FrameAnalysis;
@@ -110,6 +111,8 @@ pub struct BatchProgress {
 pub struct Worker {
     dataset: Arc<dyn Dataset>,
     pub models: Option<Arc<Models>>,
+    /// What inference is told of label regions' classes (`gui --classes`).
+    pub classes: ClassCondition,
     sender: Sender<Message>,
     pub receiver: Receiver<Message>,
 }
@@ -120,6 +123,7 @@ impl Worker {
         Self {
             dataset,
             models,
+            classes: ClassCondition::default(),
             sender,
             receiver,
         }
@@ -136,8 +140,9 @@ impl Worker {
         let dataset = Arc::clone(&self.dataset);
         let models = self.models.clone();
         let sender = self.sender.clone();
+        let classes = self.classes;
         std::thread::spawn(move || {
-            let message = match load(dataset.as_ref(), models.as_deref(), index, cached) {
+            let message = match load(dataset.as_ref(), models.as_deref(), index, cached, classes) {
                 Ok(r) => Message::Loaded(Box::new(r)),
                 Err(error) => Message::Failed { index, error },
             };
@@ -212,6 +217,7 @@ impl Worker {
             self.sender.clone(),
             Arc::clone(&progress),
         );
+        let classes = self.classes;
         std::thread::spawn(move || {
             let sender = std::sync::Mutex::new(sender);
             let threads = std::thread::available_parallelism()
@@ -223,7 +229,7 @@ impl Worker {
                     return;
                 }
                 let index = indices[k];
-                if let Ok(inference) = infer_frame(dataset.as_ref(), &models, index)
+                if let Ok(inference) = infer_frame(dataset.as_ref(), &models, index, classes)
                     && let Ok(s) = sender.lock()
                 {
                     let _ = s.send(Message::Inferred {
@@ -253,6 +259,7 @@ fn prepare(
     models: Option<&Models>,
     index: usize,
     cache: Option<&mut FeatureCache>,
+    classes: ClassCondition,
 ) -> Result<(AnnotatedFrame, bool, Option<FrameInference>), String> {
     let (frame, annotation) = dataset.load_annotated(index).map_err(|e| e.to_string())?;
     let f = AnnotatedFrame::prepare(index, frame, annotation.as_ref());
@@ -261,7 +268,7 @@ fn prepare(
             &InferenceInput {
                 frame: &f.frame,
                 analysis: &f.analysis,
-                regions: &f.regions,
+                regions: &for_inference(&f.regions, classes),
                 scene: None,
             },
             m,
@@ -278,8 +285,9 @@ fn infer_frame(
     dataset: &dyn Dataset,
     models: &Models,
     index: usize,
+    classes: ClassCondition,
 ) -> Result<FrameInference, String> {
-    prepare(dataset, Some(models), index, None)?
+    prepare(dataset, Some(models), index, None, classes)?
         .2
         .ok_or_else(|| "no inference".to_owned())
 }
@@ -289,12 +297,13 @@ fn load(
     models: Option<&Models>,
     index: usize,
     cached: Option<FrameInference>,
+    classes: ClassCondition,
 ) -> Result<FrameResult, String> {
     let t = Instant::now();
     // A cached inference is used as it is: the frame is not inferred again.
     let models = if cached.is_some() { None } else { models };
     let mut features = FeatureCache::new();
-    let (f, annotated, inferred) = prepare(dataset, models, index, Some(&mut features))?;
+    let (f, annotated, inferred) = prepare(dataset, models, index, Some(&mut features), classes)?;
     let gcfg = GraphConfig::default();
     let inference = cached.or(inferred);
     let inferred_graph = inference
