@@ -182,6 +182,10 @@ enum Command {
         /// given from the labels (an oracle; classes the annotator sets are always held).
         #[arg(long, value_enum, default_value_t = support_graph::regions::ClassCondition::Inferred)]
         classes: support_graph::regions::ClassCondition,
+        /// NYUv2: Silberman et al.'s support_labels.mat, the "ground truth" graph source
+        /// (default: one beside the .mat file).
+        #[arg(long)]
+        support: Option<PathBuf>,
     },
     /// Render the viewer offscreen (wgpu; software Vulkan works) on one frame to a PNG.
     ///
@@ -238,6 +242,7 @@ fn main() -> Result<()> {
         None => gui(
             std::path::Path::new("builtin"),
             None,
+            None,
             false,
             support_graph::regions::ClassCondition::default(),
         ),
@@ -246,7 +251,8 @@ fn main() -> Result<()> {
             annotations,
             time_window,
             classes,
-        }) => gui(&path, annotations, time_window, classes),
+            support,
+        }) => gui(&path, support.as_deref(), annotations, time_window, classes),
         #[cfg(feature = "gui")]
         Some(Command::Render {
             path,
@@ -334,12 +340,13 @@ fn main() -> Result<()> {
 /// and lists the dataset instead.
 fn gui(
     path: &std::path::Path,
+    support: Option<&std::path::Path>,
     annotations: Option<PathBuf>,
     time_window: bool,
     classes: support_graph::regions::ClassCondition,
 ) -> Result<()> {
-    let dataset =
-        support_graph::open_dataset(path).with_context(|| format!("opening {}", path.display()))?;
+    let dataset = support_graph::open_dataset_with_support(path, support)
+        .with_context(|| format!("opening {}", path.display()))?;
     #[cfg(feature = "gui")]
     {
         let models = support_graph::support::Models::shipped().map_err(|e| e.to_string());
@@ -354,7 +361,7 @@ fn gui(
     }
     #[cfg(not(feature = "gui"))]
     {
-        drop((dataset, annotations, time_window));
+        drop((dataset, annotations, time_window, classes));
         eprintln!("support-graph: built without the `gui` feature; listing the dataset instead");
         cli::default_action();
         Ok(())
