@@ -1,6 +1,6 @@
 //! `support-graph align` and `support-graph align-accuracy`.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use std::fmt::Write as _;
 
@@ -10,7 +10,45 @@ use nalgebra::Vector3;
 use support_graph::geometry::{AlignConfig, Alignment, align_frame};
 use support_graph::synth::{self, SynthConfig};
 
-pub fn run(path: &Path, index: usize, json: bool) -> Result<()> {
+/// Align a frame to its room: up and wall directions, rotation, floor and camera height.
+///
+/// Example: support-graph align ../shared/nyuv2 --frame 0
+#[derive(clap::Args, Debug)]
+pub struct AlignArgs {
+    pub path: PathBuf,
+    #[arg(long, default_value_t = 0)]
+    pub frame: usize,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Measure the alignment's accuracy on generated rooms (known camera): up error, wall
+/// rotation error (modulo 90 degrees), camera height error, and the time of each step.
+///
+/// Example: support-graph align-accuracy --count 200 --seed 1000
+#[derive(clap::Args, Debug)]
+pub struct AlignAccuracyArgs {
+    #[arg(long, default_value_t = 200)]
+    pub count: usize,
+    #[arg(long, default_value_t = 1000)]
+    pub seed: u64,
+    /// Drop the labels, so that normals and lines alone decide (no floor/wall cue).
+    #[arg(long)]
+    pub without_labels: bool,
+}
+
+/// `support-graph align`.
+pub fn align(a: &AlignArgs) -> Result<()> {
+    run(&a.path, a.frame, a.json)
+}
+
+/// `support-graph align-accuracy`.
+pub fn align_accuracy(a: &AlignAccuracyArgs) -> Result<()> {
+    accuracy(a.count, a.seed, a.without_labels)
+}
+
+fn run(path: &Path, index: usize, json: bool) -> Result<()> {
     let dataset = support_graph::open_dataset(path)?;
     let frame = dataset.load(index)?;
     if let Some(w) = frame.depth_warning() {
@@ -92,7 +130,7 @@ fn percentile(v: &mut [f64], q: f64) -> f64 {
     v[((v.len() - 1) as f64 * q).round() as usize]
 }
 
-pub fn accuracy(count: usize, seed: u64, without_labels: bool) -> Result<()> {
+fn accuracy(count: usize, seed: u64, without_labels: bool) -> Result<()> {
     let cfg = AlignConfig::default();
     let synth_cfg = SynthConfig::default();
     let bar = ProgressBar::new(count as u64);

@@ -7,6 +7,20 @@ use clap::Subcommand;
 use support_graph::frame::classes::{ClassList, Nyu894Class, NyuSceneType};
 use support_graph::frame::matlab;
 
+/// Rebuild the files shipped in assets/.
+///
+/// Example: support-graph assets classes --nyu ../shared/nyuv2 --out assets/classes.json
+#[derive(clap::Args, Debug)]
+pub struct AssetsArgs {
+    #[command(subcommand)]
+    pub what: AssetsCommand,
+}
+
+/// `support-graph assets`.
+pub fn assets(a: AssetsArgs) -> Result<()> {
+    run(a.what)
+}
+
 #[derive(Subcommand, Debug)]
 pub enum AssetsCommand {
     /// Write the class list: the working classes, NYUv2's 40 and 894 classes, scene types.
@@ -31,7 +45,7 @@ pub enum AssetsCommand {
     },
 }
 
-pub fn run(command: AssetsCommand) -> Result<()> {
+fn run(command: AssetsCommand) -> Result<()> {
     match command {
         AssetsCommand::GraphSchema { out } => {
             let text =

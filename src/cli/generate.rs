@@ -8,14 +8,36 @@ use indicatif::{ProgressBar, ProgressStyle};
 use support_graph::frame::classes::ClassList;
 use support_graph::synth::{self, SynthConfig};
 
+/// Generate synthetic RGB-D rooms with full ground truth, in the folder format.
+///
+/// Each frame folder gets rgb.png, depth.png, labels.png, instances.png, frame.json and
+/// truth.json (support triples, camera, 3D boxes, colours). The same seed gives the same
+/// bytes.
+///
+/// Example: support-graph generate --count 3 --seed 1 out/
+#[derive(clap::Args, Debug)]
 pub struct GenerateArgs {
+    /// Output folder (one sub-folder per frame).
     pub out: PathBuf,
+    #[arg(long, default_value_t = 10)]
     pub count: usize,
+    #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Only rooms of this scene type (bedroom, kitchen, living_room, bathroom, dining_room,
+    /// office, home_office, classroom, bookstore, other).
+    #[arg(long)]
     pub scene_type: Option<String>,
+    /// Scales the number of objects (1 = NYUv2-like).
+    #[arg(long, default_value_t = 1.0)]
     pub clutter: f64,
+    /// Scales the depth noise (1 = Kinect v1).
+    #[arg(long, default_value_t = 1.0)]
     pub noise: f64,
+    /// Probability of each of two foreground objects in front of the camera.
+    #[arg(long, default_value_t = 0.3)]
     pub occlusion: f64,
+    /// Index of the first frame (to extend a set, or to split one across machines).
+    #[arg(long, default_value_t = 0)]
     pub first: usize,
 }
 

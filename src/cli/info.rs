@@ -1,7 +1,7 @@
 //! `support-graph info` and `support-graph load`.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
@@ -69,7 +69,43 @@ fn list_mat(path: &Path, json: bool) -> Result<()> {
     Ok(())
 }
 
-pub fn run(path: &Path, only: &[usize], json: bool) -> Result<()> {
+/// Print what a dataset holds: frames, sizes, classes present, scene types, missing depth.
+///
+/// PATH is a NYUv2 labeled .mat file, the NYUv2 sample folder, a folder of frame folders or
+/// one frame folder. Any other .mat file has its variables listed.
+///
+/// Example: support-graph info ../shared/nyuv2
+#[derive(clap::Args, Debug)]
+pub struct InfoArgs {
+    /// The dataset or .mat file.
+    pub path: PathBuf,
+    /// Only these frames (0-based positions, comma-separated); all by default.
+    #[arg(long, value_delimiter = ',')]
+    pub frames: Vec<usize>,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Load one frame and report the time it took and the peak memory of this process.
+///
+/// Used by the loading benchmark; handy for checking a large file too.
+///
+/// Example: support-graph load nyu_depth_v2_labeled.mat --frame 0
+#[derive(clap::Args, Debug)]
+pub struct LoadArgs {
+    pub path: PathBuf,
+    #[arg(long, default_value_t = 0)]
+    pub frame: usize,
+}
+
+/// `support-graph info`.
+pub fn info(a: &InfoArgs) -> Result<()> {
+    run(&a.path, &a.frames, a.json)
+        .with_context(|| format!("support-graph info {}", a.path.display()))
+}
+
+fn run(path: &Path, only: &[usize], json: bool) -> Result<()> {
     if path.is_file()
         && path
             .extension()
@@ -198,7 +234,12 @@ fn peak_rss_kib() -> Option<u64> {
         .ok()
 }
 
-pub fn load_stats(path: &Path, frame: usize) -> Result<()> {
+/// `support-graph load`.
+pub fn load(a: &LoadArgs) -> Result<()> {
+    load_stats(&a.path, a.frame)
+}
+
+fn load_stats(path: &Path, frame: usize) -> Result<()> {
     let before = peak_rss_kib();
     let start = Instant::now();
     let dataset = open_dataset(path)?;

@@ -7,6 +7,7 @@ pub mod benchmark;
 pub mod eval;
 pub mod generate;
 pub mod graph;
+pub mod gui;
 pub mod infer;
 pub mod info;
 pub mod regions;

@@ -66,16 +66,56 @@ impl SimArgs {
     }
 }
 
+/// Find a frame's regions (from its labels, or from detections plus superpixels) and write
+/// an overlay PNG and a JSON summary.
+///
+/// Without --detections, detection mode uses the simulated detector on the frame's ground
+/// truth (real detections come from an external detector, through a detection file).
+///
+/// Example: support-graph regions builtin --frame 3 --source detections --out out/
+#[derive(clap::Args, Debug)]
 pub struct RegionsArgs {
     pub path: PathBuf,
+    #[arg(long, default_value_t = 0)]
     pub frame: usize,
+    #[arg(long, value_enum, default_value_t = Source::Labels)]
     pub source: Source,
+    /// A detection file (support-graph/detections JSON) or COCO-style results.
+    #[arg(long)]
     pub detections: Option<PathBuf>,
+    /// For COCO results: the categories list naming their category ids.
+    #[arg(long)]
     pub coco_categories: Option<PathBuf>,
+    #[command(flatten)]
     pub sim: SimArgs,
+    /// SLIC grid step (superpixel size) in pixels.
+    #[arg(long, default_value_t = 12)]
     pub superpixel_step: usize,
+    /// SLIC compactness (weight of distance against colour).
+    #[arg(long, default_value_t = 5.0)]
     pub compactness: f64,
+    #[arg(long)]
     pub out: PathBuf,
+}
+
+/// Measure detection-mode regions on generated rooms: mean IoU of each true object with its
+/// region (for objects the simulated detector found), and the time of superpixels plus
+/// segmentation.
+///
+/// Example: support-graph regions-accuracy --count 100 --seed 2000
+#[derive(clap::Args, Debug)]
+pub struct RegionsAccuracyArgs {
+    #[arg(long, default_value_t = 100)]
+    pub count: usize,
+    #[arg(long, default_value_t = 2000)]
+    pub seed: u64,
+    #[command(flatten)]
+    pub sim: SimArgs,
+}
+
+/// `support-graph regions-accuracy`.
+pub fn regions_accuracy(a: &RegionsAccuracyArgs) -> Result<()> {
+    accuracy(a.count, a.seed, &a.sim)
 }
 
 /// The geometry of a frame; a frame that cannot be aligned gets the camera's axes, with the
@@ -261,7 +301,7 @@ fn write_path(p: &Path) -> String {
     p.display().to_string()
 }
 
-pub fn accuracy(count: usize, seed: u64, sim: &SimArgs) -> Result<()> {
+fn accuracy(count: usize, seed: u64, sim: &SimArgs) -> Result<()> {
     let bar = ProgressBar::new(count as u64);
     bar.set_style(
         ProgressStyle::with_template("{bar:30} {pos}/{len} frames {elapsed}")

@@ -1,13 +1,30 @@
 //! `support-graph snapshot`: a frame's RGB, colour-mapped depth and labels as PNGs.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use support_graph::frame::colour;
 use support_graph::util::names::file_stem;
 use support_graph::util::output::Inputs;
 
-pub fn run(path: &Path, index: usize, out: &Path) -> Result<()> {
+/// Write a frame's RGB, colour-mapped depth and labels as PNGs (for looking at a frame).
+///
+/// Example: support-graph snapshot builtin --frame 0 --out screenshots/
+#[derive(clap::Args, Debug)]
+pub struct SnapshotArgs {
+    pub path: PathBuf,
+    #[arg(long, default_value_t = 0)]
+    pub frame: usize,
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// `support-graph snapshot`.
+pub fn snapshot(a: &SnapshotArgs) -> Result<()> {
+    run(&a.path, a.frame, &a.out)
+}
+
+fn run(path: &Path, index: usize, out: &Path) -> Result<()> {
     let dataset = support_graph::open_dataset(path)?;
     let frame = dataset.load(index)?;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
