@@ -51,6 +51,14 @@ pub enum UiCommand {
     Help,
     /// One change of the annotation.
     Edit(Edit),
+    /// Opens this frame (the dataset panel).
+    OpenFrame(usize),
+    /// Selects this region, or nothing (the inspector's problem list).
+    Select(Option<usize>),
+    /// Takes back the unsaved edits a recovery file holds.
+    RecoverEdits,
+    /// Deletes the recovery file offered.
+    DiscardRecovery,
 }
 
 impl UiCommand {
@@ -132,7 +140,11 @@ impl UiCommand {
             UiCommand::ChooseAnnotationFolder => vec![cmd_shift(Key::O)],
             UiCommand::ExportAnnotations => vec![cmd(Key::E)],
             UiCommand::Help => vec![key(Key::F1), key(Key::Questionmark)],
-            UiCommand::Edit(_) => Vec::new(),
+            UiCommand::Edit(_)
+            | UiCommand::OpenFrame(_)
+            | UiCommand::Select(_)
+            | UiCommand::RecoverEdits
+            | UiCommand::DiscardRecovery => Vec::new(),
         }
     }
 
@@ -174,6 +186,10 @@ impl UiCommand {
             UiCommand::ExportAnnotations => "Export annotations (bundle and CSVs)",
             UiCommand::Help => "Keyboard shortcuts",
             UiCommand::Edit(_) => "Edit",
+            UiCommand::OpenFrame(_) => "Open frame",
+            UiCommand::Select(_) => "Select",
+            UiCommand::RecoverEdits => "Recover",
+            UiCommand::DiscardRecovery => "Discard",
         }
     }
 
@@ -205,6 +221,29 @@ impl UiCommand {
             _ => "View",
         }
     }
+}
+
+/// The commands whose shortcuts were pressed in this frame, taken out of the input. More
+/// modifiers first: Ctrl+Shift+Z must not run as Ctrl+Z.
+pub fn pressed(ctx: &egui::Context) -> Vec<UiCommand> {
+    let mut all: Vec<(usize, KeyboardShortcut, UiCommand)> = UiCommand::ALL
+        .into_iter()
+        .flat_map(|c| {
+            c.shortcuts().into_iter().map(move |s| {
+                let m = s.modifiers;
+                (
+                    usize::from(m.shift) + usize::from(m.command || m.ctrl) + usize::from(m.alt),
+                    s,
+                    c.clone(),
+                )
+            })
+        })
+        .collect();
+    all.sort_by_key(|(n, _, _)| std::cmp::Reverse(*n));
+    all.into_iter()
+        .filter(|(_, s, _)| ctx.input_mut(|i| i.consume_shortcut(s)))
+        .map(|(_, _, c)| c)
+        .collect()
 }
 
 #[cfg(test)]

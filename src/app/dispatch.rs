@@ -1,0 +1,395 @@
+//! What each [`UiCommand`] does: the one place commands take effect, and the edits, undo,
+//! inference, saving and export they run.
+
+use std::sync::atomic::Ordering;
+
+use support_graph::graph::annotation::Edit;
+use support_graph::regions::truth::RegionSupporter;
+
+use super::cloud_view::{CloudColour, Orbit};
+use super::dataset_panel::Status;
+use super::editor::Editor;
+use super::graph_view::GraphViewState;
+use super::image_view::{Channel, DragState, ViewTransform};
+use super::{Mode, UiCommand, ViewerApp};
+
+impl ViewerApp {
+    /// Applies one command: the only place commands take effect.
+    #[allow(clippy::too_many_lines)]
+    pub fn apply(&mut self, ctx: &egui::Context, cmd: UiCommand) {
+        let o = &mut self.settings.overlays;
+        match cmd {
+            UiCommand::NextFrame => {
+                let next = (self.settings.frame + 1).min(self.dataset.len().saturating_sub(1));
+                self.request(ctx, next);
+            }
+            UiCommand::PreviousFrame => {
+                let prev = self.settings.frame.saturating_sub(1);
+                self.request(ctx, prev);
+            }
+            UiCommand::ShowRgb => self.settings.channel = Channel::Rgb,
+            UiCommand::ShowDepth => self.settings.channel = Channel::Depth,
+            UiCommand::ShowLabels => self.settings.channel = Channel::Labels,
+            UiCommand::ToggleOutlines => o.outlines = !o.outlines,
+            UiCommand::ToggleBoxes => o.boxes = !o.boxes,
+            UiCommand::ToggleClassNames => o.class_names = !o.class_names,
+            UiCommand::ToggleSupportArrows => o.arrows = !o.arrows,
+            UiCommand::ResetView => {
+                self.view = ViewTransform::default();
+                self.orbit = Orbit::default();
+                self.graph_state = GraphViewState::default();
+                self.cloud_key = None;
+            }
+            UiCommand::TogglePointCloud => self.settings.point_cloud = !self.settings.point_cloud,
+            UiCommand::NextCloudColour => {
+                self.settings.cloud_colour = match self.settings.cloud_colour {
+                    CloudColour::Rgb => CloudColour::Class,
+                    CloudColour::Class => CloudColour::Region,
+                    CloudColour::Region => CloudColour::Height,
+                    CloudColour::Height => CloudColour::Rgb,
+                };
+            }
+            UiCommand::ToggleCompare => self.settings.compare = !self.settings.compare,
+            UiCommand::Reinfer => self.reinfer(ctx),
+            UiCommand::ToggleReinferOnEdit => {
+                self.settings.reinfer_on_edit = !self.settings.reinfer_on_edit;
+                self.tell(if self.settings.reinfer_on_edit {
+                    "inference again after every edit: on (undo takes back both)"
+                } else {
+                    "inference again after every edit: off"
+                });
+            }
+            UiCommand::InferAllFrames => self.infer_all(ctx),
+            UiCommand::Cancel => {
+                if let Some(b) = &self.batch {
+                    b.cancel.store(true, Ordering::Relaxed);
+                }
+                self.mode = Mode::Normal;
+                self.windows.class_search = None;
+                self.windows.help_open = false;
+                self.drag = DragState::default();
+            }
+            UiCommand::Undo => self.undo_redo(ctx, true),
+            UiCommand::Redo => self.undo_redo(ctx, false),
+            UiCommand::Save => self.save(),
+            UiCommand::ToggleVerified => {
+                let verified = self
+                    .editor
+                    .as_ref()
+                    .is_some_and(|e| !e.annotation.provenance.verified);
+                if verified
+                    && let Some(ed) = &self.editor
+                    && !ed.problems.is_empty()
+                {
+                    let n = ed.problems.len();
+                    self.tell_error(format!("marked verified with {n} problem(s) left"));
+                }
+                self.edit(ctx, &Edit::SetVerified { verified });
+            }
+            UiCommand::FlipSupportType => {
+                if let Some(object) = self.selected_object() {
+                    self.edit(ctx, &Edit::FlipSupportType { object });
+                }
+            }
+            UiCommand::MarkHidden => {
+                if let Some(object) = self.selected_object() {
+                    self.edit(ctx, &Edit::MarkHidden { object });
+                }
+            }
+            UiCommand::AcceptInferred => self.accept_inferred(ctx),
+            UiCommand::NextUnsupported => {
+                if let Some(ed) = &self.editor {
+                    match ed
+                        .annotation
+                        .next_unsupported(self.selected.and_then(|s| ed.object_of(s)))
+                    {
+                        Some(o) => self.selected = ed.region_of(o),
+                        None => self.tell("every object has a supporter"),
+                    }
+                }
+            }
+            UiCommand::DeleteObject => {
+                if let Some(object) = self.selected_object() {
+                    self.edit(ctx, &Edit::Delete { object });
+                    self.selected = None;
+                }
+            }
+            UiCommand::PickClass => {
+                if self.selected_object().is_some() {
+                    self.windows.class_search = Some(String::new());
+                } else {
+                    self.tell("select an object first");
+                }
+            }
+            UiCommand::PickSupporter => self.enter_mode(Mode::PickSupporter),
+            UiCommand::MergeWith => self.enter_mode(Mode::Merge),
+            UiCommand::DrawObject => {
+                self.settings.point_cloud = false;
+                self.mode = Mode::Draw;
+                self.tell("drag a box on the image around the missed object (Esc cancels)");
+            }
+            UiCommand::OpenDataset => {
+                if let Some(p) = (self.pick_folder)(None) {
+                    self.open_dataset(&p);
+                }
+            }
+            UiCommand::ChooseAnnotationFolder => {
+                let start = self.folder.dir.clone();
+                if let Some(p) = (self.pick_folder)(Some(&start)) {
+                    self.set_folder(&p);
+                }
+            }
+            UiCommand::ExportAnnotations => self.export(),
+            UiCommand::Help => self.windows.help_open = !self.windows.help_open,
+            UiCommand::Edit(e) => self.edit(ctx, &e),
+            UiCommand::OpenFrame(index) => self.request(ctx, index),
+            UiCommand::Select(region) => self.selected = region,
+            UiCommand::RecoverEdits => {
+                if let Some(a) = self.windows.recovery_offer.take() {
+                    if let (Some(ed), Some(r)) = (self.editor.as_mut(), self.current.as_mut()) {
+                        *ed = Editor::new(a, r, true);
+                        if let Some(t) = self.textures.as_mut() {
+                            t.update_outlines(r);
+                        }
+                    }
+                    self.tell("recovered the unsaved edits");
+                }
+            }
+            UiCommand::DiscardRecovery => {
+                if let Some(a) = self.windows.recovery_offer.take()
+                    && let Err(e) = self.folder.discard_recovery(&a.frame.name)
+                {
+                    self.tell_error(e.to_string());
+                }
+            }
+        }
+    }
+
+    pub(super) fn run_all(&mut self, ctx: &egui::Context, commands: Vec<UiCommand>) {
+        for c in commands {
+            self.apply(ctx, c);
+        }
+    }
+
+    pub(super) fn enter_mode(&mut self, mode: Mode) {
+        if self.selected_object().is_some() {
+            self.mode = mode;
+            self.tell(match mode {
+                Mode::Merge => "click the region or vertex to merge into the selected object",
+                _ => "click the supporter (a region or a vertex; Esc cancels)",
+            });
+        } else {
+            self.tell("select an object first");
+        }
+    }
+
+    pub(super) fn selected_object(&self) -> Option<usize> {
+        let ed = self.editor.as_ref()?;
+        ed.object_of(self.selected?)
+    }
+
+    /// Runs one edit on the open frame; the selection follows its object.
+    pub(super) fn edit(&mut self, ctx: &egui::Context, e: &Edit) {
+        let (Some(ed), Some(r)) = (self.editor.as_mut(), self.current.as_mut()) else {
+            return;
+        };
+        let keep = self.selected.and_then(|s| ed.object_of(s));
+        let generation = ed.generation;
+        match ed.edit(e, r) {
+            Ok(()) => {
+                self.selected = keep.and_then(|o| ed.region_of(o));
+                if let Edit::AddObject { .. } = e {
+                    self.selected = ed.region_of(ed.annotation.objects.len() - 1);
+                }
+                if let Some(t) = self.textures.as_mut() {
+                    t.update_outlines(r);
+                }
+                self.notice = None;
+                if self.settings.reinfer_on_edit
+                    && ed.generation != generation
+                    && self.worker.models.is_some()
+                {
+                    self.start_reinfer(ctx, true);
+                }
+            }
+            Err(err) => self.tell_error(err.to_string()),
+        }
+        ctx.request_repaint();
+    }
+
+    pub(super) fn undo_redo(&mut self, ctx: &egui::Context, undo: bool) {
+        let (Some(ed), Some(r)) = (self.editor.as_mut(), self.current.as_mut()) else {
+            return;
+        };
+        let keep = self.selected.and_then(|s| ed.object_of(s));
+        let done = if undo { ed.undo(r) } else { ed.redo(r) };
+        if done {
+            self.selected = keep.and_then(|o| ed.region_of(o));
+            if let Some(t) = self.textures.as_mut() {
+                t.update_outlines(r);
+            }
+        } else {
+            self.tell(if undo {
+                "nothing to undo"
+            } else {
+                "nothing to redo"
+            });
+        }
+        ctx.request_repaint();
+    }
+
+    pub(super) fn accept_inferred(&mut self, ctx: &egui::Context) {
+        let Some(object) = self.selected_object() else {
+            return;
+        };
+        let (Some(ed), Some(r)) = (&self.editor, &self.current) else {
+            return;
+        };
+        let o = &ed.annotation.objects[object];
+        let inferred = match (o.parts.as_slice(), o.drawn_box, &r.inference) {
+            ([base], None, Some(inf)) => inf.regions.get(*base).map(|x| x.supporter),
+            _ => None,
+        };
+        let supporter = match inferred {
+            Some(RegionSupporter::Region {
+                region,
+                support_type,
+            }) => ed.object_of_base(region).map(|s| RegionSupporter::Region {
+                region: s,
+                support_type,
+            }),
+            other => other,
+        };
+        match supporter {
+            Some(supporter) => self.edit(ctx, &Edit::SetSupporter { object, supporter }),
+            None => self.tell("no inferred supporter for this object (run inference again)"),
+        }
+    }
+
+    pub(super) fn reinfer(&mut self, ctx: &egui::Context) {
+        if self.worker.models.is_none() {
+            self.tell_error("no models: inference is off");
+            return;
+        }
+        self.start_reinfer(ctx, false);
+    }
+
+    /// Inference again on the worker with the edits held; `after_edit`: its answer joins
+    /// the last edit's undo step.
+    pub(super) fn start_reinfer(&mut self, ctx: &egui::Context, after_edit: bool) {
+        let (Some(ed), Some(r)) = (&self.editor, &self.current) else {
+            return;
+        };
+        self.reinfer_joins = after_edit.then_some(ed.generation);
+        let held = ed.annotation.held(&ed.derived);
+        let ctx = ctx.clone();
+        self.worker.reinfer(
+            r,
+            ed.regions_for_inference(self.worker.classes),
+            held,
+            ed.generation,
+            move || {
+                ctx.request_repaint();
+            },
+        );
+        self.reinfer_asked = Some(std::time::Instant::now());
+        self.tell("inference running, edits held...");
+    }
+
+    pub(super) fn infer_all(&mut self, ctx: &egui::Context) {
+        if self.batch.is_some() {
+            self.tell("inference on all frames is already running");
+            return;
+        }
+        let todo: Vec<usize> = (0..self.dataset.len())
+            .filter(|i| !self.inferences.contains_key(i))
+            .collect();
+        let ctx = ctx.clone();
+        self.batch = self.worker.infer_all(todo, move || ctx.request_repaint());
+        if self.batch.is_none() {
+            self.tell_error("no models: inference is off");
+        }
+    }
+
+    pub(super) fn save(&mut self) {
+        let (Some(ed), Some(r)) = (self.editor.as_mut(), self.current.as_ref()) else {
+            return;
+        };
+        let mut a = ed.annotation.clone();
+        if !self.settings.annotator.trim().is_empty() {
+            a.provenance.annotator = Some(self.settings.annotator.trim().to_owned());
+        }
+        a.provenance.modified = Some(support_graph::util::now_rfc3339());
+        let mut g = ed.graph.clone();
+        g.provenance = a.provenance.clone();
+        match self.folder.save(&a, &g, self.writer.as_ref()) {
+            Ok(paths) => {
+                ed.annotation.provenance = a.provenance.clone();
+                ed.graph.provenance = a.provenance.clone();
+                ed.dirty = false;
+                ed.since_autosave = false;
+                let name = a.frame.name.clone();
+                if let Some(s) = self.dataset_panel.status.get_mut(r.index) {
+                    *s = if a.provenance.verified {
+                        Status::Verified
+                    } else {
+                        Status::Edited
+                    };
+                }
+                let shown = paths
+                    .first()
+                    .map_or_else(String::new, |p| p.display().to_string());
+                match self.folder.discard_recovery(&name) {
+                    Ok(()) => self.tell(format!("saved {shown}")),
+                    Err(e) => self.tell_error(format!("saved {shown}, but {e}")),
+                }
+            }
+            Err(e) => self.tell_error(format!("not saved (edits kept): {e}")),
+        }
+    }
+
+    pub(super) fn export(&mut self) {
+        let graphs = match self.folder.graphs() {
+            Ok(g) => g,
+            Err(e) => return self.tell_error(format!("export: {e}")),
+        };
+        let out = self.folder.dir.join("export");
+        let result = (|| -> Result<(), support_graph::graph::file::GraphError> {
+            std::fs::create_dir_all(&out).map_err(|source| {
+                support_graph::graph::file::GraphError::Io {
+                    path: out.clone(),
+                    source,
+                }
+            })?;
+            support_graph::graph::export::write_bundle(
+                &self.dataset.describe(),
+                &graphs,
+                &out.join("bundle.json"),
+            )?;
+            for g in &graphs {
+                let p = out.join(format!(
+                    "{}.adjacency.csv",
+                    support_graph::graph::store::file_stem(&g.frame.name)
+                ));
+                self.writer
+                    .write(
+                        &p,
+                        support_graph::graph::export::adjacency_csv(g).as_bytes(),
+                    )
+                    .map_err(|source| support_graph::graph::file::GraphError::Io {
+                        path: p,
+                        source,
+                    })?;
+            }
+            Ok(())
+        })();
+        match result {
+            Ok(()) => self.tell(format!(
+                "exported {} graph(s) to {}",
+                graphs.len(),
+                out.display()
+            )),
+            Err(e) => self.tell_error(format!("export: {e}")),
+        }
+    }
+}

@@ -1,0 +1,265 @@
+//! The open frame's life: asking the worker for a frame, the worker's answers, the editor a
+//! frame opens with, recovery files, another dataset or annotation folder, dropped files.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use support_graph::frame::Dataset;
+use support_graph::graph::annotation::Annotation;
+use support_graph::graph::store::AnnotationFolder;
+
+use super::editor::Editor;
+use super::graph_view::GraphViewState;
+use super::image_view::FrameTextures;
+use super::worker::{FrameResult, Message, Worker};
+use super::{Mode, REINFER_WAIT, ViewerApp};
+
+impl ViewerApp {
+    /// Each frame's status in the dataset panel, from the annotation folder.
+    pub(super) fn read_statuses(&mut self) {
+        if let Err(e) = self
+            .dataset_panel
+            .read_statuses(self.dataset.as_ref(), &self.folder)
+        {
+            self.tell_error(e.to_string());
+        }
+    }
+
+    pub(super) fn request(&mut self, ctx: &egui::Context, index: usize) {
+        if index >= self.dataset.len() || self.loading == Some(index) {
+            return;
+        }
+        self.settings.frame = index;
+        self.loading = Some(index);
+        let ctx = ctx.clone();
+        let cached = self.inferences.get(&index).cloned();
+        self.worker
+            .request(index, cached, move || ctx.request_repaint());
+    }
+
+    /// Opens another dataset (from the menu or a drop); unsaved edits are kept in their
+    /// recovery files.
+    pub(super) fn open_dataset(&mut self, path: &std::path::Path) {
+        match support_graph::open_dataset(path) {
+            Ok(d) => {
+                self.stash_editor();
+                let d: Arc<dyn Dataset> = Arc::from(d);
+                let classes = self.worker.classes;
+                self.worker = Worker::new(Arc::clone(&d), self.worker.models.clone());
+                self.worker.classes = classes;
+                self.dataset = d;
+                self.settings.frame = 0;
+                self.current = None;
+                self.textures = None;
+                self.loading = None;
+                self.pending.clear();
+                self.inferences.clear();
+                self.read_statuses();
+                self.tell(format!("opened {}", path.display()));
+            }
+            Err(e) => self.tell_error(format!("{}: {e}", path.display())),
+        }
+    }
+
+    pub(super) fn set_folder(&mut self, dir: &std::path::Path) {
+        self.stash_editor();
+        self.folder = AnnotationFolder::new(dir);
+        self.settings.annotation_dir = Some(dir.to_path_buf());
+        self.read_statuses();
+        // The open frame's annotation again, from its unsaved edits or the new folder.
+        if let Some(mut r) = self.current.take() {
+            self.open_editor(&mut r);
+            if let Some(t) = self.textures.as_mut() {
+                t.update_outlines(&r);
+            }
+            self.current = Some(r);
+        }
+        self.tell(format!("annotations go to {}", dir.display()));
+    }
+
+    /// Keeps the open frame's unsaved edits in memory and in the recovery file.
+    pub(super) fn stash_editor(&mut self) {
+        if let Some(ed) = self.editor.take()
+            && ed.dirty
+        {
+            if let Err(e) = self.folder.autosave(&ed.annotation, self.writer.as_ref()) {
+                self.tell_error(format!("autosave failed: {e}"));
+            }
+            self.pending.insert(ed.index, ed.annotation);
+        }
+    }
+
+    /// The editor on frame `r`, with the annotation it opens with ([`Self::open_annotation`]).
+    pub(super) fn open_editor(&mut self, r: &mut FrameResult) {
+        let (a, dirty) = self.open_annotation(r);
+        self.editor = Some(Editor::new(a, r, dirty));
+    }
+
+    /// The annotation a frame opens with: unsaved edits, a saved annotation, its inference,
+    /// or its ground truth.
+    pub(super) fn open_annotation(&mut self, r: &FrameResult) -> (Annotation, bool) {
+        if let Some(a) = self.pending.remove(&r.index) {
+            return (a, true);
+        }
+        let name = r.frame.source.name.clone();
+        match self.folder.recovery(&name) {
+            Ok(Some(a)) => self.windows.recovery_offer = Some(a),
+            Ok(None) => {}
+            Err(e) => self.tell_error(format!("recovery file unreadable: {e}")),
+        }
+        match self.folder.load_annotation(&name) {
+            Ok(Some(a)) => return (a, false),
+            Ok(None) => {}
+            Err(e) => self.tell_error(format!(
+                "{e}; starting from inference (the file is left as it is)"
+            )),
+        }
+        let a = match &r.inference {
+            Some(inf) => Annotation::from_inference(&r.frame, &r.base_regions, inf),
+            None => Annotation::from_regions(&r.frame, &r.base_regions, &r.truth, &r.truth_colours),
+        };
+        (a, false)
+    }
+
+    pub(super) fn receive(&mut self, ctx: &egui::Context) {
+        while let Ok(m) = self.worker.receiver.try_recv() {
+            self.take_message(ctx, m);
+        }
+    }
+
+    /// Waits up to [`REINFER_WAIT`] for inference again asked for in this frame, taking
+    /// whatever else arrives meanwhile, so that the frame that asked shows the answer.
+    pub(super) fn await_reinference(&mut self, ctx: &egui::Context) {
+        let Some(asked) = self.reinfer_asked.take() else {
+            return;
+        };
+        while let Some(left) = REINFER_WAIT.checked_sub(asked.elapsed()) {
+            let Ok(m) = self.worker.receiver.recv_timeout(left) else {
+                break;
+            };
+            let answer = matches!(m, Message::Reinferred { .. });
+            self.take_message(ctx, m);
+            if answer {
+                break;
+            }
+        }
+    }
+
+    #[allow(clippy::too_many_lines)]
+    pub(super) fn take_message(&mut self, ctx: &egui::Context, m: Message) {
+        match m {
+            Message::Loaded(r) => {
+                if self.loading == Some(r.index) {
+                    self.loading = None;
+                }
+                let mut r = *r;
+                if let Some(inf) = &r.inference {
+                    self.inferences.insert(r.index, inf.clone());
+                    self.dataset_panel.inferred(r.index);
+                }
+                self.stash_editor();
+                self.windows.recovery_offer = None;
+                self.open_editor(&mut r);
+                self.textures = Some(FrameTextures::new(ctx, &r));
+                self.error = None;
+                self.selected = None;
+                self.mode = Mode::Normal;
+                self.graph_state = GraphViewState::default();
+                self.compare.clear();
+                self.current = Some(r);
+            }
+            Message::Failed { index, error } => {
+                if self.loading == Some(index) {
+                    self.loading = None;
+                }
+                self.error = Some(format!("frame {index}: {error}"));
+            }
+            Message::Reinferred {
+                index,
+                generation,
+                inference,
+                ms,
+            } => {
+                self.reinfer_ms = Some(ms);
+                if let (Some(ed), Some(r)) = (self.editor.as_mut(), self.current.as_mut())
+                    && ed.index == index
+                {
+                    if ed.generation == generation {
+                        let keep = self.selected.and_then(|s| ed.object_of(s));
+                        let joins = self.reinfer_joins.take() == Some(generation);
+                        ed.take_inference(&inference, r, joins);
+                        self.selected = keep.and_then(|o| ed.region_of(o));
+                        if let Some(t) = self.textures.as_mut() {
+                            t.update_outlines(r);
+                        }
+                        self.tell_background(format!("inference again in {ms:.0} ms, edits held"));
+                    } else {
+                        self.tell_background("edited meanwhile: that inference was dropped");
+                    }
+                }
+            }
+            Message::Inferred { index, inference } => {
+                self.inferences.insert(index, *inference);
+                self.dataset_panel.inferred(index);
+            }
+            Message::AllDone { done, cancelled } => {
+                self.batch = None;
+                if cancelled {
+                    self.tell_background(format!("inference on all frames cancelled after {done}"));
+                } else {
+                    self.tell_background(format!("inference done on {done} frame(s)"));
+                }
+            }
+        }
+    }
+
+    /// Writes the recovery file a few seconds after the last unsaved change.
+    pub(super) fn autosave(&mut self, ctx: &egui::Context) {
+        let Some(ed) = self.editor.as_mut() else {
+            return;
+        };
+        if !ed.since_autosave {
+            return;
+        }
+        let wait = self.autosave_after - ed.last_change.elapsed().as_secs_f32();
+        if wait > 0.0 {
+            ctx.request_repaint_after(std::time::Duration::from_secs_f32(wait));
+            return;
+        }
+        ed.since_autosave = false;
+        if let Err(e) = self.folder.autosave(&ed.annotation, self.writer.as_ref()) {
+            self.tell_error(format!("autosave failed (edits kept in memory): {e}"));
+        }
+    }
+
+    /// Datasets and graph files dropped on the window.
+    pub(super) fn dropped_files(&mut self, ctx: &egui::Context) {
+        let dropped: Vec<PathBuf> = ctx.input(|i| {
+            i.raw
+                .dropped_files
+                .iter()
+                .map(|f| f.path().to_path_buf())
+                .filter(|p| !p.as_os_str().is_empty())
+                .collect()
+        });
+        for p in dropped {
+            let is_graph = p
+                .file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.ends_with(".graph.json"));
+            if is_graph {
+                match support_graph::graph::file::load(&p) {
+                    Ok(g) => {
+                        self.reference = Some(g);
+                        self.compare.clear();
+                        self.settings.compare = true;
+                        self.tell(format!("comparing with {}", p.display()));
+                    }
+                    Err(e) => self.tell_error(e.to_string()),
+                }
+            } else {
+                self.open_dataset(&p);
+            }
+        }
+    }
+}

@@ -1,0 +1,254 @@
+//! The central area: the image (or point cloud) beside the scene graph, linked (select in
+//! one, see it in all), and what a click or drag there asks for.
+
+use egui::Color32;
+use support_graph::frame::classes::ClassList;
+use support_graph::frame::support::SupportType;
+use support_graph::graph::VertexKind;
+use support_graph::graph::annotation::Edit;
+use support_graph::regions::truth::RegionSupporter;
+
+use super::cloud_view::{self, CloudData, Orbit};
+use super::{GraphSource, Mode, UiCommand, ViewerApp, compare, graph_view, image_view, render};
+
+impl ViewerApp {
+    #[allow(clippy::too_many_lines)]
+    pub(super) fn views(&mut self, ui: &mut egui::Ui) {
+        let ctx = ui.ctx().clone();
+        let (Some(r), Some(tex)) = (&self.current, &self.textures) else {
+            ui.centered_and_justified(|ui| ui.label("loading..."));
+            return;
+        };
+        let generation = self.editor.as_ref().map_or(0, |e| e.generation);
+        // The point cloud's vertices are rebuilt only when frame, colouring, selection or
+        // the annotation change.
+        if self.settings.point_cloud {
+            let key = (
+                r.index,
+                self.settings.cloud_colour,
+                self.selected,
+                generation,
+            );
+            if self.cloud_key != Some(key) {
+                if self.cloud_key.is_none_or(|k| k.0 != r.index) {
+                    let pts: Vec<[f32; 3]> = r
+                        .room_points
+                        .iter()
+                        .step_by(50)
+                        .filter(|p| p[0].is_finite())
+                        .copied()
+                        .collect();
+                    self.orbit = Orbit::framing(&pts, r.camera);
+                }
+                self.cloud_generation += 1;
+                self.cloud = Some(CloudData::new(
+                    r,
+                    self.settings.cloud_colour,
+                    self.selected,
+                    self.cloud_generation,
+                ));
+                self.cloud_key = Some(key);
+            }
+        }
+        let mut image_out = image_view::ImageOutput::default();
+        let mut graph_out = graph_view::GraphOutput::default();
+        let mut shown_graph = None;
+        let reference = self.reference.as_ref().or(r.truth_graph.as_ref());
+        let key = (r.index, self.reference.is_some());
+        let (compare, judged) = match (self.settings.compare, r.inferred_graph.as_ref(), reference)
+        {
+            (true, Some(p), Some(g)) => {
+                let (c, j) = self.compare.figures(key, p, g);
+                (Some((p, c)), Some(j))
+            }
+            _ => (None, None),
+        };
+        // Which column shows the image (or cloud) and which the graph; one alone when
+        // rendering a single view.
+        let (image_col, graph_col, n_cols) = match self.solo {
+            None => (Some(0), Some(1), 2),
+            Some(render::RenderView::Graph) => (None, Some(0), 1),
+            Some(_) => (Some(0), None, 1),
+        };
+        ui.columns(n_cols, |cols| {
+            if let Some(ic) = image_col {
+                cols[ic].horizontal(|ui| {
+                    ui.selectable_value(&mut self.settings.point_cloud, false, "image");
+                    ui.selectable_value(&mut self.settings.point_cloud, true, "point cloud");
+                    let mode = match self.mode {
+                        Mode::Normal => "",
+                        Mode::PickSupporter => "picking a supporter: click it",
+                        Mode::Merge => "merging: click the other object",
+                        Mode::Draw => "drawing: drag a box",
+                    };
+                    ui.colored_label(Color32::YELLOW, mode);
+                });
+                if let (Some(data), true) = (&self.cloud, self.settings.point_cloud) {
+                    cloud_view::show(&mut cols[ic], data, &mut self.orbit);
+                } else {
+                    image_out = image_view::show(
+                        &mut cols[ic],
+                        r,
+                        tex,
+                        self.settings.channel,
+                        self.settings.overlays,
+                        &mut self.view,
+                        self.selected,
+                        &mut self.drag,
+                        self.mode == Mode::Draw,
+                    );
+                }
+            }
+            let Some(gc) = graph_col else { return };
+            cols[gc].horizontal(|ui| {
+                ui.label("scene graph:");
+                ui.selectable_value(
+                    &mut self.settings.graph_source,
+                    GraphSource::Annotation,
+                    "annotation",
+                );
+                ui.selectable_value(
+                    &mut self.settings.graph_source,
+                    GraphSource::Inferred,
+                    "inferred",
+                );
+                ui.selectable_value(
+                    &mut self.settings.graph_source,
+                    GraphSource::Truth,
+                    "ground truth",
+                );
+                ui.checkbox(&mut self.settings.compare, "compare");
+            });
+            let g = match (&compare, self.settings.graph_source) {
+                (Some((p, _)), _) => Some(*p),
+                (None, GraphSource::Annotation) => r.graph.as_ref(),
+                (None, GraphSource::Inferred) => r.inferred_graph.as_ref(),
+                (None, GraphSource::Truth) => reference,
+            };
+            match g {
+                Some(g) => {
+                    shown_graph = Some(g);
+                    let rect = cols[gc].available_rect_before_wrap();
+                    graph_out = graph_view::show(
+                        &mut cols[gc],
+                        g,
+                        self.selected,
+                        &mut self.graph_state,
+                        judged,
+                    );
+                    if let Some((_, c)) = &compare {
+                        compare::overlay(&cols[gc], rect, c);
+                    }
+                }
+                None => {
+                    cols[gc].label(if self.settings.compare {
+                        "compare needs an inferred and a ground-truth graph"
+                    } else {
+                        "no graph for this frame"
+                    });
+                }
+            }
+        });
+        self.hovered = image_out.hovered;
+        // Vertices stand for regions of the graph shown: the annotation's regions when it
+        // is the annotation's graph, the loaded regions otherwise.
+        let is_annotation =
+            compare.is_none() && self.settings.graph_source == GraphSource::Annotation;
+        let vertex_region = |v: usize| -> Option<usize> {
+            let g = shown_graph?;
+            let region = g.vertices.get(v)?.region?;
+            if is_annotation {
+                Some(region)
+            } else {
+                let ed = self.editor.as_ref()?;
+                ed.region_of(ed.object_of_base(region)?)
+            }
+        };
+        let vertex_is_hidden = |v: usize| {
+            shown_graph
+                .and_then(|g| g.vertices.get(v))
+                .is_some_and(|x| x.kind == VertexKind::Hidden)
+        };
+        let clicked = image_out
+            .clicked
+            .or_else(|| graph_out.clicked.and_then(vertex_region));
+        let clicked_hidden = graph_out.clicked.is_some_and(vertex_is_hidden);
+        let mut commands = Vec::new();
+        if let Some(ed) = &self.editor {
+            let to_obj = |region: usize| ed.object_of(region);
+            let support = |from: usize, to: usize| {
+                let support_type = ed.annotation.objects[from]
+                    .supporter
+                    .support_type()
+                    .unwrap_or(SupportType::Below);
+                UiCommand::Edit(Edit::SetSupporter {
+                    object: from,
+                    supporter: RegionSupporter::Region {
+                        region: to,
+                        support_type,
+                    },
+                })
+            };
+            if let Some((a, b)) = image_out.support_drag
+                && let (Some(a), Some(b)) = (to_obj(a), to_obj(b))
+            {
+                commands.push(support(a, b));
+            }
+            if let Some((a, b)) = graph_out.support_drag
+                && let Some(a) = vertex_region(a).and_then(to_obj)
+            {
+                if vertex_is_hidden(b) {
+                    commands.push(UiCommand::Edit(Edit::MarkHidden { object: a }));
+                } else if let Some(b) = vertex_region(b).and_then(to_obj) {
+                    commands.push(support(a, b));
+                }
+            }
+            if let Some(b) = image_out.drawn_box {
+                let class = cl_default_class();
+                commands.push(UiCommand::Edit(Edit::AddObject {
+                    drawn_box: b,
+                    class,
+                }));
+            }
+            let selected_obj = self.selected.and_then(to_obj);
+            match (self.mode, selected_obj) {
+                (Mode::PickSupporter, Some(a)) if clicked_hidden => {
+                    commands.push(UiCommand::Edit(Edit::MarkHidden { object: a }));
+                }
+                (Mode::PickSupporter, Some(a)) => {
+                    if let Some(b) = clicked.and_then(to_obj) {
+                        commands.push(support(a, b));
+                    }
+                }
+                (Mode::Merge, Some(a)) => {
+                    if let Some(b) = clicked.and_then(to_obj) {
+                        commands.push(UiCommand::Edit(Edit::Merge { into: a, from: b }));
+                    }
+                }
+                _ => {}
+            }
+        }
+        let picking = matches!(self.mode, Mode::PickSupporter | Mode::Merge);
+        if picking && (clicked.is_some() || clicked_hidden) {
+            self.mode = Mode::Normal;
+        } else if clicked.is_some() {
+            self.selected = clicked;
+        }
+        if image_out.drawn_box.is_some() {
+            self.mode = Mode::Normal;
+        }
+        let drew = image_out.drawn_box.is_some();
+        self.run_all(&ctx, commands);
+        if drew {
+            self.windows.class_search = Some(String::new());
+        }
+    }
+}
+
+/// The class a drawn object starts with, until the annotator types one.
+fn cl_default_class() -> u16 {
+    let cl = ClassList::builtin();
+    cl.working_id("box")
+        .or_else(|| cl.working_id("object"))
+        .unwrap_or(1)
+}
