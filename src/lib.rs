@@ -10,6 +10,7 @@ pub mod frame;
 pub mod geometry;
 pub mod graph;
 pub mod learn;
+pub mod pipeline;
 pub mod regions;
 pub mod support;
 pub mod synth;

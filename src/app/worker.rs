@@ -5,13 +5,13 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
-use support_graph::regions::{ClassCondition, for_inference};
+use support_graph::regions::ClassCondition;
 
 use support_graph::frame::{Dataset, Frame};
 use support_graph::geometry::FrameAnalysis;
 use support_graph::graph::SceneGraph;
-use support_graph::graph::build::{GraphConfig, from_inference, from_truth};
-use support_graph::learn::data::AnnotatedFrame;
+use support_graph::graph::build::GraphConfig;
+use support_graph::pipeline::{self, PreparedFrame};
 use support_graph::regions::Region;
 use support_graph::regions::truth::RegionSupporter;
 use support_graph::support::cache::FeatureCache;
@@ -260,20 +260,15 @@ fn prepare(
     index: usize,
     cache: Option<&mut FeatureCache>,
     classes: ClassCondition,
-) -> Result<(AnnotatedFrame, bool, Option<FrameInference>), String> {
-    let (frame, annotation) = dataset.load_annotated(index).map_err(|e| e.to_string())?;
-    let f = AnnotatedFrame::prepare(index, frame, annotation.as_ref());
+) -> Result<(PreparedFrame, bool, Option<FrameInference>), String> {
+    let (f, annotation) = PreparedFrame::load(dataset, index).map_err(|e| e.to_string())?;
     let inference = models.map(|m| {
-        infer_cached(
-            &InferenceInput {
-                frame: &f.frame,
-                analysis: &f.analysis,
-                regions: &for_inference(&f.regions, classes),
-                scene: None,
-            },
+        pipeline::infer_cached(
+            &f,
             m,
             &SupportConfig::default(),
             Method::Full,
+            classes,
             &[],
             cache,
         )
@@ -308,8 +303,8 @@ fn load(
     let inference = cached.or(inferred);
     let inferred_graph = inference
         .as_ref()
-        .map(|inf| from_inference(&f.frame, &f.analysis, &f.regions, inf, &gcfg));
-    let truth_graph = annotated.then(|| from_truth(&f, &gcfg));
+        .map(|inf| pipeline::inferred_graph(&f, inf, &gcfg));
+    let truth_graph = annotated.then(|| pipeline::truth_graph(&f, &gcfg));
     let room_points = f
         .analysis
         .cloud

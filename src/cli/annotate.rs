@@ -11,7 +11,8 @@ use anyhow::{Context, Result};
 use support_graph::frame::support::SupportType;
 use support_graph::graph::annotation::{Annotation, Edit};
 use support_graph::graph::build::GraphConfig;
-use support_graph::learn::data::load_annotated;
+use support_graph::pipeline;
+use support_graph::regions::ClassCondition;
 use support_graph::regions::truth::RegionSupporter;
 use support_graph::support::cache::FeatureCache;
 use support_graph::support::energy::infer_cached;
@@ -30,7 +31,7 @@ pub fn run(args: &EditBenchArgs) -> Result<()> {
     let dataset = support_graph::open_dataset(&args.path)
         .with_context(|| format!("opening {}", args.path.display()))?;
     let models = Models::shipped().context("loading the shipped models")?;
-    let frames = load_annotated(
+    let frames = pipeline::prepare_all(
         dataset.as_ref(),
         &(0..dataset.len()).collect::<Vec<_>>(),
         &|| {},
@@ -39,15 +40,18 @@ pub fn run(args: &EditBenchArgs) -> Result<()> {
     // (regions, derive+graph ms, re-inference ms)
     let mut rows: Vec<(usize, f64, f64)> = Vec::new();
     for f in &frames {
-        let input = InferenceInput {
-            frame: &f.frame,
-            analysis: &f.analysis,
-            regions: &f.regions,
-            scene: None,
-        };
-        // The regions' features kept from the first inference, as the GUI keeps them.
+        // The regions' features kept from the first inference, as the GUI keeps them; the
+        // label regions as they are (their classes given).
         let mut cache = FeatureCache::new();
-        let inf = infer_cached(&input, &models, &cfg, Method::Full, &[], Some(&mut cache));
+        let inf = pipeline::infer_cached(
+            f,
+            &models,
+            &cfg,
+            Method::Full,
+            ClassCondition::Given,
+            &[],
+            Some(&mut cache),
+        );
         let mut a = Annotation::from_inference(&f.frame, &f.regions, &inf);
         let Some(object) = a
             .live_objects()

@@ -16,11 +16,11 @@ use support_graph::eval::measures::MEASURES_DEFINITION;
 use support_graph::eval::{SupportScore, plots};
 use support_graph::frame::Dataset;
 use support_graph::frame::support::read_splits;
-use support_graph::graph::build::{GraphConfig, from_inference, from_truth};
-use support_graph::learn::data::{AnnotatedFrame, prepare_detected};
+use support_graph::graph::build::GraphConfig;
+use support_graph::pipeline::{self, PreparedFrame, prepare_detected};
+use support_graph::regions::ClassCondition;
 use support_graph::regions::simulate::{PRESETS, SimulatedDetector};
-use support_graph::regions::{ClassCondition, for_inference};
-use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
+use support_graph::support::{Method, Models, SupportConfig};
 
 use super::eval::mean_var;
 use super::infer::load_models;
@@ -153,9 +153,9 @@ fn run_frame(
         return Ok(None);
     };
     let t = Instant::now();
-    let f = AnnotatedFrame::prepare(index, frame, Some(&annotation));
+    let mut f = PreparedFrame::prepare(index, frame, Some(&annotation));
     let prep = ms(t);
-    let truth = from_truth(&f, &gcfg);
+    let truth = pipeline::truth_graph(&f, &gcfg);
     let mut result = FrameResult {
         version: RESULT_VERSION,
         key: key.to_owned(),
@@ -171,21 +171,10 @@ fn run_frame(
         problems: annotation.problems.clone(),
     };
     for condition in [ClassCondition::Inferred, ClassCondition::Given] {
-        let regions = for_inference(&f.regions, condition);
         for (k, m) in METHODS.iter().enumerate() {
-            let inf = infer(
-                &InferenceInput {
-                    scene: None,
-                    frame: &f.frame,
-                    analysis: &f.analysis,
-                    regions: &regions,
-                },
-                models,
-                &scfg,
-                *m,
-            );
+            let inf = pipeline::infer(&f, models, &scfg, *m, condition);
             let t = Instant::now();
-            let g = from_inference(&f.frame, &f.analysis, &f.regions, &inf, &gcfg);
+            let g = pipeline::inferred_graph(&f, &inf, &gcfg);
             let graph_ms = ms(t);
             let c = compare(&g, &truth, &ccfg);
             if condition == ClassCondition::Inferred {
@@ -207,19 +196,11 @@ fn run_frame(
     let dets = detector.detect(&f.frame);
     let d = prepare_detected(&f.frame, &dets);
     result.times[2] = ms(t);
+    // Detected regions keep their classifier's scores under either condition.
+    f.use_detected(d);
     for (k, m) in METHODS.iter().enumerate() {
-        let inf = infer(
-            &InferenceInput {
-                scene: None,
-                frame: &f.frame,
-                analysis: &d.analysis,
-                regions: &d.regions,
-            },
-            models,
-            &scfg,
-            *m,
-        );
-        let g = from_inference(&f.frame, &d.analysis, &d.regions, &inf, &gcfg);
+        let inf = pipeline::infer(&f, models, &scfg, *m, ClassCondition::Inferred);
+        let g = pipeline::inferred_graph(&f, &inf, &gcfg);
         result.detected[k] = compare(&g, &truth, &ccfg);
     }
     Ok(Some(result))

@@ -4,14 +4,14 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use support_graph::graph::build::{GraphConfig, from_inference, from_truth};
+use support_graph::graph::build::GraphConfig;
 use support_graph::graph::{SceneGraph, export, file, validate};
-use support_graph::learn::data::AnnotatedFrame;
+use support_graph::pipeline::{self, PreparedFrame};
 use support_graph::regions::ClassCondition;
 use support_graph::support::{Method, Models, SupportConfig};
 use support_graph::util::output::Inputs;
 
-use super::infer::{infer_frame, load_models};
+use super::infer::load_models;
 
 #[derive(clap::Args, Debug)]
 pub struct GraphArgs {
@@ -47,7 +47,7 @@ pub struct GraphArgs {
 }
 
 fn frame_graph(
-    f: &AnnotatedFrame,
+    f: &PreparedFrame,
     truth: bool,
     models: Option<&Models>,
     method: Method,
@@ -56,10 +56,10 @@ fn frame_graph(
     let cfg = GraphConfig::default();
     match (truth, models) {
         (false, Some(m)) => {
-            let inf = infer_frame(f, m, &SupportConfig::default(), method, classes);
-            from_inference(&f.frame, &f.analysis, &f.regions, &inf, &cfg)
+            let inf = pipeline::infer(f, m, &SupportConfig::default(), method, classes);
+            pipeline::inferred_graph(f, &inf, &cfg)
         }
-        _ => from_truth(f, &cfg),
+        _ => pipeline::truth_graph(f, &cfg),
     }
 }
 
@@ -85,7 +85,7 @@ pub fn run(a: &GraphArgs) -> Result<()> {
     if let Some(w) = frame.depth_warning() {
         eprintln!("warning: {w}");
     }
-    let f = AnnotatedFrame::prepare(a.frame, frame, annotation.as_ref());
+    let f = PreparedFrame::prepare(a.frame, frame, annotation.as_ref());
     let models = if a.truth {
         None
     } else {
@@ -175,7 +175,7 @@ pub fn export(a: &ExportArgs) -> Result<()> {
             if a.truth && annotation.is_none() {
                 return Ok(None);
             }
-            let f = AnnotatedFrame::prepare(k, frame, annotation.as_ref());
+            let f = PreparedFrame::prepare(k, frame, annotation.as_ref());
             Ok(Some(frame_graph(
                 &f,
                 a.truth,

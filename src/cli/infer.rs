@@ -9,14 +9,13 @@ use indicatif::{ProgressBar, ProgressStyle};
 use support_graph::eval::support::ACCURACY_DEFINITION;
 use support_graph::eval::{SupportScore, score_frame};
 use support_graph::graph::GraphConfig;
-use support_graph::graph::build::{from_inference, from_truth};
 use support_graph::graph::file;
-use support_graph::learn::data::{AnnotatedFrame, prepare_detected};
+use support_graph::pipeline::{self, PreparedFrame, prepare_detected};
+use support_graph::regions::ClassCondition;
 use support_graph::regions::detections::DetectionFile;
 use support_graph::regions::simulate::SimulatedDetector;
-use support_graph::regions::{ClassCondition, for_inference};
 use support_graph::support::energy::FrameInference;
-use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
+use support_graph::support::{Method, Models, SupportConfig};
 use support_graph::util::names::UniqueStems;
 use support_graph::util::output::Inputs;
 
@@ -109,28 +108,6 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
     Ok((k, n))
 }
 
-/// Runs inference on one prepared frame, its label regions' classes inferred or given.
-#[must_use]
-pub fn infer_frame(
-    f: &AnnotatedFrame,
-    models: &Models,
-    cfg: &SupportConfig,
-    method: Method,
-    classes: ClassCondition,
-) -> FrameInference {
-    infer(
-        &InferenceInput {
-            scene: None,
-            frame: &f.frame,
-            analysis: &f.analysis,
-            regions: &for_inference(&f.regions, classes),
-        },
-        models,
-        cfg,
-        method,
-    )
-}
-
 fn progress(n: usize, what: &str) -> ProgressBar {
     let bar = ProgressBar::new(n as u64).with_message(what.to_owned());
     bar.set_style(
@@ -190,10 +167,8 @@ pub fn run(a: &InferArgs) -> Result<()> {
         0,
         |k| -> Result<(FrameInference, SupportScore, FrameOutputs)> {
             let index = indices[k];
-            let (frame, annotation) = dataset
-                .load_annotated(index)
+            let (mut f, annotation) = PreparedFrame::load(dataset.as_ref(), index)
                 .with_context(|| format!("loading frame {index}"))?;
-            let mut f = AnnotatedFrame::prepare(index, frame, annotation.as_ref());
             let truth = f.supporters.clone();
             let truth_classes: Vec<u16> = f.regions.iter().map(|r| r.class).collect();
             let mut outputs = FrameOutputs {
@@ -202,7 +177,10 @@ pub fn run(a: &InferArgs) -> Result<()> {
                 ..FrameOutputs::default()
             };
             if a.truth_out.is_some() && annotation.is_some() {
-                outputs.truth = Some(file::to_json(&from_truth(&f, &GraphConfig::default())));
+                outputs.truth = Some(file::to_json(&pipeline::truth_graph(
+                    &f,
+                    &GraphConfig::default(),
+                )));
             }
             let mut warnings: Vec<String> = f.frame.depth_warning().into_iter().collect();
             let mut score_regions = true;
@@ -221,15 +199,10 @@ pub fn run(a: &InferArgs) -> Result<()> {
                         f.frame.source.name
                     ),
                 };
-                let d = prepare_detected(&f.frame, &dets);
-                warnings.extend(d.warnings);
-                f.analysis = d.analysis;
-                f.regions = d.regions;
-                f.supporters =
-                    vec![support_graph::regions::truth::RegionSupporter::Unknown; f.regions.len()];
+                warnings.extend(f.use_detected(prepare_detected(&f.frame, &dets)));
                 score_regions = false;
             }
-            let mut inf = infer_frame(&f, &models, &cfg, a.method, a.classes);
+            let mut inf = pipeline::infer(&f, &models, &cfg, a.method, a.classes);
             for w in &warnings {
                 eprintln!("warning: {w}");
             }
@@ -244,13 +217,7 @@ pub fn run(a: &InferArgs) -> Result<()> {
             };
             if a.out.is_some() {
                 outputs.support = Some(serde_json::to_string_pretty(&inf)?);
-                let g = from_inference(
-                    &f.frame,
-                    &f.analysis,
-                    &f.regions,
-                    &inf,
-                    &GraphConfig::default(),
-                );
+                let g = pipeline::inferred_graph(&f, &inf, &GraphConfig::default());
                 outputs.graph = Some(file::to_json(&g));
             }
             bar.inc(1);
@@ -379,8 +346,7 @@ pub fn tune(a: &TuneArgs) -> Result<()> {
         .with_context(|| format!("opening {}", a.data.display()))?;
     let indices: Vec<usize> = (0..dataset.len()).collect();
     let bar = progress(indices.len(), "preparing");
-    let frames =
-        support_graph::learn::data::load_annotated(dataset.as_ref(), &indices, &|| bar.inc(1))?;
+    let frames = pipeline::prepare_all(dataset.as_ref(), &indices, &|| bar.inc(1))?;
     bar.finish_and_clear();
     let mut best: Option<(f64, SupportConfig)> = None;
     println!(
@@ -401,7 +367,7 @@ pub fn tune(a: &TuneArgs) -> Result<()> {
                     ..SupportConfig::default()
                 };
                 let scores = support_graph::util::parallel_map(frames.len(), 0, |k| {
-                    let inf = infer_frame(&frames[k], &models, &cfg, Method::Full, a.classes);
+                    let inf = pipeline::infer(&frames[k], &models, &cfg, Method::Full, a.classes);
                     let pred: Vec<_> = inf.regions.iter().map(|r| r.supporter).collect();
                     let classes: Vec<u16> = frames[k].regions.iter().map(|r| r.class).collect();
                     score_frame(&pred, &frames[k].supporters, &classes)

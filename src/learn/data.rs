@@ -1,131 +1,21 @@
 //! Annotated frames for training and evaluation: the frame, its geometry, its regions from
-//! labels, and each region's supporter and colour from the annotation.
+//! labels, and each region's supporter and colour from the annotation. They are prepared by
+//! [`crate::pipeline`]; the names here are kept for the learning code and its callers.
 
-use crate::frame::classes::ClassList;
-use crate::frame::support::FrameAnnotation;
-use crate::frame::{Dataset, Frame};
-use crate::geometry::{AlignConfig, FrameAnalysis, analyse};
-use crate::regions::truth::{RegionSupporter, region_truth};
-use crate::regions::{FrameGeometry, Region, RegionConfig, from_labels};
+use crate::frame::Dataset;
+pub use crate::pipeline::{DetectedFrame, PreparedFrame as AnnotatedFrame, prepare_detected};
 
 use super::LearnError;
 
-/// One frame prepared for learning.
-pub struct AnnotatedFrame {
-    pub index: usize,
-    pub frame: Frame,
-    pub analysis: FrameAnalysis,
-    pub regions: Vec<Region>,
-    /// Per region (by id): its ground-truth supporter (the first row of its annotation).
-    pub supporters: Vec<RegionSupporter>,
-    /// Further ground-truth supporters of regions with several rows (NYUv2), as
-    /// (region, supporter) in row order; scoring accepts any of a region's supporters.
-    pub alternatives: Vec<(usize, RegionSupporter)>,
-    /// Per region: index into the class list's colours, where annotated.
-    pub colours: Vec<Option<usize>>,
-}
-
-impl AnnotatedFrame {
-    /// Geometry and label regions of a frame, with its annotation mapped onto the regions.
-    #[must_use]
-    pub fn prepare(index: usize, frame: Frame, annotation: Option<&FrameAnnotation>) -> Self {
-        // Label regions come with labels: they are the alignment's floor/wall cue too.
-        let cue = crate::geometry::SurfaceCue::from_labels(&frame);
-        let analysis = analyse(&frame, cue.as_ref(), &AlignConfig::default());
-        let geo = FrameGeometry {
-            cloud: &analysis.cloud,
-            normals: &analysis.normals,
-            alignment: &analysis.alignment,
-        };
-        let regions = from_labels(&frame, &geo, &RegionConfig::default());
-        let classes = ClassList::builtin();
-        let (truth, colours) = match annotation {
-            Some(a) => (
-                region_truth(&regions, &a.support_labels),
-                regions
-                    .iter()
-                    .map(|r| {
-                        u16::try_from(r.origin)
-                            .ok()
-                            .and_then(|i| a.colours.get(&i))
-                            .and_then(|c| classes.colours.iter().position(|n| n == c))
-                    })
-                    .collect(),
-            ),
-            None => (
-                crate::regions::truth::RegionTruth {
-                    supporters: vec![RegionSupporter::Unknown; regions.len()],
-                    alternatives: Vec::new(),
-                },
-                vec![None; regions.len()],
-            ),
-        };
-        Self {
-            index,
-            frame,
-            analysis,
-            regions,
-            supporters: truth.supporters,
-            alternatives: truth.alternatives,
-            colours,
-        }
-    }
-}
-
-/// Loads and prepares frames `indices` of a dataset on every core, in index order. A frame
-/// that fails to load is an error naming it.
+/// Loads and prepares frames `indices` of a dataset on every core, in index order
+/// ([`crate::pipeline::prepare_all`]). A frame that fails to load is an error naming it.
 pub fn load_annotated(
     dataset: &dyn Dataset,
     indices: &[usize],
     progress: &(dyn Fn() + Sync),
 ) -> Result<Vec<AnnotatedFrame>, LearnError> {
-    let all = crate::util::parallel_map(indices.len(), 0, |k| {
-        let index = indices[k];
-        let r = dataset
-            .load_annotated(index)
-            .map(|(f, a)| AnnotatedFrame::prepare(index, f, a.as_ref()))
-            .map_err(LearnError::from);
-        progress();
-        r
-    });
-    if all.len() != indices.len() {
-        return Err(LearnError::Invalid(
-            "a worker thread panicked while preparing frames".into(),
-        ));
-    }
-    all.into_iter().collect()
-}
-
-/// A frame's geometry and regions from detections plus superpixels (the paper's object
-/// segmentation): the detections' floor and wall scores are the alignment's cue.
-pub struct DetectedFrame {
-    pub analysis: FrameAnalysis,
-    pub regions: Vec<Region>,
-    pub warnings: Vec<String>,
-}
-
-/// Regions of a frame from detections.
-#[must_use]
-pub fn prepare_detected(
-    frame: &Frame,
-    dets: &crate::regions::detections::FrameDetections,
-) -> DetectedFrame {
-    use crate::regions::detections::{DetectionConfig, regions_from_detections, surface_cue};
-    use crate::regions::slic::{SlicConfig, slic};
-    let dcfg = DetectionConfig::default();
-    let sp = slic(&frame.rgb, &frame.depth, &SlicConfig::default());
-    let cue = surface_cue(frame, dets, &sp, &dcfg);
-    let analysis = analyse(frame, Some(&cue), &AlignConfig::default());
-    let geo = FrameGeometry {
-        cloud: &analysis.cloud,
-        normals: &analysis.normals,
-        alignment: &analysis.alignment,
-    };
-    let (regions, warnings) =
-        regions_from_detections(frame, &geo, dets, &sp, &dcfg, &RegionConfig::default());
-    DetectedFrame {
-        analysis,
-        regions,
-        warnings,
-    }
+    crate::pipeline::prepare_all(dataset, indices, progress).map_err(|e| match e {
+        crate::pipeline::PipelineError::Frame(e) => LearnError::Frame(e),
+        e @ crate::pipeline::PipelineError::Panicked => LearnError::Invalid(e.to_string()),
+    })
 }

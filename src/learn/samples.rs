@@ -1,5 +1,5 @@
-//! Everything the trainers read of one frame ([`FrameSamples`]), computed from an
-//! [`AnnotatedFrame`] in one place, so that training keeps the samples and drops the frame
+//! Everything the trainers read of one frame ([`FrameSamples`]), computed from a
+//! [`PreparedFrame`] in one place, so that training keeps the samples and drops the frame
 //! (about 16 MB of image, depth, point cloud, normals and region pixels) as soon as it is
 //! read. Samples are saved per frame (CBOR, versioned) for a run that resumes.
 
@@ -15,7 +15,7 @@ use crate::frame::Dataset;
 use crate::regions::truth::RegionSupporter;
 
 use super::LearnError;
-use super::data::AnnotatedFrame;
+use crate::pipeline::PreparedFrame;
 
 /// The schema version of [`FrameSamples`]: bump it whenever what the samples hold or how
 /// they are computed changes, so that cached samples of an older build are recomputed.
@@ -66,7 +66,7 @@ pub struct FrameSamples {
 impl FrameSamples {
     /// The samples of an annotated frame.
     #[must_use]
-    pub fn new(f: &AnnotatedFrame) -> Self {
+    pub fn new(f: &PreparedFrame) -> Self {
         let regions = f
             .regions
             .iter()
@@ -187,7 +187,7 @@ impl FrameSamples {
 
 /// The samples of annotated frames already in memory, in order.
 #[must_use]
-pub fn samples_of(frames: &[AnnotatedFrame]) -> Vec<FrameSamples> {
+pub fn samples_of(frames: &[PreparedFrame]) -> Vec<FrameSamples> {
     frames.iter().map(FrameSamples::new).collect()
 }
 
@@ -200,8 +200,7 @@ pub fn cache_file(cache: &Path, index: usize) -> PathBuf {
 /// The samples of one frame of a dataset: loaded, prepared and reduced to its samples, the
 /// frame dropped before returning.
 pub fn frame_samples(dataset: &dyn Dataset, index: usize) -> Result<FrameSamples, LearnError> {
-    let (frame, annotation) = dataset.load_annotated(index)?;
-    let f = AnnotatedFrame::prepare(index, frame, annotation.as_ref());
+    let (f, _) = PreparedFrame::load(dataset, index)?;
     Ok(FrameSamples::new(&f))
 }
 

@@ -13,10 +13,10 @@ use crate::features::{
 use crate::frame::support::SupportType;
 use crate::regions::truth::RegionSupporter;
 
-use super::data::AnnotatedFrame;
 use super::logistic::{FitConfig, LogisticModel};
 use super::samples::FrameSamples;
 use super::{Evaluation, LearnError};
+use crate::pipeline::PreparedFrame;
 
 /// The labels, in the model's order.
 pub const SUPPORT_LABELS: [&str; 3] = ["below", "behind", "none"];
@@ -60,7 +60,7 @@ fn pair_label(truth: RegionSupporter, c: Candidate) -> Option<usize> {
 
 /// Every labelled pair of a frame: features and label.
 #[must_use]
-pub fn frame_pairs(f: &AnnotatedFrame) -> Vec<([f64; 20], usize)> {
+pub fn frame_pairs(f: &PreparedFrame) -> Vec<([f64; 20], usize)> {
     let ctx = SupportContext::new(&f.regions, f.analysis.camera());
     let mut out = Vec::new();
     for (i, r) in f.regions.iter().enumerate() {

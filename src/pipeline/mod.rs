@@ -1,0 +1,114 @@
+//! One frame through the method, in one place, in the paper's order:
+//!
+//! 1. geometry: point cloud, normals and the room's alignment ("Coordinate Alignment");
+//! 2. regions: from the labels, or from detections plus superpixels ("Object Segmentation");
+//! 3. the ground truth, where the frame has some, mapped onto the regions;
+//!
+//! (the three of them [`PreparedFrame::prepare`], or [`PreparedFrame::load`] from a dataset;
+//! [`prepare_detected`] and [`PreparedFrame::use_detected`] for detected regions), then
+//!
+//! 4. inference of every region's supporter, support type and class by the energy
+//!    ("Modeling Support Relationships", "Energy minimization"): [`infer`], [`infer_cached`];
+//! 5. the scene graph ("Scene Graph Construction"): [`inferred_graph`], or [`truth_graph`]
+//!    from the ground truth.
+//!
+//! The command line, the viewer's worker, evaluation and training all take frames through
+//! here.
+
+mod prepare;
+
+pub use prepare::{DetectedFrame, PipelineError, PreparedFrame, prepare_all, prepare_detected};
+
+use crate::graph::SceneGraph;
+use crate::graph::build::{GraphConfig, from_inference, from_truth};
+use crate::regions::{ClassCondition, for_inference};
+use crate::support::cache::FeatureCache;
+use crate::support::energy::{FrameInference, HeldSupport, InferenceInput, infer_cached as energy};
+use crate::support::{Method, Models, SupportConfig};
+
+/// Stage 4: inference on a prepared frame, its label regions' classes inferred by the class
+/// classifier or given (an oracle) as `classes` says.
+#[must_use]
+pub fn infer(
+    f: &PreparedFrame,
+    models: &Models,
+    cfg: &SupportConfig,
+    method: Method,
+    classes: ClassCondition,
+) -> FrameInference {
+    infer_cached(f, models, cfg, method, classes, &[], None)
+}
+
+/// [`infer`] with supporters held fixed (an annotator's edits) and the regions' features
+/// kept in `cache` for inference again.
+#[must_use]
+pub fn infer_cached(
+    f: &PreparedFrame,
+    models: &Models,
+    cfg: &SupportConfig,
+    method: Method,
+    classes: ClassCondition,
+    held: &[HeldSupport],
+    cache: Option<&mut FeatureCache>,
+) -> FrameInference {
+    energy(
+        &InferenceInput {
+            scene: None,
+            frame: &f.frame,
+            analysis: &f.analysis,
+            regions: &for_inference(&f.regions, classes),
+        },
+        models,
+        cfg,
+        method,
+        held,
+        cache,
+    )
+}
+
+/// Stage 5: the scene graph of a frame's inference.
+#[must_use]
+pub fn inferred_graph(
+    f: &PreparedFrame,
+    inference: &FrameInference,
+    cfg: &GraphConfig,
+) -> SceneGraph {
+    from_inference(&f.frame, &f.analysis, &f.regions, inference, cfg)
+}
+
+/// Stage 5 on the ground truth: the graph of the frame's annotated supporters and colours.
+#[must_use]
+pub fn truth_graph(f: &PreparedFrame, cfg: &GraphConfig) -> SceneGraph {
+    from_truth(f, cfg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::regions::RegionSource;
+    use crate::regions::simulate::SimulatedDetector;
+    use crate::regions::truth::RegionSupporter;
+    use crate::synth::{SynthConfig, SynthDataset};
+
+    #[test]
+    fn detected_regions_replace_the_label_regions_and_their_truth() {
+        let d = SynthDataset::new(11, 1, SynthConfig::default());
+        let (mut f, annotation) = PreparedFrame::load(&d, 0).expect("frame 0");
+        assert!(annotation.is_some(), "generated frames carry their truth");
+        assert!(
+            f.supporters.iter().any(|s| *s != RegionSupporter::Unknown),
+            "label regions get their annotated supporters"
+        );
+        let dets = SimulatedDetector::default().detect(&f.frame);
+        let detected = prepare_detected(&f.frame, &dets);
+        let n = detected.regions.len();
+        assert!(n > 0, "the simulated detector finds objects");
+        f.use_detected(detected);
+        assert_eq!(f.regions.len(), n);
+        assert!(f.regions.iter().all(|r| r.source != RegionSource::Labels));
+        // Truth per region would be misread by index: none is kept for detected regions.
+        assert_eq!(f.supporters, vec![RegionSupporter::Unknown; n]);
+        assert_eq!(f.colours, vec![None; n]);
+        assert!(f.alternatives.is_empty());
+    }
+}
