@@ -21,6 +21,11 @@ pub enum UiCommand {
     TogglePointCloud,
     NextCloudColour,
     ToggleCompare,
+    /// Focus mode of the graph view: the selected object and its neighbours only.
+    ToggleGraphFocus,
+    /// The three views at once (image, point cloud, graph), or image or cloud beside the
+    /// graph.
+    ToggleThreeViews,
     /// Inference again on this frame, the annotator's edits held fixed.
     Reinfer,
     /// Inference again after every edit, on or off.
@@ -63,7 +68,7 @@ pub enum UiCommand {
 
 impl UiCommand {
     /// The commands with a shortcut and a menu entry, in menu order.
-    pub const ALL: [UiCommand; 34] = [
+    pub const ALL: [UiCommand; 36] = [
         UiCommand::OpenDataset,
         UiCommand::ChooseAnnotationFolder,
         UiCommand::Save,
@@ -81,6 +86,8 @@ impl UiCommand {
         UiCommand::TogglePointCloud,
         UiCommand::NextCloudColour,
         UiCommand::ToggleCompare,
+        UiCommand::ToggleGraphFocus,
+        UiCommand::ToggleThreeViews,
         UiCommand::Reinfer,
         UiCommand::ToggleReinferOnEdit,
         UiCommand::InferAllFrames,
@@ -119,6 +126,8 @@ impl UiCommand {
             UiCommand::TogglePointCloud => vec![key(Key::C)],
             UiCommand::NextCloudColour => vec![key(Key::K)],
             UiCommand::ToggleCompare => vec![key(Key::G)],
+            UiCommand::ToggleGraphFocus => vec![key(Key::X)],
+            UiCommand::ToggleThreeViews => vec![key(Key::W)],
             UiCommand::Reinfer => vec![cmd(Key::I)],
             UiCommand::ToggleReinferOnEdit => vec![KeyboardShortcut::new(Modifiers::ALT, Key::I)],
             UiCommand::InferAllFrames => vec![cmd_shift(Key::I)],
@@ -164,6 +173,8 @@ impl UiCommand {
             UiCommand::TogglePointCloud => "Image / point cloud",
             UiCommand::NextCloudColour => "Point colours: RGB, class, region, height",
             UiCommand::ToggleCompare => "Compare inferred with ground truth",
+            UiCommand::ToggleGraphFocus => "Graph focus: the selected object and its neighbours",
+            UiCommand::ToggleThreeViews => "Three views: image, point cloud and graph",
             UiCommand::Reinfer => "Run inference again, edits held",
             UiCommand::ToggleReinferOnEdit => "Inference again after every edit",
             UiCommand::InferAllFrames => "Run inference on all frames",

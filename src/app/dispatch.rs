@@ -11,7 +11,7 @@ use super::dataset_panel::Status;
 use super::editor::Editor;
 use super::graph_view::GraphViewState;
 use super::image_view::{Channel, DragState, ViewTransform};
-use super::{Mode, UiCommand, ViewerApp};
+use super::{Mode, UiCommand, ViewLayout, ViewerApp};
 
 impl ViewerApp {
     /// Applies one command: the only place commands take effect.
@@ -50,6 +50,18 @@ impl ViewerApp {
                 };
             }
             UiCommand::ToggleCompare => self.settings.compare = !self.settings.compare,
+            UiCommand::ToggleGraphFocus => {
+                self.settings.graph_focus = !self.settings.graph_focus;
+                if self.settings.graph_focus && self.selected.is_none() {
+                    self.tell("graph focus: select an object");
+                }
+            }
+            UiCommand::ToggleThreeViews => {
+                self.settings.layout = match self.settings.layout {
+                    ViewLayout::SideBySide => ViewLayout::ThreeViews,
+                    ViewLayout::ThreeViews => ViewLayout::SideBySide,
+                };
+            }
             UiCommand::Reinfer => self.reinfer(ctx),
             UiCommand::ToggleReinferOnEdit => {
                 self.settings.reinfer_on_edit = !self.settings.reinfer_on_edit;

@@ -1,7 +1,8 @@
 //! The scene graph view, drawn with egui's painter in the paper's layers: the scene root on
 //! top, the structure layer below it, then the objects by their depth in the support tree.
 //! Support edges are green (dashed blue from behind), relative positions are not drawn here
-//! (they are listed in the inspector). Clicking a vertex selects its region; the view pans,
+//! (they are listed in the inspector, and drawn in focus mode: the selected object with its
+//! supporter, what it supports and its relations only). Clicking a vertex selects its region; the view pans,
 //! zooms and lets vertices be dragged; a drag with the secondary button (or Shift) from one
 //! vertex onto another sets the first one's supporter.
 
@@ -58,6 +59,8 @@ pub struct GraphViewState {
     /// Whether zoom and pan were fitted to the panel (done on the first drawing after a
     /// frame opens or the view is reset).
     pub fitted: bool,
+    /// The vertex focus mode showed last (the view is fitted again when it changes).
+    pub focus: Option<usize>,
 }
 
 /// What the user did in the graph view.
@@ -81,6 +84,8 @@ enum EdgeLook {
 const RIGHT: Color32 = Color32::from_rgb(40, 210, 60);
 const WRONG: Color32 = Color32::from_rgb(230, 50, 50);
 const MISSING: Color32 = Color32::from_rgb(240, 200, 40);
+/// Relative positions, drawn in focus mode.
+const RELATION: Color32 = Color32::from_rgb(170, 170, 210);
 
 /// How an edge is drawn while a vertex is hovered.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -120,6 +125,83 @@ fn layout_edges(g: &SceneGraph) -> Vec<(usize, usize)> {
     edges
 }
 
+/// Focus mode's vertices around vertex `v`: `v`, its supporter, what it supports (as the view
+/// draws support: the root above the structure layer, support edges between the others) and
+/// the vertices it has a relative position with.
+#[must_use]
+pub fn focus_set(g: &SceneGraph, v: usize) -> Vec<bool> {
+    let n = g.vertices.len();
+    let mut keep = vec![false; n];
+    let Some(focus) = g.vertices.get(v) else {
+        return keep;
+    };
+    keep[v] = true;
+    let mut mark = |u: usize| {
+        if let Some(k) = keep.get_mut(u) {
+            *k = true;
+        }
+    };
+    for e in g.supports.iter().filter(|e| !e.structural) {
+        if e.supported == v {
+            mark(e.supporter);
+        }
+        if e.supporter == v {
+            mark(e.supported);
+        }
+    }
+    for x in &g.vertices {
+        let root_link = (focus.kind == VertexKind::Root && x.kind.is_structure())
+            || (focus.kind.is_structure() && x.kind == VertexKind::Root);
+        if root_link {
+            mark(x.id);
+        }
+    }
+    for r in &g.relations {
+        if r.subject == v {
+            mark(r.object);
+        }
+        if r.object == v {
+            mark(r.subject);
+        }
+    }
+    keep
+}
+
+/// The layered places of the vertices in `keep` alone (their layers closed up, the others
+/// [`Rect::NOTHING`]).
+fn layered_subset(
+    layer: &[usize],
+    sizes: &[Vec2],
+    edges: &[(usize, usize)],
+    keep: &[bool],
+    panel: Rect,
+) -> Vec<Rect> {
+    let ids: Vec<usize> = (0..layer.len()).filter(|&i| keep[i]).collect();
+    let mut index = vec![usize::MAX; layer.len()];
+    for (k, &i) in ids.iter().enumerate() {
+        index[i] = k;
+    }
+    let mut used: Vec<usize> = ids.iter().map(|&i| layer[i]).collect();
+    used.sort_unstable();
+    used.dedup();
+    let sub_layer: Vec<usize> = ids
+        .iter()
+        .map(|&i| used.partition_point(|&l| l < layer[i]))
+        .collect();
+    let sub_sizes: Vec<Vec2> = ids.iter().map(|&i| sizes[i]).collect();
+    let sub_edges: Vec<(usize, usize)> = edges
+        .iter()
+        .filter(|&&(a, b)| a < keep.len() && b < keep.len() && keep[a] && keep[b])
+        .map(|&(a, b)| (index[a], index[b]))
+        .collect();
+    let sub = graph_layout::layered(&sub_layer, &sub_sizes, &sub_edges, panel.min, panel.width());
+    let mut rects = vec![Rect::NOTHING; layer.len()];
+    for (k, &i) in ids.iter().enumerate() {
+        rects[i] = sub[k];
+    }
+    rects
+}
+
 /// Support layers and edges of a graph as the layout takes them (for tests and the README's
 /// crossing counts).
 pub fn layout_input(g: &SceneGraph) -> (Vec<usize>, Vec<(usize, usize)>) {
@@ -128,13 +210,17 @@ pub fn layout_input(g: &SceneGraph) -> (Vec<usize>, Vec<(usize, usize)>) {
 
 /// Draws the graph with pan (drag the background), zoom (scroll), vertices that move with
 /// a drag, and support drags; with `judged` the support edges are coloured right (green),
-/// wrong (red) and missing (dashed yellow) against a ground truth.
+/// wrong (red) and missing (dashed yellow) against a ground truth. With `focus`, only the
+/// selected object's vertex with its supporter, what it supports and its relations
+/// ([`focus_set`]), the relations drawn too.
+#[allow(clippy::too_many_lines)]
 pub fn show(
     ui: &mut egui::Ui,
     g: &SceneGraph,
     selected: Option<usize>,
     state: &mut GraphViewState,
     judged: Option<&support_graph::eval::compare::EdgeJudgements>,
+    focus: bool,
 ) -> GraphOutput {
     let size = ui.available_size();
     let (response, painter) = ui.allocate_painter(size, Sense::click_and_drag());
@@ -169,7 +255,21 @@ pub fn show(
         })
         .collect();
     let (layer, layout_edges) = layout_input(g);
-    let base_rects = graph_layout::layered(&layer, &sizes, &layout_edges, r.min, r.width());
+    let focused = if focus {
+        selected.and_then(|s| g.vertices.iter().find(|v| v.region == Some(s)))
+    } else {
+        None
+    }
+    .map(|v| v.id);
+    let keep = focused.map_or_else(|| vec![true; g.vertices.len()], |v| focus_set(g, v));
+    let base_rects = match focused {
+        None => graph_layout::layered(&layer, &sizes, &layout_edges, r.min, r.width()),
+        Some(_) => layered_subset(&layer, &sizes, &layout_edges, &keep, r),
+    };
+    if state.focus != focused {
+        state.focus = focused;
+        state.fitted = false;
+    }
     if !state.fitted {
         (state.zoom, state.pan) = graph_layout::fit(graph_layout::bounds(&base_rects), r);
         state.moved.clear();
@@ -185,7 +285,13 @@ pub fn show(
     let rects = |state: &GraphViewState| -> Vec<Rect> {
         g.vertices
             .iter()
-            .map(|v| Rect::from_center_size(place(v.id, state), sizes[v.id] * state.zoom))
+            .map(|v| {
+                if keep[v.id] {
+                    Rect::from_center_size(place(v.id, state), sizes[v.id] * state.zoom)
+                } else {
+                    Rect::NOTHING
+                }
+            })
             .collect()
     };
     let vertex_at = |p: Pos2, rects: &[Rect]| rects.iter().rposition(|x| x.contains(p));
@@ -228,8 +334,52 @@ pub fn show(
         out.support_drag = Some((from, to));
     }
     let pos: Vec<Pos2> = (0..g.vertices.len()).map(|id| place(id, state)).collect();
-    for v in g.vertices.iter().filter(|v| v.kind.is_structure()) {
+    for v in g
+        .vertices
+        .iter()
+        .filter(|v| v.kind.is_structure() && keep[v.id] && keep[0])
+    {
         painter.line_segment([pos[0], pos[v.id]], Stroke::new(1.0, Color32::GRAY));
+    }
+    // Focus mode's relation names, drawn over the vertices.
+    let mut relation_labels: Vec<(Pos2, String)> = Vec::new();
+    if let Some(f) = focused {
+        // Focus mode draws the focused object's relative positions, as seen from it (a
+        // relation the other object holds is mirrored: "under" for its "above"): one dashed
+        // line per neighbour, named towards the neighbour ("above, behind").
+        let mut named: std::collections::BTreeMap<usize, Vec<&str>> =
+            std::collections::BTreeMap::new();
+        for e in &g.relations {
+            let (other, relation) = match (e.subject == f, e.object == f) {
+                (true, false) => (e.object, e.relation),
+                (false, true) => (e.subject, e.relation.mirror()),
+                _ => continue,
+            };
+            if other < pos.len() {
+                let words = named.entry(other).or_default();
+                if !words.contains(&relation.words()) {
+                    words.push(relation.words());
+                }
+            }
+        }
+        for (&other, words) in &named {
+            let (a, b) = (pos[f], pos[other]);
+            painter.extend(egui::Shape::dashed_line(
+                &[a, b],
+                Stroke::new(1.0, RELATION),
+                4.0,
+                4.0,
+            ));
+            relation_labels.push((a + (b - a) * 0.6, words.join(", ")));
+        }
+    } else if focus {
+        painter.text(
+            r.left_top() + Vec2::new(8.0, 8.0),
+            Align2::LEFT_TOP,
+            "focus mode: select an object",
+            FontId::proportional(FONT_SIZE),
+            Color32::GRAY,
+        );
     }
     let mut edges: Vec<(usize, usize, SupportType, EdgeLook)> = g
         .supports
@@ -254,7 +404,7 @@ pub fn show(
     let hovered = response.hover_pos().and_then(|p| vertex_at(p, &current));
     state.hovered = hovered;
     for (s, d, t, look) in edges {
-        if s >= pos.len() || d >= pos.len() {
+        if s >= pos.len() || d >= pos.len() || !keep[s] || !keep[d] {
             continue;
         }
         let (width, alpha) = match emphasis(s, d, hovered) {
@@ -289,7 +439,7 @@ pub fn show(
     if let (Some(from), Some(p)) = (state.support_from, response.hover_pos()) {
         arrow(&painter, pos[from], p, Stroke::new(2.0, Color32::YELLOW));
     }
-    for v in &g.vertices {
+    for v in g.vertices.iter().filter(|v| keep[v.id]) {
         let rect = current[v.id];
         let fill = match v.kind {
             VertexKind::Root => Color32::from_gray(90),
@@ -318,6 +468,12 @@ pub fn show(
             font.clone(),
             Color32::WHITE,
         );
+    }
+    for (at, text) in relation_labels {
+        let galley = painter.layout_no_wrap(text, font.clone(), RELATION);
+        let rect = Align2::CENTER_CENTER.anchor_size(at, galley.size());
+        painter.rect_filled(rect.expand(2.0), 3.0, Color32::from_black_alpha(200));
+        painter.galley(rect.min, galley, RELATION);
     }
     if response.clicked() {
         out.clicked = response

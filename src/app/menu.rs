@@ -2,7 +2,7 @@
 //! [`UiCommand::ALL`] with its first shortcut; toggles and channels show whether they are on.
 
 use super::image_view::Channel;
-use super::{Settings, UiCommand};
+use super::{Settings, UiCommand, ViewLayout};
 
 /// The menus; returns the command chosen.
 pub fn ui(ui: &mut egui::Ui, settings: &Settings) -> Vec<UiCommand> {
@@ -43,6 +43,8 @@ fn is_on(settings: &Settings, cmd: &UiCommand) -> Option<bool> {
         UiCommand::ToggleSupportArrows => o.arrows,
         UiCommand::TogglePointCloud => settings.point_cloud,
         UiCommand::ToggleCompare => settings.compare,
+        UiCommand::ToggleGraphFocus => settings.graph_focus,
+        UiCommand::ToggleThreeViews => settings.layout == ViewLayout::ThreeViews,
         UiCommand::ToggleReinferOnEdit => settings.reinfer_on_edit,
         UiCommand::ShowRgb => settings.channel == Channel::Rgb,
         UiCommand::ShowDepth => settings.channel == Channel::Depth,

@@ -34,6 +34,8 @@ mod worker;
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod view_tests;
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -88,6 +90,31 @@ pub struct Settings {
     pub annotation_dir: Option<PathBuf>,
     /// Inference again after every edit, its answer part of the edit's undo step.
     pub reinfer_on_edit: bool,
+    /// The graph view shows the selected object with its supporter, what it supports and
+    /// its relations only.
+    pub graph_focus: bool,
+    /// How the central area shows the views.
+    pub layout: ViewLayout,
+}
+
+/// How the central area shows the image, the point cloud and the graph.
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
+pub enum ViewLayout {
+    /// The image or the point cloud (one at a time) beside the graph.
+    #[default]
+    SideBySide,
+    /// The image above the point cloud, beside the graph: all three at once.
+    ThreeViews,
 }
 
 impl Default for Settings {
@@ -105,6 +132,8 @@ impl Default for Settings {
             annotator: String::new(),
             annotation_dir: None,
             reinfer_on_edit: false,
+            graph_focus: false,
+            layout: ViewLayout::SideBySide,
         }
     }
 }

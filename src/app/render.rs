@@ -11,7 +11,7 @@ use support_graph::graph::store::AnnotationFolder;
 use support_graph::support::Models;
 
 use super::commands::UiCommand;
-use super::{Settings, ViewerApp};
+use super::{Settings, ViewLayout, ViewerApp};
 
 /// Which part of the UI to render.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -21,6 +21,23 @@ pub enum RenderView {
     Graph,
     /// The whole window: panels, both views and the inspector.
     All,
+}
+
+/// How the viewer is set up for the picture, besides the frame, the view and the size.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RenderOptions {
+    /// Compare mode: the inferred graph over the ground truth.
+    pub compare: bool,
+    /// In the whole-window view, the point cloud in place of the image.
+    pub point_cloud: bool,
+    /// After the picture, time an edit and its re-inference through the UI.
+    pub edit: bool,
+    /// How the central area shows the views.
+    pub layout: ViewLayout,
+    /// The region selected before the picture (an id of the frame's regions as loaded).
+    pub select: Option<usize>,
+    /// Focus mode of the graph view, on the selection.
+    pub focus: bool,
 }
 
 /// What rendering measured.
@@ -111,20 +128,25 @@ pub fn render_state() -> Result<eframe::egui_wgpu::RenderState, String> {
     })
 }
 
-/// Renders frame `index` of `dataset` as the viewer shows it and writes a PNG to `out`;
-/// `point_cloud` shows the cloud in place of the image in the whole-window view.
-#[allow(clippy::too_many_arguments)]
+/// Renders frame `index` of `dataset` as the viewer shows it, set up as `options` say, and
+/// writes a PNG to `out`.
 pub fn render(
     dataset: Box<dyn Dataset>,
     models: Result<Models, String>,
     index: usize,
     view: RenderView,
     size: [f32; 2],
-    compare: bool,
-    point_cloud: bool,
-    edit: bool,
+    options: &RenderOptions,
     out: &Path,
 ) -> Result<RenderStats, String> {
+    let RenderOptions {
+        compare,
+        point_cloud,
+        edit,
+        layout,
+        select,
+        focus,
+    } = *options;
     if index >= dataset.len() {
         return Err(format!(
             "frame {index} is out of range: the dataset has {} frame(s)",
@@ -137,6 +159,8 @@ pub fn render(
         frame: index,
         point_cloud: point_cloud || view == RenderView::Cloud,
         compare,
+        layout,
+        graph_focus: focus,
         ..Settings::default()
     };
     // A fresh private folder (removed when rendering ends): rendering never saves, and
@@ -171,6 +195,20 @@ pub fn render(
         std::thread::sleep(Duration::from_millis(10));
     }
     let load_ms = harness.state().current.as_ref().map_or(0.0, |c| c.load_ms);
+    if let Some(region) = select {
+        let regions = harness
+            .state()
+            .current
+            .as_ref()
+            .map_or(0, |c| c.regions.len());
+        if region >= regions {
+            return Err(format!(
+                "--select {region}: frame {index} has {regions} regions (0 to {})",
+                regions.saturating_sub(1)
+            ));
+        }
+        harness.state_mut().selected = Some(region);
+    }
     harness.run_steps(4);
     let (mut times, mut ui, mut draw) = (Vec::new(), Vec::new(), Vec::new());
     let mut image = None;

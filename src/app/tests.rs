@@ -13,7 +13,7 @@ use support_graph::synth::SynthDataset;
 use super::{Settings, ViewerApp};
 
 /// A fresh annotation folder for one test.
-fn folder(test: &str) -> std::path::PathBuf {
+pub(super) fn folder(test: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("sg-app-{test}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     dir
@@ -31,13 +31,13 @@ fn app_in(dir: &std::path::Path) -> ViewerApp {
 
 /// An app whose annotation folder (shown in the inspector, so in snapshots) has a fixed
 /// name; these tests never save.
-fn app() -> ViewerApp {
+pub(super) fn app() -> ViewerApp {
     app_in(&std::env::temp_dir().join("sg-app-snapshots"))
 }
 
 /// Runs the UI until a label containing `text` shows (the worker is on another thread), for
 /// at most 12 s.
-fn wait_for<S>(harness: &mut Harness<'_, S>, text: &str) {
+pub(super) fn wait_for<S>(harness: &mut Harness<'_, S>, text: &str) {
     for _ in 0..600 {
         harness.run();
         std::thread::sleep(std::time::Duration::from_millis(20));
@@ -48,7 +48,7 @@ fn wait_for<S>(harness: &mut Harness<'_, S>, text: &str) {
 }
 
 /// Zeroes the measured times shown in the inspector: they differ from run to run.
-fn zero_times(app: &mut ViewerApp) {
+pub(super) fn zero_times(app: &mut ViewerApp) {
     if let Some(inf) = app.current.as_mut().and_then(|c| c.inference.as_mut()) {
         inf.build_ms = 0.0;
         inf.solve_ms = 0.0;
@@ -88,13 +88,13 @@ fn loads_the_first_frame_in_the_background_and_steps_on() {
 const SNAPSHOT_TOLERANCE_PIXELS: usize = 400;
 
 /// Snapshot comparison with [`SNAPSHOT_TOLERANCE_PIXELS`].
-fn snapshot_options() -> SnapshotOptions {
+pub(super) fn snapshot_options() -> SnapshotOptions {
     SnapshotOptions::new().max_failed_pixels(SNAPSHOT_TOLERANCE_PIXELS)
 }
 
 /// Whether a graphics adapter answers for the rendering tests, printing which one. Without
 /// one the test fails under `CI` and otherwise says it skipped.
-fn adapter_for(test: &str) -> bool {
+pub(super) fn adapter_for(test: &str) -> bool {
     match super::adapter::probe() {
         Ok(info) => {
             eprintln!("{test}: rendering on {}", super::adapter::describe(&info));
@@ -191,7 +191,7 @@ fn drag<S>(harness: &mut Harness<'_, S>, a: egui::Pos2, b: egui::Pos2) {
 }
 
 /// Loads built-in frame 3 in an app on `dir`, waiting for it.
-fn open_frame_3(dir: &std::path::Path) -> Harness<'static, ViewerApp> {
+pub(super) fn open_frame_3(dir: &std::path::Path) -> Harness<'static, ViewerApp> {
     let mut app = app_in(dir);
     app.settings.frame = 3;
     app.autosave_after = 0.0;
@@ -484,9 +484,11 @@ fn renders_real_frame_433_in_every_view() {
             0,
             view,
             [1400.0, 820.0],
-            false,
-            false,
-            view == super::render::RenderView::Image,
+            &super::render::RenderOptions {
+                // The image view also times an edit.
+                edit: view == super::render::RenderView::Image,
+                ..Default::default()
+            },
             &path,
         )
         .unwrap();
@@ -796,9 +798,7 @@ fn names_in_any_script_or_of_any_length_render() {
             frame,
             super::render::RenderView::All,
             [1000.0, 700.0],
-            false,
-            false,
-            false,
+            &super::render::RenderOptions::default(),
             &out,
         )
         .unwrap();

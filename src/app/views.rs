@@ -1,5 +1,6 @@
-//! The central area: the image (or point cloud) beside the scene graph, linked (select in
-//! one, see it in all), and what a click or drag there asks for.
+//! The central area: the image (or point cloud) beside the scene graph, or the three views at
+//! once (image above point cloud, beside the graph), linked (select in one, see it in all),
+//! and what a click or drag there asks for.
 
 use egui::Color32;
 use support_graph::frame::classes::ClassList;
@@ -9,7 +10,13 @@ use support_graph::graph::annotation::Edit;
 use support_graph::regions::truth::RegionSupporter;
 
 use super::cloud_view::{self, CloudData, Orbit};
-use super::{GraphSource, Mode, UiCommand, ViewerApp, compare, graph_view, image_view, render};
+use super::{
+    GraphSource, Mode, UiCommand, ViewLayout, ViewerApp, compare, graph_view, image_view, render,
+};
+
+/// In the three-views layout, the most of the image column's height the image takes; the
+/// point cloud has the rest.
+const IMAGE_SHARE: f32 = 0.62;
 
 impl ViewerApp {
     #[allow(clippy::too_many_lines)]
@@ -20,9 +27,10 @@ impl ViewerApp {
             return;
         };
         let generation = self.editor.as_ref().map_or(0, |e| e.generation);
+        let three = self.solo.is_none() && self.settings.layout == ViewLayout::ThreeViews;
         // The point cloud's vertices are rebuilt only when frame, colouring, selection or
         // the annotation change.
-        if self.settings.point_cloud {
+        if self.settings.point_cloud || three {
             let key = (
                 r.index,
                 self.settings.cloud_colour,
@@ -73,8 +81,12 @@ impl ViewerApp {
         ui.columns(n_cols, |cols| {
             if let Some(ic) = image_col {
                 cols[ic].horizontal(|ui| {
-                    ui.selectable_value(&mut self.settings.point_cloud, false, "image");
-                    ui.selectable_value(&mut self.settings.point_cloud, true, "point cloud");
+                    if three {
+                        ui.label("image and point cloud");
+                    } else {
+                        ui.selectable_value(&mut self.settings.point_cloud, false, "image");
+                        ui.selectable_value(&mut self.settings.point_cloud, true, "point cloud");
+                    }
                     let mode = match self.mode {
                         Mode::Normal => "",
                         Mode::PickSupporter => "picking a supporter: click it",
@@ -83,7 +95,31 @@ impl ViewerApp {
                     };
                     ui.colored_label(Color32::YELLOW, mode);
                 });
-                if let (Some(data), true) = (&self.cloud, self.settings.point_cloud) {
+                if three {
+                    // The image as wide as its column (its own aspect), the cloud below.
+                    let ui = &mut cols[ic];
+                    let w = ui.available_width();
+                    let aspect = r.frame.height() as f32 / (r.frame.width() as f32).max(1.0);
+                    let h = (w * aspect).min(ui.available_height() * IMAGE_SHARE);
+                    image_out = ui
+                        .allocate_ui(egui::vec2(w, h), |ui| {
+                            image_view::show(
+                                ui,
+                                r,
+                                tex,
+                                self.settings.channel,
+                                self.settings.overlays,
+                                &mut self.view,
+                                self.selected,
+                                &mut self.drag,
+                                self.mode == Mode::Draw,
+                            )
+                        })
+                        .inner;
+                    if let Some(data) = &self.cloud {
+                        cloud_view::show(ui, data, &mut self.orbit);
+                    }
+                } else if let (Some(data), true) = (&self.cloud, self.settings.point_cloud) {
                     cloud_view::show(&mut cols[ic], data, &mut self.orbit);
                 } else {
                     image_out = image_view::show(
@@ -135,6 +171,7 @@ impl ViewerApp {
                         self.selected,
                         &mut self.graph_state,
                         judged,
+                        self.settings.graph_focus,
                     );
                     if let Some((_, c)) = &compare {
                         compare::overlay(&cols[gc], rect, c);

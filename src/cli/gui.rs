@@ -74,6 +74,17 @@ pub struct RenderArgs {
     /// set by hand, then inference again with it held), each until its frame is rendered.
     #[arg(long)]
     pub edit: bool,
+    /// How the whole-window view shows the views: image or point cloud beside the graph, or
+    /// all three at once.
+    #[arg(long, value_enum, default_value = "side-by-side")]
+    pub layout: app::ViewLayout,
+    /// Select this region (its id in the frame's regions, as `regions` lists them).
+    #[arg(long)]
+    pub select: Option<usize>,
+    /// The graph view in focus mode: the selected object with its supporter, what it
+    /// supports and its relations only.
+    #[arg(long, requires = "select")]
+    pub focus: bool,
 }
 
 /// Opens the viewer on a dataset; without the `gui` feature, or without a display, says so
@@ -147,19 +158,17 @@ pub fn render(a: &RenderArgs) -> Result<()> {
     inputs.add_dataset(path, dataset.as_ref());
     inputs.check(out)?;
     let models = support_graph::support::Models::shipped().map_err(|e| e.to_string());
-    let stats = app::render::render(
-        dataset,
-        models,
-        frame,
-        a.view,
-        size,
-        a.compare,
-        a.point_cloud,
-        a.edit,
-        out,
-    )
-    .map_err(anyhow::Error::msg)
-    .with_context(|| format!("rendering frame {frame} of {}", path.display()))?;
+    let options = app::render::RenderOptions {
+        compare: a.compare,
+        point_cloud: a.point_cloud,
+        edit: a.edit,
+        layout: a.layout,
+        select: a.select,
+        focus: a.focus,
+    };
+    let stats = app::render::render(dataset, models, frame, a.view, size, &options, out)
+        .map_err(anyhow::Error::msg)
+        .with_context(|| format!("rendering frame {frame} of {}", path.display()))?;
     println!(
         "wrote {} ({}x{}): frame loaded in {:.0} ms; one UI frame {:.1} ms (median of {}: UI {:.1} ms, render and read-back {:.1} ms, software or GPU renderer as wgpu chose){}",
         out.display(),
