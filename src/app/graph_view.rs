@@ -342,11 +342,11 @@ pub fn show(
         painter.line_segment([pos[0], pos[v.id]], Stroke::new(1.0, Color32::GRAY));
     }
     // Focus mode's relation names, drawn over the vertices.
-    let mut relation_labels: Vec<(Pos2, String)> = Vec::new();
+    let mut relation_labels: Vec<(Pos2, Align2, String)> = Vec::new();
     if let Some(f) = focused {
         // Focus mode draws the focused object's relative positions, as seen from it (a
         // relation the other object holds is mirrored: "under" for its "above"): one dashed
-        // line per neighbour, named towards the neighbour ("above, behind").
+        // line per neighbour, named at the neighbour ("above, behind").
         let mut named: std::collections::BTreeMap<usize, Vec<&str>> =
             std::collections::BTreeMap::new();
         for e in &g.relations {
@@ -370,7 +370,15 @@ pub fn show(
                 4.0,
                 4.0,
             ));
-            relation_labels.push((a + (b - a) * 0.6, words.join(", ")));
+            // The name sits on the neighbour's side facing the focused vertex, in the gap
+            // between rows (above a neighbour in the same row).
+            let nb = current[other];
+            let label = if nb.center().y < a.y - 1.0 {
+                (nb.center_bottom() + Vec2::new(0.0, 1.0), Align2::CENTER_TOP)
+            } else {
+                (nb.center_top() - Vec2::new(0.0, 1.0), Align2::CENTER_BOTTOM)
+            };
+            relation_labels.push((label.0, label.1, words.join(", ")));
         }
     } else if focus {
         painter.text(
@@ -469,9 +477,9 @@ pub fn show(
             Color32::WHITE,
         );
     }
-    for (at, text) in relation_labels {
+    for (at, align, text) in relation_labels {
         let galley = painter.layout_no_wrap(text, font.clone(), RELATION);
-        let rect = Align2::CENTER_CENTER.anchor_size(at, galley.size());
+        let rect = align.anchor_size(at, galley.size());
         painter.rect_filled(rect.expand(2.0), 3.0, Color32::from_black_alpha(200));
         painter.galley(rect.min, galley, RELATION);
     }
