@@ -113,8 +113,8 @@ enum Command {
         #[arg(long)]
         without_labels: bool,
     },
-    /// Find a frame's regions (from its labels, or from detections plus superpixels) and write
-    /// an overlay PNG and a JSON summary.
+    /// Find a frame's regions (from its labels, from detections plus superpixels, or the
+    /// automatic class-agnostic segmentation) and write an overlay PNG and a JSON summary.
     ///
     /// Without --detections, detection mode uses the simulated detector on the frame's ground
     /// truth (real detections come from an external detector, through a detection file).
@@ -143,16 +143,19 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Measure detection-mode regions on generated rooms: mean IoU of each true object with its
-    /// region (for objects the simulated detector found), and the time of superpixels plus
-    /// segmentation.
+    /// Measure regions on generated rooms against their true objects: objects with a region at
+    /// IoU 0.5, mean IoU of each true object with its best region, and the time of
+    /// superpixels plus segmentation.
     ///
-    /// Example: support-graph regions-accuracy --count 100 --seed 2000
+    /// Example: support-graph regions-accuracy --count 100 --seed 2000 --source automatic
     RegionsAccuracy {
         #[arg(long, default_value_t = 100)]
         count: usize,
         #[arg(long, default_value_t = 2000)]
         seed: u64,
+        /// detections (the simulated detector) or automatic (the class-agnostic segmentation).
+        #[arg(long, value_enum, default_value_t = cli::regions::Source::Detections)]
+        source: cli::regions::Source,
         #[command(flatten)]
         sim: cli::regions::SimArgs,
     },
@@ -325,9 +328,12 @@ fn main() -> Result<()> {
             compactness,
             out,
         }),
-        Some(Command::RegionsAccuracy { count, seed, sim }) => {
-            cli::regions::accuracy(count, seed, &sim)
-        }
+        Some(Command::RegionsAccuracy {
+            count,
+            seed,
+            source,
+            sim,
+        }) => cli::regions::accuracy(count, seed, source, &sim),
         Some(Command::AlignAccuracy {
             count,
             seed,

@@ -1,6 +1,6 @@
 //! `support-graph regions` and `support-graph regions-accuracy`.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
@@ -12,6 +12,7 @@ use support_graph::geometry::{AlignConfig, Alignment, Normals, PointCloud, Surfa
 use support_graph::regions::detections::{
     DetectionConfig, DetectionFile, regions_from_detections, surface_cue,
 };
+use support_graph::regions::segment::{SegmentConfig, automatic_regions, name_classes};
 use support_graph::regions::simulate::{PRESETS, SimulatedDetector};
 use support_graph::regions::slic::{SlicConfig, slic};
 use support_graph::regions::{FrameGeometry, Region, RegionConfig, from_labels};
@@ -23,6 +24,9 @@ use support_graph::util::output::Inputs;
 pub enum Source {
     Labels,
     Detections,
+    /// The automatic class-agnostic segmentation (no labels, no detections; classes from the
+    /// class classifier).
+    Automatic,
 }
 
 /// The simulated detector: a named setting, and any knob overridden.
@@ -208,6 +212,24 @@ pub fn run(args: &RegionsArgs) -> Result<()> {
             warnings.extend(w);
             regions = r;
         }
+        Source::Automatic => {
+            // The frame's labels, if any, are not looked at: not for the alignment either.
+            let analysis = analyse(&frame, None, &AlignConfig::default());
+            let geo = FrameGeometry {
+                cloud: &analysis.cloud,
+                normals: &analysis.normals,
+                alignment: &analysis.alignment,
+            };
+            warnings = analysis.alignment.warnings.clone();
+            let cfg = SegmentConfig {
+                slic: scfg,
+                ..SegmentConfig::default()
+            };
+            let mut r = automatic_regions(&frame, &geo, &cfg, &rcfg);
+            let models = super::infer::load_models(None)?;
+            name_classes(&frame, &analysis, &mut r, &models.classes);
+            regions = r;
+        }
     }
     warnings.extend(frame.depth_warning());
     for w in &warnings {
@@ -257,20 +279,56 @@ pub fn run(args: &RegionsArgs) -> Result<()> {
     Ok(())
 }
 
-fn write_path(p: &Path) -> String {
-    p.display().to_string()
+/// One frame's regions against its true objects.
+struct FrameAccuracy {
+    /// Per true object: whether it is floor, wall or ceiling, its best region IoU, and
+    /// whether a detection box overlapped its box by IoU > 0.5 (detections only).
+    objects: Vec<(bool, f64, bool)>,
+    regions: usize,
+    ms: f64,
 }
 
-pub fn accuracy(count: usize, seed: u64, sim: &SimArgs) -> Result<()> {
+/// Each true object's best pixel IoU with one of `regions`.
+fn best_ious(truth: &[Region], regions: &[Region], pixels: usize) -> Vec<f64> {
+    let mut owner = vec![u32::MAX; pixels];
+    for (k, r) in regions.iter().enumerate() {
+        for &p in &r.pixels {
+            owner[p as usize] = k as u32;
+        }
+    }
+    truth
+        .iter()
+        .map(|t| {
+            let mut inter = std::collections::BTreeMap::<u32, usize>::new();
+            for &p in &t.pixels {
+                let o = owner[p as usize];
+                if o != u32::MAX {
+                    *inter.entry(o).or_insert(0) += 1;
+                }
+            }
+            inter
+                .iter()
+                .map(|(&k, &i)| {
+                    i as f64 / (t.pixels.len() + regions[k as usize].pixels.len() - i) as f64
+                })
+                .fold(0.0, f64::max)
+        })
+        .collect()
+}
+
+pub fn accuracy(count: usize, seed: u64, source: Source, sim: &SimArgs) -> Result<()> {
+    if source == Source::Labels {
+        bail!("regions-accuracy measures --source detections or --source automatic");
+    }
     let bar = ProgressBar::new(count as u64);
     bar.set_style(
         ProgressStyle::with_template("{bar:30} {pos}/{len} frames {elapsed}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let detector = sim.detector();
-    let (mut ious, mut found, mut total) = (Vec::new(), 0_usize, 0_usize);
-    let mut times = Vec::new();
-    for k in 0..count {
+    let classes = ClassList::builtin();
+    let rcfg = RegionConfig::default();
+    let frames = support_graph::util::parallel_map(count, 0, |k| {
         let f = synth::generate(seed, k, &SynthConfig::default()).frame;
         let (cloud, normals, alignment) = geometry(&f, SurfaceCue::from_labels(&f).as_ref());
         let geo = FrameGeometry {
@@ -278,64 +336,101 @@ pub fn accuracy(count: usize, seed: u64, sim: &SimArgs) -> Result<()> {
             normals: &normals,
             alignment: &alignment,
         };
-        let dets = detector.detect(&f);
-        let t = Instant::now();
-        let sp = slic(&f.rgb, &f.depth, &SlicConfig::default());
-        let (regions, _) = regions_from_detections(
-            &f,
-            &geo,
-            &dets,
-            &sp,
-            &DetectionConfig::default(),
-            &RegionConfig::default(),
-        );
-        times.push(t.elapsed().as_secs_f64() * 1e3);
-        let truth = from_labels(&f, &geo, &RegionConfig::default());
-        for t in &truth {
-            total += 1;
-            let set: std::collections::HashSet<u32> = t.pixels.iter().copied().collect();
-            let best = regions
+        let truth = from_labels(&f, &geo, &rcfg);
+        let mut boxes = Vec::new();
+        let t;
+        let regions = if source == Source::Automatic {
+            // Without the labels, as on a frame that has none: the alignment too.
+            let (cloud, normals, alignment) = geometry(&f, None);
+            let geo = FrameGeometry {
+                cloud: &cloud,
+                normals: &normals,
+                alignment: &alignment,
+            };
+            t = Instant::now();
+            automatic_regions(&f, &geo, &SegmentConfig::default(), &rcfg)
+        } else {
+            let dets = detector.detect(&f);
+            boxes = dets
+                .detections
                 .iter()
-                .map(|r| {
-                    let inter = r.pixels.iter().filter(|p| set.contains(p)).count();
-                    inter as f64 / (t.pixels.len() + r.pixels.len() - inter) as f64
-                })
-                .fold(0.0, f64::max);
-            // "Found": some detection box overlaps the object's box well.
-            let detected = dets.detections.iter().any(|d| {
-                let b = support_graph::regions::Box2 {
+                .map(|d| support_graph::regions::Box2 {
                     x0: d.bbox[0],
                     y0: d.bbox[1],
                     x1: d.bbox[2],
                     y1: d.bbox[3],
-                };
-                b.iou(&t.bbox) > 0.5
-            });
-            if detected {
-                found += 1;
-                ious.push(best);
-            }
-        }
+                })
+                .collect();
+            t = Instant::now();
+            let sp = slic(&f.rgb, &f.depth, &SlicConfig::default());
+            regions_from_detections(&f, &geo, &dets, &sp, &DetectionConfig::default(), &rcfg).0
+        };
+        let ms = t.elapsed().as_secs_f64() * 1e3;
+        let ious = best_ious(&truth, &regions, (f.width() * f.height()) as usize);
         bar.inc(1);
-    }
+        FrameAccuracy {
+            objects: truth
+                .iter()
+                .zip(ious)
+                .map(|(t, iou)| {
+                    let structure = support_graph::regions::planes::Surface::of_class(
+                        classes.working_name(t.class),
+                    )
+                    .is_some();
+                    (structure, iou, boxes.iter().any(|b| b.iou(&t.bbox) > 0.5))
+                })
+                .collect(),
+            regions: regions.len(),
+            ms,
+        }
+    });
     bar.finish_and_clear();
-    if ious.is_empty() {
-        bail!("no object was detected");
+    let all: Vec<(bool, f64, bool)> = frames.iter().flat_map(|f| f.objects.clone()).collect();
+    if all.is_empty() {
+        bail!("the generated frames hold no labelled object");
     }
-    let mean = ious.iter().sum::<f64>() / ious.len() as f64;
+    let what = match source {
+        Source::Automatic => "automatic regions (class-agnostic segmentation, no labels)",
+        _ => "detection-mode regions",
+    };
+    println!("{what} on {count} generated frames (seed {seed}):");
+    let line = |name: &str, sel: &dyn Fn(&(bool, f64, bool)) -> bool| {
+        let v: Vec<f64> = all.iter().filter(|o| sel(o)).map(|o| o.1).collect();
+        let found = v.iter().filter(|&&x| x >= 0.5).count();
+        println!(
+            "  {name:<26} {:>6}, with a region at IoU >= 0.5: {found} ({:.1}%), mean best IoU {:.3}",
+            v.len(),
+            100.0 * found as f64 / v.len().max(1) as f64,
+            v.iter().sum::<f64>() / v.len().max(1) as f64
+        );
+    };
+    line("objects", &|_| true);
+    line("  floor, walls, ceiling", &|o| o.0);
+    line("  other objects", &|o| !o.0);
+    let regions: usize = frames.iter().map(|f| f.regions).sum();
+    println!(
+        "  regions per frame {:.1} (true objects per frame {:.1})",
+        regions as f64 / count.max(1) as f64,
+        all.len() as f64 / count.max(1) as f64
+    );
+    if source == Source::Detections {
+        let found: Vec<f64> = all.iter().filter(|o| o.2).map(|o| o.1).collect();
+        println!(
+            "  found by the simulated detector ({} setting; a box at IoU > 0.5): {} ({:.1}%), \
+             their mean best IoU {:.3}",
+            sim.detector,
+            found.len(),
+            100.0 * found.len() as f64 / all.len() as f64,
+            found.iter().sum::<f64>() / found.len().max(1) as f64
+        );
+    }
+    let mut times: Vec<f64> = frames.iter().map(|f| f.ms).collect();
     times.sort_by(f64::total_cmp);
-    println!("detection-mode regions on {count} generated frames (seed {seed}):");
     println!(
-        "  objects {total}, found by the simulated detector ({} setting) {found} ({:.1}%)",
-        sim.detector,
-        100.0 * found as f64 / total.max(1) as f64
-    );
-    println!("  mean IoU of found objects with their best region: {mean:.3}");
-    println!(
-        "  superpixels + segmentation per frame: median {:.1} ms, p95 {:.1} ms",
+        "  superpixels + segmentation per frame: median {:.1} ms, p95 {:.1} ms ({} threads)",
         times[times.len() / 2],
-        times[(times.len() - 1) * 95 / 100]
+        times[(times.len() - 1) * 95 / 100],
+        std::thread::available_parallelism().map_or(1, std::num::NonZero::get)
     );
-    let _ = write_path;
     Ok(())
 }

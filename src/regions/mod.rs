@@ -1,10 +1,12 @@
 //! Regions: one per object, each with a mask, class probabilities and its 3D extent in room
 //! coordinates, computed once and shared by every later stage. Regions come from ground-truth
-//! labels ([`from_labels`]) or from detections plus superpixels ([`detections`]).
+//! labels ([`from_labels`]), from detections plus superpixels ([`detections`]), or from the
+//! automatic class-agnostic segmentation ([`segment`]).
 
 pub mod detections;
 pub mod hull;
 pub mod planes;
+pub mod segment;
 pub mod simulate;
 pub mod slic;
 pub mod truth;
@@ -26,6 +28,8 @@ pub enum RegionSource {
     /// The floor or a wall found from geometry (the aligned floor plane, wall planes) where
     /// the detector boxed none.
     Geometry,
+    /// A segment of the automatic class-agnostic segmentation ([`segment`]).
+    Segmentation,
 }
 
 /// A 2D box in pixels: columns x0..x1, rows y0..y1 (exclusive ends).
