@@ -70,16 +70,59 @@ impl SimArgs {
     }
 }
 
+/// Find a frame's regions (from its labels, from detections plus superpixels, or the
+/// automatic class-agnostic segmentation) and write an overlay PNG and a JSON summary.
+///
+/// Without --detections, detection mode uses the simulated detector on the frame's ground
+/// truth (real detections come from an external detector, through a detection file).
+///
+/// Example: support-graph regions builtin --frame 3 --source detections --out out/
+#[derive(clap::Args, Debug)]
 pub struct RegionsArgs {
     pub path: PathBuf,
+    #[arg(long, default_value_t = 0)]
     pub frame: usize,
+    #[arg(long, value_enum, default_value_t = Source::Labels)]
     pub source: Source,
+    /// A detection file (support-graph/detections JSON) or COCO-style results.
+    #[arg(long)]
     pub detections: Option<PathBuf>,
+    /// For COCO results: the categories list naming their category ids.
+    #[arg(long)]
     pub coco_categories: Option<PathBuf>,
+    #[command(flatten)]
     pub sim: SimArgs,
+    /// SLIC grid step (superpixel size) in pixels.
+    #[arg(long, default_value_t = 12)]
     pub superpixel_step: usize,
+    /// SLIC compactness (weight of distance against colour).
+    #[arg(long, default_value_t = 5.0)]
     pub compactness: f64,
+    #[arg(long)]
     pub out: PathBuf,
+}
+
+/// Measure regions on generated rooms against their true objects: objects with a region at
+/// IoU 0.5, mean IoU of each true object with its best region, and the time of superpixels
+/// plus segmentation.
+///
+/// Example: support-graph regions-accuracy --count 100 --seed 2000 --source automatic
+#[derive(clap::Args, Debug)]
+pub struct RegionsAccuracyArgs {
+    #[arg(long, default_value_t = 100)]
+    pub count: usize,
+    #[arg(long, default_value_t = 2000)]
+    pub seed: u64,
+    /// detections (the simulated detector) or automatic (the class-agnostic segmentation).
+    #[arg(long, value_enum, default_value_t = Source::Detections)]
+    pub source: Source,
+    #[command(flatten)]
+    pub sim: SimArgs,
+}
+
+/// `support-graph regions-accuracy`.
+pub fn regions_accuracy(a: &RegionsAccuracyArgs) -> Result<()> {
+    accuracy(a.count, a.seed, a.source, &a.sim)
 }
 
 /// The geometry of a frame; a frame that cannot be aligned gets the camera's axes, with the
@@ -316,7 +359,7 @@ fn best_ious(truth: &[Region], regions: &[Region], pixels: usize) -> Vec<f64> {
         .collect()
 }
 
-pub fn accuracy(count: usize, seed: u64, source: Source, sim: &SimArgs) -> Result<()> {
+fn accuracy(count: usize, seed: u64, source: Source, sim: &SimArgs) -> Result<()> {
     if source == Source::Labels {
         bail!("regions-accuracy measures --source detections or --source automatic");
     }
