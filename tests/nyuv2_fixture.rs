@@ -629,6 +629,23 @@ fn the_nyuv2_route_scores_as_the_folder_route() {
     }
     let objects = ta["table2"][0][0]["objects"].as_u64().unwrap();
     assert!(objects > 20, "{objects} objects scored");
+    // Table 2's initial-segmentation column: the automatic regions, scored over the same
+    // objects, and right for some of them.
+    assert!(
+        ta["conditions"][3]
+            .as_str()
+            .is_some_and(|c| c.contains("automatic regions")),
+        "{}",
+        ta["conditions"]
+    );
+    for m in 0..3 {
+        assert_eq!(ta["table2"][3][m]["objects"], objects, "method {m}");
+    }
+    let correct = ta["table2"][3][0]["correct"].as_u64().unwrap();
+    assert!(
+        correct > 0,
+        "automatic regions: {correct} of {objects} right"
+    );
     // The second rows are part of the ground truth both ways: scoring sees them.
     assert!(
         f.test

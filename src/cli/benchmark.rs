@@ -18,6 +18,7 @@ use support_graph::frame::Dataset;
 use support_graph::frame::support::read_splits;
 use support_graph::graph::build::{GraphConfig, from_inference, from_truth};
 use support_graph::learn::data::{AnnotatedFrame, prepare_detected};
+use support_graph::regions::segment::prepare_automatic;
 use support_graph::regions::simulate::{PRESETS, SimulatedDetector};
 use support_graph::regions::{ClassCondition, for_inference};
 use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
@@ -65,15 +66,17 @@ const METHOD_NAMES: [&str; 3] = [
     "nearest supporting surface",
 ];
 /// Per-frame results of an older layout, or of older measures (2: Cheeger and Spectral on
-/// each graph's own vertices, the tight LP), are computed again, never misread.
-const RESULT_VERSION: u32 = 2;
-const STAGES: [&str; 6] = [
+/// each graph's own vertices, the tight LP; 3: the automatic regions' column), are computed
+/// again, never misread.
+const RESULT_VERSION: u32 = 3;
+const STAGES: [&str; 7] = [
     "load",
     "geometry + label regions",
     "detection regions (SLIC)",
     "features + problem",
     "LP (clarabel)",
     "graph",
+    "geometry + automatic regions",
 ];
 
 /// One test frame's results: per method, ground-truth regions with classes inferred and
@@ -90,12 +93,14 @@ struct FrameResult {
     inferred: [Comparison; 3],
     given: [Comparison; 3],
     detected: [Comparison; 3],
+    /// The automatic class-agnostic segmentation (Table 2's "initial segmentation").
+    automatic: [Comparison; 3],
     /// This method with classes inferred: whether the LP optimum was integral, and the
     /// rounded energy's gap above the LP bound.
     lp_integral: bool,
     lp_gap: f64,
     /// Milliseconds per stage ([`STAGES`]), classes inferred.
-    times: [f64; 6],
+    times: [f64; 7],
     /// Support rows left out of this frame (they cannot be right for it).
     problems: Vec<String>,
 }
@@ -165,9 +170,10 @@ fn run_frame(
         inferred: Default::default(),
         given: Default::default(),
         detected: Default::default(),
+        automatic: Default::default(),
         lp_integral: false,
         lp_gap: 0.0,
-        times: [load, prep, 0.0, 0.0, 0.0, 0.0],
+        times: [load, prep, 0.0, 0.0, 0.0, 0.0, 0.0],
         problems: annotation.problems.clone(),
     };
     for condition in [ClassCondition::Inferred, ClassCondition::Given] {
@@ -222,6 +228,25 @@ fn run_frame(
         let g = from_inference(&f.frame, &d.analysis, &d.regions, &inf, &gcfg);
         result.detected[k] = compare(&g, &truth, &ccfg);
     }
+    // The initial segmentation: the frame as if it had no labels.
+    let t = Instant::now();
+    let (analysis, regions) = prepare_automatic(&f.frame);
+    result.times[6] = ms(t);
+    for (k, m) in METHODS.iter().enumerate() {
+        let inf = infer(
+            &InferenceInput {
+                scene: None,
+                frame: &f.frame,
+                analysis: &analysis,
+                regions: &regions,
+            },
+            models,
+            &scfg,
+            *m,
+        );
+        let g = from_inference(&f.frame, &analysis, &regions, &inf, &gcfg);
+        result.automatic[k] = compare(&g, &truth, &ccfg);
+    }
     Ok(Some(result))
 }
 
@@ -240,24 +265,26 @@ fn percentile(v: &mut [f64], q: f64) -> f64 {
     v[((v.len() - 1) as f64 * q).round() as usize]
 }
 
-/// Table 2's three region conditions.
-const CONDITIONS: [&str; 3] = [
+/// Table 2's four region conditions.
+const CONDITIONS: [&str; 4] = [
     "ground-truth regions, classes inferred",
     "ground-truth regions, classes given (oracle)",
     "detected regions (simulated detector: oracle-derived)",
+    "automatic regions (initial segmentation)",
 ];
 
 fn column(f: &FrameResult, c: usize) -> &[Comparison; 3] {
     match c {
         0 => &f.inferred,
         1 => &f.given,
-        _ => &f.detected,
+        2 => &f.detected,
+        _ => &f.automatic,
     }
 }
 
 /// Table 2: per method and condition, the support score summed over frames.
-fn table2(frames: &[FrameResult]) -> [[SupportScore; 3]; 3] {
-    let mut t = [[SupportScore::default(); 3]; 3];
+fn table2(frames: &[FrameResult]) -> [[SupportScore; 3]; 4] {
+    let mut t = [[SupportScore::default(); 3]; 4];
     for f in frames {
         for (c, row) in t.iter_mut().enumerate() {
             for (m, s) in row.iter_mut().enumerate() {
@@ -269,8 +296,8 @@ fn table2(frames: &[FrameResult]) -> [[SupportScore; 3]; 3] {
 }
 
 /// Table 3: this method's graph measures, mean and variance, per condition.
-fn table3(frames: &[FrameResult]) -> [[(f64, f64); 3]; 3] {
-    let mut t = [[(0.0, 0.0); 3]; 3];
+fn table3(frames: &[FrameResult]) -> [[(f64, f64); 3]; 4] {
+    let mut t = [[(0.0, 0.0); 3]; 4];
     for (c, row) in t.iter_mut().enumerate() {
         let col = |sel: fn(&Comparison) -> f64| {
             mean_var(
@@ -294,12 +321,12 @@ struct Summary<'a> {
     skipped_without_annotation: usize,
     frames_with_left_out_rows: usize,
     accuracy_counts: &'static str,
-    conditions: [&'static str; 3],
+    conditions: [&'static str; 4],
     methods: [&'static str; 3],
     /// [condition][method].
-    table2: [[SupportScore; 3]; 3],
+    table2: [[SupportScore; 3]; 4],
     /// [condition][Cheeger, Spectral, Naive] as (mean, variance).
-    table3: [[(f64, f64); 3]; 3],
+    table3: [[(f64, f64); 3]; 4],
     lp_integral: usize,
     lp_gap_mean: f64,
     paper: &'a serde_json::Value,
@@ -450,8 +477,8 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
                 skipped_without_annotation: skipped,
                 frames_with_left_out_rows: with_problems.len(),
                 accuracy_counts: "ground-truth objects with a supporter (floor, walls and \
-                                  ceilings not counted); detected regions matched by box IoU \
-                                  >= 0.5, unmatched objects wrong",
+                                  ceilings not counted); detected and automatic regions matched \
+                                  by box IoU >= 0.5, unmatched objects wrong",
                 conditions: CONDITIONS,
                 methods: METHOD_NAMES,
                 table2: t2,
@@ -479,7 +506,7 @@ fn paper_figures() -> serde_json::Value {
     })
 }
 
-fn print_tables(frames: &[FrameResult], t2: &[[SupportScore; 3]; 3], t3: &[[(f64, f64); 3]; 3]) {
+fn print_tables(frames: &[FrameResult], t2: &[[SupportScore; 3]; 4], t3: &[[(f64, f64); 3]; 4]) {
     println!();
     println!(
         "Table 2: support accuracy over {} ground-truth objects (floor, walls and ceilings not \
@@ -487,12 +514,12 @@ fn print_tables(frames: &[FrameResult], t2: &[[SupportScore; 3]; 3], t3: &[[(f64
         t2[0][0].objects
     );
     println!(
-        "{:<38} {:>17} {:>17} {:>17}",
-        "", "GT regions,", "GT regions,", "detected regions"
+        "{:<38} {:>17} {:>17} {:>17} {:>17}",
+        "", "GT regions,", "GT regions,", "detected regions", "automatic regions"
     );
     println!(
-        "{:<38} {:>17} {:>17} {:>17}",
-        "method", "classes inferred", "classes (oracle)", "(sim. detector)"
+        "{:<38} {:>17} {:>17} {:>17} {:>17}",
+        "method", "classes inferred", "classes (oracle)", "(sim. detector)", "(initial seg.)"
     );
     for (m, name) in METHOD_NAMES.iter().enumerate() {
         let mut line = format!("{name:<38}");
@@ -507,12 +534,16 @@ fn print_tables(frames: &[FrameResult], t2: &[[SupportScore; 3]; 3], t3: &[[(f64
         println!("{line}");
     }
     println!(
-        "{:<38} {:>8.3} {:>8.3} {:>17} {:>8.3} {:>8.3}",
-        "paper, NYUv2 (object seg. for detected)", 0.884, 0.821, "", 0.657, 0.615
+        "{:<38} {:>8.3} {:>8.3} {:>17} {:>8.3} {:>8.3} {:>17}",
+        "paper, NYUv2 (object seg. for detected)", 0.884, 0.821, "", 0.657, 0.615, "-"
     );
     println!(
-        "{:<38} {:>8.3} {:>8.3} {:>17} {:>8.3} {:>8.3}",
-        "Silberman et al. 2012, NYUv2", 0.759, 0.726, "", 0.551, 0.549
+        "{:<38} {:>8.3} {:>8.3} {:>17} {:>8.3} {:>8.3} {:>8.3} {:>8.3}",
+        "Silberman et al. 2012, NYUv2", 0.759, 0.726, "", 0.551, 0.549, 0.541, 0.535
+    );
+    println!(
+        "{:<38} {:>8.3} {:>8.3} {:>17} {:>8.3} {:>8.3} {:>8.3} {:>8.3}",
+        "Xue et al. 2015, NYUv2", 0.774, 0.745, "", 0.586, 0.560, 0.562, 0.553
     );
     let integral = frames.iter().filter(|f| f.lp_integral).count();
     let gap = frames.iter().map(|f| f.lp_gap).sum::<f64>() / frames.len().max(1) as f64;
@@ -557,8 +588,8 @@ fn print_tables(frames: &[FrameResult], t2: &[[SupportScore; 3]; 3], t3: &[[(f64
 fn write_outputs(
     out: &Path,
     frames: &[FrameResult],
-    t2: &[[SupportScore; 3]; 3],
-    t3: &[[(f64, f64); 3]; 3],
+    t2: &[[SupportScore; 3]; 4],
+    t3: &[[(f64, f64); 3]; 4],
     summary: &Summary<'_>,
 ) -> Result<()> {
     let write = |name: &str, text: &str| -> Result<()> {
@@ -597,17 +628,18 @@ fn write_outputs(
     }
     write("table3.csv", &csv)?;
     let mut csv = String::from(
-        "frame,index,scene_type,objects,correct_inferred,correct_with_type_inferred,correct_given,correct_with_type_given,correct_detected,correct_with_type_detected,cheeger,spectral,naive,lp_integral\n",
+        "frame,index,scene_type,objects,correct_inferred,correct_with_type_inferred,correct_given,correct_with_type_given,correct_detected,correct_with_type_detected,correct_automatic,correct_with_type_automatic,cheeger,spectral,naive,lp_integral\n",
     );
     for f in frames {
-        let (i, g, d) = (
+        let (i, g, d, u) = (
             f.inferred[0].support,
             f.given[0].support,
             f.detected[0].support,
+            f.automatic[0].support,
         );
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{}",
             f.name,
             f.index,
             f.scene_type,
@@ -618,6 +650,8 @@ fn write_outputs(
             g.correct_with_type,
             d.correct,
             d.correct_with_type,
+            u.correct,
+            u.correct_with_type,
             f.inferred[0].cheeger,
             f.inferred[0].spectral,
             f.inferred[0].naive,

@@ -291,6 +291,25 @@ pub fn automatic_regions(
     regions_from_segments(frame, geo, segment_superpixels(frame, geo, &sp, cfg), rcfg)
 }
 
+/// A frame's geometry and automatic regions as on a frame without labels: the room aligned
+/// without the labels' floor/wall cue, then [`automatic_regions`] with the default settings.
+#[must_use]
+pub fn prepare_automatic(frame: &Frame) -> (crate::geometry::FrameAnalysis, Vec<Region>) {
+    let analysis = crate::geometry::analyse(frame, None, &crate::geometry::AlignConfig::default());
+    let geo = FrameGeometry {
+        cloud: &analysis.cloud,
+        normals: &analysis.normals,
+        alignment: &analysis.alignment,
+    };
+    let regions = automatic_regions(
+        frame,
+        &geo,
+        &SegmentConfig::default(),
+        &RegionConfig::default(),
+    );
+    (analysis, regions)
+}
+
 /// Regions of source [`RegionSource::Segmentation`] from pixel lists, numbered and with their
 /// neighbours.
 #[must_use]
