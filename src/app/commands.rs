@@ -45,6 +45,10 @@ pub enum UiCommand {
     MergeWith,
     /// A box dragged on the image becomes a new object.
     DrawObject,
+    /// A line drawn across the selected object splits it in two.
+    SplitObject,
+    /// Strokes on the image move the pixels under the brush to the selected object.
+    Brush,
     OpenDataset,
     ChooseAnnotationFolder,
     ExportAnnotations,
@@ -55,7 +59,7 @@ pub enum UiCommand {
 
 impl UiCommand {
     /// The commands with a shortcut and a menu entry, in menu order.
-    pub const ALL: [UiCommand; 34] = [
+    pub const ALL: [UiCommand; 36] = [
         UiCommand::OpenDataset,
         UiCommand::ChooseAnnotationFolder,
         UiCommand::Save,
@@ -89,6 +93,8 @@ impl UiCommand {
         UiCommand::PickSupporter,
         UiCommand::MergeWith,
         UiCommand::DrawObject,
+        UiCommand::SplitObject,
+        UiCommand::Brush,
         UiCommand::Help,
     ];
 
@@ -128,6 +134,8 @@ impl UiCommand {
             UiCommand::PickSupporter => vec![key(Key::S)],
             UiCommand::MergeWith => vec![key(Key::M)],
             UiCommand::DrawObject => vec![key(Key::D)],
+            UiCommand::SplitObject => vec![key(Key::X)],
+            UiCommand::Brush => vec![KeyboardShortcut::new(Modifiers::SHIFT, Key::B)],
             UiCommand::OpenDataset => vec![cmd(Key::O)],
             UiCommand::ChooseAnnotationFolder => vec![cmd_shift(Key::O)],
             UiCommand::ExportAnnotations => vec![cmd(Key::E)],
@@ -169,6 +177,8 @@ impl UiCommand {
             UiCommand::PickSupporter => "Pick supporter (click it)",
             UiCommand::MergeWith => "Merge with (click it)",
             UiCommand::DrawObject => "Draw a missed object (drag a box)",
+            UiCommand::SplitObject => "Split the object (draw a cut across it)",
+            UiCommand::Brush => "Brush pixels into the object (drag; Esc ends)",
             UiCommand::OpenDataset => "Open dataset...",
             UiCommand::ChooseAnnotationFolder => "Annotation folder...",
             UiCommand::ExportAnnotations => "Export annotations (bundle and CSVs)",
@@ -196,6 +206,8 @@ impl UiCommand {
             | UiCommand::PickSupporter
             | UiCommand::MergeWith
             | UiCommand::DrawObject
+            | UiCommand::SplitObject
+            | UiCommand::Brush
             | UiCommand::Edit(_) => "Edit",
             UiCommand::Reinfer
             | UiCommand::ToggleReinferOnEdit

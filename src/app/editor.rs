@@ -6,7 +6,9 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use support_graph::graph::SceneGraph;
-use support_graph::graph::annotation::{Annotation, AnnotationProblem, Derived, Edit, EditError};
+use support_graph::graph::annotation::{
+    Annotation, AnnotationProblem, Derived, Edit, EditError, PixelEdit,
+};
 use support_graph::graph::build::GraphConfig;
 use support_graph::regions::Region;
 use support_graph::support::energy::FrameInference;
@@ -101,6 +103,27 @@ impl Editor {
         self.push_undo(before);
         self.changed(r);
         Ok(())
+    }
+
+    /// Applies a cut or a brush stroke over the frame's regions, undoably; on an error
+    /// nothing changes. Returns the new object of a split.
+    pub fn pixel_edit(
+        &mut self,
+        edit: &PixelEdit,
+        r: &mut FrameResult,
+    ) -> Result<Option<usize>, EditError> {
+        let before = self.annotation.clone();
+        let made = self.annotation.apply_pixel_edit(
+            edit,
+            &r.base_regions,
+            r.frame.width(),
+            r.frame.height(),
+        )?;
+        if self.annotation != before {
+            self.push_undo(before);
+            self.changed(r);
+        }
+        Ok(made)
     }
 
     fn push_undo(&mut self, before: Annotation) {

@@ -156,7 +156,7 @@ pub fn centre(r: &support_graph::regions::Region, width: u32) -> Pos2 {
 }
 
 /// What the user did in the image view.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct ImageOutput {
     pub hovered: Option<usize>,
     pub clicked: Option<usize>,
@@ -164,11 +164,18 @@ pub struct ImageOutput {
     pub support_drag: Option<(usize, usize)>,
     /// A box drawn in draw mode, [x0, y0, x1, y1] in pixels.
     pub drawn_box: Option<[f64; 4]>,
+    /// A line drawn with the cut or the brush ([`DragState::stroke_tool`]), image points.
+    pub stroke: Option<Vec<[f64; 2]>>,
 }
 
 /// Where a drag on the image started (kept between frames of the UI).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct DragState {
+    /// The app's cut or brush is on: a drag draws a line (its radius in image pixels drawn
+    /// around it, 0 for a cut).
+    pub stroke_tool: Option<f32>,
+    /// The image points of the line being drawn.
+    pub stroke: Vec<Pos2>,
     /// The region a support drag started on.
     pub from_region: Option<usize>,
     /// The image point a box drag started at.
@@ -305,7 +312,9 @@ pub fn show(
         let at = ui
             .input(|i| i.pointer.press_origin())
             .or(response.interact_pointer_pos());
-        if draw {
+        if drag.stroke_tool.is_some() {
+            drag.stroke = at.map(to_image).into_iter().collect();
+        } else if draw {
             drag.box_start = at.map(to_image);
         } else {
             drag.from_region = at.and_then(region_at);
@@ -314,6 +323,20 @@ pub fn show(
     let pointer = response.interact_pointer_pos().or(response.hover_pos());
     if pointer.is_some() && (drag.from_region.is_some() || drag.box_start.is_some()) {
         drag.last = pointer;
+    }
+    if let (Some(radius), false, Some(p)) = (drag.stroke_tool, drag.stroke.is_empty(), pointer)
+        && response.dragged()
+    {
+        let p = to_image(p);
+        if drag.stroke.last().is_none_or(|q| q.distance(p) >= 1.0) {
+            drag.stroke.push(p);
+        }
+        let line: Vec<Pos2> = drag.stroke.iter().map(|&q| to_screen(q)).collect();
+        let width = (2.0 * radius * scale).max(2.0);
+        painter.add(egui::Shape::line(
+            line,
+            Stroke::new(width, Color32::from_rgba_unmultiplied(255, 255, 0, 140)),
+        ));
     }
     if let (Some(from), Some(p)) = (drag.from_region, pointer)
         && let Some(&c) = centres.get(from)
@@ -330,6 +353,14 @@ pub fn show(
         );
     }
     if response.drag_stopped() {
+        if !drag.stroke.is_empty() {
+            let line = std::mem::take(&mut drag.stroke);
+            out.stroke = Some(
+                line.iter()
+                    .map(|p| [f64::from(p.x), f64::from(p.y)])
+                    .collect(),
+            );
+        }
         let end = drag.last.take();
         if let Some(from) = drag.from_region.take()
             && let Some(to) = end.and_then(region_at)

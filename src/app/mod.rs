@@ -3,6 +3,7 @@
 //! library; loading and inference run on a worker thread.
 
 pub mod adapter;
+mod automatic;
 mod cloud_view;
 mod commands;
 mod dialogs;
@@ -27,7 +28,7 @@ use egui::{Color32, RichText};
 use support_graph::frame::Dataset;
 use support_graph::frame::classes::ClassList;
 use support_graph::frame::support::SupportType;
-use support_graph::graph::annotation::{Annotation, Edit};
+use support_graph::graph::annotation::{Annotation, Edit, PixelEdit};
 use support_graph::graph::store::{AnnotationFolder, AtomicWriter, FileWriter, FrameStatus};
 use support_graph::graph::{Relation, SceneGraph, VertexKind};
 use support_graph::regions::truth::RegionSupporter;
@@ -130,7 +131,14 @@ enum Mode {
     PickSupporter,
     Merge,
     Draw,
+    /// A line drawn across the selected object splits it.
+    Cut,
+    /// Strokes move pixels to the selected object.
+    Brush,
 }
+
+/// The brush's radius, image pixels.
+const BRUSH_RADIUS: f32 = 4.0;
 
 /// A line for the user: what happened, or what went wrong.
 #[derive(Clone, Debug, PartialEq)]
@@ -522,6 +530,14 @@ impl ViewerApp {
             }
             UiCommand::PickSupporter => self.enter_mode(Mode::PickSupporter),
             UiCommand::MergeWith => self.enter_mode(Mode::Merge),
+            UiCommand::SplitObject => {
+                self.settings.point_cloud = false;
+                self.enter_mode(Mode::Cut);
+            }
+            UiCommand::Brush => {
+                self.settings.point_cloud = false;
+                self.enter_mode(Mode::Brush);
+            }
             UiCommand::DrawObject => {
                 self.settings.point_cloud = false;
                 self.mode = Mode::Draw;
@@ -549,6 +565,8 @@ impl ViewerApp {
             self.mode = mode;
             self.tell(match mode {
                 Mode::Merge => "click the region or vertex to merge into the selected object",
+                Mode::Cut => "draw a line across the selected object to split it (Esc cancels)",
+                Mode::Brush => "drag over pixels to move them to the selected object (Esc ends)",
                 _ => "click the supporter (a region or a vertex; Esc cancels)",
             });
         } else {
@@ -578,6 +596,47 @@ impl ViewerApp {
                     t.update_outlines(r);
                 }
                 self.notice = None;
+                if self.settings.reinfer_on_edit
+                    && ed.generation != generation
+                    && self.worker.models.is_some()
+                {
+                    self.start_reinfer(ctx, true);
+                }
+            }
+            Err(err) => self.tell_error(err.to_string()),
+        }
+        ctx.request_repaint();
+    }
+
+    /// A line drawn with the cut (splits the selected object; the mode ends) or the brush
+    /// (its pixels go to the selected object; the mode stays).
+    fn stroke(&mut self, ctx: &egui::Context, line: Vec<[f64; 2]>) {
+        let Some(object) = self.selected_object() else {
+            return;
+        };
+        let edit = match self.mode {
+            Mode::Cut => PixelEdit::Split { object, cut: line },
+            Mode::Brush => PixelEdit::Paint {
+                object,
+                stroke: line,
+                radius: f64::from(BRUSH_RADIUS),
+            },
+            _ => return,
+        };
+        let (Some(ed), Some(r)) = (self.editor.as_mut(), self.current.as_mut()) else {
+            return;
+        };
+        let generation = ed.generation;
+        match ed.pixel_edit(&edit, r) {
+            Ok(_) => {
+                self.selected = ed.region_of(object);
+                if let Some(t) = self.textures.as_mut() {
+                    t.update_outlines(r);
+                }
+                self.notice = None;
+                if self.mode == Mode::Cut {
+                    self.mode = Mode::Normal;
+                }
                 if self.settings.reinfer_on_edit
                     && ed.generation != generation
                     && self.worker.models.is_some()
@@ -1679,12 +1738,19 @@ impl ViewerApp {
                     Mode::PickSupporter => "picking a supporter: click it",
                     Mode::Merge => "merging: click the other object",
                     Mode::Draw => "drawing: drag a box",
+                    Mode::Cut => "splitting: draw the cut",
+                    Mode::Brush => "brush: drag over the pixels",
                 };
                 ui.colored_label(Color32::YELLOW, mode);
             });
             if let (Some(data), true) = (&self.cloud, self.settings.point_cloud) {
                 cloud_view::show(&mut cols[ic], data, &mut self.orbit);
             } else {
+                self.drag.stroke_tool = match self.mode {
+                    Mode::Cut => Some(0.0),
+                    Mode::Brush => Some(BRUSH_RADIUS),
+                    _ => None,
+                };
                 image_out = image_view::show(
                     &mut cols[ic],
                     r,
@@ -1852,6 +1918,9 @@ impl ViewerApp {
         }
         let drew = image_out.drawn_box.is_some();
         self.run_all(&ctx, commands);
+        if let Some(stroke) = image_out.stroke {
+            self.stroke(&ctx, stroke);
+        }
         if drew {
             self.class_search = Some(String::new());
         }

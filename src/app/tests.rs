@@ -832,3 +832,84 @@ fn a_broken_annotation_stays_told_over_background_news() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The screen point of image point (x, y).
+fn image_on_screen(app: &ViewerApp, x: f64, y: f64) -> egui::Pos2 {
+    let (origin, scale) = app.view.screen.unwrap();
+    origin + egui::vec2(x as f32, y as f32) * scale
+}
+
+#[test]
+fn the_cut_splits_the_selected_object_and_the_brush_moves_pixels() {
+    let dir = folder("pixel-tools");
+    let mut harness = open_frame_3(&dir);
+    harness.get_by_label_contains("View"); // The UI is up.
+    let objects =
+        |h: &Harness<'_, ViewerApp>| h.state().editor.as_ref().unwrap().annotation.objects.len();
+    // The largest region, cut from top to bottom through the middle of its box.
+    let (region, bbox, pixels) = {
+        let r = harness.state().current.as_ref().unwrap();
+        let big = r.regions.iter().max_by_key(|x| x.pixel_count).unwrap();
+        (big.id, big.bbox, big.pixel_count)
+    };
+    let before = objects(&harness);
+    harness.state_mut().selected = Some(region);
+    harness.key_press(egui::Key::X);
+    harness.run();
+    let cx = f64::midpoint(bbox.x0, bbox.x1);
+    let (a, b) = (
+        image_on_screen(harness.state(), cx, bbox.y0.max(0.5)),
+        image_on_screen(harness.state(), cx, bbox.y1 - 0.5),
+    );
+    drag(&mut harness, a, b);
+    assert_eq!(objects(&harness), before + 1, "the cut made no new object");
+    {
+        let app = harness.state();
+        let ed = app.editor.as_ref().unwrap();
+        let r = app.current.as_ref().unwrap();
+        let kept = ed.region_of(ed.object_of(region).unwrap()).unwrap();
+        let new = ed.region_of(before).unwrap();
+        assert_eq!(
+            r.regions[kept].pixel_count + r.regions[new].pixel_count,
+            pixels
+        );
+    }
+    // Undo takes the cut back.
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    harness.run();
+    assert_eq!(objects(&harness), before);
+    // The brush: a stroke from another region's pixel moves pixels to the selected object.
+    let (other, from) = {
+        let r = harness.state().current.as_ref().unwrap();
+        let o = r
+            .regions
+            .iter()
+            .find(|x| x.id != region && x.pixel_count > 2000)
+            .unwrap();
+        (o.id, o.pixels[o.pixels.len() / 2])
+    };
+    let w = harness.state().current.as_ref().unwrap().frame.width();
+    let (x, y) = (f64::from(from % w) + 0.5, f64::from(from / w) + 0.5);
+    let grown_before = harness.state().current.as_ref().unwrap().regions[region].pixel_count;
+    harness.state_mut().selected = Some(region);
+    harness.key_press_modifiers(egui::Modifiers::SHIFT, egui::Key::B);
+    harness.run();
+    let (a, b) = (
+        image_on_screen(harness.state(), x, y),
+        image_on_screen(harness.state(), x + 6.0, y),
+    );
+    drag(&mut harness, a, b);
+    let app = harness.state();
+    let ed = app.editor.as_ref().unwrap();
+    let r = app.current.as_ref().unwrap();
+    let grown = ed.region_of(ed.object_of(region).unwrap()).unwrap();
+    assert!(
+        r.regions[grown].pixel_count > grown_before,
+        "the brush moved no pixel ({} before, {} after)",
+        grown_before,
+        r.regions[grown].pixel_count
+    );
+    assert!(ed.object_of(other).is_some());
+    assert!(ed.can_undo());
+    let _ = std::fs::remove_dir_all(&dir);
+}

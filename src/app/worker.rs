@@ -252,7 +252,8 @@ impl Worker {
     }
 }
 
-/// A frame with its geometry and label regions, and its inference where models are given
+/// A frame with its geometry and label regions (automatic regions where it has no labels),
+/// and its inference where models are given
 /// (keeping the regions' features in `cache`).
 fn prepare(
     dataset: &dyn Dataset,
@@ -262,7 +263,11 @@ fn prepare(
     classes: ClassCondition,
 ) -> Result<(AnnotatedFrame, bool, Option<FrameInference>), String> {
     let (frame, annotation) = dataset.load_annotated(index).map_err(|e| e.to_string())?;
-    let f = AnnotatedFrame::prepare(index, frame, annotation.as_ref());
+    let f = super::automatic::with_automatic_regions(AnnotatedFrame::prepare(
+        index,
+        frame,
+        annotation.as_ref(),
+    ));
     let inference = models.map(|m| {
         infer_cached(
             &InferenceInput {
@@ -292,7 +297,7 @@ fn infer_frame(
         .ok_or_else(|| "no inference".to_owned())
 }
 
-fn load(
+pub(super) fn load(
     dataset: &dyn Dataset,
     models: Option<&Models>,
     index: usize,
