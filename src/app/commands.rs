@@ -21,6 +21,11 @@ pub enum UiCommand {
     TogglePointCloud,
     NextCloudColour,
     ToggleCompare,
+    /// Focus mode of the graph view: the selected object and its neighbours only.
+    ToggleGraphFocus,
+    /// The three views at once (image, point cloud, graph), or image or cloud beside the
+    /// graph.
+    ToggleThreeViews,
     /// Inference again on this frame, the annotator's edits held fixed.
     Reinfer,
     /// Inference again after every edit, on or off.
@@ -55,11 +60,19 @@ pub enum UiCommand {
     Help,
     /// One change of the annotation.
     Edit(Edit),
+    /// Opens this frame (the dataset panel).
+    OpenFrame(usize),
+    /// Selects this region, or nothing (the inspector's problem list).
+    Select(Option<usize>),
+    /// Takes back the unsaved edits a recovery file holds.
+    RecoverEdits,
+    /// Deletes the recovery file offered.
+    DiscardRecovery,
 }
 
 impl UiCommand {
     /// The commands with a shortcut and a menu entry, in menu order.
-    pub const ALL: [UiCommand; 36] = [
+    pub const ALL: [UiCommand; 38] = [
         UiCommand::OpenDataset,
         UiCommand::ChooseAnnotationFolder,
         UiCommand::Save,
@@ -77,6 +90,8 @@ impl UiCommand {
         UiCommand::TogglePointCloud,
         UiCommand::NextCloudColour,
         UiCommand::ToggleCompare,
+        UiCommand::ToggleGraphFocus,
+        UiCommand::ToggleThreeViews,
         UiCommand::Reinfer,
         UiCommand::ToggleReinferOnEdit,
         UiCommand::InferAllFrames,
@@ -117,6 +132,8 @@ impl UiCommand {
             UiCommand::TogglePointCloud => vec![key(Key::C)],
             UiCommand::NextCloudColour => vec![key(Key::K)],
             UiCommand::ToggleCompare => vec![key(Key::G)],
+            UiCommand::ToggleGraphFocus => vec![key(Key::X)],
+            UiCommand::ToggleThreeViews => vec![key(Key::W)],
             UiCommand::Reinfer => vec![cmd(Key::I)],
             UiCommand::ToggleReinferOnEdit => vec![KeyboardShortcut::new(Modifiers::ALT, Key::I)],
             UiCommand::InferAllFrames => vec![cmd_shift(Key::I)],
@@ -134,13 +151,17 @@ impl UiCommand {
             UiCommand::PickSupporter => vec![key(Key::S)],
             UiCommand::MergeWith => vec![key(Key::M)],
             UiCommand::DrawObject => vec![key(Key::D)],
-            UiCommand::SplitObject => vec![key(Key::X)],
+            UiCommand::SplitObject => vec![KeyboardShortcut::new(Modifiers::SHIFT, Key::S)],
             UiCommand::Brush => vec![KeyboardShortcut::new(Modifiers::SHIFT, Key::B)],
             UiCommand::OpenDataset => vec![cmd(Key::O)],
             UiCommand::ChooseAnnotationFolder => vec![cmd_shift(Key::O)],
             UiCommand::ExportAnnotations => vec![cmd(Key::E)],
             UiCommand::Help => vec![key(Key::F1), key(Key::Questionmark)],
-            UiCommand::Edit(_) => Vec::new(),
+            UiCommand::Edit(_)
+            | UiCommand::OpenFrame(_)
+            | UiCommand::Select(_)
+            | UiCommand::RecoverEdits
+            | UiCommand::DiscardRecovery => Vec::new(),
         }
     }
 
@@ -160,6 +181,8 @@ impl UiCommand {
             UiCommand::TogglePointCloud => "Image / point cloud",
             UiCommand::NextCloudColour => "Point colours: RGB, class, region, height",
             UiCommand::ToggleCompare => "Compare inferred with ground truth",
+            UiCommand::ToggleGraphFocus => "Graph focus: the selected object and its neighbours",
+            UiCommand::ToggleThreeViews => "Three views: image, point cloud and graph",
             UiCommand::Reinfer => "Run inference again, edits held",
             UiCommand::ToggleReinferOnEdit => "Inference again after every edit",
             UiCommand::InferAllFrames => "Run inference on all frames",
@@ -184,6 +207,10 @@ impl UiCommand {
             UiCommand::ExportAnnotations => "Export annotations (bundle and CSVs)",
             UiCommand::Help => "Keyboard shortcuts",
             UiCommand::Edit(_) => "Edit",
+            UiCommand::OpenFrame(_) => "Open frame",
+            UiCommand::Select(_) => "Select",
+            UiCommand::RecoverEdits => "Recover",
+            UiCommand::DiscardRecovery => "Discard",
         }
     }
 
@@ -217,6 +244,29 @@ impl UiCommand {
             _ => "View",
         }
     }
+}
+
+/// The commands whose shortcuts were pressed in this frame, taken out of the input. More
+/// modifiers first: Ctrl+Shift+Z must not run as Ctrl+Z.
+pub fn pressed(ctx: &egui::Context) -> Vec<UiCommand> {
+    let mut all: Vec<(usize, KeyboardShortcut, UiCommand)> = UiCommand::ALL
+        .into_iter()
+        .flat_map(|c| {
+            c.shortcuts().into_iter().map(move |s| {
+                let m = s.modifiers;
+                (
+                    usize::from(m.shift) + usize::from(m.command || m.ctrl) + usize::from(m.alt),
+                    s,
+                    c.clone(),
+                )
+            })
+        })
+        .collect();
+    all.sort_by_key(|(n, _, _)| std::cmp::Reverse(*n));
+    all.into_iter()
+        .filter(|(_, s, _)| ctx.input_mut(|i| i.consume_shortcut(s)))
+        .map(|(_, _, c)| c)
+        .collect()
 }
 
 #[cfg(test)]
