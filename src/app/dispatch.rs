@@ -3,7 +3,7 @@
 
 use std::sync::atomic::Ordering;
 
-use support_graph::graph::annotation::Edit;
+use support_graph::graph::annotation::{Edit, PixelEdit};
 use support_graph::regions::truth::RegionSupporter;
 
 use super::cloud_view::{CloudColour, Orbit};
@@ -135,6 +135,14 @@ impl ViewerApp {
             }
             UiCommand::PickSupporter => self.enter_mode(Mode::PickSupporter),
             UiCommand::MergeWith => self.enter_mode(Mode::Merge),
+            UiCommand::SplitObject => {
+                self.settings.point_cloud = false;
+                self.enter_mode(Mode::Cut);
+            }
+            UiCommand::Brush => {
+                self.settings.point_cloud = false;
+                self.enter_mode(Mode::Brush);
+            }
             UiCommand::DrawObject => {
                 self.settings.point_cloud = false;
                 self.mode = Mode::Draw;
@@ -188,6 +196,8 @@ impl ViewerApp {
             self.mode = mode;
             self.tell(match mode {
                 Mode::Merge => "click the region or vertex to merge into the selected object",
+                Mode::Cut => "draw a line across the selected object to split it (Esc cancels)",
+                Mode::Brush => "drag over pixels to move them to the selected object (Esc ends)",
                 _ => "click the supporter (a region or a vertex; Esc cancels)",
             });
         } else {
@@ -217,6 +227,47 @@ impl ViewerApp {
                     t.update_outlines(r);
                 }
                 self.notice = None;
+                if self.settings.reinfer_on_edit
+                    && ed.generation != generation
+                    && self.worker.models.is_some()
+                {
+                    self.start_reinfer(ctx, true);
+                }
+            }
+            Err(err) => self.tell_error(err.to_string()),
+        }
+        ctx.request_repaint();
+    }
+
+    /// A line drawn with the cut (splits the selected object; the mode ends) or the brush
+    /// (its pixels go to the selected object; the mode stays).
+    pub(super) fn stroke(&mut self, ctx: &egui::Context, line: Vec<[f64; 2]>) {
+        let Some(object) = self.selected_object() else {
+            return;
+        };
+        let edit = match self.mode {
+            Mode::Cut => PixelEdit::Split { object, cut: line },
+            Mode::Brush => PixelEdit::Paint {
+                object,
+                stroke: line,
+                radius: f64::from(super::BRUSH_RADIUS),
+            },
+            _ => return,
+        };
+        let (Some(ed), Some(r)) = (self.editor.as_mut(), self.current.as_mut()) else {
+            return;
+        };
+        let generation = ed.generation;
+        match ed.pixel_edit(&edit, r) {
+            Ok(_) => {
+                self.selected = ed.region_of(object);
+                if let Some(t) = self.textures.as_mut() {
+                    t.update_outlines(r);
+                }
+                self.notice = None;
+                if self.mode == Mode::Cut {
+                    self.mode = Mode::Normal;
+                }
                 if self.settings.reinfer_on_edit
                     && ed.generation != generation
                     && self.worker.models.is_some()

@@ -11,6 +11,7 @@
 //! shortcuts, and [`frames`] follows a frame from the worker into the editor.
 
 pub mod adapter;
+mod automatic;
 mod cloud_view;
 mod commands;
 mod compare;
@@ -155,7 +156,14 @@ enum Mode {
     PickSupporter,
     Merge,
     Draw,
+    /// A line drawn across the selected object splits it.
+    Cut,
+    /// Strokes move pixels to the selected object.
+    Brush,
 }
+
+/// The brush's radius, image pixels.
+const BRUSH_RADIUS: f32 = 4.0;
 
 pub struct ViewerApp {
     dataset: Arc<dyn Dataset>,

@@ -78,6 +78,12 @@ impl ViewerApp {
             Some(render::RenderView::Graph) => (None, Some(0), 1),
             Some(_) => (Some(0), None, 1),
         };
+        // The cut and the brush draw lines on the image.
+        self.drag.stroke_tool = match self.mode {
+            Mode::Cut => Some(0.0),
+            Mode::Brush => Some(super::BRUSH_RADIUS),
+            _ => None,
+        };
         ui.columns(n_cols, |cols| {
             if let Some(ic) = image_col {
                 cols[ic].horizontal(|ui| {
@@ -92,6 +98,8 @@ impl ViewerApp {
                         Mode::PickSupporter => "picking a supporter: click it",
                         Mode::Merge => "merging: click the other object",
                         Mode::Draw => "drawing: drag a box",
+                        Mode::Cut => "splitting: draw the cut",
+                        Mode::Brush => "brush: drag over the pixels",
                     };
                     ui.colored_label(Color32::YELLOW, mode);
                 });
@@ -276,6 +284,9 @@ impl ViewerApp {
         }
         let drew = image_out.drawn_box.is_some();
         self.run_all(&ctx, commands);
+        if let Some(stroke) = image_out.stroke {
+            self.stroke(&ctx, stroke);
+        }
         if drew {
             self.windows.class_search = Some(String::new());
         }

@@ -252,7 +252,8 @@ impl Worker {
     }
 }
 
-/// A frame with its geometry and label regions, and its inference where models are given
+/// A frame with its geometry and label regions (automatic regions where it has no labels),
+/// and its inference where models are given
 /// (keeping the regions' features in `cache`).
 fn prepare(
     dataset: &dyn Dataset,
@@ -262,6 +263,7 @@ fn prepare(
     classes: ClassCondition,
 ) -> Result<(PreparedFrame, bool, Option<FrameInference>), String> {
     let (f, annotation) = PreparedFrame::load(dataset, index).map_err(|e| e.to_string())?;
+    let f = super::automatic::with_automatic_regions(f);
     let inference = models.map(|m| {
         pipeline::infer_cached(
             &f,
@@ -287,7 +289,7 @@ fn infer_frame(
         .ok_or_else(|| "no inference".to_owned())
 }
 
-fn load(
+pub(super) fn load(
     dataset: &dyn Dataset,
     models: Option<&Models>,
     index: usize,

@@ -102,6 +102,18 @@ impl PreparedFrame {
         self.regions = d.regions;
         d.warnings
     }
+
+    /// The regions replaced by the automatic class-agnostic segmentation, as on a frame
+    /// without labels ([`crate::regions::segment::prepare_automatic`]: its geometry too, the
+    /// room aligned without the labels' cue), and no ground truth, as [`Self::use_detected`].
+    pub fn use_automatic(&mut self) {
+        let (analysis, regions) = crate::regions::segment::prepare_automatic(&self.frame);
+        self.use_detected(DetectedFrame {
+            analysis,
+            regions,
+            warnings: Vec::new(),
+        });
+    }
 }
 
 /// Loads and prepares frames `indices` of a dataset on every core, in index order. A frame
