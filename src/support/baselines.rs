@@ -118,6 +118,7 @@ pub fn nearest_surface(input: &InferenceInput<'_>, models: &Models) -> FrameInfe
             hidden: matches!(supporter, RegionSupporter::Hidden { .. }),
             colour: cl.colours.get(colour).cloned().unwrap_or_default(),
             colour_probability,
+            confidence: None,
         });
     }
     FrameInference {

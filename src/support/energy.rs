@@ -20,6 +20,7 @@ use crate::regions::Region;
 use crate::regions::truth::RegionSupporter;
 
 use super::cache::{CachedId, FeatureCache};
+use super::confidence::{SupporterConfidence, supporter_confidence};
 use super::lp::{Fix, Lp, LpStats, Optimality, solve_exact, solve_rounded};
 use super::models::Models;
 use super::problem::{OptionSupporter, ProblemRegion, SupportOption, SupportProblem};
@@ -54,6 +55,10 @@ pub struct RegionInference {
     pub hidden: bool,
     pub colour: String,
     pub colour_probability: f64,
+    /// The confidence of the chosen supporter and type ([`super::confidence`]); absent for
+    /// the nearest-surface baseline and where the answer breaks a constraint (a failed solve).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub confidence: Option<SupporterConfidence>,
 }
 
 /// The answer for a frame.
@@ -577,6 +582,7 @@ pub fn infer_cached(
                 .collect()
         }
     };
+    let confidence = supporter_confidence(&built.problem, &assignment);
     for (i, &(o, c)) in assignment.iter().enumerate() {
         let pr = &built.problem.regions[i];
         let opt = &pr.options[o];
@@ -621,6 +627,7 @@ pub fn infer_cached(
             hidden: matches!(opt.supporter, OptionSupporter::Hidden { .. }),
             colour: cl.colours.get(colour).cloned().unwrap_or_default(),
             colour_probability,
+            confidence: confidence.get(i).copied().flatten(),
         });
     }
     out.flags = flags;

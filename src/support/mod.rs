@@ -5,6 +5,7 @@
 
 pub mod baselines;
 pub mod cache;
+pub mod confidence;
 pub mod energy;
 pub mod lp;
 pub mod models;
