@@ -76,3 +76,245 @@ fn confidence_separates_right_from_wrong_supporters_and_the_doubt_order_is_deter
         assert!(order.windows(2).all(|w| key(w[0]) <= key(w[1])), "{m:?}");
     }
 }
+
+mod from_annotations {
+    use std::sync::atomic::AtomicBool;
+
+    use support_graph::features::{SupportContext, support_features};
+    use support_graph::frame::support::{FrameAnnotation, SupportType};
+    use support_graph::frame::{Dataset, Frame, FrameError, FrameInfo};
+    use support_graph::graph::annotation::{Annotation, Edit};
+    use support_graph::graph::build::GraphConfig;
+    use support_graph::graph::store::{AnnotationFolder, AtomicWriter};
+    use support_graph::learn::annotations::{
+        CollectOptions, TrainProgress, collect, plan, train_from_annotations,
+    };
+    use support_graph::learn::data::AnnotatedFrame;
+    use support_graph::learn::support::{BEHIND, NONE};
+    use support_graph::learn::{ModelKind, TrainConfig};
+    use support_graph::regions::truth::RegionSupporter;
+    use support_graph::synth::{SynthConfig, SynthDataset};
+
+    /// A dataset whose frames carry no ground truth of their own (as real frames nobody
+    /// has annotated).
+    struct NoTruth(SynthDataset);
+
+    impl Dataset for NoTruth {
+        fn describe(&self) -> String {
+            format!("{} without its truth", self.0.describe())
+        }
+        fn frames(&self) -> &[FrameInfo] {
+            self.0.frames()
+        }
+        fn load(&self, index: usize) -> Result<Frame, FrameError> {
+            self.0.load(index)
+        }
+    }
+
+    fn prepared(d: &dyn Dataset, index: usize) -> (AnnotatedFrame, Option<FrameAnnotation>) {
+        let (frame, truth) = d.load_annotated(index).unwrap();
+        (AnnotatedFrame::prepare(index, frame, truth.as_ref()), truth)
+    }
+
+    /// The frame's annotation from its truth with one supporter changed: object `k` (a
+    /// region supported from below by another region) now hangs from behind on region `m`.
+    fn edited(f: &AnnotatedFrame) -> (Annotation, usize, usize) {
+        let cl = support_graph::frame::classes::ClassList::builtin();
+        let colours: Vec<Option<String>> = f
+            .colours
+            .iter()
+            .map(|c| c.and_then(|c| cl.colours.get(c).cloned()))
+            .collect();
+        let mut a = Annotation::from_regions(&f.frame, &f.regions, &f.supporters, &colours);
+        let (k, j) = f
+            .supporters
+            .iter()
+            .enumerate()
+            .find_map(|(k, s)| match s {
+                RegionSupporter::Region {
+                    region,
+                    support_type: SupportType::Below,
+                } => Some((k, *region)),
+                _ => None,
+            })
+            .expect("a region supported from below");
+        let m = (0..f.regions.len()).find(|&m| m != k && m != j).unwrap();
+        a.apply(&Edit::SetSupporter {
+            object: k,
+            supporter: RegionSupporter::Region {
+                region: m,
+                support_type: SupportType::Behind,
+            },
+        })
+        .unwrap();
+        (a, k, m)
+    }
+
+    fn save(folder: &AnnotationFolder, f: &AnnotatedFrame, a: &Annotation) {
+        let d = a.derive(&f.frame, &f.analysis, &f.regions);
+        let g = a.graph(&f.analysis, &d, &GraphConfig::default());
+        folder.save(a, &g, &AtomicWriter).unwrap();
+    }
+
+    /// A supporter edited and verified in the viewer is exactly what training reads: the
+    /// (object, new supporter) pair is among the training pairs labelled "behind", the old
+    /// pair is labelled "none", and P_SP's sample holds the new supporter. An edited frame
+    /// that is not verified is not read unless asked; a broken annotation file is named and
+    /// skipped; frames with neither an annotation nor truth are skipped and counted.
+    #[test]
+    fn training_reads_exactly_the_authored_supporters() {
+        let dir = tempfile::tempdir().unwrap();
+        let folder = AnnotationFolder::new(dir.path());
+        let d = NoTruth(SynthDataset::new(4260, 4, SynthConfig::default()));
+        let truth = SynthDataset::new(4260, 4, SynthConfig::default());
+        // Frame 0: edited and verified. Frame 1: edited, not verified. Frame 2: a broken
+        // annotation file. Frame 3: nothing.
+        let (f0, _) = prepared(&truth, 0);
+        let (mut a0, k, m) = edited(&f0);
+        a0.apply(&Edit::SetVerified { verified: true }).unwrap();
+        save(&folder, &f0, &a0);
+        let (f1, _) = prepared(&truth, 1);
+        let (a1, k1, m1) = edited(&f1);
+        save(&folder, &f1, &a1);
+        let broken = folder.annotation_path(&d.frames()[2].name);
+        std::fs::write(
+            &broken,
+            "{ \"format\": \"support-graph/annotation\", \"version\": 1, ",
+        )
+        .unwrap();
+
+        let never = AtomicBool::new(false);
+        let p = plan(&d, &folder, CollectOptions::default());
+        assert_eq!(p.not_verified, vec![1]);
+        assert_eq!(p.warnings.len(), 1, "{:?}", p.warnings);
+        assert!(
+            p.warnings[0].contains(&broken.display().to_string()),
+            "{:?}",
+            p.warnings
+        );
+        let (samples, report) = collect(&d, &p, &|_| {}, &never).unwrap();
+        assert_eq!(report.verified, vec![0]);
+        assert!(report.edited.is_empty() && report.dataset.is_empty());
+        assert_eq!(report.skipped, vec![1, 2, 3]);
+        assert_eq!(samples.len(), 1);
+        let s = &samples[0];
+        assert_eq!(s.index, 0);
+        let want = RegionSupporter::Region {
+            region: m,
+            support_type: SupportType::Behind,
+        };
+        assert_eq!(s.regions[k].supporter, want);
+        let ctx = SupportContext::new(&f0.regions, f0.analysis.camera());
+        let same = |a: &[f64; 20], b: &[f64; 20]| {
+            a.iter()
+                .zip(b)
+                .all(|(x, y)| x == y || (x.is_nan() && y.is_nan()))
+        };
+        let new_pair = support_features(&ctx, &f0.regions[k], &f0.regions[m]);
+        let labels: Vec<usize> = s
+            .support_pairs
+            .iter()
+            .filter(|(x, _)| same(x, &new_pair))
+            .map(|p| p.1)
+            .collect();
+        assert_eq!(labels, vec![BEHIND], "the authored pair, labelled behind");
+        let RegionSupporter::Region { region: j, .. } = f0.supporters[k] else {
+            unreachable!()
+        };
+        let old_pair = support_features(&ctx, &f0.regions[k], &f0.regions[j]);
+        assert!(
+            s.support_pairs
+                .iter()
+                .filter(|(x, _)| same(x, &old_pair))
+                .all(|p| p.1 == NONE)
+        );
+
+        // With the edited frames asked for, frame 1's edit is read too.
+        let p = plan(
+            &d,
+            &folder,
+            CollectOptions {
+                include_edited: true,
+            },
+        );
+        let (samples, report) = collect(&d, &p, &|_| {}, &never).unwrap();
+        assert_eq!(
+            (report.verified.clone(), report.edited.clone()),
+            (vec![0], vec![1])
+        );
+        assert_eq!(
+            samples[1].regions[k1].supporter,
+            RegionSupporter::Region {
+                region: m1,
+                support_type: SupportType::Behind,
+            }
+        );
+
+        // Over the dataset's own truth: the authored frame overrides it, the others keep it.
+        let p = plan(&truth, &folder, CollectOptions::default());
+        let (samples, report) = collect(&truth, &p, &|_| {}, &never).unwrap();
+        assert_eq!(report.verified, vec![0]);
+        assert_eq!(report.dataset, vec![1, 2, 3]);
+        assert_eq!(samples[0].regions[k].supporter, want);
+        assert_eq!(samples[1].regions[k1].supporter, f1.supporters[k1]);
+
+        // Cancelled: no models.
+        let cancel = AtomicBool::new(true);
+        let cfg = TrainConfig::new("t".into(), vec![ModelKind::Support]);
+        assert!(matches!(
+            train_from_annotations(
+                &truth,
+                &folder,
+                CollectOptions::default(),
+                &cfg,
+                &|_| {},
+                &cancel
+            ),
+            Err(support_graph::learn::LearnError::Cancelled)
+        ));
+    }
+
+    /// Every model trained from an annotation folder records the folder and the frames in
+    /// its file; progress reaches the end.
+    #[test]
+    fn models_trained_from_annotations_record_what_they_were_trained_on() {
+        let dir = tempfile::tempdir().unwrap();
+        let folder = AnnotationFolder::new(dir.path().join("ann"));
+        let truth = SynthDataset::new(4270, 6, SynthConfig::default());
+        let (f0, _) = prepared(&truth, 0);
+        let (mut a0, _, _) = edited(&f0);
+        a0.apply(&Edit::SetVerified { verified: true }).unwrap();
+        save(&folder, &f0, &a0);
+        let seen = std::sync::Mutex::new(Vec::new());
+        let t = train_from_annotations(
+            &truth,
+            &folder,
+            CollectOptions::default(),
+            &TrainConfig::all("synth:4270:6".into()),
+            &|p| seen.lock().unwrap().push(p),
+            &AtomicBool::new(false),
+        )
+        .unwrap();
+        let seen = seen.into_inner().unwrap();
+        assert_eq!(seen.last(), Some(&TrainProgress::Done));
+        assert!(seen.contains(&TrainProgress::Frames { done: 6, total: 6 }));
+        let out = dir.path().join("models");
+        let written = t.save_all(&out).unwrap();
+        assert_eq!(written.len(), 5);
+        for p in &written {
+            let v: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+            let a = &v["training"]["annotations"];
+            assert_eq!(
+                a["folder"],
+                folder.dir.display().to_string(),
+                "{}",
+                p.display()
+            );
+            assert_eq!(a["verified"][0], truth.frames()[0].name);
+            assert_eq!(a["dataset_frames"], 5);
+            assert_eq!(v["training"]["dataset"], "synth:4270:6");
+        }
+        support_graph::support::Models::load(&out).unwrap();
+    }
+}

@@ -3,6 +3,7 @@
 //! attribute. Each is trained by `support-graph train ...`, saved as a versioned JSON model
 //! ([`ModelFile`]) and shipped in `assets/` as a default trained on generated rooms.
 
+pub mod annotations;
 pub mod classes;
 pub mod colours;
 pub mod data;
@@ -35,6 +36,8 @@ pub enum LearnError {
     Model { path: PathBuf, message: String },
     #[error(transparent)]
     Frame(#[from] crate::frame::FrameError),
+    #[error("training cancelled")]
+    Cancelled,
 }
 
 /// The format name of every model file.
@@ -109,6 +112,10 @@ pub struct TrainingRecord {
     pub finished: String,
     /// Seconds the fit took (after the frames' samples were prepared).
     pub seconds: f64,
+    /// The annotation folder and authored frames it was trained on, where it was
+    /// ([`annotations::train_from_annotations`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub annotations: Option<annotations::AnnotationRecord>,
 }
 
 impl<T: Serialize + DeserializeOwned> ModelFile<T> {

@@ -7,6 +7,7 @@ use std::time::Instant;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
+use super::annotations::AnnotationRecord;
 use super::classes::ClassClassifier;
 use super::colours::ColourClassifier;
 use super::logistic::FitConfig;
@@ -104,6 +105,18 @@ impl<T: Serialize + DeserializeOwned + Clone> Trained<T> {
     /// The model's file: what it is, what it was trained on and how it scored.
     #[must_use]
     pub fn file(&self, kind: ModelKind, trained_on: String, dataset: &str) -> ModelFile<T> {
+        self.file_with(kind, trained_on, dataset, None)
+    }
+
+    /// [`Self::file`] recording the annotation folder it was trained from.
+    #[must_use]
+    pub fn file_with(
+        &self,
+        kind: ModelKind,
+        trained_on: String,
+        dataset: &str,
+        annotations: Option<AnnotationRecord>,
+    ) -> ModelFile<T> {
         ModelFile::new(kind, trained_on, self.accuracy(), self.model.clone()).with_training(
             TrainingRecord {
                 dataset: dataset.to_owned(),
@@ -111,6 +124,7 @@ impl<T: Serialize + DeserializeOwned + Clone> Trained<T> {
                 held_out_frames: self.held_out_frames,
                 finished: self.finished.clone(),
                 seconds: self.seconds,
+                annotations,
             },
         )
     }
@@ -128,33 +142,36 @@ pub struct TrainedModels {
     /// Counted over every frame given, held-out ones included; its sources name the dataset
     /// where frames were counted.
     pub priors: Option<Trained<Priors>>,
+    /// The annotation folder the models were trained from, if any (recorded in each file).
+    pub annotations: Option<AnnotationRecord>,
 }
 
 impl TrainedModels {
     /// Saves the model of `kind`, if trained, to `path` (atomically); returns whether it was.
     pub fn save(&self, kind: ModelKind, path: &Path) -> Result<bool, LearnError> {
         let d = &self.dataset;
+        let a = || self.annotations.clone();
         match kind {
             ModelKind::Support => self
                 .support
                 .as_ref()
-                .map(|t| t.file(kind, d.clone(), d).save(path)),
+                .map(|t| t.file_with(kind, d.clone(), d, a()).save(path)),
             ModelKind::Classes => self
                 .classes
                 .as_ref()
-                .map(|t| t.file(kind, d.clone(), d).save(path)),
+                .map(|t| t.file_with(kind, d.clone(), d, a()).save(path)),
             ModelKind::Scenes => self
                 .scenes
                 .as_ref()
-                .map(|t| t.file(kind, d.clone(), d).save(path)),
+                .map(|t| t.file_with(kind, d.clone(), d, a()).save(path)),
             ModelKind::Colours => self
                 .colours
                 .as_ref()
-                .map(|t| t.file(kind, d.clone(), d).save(path)),
-            ModelKind::Priors => self
-                .priors
-                .as_ref()
-                .map(|t| t.file(kind, t.model.sources.join("; "), d).save(path)),
+                .map(|t| t.file_with(kind, d.clone(), d, a()).save(path)),
+            ModelKind::Priors => self.priors.as_ref().map(|t| {
+                t.file_with(kind, t.model.sources.join("; "), d, a())
+                    .save(path)
+            }),
         }
         .transpose()
         .map(|saved| saved.is_some())
@@ -275,5 +292,6 @@ pub fn train_all(
         scenes,
         colours,
         priors,
+        annotations: None,
     })
 }

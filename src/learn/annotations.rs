@@ -1,0 +1,451 @@
+//! Training from an annotation folder (issue 19's annotation loop): the graphs authored in the
+//! viewer (`NAME.annotation.json` beside `NAME.graph.json`, [`crate::graph::store`]) together
+//! with whatever ground truth the dataset carries. An authored annotation overrides the
+//! dataset's truth for its frame: its objects (merged, drawn, deleted), classes, colours,
+//! supporters, support types and scene type are what the trainers read. Verified frames are
+//! taken by default, edited ones too when asked; frames with neither an authored annotation
+//! nor the dataset's truth are skipped and counted; a broken annotation file is named in a
+//! warning and its frame falls back to the dataset's truth, never failing the whole training.
+//!
+//! Frames are read one at a time per core and reduced to their samples
+//! ([`super::samples::FrameSamples`]) as `train all` does, so memory does not grow with
+//! the folder; [`train_from_annotations`] reports progress and stops when asked.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::frame::Dataset;
+use crate::frame::classes::ClassList;
+use crate::graph::annotation::Annotation;
+use crate::graph::store::{AnnotationFolder, read_annotation};
+use crate::regions::RegionSource;
+
+use super::LearnError;
+use super::data::AnnotatedFrame;
+use super::samples::FrameSamples;
+use super::training::{TrainConfig, TrainedModels, train_all};
+
+/// Which authored frames to take.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct CollectOptions {
+    /// Take frames edited but not marked verified too.
+    pub include_edited: bool,
+}
+
+/// Where one training frame's truth came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TruthSource {
+    /// An annotation marked verified.
+    Verified,
+    /// An annotation edited, not verified (taken with `include_edited`).
+    Edited,
+    /// The dataset's own ground truth (no authored annotation taken for the frame).
+    Dataset,
+}
+
+/// An authored annotation found for a frame, before its pixels are read.
+#[derive(Clone, Debug)]
+pub struct Authored {
+    pub annotation: Annotation,
+    pub path: PathBuf,
+    pub source: TruthSource,
+}
+
+/// What the annotation folder holds for each frame of a dataset: read from the annotation
+/// files only (no frame is loaded).
+#[derive(Clone, Debug, Default)]
+pub struct AnnotationPlan {
+    /// Per dataset frame (by index): the authored annotation that will override its truth.
+    pub authored: Vec<Option<Authored>>,
+    /// Frames with an annotation that is neither verified nor taken as edited.
+    pub not_verified: Vec<usize>,
+    /// Broken or mismatched annotation files, one message each naming the file.
+    pub warnings: Vec<String>,
+}
+
+/// Reads the annotation folder for `dataset`'s frames. An annotation file that does not
+/// read, names another frame, or refers to regions or classes that do not exist is a
+/// warning and is not taken. A graph file without its annotation file is a warning too: the
+/// annotation holds the regions the graph was made from.
+#[must_use]
+pub fn plan(
+    dataset: &dyn Dataset,
+    folder: &AnnotationFolder,
+    opts: CollectOptions,
+) -> AnnotationPlan {
+    let mut out = AnnotationPlan {
+        authored: vec![None; dataset.len()],
+        ..AnnotationPlan::default()
+    };
+    for info in dataset.frames() {
+        let path = folder.annotation_path(&info.name);
+        let annotation = match read_annotation(&path) {
+            Ok(Some(a)) => a,
+            Ok(None) => {
+                let gp = folder.graph_path(&info.name);
+                if gp.is_file() {
+                    out.warnings.push(format!(
+                        "{}: a graph without its annotation file {}: not read for training (the annotation holds the frame's objects)",
+                        gp.display(),
+                        path.display()
+                    ));
+                }
+                continue;
+            }
+            Err(e) => {
+                out.warnings.push(format!("{e}: skipped"));
+                continue;
+            }
+        };
+        if annotation.frame.name != info.name {
+            out.warnings.push(format!(
+                "{}: the annotation of frame {:?}, but the dataset's frame {} is {:?}: skipped",
+                path.display(),
+                annotation.frame.name,
+                info.index,
+                info.name
+            ));
+            continue;
+        }
+        if let Some(problem) = check(&annotation) {
+            out.warnings
+                .push(format!("{}: {problem}: skipped", path.display()));
+            continue;
+        }
+        let source = if annotation.provenance.verified {
+            TruthSource::Verified
+        } else if opts.include_edited {
+            TruthSource::Edited
+        } else {
+            out.not_verified.push(info.index);
+            continue;
+        };
+        if let Some(slot) = out.authored.get_mut(info.index) {
+            *slot = Some(Authored {
+                annotation,
+                path,
+                source,
+            });
+        }
+    }
+    out
+}
+
+/// What makes an annotation unusable for training, checked without the frame: classes,
+/// colours and scene types outside the class list, supporters naming no object.
+fn check(a: &Annotation) -> Option<String> {
+    let cl = ClassList::builtin();
+    if !cl.scene_types.contains(&a.scene_type) {
+        return Some(format!("unknown scene type {:?}", a.scene_type));
+    }
+    for (k, o) in a.live_objects() {
+        if usize::from(o.class) == 0 || usize::from(o.class) > cl.working.len() {
+            return Some(format!("object {k}: unknown class id {}", o.class));
+        }
+        if let Some(c) = &o.colour
+            && !cl.colours.contains(c)
+        {
+            return Some(format!("object {k}: unknown colour {c:?}"));
+        }
+        if let crate::regions::truth::RegionSupporter::Region { region, .. } = o.supporter
+            && (region >= a.objects.len() || region == k)
+        {
+            return Some(format!(
+                "object {k}: supporter {region} is not another object"
+            ));
+        }
+    }
+    None
+}
+
+/// The samples of a frame under an authored annotation: its objects over the frame's label
+/// regions ([`Annotation::derive`], as the viewer derives them), with the annotation's
+/// classes, colours, supporters, support types and scene type. `base` is the frame as the
+/// viewer prepared it; an object naming a region the frame does not have is an error.
+pub fn authored_samples(base: AnnotatedFrame, a: &Annotation) -> Result<FrameSamples, String> {
+    let cl = ClassList::builtin();
+    if let Some((k, r)) = a
+        .live_objects()
+        .flat_map(|(k, o)| o.parts.iter().map(move |&r| (k, r)))
+        .find(|&(_, r)| r >= base.regions.len())
+    {
+        return Err(format!(
+            "object {k} is made of region {r}, but the frame has {} label regions",
+            base.regions.len()
+        ));
+    }
+    let d = a.derive(&base.frame, &base.analysis, &base.regions);
+    let supporters = a.region_supporters(&d);
+    let colours = d
+        .object_of
+        .iter()
+        .map(|&o| {
+            a.objects[o]
+                .colour
+                .as_ref()
+                .and_then(|c| cl.colours.iter().position(|n| n == c))
+        })
+        .collect();
+    let mut regions = d.regions;
+    let n_classes = cl.working.len();
+    for r in &mut regions {
+        // Label regions carry their class as scores: the annotated class replaces it.
+        if r.source == RegionSource::Labels && r.has_class_scores() {
+            r.class_probs = vec![0.0; n_classes];
+            if let Some(p) = r.class_probs.get_mut(usize::from(r.class).wrapping_sub(1)) {
+                *p = 1.0;
+            }
+        }
+    }
+    let label_classes: BTreeSet<u16> = regions.iter().map(|r| r.class).collect();
+    let mut frame = base.frame;
+    frame.scene_type = cl.scene_type_index(&a.scene_type);
+    let f = AnnotatedFrame {
+        index: base.index,
+        frame,
+        analysis: base.analysis,
+        regions,
+        supporters,
+        alternatives: Vec::new(),
+        colours,
+    };
+    let mut s = FrameSamples::new(&f);
+    s.label_classes = Some(label_classes.into_iter().collect());
+    Ok(s)
+}
+
+/// What [`collect`] took, frame by frame.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CollectReport {
+    /// Frames trained on, by truth source (dataset indices, ascending).
+    pub verified: Vec<usize>,
+    pub edited: Vec<usize>,
+    pub dataset: Vec<usize>,
+    /// Frames with neither an authored annotation taken nor the dataset's truth.
+    pub skipped: Vec<usize>,
+    /// Frames with an annotation neither verified nor taken as edited (they count under
+    /// `dataset` or `skipped` by what the dataset holds).
+    pub not_verified: Vec<usize>,
+    /// Broken annotation files and frames that failed, one message each naming the file.
+    pub warnings: Vec<String>,
+}
+
+impl CollectReport {
+    /// Frames trained on.
+    #[must_use]
+    pub fn frames(&self) -> usize {
+        self.verified.len() + self.edited.len() + self.dataset.len()
+    }
+}
+
+/// Progress of a training run, for a progress bar.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TrainProgress {
+    /// Frames read into samples so far, of all.
+    Frames {
+        done: usize,
+        total: usize,
+    },
+    /// The models are being fitted (one step: the fit does not report its own progress).
+    Fitting,
+    Done,
+}
+
+/// The samples of every frame of `dataset` with truth: the authored annotation of `plan`
+/// where there is one, the dataset's own truth otherwise. One frame at a time per core; a
+/// frame that fails to load or whose annotation does not fit the frame is a warning. Stops
+/// with [`LearnError::Cancelled`] once `cancel` is set.
+pub fn collect(
+    dataset: &dyn Dataset,
+    plan: &AnnotationPlan,
+    progress: &(dyn Fn(TrainProgress) + Sync),
+    cancel: &AtomicBool,
+) -> Result<(Vec<FrameSamples>, CollectReport), LearnError> {
+    let n = dataset.len();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let results = crate::util::parallel_map(n, 0, |index| {
+        if cancel.load(Ordering::Relaxed) {
+            return Err(None);
+        }
+        let r = collect_one(
+            dataset,
+            index,
+            plan.authored.get(index).and_then(Option::as_ref),
+        );
+        let k = done.fetch_add(1, Ordering::Relaxed) + 1;
+        progress(TrainProgress::Frames { done: k, total: n });
+        r.map_err(Some)
+    });
+    if cancel.load(Ordering::Relaxed) {
+        return Err(LearnError::Cancelled);
+    }
+    if results.len() != n {
+        return Err(LearnError::Invalid(
+            "a worker thread panicked while preparing frames".into(),
+        ));
+    }
+    let mut report = CollectReport {
+        not_verified: plan.not_verified.clone(),
+        warnings: plan.warnings.clone(),
+        ..CollectReport::default()
+    };
+    let mut samples = Vec::new();
+    for (index, r) in results.into_iter().enumerate() {
+        match r {
+            Ok(Some((s, source))) => {
+                match source {
+                    TruthSource::Verified => report.verified.push(index),
+                    TruthSource::Edited => report.edited.push(index),
+                    TruthSource::Dataset => report.dataset.push(index),
+                }
+                samples.push(s);
+            }
+            Ok(None) => report.skipped.push(index),
+            Err(Some(message)) => {
+                report.warnings.push(message);
+                report.skipped.push(index);
+            }
+            Err(None) => return Err(LearnError::Cancelled),
+        }
+    }
+    Ok((samples, report))
+}
+
+/// One frame's samples and where its truth came from; `None` without any truth.
+fn collect_one(
+    dataset: &dyn Dataset,
+    index: usize,
+    authored: Option<&Authored>,
+) -> Result<Option<(FrameSamples, TruthSource)>, String> {
+    let name = || {
+        dataset
+            .frames()
+            .get(index)
+            .map_or_else(|| format!("frame {index}"), |f| f.name.clone())
+    };
+    let (frame, truth) = dataset.load_annotated(index).map_err(|e| {
+        format!(
+            "{}: frame {index} ({}): {e}: skipped",
+            dataset.describe(),
+            name()
+        )
+    })?;
+    let f = AnnotatedFrame::prepare(index, frame, truth.as_ref());
+    if let Some(a) = authored {
+        return match authored_samples(f, &a.annotation) {
+            Ok(s) => Ok(Some((s, a.source))),
+            Err(e) => Err(format!("{}: {e}: skipped", a.path.display())),
+        };
+    }
+    let s = FrameSamples::new(&f);
+    Ok(s.has_support_annotation()
+        .then_some((s, TruthSource::Dataset)))
+}
+
+/// What an annotation-trained model set records of its training data.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AnnotationRecord {
+    /// The annotation folder, as given.
+    pub folder: String,
+    /// Whether edited, unverified frames were taken.
+    pub include_edited: bool,
+    /// Names of the frames trained on by truth source, and counts of those skipped.
+    pub verified: Vec<String>,
+    pub edited: Vec<String>,
+    pub dataset_frames: usize,
+    pub skipped_frames: usize,
+    pub warnings: usize,
+}
+
+/// A model set trained from an annotation folder and its dataset.
+#[derive(Clone, Debug)]
+pub struct AnnotationTraining {
+    pub models: TrainedModels,
+    pub report: CollectReport,
+    /// Seconds reading frames into samples, and fitting.
+    pub samples_seconds: f64,
+    pub fit_seconds: f64,
+}
+
+impl AnnotationTraining {
+    /// Saves every model in `dir` (created if needed) as `KIND-model.json`, each recording
+    /// the dataset, the frames, the annotation folder, the time and its held-out figures.
+    pub fn save_all(&self, dir: &Path) -> Result<Vec<PathBuf>, LearnError> {
+        self.models.save_all(dir)
+    }
+}
+
+/// Trains every model of `cfg.kinds` from `dataset` with the annotation folder's authored
+/// frames overriding the dataset's truth (the held-out split: [`super::is_held_out`] by frame
+/// index). Safe to call off the UI thread: `progress` is called as frames are read and when
+/// fitting starts and ends; once `cancel` is set it stops with [`LearnError::Cancelled`]
+/// between frames or before the fit.
+pub fn train_from_annotations(
+    dataset: &dyn Dataset,
+    folder: &AnnotationFolder,
+    opts: CollectOptions,
+    cfg: &TrainConfig,
+    progress: &(dyn Fn(TrainProgress) + Sync),
+    cancel: &AtomicBool,
+) -> Result<AnnotationTraining, LearnError> {
+    let t = Instant::now();
+    let p = plan(dataset, folder, opts);
+    let (samples, report) = collect(dataset, &p, progress, cancel)?;
+    let samples_seconds = t.elapsed().as_secs_f64();
+    if samples.is_empty() {
+        return Err(LearnError::Invalid(format!(
+            "{}: no frame to train on: {} frames without an annotation taken or the dataset's truth{}",
+            folder.dir.display(),
+            report.skipped.len(),
+            if report.not_verified.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    ", {} annotated but not verified (take them with --include-edited)",
+                    report.not_verified.len()
+                )
+            }
+        )));
+    }
+    if cancel.load(Ordering::Relaxed) {
+        return Err(LearnError::Cancelled);
+    }
+    progress(TrainProgress::Fitting);
+    let t = Instant::now();
+    let mut models = train_all(&samples, super::is_held_out, cfg)?;
+    let fit_seconds = t.elapsed().as_secs_f64();
+    if cancel.load(Ordering::Relaxed) {
+        return Err(LearnError::Cancelled);
+    }
+    let names = |v: &[usize]| {
+        v.iter()
+            .map(|&i| {
+                dataset
+                    .frames()
+                    .get(i)
+                    .map_or_else(|| i.to_string(), |f| f.name.clone())
+            })
+            .collect()
+    };
+    models.annotations = Some(AnnotationRecord {
+        folder: folder.dir.display().to_string(),
+        include_edited: opts.include_edited,
+        verified: names(&report.verified),
+        edited: names(&report.edited),
+        dataset_frames: report.dataset.len(),
+        skipped_frames: report.skipped.len(),
+        warnings: report.warnings.len(),
+    });
+    progress(TrainProgress::Done);
+    Ok(AnnotationTraining {
+        models,
+        report,
+        samples_seconds,
+        fit_seconds,
+    })
+}
