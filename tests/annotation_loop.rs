@@ -318,3 +318,116 @@ mod from_annotations {
         support_graph::support::Models::load(&out).unwrap();
     }
 }
+
+mod statistics {
+    use support_graph::frame::support::SupportType;
+    use support_graph::graph::annotation::{Annotation, Edit};
+    use support_graph::graph::build::GraphConfig;
+    use support_graph::graph::store::{
+        AnnotationFolder, AnnotationStats, AtomicWriter, FrameStatus,
+    };
+    use support_graph::learn::data::load_annotated;
+    use support_graph::regions::truth::RegionSupporter;
+    use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
+    use support_graph::synth::{SynthConfig, SynthDataset};
+
+    /// Corrections are counted against the inferred annotation, kept in status.json by the
+    /// store, kept when a later save gives none, and a status.json of statuses alone (as
+    /// earlier builds wrote) still reads.
+    #[test]
+    fn statistics_are_counted_saved_and_old_status_files_still_read() {
+        let d = SynthDataset::new(4280, 1, SynthConfig::default());
+        let f = load_annotated(&d, &[0], &|| {}).unwrap().remove(0);
+        let models = Models::shipped().unwrap();
+        let inf = infer(
+            &InferenceInput {
+                frame: &f.frame,
+                analysis: &f.analysis,
+                regions: &f.regions,
+                scene: None,
+            },
+            &models,
+            &SupportConfig::default(),
+            Method::Full,
+        );
+        let inferred = Annotation::from_inference(&f.frame, &f.regions, &inf);
+        let mut a = inferred.clone();
+        let (k, _) = a
+            .live_objects()
+            .find(|(_, o)| matches!(o.supporter, RegionSupporter::Region { .. }))
+            .unwrap();
+        let other = a.live_objects().map(|(j, _)| j).find(|&j| j != k).unwrap();
+        // One supporter changed, one type flipped (a third object), one class changed.
+        let flip = a
+            .live_objects()
+            .find(|(j, o)| *j != k && o.supporter.support_type().is_some())
+            .map(|(j, _)| j)
+            .unwrap();
+        a.apply(&Edit::FlipSupportType { object: flip }).unwrap();
+        a.apply(&Edit::SetSupporter {
+            object: k,
+            supporter: RegionSupporter::Hidden {
+                support_type: SupportType::Below,
+            },
+        })
+        .unwrap();
+        let class = if a.objects[other].class == 5 { 6 } else { 5 };
+        a.apply(&Edit::SetClass {
+            object: other,
+            class,
+        })
+        .unwrap();
+        a.apply(&Edit::SetVerified { verified: true }).unwrap();
+        let mut stats = AnnotationStats::corrections(&inferred, &a);
+        assert_eq!(
+            (
+                stats.supporter_corrections,
+                stats.type_corrections,
+                stats.class_corrections
+            ),
+            (1, 1, 1),
+            "{stats:?}"
+        );
+        assert_eq!(stats.objects, f.regions.len());
+        stats.seconds_to_verified = Some(42.5);
+
+        let dir = tempfile::tempdir().unwrap();
+        let folder = AnnotationFolder::new(dir.path());
+        let dd = a.derive(&f.frame, &f.analysis, &f.regions);
+        let g = a.graph(&f.analysis, &dd, &GraphConfig::default());
+        folder
+            .save_with_stats(&a, &g, Some(&stats), &AtomicWriter)
+            .unwrap();
+        let name = a.frame.name.clone();
+        let r = folder.records().unwrap();
+        assert_eq!(r[&name].status, FrameStatus::Verified);
+        assert_eq!(r[&name].stats.as_ref(), Some(&stats));
+        // A save without statistics keeps them.
+        folder.save(&a, &g, &AtomicWriter).unwrap();
+        assert_eq!(
+            folder.records().unwrap()[&name].stats.as_ref(),
+            Some(&stats)
+        );
+
+        // An old status file: statuses only.
+        std::fs::write(
+            folder.status_path(),
+            format!("{{\n  \"{name}\": \"edited\",\n  \"other-frame\": \"verified\"\n}}"),
+        )
+        .unwrap();
+        let r = folder.records().unwrap();
+        assert_eq!(r[&name].status, FrameStatus::Edited);
+        assert!(r[&name].stats.is_none());
+        assert_eq!(
+            folder.statuses().unwrap()["other-frame"],
+            FrameStatus::Verified
+        );
+        // Saving over it upgrades the file and keeps the other frame.
+        folder
+            .save_with_stats(&a, &g, Some(&stats), &AtomicWriter)
+            .unwrap();
+        let r = folder.records().unwrap();
+        assert_eq!(r["other-frame"].status, FrameStatus::Verified);
+        assert_eq!(r[&name].stats.as_ref(), Some(&stats));
+    }
+}

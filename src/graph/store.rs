@@ -40,6 +40,98 @@ pub enum FrameStatus {
     Verified,
 }
 
+/// What the annotator did to a frame, kept in `status.json` beside its status (issue 19's
+/// annotation statistics).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct AnnotationStats {
+    /// Objects whose supporter the annotator changed from what inference said (another
+    /// region, hidden, or the floor), whose support type only they changed, and whose class.
+    pub supporter_corrections: usize,
+    pub type_corrections: usize,
+    pub class_corrections: usize,
+    /// Objects the annotator drew and objects they deleted.
+    pub objects_added: usize,
+    pub objects_deleted: usize,
+    /// Objects of the frame when it was saved (live ones).
+    pub objects: usize,
+    /// Seconds from opening the frame to marking it verified (over every session it was
+    /// open, where the viewer adds them up); `None` while not verified.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub seconds_to_verified: Option<f64>,
+}
+
+impl AnnotationStats {
+    /// The corrections that turn `inferred` (the annotation as inference left it) into
+    /// `authored`: per object present in both, a changed supporter (its target), else a
+    /// changed support type; a changed class; objects drawn and deleted. The time is not
+    /// known here and is left `None`.
+    #[must_use]
+    pub fn corrections(inferred: &Annotation, authored: &Annotation) -> Self {
+        let mut s = Self::default();
+        for (k, o) in authored.objects.iter().enumerate() {
+            let Some(before) = inferred.objects.get(k).filter(|b| !b.deleted) else {
+                s.objects_added += usize::from(!o.deleted);
+                continue;
+            };
+            if o.deleted {
+                s.objects_deleted += 1;
+                continue;
+            }
+            s.objects += 1;
+            if !o.supporter.same_target(&before.supporter) {
+                s.supporter_corrections += 1;
+            } else if o.supporter.support_type() != before.supporter.support_type() {
+                s.type_corrections += 1;
+            }
+            s.class_corrections += usize::from(o.class != before.class);
+        }
+        s.objects += s.objects_added;
+        s
+    }
+
+    /// Supporter, type and class corrections together.
+    #[must_use]
+    pub fn total_corrections(&self) -> usize {
+        self.supporter_corrections + self.type_corrections + self.class_corrections
+    }
+}
+
+/// One frame's entry in `status.json`: its status and, where the viewer recorded them, its
+/// annotation statistics. Files written before the statistics hold the status alone
+/// (`"NAME": "verified"`), which still reads.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(from = "StatusEntry")]
+pub struct FrameRecord {
+    pub status: FrameStatus,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stats: Option<AnnotationStats>,
+}
+
+/// The two forms an entry of `status.json` takes.
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum StatusEntry {
+    Plain(FrameStatus),
+    Full {
+        status: FrameStatus,
+        #[serde(default)]
+        stats: Option<AnnotationStats>,
+    },
+}
+
+impl From<StatusEntry> for FrameRecord {
+    fn from(e: StatusEntry) -> Self {
+        match e {
+            StatusEntry::Plain(status) => Self {
+                status,
+                stats: None,
+            },
+            StatusEntry::Full { status, stats } => Self { status, stats },
+        }
+    }
+}
+
 /// An annotation folder.
 #[derive(Clone, Debug)]
 pub struct AnnotationFolder {
@@ -94,10 +186,22 @@ impl AnnotationFolder {
         graph: &SceneGraph,
         writer: &dyn FileWriter,
     ) -> Result<Vec<PathBuf>, GraphError> {
+        self.save_with_stats(annotation, graph, None, writer)
+    }
+
+    /// [`Self::save`] recording the frame's annotation statistics in `status.json`; with
+    /// `None` the statistics already there for the frame are kept.
+    pub fn save_with_stats(
+        &self,
+        annotation: &Annotation,
+        graph: &SceneGraph,
+        stats: Option<&AnnotationStats>,
+        writer: &dyn FileWriter,
+    ) -> Result<Vec<PathBuf>, GraphError> {
         let name = &annotation.frame.name;
         // The status file is read first: when it is broken nothing is written, so that the
         // graph, the annotation and the status never disagree.
-        let mut all = self.statuses()?;
+        let mut all = self.records()?;
         let gp = self.graph_path(name);
         writer
             .write(&gp, to_json(graph).as_bytes())
@@ -111,7 +215,10 @@ impl AnnotationFolder {
         } else {
             FrameStatus::Edited
         };
-        all.insert(name.clone(), status);
+        let stats = stats
+            .cloned()
+            .or_else(|| all.get(name).and_then(|r| r.stats.clone()));
+        all.insert(name.clone(), FrameRecord { status, stats });
         let sp = self.status_path();
         let text = serde_json::to_string_pretty(&all).unwrap_or_default();
         writer.write(&sp, text.as_bytes()).map_err(io(&sp))?;
@@ -166,6 +273,16 @@ impl AnnotationFolder {
 
     /// Every frame's status (an absent file: none yet).
     pub fn statuses(&self) -> Result<BTreeMap<String, FrameStatus>, GraphError> {
+        Ok(self
+            .records()?
+            .into_iter()
+            .map(|(k, r)| (k, r.status))
+            .collect())
+    }
+
+    /// Every frame's status with its annotation statistics (an absent file: none yet); a
+    /// `status.json` of statuses alone reads too.
+    pub fn records(&self) -> Result<BTreeMap<String, FrameRecord>, GraphError> {
         let p = self.status_path();
         match crate::util::output::read_regular_string(&p) {
             Ok(text) => serde_json::from_str(&text).map_err(|e| GraphError::Format {

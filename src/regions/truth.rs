@@ -31,6 +31,20 @@ impl RegionSupporter {
             _ => None,
         }
     }
+
+    /// Whether two supporters name the same supporter (the same region, both hidden, both
+    /// the floor, both unknown), whatever their support types.
+    #[must_use]
+    pub fn same_target(&self, other: &Self) -> bool {
+        match (self, other) {
+            (
+                RegionSupporter::Region { region: a, .. },
+                RegionSupporter::Region { region: b, .. },
+            ) => a == b,
+            (RegionSupporter::Hidden { .. }, RegionSupporter::Hidden { .. }) => true,
+            (a, b) => a == b,
+        }
+    }
 }
 
 /// The supporter of each label region (by instance id, its `origin`), from `support_labels`
