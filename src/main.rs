@@ -53,6 +53,7 @@ enum Command {
     Tune(cli::infer::TuneArgs),
     /// Train a learned part on annotated frames (held-out split: every fifth frame).
     Train(cli::train::TrainArgs),
+    Annotations(cli::annotations::AnnotationsArgs),
     Load(cli::info::LoadArgs),
 }
 
@@ -82,6 +83,7 @@ fn main() -> Result<()> {
         Command::Infer(a) => cli::infer::run(&a),
         Command::Tune(a) => cli::infer::tune(&a),
         Command::Train(a) => cli::train::run(&a),
+        Command::Annotations(a) => cli::annotations::run(&a),
         Command::Load(a) => cli::info::load(&a),
     }
 }

@@ -431,3 +431,132 @@ mod statistics {
         assert_eq!(r[&name].stats.as_ref(), Some(&stats));
     }
 }
+
+mod command_line {
+    use support_graph::frame::Dataset;
+    use support_graph::frame::support::SupportType;
+    use support_graph::graph::annotation::{Annotation, Edit};
+    use support_graph::graph::build::GraphConfig;
+    use support_graph::graph::store::{AnnotationFolder, AnnotationStats, AtomicWriter};
+    use support_graph::learn::data::load_annotated;
+    use support_graph::regions::truth::RegionSupporter;
+    use support_graph::synth::{SynthConfig, SynthDataset};
+
+    fn run(args: &[&str]) -> (bool, String) {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_support-graph"))
+            .args(args)
+            .output()
+            .unwrap();
+        let text = format!(
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        (out.status.success(), text)
+    }
+
+    /// Two folders of the same two frames, the second with one supporter changed in its
+    /// first frame; both verified with statistics.
+    fn folders(root: &std::path::Path) -> (AnnotationFolder, AnnotationFolder) {
+        let d = SynthDataset::new(4290, 6, SynthConfig::default());
+        let fs = load_annotated(&d, &[0, 1], &|| {}).unwrap();
+        let cl = support_graph::frame::classes::ClassList::builtin();
+        let (a, b) = (
+            AnnotationFolder::new(root.join("a")),
+            AnnotationFolder::new(root.join("b")),
+        );
+        for (k, f) in fs.iter().enumerate() {
+            let colours: Vec<Option<String>> = f
+                .colours
+                .iter()
+                .map(|c| c.and_then(|c| cl.colours.get(c).cloned()))
+                .collect();
+            let start = Annotation::from_regions(&f.frame, &f.regions, &f.supporters, &colours);
+            let mut x = start.clone();
+            x.apply(&Edit::SetVerified { verified: true }).unwrap();
+            let mut y = x.clone();
+            if k == 0 {
+                let (o, _) = y
+                    .live_objects()
+                    .find(|(_, o)| {
+                        matches!(o.supporter, RegionSupporter::Region { .. })
+                            && support_graph::eval::support::counts_as_object(o.class)
+                    })
+                    .unwrap();
+                y.apply(&Edit::SetSupporter {
+                    object: o,
+                    supporter: RegionSupporter::Hidden {
+                        support_type: SupportType::Behind,
+                    },
+                })
+                .unwrap();
+            }
+            for (folder, ann) in [(&a, &x), (&b, &y)] {
+                let dd = ann.derive(&f.frame, &f.analysis, &f.regions);
+                let g = ann.graph(&f.analysis, &dd, &GraphConfig::default());
+                let mut stats = AnnotationStats::corrections(&start, ann);
+                stats.seconds_to_verified = Some(30.0 + 10.0 * k as f64);
+                folder
+                    .save_with_stats(ann, &g, Some(&stats), &AtomicWriter)
+                    .unwrap();
+            }
+        }
+        assert_eq!(d.frames()[0].name, fs[0].frame.source.name);
+        (a, b)
+    }
+
+    #[test]
+    fn annotations_prints_progress_and_agreement_and_train_reads_the_folder() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = folders(dir.path());
+        let (pa, pb) = (a.dir.display().to_string(), b.dir.display().to_string());
+        let (ok, text) = run(&[
+            "annotations",
+            &pa,
+            "--against",
+            &pb,
+            "--data",
+            "synth:4290:6",
+        ]);
+        assert!(ok, "{text}");
+        assert!(text.contains("frames verified 2 of 6"), "{text}");
+        assert!(
+            text.contains("corrections per frame (2 frames with statistics"),
+            "{text}"
+        );
+        assert!(text.contains("mean 35 s (2 frames)"), "{text}");
+        assert!(text.contains("2 frames in both"), "{text}");
+        assert!(text.contains("objects only"), "{text}");
+        assert!(!text.contains("support accuracy 1.000"), "{text}");
+        let (ok, same) = run(&["annotations", &pa, "--against", &pa]);
+        assert!(ok, "{same}");
+        assert!(
+            same.contains("support accuracy 1.000, with type 1.000"),
+            "{same}"
+        );
+        assert!(same.contains("Naive 0.0000"), "{same}");
+
+        let out = dir.path().join("models");
+        let (ok, text) = run(&[
+            "train",
+            "all",
+            "--data",
+            "synth:4290:6",
+            "--annotations",
+            &pb,
+            "--out",
+            &out.display().to_string(),
+        ]);
+        assert!(ok, "{text}");
+        assert!(
+            text.contains("6 frames trained on: 2 annotated and verified, 0 annotated and edited, 4 with the dataset's own truth; 0 skipped"),
+            "{text}"
+        );
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("support-model.json")).unwrap())
+                .unwrap();
+        assert_eq!(v["training"]["annotations"]["folder"], pb);
+        let (ok, text) = run(&["train", "all", "--annotations", &pb, "--out", "x"]);
+        assert!(!ok && text.contains("--annotations needs --data"), "{text}");
+    }
+}

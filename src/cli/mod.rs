@@ -2,6 +2,7 @@
 
 pub mod align;
 pub mod annotate;
+pub mod annotations;
 pub mod assets;
 pub mod benchmark;
 pub mod eval;

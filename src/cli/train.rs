@@ -36,8 +36,16 @@ pub struct TrainArgs {
     pub support: Option<PathBuf>,
     /// NYUv2: splits.mat: train on the frames of `trainNdxs` only (every fifth of them held
     /// out for the figures).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "annotations")]
     pub splits: Option<PathBuf>,
+    /// An annotation folder written by the viewer (`gui --annotations DIR`): its verified
+    /// frames' authored graphs (supporters, types, classes, colours, scene type) override
+    /// the dataset's own truth for their frames; frames with neither are skipped and counted.
+    #[arg(long)]
+    pub annotations: Option<PathBuf>,
+    /// With `--annotations`: take frames edited but not marked verified too.
+    #[arg(long, requires = "annotations")]
+    pub include_edited: bool,
     /// The model file (or, with `all`, the folder for the five).
     #[arg(long)]
     pub out: PathBuf,
@@ -118,6 +126,75 @@ fn prepare(
     Ok(samples)
 }
 
+/// Every model of `cfg` trained from an annotation folder over its dataset, with a progress
+/// bar; prints what was taken and what was skipped.
+fn from_annotations(
+    data: &Path,
+    support: Option<&Path>,
+    dir: &Path,
+    a: &TrainArgs,
+    cfg: &TrainConfig,
+) -> Result<support_graph::learn::TrainedModels> {
+    use support_graph::graph::store::AnnotationFolder;
+    use support_graph::learn::annotations::{
+        CollectOptions, TrainProgress, train_from_annotations,
+    };
+    if !dir.is_dir() {
+        bail!("--annotations {}: not a folder", dir.display());
+    }
+    let dataset = support_graph::open_dataset_with_support(data, support)
+        .with_context(|| format!("opening training data {}", data.display()))?;
+    let bar = ProgressBar::new(dataset.len() as u64).with_message("preparing frames");
+    bar.set_style(
+        ProgressStyle::with_template("{msg} {bar:30} {pos}/{len} {elapsed} (eta {eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let progress = |p: TrainProgress| match p {
+        TrainProgress::Frames { done, .. } => bar.set_position(done as u64),
+        TrainProgress::Fitting => bar.set_message("fitting"),
+        TrainProgress::Done => bar.finish_and_clear(),
+    };
+    let never = std::sync::atomic::AtomicBool::new(false);
+    let t = train_from_annotations(
+        dataset.as_ref(),
+        &AnnotationFolder::new(dir),
+        CollectOptions {
+            include_edited: a.include_edited,
+        },
+        cfg,
+        &progress,
+        &never,
+    )
+    .with_context(|| format!("training from {} and {}", dir.display(), data.display()))?;
+    bar.finish_and_clear();
+    let r = &t.report;
+    for w in &r.warnings {
+        eprintln!("warning: {w}");
+    }
+    eprintln!(
+        "{}: {} frames trained on: {} annotated and verified, {} annotated and edited, {} with the dataset's own truth; {} skipped (no truth){}",
+        dir.display(),
+        r.frames(),
+        r.verified.len(),
+        r.edited.len(),
+        r.dataset.len(),
+        r.skipped.len(),
+        if r.not_verified.is_empty() || a.include_edited {
+            String::new()
+        } else {
+            format!(
+                "; {} annotated frames not verified were not read (--include-edited takes them)",
+                r.not_verified.len()
+            )
+        }
+    );
+    eprintln!(
+        "time: {:.1} s reading frames into samples, {:.1} s fitting",
+        t.samples_seconds, t.fit_seconds
+    );
+    Ok(t.models)
+}
+
 fn report<T>(name: &str, t: &Trained<T>, full_table: bool) {
     let Some(e) = t.held_out.as_ref().filter(|e| e.total() > 0) else {
         println!("{name}: no held-out samples");
@@ -148,11 +225,6 @@ pub fn run(a: &TrainArgs) -> Result<()> {
         .as_ref()
         .map(|d| d.display().to_string())
         .unwrap_or_default();
-    let samples = match &a.data {
-        Some(d) => prepare(d, a.support.as_deref(), a.splits.as_deref())?,
-        None if a.what == TrainWhat::Priors => Vec::new(),
-        None => bail!("--data is needed to train {:?}", a.what),
-    };
     let kinds = match a.what {
         TrainWhat::Support => vec![ModelKind::Support],
         TrainWhat::Classes => vec![ModelKind::Classes],
@@ -176,7 +248,20 @@ pub fn run(a: &TrainArgs) -> Result<()> {
         },
         smoothing: a.smoothing,
     };
-    let mut trained = train_all(&samples, is_held_out, &cfg).context("training")?;
+    let mut trained = match (&a.data, &a.annotations) {
+        (Some(d), Some(dir)) => from_annotations(d, a.support.as_deref(), dir, a, &cfg)?,
+        (None, Some(_)) => {
+            bail!("--annotations needs --data: the dataset the annotated frames belong to")
+        }
+        (Some(d), None) => {
+            let samples = prepare(d, a.support.as_deref(), a.splits.as_deref())?;
+            train_all(&samples, is_held_out, &cfg).context("training")?
+        }
+        (None, None) if a.what == TrainWhat::Priors => {
+            train_all(&[], is_held_out, &cfg).context("training")?
+        }
+        (None, None) => bail!("--data is needed to train {:?}", a.what),
+    };
     if let Some(t) = &trained.support {
         report("support pairs", t, true);
     }

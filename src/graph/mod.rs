@@ -4,6 +4,7 @@
 
 pub mod annotation;
 pub mod build;
+pub mod campaign;
 pub mod export;
 pub mod file;
 pub mod model;

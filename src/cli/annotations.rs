@@ -1,0 +1,108 @@
+//! `support-graph annotations DIR [--against DIR2]`: an annotation campaign's progress
+//! (frames verified, corrections per frame, time per frame) and the agreement between two
+//! annotation folders of the same frames.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use support_graph::eval::compare::CompareConfig;
+use support_graph::eval::measures::MEASURES_DEFINITION;
+use support_graph::eval::support::ACCURACY_DEFINITION;
+use support_graph::graph::campaign::{Campaign, agreement};
+use support_graph::graph::store::AnnotationFolder;
+
+/// An annotation campaign's progress, and two annotators' agreement.
+///
+/// Example: support-graph annotations my-annotations/ --against their-annotations/
+#[derive(clap::Args, Debug)]
+pub struct AnnotationsArgs {
+    /// The annotation folder (`gui --annotations DIR`).
+    pub dir: PathBuf,
+    /// A second annotation folder of the same frames: support accuracy, Cheeger, Spectral
+    /// and Naive of DIR's graphs against its graphs.
+    #[arg(long)]
+    pub against: Option<PathBuf>,
+    /// The dataset the frames belong to, for the count of frames left.
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+}
+
+pub fn run(a: &AnnotationsArgs) -> Result<()> {
+    if !a.dir.is_dir() {
+        bail!("{}: not an annotation folder", a.dir.display());
+    }
+    let c = Campaign::of(&AnnotationFolder::new(&a.dir))
+        .with_context(|| format!("reading {}", a.dir.display()))?;
+    let total = match &a.data {
+        Some(d) => Some(
+            support_graph::open_dataset(d)
+                .with_context(|| format!("opening {}", d.display()))?
+                .len(),
+        ),
+        None => None,
+    };
+    println!("{}:", a.dir.display());
+    match total {
+        Some(n) => println!(
+            "  frames verified {} of {n}, edited but not verified {}, not started {}",
+            c.verified,
+            c.edited,
+            n.saturating_sub(c.verified + c.edited)
+        ),
+        None => println!(
+            "  frames verified {}, edited but not verified {}",
+            c.verified, c.edited
+        ),
+    }
+    if c.with_stats == 0 {
+        println!("  no annotation statistics recorded yet");
+    } else {
+        println!(
+            "  corrections per frame ({} frames with statistics, {:.1} objects each): {:.2} = supporter {:.2} + type {:.2} + class {:.2}",
+            c.with_stats,
+            c.objects,
+            c.corrections,
+            c.supporter_corrections,
+            c.type_corrections,
+            c.class_corrections
+        );
+    }
+    match (c.median_seconds, c.mean_seconds) {
+        (Some(m), Some(mean)) => println!(
+            "  time from opening to verified: median {m:.0} s, mean {mean:.0} s ({} frames)",
+            c.timed
+        ),
+        _ => println!("  time from opening to verified: none recorded"),
+    }
+    if let Some(other) = &a.against {
+        if !other.is_dir() {
+            bail!("--against {}: not an annotation folder", other.display());
+        }
+        let g = agreement(&a.dir, other, &CompareConfig::default())
+            .with_context(|| format!("comparing {} with {}", a.dir.display(), other.display()))?;
+        println!(
+            "agreement of {} against {}: {} frames in both, {} only in the first, {} only in the second",
+            a.dir.display(),
+            other.display(),
+            g.frames,
+            g.only_first.len(),
+            g.only_second.len()
+        );
+        for u in &g.unreadable {
+            println!("  left out: {u}");
+        }
+        if g.frames > 0 {
+            println!(
+                "  support accuracy {:.3}, with type {:.3} ({} objects; {ACCURACY_DEFINITION})",
+                g.support.accuracy(),
+                g.support.accuracy_with_type(),
+                g.support.objects
+            );
+            println!(
+                "  Cheeger {:.4}, Spectral {:.4}, Naive {:.4} (means; {MEASURES_DEFINITION})",
+                g.cheeger, g.spectral, g.naive
+            );
+        }
+    }
+    Ok(())
+}

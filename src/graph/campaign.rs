@@ -1,0 +1,167 @@
+//! An annotation campaign's progress (frames edited and verified, corrections per frame, time
+//! per frame, from `status.json`'s annotation statistics) and the agreement between two
+//! annotation folders of the same frames (support accuracy and the graph measures of one
+//! against the other), for `support-graph annotations`.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use crate::eval::SupportScore;
+use crate::eval::compare::{CompareConfig, compare};
+
+use super::file::GraphError;
+use super::model::SceneGraph;
+use super::store::{AnnotationFolder, FrameStatus};
+
+/// A folder's campaign so far.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Campaign {
+    /// Frames with a status: edited (not verified) and verified.
+    pub edited: usize,
+    pub verified: usize,
+    /// Frames with annotation statistics recorded.
+    pub with_stats: usize,
+    /// Mean supporter, type and class corrections per frame with statistics, and all three.
+    pub supporter_corrections: f64,
+    pub type_corrections: f64,
+    pub class_corrections: f64,
+    pub corrections: f64,
+    /// Mean objects per frame with statistics.
+    pub objects: f64,
+    /// Seconds from opening to verified, over the verified frames that recorded it: count,
+    /// median and mean.
+    pub timed: usize,
+    pub median_seconds: Option<f64>,
+    pub mean_seconds: Option<f64>,
+}
+
+impl Campaign {
+    /// The campaign of an annotation folder (its `status.json`; none yet: all zero).
+    pub fn of(folder: &AnnotationFolder) -> Result<Self, GraphError> {
+        let records = folder.records()?;
+        let mut c = Self::default();
+        let mut times = Vec::new();
+        let (mut sup, mut typ, mut cls, mut obj) = (0usize, 0usize, 0usize, 0usize);
+        for r in records.values() {
+            match r.status {
+                FrameStatus::Edited => c.edited += 1,
+                FrameStatus::Verified => c.verified += 1,
+            }
+            let Some(s) = &r.stats else { continue };
+            c.with_stats += 1;
+            sup += s.supporter_corrections;
+            typ += s.type_corrections;
+            cls += s.class_corrections;
+            obj += s.objects;
+            if r.status == FrameStatus::Verified
+                && let Some(t) = s.seconds_to_verified.filter(|t| t.is_finite())
+            {
+                times.push(t);
+            }
+        }
+        let n = c.with_stats.max(1) as f64;
+        c.supporter_corrections = sup as f64 / n;
+        c.type_corrections = typ as f64 / n;
+        c.class_corrections = cls as f64 / n;
+        c.corrections = (sup + typ + cls) as f64 / n;
+        c.objects = obj as f64 / n;
+        c.timed = times.len();
+        if !times.is_empty() {
+            c.mean_seconds = Some(times.iter().sum::<f64>() / times.len() as f64);
+            c.median_seconds = Some(crate::util::median(&mut times));
+        }
+        Ok(c)
+    }
+}
+
+/// How far two annotation folders of the same frames agree: one folder's graphs scored
+/// against the other's (`against`) as predictions against ground truth.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Agreement {
+    /// Frames in both folders, compared.
+    pub frames: usize,
+    /// Frame names in one folder only.
+    pub only_first: Vec<String>,
+    pub only_second: Vec<String>,
+    /// Graph files that did not read, with the reason.
+    pub unreadable: Vec<String>,
+    /// Support accuracy of the first against the second ([`crate::eval::support`]'s one
+    /// definition).
+    pub support: SupportScore,
+    /// Mean Cheeger, Spectral and Naive measures of the first against the second.
+    pub cheeger: f64,
+    pub spectral: f64,
+    pub naive: f64,
+}
+
+/// The `*.graph.json` graphs of a folder by frame name, and the files that did not read.
+fn graphs_by_name(dir: &Path) -> Result<(BTreeMap<String, SceneGraph>, Vec<String>), GraphError> {
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|source| GraphError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })?
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.ends_with(".graph.json"))
+        })
+        .collect();
+    paths.sort();
+    let mut out = BTreeMap::new();
+    let mut bad = Vec::new();
+    for p in paths {
+        match super::file::load(&p) {
+            Ok(g) => {
+                if out.contains_key(&g.frame.name) {
+                    bad.push(format!(
+                        "{}: a second graph of frame {:?}: left out",
+                        p.display(),
+                        g.frame.name
+                    ));
+                } else {
+                    out.insert(g.frame.name.clone(), g);
+                }
+            }
+            Err(e) => bad.push(e.to_string()),
+        }
+    }
+    Ok((out, bad))
+}
+
+/// The agreement of folder `first` with folder `second` over the frames both hold, matched
+/// by frame name.
+pub fn agreement(
+    first: &Path,
+    second: &Path,
+    cfg: &CompareConfig,
+) -> Result<Agreement, GraphError> {
+    let (a, mut bad) = graphs_by_name(first)?;
+    let (b, bad_b) = graphs_by_name(second)?;
+    bad.extend(bad_b);
+    let mut out = Agreement {
+        only_first: a.keys().filter(|k| !b.contains_key(*k)).cloned().collect(),
+        only_second: b.keys().filter(|k| !a.contains_key(*k)).cloned().collect(),
+        unreadable: bad,
+        ..Agreement::default()
+    };
+    let (mut ch, mut sp, mut nv) = (0.0, 0.0, 0.0);
+    for (name, ga) in &a {
+        let Some(gb) = b.get(name) else { continue };
+        let c = compare(ga, gb, cfg);
+        out.frames += 1;
+        out.support.add(c.support);
+        ch += c.cheeger;
+        sp += c.spectral;
+        nv += c.naive;
+    }
+    let n = out.frames.max(1) as f64;
+    out.cheeger = ch / n;
+    out.spectral = sp / n;
+    out.naive = nv / n;
+    Ok(out)
+}
