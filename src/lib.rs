@@ -18,7 +18,8 @@ pub mod util;
 use std::path::Path;
 
 /// Opens a dataset by path, as the command line and the viewer take it: `builtin` (the
-/// built-in sample of generated rooms), `synth:SEED:COUNT` (generated rooms made on demand),
+/// built-in sample of generated rooms), `synth:SEED:COUNT` (generated rooms made on demand;
+/// `synth:SEED:COUNT:style=b` in the generator's other style, [`synth::layout::Style`]),
 /// or anything [`frame::open_dataset`] reads.
 pub fn open_dataset(path: &Path) -> Result<Box<dyn frame::Dataset>, frame::FrameError> {
     let text = path.to_string_lossy();
@@ -29,6 +30,28 @@ pub fn open_dataset(path: &Path) -> Result<Box<dyn frame::Dataset>, frame::Frame
         let mut it = rest.split(':');
         let seed = it.next().and_then(|s| s.parse().ok());
         let count = it.next().and_then(|s| s.parse().ok());
+        let mut config = synth::SynthConfig::default();
+        for option in it {
+            match option.split_once('=') {
+                Some(("style", name)) => match synth::layout::Style::parse(name) {
+                    Some(style) => config.style = style,
+                    None => {
+                        return Err(frame::FrameError::Format {
+                            path: path.to_path_buf(),
+                            message: format!("style {name:?}: expected style=default or style=b"),
+                        });
+                    }
+                },
+                _ => {
+                    return Err(frame::FrameError::Format {
+                        path: path.to_path_buf(),
+                        message: format!(
+                            "{option:?}: expected synth:SEED:COUNT or synth:SEED:COUNT:style=b"
+                        ),
+                    });
+                }
+            }
+        }
         return match (seed, count) {
             (Some(_), Some(count)) if count > frame::MAX_FRAMES => Err(frame::FrameError::Format {
                 path: path.to_path_buf(),
@@ -37,11 +60,9 @@ pub fn open_dataset(path: &Path) -> Result<Box<dyn frame::Dataset>, frame::Frame
                     frame::MAX_FRAMES
                 ),
             }),
-            (Some(seed), Some(count)) => Ok(Box::new(synth::SynthDataset::new(
-                seed,
-                count,
-                synth::SynthConfig::default(),
-            ))),
+            (Some(seed), Some(count)) => {
+                Ok(Box::new(synth::SynthDataset::new(seed, count, config)))
+            }
             _ => Err(frame::FrameError::Format {
                 path: path.to_path_buf(),
                 message: "expected synth:SEED:COUNT".into(),

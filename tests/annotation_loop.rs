@@ -560,3 +560,102 @@ mod command_line {
         assert!(!ok && text.contains("--annotations needs --data"), "{text}");
     }
 }
+
+mod style {
+    use support_graph::frame::support::SupportType;
+    use support_graph::synth::layout::{Style, build_room, build_room_styled};
+    use support_graph::synth::rng::Rng;
+    use support_graph::synth::{SynthConfig, generate};
+
+    /// FNV-1a (64 bits) of bytes.
+    fn fnv(bytes: &[u8]) -> u64 {
+        bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+            (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+        })
+    }
+
+    /// The default style is what it was before the style knob, byte for byte: the files
+    /// `generate --count 4 --seed 1` writes (every file of each frame folder, in name order)
+    /// hash to what the build before the knob wrote; and a room built through the styled
+    /// builder in the default style is the plain builder's room.
+    #[test]
+    fn the_default_style_is_unchanged() {
+        // FNV-1a of the concatenated files of frame folders 0000..0003, written by the
+        // build before the style knob (commit bc02170's generator).
+        let before = [
+            0x0cb5_ae91_49cd_14a0_u64,
+            0x3c50_a47d_f60e_669d,
+            0x259c_7a9c_ff4d_d48e,
+            0x8bca_6cad_3c78_f23a,
+        ];
+        let dir = tempfile::tempdir().unwrap();
+        for (k, want) in before.iter().enumerate() {
+            let out = dir.path().join(format!("{k:04}"));
+            support_graph::synth::write(&generate(1, k, &SynthConfig::default()), &out).unwrap();
+            let mut names: Vec<_> = std::fs::read_dir(&out)
+                .unwrap()
+                .map(|e| e.unwrap().path())
+                .collect();
+            names.sort();
+            let bytes: Vec<u8> = names
+                .iter()
+                .flat_map(|p| std::fs::read(p).unwrap())
+                .collect();
+            assert_eq!(fnv(&bytes), *want, "frame {k}: {names:?}");
+        }
+        for k in 0..20 {
+            let a = build_room(k % 10, 1.0, &mut Rng::new(77 + k as u64));
+            let b = build_room_styled(k % 10, 1.0, Style::Default, &mut Rng::new(77 + k as u64));
+            assert_eq!(format!("{:?}", a.objects), format!("{:?}", b.objects));
+        }
+    }
+
+    /// Style B has other class-support statistics (pictures mostly standing, televisions
+    /// mostly hung), other colours (walls mostly not white) and its own frame names; its
+    /// spec is `synth:SEED:COUNT:style=b`.
+    #[test]
+    fn style_b_has_other_statistics_colours_and_names() {
+        let share = |style: Style| {
+            let (mut pictures, mut standing, mut tvs, mut hung, mut white_walls, mut walls) =
+                (0, 0, 0, 0, 0, 0);
+            for k in 0..300 {
+                let room = build_room_styled(k % 10, 1.0, style, &mut Rng::new(5000 + k as u64));
+                for o in &room.objects {
+                    match (o.class, o.support_type) {
+                        ("picture", t) => {
+                            pictures += 1;
+                            standing += usize::from(t == SupportType::Below);
+                        }
+                        ("television", t) => {
+                            tvs += 1;
+                            hung += usize::from(t == SupportType::Behind);
+                        }
+                        ("wall", _) => {
+                            walls += 1;
+                            white_walls += usize::from(o.colour == 6);
+                        }
+                        _ => {}
+                    }
+                }
+            }
+            (
+                standing as f64 / pictures as f64,
+                hung as f64 / tvs as f64,
+                white_walls as f64 / walls as f64,
+            )
+        };
+        let (a, b) = (share(Style::Default), share(Style::B));
+        println!("pictures standing, televisions hung, white walls: default {a:?}, b {b:?}");
+        assert!(a.0 < 0.5 && b.0 > 0.6, "{a:?} {b:?}");
+        assert!(a.1 < 0.3 && b.1 > 0.45, "{a:?} {b:?}");
+        assert!(a.2 > 0.5 && b.2 < 0.3, "{a:?} {b:?}");
+        let d = support_graph::open_dataset(std::path::Path::new("synth:3:2:style=b")).unwrap();
+        assert_eq!(d.frames()[1].name, "synth-b-3-0001");
+        assert!(d.describe().contains("style b"));
+        let err = support_graph::open_dataset(std::path::Path::new("synth:3:2:style=z"))
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(err.contains("style=b"), "{err}");
+    }
+}

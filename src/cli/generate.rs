@@ -39,6 +39,10 @@ pub struct GenerateArgs {
     /// Index of the first frame (to extend a set, or to split one across machines).
     #[arg(long, default_value_t = 0)]
     pub first: usize,
+    /// The generator's style: `default` (the shipped models' rooms) or `b` (other class
+    /// statistics, colours and placements; frames named synth-b-SEED-INDEX).
+    #[arg(long, value_enum, default_value_t = support_graph::synth::layout::Style::Default)]
+    pub style: support_graph::synth::layout::Style,
 }
 
 pub fn run(args: &GenerateArgs) -> Result<()> {
@@ -65,6 +69,7 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
         clutter: args.clutter,
         noise: args.noise,
         occlusion: args.occlusion,
+        style: args.style,
         scene_type,
         ..SynthConfig::default()
     };

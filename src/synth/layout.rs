@@ -81,6 +81,45 @@ pub struct Room {
     pub objects: Vec<RoomObject>,
 }
 
+/// The generator's style: which class statistics, colours and placements rooms are drawn
+/// from. [`Style::Default`] is the style every shipped model and asset was made with (and
+/// stays byte for byte what it was); [`Style::B`] is another "dataset" for the annotation
+/// loop's experiment: flatter class presence per scene type (every row's probability p
+/// becomes 0.5 + 0.15 p), the other support type taken far more often (pictures and
+/// mirrors mostly standing, televisions, towels, bags mostly hung: [`OTHER_WAY_B`]), props
+/// also on seats, beds and boxes, half the wall furniture standing free and the free
+/// furniture against walls, and other colours (coloured walls, white and black furniture:
+/// [`colour_choices`]).
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum Style {
+    #[default]
+    Default,
+    B,
+}
+
+impl Style {
+    /// The style named in a dataset spec (`default`, `b`), any case.
+    #[must_use]
+    pub fn parse(name: &str) -> Option<Self> {
+        match name.to_ascii_lowercase().as_str() {
+            "default" | "a" => Some(Style::Default),
+            "b" => Some(Style::B),
+            _ => None,
+        }
+    }
+}
+
 /// Where a class goes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Placement {
@@ -151,12 +190,42 @@ const OTHER_WAY: &[(&str, f64, Placement)] = &[
     ("other prop", 0.09, WL),
 ];
 
+/// [`OTHER_WAY`] of [`Style::B`]: the other support type far more often.
+const OTHER_WAY_B: &[(&str, f64, Placement)] = &[
+    (
+        "picture",
+        0.75,
+        On(&["cabinet", "night stand", "table", "counter", "shelves"]),
+    ),
+    ("mirror", 0.7, On(&["cabinet", "counter", "table"])),
+    ("television", 0.6, WL),
+    ("lamp", 0.3, WL),
+    ("towel", 0.7, WL),
+    ("books", 0.25, WL),
+    ("bag", 0.6, WL),
+    ("clothes", 0.35, WL),
+    ("other prop", 0.3, WL),
+];
+
+/// Surfaces props of [`Style::B`] may also rest on, besides their row's.
+const B_EXTRA_SURFACES: &[&str] = &["chair", "sofa", "bed", "box", "table", "other furniture"];
+
 /// The placement of one object of row `r`: its row's, or with [`OTHER_WAY`]'s probability
-/// the other one.
-fn placement_of(r: &ClassRow, rng: &mut Rng) -> Placement {
-    match OTHER_WAY.iter().find(|x| x.0 == r.class) {
+/// the other one (the style's table); [`Style::B`] also swaps furniture against a wall and
+/// free-standing furniture half the time.
+fn placement_of(r: &ClassRow, style: Style, rng: &mut Rng) -> Placement {
+    let table = match style {
+        Style::Default => OTHER_WAY,
+        Style::B => OTHER_WAY_B,
+    };
+    let p = match table.iter().find(|x| x.0 == r.class) {
         Some(&(_, p, other)) if rng.chance(p) => other,
         _ => r.placement,
+    };
+    match (style, p) {
+        (Style::B, Placement::FloorWall) if rng.chance(0.5) => Placement::FloorFree,
+        (Style::B, Placement::FloorFree) if rng.chance(0.5) => Placement::FloorWall,
+        _ => p,
     }
 }
 
@@ -400,8 +469,26 @@ pub const COLOUR_RGB: [[f64; 3]; 8] = [
     [0.28, 0.28, 0.28],    // gray
 ];
 
-/// Colours a class is usually seen in (indices into [`COLOUR_RGB`]).
-fn colour_choices(class: &str) -> &'static [usize] {
+/// Colours a class is usually seen in (indices into [`COLOUR_RGB`]), in a style.
+fn colour_choices(class: &str, style: Style) -> &'static [usize] {
+    if style == Style::B {
+        return match class {
+            "wall" | "ceiling" => &[3, 1, 2, 0, 6],
+            "floor" => &[6, 7, 0, 5],
+            "bed" | "sofa" | "pillow" | "clothes" | "towel" | "bag" | "curtain" => {
+                &[6, 6, 5, 5, 7, 0]
+            }
+            "table" | "chair" | "cabinet" | "night stand" | "bookshelf" | "shelves" | "door" => {
+                &[6, 5, 5, 7, 0, 1]
+            }
+            "counter" => &[5, 0, 2],
+            "refrigerator" | "toilet" | "sink" | "bathtub" => &[5, 7, 6],
+            "television" => &[6, 7],
+            "window" | "mirror" => &[7, 5],
+            "whiteboard" | "paper" => &[6, 3],
+            _ => &[3, 1, 2, 0, 6, 5],
+        };
+    }
     match class {
         "wall" | "ceiling" => &[6, 6, 6, 6, 7, 7, 3],
         "floor" => &[4, 7, 4, 6, 5],
@@ -610,9 +697,16 @@ fn furniture_parts(
     }
 }
 
-/// Builds a room of scene type `scene` (program index). `clutter` scales object counts.
+/// Builds a room of scene type `scene` (program index) in the default style. `clutter`
+/// scales object counts.
 #[must_use]
 pub fn build_room(scene: usize, clutter: f64, rng: &mut Rng) -> Room {
+    build_room_styled(scene, clutter, Style::Default, rng)
+}
+
+/// [`build_room`] in a [`Style`].
+#[must_use]
+pub fn build_room_styled(scene: usize, clutter: f64, style: Style, rng: &mut Rng) -> Room {
     let size = [
         rng.range(3.0, 5.5),
         rng.range(2.5, 3.0),
@@ -637,7 +731,8 @@ pub fn build_room(scene: usize, clutter: f64, rng: &mut Rng) -> Room {
         structure: Some(s),
         wall: None,
     };
-    let pick_colour = |class: &str, rng: &mut Rng| *rng.pick(colour_choices(class)).unwrap_or(&7);
+    let pick_colour =
+        |class: &str, rng: &mut Rng| *rng.pick(colour_choices(class, style)).unwrap_or(&7);
     let [sx, sy, sz] = size;
     let c = pick_colour("floor", rng);
     objects.push(structure(
@@ -691,7 +786,11 @@ pub fn build_room(scene: usize, clutter: f64, rng: &mut Rng) -> Room {
             .filter(|r| matches!(r.placement, Placement::On(_))),
     );
     for r in order {
-        if !rng.chance(r.probability) {
+        let probability = match style {
+            Style::Default => r.probability,
+            Style::B => 0.5 + 0.15 * r.probability,
+        };
+        if !rng.chance(probability) {
             continue;
         }
         // NYUv2 frames show 10-40 labelled objects; the tables' counts are scaled up to match
@@ -700,7 +799,7 @@ pub fn build_room(scene: usize, clutter: f64, rng: &mut Rng) -> Room {
             .round()
             .max(1.0) as usize;
         for _ in 0..n {
-            let placement = placement_of(r, rng);
+            let placement = placement_of(r, style, rng);
             for _attempt in 0..25 {
                 let placed = match placement {
                     Placement::FloorWall | Placement::FloorFree => place_furniture(
@@ -711,6 +810,11 @@ pub fn build_room(scene: usize, clutter: f64, rng: &mut Rng) -> Room {
                         rng,
                     ),
                     Placement::Wall => place_on_wall(r.class, size, &objects, rng),
+                    Placement::On(supporters) if style == Style::B => {
+                        let mut all = supporters.to_vec();
+                        all.extend(B_EXTRA_SURFACES.iter().filter(|c| !supporters.contains(c)));
+                        place_prop(r.class, &all, &objects, rng)
+                    }
                     Placement::On(supporters) => place_prop(r.class, supporters, &objects, rng),
                 };
                 if let Some(mut o) = placed {
@@ -908,7 +1012,14 @@ fn place_prop(
 
 /// Adds up to two foreground objects on the floor 1-2.2 m in front of a camera at `camera`
 /// looking along `yaw`, each with probability `p`, where they fit.
-pub fn add_occluders(room: &mut Room, camera: [f64; 3], yaw: f64, p: f64, rng: &mut Rng) {
+pub fn add_occluders(
+    room: &mut Room,
+    camera: [f64; 3],
+    yaw: f64,
+    p: f64,
+    style: Style,
+    rng: &mut Rng,
+) {
     for _ in 0..2 {
         if !rng.chance(p) {
             continue;
@@ -948,7 +1059,7 @@ pub fn add_occluders(room: &mut Room, camera: [f64; 3], yaw: f64, p: f64, rng: &
             }
             let (parts, surfaces) = furniture_parts(class, b, 2, rng.chance(0.5), rng);
             let mut o = new_object(class, parts, surfaces, 0, SupportType::Below);
-            o.colour = *rng.pick(colour_choices(class)).unwrap_or(&7);
+            o.colour = *rng.pick(colour_choices(class, style)).unwrap_or(&7);
             o.albedo = albedo_of(o.colour, rng);
             room.objects.push(o);
             break;

@@ -44,6 +44,8 @@ pub struct SynthConfig {
     pub occlusion: f64,
     /// Forces a scene type (program index) instead of drawing one.
     pub scene_type: Option<usize>,
+    /// Class statistics, colours and placements ([`layout::Style`]).
+    pub style: layout::Style,
 }
 
 impl Default for SynthConfig {
@@ -56,7 +58,17 @@ impl Default for SynthConfig {
             edge_dropout: 0.8,
             occlusion: 0.3,
             scene_type: None,
+            style: layout::Style::Default,
         }
+    }
+}
+
+/// A generated frame's name: `synth-SEED-INDEX`, `synth-b-SEED-INDEX` in style B.
+#[must_use]
+pub fn frame_name(seed: u64, index: usize, style: layout::Style) -> String {
+    match style {
+        layout::Style::Default => format!("synth-{seed}-{index:04}"),
+        layout::Style::B => format!("synth-b-{seed}-{index:04}"),
     }
 }
 
@@ -276,7 +288,7 @@ pub fn generate(seed: u64, index: usize, cfg: &SynthConfig) -> SynthFrame {
     let scene = cfg
         .scene_type
         .unwrap_or_else(|| rng.int(0, classes.scene_types.len().saturating_sub(1)));
-    let room = layout::build_room(scene, cfg.clutter, &mut rng);
+    let room = layout::build_room_styled(scene, cfg.clutter, cfg.style, &mut rng);
     let (cam, camera) = place_camera(&room, cfg, &mut rng);
     let mut room = room;
     layout::add_occluders(
@@ -284,6 +296,7 @@ pub fn generate(seed: u64, index: usize, cfg: &SynthConfig) -> SynthFrame {
         camera.position,
         camera.yaw_deg.to_radians(),
         cfg.occlusion,
+        cfg.style,
         &mut rng,
     );
     let hits = render::cast(&room, &cam);
@@ -373,7 +386,7 @@ pub fn generate(seed: u64, index: usize, cfg: &SynthConfig) -> SynthFrame {
         });
     }
     let (w, h) = (cfg.width, cfg.height);
-    let name = format!("synth-{seed}-{index:04}");
+    let name = frame_name(seed, index, cfg.style);
     let frame = Frame {
         rgb: image::RgbImage::from_raw(w, h, rgb).unwrap_or_else(|| image::RgbImage::new(w, h)),
         depth: DepthMap {
@@ -398,7 +411,10 @@ pub fn generate(seed: u64, index: usize, cfg: &SynthConfig) -> SynthFrame {
         crop: CropOffset::default(),
         scene_type: Some(scene),
         source: FrameSource {
-            dataset: format!("synthetic (seed {seed})"),
+            dataset: match cfg.style {
+                layout::Style::Default => format!("synthetic (seed {seed})"),
+                layout::Style::B => format!("synthetic (seed {seed}, style b)"),
+            },
             index,
             name,
         },
@@ -463,7 +479,7 @@ impl SynthDataset {
                 });
                 FrameInfo {
                     index,
-                    name: format!("synth-{seed}-{index:04}"),
+                    name: frame_name(seed, index, config.style),
                     scene_type: Some(scene),
                 }
             })
@@ -496,8 +512,12 @@ impl SynthDataset {
 
 impl Dataset for SynthDataset {
     fn describe(&self) -> String {
+        let style = match self.config.style {
+            layout::Style::Default => "",
+            layout::Style::B => ", style b",
+        };
         format!(
-            "generated rooms (seed {}, {} frames)",
+            "generated rooms (seed {}, {} frames{style})",
             self.seed,
             self.frames.len()
         )
