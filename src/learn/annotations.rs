@@ -25,7 +25,7 @@ use crate::graph::store::{AnnotationFolder, read_annotation};
 use crate::regions::RegionSource;
 
 use super::LearnError;
-use super::data::AnnotatedFrame;
+use crate::pipeline::PreparedFrame;
 use super::samples::FrameSamples;
 use super::training::{TrainConfig, TrainedModels, train_all};
 
@@ -167,7 +167,7 @@ fn check(a: &Annotation) -> Option<String> {
 /// regions ([`Annotation::derive`], as the viewer derives them), with the annotation's
 /// classes, colours, supporters, support types and scene type. `base` is the frame as the
 /// viewer prepared it; an object naming a region the frame does not have is an error.
-pub fn authored_samples(base: AnnotatedFrame, a: &Annotation) -> Result<FrameSamples, String> {
+pub fn authored_samples(base: PreparedFrame, a: &Annotation) -> Result<FrameSamples, String> {
     let cl = ClassList::builtin();
     if let Some((k, r)) = a
         .live_objects()
@@ -205,7 +205,7 @@ pub fn authored_samples(base: AnnotatedFrame, a: &Annotation) -> Result<FrameSam
     let label_classes: BTreeSet<u16> = regions.iter().map(|r| r.class).collect();
     let mut frame = base.frame;
     frame.scene_type = cl.scene_type_index(&a.scene_type);
-    let f = AnnotatedFrame {
+    let f = PreparedFrame {
         index: base.index,
         frame,
         analysis: base.analysis,
@@ -335,7 +335,7 @@ fn collect_one(
             name()
         )
     })?;
-    let f = AnnotatedFrame::prepare(index, frame, truth.as_ref());
+    let f = PreparedFrame::prepare(index, frame, truth.as_ref());
     if let Some(a) = authored {
         return match authored_samples(f, &a.annotation) {
             Ok(s) => Ok(Some((s, a.source))),
