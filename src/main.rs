@@ -54,6 +54,7 @@ enum Command {
     /// Train a learned part on annotated frames (held-out split: every fifth frame).
     Train(cli::train::TrainArgs),
     Annotations(cli::annotations::AnnotationsArgs),
+    AnnotationCurve(cli::annotation_curve::AnnotationCurveArgs),
     Load(cli::info::LoadArgs),
 }
 
@@ -84,6 +85,7 @@ fn main() -> Result<()> {
         Command::Tune(a) => cli::infer::tune(&a),
         Command::Train(a) => cli::train::run(&a),
         Command::Annotations(a) => cli::annotations::run(&a),
+        Command::AnnotationCurve(a) => cli::annotation_curve::run(&a),
         Command::Load(a) => cli::info::load(&a),
     }
 }

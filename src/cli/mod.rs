@@ -2,6 +2,7 @@
 
 pub mod align;
 pub mod annotate;
+pub mod annotation_curve;
 pub mod annotations;
 pub mod assets;
 pub mod benchmark;

@@ -123,3 +123,81 @@ pub fn bars(path: &Path, title: &str, items: &[(String, f64)]) -> std::io::Resul
     }
     save(path, w, h, buf)
 }
+
+/// Curves of (x, y) points, one per named series, with a legend (learning curves).
+pub fn curves(
+    path: &Path,
+    title: &str,
+    x_desc: &str,
+    y_desc: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+) -> std::io::Result<()> {
+    register_font();
+    let points = || {
+        series
+            .iter()
+            .flat_map(|s| s.1.iter())
+            .filter(|p| p.0.is_finite() && p.1.is_finite())
+    };
+    let x_max = points().map(|p| p.0).fold(1e-9, f64::max);
+    let y_lo = points().map(|p| p.1).fold(f64::INFINITY, f64::min);
+    let y_hi = points().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
+    let (y_lo, y_hi) = if y_lo.is_finite() && y_hi.is_finite() {
+        let pad = ((y_hi - y_lo) * 0.15).max(0.01);
+        (y_lo - pad, y_hi + pad)
+    } else {
+        (0.0, 1.0)
+    };
+    let (w, h) = (640, 420);
+    let mut buf = vec![0u8; w as usize * h as usize * 3];
+    let colours = [
+        RGBColor(40, 120, 200),
+        RGBColor(220, 100, 30),
+        RGBColor(30, 150, 60),
+        RGBColor(150, 60, 160),
+    ];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(path, e))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(50)
+            .build_cartesian_2d(0.0..x_max * 1.03, y_lo..y_hi)
+            .map_err(|e| err(path, e))?;
+        chart
+            .configure_mesh()
+            .x_desc(x_desc)
+            .y_desc(y_desc)
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(|e| err(path, e))?;
+        for (k, (name, pts)) in series.iter().enumerate() {
+            let c = colours[k % colours.len()];
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    pts.clone(),
+                    c.stroke_width(2),
+                )))
+                .map_err(|e| err(path, e))?
+                .label(name.as_str())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                });
+            chart
+                .draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))
+                .map_err(|e| err(path, e))?;
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::LowerRight)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(|e| err(path, e))?;
+        root.present().map_err(|e| err(path, e))?;
+    }
+    save(path, w, h, buf)
+}
