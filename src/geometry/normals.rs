@@ -81,15 +81,22 @@ pub fn estimate(cloud: &PointCloud, radius: usize, edge_threshold: f64) -> Norma
     let r = radius;
     let s = (r / 2).max(1);
     let min_count = ((2 * s + 1) * (2 * s + 1)) as f64 * 0.5;
-    // Smoothed point around (u, v): the mean of a (2s+1)^2 box.
+    // Smoothed point around each pixel: the mean of a (2s+1)^2 box, NaN where the box holds
+    // too few points. Computed once per pixel: each normal reads five of them.
+    let mut smoothed = vec![[f64::NAN; 3]; w * h];
+    for v in 0..h {
+        let (v0, v1) = (v.saturating_sub(s), (v + s + 1).min(h));
+        for u in 0..w {
+            if let Some((m, n)) = integral.mean(u.saturating_sub(s), v0, (u + s + 1).min(w), v1)
+                && n >= min_count
+            {
+                smoothed[v * w + u] = m;
+            }
+        }
+    }
     let smooth = |u: usize, v: usize| -> Option<[f64; 3]> {
-        let (m, n) = integral.mean(
-            u.saturating_sub(s),
-            v.saturating_sub(s),
-            (u + s + 1).min(w),
-            (v + s + 1).min(h),
-        )?;
-        (n >= min_count).then_some(m)
+        let m = smoothed[v * w + u];
+        m[0].is_finite().then_some(m)
     };
     let near = |a: &[f64; 3], b: &[f64; 3]| (a[2] - b[2]).abs() <= edge_threshold * a[2].max(b[2]);
     let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];

@@ -646,9 +646,9 @@ pub fn structure_from_geometry(
             room.push(None);
             continue;
         }
-        let r = geo
-            .alignment
-            .to_room([f64::from(c[0]), f64::from(c[1]), f64::from(c[2])]);
+        // Alignment::to_room with the rotation built once.
+        let q = rot * nalgebra::Vector3::new(f64::from(c[0]), f64::from(c[1]), f64::from(c[2]));
+        let r = [q.x, q.y - geo.alignment.floor_height, q.z];
         let nn = geo.normals.normals.get(p).copied().unwrap_or([f32::NAN; 3]);
         let normal = nn[0].is_finite().then(|| {
             let v =

@@ -183,11 +183,23 @@ pub struct FrameGeometry<'a> {
     pub alignment: &'a Alignment,
 }
 
-fn percentile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
+/// The `lo` and `hi` quantiles of `values` (as `sorted[round((n - 1) q)]` of the sorted values
+/// would give them), by selection rather than a full sort; `values` is reordered. NaN for no
+/// values.
+fn percentiles(values: &mut [f64], lo: f64, hi: f64) -> (f64, f64) {
+    if values.is_empty() {
+        return (f64::NAN, f64::NAN);
     }
-    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
+    let at = |q: f64| ((values.len() - 1) as f64 * q).round() as usize;
+    let (i, j) = (at(lo), at(hi));
+    let (_, &mut a, right) = values.select_nth_unstable_by(i, f64::total_cmp);
+    // The higher quantile lies at or right of the lower one.
+    let b = if j > i {
+        *right.select_nth_unstable_by(j - i - 1, f64::total_cmp).1
+    } else {
+        a
+    };
+    (a, b)
 }
 
 /// Builds a region from its mask and class probabilities; `None` if it is too small.
@@ -208,25 +220,28 @@ pub fn build_region(
     let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
     let mut touches_border = false;
     let rot = geo.alignment.rotation();
+    let floor_height = geo.alignment.floor_height;
     let up = rot.row(1).transpose();
     let ch = cfg.horizontal_deg.to_radians().cos();
     let sv = cfg.vertical_deg.to_radians().sin();
     let (mut horizontal, mut vertical) = (0, 0);
-    let mut points = Vec::new();
+    let mut points = Vec::with_capacity(pixels.len());
     let mut horizontal_floor = Vec::new();
+    let last_row = frame.height() as usize;
     for &p in &pixels {
         let (x, y) = (p as usize % w, p as usize / w);
         x0 = x0.min(x);
         y0 = y0.min(y);
         x1 = x1.max(x + 1);
         y1 = y1.max(y + 1);
-        if x == 0 || y == 0 || x + 1 == w || y + 1 == frame.height() as usize {
+        if x == 0 || y == 0 || x + 1 == w || y + 1 == last_row {
             touches_border = true;
         }
         let c = geo.cloud.points[p as usize];
+        // Alignment::to_room with the rotation built once for the region.
         let room = c[2].is_finite().then(|| {
-            geo.alignment
-                .to_room([f64::from(c[0]), f64::from(c[1]), f64::from(c[2])])
+            let q = rot * nalgebra::Vector3::new(f64::from(c[0]), f64::from(c[1]), f64::from(c[2]));
+            [q.x, q.y - floor_height, q.z]
         });
         if let Some(r) = room {
             points.push([r[0] as f32, r[1] as f32, r[2] as f32]);
@@ -248,17 +263,15 @@ pub fn build_region(
             }
         }
     }
-    let mut axes: [Vec<f64>; 3] = Default::default();
-    for p in &points {
-        for a in 0..3 {
-            axes[a].push(f64::from(p[a]));
-        }
-    }
-    for a in &mut axes {
-        a.sort_by(f64::total_cmp);
-    }
-    let lo = |a: usize| percentile(&axes[a], 0.01);
-    let hi = |a: usize| percentile(&axes[a], 0.99);
+    // Robust extents: the 1st and 99th percentile along each axis.
+    let mut values: Vec<f64> = Vec::with_capacity(points.len());
+    let extents: [(f64, f64); 3] = std::array::from_fn(|a| {
+        values.clear();
+        values.extend(points.iter().map(|p| f64::from(p[a])));
+        percentiles(&mut values, 0.01, 0.99)
+    });
+    let lo = |a: usize| extents[a].0;
+    let hi = |a: usize| extents[a].1;
     let floor_points: Vec<[f64; 2]> = points
         .iter()
         .step_by((points.len() / 2000).max(1))
@@ -324,7 +337,17 @@ pub fn finish(regions: &mut [Region], width: u32, height: u32) {
             owner[p as usize] = i as u32;
         }
     }
-    let mut pairs = std::collections::BTreeSet::new();
+    // Pairs collected as they are met, then sorted and deduplicated (runs of one pair along a
+    // boundary make most of them repeats of the last one).
+    let mut pairs: Vec<(u32, u32)> = Vec::new();
+    let mut add = |a: u32, b: u32| {
+        if b != u32::MAX && b != a {
+            let pair = (a.min(b), a.max(b));
+            if pairs.last() != Some(&pair) {
+                pairs.push(pair);
+            }
+        }
+    };
     for y in 0..h {
         for x in 0..w {
             let a = owner[y * w + x];
@@ -335,14 +358,13 @@ pub fn finish(regions: &mut [Region], width: u32, height: u32) {
             for (dx, dy) in [(1, 0), (2, 0), (0, 1), (0, 2)] {
                 let (nx, ny) = (x + dx, y + dy);
                 if nx < w && ny < h {
-                    let b = owner[ny * w + nx];
-                    if b != u32::MAX && b != a {
-                        pairs.insert((a.min(b), a.max(b)));
-                    }
+                    add(a, owner[ny * w + nx]);
                 }
             }
         }
     }
+    pairs.sort_unstable();
+    pairs.dedup();
     for (a, b) in pairs {
         regions[a as usize].neighbours.push(b as usize);
         regions[b as usize].neighbours.push(a as usize);
@@ -364,16 +386,38 @@ pub fn from_labels(frame: &Frame, geo: &FrameGeometry<'_>, cfg: &RegionConfig) -
         return Vec::new();
     };
     let n_classes = ClassList::builtin().working.len();
-    let mut by_instance: std::collections::BTreeMap<u16, InstancePixels> =
-        std::collections::BTreeMap::new();
+    // Pixels and class counts per instance id, in arrays indexed by id (a map lookup per
+    // pixel cost more than the rest of the region building).
+    let mut slots: Vec<(Vec<u32>, Vec<usize>)> = Vec::new();
     for (p, (&i, &c)) in instances.map.values.iter().zip(&labels.values).enumerate() {
         if i == 0 || c == 0 {
             continue;
         }
-        let e = by_instance.entry(i).or_default();
+        let (i, c) = (usize::from(i), usize::from(c));
+        if slots.len() <= i {
+            slots.resize_with(i + 1, Default::default);
+        }
+        let e = &mut slots[i];
         e.0.push(p as u32);
-        *e.1.entry(c).or_insert(0) += 1;
+        if e.1.len() <= c {
+            e.1.resize(c + 1, 0);
+        }
+        e.1[c] += 1;
     }
+    let mut by_instance: std::collections::BTreeMap<u16, InstancePixels> = slots
+        .into_iter()
+        .enumerate()
+        .filter(|(_, (pixels, _))| !pixels.is_empty())
+        .map(|(i, (pixels, counts))| {
+            let classes = counts
+                .into_iter()
+                .enumerate()
+                .filter(|&(_, n)| n > 0)
+                .map(|(c, n)| (c as u16, n))
+                .collect();
+            (i as u16, (pixels, classes))
+        })
+        .collect();
     if instances.derived {
         by_instance = join_surface_pieces(frame, by_instance, geo);
     }

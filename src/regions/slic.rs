@@ -111,22 +111,28 @@ pub fn slic(rgb: &image::RgbImage, depth: &DepthMap, cfg: &SlicConfig) -> Superp
         }
         // Update centres (the depth mean over pixels that have depth).
         let mut acc = vec![[0.0_f64; 8]; centres.len()];
-        for (i, &l) in labels.iter().enumerate() {
-            if l == u32::MAX {
-                continue;
+        for (y, (row, frow)) in labels
+            .chunks_exact(w)
+            .zip(feats.chunks_exact(w))
+            .enumerate()
+        {
+            let yf = y as f64;
+            for ((x, &l), f) in row.iter().enumerate().zip(frow) {
+                if l == u32::MAX {
+                    continue;
+                }
+                let a = &mut acc[l as usize];
+                a[0] += f64::from(f[0]);
+                a[1] += f64::from(f[1]);
+                a[2] += f64::from(f[2]);
+                if f[3].is_finite() {
+                    a[3] += f64::from(f[3]);
+                    a[7] += 1.0;
+                }
+                a[4] += x as f64;
+                a[5] += yf;
+                a[6] += 1.0;
             }
-            let f = &feats[i];
-            let a = &mut acc[l as usize];
-            a[0] += f64::from(f[0]);
-            a[1] += f64::from(f[1]);
-            a[2] += f64::from(f[2]);
-            if f[3].is_finite() {
-                a[3] += f64::from(f[3]);
-                a[7] += 1.0;
-            }
-            a[4] += (i % w) as f64;
-            a[5] += (i / w) as f64;
-            a[6] += 1.0;
         }
         for (c, a) in centres.iter_mut().zip(&acc) {
             if a[6] > 0.0 {
