@@ -74,26 +74,32 @@ fn real_frames_up_agrees_with_the_labelled_floor_plane() {
     let rotations = shared.join("nyuv2/h-0-0-nyuv2-meta-data/camera_rotations_NYU.txt");
     for (index, nyu) in [(0, 433), (1, 464)] {
         let frame = ds.load(index).unwrap();
-        let a = align_frame(&frame, &AlignConfig::default()).unwrap();
-        let up = Vector3::from(a.up);
         let plane = floor_plane_normal(&frame);
-        let err = angle_deg(&up, &plane);
         let row = nyu_rotation_row2(&rotations, nyu);
-        // The file's second row is the gravity direction, in its shifted convention.
-        let to_file = angle_deg(&up, &-row).min(angle_deg(&up, &row));
-        println!(
-            "NYU {nyu}: up {:?}, floor plane {:?}: {err:.3} deg; to camera_rotations_NYU row 2: {to_file:.2} deg; camera height {:.3} m",
-            a.up, plane, a.camera_height
-        );
-        assert!(
-            err < 1.0,
-            "NYU {nyu}: up is {err:.3} degrees from the floor plane's normal"
-        );
-        assert!(
-            (0.8..2.0).contains(&a.camera_height),
-            "NYU {nyu}: camera height {}",
-            a.camera_height
-        );
+        // With the labels as the floor/wall cue (nearly circular: the reference plane is fitted
+        // to the same labelled floor), and from depth and colour alone.
+        let mut unlabelled = frame.clone();
+        unlabelled.labels = None;
+        for (cue, f) in [("label cue", &frame), ("no label cue", &unlabelled)] {
+            let a = align_frame(f, &AlignConfig::default()).unwrap();
+            let up = Vector3::from(a.up);
+            let err = angle_deg(&up, &plane);
+            // The file's second row is the gravity direction, in its shifted convention.
+            let to_file = angle_deg(&up, &-row).min(angle_deg(&up, &row));
+            println!(
+                "NYU {nyu}, {cue}: up {:?}, floor plane {:?}: {err:.3} deg; to camera_rotations_NYU row 2: {to_file:.2} deg; camera height {:.3} m",
+                a.up, plane, a.camera_height
+            );
+            assert!(
+                err < 0.5,
+                "NYU {nyu}, {cue}: up is {err:.3} degrees from the floor plane's normal"
+            );
+            assert!(
+                (0.8..2.0).contains(&a.camera_height),
+                "NYU {nyu}, {cue}: camera height {}",
+                a.camera_height
+            );
+        }
     }
 }
 
@@ -211,4 +217,49 @@ fn a_camera_looking_straight_down_is_flagged() {
     );
     assert!(a.confidence < 0.5, "confidence {}", a.confidence);
     assert!(a.room_from_camera.iter().flatten().all(|x| x.is_finite()));
+}
+
+#[test]
+fn up_follows_the_floor_plane_when_the_normals_are_biased() {
+    // The normals of a generated room all turned by 1.5 degrees about the camera's x axis,
+    // as a bias of the normal estimate would turn them; the points stay where they are.
+    // A room whose floor fills a good part of the view.
+    let f = (0..40)
+        .map(|k| synth::generate(2024, k, &SynthConfig::default()))
+        .find(|f| {
+            let floor: usize = f
+                .truth
+                .objects
+                .iter()
+                .filter(|o| o.class == "floor")
+                .map(|o| o.pixels)
+                .sum();
+            floor > 60_000
+        })
+        .unwrap();
+    let cfg = AlignConfig::default();
+    let cloud = PointCloud::from_depth(&f.frame.depth, &f.frame.intrinsics);
+    let mut normals =
+        support_graph::geometry::normals::estimate(&cloud, cfg.normal_radius, cfg.edge_threshold);
+    let turn = nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), 1.5_f64.to_radians());
+    for n in &mut normals.normals {
+        let v = turn * Vector3::new(f64::from(n[0]), f64::from(n[1]), f64::from(n[2]));
+        *n = [v.x as f32, v.y as f32, v.z as f32];
+    }
+    let truth = Vector3::from(f.truth.camera.up_in_camera);
+    let up_error = |floor_plane: bool| {
+        let cfg = AlignConfig {
+            floor_plane,
+            ..AlignConfig::default()
+        };
+        let a = support_graph::geometry::align::align("biased", &cloud, &normals, &[], None, &cfg)
+            .unwrap();
+        angle_deg(&Vector3::from(a.up), &truth)
+    };
+    let (with, without) = (up_error(true), up_error(false));
+    assert!(
+        without > 1.0,
+        "the bias shows without the floor plane: {without:.3} deg"
+    );
+    assert!(with < 0.3, "up from the floor plane is {with:.3} deg off");
 }

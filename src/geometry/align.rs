@@ -46,6 +46,14 @@ pub struct AlignConfig {
     pub horizontal_deg: f64,
     /// Height histogram bin for the floor, metres (default 0.02).
     pub floor_bin: f64,
+    /// Take the up direction from a plane fitted to the floor's points where the floor is in
+    /// view (default true): see [`floor_plane_up`].
+    #[serde(default = "default_true")]
+    pub floor_plane: bool,
+    /// The fitted floor plane replaces up only within this angle of the directions' up,
+    /// degrees (default 5).
+    #[serde(default = "default_floor_plane_max_deg")]
+    pub floor_plane_max_deg: f64,
     /// A floor candidate needs this share of the horizontal samples (default 0.02).
     pub floor_min_share: f64,
     pub lines: LineConfig,
@@ -65,10 +73,20 @@ impl Default for AlignConfig {
             refine_inlier_deg: 6.0,
             horizontal_deg: 12.0,
             floor_bin: 0.02,
+            floor_plane: true,
+            floor_plane_max_deg: 5.0,
             floor_min_share: 0.02,
             lines: LineConfig::default(),
         }
     }
+}
+
+fn default_true() -> bool {
+    true
+}
+
+fn default_floor_plane_max_deg() -> f64 {
+    5.0
 }
 
 /// Milliseconds each step took.
@@ -293,7 +311,11 @@ pub fn align(
         .step_by((samples.len() / 2000).max(1))
         .collect();
     let score_lines: Vec<Vector3<f64>> = line_dirs.iter().take(300).copied().collect();
-    let mut best: Option<(f64, Matrix3<f64>)> = None;
+    // Every candidate is scored first on a quarter of the samples and lines; the best few are
+    // scored again on all of them.
+    let coarse_set: Vec<&Sample> = score_set.iter().step_by(4).copied().collect();
+    let coarse_lines: Vec<Vector3<f64>> = score_lines.iter().step_by(4).copied().collect();
+    let mut coarse: Vec<(f64, Matrix3<f64>)> = Vec::new();
     for up in &ups {
         let mut seconds: Vec<Vector3<f64>> = Vec::new();
         for d in modes.iter().take(12).chain(line_dirs.iter().take(24)) {
@@ -315,13 +337,33 @@ pub fn align(
             let phi = f64::from(k) * std::f64::consts::PI / 36.0;
             seconds.push(a * phi.cos() + b * phi.sin());
         }
+        // S is the same for a second axis turned by a multiple of 90 degrees about up (the
+        // three axes only change places and signs), so candidates that agree modulo 90
+        // degrees are scored once. Angles are measured in the plane of a and b.
+        let mut scored: Vec<f64> = Vec::with_capacity(seconds.len());
         for v2 in seconds {
+            let quarter = std::f64::consts::FRAC_PI_2;
+            let phi = v2.dot(&b).atan2(v2.dot(&a)).rem_euclid(quarter);
+            let same = |q: &f64| {
+                let d = (phi - q).abs();
+                d.min(quarter - d) < SAME_CANDIDATE_RAD
+            };
+            if scored.iter().any(same) {
+                continue;
+            }
+            scored.push(phi);
             let v3 = up.cross(&v2);
             let r = Matrix3::from_rows(&[v2.transpose(), up.transpose(), v3.transpose()]);
-            let s = score(&r, &score_set, &score_lines, cfg);
-            if best.as_ref().is_none_or(|(bs, _)| s > *bs) {
-                best = Some((s, r));
-            }
+            coarse.push((score(&r, &coarse_set, &coarse_lines, cfg), r));
+        }
+    }
+    // The best candidates by the coarse score (stable: the first of equals stays first).
+    coarse.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut best: Option<(f64, Matrix3<f64>)> = None;
+    for (_, r) in coarse.into_iter().take(FINE_CANDIDATES) {
+        let s = score(&r, &score_set, &score_lines, cfg);
+        if best.as_ref().is_none_or(|(bs, _)| s > *bs) {
+            best = Some((s, r));
         }
     }
     let Some((_, mut r)) = best else {
@@ -397,7 +439,21 @@ pub fn align(
     let directions_ms = ms(t);
 
     let t = Instant::now();
-    let (floor_height, floor_warning) = find_floor(&rot, cloud, &samples, cue, cfg);
+    let (mut floor_height, floor_warning) = find_floor(&rot, cloud, &samples, cue, cfg);
+    // The floor's own plane is the most direct evidence of gravity: where a floor was found,
+    // up is the normal of a plane fitted to its points, and the floor is found again in the
+    // turned frame.
+    let (mut rot, mut up, mut x, mut z) = (rot, up, x, z);
+    if cfg.floor_plane
+        && floor_warning.is_none()
+        && let Some(n) = floor_plane_up(&rot, floor_height, cloud, &samples, cue, cfg)
+    {
+        up = n;
+        x = (x - up * x.dot(&up)).normalize();
+        z = x.cross(&up);
+        rot = Matrix3::from_rows(&[x.transpose(), up.transpose(), z.transpose()]);
+        floor_height = find_floor(&rot, cloud, &samples, cue, cfg).0;
+    }
     if let Some(wmsg) = floor_warning {
         warnings.push(wmsg);
     }
@@ -443,18 +499,21 @@ pub fn align(
 /// S(v1, v2, v3) of the paper for the axes in the rows of `r`.
 fn score(r: &Matrix3<f64>, normals: &[&Sample], lines: &[Vector3<f64>], cfg: &AlignConfig) -> f64 {
     let inv = 1.0 / (cfg.sigma * cfg.sigma);
+    // Terms below e^-36 (about 2e-16 of a term at the axis) are left out: they cannot move
+    // S, and a normal along one axis makes one of its three terms that small.
+    let term = |e: f64| if e > -36.0 { e.exp() } else { 0.0 };
     let mut sn = 0.0;
     for s in normals {
         let p = r * s.n;
         for a in 0..3 {
-            sn += (-(p[a] * p[a]) * inv + s.bonus).exp();
+            sn += term(-(p[a] * p[a]) * inv + s.bonus);
         }
     }
     let mut sl = 0.0;
     for l in lines {
         let p = r * l;
         for a in 0..3 {
-            sl += (-(p[a] * p[a]) * inv).exp();
+            sl += term(-(p[a] * p[a]) * inv);
         }
     }
     let nn = normals.len().max(1) as f64;
@@ -556,6 +615,74 @@ fn mean_shift_modes(dirs: &[Vector3<f64>], bandwidth: f64) -> Vec<Vector3<f64>> 
         .map(|(m, _)| m)
         .collect()
 }
+
+/// Candidates scored on all the samples after the coarse score on a quarter of them.
+const FINE_CANDIDATES: usize = 6;
+
+/// Candidate second axes within this angle of one already scored (modulo 90 degrees) are not
+/// scored again, radians (0.1 degrees).
+const SAME_CANDIDATE_RAD: f64 = 0.1 * std::f64::consts::PI / 180.0;
+
+/// The normal of a least-squares plane through the floor's points, oriented up, or `None`
+/// where too few points or too small a patch support it or it lies more than
+/// `floor_plane_max_deg` from `rot`'s up. The floor's points are the sampled pixels whose normal
+/// is horizontal (within `horizontal_deg` of up) and whose height lies within 5 cm of
+/// `floor_height` (the labelled floor's pixels where the cue labels one); the fit is trimmed
+/// once at 3 cm. Normals from raw depth are biased near depth edges and by the sensor's
+/// quantisation, and the walls need not be square to the floor; the floor's points average
+/// over many pixels.
+fn floor_plane_up(
+    rot: &Matrix3<f64>,
+    floor_height: f64,
+    cloud: &PointCloud,
+    samples: &[Sample],
+    cue: Option<&SurfaceCue>,
+    cfg: &AlignConfig,
+) -> Option<Vector3<f64>> {
+    let up = rot.row(1).transpose();
+    let ch = cfg.horizontal_deg.to_radians().cos();
+    let labelled = |s: &Sample| cue.is_some_and(|c| c.floor.get(s.pixel).copied().unwrap_or(false));
+    let use_labels = samples.iter().filter(|s| labelled(s)).count() >= 30;
+    let mut pts: Vec<Vector3<f64>> = samples
+        .iter()
+        .filter(|s| s.n.dot(&up) >= ch && (!use_labels || labelled(s)))
+        .filter_map(|s| {
+            let p = cloud.points.get(s.pixel)?;
+            let v = Vector3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+            ((v.dot(&up) - floor_height).abs() <= FLOOR_PLANE_BAND).then_some(v)
+        })
+        .collect();
+    let fit = |pts: &[Vector3<f64>]| -> Option<(Vector3<f64>, Vector3<f64>, f64)> {
+        if pts.len() < FLOOR_PLANE_MIN_POINTS {
+            return None;
+        }
+        let m = pts.iter().sum::<Vector3<f64>>() / pts.len() as f64;
+        let c: Matrix3<f64> = pts.iter().map(|p| (p - m) * (p - m).transpose()).sum();
+        let e = nalgebra::SymmetricEigen::new(c / pts.len() as f64);
+        let mut idx = [0, 1, 2];
+        idx.sort_by(|&a, &b| e.eigenvalues[a].total_cmp(&e.eigenvalues[b]));
+        let mut n = e.eigenvectors.column(idx[0]).into_owned();
+        if n.dot(&up) < 0.0 {
+            n = -n;
+        }
+        // The patch's smaller extent (standard deviation across it).
+        Some((n, m, e.eigenvalues[idx[1]].max(0.0).sqrt()))
+    };
+    let (n, m, _) = fit(&pts)?;
+    pts.retain(|p| (p - m).dot(&n).abs() < 0.03);
+    let (n, _, spread) = fit(&pts)?;
+    let max = cfg.floor_plane_max_deg.to_radians().cos();
+    (spread >= FLOOR_PLANE_MIN_SPREAD && n.dot(&up) >= max && n.norm() > 0.5).then(|| n.normalize())
+}
+
+/// Height band around the floor's height whose points the floor plane is fitted to, metres.
+const FLOOR_PLANE_BAND: f64 = 0.05;
+/// Points a floor plane needs.
+const FLOOR_PLANE_MIN_POINTS: usize = 200;
+/// Smallest extent (standard deviation along the patch's narrower direction) of a floor patch
+/// that decides up, metres (a patch about a metre across): a seat or a narrow strip of floor
+/// tilts easily.
+const FLOOR_PLANE_MIN_SPREAD: f64 = 0.3;
 
 /// The floor's height in the rotated frame: the labelled floor's median height where known,
 /// else the lowest large cluster of horizontal (upward-facing) samples.
