@@ -524,3 +524,27 @@ fn join_surface_pieces(
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::percentiles;
+
+    /// The selection gives the values of the sorted list at round((n - 1) q), for every
+    /// length from 1 to 300, with repeats and in scrambled order.
+    #[test]
+    fn percentiles_by_selection_equal_those_of_the_sorted_values() {
+        for n in 1..300_usize {
+            let values: Vec<f64> = (0..n).map(|i| ((i * 7919) % 97) as f64 * 0.5).collect();
+            let mut sorted = values.clone();
+            sorted.sort_by(f64::total_cmp);
+            let at = |q: f64| sorted[((n - 1) as f64 * q).round() as usize];
+            let mut v = values.clone();
+            assert_eq!(
+                percentiles(&mut v, 0.01, 0.99),
+                (at(0.01), at(0.99)),
+                "n = {n}"
+            );
+        }
+        assert!(percentiles(&mut [], 0.01, 0.99).0.is_nan());
+    }
+}
