@@ -49,13 +49,27 @@ pub enum UiCommand {
     ChooseAnnotationFolder,
     ExportAnnotations,
     Help,
+    /// Trains a new model set from the annotation folder in the background.
+    RetrainModels,
+    /// The Models window: the set in use beside a new one, held-out accuracy of each.
+    ShowModels,
+    /// Switches to the new model set; inference runs again on frames not edited.
+    SwitchModels,
+    /// Loads a model set from a folder (`train all --out DIR`) as the new set.
+    LoadModels,
+    /// Confidence of each object's supporter in the image and graph views, on or off.
+    ToggleConfidence,
+    /// Selects the next least-confident object of the frame.
+    NextLeastConfident,
+    /// Orders the dataset panel by the model's doubt, least confident first.
+    ToggleDoubtOrder,
     /// One change of the annotation.
     Edit(Edit),
 }
 
 impl UiCommand {
     /// The commands with a shortcut and a menu entry, in menu order.
-    pub const ALL: [UiCommand; 34] = [
+    pub const ALL: [UiCommand; 41] = [
         UiCommand::OpenDataset,
         UiCommand::ChooseAnnotationFolder,
         UiCommand::Save,
@@ -89,6 +103,13 @@ impl UiCommand {
         UiCommand::PickSupporter,
         UiCommand::MergeWith,
         UiCommand::DrawObject,
+        UiCommand::NextLeastConfident,
+        UiCommand::ToggleConfidence,
+        UiCommand::ToggleDoubtOrder,
+        UiCommand::RetrainModels,
+        UiCommand::ShowModels,
+        UiCommand::SwitchModels,
+        UiCommand::LoadModels,
         UiCommand::Help,
     ];
 
@@ -132,6 +153,13 @@ impl UiCommand {
             UiCommand::ChooseAnnotationFolder => vec![cmd_shift(Key::O)],
             UiCommand::ExportAnnotations => vec![cmd(Key::E)],
             UiCommand::Help => vec![key(Key::F1), key(Key::Questionmark)],
+            UiCommand::RetrainModels => vec![cmd(Key::R)],
+            UiCommand::ShowModels => vec![cmd(Key::M)],
+            UiCommand::SwitchModels => vec![cmd_shift(Key::R)],
+            UiCommand::LoadModels => vec![cmd_shift(Key::M)],
+            UiCommand::ToggleConfidence => vec![key(Key::W)],
+            UiCommand::NextLeastConfident => vec![key(Key::J)],
+            UiCommand::ToggleDoubtOrder => vec![cmd(Key::D)],
             UiCommand::Edit(_) => Vec::new(),
         }
     }
@@ -173,6 +201,13 @@ impl UiCommand {
             UiCommand::ChooseAnnotationFolder => "Annotation folder...",
             UiCommand::ExportAnnotations => "Export annotations (bundle and CSVs)",
             UiCommand::Help => "Keyboard shortcuts",
+            UiCommand::RetrainModels => "Retrain from the annotation folder",
+            UiCommand::ShowModels => "Models in use and new (held-out accuracy)",
+            UiCommand::SwitchModels => "Switch to the new models",
+            UiCommand::LoadModels => "Load models from a folder...",
+            UiCommand::ToggleConfidence => "Supporter confidence",
+            UiCommand::NextLeastConfident => "Next least-confident object",
+            UiCommand::ToggleDoubtOrder => "Order frames by doubt (least confident first)",
             UiCommand::Edit(_) => "Edit",
         }
     }
@@ -196,12 +231,17 @@ impl UiCommand {
             | UiCommand::PickSupporter
             | UiCommand::MergeWith
             | UiCommand::DrawObject
+            | UiCommand::NextLeastConfident
             | UiCommand::Edit(_) => "Edit",
             UiCommand::Reinfer
             | UiCommand::ToggleReinferOnEdit
             | UiCommand::InferAllFrames
             | UiCommand::Cancel => "Inference",
             UiCommand::Help => "Help",
+            UiCommand::RetrainModels
+            | UiCommand::ShowModels
+            | UiCommand::SwitchModels
+            | UiCommand::LoadModels => "Models",
             _ => "View",
         }
     }

@@ -139,16 +139,21 @@ impl Editor {
 
     /// Takes a re-inference's answer for everything not held: one undoable step, or, with
     /// `joins_last_edit` (inference after every edit), part of the last edit's step, so that
-    /// one undo takes back the edit and what inference changed with it.
+    /// one undo takes back the edit and what inference changed with it. `models` names the
+    /// model set that inferred it (the provenance records it).
     pub fn take_inference(
         &mut self,
         inference: &FrameInference,
         r: &mut FrameResult,
         joins_last_edit: bool,
+        models: Option<String>,
     ) {
         let before = self.annotation.clone();
         self.annotation
             .update_from_inference(&self.derived, inference);
+        if models.is_some() {
+            self.annotation.provenance.models = models;
+        }
         if self.annotation != before {
             if !joins_last_edit || self.undo.is_empty() {
                 self.push_undo(before);

@@ -11,12 +11,16 @@ pub mod fonts;
 mod graph_layout;
 mod graph_view;
 mod image_view;
+mod model_set;
+mod models_menu;
 pub mod render;
 mod timing;
 mod worker;
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_loop;
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -72,6 +76,10 @@ pub struct Settings {
     pub annotation_dir: Option<PathBuf>,
     /// Inference again after every edit, its answer part of the edit's undo step.
     pub reinfer_on_edit: bool,
+    /// Each object's supporter confidence drawn in the image and graph views.
+    pub show_confidence: bool,
+    /// The dataset panel lists frames by the model's doubt, least confident first.
+    pub doubt_order: bool,
 }
 
 impl Default for Settings {
@@ -89,6 +97,8 @@ impl Default for Settings {
             annotator: String::new(),
             annotation_dir: None,
             reinfer_on_edit: false,
+            show_confidence: false,
+            doubt_order: false,
         }
     }
 }
@@ -193,6 +203,8 @@ pub struct ViewerApp {
     /// Compare mode's figures and edge judgements for (frame, dropped reference or not):
     /// eigenvalues are not worth recomputing on every repaint.
     compare_cache: Option<CompareCache>,
+    /// The model set in use, a new one, a retrain (the Models menu).
+    model_sets: model_set::ModelsState,
 }
 
 /// What compare mode shows for one frame.
@@ -211,10 +223,11 @@ impl ViewerApp {
         settings: Settings,
         folder: AnnotationFolder,
     ) -> Self {
-        let (models, models_error) = match models {
-            Ok(m) => (Some(Arc::new(m)), None),
+        let (set, models_error) = match models {
+            Ok(m) => (Some(model_set::ModelSet::shipped(m)), None),
             Err(e) => (None, Some(e)),
         };
+        let models = set.as_ref().map(|s| Arc::clone(&s.models));
         let mut settings = settings;
         if settings.frame >= dataset.len() {
             settings.frame = 0;
@@ -262,7 +275,9 @@ impl ViewerApp {
             autosave_after: AUTOSAVE_SECS,
             pick_folder: dialogs::native_folder_dialog(),
             compare_cache: None,
+            model_sets: model_set::ModelsState::new(set),
         };
+        app.worker.models_name = app.model_sets.current_name();
         app.read_statuses();
         app
     }
@@ -324,7 +339,10 @@ impl ViewerApp {
         self.settings.frame = index;
         self.loading = Some(index);
         let ctx = ctx.clone();
-        let cached = self.inferences.get(&index).cloned();
+        let cached = self.inferences.get(&index).cloned().map(|i| {
+            let with = self.model_sets.inferred_with.get(&index).cloned().flatten();
+            (i, with)
+        });
         self.worker
             .request(index, cached, move || ctx.request_repaint());
     }
@@ -337,8 +355,11 @@ impl ViewerApp {
                 self.stash_editor();
                 let d: Arc<dyn Dataset> = Arc::from(d);
                 let classes = self.worker.classes;
+                let name = self.worker.models_name.take();
                 self.worker = Worker::new(Arc::clone(&d), self.worker.models.clone());
                 self.worker.classes = classes;
+                self.worker.models_name = name;
+                self.model_sets.inferred_with.clear();
                 self.dataset = d;
                 self.settings.frame = 0;
                 self.current = None;
@@ -407,7 +428,11 @@ impl ViewerApp {
             )),
         }
         let a = match &r.inference {
-            Some(inf) => Annotation::from_inference(&r.frame, &r.base_regions, inf),
+            Some(inf) => {
+                let mut a = Annotation::from_inference(&r.frame, &r.base_regions, inf);
+                a.provenance.models.clone_from(&r.inferred_with);
+                a
+            }
             None => Annotation::from_regions(&r.frame, &r.base_regions, &r.truth, &r.truth_colours),
         };
         (a, false)
@@ -540,6 +565,13 @@ impl ViewerApp {
             }
             UiCommand::ExportAnnotations => self.export(),
             UiCommand::Help => self.help_open = !self.help_open,
+            UiCommand::RetrainModels
+            | UiCommand::ShowModels
+            | UiCommand::SwitchModels
+            | UiCommand::LoadModels
+            | UiCommand::ToggleConfidence
+            | UiCommand::NextLeastConfident
+            | UiCommand::ToggleDoubtOrder => self.apply_loop_command(ctx, &cmd),
             UiCommand::Edit(e) => self.edit(ctx, &e),
         }
     }
@@ -798,8 +830,11 @@ impl ViewerApp {
                     self.loading = None;
                 }
                 let mut r = *r;
-                if let Some(inf) = &r.inference {
+                if let Some(inf) = &r.inference
+                    && self.model_sets.is_current(r.inferred_with.as_deref())
+                {
                     self.inferences.insert(r.index, inf.clone());
+                    self.model_sets.record(r.index, r.inferred_with.clone());
                     if let Some(s) = self.status.get_mut(r.index)
                         && *s == Status::NotAnnotated
                     {
@@ -836,7 +871,8 @@ impl ViewerApp {
                     if ed.generation == generation {
                         let keep = self.selected.and_then(|s| ed.object_of(s));
                         let joins = self.reinfer_joins.take() == Some(generation);
-                        ed.take_inference(&inference, r, joins);
+                        let models = self.worker.models_name.clone();
+                        ed.take_inference(&inference, r, joins, models);
                         self.selected = keep.and_then(|o| ed.region_of(o));
                         if let Some(t) = self.textures.as_mut() {
                             t.update_outlines(r);
@@ -847,8 +883,17 @@ impl ViewerApp {
                     }
                 }
             }
-            Message::Inferred { index, inference } => {
+            Message::Inferred {
+                index,
+                inference,
+                models,
+            } => {
+                // A run by models switched away from meanwhile is dropped.
+                if !self.model_sets.is_current(models.as_deref()) {
+                    return;
+                }
                 self.inferences.insert(index, *inference);
+                self.model_sets.record(index, models);
                 if let Some(s) = self.status.get_mut(index)
                     && *s == Status::NotAnnotated
                 {
@@ -953,6 +998,7 @@ impl ViewerApp {
             }
         }
         self.await_reinference(&ctx);
+        self.poll_retrain(&ctx);
         self.autosave(&ctx);
         if self.batch.is_some() {
             ctx.request_repaint_after(std::time::Duration::from_millis(200));
@@ -1005,6 +1051,8 @@ impl ViewerApp {
             UiCommand::TogglePointCloud => self.settings.point_cloud,
             UiCommand::ToggleCompare => self.settings.compare,
             UiCommand::ToggleReinferOnEdit => self.settings.reinfer_on_edit,
+            UiCommand::ToggleConfidence => self.settings.show_confidence,
+            UiCommand::ToggleDoubtOrder => self.settings.doubt_order,
             UiCommand::ShowRgb => self.settings.channel == Channel::Rgb,
             UiCommand::ShowDepth => self.settings.channel == Channel::Depth,
             UiCommand::ShowLabels => self.settings.channel == Channel::Labels,
@@ -1016,7 +1064,7 @@ impl ViewerApp {
         let ctx = ui.ctx().clone();
         ui.horizontal(|ui| {
             egui::MenuBar::new().ui(ui, |ui| {
-                for menu in ["File", "Edit", "View", "Inference", "Help"] {
+                for menu in ["File", "Edit", "View", "Inference", "Models", "Help"] {
                     ui.menu_button(menu, |ui| {
                         for cmd in UiCommand::ALL.into_iter().filter(|c| c.menu() == menu) {
                             let text = format!(
@@ -1053,6 +1101,7 @@ impl ViewerApp {
                     b.cancel.store(true, Ordering::Relaxed);
                 }
             }
+            self.retrain_progress(ui);
             if let Some(e) = &self.models_error {
                 ui.colored_label(Color32::YELLOW, format!("no inference: {e}"));
             }
@@ -1500,8 +1549,9 @@ impl ViewerApp {
         }
     }
 
-    /// The class list, the help overlay and the recovery offer.
+    /// The class list, the help overlay, the recovery offer and the Models window.
     fn windows(&mut self, ctx: &egui::Context) {
+        self.models_window(ctx);
         let cl = ClassList::builtin();
         if let Some(mut search) = self.class_search.take() {
             let mut open = true;

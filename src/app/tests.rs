@@ -13,7 +13,7 @@ use support_graph::synth::SynthDataset;
 use super::{Settings, ViewerApp};
 
 /// A fresh annotation folder for one test.
-fn folder(test: &str) -> std::path::PathBuf {
+pub(super) fn folder(test: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("sg-app-{test}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     dir
@@ -37,7 +37,7 @@ fn app() -> ViewerApp {
 
 /// Runs the UI until a label containing `text` shows (the worker is on another thread), for
 /// at most 12 s.
-fn wait_for<S>(harness: &mut Harness<'_, S>, text: &str) {
+pub(super) fn wait_for<S>(harness: &mut Harness<'_, S>, text: &str) {
     for _ in 0..600 {
         harness.run();
         std::thread::sleep(std::time::Duration::from_millis(20));
@@ -191,7 +191,7 @@ fn drag<S>(harness: &mut Harness<'_, S>, a: egui::Pos2, b: egui::Pos2) {
 }
 
 /// Loads built-in frame 3 in an app on `dir`, waiting for it.
-fn open_frame_3(dir: &std::path::Path) -> Harness<'static, ViewerApp> {
+pub(super) fn open_frame_3(dir: &std::path::Path) -> Harness<'static, ViewerApp> {
     let mut app = app_in(dir);
     app.settings.frame = 3;
     app.autosave_after = 0.0;
@@ -204,7 +204,7 @@ fn open_frame_3(dir: &std::path::Path) -> Harness<'static, ViewerApp> {
 }
 
 /// An object supported by another object, and a wall that is neither, as shown regions.
-fn supported_and_wall(app: &ViewerApp) -> (usize, usize) {
+pub(super) fn supported_and_wall(app: &ViewerApp) -> (usize, usize) {
     let cl = support_graph::frame::classes::ClassList::builtin();
     let ed = app.editor.as_ref().unwrap();
     let wall = cl.working_id("wall").unwrap();

@@ -46,6 +46,8 @@ pub struct FrameResult {
     pub load_ms: f64,
     /// The regions' features from the last inference, for inference again after an edit.
     pub features: Arc<Mutex<FeatureCache>>,
+    /// The model set the inference came from (its name, [`super::model_set::ModelSet`]).
+    pub inferred_with: Option<String>,
 }
 
 impl FrameResult {
@@ -88,10 +90,11 @@ pub enum Message {
         inference: FrameInference,
         ms: f64,
     },
-    /// One frame of a run over all frames.
+    /// One frame of a run over all frames, by the model set named.
     Inferred {
         index: usize,
         inference: Box<FrameInference>,
+        models: Option<String>,
     },
     /// A run over all frames ended (finished or cancelled).
     AllDone {
@@ -111,6 +114,8 @@ pub struct BatchProgress {
 pub struct Worker {
     dataset: Arc<dyn Dataset>,
     pub models: Option<Arc<Models>>,
+    /// The name of the model set `models` is ([`super::model_set::ModelSet::name`]).
+    pub models_name: Option<String>,
     /// What inference is told of label regions' classes (`gui --classes`).
     pub classes: ClassCondition,
     sender: Sender<Message>,
@@ -123,27 +128,39 @@ impl Worker {
         Self {
             dataset,
             models,
+            models_name: None,
             classes: ClassCondition::default(),
             sender,
             receiver,
         }
     }
 
-    /// Starts loading frame `index` (with its inference if already known); `repaint` is
-    /// called when the result is ready.
+    /// Starts loading frame `index` (with its inference if already known, and the name of
+    /// the model set that made it); `repaint` is called when the result is ready.
     pub fn request(
         &self,
         index: usize,
-        cached: Option<FrameInference>,
+        cached: Option<(FrameInference, Option<String>)>,
         repaint: impl Fn() + Send + 'static,
     ) {
         let dataset = Arc::clone(&self.dataset);
         let models = self.models.clone();
         let sender = self.sender.clone();
         let classes = self.classes;
+        let (cached, cached_with) = cached.map_or((None, None), |(c, w)| (Some(c), w));
+        let inferred_with = if cached.is_some() {
+            cached_with
+        } else {
+            self.models.as_ref().and(self.models_name.clone())
+        };
         std::thread::spawn(move || {
             let message = match load(dataset.as_ref(), models.as_deref(), index, cached, classes) {
-                Ok(r) => Message::Loaded(Box::new(r)),
+                Ok(mut r) => {
+                    if r.inference.is_some() {
+                        r.inferred_with = inferred_with;
+                    }
+                    Message::Loaded(Box::new(r))
+                }
                 Err(error) => Message::Failed { index, error },
             };
             // The receiver is gone only when the app closed: nothing to tell.
@@ -218,6 +235,7 @@ impl Worker {
             Arc::clone(&progress),
         );
         let classes = self.classes;
+        let name = self.models_name.clone();
         std::thread::spawn(move || {
             let sender = std::sync::Mutex::new(sender);
             let threads = std::thread::available_parallelism()
@@ -235,6 +253,7 @@ impl Worker {
                     let _ = s.send(Message::Inferred {
                         index,
                         inference: Box::new(inference),
+                        models: name.clone(),
                     });
                 }
                 p.done.fetch_add(1, Ordering::Relaxed);
@@ -358,6 +377,7 @@ fn load(
         truth_graph,
         load_ms: 0.0,
         features: Arc::new(Mutex::new(features)),
+        inferred_with: None,
     };
     out.show(
         f.regions,

@@ -159,6 +159,10 @@ pub struct Provenance {
     /// The configuration inference ran with (JSON).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub configuration: Option<serde_json::Value>,
+    /// The model set whose inference the graph started from: "shipped" or the folder of a
+    /// set trained from annotations (the viewer's Models menu).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub models: Option<String>,
     #[serde(default)]
     pub edited: bool,
     #[serde(default)]

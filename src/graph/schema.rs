@@ -97,6 +97,7 @@ pub fn graph_schema() -> Value {
                 "properties": {
                     "inferred_by": {"type": "string"},
                     "configuration": {},
+                    "models": {"type": "string"},
                     "edited": {"type": "boolean"},
                     "verified": {"type": "boolean"},
                     "annotator": {"type": "string"},

@@ -1,0 +1,283 @@
+//! The Models menu in the viewer (issue 19): retrain every model from the annotation folder
+//! on a background thread (progress, cancel), the new set's held-out accuracy beside the set
+//! in use, and the switch to it. After a switch inference runs again on the frames nobody has
+//! edited; a frame with unsaved edits, a saved annotation or a verified one is never touched.
+
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+
+use egui::Color32;
+
+use super::model_set::{KINDS, ModelSet, Retrain, Retrained, percent};
+use super::{Status, UiCommand, ViewerApp};
+
+impl ViewerApp {
+    /// The Models menu's commands and the confidence commands.
+    pub(super) fn apply_loop_command(&mut self, ctx: &egui::Context, cmd: &UiCommand) {
+        match cmd {
+            UiCommand::RetrainModels => self.start_retrain(ctx),
+            UiCommand::ShowModels => self.model_sets.window_open = !self.model_sets.window_open,
+            UiCommand::SwitchModels => self.switch_models(ctx),
+            UiCommand::LoadModels => self.load_models(),
+            UiCommand::ToggleConfidence => {
+                self.settings.show_confidence = !self.settings.show_confidence;
+            }
+            UiCommand::ToggleDoubtOrder => self.settings.doubt_order = !self.settings.doubt_order,
+            UiCommand::NextLeastConfident => self.next_least_confident(),
+            _ => {}
+        }
+    }
+
+    /// Whether nobody has touched frame `index`: no saved annotation (edited or verified), no
+    /// unsaved edits, no recovery offered. Only such frames take a new model set's inference.
+    pub(super) fn untouched(&self, index: usize) -> bool {
+        let open = self.editor.as_ref().filter(|e| e.index == index);
+        matches!(
+            self.status.get(index),
+            Some(Status::NotAnnotated | Status::Inferred)
+        ) && !self.pending.contains_key(&index)
+            && !open.is_some_and(|e| {
+                e.dirty
+                    || e.can_undo()
+                    || e.annotation.provenance.edited
+                    || e.annotation.provenance.verified
+                    || self.recovery_offer.is_some()
+            })
+    }
+
+    fn load_models(&mut self) {
+        let start = self.folder.dir.join("models");
+        let start = if start.is_dir() {
+            start
+        } else {
+            self.folder.dir.clone()
+        };
+        let Some(dir) = (self.pick_folder)(Some(&start)) else {
+            return;
+        };
+        match ModelSet::load(&dir) {
+            Ok(set) => {
+                self.model_sets.candidate = Some(Retrained {
+                    set,
+                    report: vec![format!("loaded from {}", dir.display())],
+                });
+                self.model_sets.window_open = true;
+                self.tell("new models loaded: compare them in the Models window, switch with Ctrl+Shift+R");
+            }
+            Err(e) => self.tell_error(format!("models not loaded: {e}")),
+        }
+    }
+
+    /// Starts training a new set from the annotation folder's saved annotations.
+    fn start_retrain(&mut self, ctx: &egui::Context) {
+        if self.model_sets.retrain.is_some() {
+            self.tell("already retraining (Models window: cancel)");
+            return;
+        }
+        let stamp = support_graph::util::now_rfc3339().replace(':', "-");
+        let out = self.folder.dir.join("models").join(stamp);
+        match self.retrain_job(&out) {
+            Ok(job) => {
+                let c = ctx.clone();
+                self.model_sets.retrain = Some(Retrain::start(job, out, move || {
+                    c.request_repaint();
+                }));
+                self.model_sets.window_open = true;
+                let unsaved =
+                    self.pending.len() + usize::from(self.editor.as_ref().is_some_and(|e| e.dirty));
+                if unsaved > 0 {
+                    self.tell(format!(
+                        "retraining from the saved annotations ({unsaved} frame(s) with unsaved edits left out)"
+                    ));
+                } else {
+                    self.tell("retraining from the saved annotations...");
+                }
+            }
+            Err(e) => self.tell_error(format!("retrain: {e}")),
+        }
+    }
+
+    /// Takes a finished retrain's result.
+    pub(super) fn poll_retrain(&mut self, ctx: &egui::Context) {
+        let Some(rt) = &self.model_sets.retrain else {
+            return;
+        };
+        ctx.request_repaint_after(std::time::Duration::from_millis(200));
+        let Some(result) = rt.poll() else {
+            return;
+        };
+        let out = rt.out.clone();
+        self.model_sets.retrain = None;
+        match result {
+            Ok(r) => {
+                self.tell_background(format!(
+                    "new models in {}: compare them in the Models window, switch with Ctrl+Shift+R",
+                    out.display()
+                ));
+                self.model_sets.candidate = Some(r);
+                self.model_sets.window_open = true;
+            }
+            Err(e) => self.tell_error(format!("retrain: {e}")),
+        }
+    }
+
+    fn switch_models(&mut self, ctx: &egui::Context) {
+        match self.model_sets.candidate.take() {
+            Some(c) => self.use_model_set(ctx, c.set),
+            None => self.tell("no new models: retrain (Ctrl+R) or load a set first"),
+        }
+    }
+
+    /// Infers with `set` from now on: the cached inference of every untouched frame is
+    /// dropped and computed again (the open frame reopens from it); edited and verified
+    /// frames keep their annotations and their inference.
+    pub(super) fn use_model_set(&mut self, ctx: &egui::Context, set: ModelSet) {
+        // A run by the old set stops; what it still sends is dropped by its set's name.
+        if let Some(b) = &self.batch {
+            b.cancel.store(true, Ordering::Relaxed);
+        }
+        let set = Arc::new(set);
+        self.worker.models = Some(Arc::clone(&set.models));
+        self.worker.models_name = Some(set.name.clone());
+        let name = set.name.clone();
+        self.model_sets.current = Some(set);
+        self.models_error = None;
+        let again: Vec<usize> = self
+            .inferences
+            .keys()
+            .copied()
+            .filter(|&i| self.untouched(i))
+            .collect();
+        for i in &again {
+            self.inferences.remove(i);
+            self.model_sets.inferred_with.remove(i);
+        }
+        let open = self
+            .current
+            .as_ref()
+            .map(|r| r.index)
+            .filter(|&i| self.untouched(i));
+        if let Some(i) = open {
+            self.loading = None;
+            self.request(ctx, i);
+        }
+        let rest: Vec<usize> = again.iter().copied().filter(|&i| Some(i) != open).collect();
+        if !rest.is_empty() {
+            let c = ctx.clone();
+            self.batch = self.worker.infer_all(rest, move || c.request_repaint());
+        }
+        self.tell(format!(
+            "inferring with {name}: {} frame(s) not edited inferred again; edited and verified frames kept",
+            again.len()
+        ));
+    }
+
+    /// A compact retrain progress bar for the menu bar.
+    pub(super) fn retrain_progress(&mut self, ui: &mut egui::Ui) {
+        let Some(rt) = &self.model_sets.retrain else {
+            return;
+        };
+        let p = &rt.progress;
+        ui.add(
+            egui::ProgressBar::new(p.fraction())
+                .desired_width(160.0)
+                .text(format!("retraining: {}", p.stage())),
+        );
+        if ui.button("cancel retrain").clicked() {
+            rt.cancel();
+        }
+    }
+
+    /// The Models window: the set in use beside the new one, their held-out accuracy, the
+    /// retrain's progress, and the switch.
+    pub(super) fn models_window(&mut self, ctx: &egui::Context) {
+        if !self.model_sets.window_open {
+            return;
+        }
+        let mut open = true;
+        let mut commands = Vec::new();
+        let mut discard = false;
+        egui::Window::new("Models")
+            .open(&mut open)
+            .default_pos(egui::pos2(420.0, 120.0))
+            .show(ctx, |ui| {
+                let current = self.model_sets.current.as_deref();
+                let new = self.model_sets.candidate.as_ref().map(|c| &c.set);
+                egui::Grid::new("models-grid").striped(true).show(ui, |ui| {
+                    ui.label("held-out accuracy");
+                    ui.strong("in use");
+                    ui.strong("new");
+                    ui.end_row();
+                    for k in KINDS {
+                        ui.label(k.name());
+                        ui.label(percent(current.and_then(|s| s.held_out(k))));
+                        ui.label(percent(new.and_then(|s| s.held_out(k))));
+                        ui.end_row();
+                    }
+                    ui.label("trained on");
+                    ui.label(current.and_then(|s| s.trained_on(KINDS[0])).unwrap_or("-"));
+                    ui.label(new.and_then(|s| s.trained_on(KINDS[0])).unwrap_or("-"));
+                    ui.end_row();
+                    ui.label("set");
+                    ui.label(current.map_or("none", |s| s.name.as_str()));
+                    ui.label(new.map_or("none yet", |s| s.name.as_str()));
+                    ui.end_row();
+                });
+                if let Some(c) = &self.model_sets.candidate {
+                    for line in &c.report {
+                        ui.label(line);
+                    }
+                }
+                if let Some(rt) = &self.model_sets.retrain {
+                    let p = &rt.progress;
+                    ui.add(egui::ProgressBar::new(p.fraction()).text(p.stage()));
+                    if ui.button("Cancel retrain").clicked() {
+                        rt.cancel();
+                    }
+                }
+                ui.horizontal(|ui| {
+                    let idle = self.model_sets.retrain.is_none();
+                    if ui
+                        .add_enabled(idle, egui::Button::new("Retrain from annotations"))
+                        .clicked()
+                    {
+                        commands.push(UiCommand::RetrainModels);
+                    }
+                    if ui.button("Load...").clicked() {
+                        commands.push(UiCommand::LoadModels);
+                    }
+                    let has_new = self.model_sets.candidate.is_some();
+                    if ui
+                        .add_enabled(has_new, egui::Button::new("Switch to the new models"))
+                        .clicked()
+                    {
+                        commands.push(UiCommand::SwitchModels);
+                    }
+                    if ui
+                        .add_enabled(has_new, egui::Button::new("Keep the models in use"))
+                        .clicked()
+                    {
+                        discard = true;
+                    }
+                });
+                ui.colored_label(
+                    Color32::GRAY,
+                    "after a switch, frames not edited are inferred again; edited and verified ones are kept",
+                );
+            });
+        if discard {
+            self.model_sets.candidate = None;
+        }
+        self.model_sets.window_open = open;
+        self.run_all(ctx, commands);
+    }
+}
+
+// Until the annotation-loop API lands: the retrain fails with this message.
+#[allow(clippy::unused_self, dead_code)]
+impl ViewerApp {
+    fn retrain_job(&self, _out: &std::path::Path) -> Result<super::model_set::TrainJob, String> {
+        Err("not yet".into())
+    }
+    fn next_least_confident(&mut self) {}
+}
