@@ -5,6 +5,7 @@
 pub mod adapter;
 mod cloud_view;
 mod commands;
+mod confidence_view;
 mod dialogs;
 mod editor;
 pub mod fonts;
@@ -1142,9 +1143,13 @@ impl ViewerApp {
                 }
             });
         ui.checkbox(&mut self.settings.only_not_done, "only frames not verified");
+        ui.checkbox(
+            &mut self.settings.doubt_order,
+            "order by doubt (least confident first)",
+        );
         let mut pick = None;
         egui::ScrollArea::vertical().show(ui, |ui| {
-            for f in self.dataset.frames() {
+            for f in self.panel_frames() {
                 if self.settings.scene_filter.is_some()
                     && f.scene_type != self.settings.scene_filter
                 {
@@ -1172,8 +1177,14 @@ impl ViewerApp {
                 } else {
                     ""
                 };
+                let doubt = if self.settings.doubt_order {
+                    self.panel_doubt(f.index)
+                        .map_or_else(String::new, |c| format!("  {}", confidence_view::percent(c)))
+                } else {
+                    String::new()
+                };
                 let text = format!(
-                    "{:>3} {}  {scene}  ({}){unsaved}",
+                    "{:>3} {}  {scene}  ({}){unsaved}{doubt}",
                     f.index,
                     fonts::shown(&f.name),
                     status.name()
@@ -1366,6 +1377,16 @@ impl ViewerApp {
                 "E_SP {:.3}, E_C {:.3}, C_C {:.3}, C_dist {:.3}",
                 ri.e_sp, ri.e_c, ri.c_class_pair, ri.c_dist
             ));
+            if let Some(c) = ri.confidence {
+                ui.colored_label(
+                    confidence_view::colour(c.probability),
+                    format!(
+                        "supporter confidence {} (energy margin {:.2})",
+                        confidence_view::percent(c.probability),
+                        c.margin
+                    ),
+                );
+            }
         }
         if let Some(t) = base.and_then(|b| r.truth.get(b))
             && *t != RegionSupporter::Unknown
@@ -1659,6 +1680,11 @@ impl ViewerApp {
             return;
         };
         let generation = self.editor.as_ref().map_or(0, |e| e.generation);
+        let confidence = if self.settings.show_confidence {
+            self.shown_confidence()
+        } else {
+            Vec::new()
+        };
         // The point cloud's vertices are rebuilt only when frame, colouring, selection or
         // the annotation change.
         if self.settings.point_cloud {
@@ -1735,6 +1761,7 @@ impl ViewerApp {
             if let (Some(data), true) = (&self.cloud, self.settings.point_cloud) {
                 cloud_view::show(&mut cols[ic], data, &mut self.orbit);
             } else {
+                let area = cols[ic].available_rect_before_wrap();
                 image_out = image_view::show(
                     &mut cols[ic],
                     r,
@@ -1746,6 +1773,10 @@ impl ViewerApp {
                     &mut self.drag,
                     self.mode == Mode::Draw,
                 );
+                if let (true, Some(screen)) = (self.settings.show_confidence, self.view.screen) {
+                    let painter = cols[ic].painter_at(area);
+                    confidence_view::image_rings(&painter, r, screen, &confidence);
+                }
             }
             }
             let Some(gc) = graph_col else { return };
@@ -1785,6 +1816,23 @@ impl ViewerApp {
                         &mut self.graph_state,
                         judged,
                     );
+                    if self.settings.show_confidence {
+                        // Vertices of the annotation's graph name shown regions; the others
+                        // name the regions as loaded.
+                        let own = compare.is_none()
+                            && self.settings.graph_source == GraphSource::Annotation;
+                        let ed = self.editor.as_ref();
+                        let painter = cols[gc].painter_at(rect);
+                        confidence_view::graph_rings(&painter, g, &self.graph_state.drawn, |v| {
+                            let k = if own {
+                                v
+                            } else {
+                                let ed = ed?;
+                                ed.region_of(ed.object_of_base(v)?)?
+                            };
+                            confidence.get(k).copied().flatten()
+                        });
+                    }
                     if let Some((_, c)) = &compare {
                         let text = format!(
                             "inferred vs ground truth: support {:.1}% ({:.1}% with type)\nCheeger {:.3}  Spectral {:.3}  Naive {:.3}\ngreen right, red wrong, dashed yellow missing",

@@ -274,10 +274,9 @@ impl ViewerApp {
 }
 
 // Until the annotation-loop API lands: the retrain fails with this message.
-#[allow(clippy::unused_self, dead_code)]
+#[allow(clippy::unused_self)]
 impl ViewerApp {
     fn retrain_job(&self, _out: &std::path::Path) -> Result<super::model_set::TrainJob, String> {
-        Err("not yet".into())
+        Err("training from annotations is not in this build yet".into())
     }
-    fn next_least_confident(&mut self) {}
 }

@@ -111,20 +111,38 @@ pub fn render_state() -> Result<eframe::egui_wgpu::RenderState, String> {
     })
 }
 
-/// Renders frame `index` of `dataset` as the viewer shows it and writes a PNG to `out`;
-/// `point_cloud` shows the cloud in place of the image in the whole-window view.
-#[allow(clippy::too_many_arguments)]
+/// What the rendered viewer shows besides the frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RenderOptions {
+    /// Compare mode: the inferred graph over the ground truth.
+    pub compare: bool,
+    /// The point cloud in place of the image in the whole-window view.
+    pub point_cloud: bool,
+    /// After the picture, time an edit and its re-inference.
+    pub edit: bool,
+    /// Each object's supporter confidence as rings, the least confident object selected.
+    pub confidence: bool,
+    /// The Models window open.
+    pub models_window: bool,
+}
+
+/// Renders frame `index` of `dataset` as the viewer shows it and writes a PNG to `out`.
 pub fn render(
     dataset: Box<dyn Dataset>,
     models: Result<Models, String>,
     index: usize,
     view: RenderView,
     size: [f32; 2],
-    compare: bool,
-    point_cloud: bool,
-    edit: bool,
+    options: RenderOptions,
     out: &Path,
 ) -> Result<RenderStats, String> {
+    let RenderOptions {
+        compare,
+        point_cloud,
+        edit,
+        confidence,
+        models_window,
+    } = options;
     if index >= dataset.len() {
         return Err(format!(
             "frame {index} is out of range: the dataset has {} frame(s)",
@@ -137,6 +155,7 @@ pub fn render(
         frame: index,
         point_cloud: point_cloud || view == RenderView::Cloud,
         compare,
+        show_confidence: confidence,
         ..Settings::default()
     };
     // A fresh private folder (removed when rendering ends): rendering never saves, and
@@ -171,6 +190,13 @@ pub fn render(
         std::thread::sleep(Duration::from_millis(10));
     }
     let load_ms = harness.state().current.as_ref().map_or(0.0, |c| c.load_ms);
+    if confidence {
+        let ctx = harness.ctx.clone();
+        harness
+            .state_mut()
+            .apply(&ctx, super::UiCommand::NextLeastConfident);
+    }
+    harness.state_mut().model_sets.window_open = models_window;
     harness.run_steps(4);
     let (mut times, mut ui, mut draw) = (Vec::new(), Vec::new(), Vec::new());
     let mut image = None;

@@ -484,9 +484,10 @@ fn renders_real_frame_433_in_every_view() {
             0,
             view,
             [1400.0, 820.0],
-            false,
-            false,
-            view == super::render::RenderView::Image,
+            super::render::RenderOptions {
+                edit: view == super::render::RenderView::Image,
+                ..super::render::RenderOptions::default()
+            },
             &path,
         )
         .unwrap();
@@ -796,9 +797,7 @@ fn names_in_any_script_or_of_any_length_render() {
             frame,
             super::render::RenderView::All,
             [1000.0, 700.0],
-            false,
-            false,
-            false,
+            super::render::RenderOptions::default(),
             &out,
         )
         .unwrap();

@@ -122,3 +122,111 @@ fn a_model_switch_never_changes_an_edited_or_verified_frame() {
     assert!(h.query_by_label_contains("Models").is_some());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The shown regions in supporter confidence order as the test works it out from the frame's
+/// inference: least confident first, ties by region.
+fn by_confidence(app: &ViewerApp) -> Vec<(usize, f64)> {
+    let r = app.current.as_ref().unwrap();
+    let ed = app.editor.as_ref().unwrap();
+    let mut v: Vec<(usize, f64)> = r
+        .inference
+        .as_ref()
+        .unwrap()
+        .regions
+        .iter()
+        .filter_map(|ri| {
+            let p = ri.confidence?.probability;
+            Some((ed.region_of(ed.object_of_base(ri.region)?)?, p))
+        })
+        .collect();
+    v.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+    v
+}
+
+#[test]
+fn the_jump_key_selects_the_least_confident_object_then_the_next() {
+    let dir = folder("jump");
+    let mut h = open_frame_3(&dir);
+    let order = by_confidence(h.state());
+    assert!(order.len() > 3, "{order:?}");
+    assert!(order[0].1 < order[order.len() - 1].1, "{order:?}");
+    h.key_press(egui::Key::J);
+    h.run();
+    assert_eq!(h.state().selected, Some(order[0].0));
+    assert!(
+        h.query_by_label_contains("energy margin").is_some(),
+        "the inspector shows no confidence"
+    );
+    h.key_press(egui::Key::J);
+    h.run();
+    assert_eq!(h.state().selected, Some(order[1].0));
+    // An object whose supporter the annotator set is passed over.
+    let ed = h.state().editor.as_ref().unwrap();
+    let first = ed.object_of(order[0].0).unwrap();
+    let floor = ed
+        .annotation
+        .live_objects()
+        .find(|(k, _)| *k != first)
+        .map(|(k, _)| k)
+        .unwrap();
+    let ctx = h.ctx.clone();
+    h.state_mut().apply(
+        &ctx,
+        super::UiCommand::Edit(support_graph::graph::annotation::Edit::SetSupporter {
+            object: first,
+            supporter: support_graph::regions::truth::RegionSupporter::Region {
+                region: floor,
+                support_type: support_graph::frame::support::SupportType::Below,
+            },
+        }),
+    );
+    h.state_mut().selected = None;
+    h.key_press(egui::Key::J);
+    h.run();
+    assert_eq!(h.state().selected, Some(order[1].0));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_dataset_panel_orders_frames_by_doubt() {
+    let dir = folder("doubt");
+    let mut h = open_frame_3(&dir);
+    h.key_press_modifiers(
+        egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+        egui::Key::I,
+    );
+    wait_until(&mut h, |a| a.batch.is_none() && a.inferences.len() == 12);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::D);
+    h.run();
+    h.run();
+    assert!(h.state().settings.doubt_order);
+    // The order the test works out: each frame's least confident object, then the index.
+    let mut expected: Vec<(f64, usize)> = h
+        .state()
+        .inferences
+        .iter()
+        .map(|(&i, inf)| {
+            let lowest = inf
+                .regions
+                .iter()
+                .filter_map(|r| r.confidence.map(|c| c.probability))
+                .fold(f64::INFINITY, f64::min);
+            (lowest, i)
+        })
+        .collect();
+    expected.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let expected: Vec<usize> = expected.into_iter().map(|(_, i)| i).collect();
+    assert_ne!(expected, (0..12).collect::<Vec<_>>(), "doubt order is dataset order");
+    // The panel's rows, top to bottom.
+    let mut rows: Vec<(f32, usize)> = (0..12)
+        .map(|i| {
+            let name = format!("synth-1-{i:04}  ");
+            let node = h.get_by_label_contains(&name);
+            (node.rect().min.y, i)
+        })
+        .collect();
+    rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let shown: Vec<usize> = rows.into_iter().map(|(_, i)| i).collect();
+    assert_eq!(shown, expected);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -74,6 +74,13 @@ pub struct RenderArgs {
     /// set by hand, then inference again with it held), each until its frame is rendered.
     #[arg(long)]
     pub edit: bool,
+    /// Each object's supporter confidence as rings (red unsure to green sure), the least
+    /// confident object selected.
+    #[arg(long)]
+    pub confidence: bool,
+    /// The Models window open (the model set in use, held-out accuracy).
+    #[arg(long)]
+    pub models_window: bool,
 }
 
 /// Opens the viewer on a dataset; without the `gui` feature, or without a display, says so
@@ -153,9 +160,13 @@ pub fn render(a: &RenderArgs) -> Result<()> {
         frame,
         a.view,
         size,
-        a.compare,
-        a.point_cloud,
-        a.edit,
+        app::render::RenderOptions {
+            compare: a.compare,
+            point_cloud: a.point_cloud,
+            edit: a.edit,
+            confidence: a.confidence,
+            models_window: a.models_window,
+        },
         out,
     )
     .map_err(anyhow::Error::msg)
