@@ -128,7 +128,10 @@ impl ViewerApp {
                 .regions
                 .get(next)
                 .map_or("?", |x| cl.working_name(x.class));
-            self.tell(format!("{name} ({next}): supporter confidence {}", percent(c)));
+            self.tell(format!(
+                "{name} ({next}): supporter confidence {}",
+                percent(c)
+            ));
         }
     }
 

@@ -15,6 +15,7 @@ mod image_view;
 mod model_set;
 mod models_menu;
 pub mod render;
+mod stats;
 mod timing;
 mod worker;
 
@@ -206,6 +207,8 @@ pub struct ViewerApp {
     compare_cache: Option<CompareCache>,
     /// The model set in use, a new one, a retrain (the Models menu).
     model_sets: model_set::ModelsState,
+    /// Seconds each frame was open, for the annotation statistics.
+    clock: stats::AnnotationClock,
 }
 
 /// What compare mode shows for one frame.
@@ -277,6 +280,7 @@ impl ViewerApp {
             pick_folder: dialogs::native_folder_dialog(),
             compare_cache: None,
             model_sets: model_set::ModelsState::new(set),
+            clock: stats::AnnotationClock::default(),
         };
         app.worker.models_name = app.model_sets.current_name();
         app.read_statuses();
@@ -510,6 +514,10 @@ impl ViewerApp {
                     self.tell_error(format!("marked verified with {n} problem(s) left"));
                 }
                 self.edit(ctx, &Edit::SetVerified { verified });
+                if let Some(ed) = &self.editor {
+                    self.clock
+                        .verified(ed.index, ed.annotation.provenance.verified);
+                }
             }
             UiCommand::FlipSupportType => {
                 if let Some(object) = self.selected_object() {
@@ -728,7 +736,14 @@ impl ViewerApp {
         a.provenance.modified = Some(support_graph::util::now_rfc3339());
         let mut g = ed.graph.clone();
         g.provenance = a.provenance.clone();
-        match self.folder.save(&a, &g, self.writer.as_ref()) {
+        let stats = self.frame_stats(&a, r);
+        let Some(ed) = self.editor.as_mut() else {
+            return;
+        };
+        match self
+            .folder
+            .save_with_stats(&a, &g, Some(&stats), self.writer.as_ref())
+        {
             Ok(paths) => {
                 ed.annotation.provenance = a.provenance.clone();
                 ed.graph.provenance = a.provenance.clone();
@@ -845,6 +860,7 @@ impl ViewerApp {
                 self.stash_editor();
                 self.recovery_offer = None;
                 self.open_editor(&mut r);
+                self.clock.open(r.index);
                 self.textures = Some(FrameTextures::new(ctx, &r));
                 self.error = None;
                 self.selected = None;
@@ -1178,8 +1194,9 @@ impl ViewerApp {
                     ""
                 };
                 let doubt = if self.settings.doubt_order {
-                    self.panel_doubt(f.index)
-                        .map_or_else(String::new, |c| format!("  {}", confidence_view::percent(c)))
+                    self.panel_doubt(f.index).map_or_else(String::new, |c| {
+                        format!("  {}", confidence_view::percent(c))
+                    })
                 } else {
                     String::new()
                 };

@@ -120,7 +120,6 @@ impl RetrainProgress {
             .clone()
     }
 
-    #[allow(dead_code)]
     pub fn set_stage(&self, text: impl Into<String>) {
         *self
             .stage
@@ -194,6 +193,8 @@ pub struct ModelsState {
     pub candidate: Option<Retrained>,
     pub retrain: Option<Retrain>,
     pub window_open: bool,
+    /// A retrain takes frames edited but not verified too.
+    pub include_edited: bool,
     /// The model set each cached inference came from.
     pub inferred_with: std::collections::BTreeMap<usize, Option<String>>,
 }
@@ -205,6 +206,7 @@ impl ModelsState {
             candidate: None,
             retrain: None,
             window_open: false,
+            include_edited: false,
             inferred_with: std::collections::BTreeMap::new(),
         }
     }

@@ -8,7 +8,10 @@ use std::sync::atomic::Ordering;
 
 use egui::Color32;
 
-use super::model_set::{KINDS, ModelSet, Retrain, Retrained, percent};
+use support_graph::learn::annotations::{CollectOptions, TrainProgress, train_from_annotations};
+use support_graph::learn::training::TrainConfig;
+
+use super::model_set::{KINDS, ModelSet, Retrain, RetrainProgress, Retrained, TrainJob, percent};
 use super::{Status, UiCommand, ViewerApp};
 
 impl ViewerApp {
@@ -76,24 +79,20 @@ impl ViewerApp {
         }
         let stamp = support_graph::util::now_rfc3339().replace(':', "-");
         let out = self.folder.dir.join("models").join(stamp);
-        match self.retrain_job(&out) {
-            Ok(job) => {
-                let c = ctx.clone();
-                self.model_sets.retrain = Some(Retrain::start(job, out, move || {
-                    c.request_repaint();
-                }));
-                self.model_sets.window_open = true;
-                let unsaved =
-                    self.pending.len() + usize::from(self.editor.as_ref().is_some_and(|e| e.dirty));
-                if unsaved > 0 {
-                    self.tell(format!(
-                        "retraining from the saved annotations ({unsaved} frame(s) with unsaved edits left out)"
-                    ));
-                } else {
-                    self.tell("retraining from the saved annotations...");
-                }
-            }
-            Err(e) => self.tell_error(format!("retrain: {e}")),
+        let job = self.retrain_job(&out);
+        let c = ctx.clone();
+        self.model_sets.retrain = Some(Retrain::start(job, out, move || {
+            c.request_repaint();
+        }));
+        self.model_sets.window_open = true;
+        let unsaved =
+            self.pending.len() + usize::from(self.editor.as_ref().is_some_and(|e| e.dirty));
+        if unsaved > 0 {
+            self.tell(format!(
+                "retraining from the saved annotations ({unsaved} frame(s) with unsaved edits left out)"
+            ));
+        } else {
+            self.tell("retraining from the saved annotations...");
         }
     }
 
@@ -199,7 +198,8 @@ impl ViewerApp {
         let mut discard = false;
         egui::Window::new("Models")
             .open(&mut open)
-            .default_pos(egui::pos2(420.0, 120.0))
+            .pivot(egui::Align2::LEFT_BOTTOM)
+            .default_pos(ctx.content_rect().left_bottom() + egui::vec2(240.0, -16.0))
             .show(ctx, |ui| {
                 let current = self.model_sets.current.as_deref();
                 let new = self.model_sets.candidate.as_ref().map(|c| &c.set);
@@ -228,6 +228,10 @@ impl ViewerApp {
                         ui.label(line);
                     }
                 }
+                ui.checkbox(
+                    &mut self.model_sets.include_edited,
+                    "also train on frames edited but not verified",
+                );
                 if let Some(rt) = &self.model_sets.retrain {
                     let p = &rt.progress;
                     ui.add(egui::ProgressBar::new(p.fraction()).text(p.stage()));
@@ -273,10 +277,60 @@ impl ViewerApp {
     }
 }
 
-// Until the annotation-loop API lands: the retrain fails with this message.
-#[allow(clippy::unused_self)]
 impl ViewerApp {
-    fn retrain_job(&self, _out: &std::path::Path) -> Result<super::model_set::TrainJob, String> {
-        Err("training from annotations is not in this build yet".into())
+    /// The job that trains every model from the annotation folder's saved annotations
+    /// (verified ones, and edited ones where the Models window says so) with the dataset's
+    /// own truth for the other frames ([`train_from_annotations`]), saves the set in `out`
+    /// and loads it back.
+    fn retrain_job(&self, out: &std::path::Path) -> TrainJob {
+        let dataset = Arc::clone(&self.dataset);
+        let folder = self.folder.clone();
+        let out = out.to_path_buf();
+        let opts = CollectOptions {
+            include_edited: self.model_sets.include_edited,
+        };
+        let cfg = TrainConfig::new(dataset.describe(), KINDS.to_vec());
+        Box::new(move |p: &RetrainProgress| {
+            let progress = |t: TrainProgress| match t {
+                TrainProgress::Frames { done, total } => {
+                    // One more step for the fit.
+                    p.total.store(total + 1, Ordering::Relaxed);
+                    p.done.store(done, Ordering::Relaxed);
+                    p.set_stage(format!("reading frames {done}/{total}"));
+                }
+                TrainProgress::Fitting => p.set_stage("fitting the models"),
+                TrainProgress::Done => {
+                    p.done
+                        .store(p.total.load(Ordering::Relaxed), Ordering::Relaxed);
+                    p.set_stage("saving");
+                }
+            };
+            p.set_stage("reading the annotations");
+            let t =
+                train_from_annotations(dataset.as_ref(), &folder, opts, &cfg, &progress, &p.cancel)
+                    .map_err(|e| e.to_string())?;
+            t.save_all(&out)
+                .map_err(|e| format!("saving the models: {e}"))?;
+            let set = ModelSet::load(&out)?;
+            let r = &t.report;
+            let mut report = vec![format!(
+                "trained on {} frame(s): {} verified, {} edited, {} with the dataset's truth; {} skipped; {:.1} s reading, {:.1} s fitting",
+                r.frames(),
+                r.verified.len(),
+                r.edited.len(),
+                r.dataset.len(),
+                r.skipped.len(),
+                t.samples_seconds,
+                t.fit_seconds
+            )];
+            if !r.not_verified.is_empty() {
+                report.push(format!(
+                    "{} frame(s) edited but not verified were not taken as annotated",
+                    r.not_verified.len()
+                ));
+            }
+            report.extend(r.warnings.iter().map(|w| format!("skipped: {w}")));
+            Ok(Retrained { set, report })
+        })
     }
 }

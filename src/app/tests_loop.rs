@@ -43,10 +43,11 @@ fn open_index(h: &Harness<'_, ViewerApp>) -> Option<usize> {
 }
 
 /// Frame 3 verified and saved, frame 4 edited and not saved, frame 5 untouched and open;
-/// `switch` then puts a new model set in use. Returns what the touched frames held before.
+/// `switch` then puts a new model set in use and names it. Checks that the untouched frame
+/// takes the new set's inference and the others keep theirs, and ends on frame 3.
 fn three_frames_then(
     dir: &std::path::Path,
-    switch: impl FnOnce(&mut Harness<'static, ViewerApp>),
+    switch: impl FnOnce(&mut Harness<'static, ViewerApp>) -> String,
 ) -> Harness<'static, ViewerApp> {
     let mut h = open_frame_3(dir);
     let (obj, _) = supported_and_wall(h.state());
@@ -74,17 +75,17 @@ fn three_frames_then(
     wait_until(&mut h, |a| open_index_of(a) == Some(5));
     let inf3 = h.state().inferences.get(&3).cloned().unwrap();
     let inf4 = h.state().inferences.get(&4).cloned().unwrap();
-    switch(&mut h);
+    let name = switch(&mut h);
     // The open, untouched frame reopens from the new set's inference.
     wait_until(&mut h, |a| {
         a.current
             .as_ref()
-            .is_some_and(|r| r.index == 5 && r.inferred_with.as_deref() == Some("other-models"))
+            .is_some_and(|r| r.index == 5 && r.inferred_with.as_deref() == Some(name.as_str()))
     });
     let ed5 = h.state().editor.as_ref().unwrap();
     assert_eq!(
         ed5.annotation.provenance.models.as_deref(),
-        Some("other-models")
+        Some(name.as_str())
     );
     // The edited and the verified frame kept their inference and their annotations.
     assert_eq!(h.state().inferences.get(&3), Some(&inf3));
@@ -112,6 +113,7 @@ fn a_model_switch_never_changes_an_edited_or_verified_frame() {
     let mut h = three_frames_then(&dir, |h| {
         let ctx = h.ctx.clone();
         h.state_mut().use_model_set(&ctx, other_models());
+        "other-models".to_owned()
     });
     assert_eq!(open_index(&h), Some(3));
     // Frame 3 saved again: its graph still names the set its inference came from.
@@ -216,7 +218,11 @@ fn the_dataset_panel_orders_frames_by_doubt() {
         .collect();
     expected.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     let expected: Vec<usize> = expected.into_iter().map(|(_, i)| i).collect();
-    assert_ne!(expected, (0..12).collect::<Vec<_>>(), "doubt order is dataset order");
+    assert_ne!(
+        expected,
+        (0..12).collect::<Vec<_>>(),
+        "doubt order is dataset order"
+    );
     // The panel's rows, top to bottom.
     let mut rows: Vec<(f32, usize)> = (0..12)
         .map(|i| {
@@ -228,5 +234,121 @@ fn the_dataset_panel_orders_frames_by_doubt() {
     rows.sort_by(|a, b| a.0.total_cmp(&b.0));
     let shown: Vec<usize> = rows.into_iter().map(|(_, i)| i).collect();
     assert_eq!(shown, expected);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_retrain_in_the_viewer_never_changes_an_edited_or_verified_frame() {
+    let dir = folder("retrain");
+    let h = three_frames_then(&dir, |h| {
+        h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::R);
+        h.run();
+        assert!(h.state().model_sets.retrain.is_some(), "no retrain started");
+        assert!(h.query_all_by_label_contains("retraining").next().is_some());
+        wait_until_long(h, |a| a.model_sets.retrain.is_none());
+        let c = h.state().model_sets.candidate.as_ref();
+        let c = c.unwrap_or_else(|| panic!("retrain failed: {:?}", h.state().notice));
+        // Trained on the verified frame 3 and the dataset's truth elsewhere (frame 4's
+        // edits are not saved).
+        assert!(
+            c.report[0].contains(": 1 verified, 0 edited"),
+            "{:?}",
+            c.report
+        );
+        let name = c.set.name.clone();
+        assert!(name.starts_with(&dir.join("models").display().to_string()));
+        assert!(
+            c.set
+                .held_out(support_graph::learn::ModelKind::Support)
+                .is_some()
+        );
+        h.run();
+        assert!(
+            h.query_by_label_contains("Switch to the new models")
+                .is_some()
+        );
+        h.key_press_modifiers(
+            egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+            egui::Key::R,
+        );
+        h.run();
+        name
+    });
+    drop(h);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// [`wait_until`] for at most 10 minutes (training in a debug build).
+fn wait_until_long(harness: &mut Harness<'_, ViewerApp>, done: impl Fn(&ViewerApp) -> bool) {
+    for _ in 0..6000 {
+        harness.run();
+        if done(harness.state()) {
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    panic!("timed out");
+}
+
+#[test]
+fn statistics_are_written_after_an_edit_and_verify() {
+    let dir = folder("stats");
+    let mut h = open_frame_3(&dir);
+    let t = std::time::Instant::now();
+    let (obj, _) = supported_and_wall(h.state());
+    h.state_mut().selected = Some(obj);
+    h.key_press(egui::Key::F);
+    h.run();
+    let ed = h.state().editor.as_ref().unwrap();
+    let object = ed.object_of(obj).unwrap();
+    let class = ed.annotation.objects[object].class;
+    let other = if class == 1 { 2 } else { 1 };
+    let ctx = h.ctx.clone();
+    h.state_mut().apply(
+        &ctx,
+        super::UiCommand::Edit(support_graph::graph::annotation::Edit::SetClass {
+            object,
+            class: other,
+        }),
+    );
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    h.key_press(egui::Key::V);
+    h.run();
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
+    h.run();
+    let open_for = t.elapsed().as_secs_f64();
+    let records = support_graph::graph::store::AnnotationFolder::new(&dir)
+        .records()
+        .unwrap();
+    let rec = records.get("synth-1-0003").expect("no record of frame 3");
+    assert_eq!(
+        rec.status,
+        support_graph::graph::store::FrameStatus::Verified
+    );
+    let s = rec.stats.as_ref().expect("no statistics");
+    assert_eq!(
+        (
+            s.supporter_corrections,
+            s.type_corrections,
+            s.class_corrections
+        ),
+        (0, 1, 1),
+        "{s:?}"
+    );
+    // From opening (before `t`, by the load) to verified (before `open_for`).
+    let secs = s.seconds_to_verified.expect("no time to verified");
+    assert!(
+        secs >= 0.3 && secs <= open_for + 15.0,
+        "{secs} s, open {open_for} s"
+    );
+    // Saved again later, still verified: the time it took to verify stays.
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
+    h.run();
+    let again = support_graph::graph::store::AnnotationFolder::new(&dir)
+        .records()
+        .unwrap();
+    let s2 = again["synth-1-0003"].stats.clone().unwrap();
+    assert_eq!(s2.seconds_to_verified, Some(secs));
     let _ = std::fs::remove_dir_all(&dir);
 }
