@@ -65,6 +65,14 @@ pub enum UiCommand {
     ToggleDoubtOrder,
     /// One change of the annotation.
     Edit(Edit),
+    /// Opens this frame (the dataset panel).
+    OpenFrame(usize),
+    /// Selects this region, or nothing (the inspector's problem list).
+    Select(Option<usize>),
+    /// Takes back the unsaved edits a recovery file holds.
+    RecoverEdits,
+    /// Deletes the recovery file offered.
+    DiscardRecovery,
 }
 
 impl UiCommand {
@@ -160,7 +168,11 @@ impl UiCommand {
             UiCommand::ToggleConfidence => vec![key(Key::W)],
             UiCommand::NextLeastConfident => vec![key(Key::J)],
             UiCommand::ToggleDoubtOrder => vec![cmd(Key::D)],
-            UiCommand::Edit(_) => Vec::new(),
+            UiCommand::Edit(_)
+            | UiCommand::OpenFrame(_)
+            | UiCommand::Select(_)
+            | UiCommand::RecoverEdits
+            | UiCommand::DiscardRecovery => Vec::new(),
         }
     }
 
@@ -209,6 +221,10 @@ impl UiCommand {
             UiCommand::NextLeastConfident => "Next least-confident object",
             UiCommand::ToggleDoubtOrder => "Order frames by doubt (least confident first)",
             UiCommand::Edit(_) => "Edit",
+            UiCommand::OpenFrame(_) => "Open frame",
+            UiCommand::Select(_) => "Select",
+            UiCommand::RecoverEdits => "Recover",
+            UiCommand::DiscardRecovery => "Discard",
         }
     }
 
@@ -245,6 +261,29 @@ impl UiCommand {
             _ => "View",
         }
     }
+}
+
+/// The commands whose shortcuts were pressed in this frame, taken out of the input. More
+/// modifiers first: Ctrl+Shift+Z must not run as Ctrl+Z.
+pub fn pressed(ctx: &egui::Context) -> Vec<UiCommand> {
+    let mut all: Vec<(usize, KeyboardShortcut, UiCommand)> = UiCommand::ALL
+        .into_iter()
+        .flat_map(|c| {
+            c.shortcuts().into_iter().map(move |s| {
+                let m = s.modifiers;
+                (
+                    usize::from(m.shift) + usize::from(m.command || m.ctrl) + usize::from(m.alt),
+                    s,
+                    c.clone(),
+                )
+            })
+        })
+        .collect();
+    all.sort_by_key(|(n, _, _)| std::cmp::Reverse(*n));
+    all.into_iter()
+        .filter(|(_, s, _)| ctx.input_mut(|i| i.consume_shortcut(s)))
+        .map(|(_, _, c)| c)
+        .collect()
 }
 
 #[cfg(test)]

@@ -4,6 +4,8 @@
 //! view and around its vertex in the graph view, red (unsure) to green (sure); a key that
 //! jumps to the next least-confident object; the dataset panel in doubt order.
 
+use std::collections::BTreeMap;
+
 use egui::{Color32, Pos2, Rect, Stroke};
 use support_graph::frame::FrameInfo;
 use support_graph::graph::SceneGraph;
@@ -161,9 +163,15 @@ impl ViewerApp {
             .collect()
     }
 
-    /// A frame's doubt as the dataset panel shows it (its least confident object).
-    pub(super) fn panel_doubt(&self, index: usize) -> Option<f64> {
-        let inf = self.inferences.get(&index)?;
-        FrameDoubt::of(index, inf).confidence(PANEL_DOUBT)
+    /// Each inferred frame's doubt as the dataset panel shows it (its least confident
+    /// object), with doubt order on; none otherwise.
+    pub(super) fn panel_doubts(&self) -> BTreeMap<usize, f64> {
+        if !self.settings.doubt_order {
+            return BTreeMap::new();
+        }
+        self.inferences
+            .iter()
+            .filter_map(|(&i, inf)| Some((i, FrameDoubt::of(i, inf).confidence(PANEL_DOUBT)?)))
+            .collect()
     }
 }

@@ -11,8 +11,9 @@ use egui::Color32;
 use support_graph::learn::annotations::{CollectOptions, TrainProgress, train_from_annotations};
 use support_graph::learn::training::TrainConfig;
 
+use super::dataset_panel::Status;
 use super::model_set::{KINDS, ModelSet, Retrain, RetrainProgress, Retrained, TrainJob, percent};
-use super::{Status, UiCommand, ViewerApp};
+use super::{UiCommand, ViewerApp};
 
 impl ViewerApp {
     /// The Models menu's commands and the confidence commands.
@@ -36,7 +37,7 @@ impl ViewerApp {
     pub(super) fn untouched(&self, index: usize) -> bool {
         let open = self.editor.as_ref().filter(|e| e.index == index);
         matches!(
-            self.status.get(index),
+            self.dataset_panel.status.get(index),
             Some(Status::NotAnnotated | Status::Inferred)
         ) && !self.pending.contains_key(&index)
             && !open.is_some_and(|e| {
@@ -44,7 +45,7 @@ impl ViewerApp {
                     || e.can_undo()
                     || e.annotation.provenance.edited
                     || e.annotation.provenance.verified
-                    || self.recovery_offer.is_some()
+                    || self.windows.recovery_offer.is_some()
             })
     }
 
