@@ -431,3 +431,231 @@ mod statistics {
         assert_eq!(r[&name].stats.as_ref(), Some(&stats));
     }
 }
+
+mod command_line {
+    use support_graph::frame::Dataset;
+    use support_graph::frame::support::SupportType;
+    use support_graph::graph::annotation::{Annotation, Edit};
+    use support_graph::graph::build::GraphConfig;
+    use support_graph::graph::store::{AnnotationFolder, AnnotationStats, AtomicWriter};
+    use support_graph::learn::data::load_annotated;
+    use support_graph::regions::truth::RegionSupporter;
+    use support_graph::synth::{SynthConfig, SynthDataset};
+
+    fn run(args: &[&str]) -> (bool, String) {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_support-graph"))
+            .args(args)
+            .output()
+            .unwrap();
+        let text = format!(
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        (out.status.success(), text)
+    }
+
+    /// Two folders of the same two frames, the second with one supporter changed in its
+    /// first frame; both verified with statistics.
+    fn folders(root: &std::path::Path) -> (AnnotationFolder, AnnotationFolder) {
+        let d = SynthDataset::new(4290, 6, SynthConfig::default());
+        let fs = load_annotated(&d, &[0, 1], &|| {}).unwrap();
+        let cl = support_graph::frame::classes::ClassList::builtin();
+        let (a, b) = (
+            AnnotationFolder::new(root.join("a")),
+            AnnotationFolder::new(root.join("b")),
+        );
+        for (k, f) in fs.iter().enumerate() {
+            let colours: Vec<Option<String>> = f
+                .colours
+                .iter()
+                .map(|c| c.and_then(|c| cl.colours.get(c).cloned()))
+                .collect();
+            let start = Annotation::from_regions(&f.frame, &f.regions, &f.supporters, &colours);
+            let mut x = start.clone();
+            x.apply(&Edit::SetVerified { verified: true }).unwrap();
+            let mut y = x.clone();
+            if k == 0 {
+                let (o, _) = y
+                    .live_objects()
+                    .find(|(_, o)| {
+                        matches!(o.supporter, RegionSupporter::Region { .. })
+                            && support_graph::eval::support::counts_as_object(o.class)
+                    })
+                    .unwrap();
+                y.apply(&Edit::SetSupporter {
+                    object: o,
+                    supporter: RegionSupporter::Hidden {
+                        support_type: SupportType::Behind,
+                    },
+                })
+                .unwrap();
+            }
+            for (folder, ann) in [(&a, &x), (&b, &y)] {
+                let dd = ann.derive(&f.frame, &f.analysis, &f.regions);
+                let g = ann.graph(&f.analysis, &dd, &GraphConfig::default());
+                let mut stats = AnnotationStats::corrections(&start, ann);
+                stats.seconds_to_verified = Some(30.0 + 10.0 * k as f64);
+                folder
+                    .save_with_stats(ann, &g, Some(&stats), &AtomicWriter)
+                    .unwrap();
+            }
+        }
+        assert_eq!(d.frames()[0].name, fs[0].frame.source.name);
+        (a, b)
+    }
+
+    #[test]
+    fn annotations_prints_progress_and_agreement_and_train_reads_the_folder() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = folders(dir.path());
+        let (pa, pb) = (a.dir.display().to_string(), b.dir.display().to_string());
+        let (ok, text) = run(&[
+            "annotations",
+            &pa,
+            "--against",
+            &pb,
+            "--data",
+            "synth:4290:6",
+        ]);
+        assert!(ok, "{text}");
+        assert!(text.contains("frames verified 2 of 6"), "{text}");
+        assert!(
+            text.contains("corrections per frame (2 frames with statistics"),
+            "{text}"
+        );
+        assert!(text.contains("mean 35 s (2 frames)"), "{text}");
+        assert!(text.contains("2 frames in both"), "{text}");
+        assert!(text.contains("objects only"), "{text}");
+        assert!(!text.contains("support accuracy 1.000"), "{text}");
+        let (ok, same) = run(&["annotations", &pa, "--against", &pa]);
+        assert!(ok, "{same}");
+        assert!(
+            same.contains("support accuracy 1.000, with type 1.000"),
+            "{same}"
+        );
+        assert!(same.contains("Naive 0.0000"), "{same}");
+
+        let out = dir.path().join("models");
+        let (ok, text) = run(&[
+            "train",
+            "all",
+            "--data",
+            "synth:4290:6",
+            "--annotations",
+            &pb,
+            "--out",
+            &out.display().to_string(),
+        ]);
+        assert!(ok, "{text}");
+        assert!(
+            text.contains("6 frames trained on: 2 annotated and verified, 0 annotated and edited, 4 with the dataset's own truth; 0 skipped"),
+            "{text}"
+        );
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("support-model.json")).unwrap())
+                .unwrap();
+        assert_eq!(v["training"]["annotations"]["folder"], pb);
+        let (ok, text) = run(&["train", "all", "--annotations", &pb, "--out", "x"]);
+        assert!(!ok && text.contains("--annotations needs --data"), "{text}");
+    }
+}
+
+mod style {
+    use support_graph::frame::support::SupportType;
+    use support_graph::synth::layout::{Style, build_room, build_room_styled};
+    use support_graph::synth::rng::Rng;
+    use support_graph::synth::{SynthConfig, generate};
+
+    /// FNV-1a (64 bits) of bytes.
+    fn fnv(bytes: &[u8]) -> u64 {
+        bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+            (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+        })
+    }
+
+    /// The default style is what it was before the style knob, byte for byte: the files
+    /// `generate --count 4 --seed 1` writes (every file of each frame folder, in name order)
+    /// hash to what the build before the knob wrote; and a room built through the styled
+    /// builder in the default style is the plain builder's room.
+    #[test]
+    fn the_default_style_is_unchanged() {
+        // FNV-1a of the concatenated files of frame folders 0000..0003, written by the
+        // build before the style knob (commit bc02170's generator).
+        let before = [
+            0x0cb5_ae91_49cd_14a0_u64,
+            0x3c50_a47d_f60e_669d,
+            0x259c_7a9c_ff4d_d48e,
+            0x8bca_6cad_3c78_f23a,
+        ];
+        let dir = tempfile::tempdir().unwrap();
+        for (k, want) in before.iter().enumerate() {
+            let out = dir.path().join(format!("{k:04}"));
+            support_graph::synth::write(&generate(1, k, &SynthConfig::default()), &out).unwrap();
+            let mut names: Vec<_> = std::fs::read_dir(&out)
+                .unwrap()
+                .map(|e| e.unwrap().path())
+                .collect();
+            names.sort();
+            let bytes: Vec<u8> = names
+                .iter()
+                .flat_map(|p| std::fs::read(p).unwrap())
+                .collect();
+            assert_eq!(fnv(&bytes), *want, "frame {k}: {names:?}");
+        }
+        for k in 0..20 {
+            let a = build_room(k % 10, 1.0, &mut Rng::new(77 + k as u64));
+            let b = build_room_styled(k % 10, 1.0, Style::Default, &mut Rng::new(77 + k as u64));
+            assert_eq!(format!("{:?}", a.objects), format!("{:?}", b.objects));
+        }
+    }
+
+    /// Style B has other class-support statistics (pictures mostly standing, televisions
+    /// mostly hung), other colours (walls mostly not white) and its own frame names; its
+    /// spec is `synth:SEED:COUNT:style=b`.
+    #[test]
+    fn style_b_has_other_statistics_colours_and_names() {
+        let share = |style: Style| {
+            let (mut pictures, mut standing, mut tvs, mut hung, mut white_walls, mut walls) =
+                (0, 0, 0, 0, 0, 0);
+            for k in 0..300 {
+                let room = build_room_styled(k % 10, 1.0, style, &mut Rng::new(5000 + k as u64));
+                for o in &room.objects {
+                    match (o.class, o.support_type) {
+                        ("picture", t) => {
+                            pictures += 1;
+                            standing += usize::from(t == SupportType::Below);
+                        }
+                        ("television", t) => {
+                            tvs += 1;
+                            hung += usize::from(t == SupportType::Behind);
+                        }
+                        ("wall", _) => {
+                            walls += 1;
+                            white_walls += usize::from(o.colour == 6);
+                        }
+                        _ => {}
+                    }
+                }
+            }
+            (
+                standing as f64 / pictures as f64,
+                hung as f64 / tvs as f64,
+                white_walls as f64 / walls as f64,
+            )
+        };
+        let (a, b) = (share(Style::Default), share(Style::B));
+        println!("pictures standing, televisions hung, white walls: default {a:?}, b {b:?}");
+        assert!(a.0 < 0.5 && b.0 > 0.6, "{a:?} {b:?}");
+        assert!(a.1 < 0.3 && b.1 > 0.45, "{a:?} {b:?}");
+        assert!(a.2 > 0.5 && b.2 < 0.3, "{a:?} {b:?}");
+        let d = support_graph::open_dataset(std::path::Path::new("synth:3:2:style=b")).unwrap();
+        assert_eq!(d.frames()[1].name, "synth-b-3-0001");
+        assert!(d.describe().contains("style b"));
+        let err = support_graph::open_dataset(std::path::Path::new("synth:3:2:style=z"))
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(err.contains("style=b"), "{err}");
+    }
+}
