@@ -199,8 +199,8 @@ impl ViewerApp {
         let mut discard = false;
         egui::Window::new("Models")
             .open(&mut open)
-            .pivot(egui::Align2::LEFT_BOTTOM)
-            .default_pos(ctx.content_rect().left_bottom() + egui::vec2(240.0, -16.0))
+            .pivot(egui::Align2::RIGHT_BOTTOM)
+            .default_pos(ctx.content_rect().right_bottom() + egui::vec2(-300.0, -16.0))
             .show(ctx, |ui| {
                 let current = self.model_sets.current.as_deref();
                 let new = self.model_sets.candidate.as_ref().map(|c| &c.set);

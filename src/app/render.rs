@@ -112,7 +112,7 @@ pub fn render_state() -> Result<eframe::egui_wgpu::RenderState, String> {
 }
 
 /// What the rendered viewer shows besides the frame.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct RenderOptions {
     /// Compare mode: the inferred graph over the ground truth.
     pub compare: bool,
@@ -124,6 +124,8 @@ pub struct RenderOptions {
     pub confidence: bool,
     /// The Models window open.
     pub models_window: bool,
+    /// A model set (`train all --out DIR`) shown in the Models window as the new one.
+    pub new_models: Option<std::path::PathBuf>,
 }
 
 /// Renders frame `index` of `dataset` as the viewer shows it and writes a PNG to `out`.
@@ -142,6 +144,7 @@ pub fn render(
         edit,
         confidence,
         models_window,
+        new_models,
     } = options;
     if index >= dataset.len() {
         return Err(format!(
@@ -197,6 +200,13 @@ pub fn render(
             .apply(&ctx, super::UiCommand::NextLeastConfident);
     }
     harness.state_mut().model_sets.window_open = models_window;
+    if let Some(dir) = new_models {
+        let set = super::model_set::ModelSet::load(&dir)?;
+        harness.state_mut().model_sets.candidate = Some(super::model_set::Retrained {
+            set,
+            report: vec![format!("loaded from {}", dir.display())],
+        });
+    }
     harness.run_steps(4);
     let (mut times, mut ui, mut draw) = (Vec::new(), Vec::new(), Vec::new());
     let mut image = None;

@@ -352,3 +352,73 @@ fn statistics_are_written_after_an_edit_and_verify() {
     assert_eq!(s2.seconds_to_verified, Some(secs));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Real NYUv2 frame 433 with the confidence rings, the least confident object selected, and
+/// the Models window showing a set retrained in the viewer from built-in frame 3 (verified
+/// as inferred) beside the shipped one: `screenshots/nyu-0433-confidence.png` (ignored by
+/// git, as every picture of the real frames).
+#[test]
+fn renders_real_frame_433_with_confidence_and_the_models_window() {
+    let shared = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/nyuv2");
+    if !shared.join("README.md").is_file() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "needs {}; CI is set, so this is a failure",
+            shared.display()
+        );
+        eprintln!(
+            "renders_real_frame_433_with_confidence: SKIPPED: no {}",
+            shared.display()
+        );
+        return;
+    }
+    if super::adapter::probe().is_err() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "no graphics adapter; CI is set"
+        );
+        eprintln!("renders_real_frame_433_with_confidence: SKIPPED: no graphics adapter");
+        return;
+    }
+    let dir = folder("shot");
+    let mut h = open_frame_3(&dir);
+    h.key_press(egui::Key::V);
+    h.run();
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
+    h.run();
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::R);
+    wait_until_long(&mut h, |a| a.model_sets.retrain.is_none());
+    let set = h
+        .state()
+        .model_sets
+        .candidate
+        .as_ref()
+        .expect("retrain failed");
+    let models_dir = std::path::PathBuf::from(&set.set.name);
+    drop(h);
+    let out = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("screenshots/nyu-0433-confidence.png");
+    super::render::render(
+        support_graph::open_dataset(&shared).unwrap(),
+        Models::shipped().map_err(|e| e.to_string()),
+        0,
+        super::render::RenderView::All,
+        [1400.0, 820.0],
+        super::render::RenderOptions {
+            confidence: true,
+            models_window: true,
+            new_models: Some(models_dir),
+            ..super::render::RenderOptions::default()
+        },
+        &out,
+    )
+    .unwrap();
+    let img = image::open(&out).unwrap().to_rgba8();
+    // Rings are drawn: pixels of the red-to-green scale's saturated colours.
+    let ringed = img
+        .pixels()
+        .filter(|p| p.0[2] == 40 && (p.0[0] > 150 || p.0[1] > 150))
+        .count();
+    assert!(ringed > 200, "{ringed} ring pixels");
+    let _ = std::fs::remove_dir_all(&dir);
+}

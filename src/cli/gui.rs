@@ -81,6 +81,9 @@ pub struct RenderArgs {
     /// The Models window open (the model set in use, held-out accuracy).
     #[arg(long)]
     pub models_window: bool,
+    /// A model set (`train all --out DIR`) shown in the Models window as the new one.
+    #[arg(long, value_name = "DIR")]
+    pub new_models: Option<PathBuf>,
 }
 
 /// Opens the viewer on a dataset; without the `gui` feature, or without a display, says so
@@ -166,6 +169,7 @@ pub fn render(a: &RenderArgs) -> Result<()> {
             edit: a.edit,
             confidence: a.confidence,
             models_window: a.models_window,
+            new_models: a.new_models.clone(),
         },
         out,
     )

@@ -25,9 +25,9 @@ use crate::graph::store::{AnnotationFolder, read_annotation};
 use crate::regions::RegionSource;
 
 use super::LearnError;
-use crate::pipeline::PreparedFrame;
 use super::samples::FrameSamples;
 use super::training::{TrainConfig, TrainedModels, train_all};
+use crate::pipeline::PreparedFrame;
 
 /// Which authored frames to take.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
