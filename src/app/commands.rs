@@ -165,7 +165,7 @@ impl UiCommand {
             UiCommand::ShowModels => vec![cmd(Key::M)],
             UiCommand::SwitchModels => vec![cmd_shift(Key::R)],
             UiCommand::LoadModels => vec![cmd_shift(Key::M)],
-            UiCommand::ToggleConfidence => vec![key(Key::W)],
+            UiCommand::ToggleConfidence => vec![key(Key::Q)],
             UiCommand::NextLeastConfident => vec![key(Key::J)],
             UiCommand::ToggleDoubtOrder => vec![cmd(Key::D)],
             UiCommand::Edit(_)
