@@ -21,6 +21,11 @@ pub enum UiCommand {
     TogglePointCloud,
     NextCloudColour,
     ToggleCompare,
+    /// Focus mode of the graph view: the selected object and its neighbours only.
+    ToggleGraphFocus,
+    /// The three views at once (image, point cloud, graph), or image or cloud beside the
+    /// graph.
+    ToggleThreeViews,
     /// Inference again on this frame, the annotator's edits held fixed.
     Reinfer,
     /// Inference again after every edit, on or off.
@@ -45,6 +50,10 @@ pub enum UiCommand {
     MergeWith,
     /// A box dragged on the image becomes a new object.
     DrawObject,
+    /// A line drawn across the selected object splits it in two.
+    SplitObject,
+    /// Strokes on the image move the pixels under the brush to the selected object.
+    Brush,
     OpenDataset,
     ChooseAnnotationFolder,
     ExportAnnotations,
@@ -77,7 +86,7 @@ pub enum UiCommand {
 
 impl UiCommand {
     /// The commands with a shortcut and a menu entry, in menu order.
-    pub const ALL: [UiCommand; 41] = [
+    pub const ALL: [UiCommand; 45] = [
         UiCommand::OpenDataset,
         UiCommand::ChooseAnnotationFolder,
         UiCommand::Save,
@@ -95,6 +104,8 @@ impl UiCommand {
         UiCommand::TogglePointCloud,
         UiCommand::NextCloudColour,
         UiCommand::ToggleCompare,
+        UiCommand::ToggleGraphFocus,
+        UiCommand::ToggleThreeViews,
         UiCommand::Reinfer,
         UiCommand::ToggleReinferOnEdit,
         UiCommand::InferAllFrames,
@@ -118,6 +129,8 @@ impl UiCommand {
         UiCommand::ShowModels,
         UiCommand::SwitchModels,
         UiCommand::LoadModels,
+        UiCommand::SplitObject,
+        UiCommand::Brush,
         UiCommand::Help,
     ];
 
@@ -140,6 +153,8 @@ impl UiCommand {
             UiCommand::TogglePointCloud => vec![key(Key::C)],
             UiCommand::NextCloudColour => vec![key(Key::K)],
             UiCommand::ToggleCompare => vec![key(Key::G)],
+            UiCommand::ToggleGraphFocus => vec![key(Key::X)],
+            UiCommand::ToggleThreeViews => vec![key(Key::W)],
             UiCommand::Reinfer => vec![cmd(Key::I)],
             UiCommand::ToggleReinferOnEdit => vec![KeyboardShortcut::new(Modifiers::ALT, Key::I)],
             UiCommand::InferAllFrames => vec![cmd_shift(Key::I)],
@@ -157,6 +172,8 @@ impl UiCommand {
             UiCommand::PickSupporter => vec![key(Key::S)],
             UiCommand::MergeWith => vec![key(Key::M)],
             UiCommand::DrawObject => vec![key(Key::D)],
+            UiCommand::SplitObject => vec![KeyboardShortcut::new(Modifiers::SHIFT, Key::S)],
+            UiCommand::Brush => vec![KeyboardShortcut::new(Modifiers::SHIFT, Key::B)],
             UiCommand::OpenDataset => vec![cmd(Key::O)],
             UiCommand::ChooseAnnotationFolder => vec![cmd_shift(Key::O)],
             UiCommand::ExportAnnotations => vec![cmd(Key::E)],
@@ -192,6 +209,8 @@ impl UiCommand {
             UiCommand::TogglePointCloud => "Image / point cloud",
             UiCommand::NextCloudColour => "Point colours: RGB, class, region, height",
             UiCommand::ToggleCompare => "Compare inferred with ground truth",
+            UiCommand::ToggleGraphFocus => "Graph focus: the selected object and its neighbours",
+            UiCommand::ToggleThreeViews => "Three views: image, point cloud and graph",
             UiCommand::Reinfer => "Run inference again, edits held",
             UiCommand::ToggleReinferOnEdit => "Inference again after every edit",
             UiCommand::InferAllFrames => "Run inference on all frames",
@@ -209,6 +228,8 @@ impl UiCommand {
             UiCommand::PickSupporter => "Pick supporter (click it)",
             UiCommand::MergeWith => "Merge with (click it)",
             UiCommand::DrawObject => "Draw a missed object (drag a box)",
+            UiCommand::SplitObject => "Split the object (draw a cut across it)",
+            UiCommand::Brush => "Brush pixels into the object (drag; Esc ends)",
             UiCommand::OpenDataset => "Open dataset...",
             UiCommand::ChooseAnnotationFolder => "Annotation folder...",
             UiCommand::ExportAnnotations => "Export annotations (bundle and CSVs)",
@@ -248,6 +269,8 @@ impl UiCommand {
             | UiCommand::MergeWith
             | UiCommand::DrawObject
             | UiCommand::NextLeastConfident
+            | UiCommand::SplitObject
+            | UiCommand::Brush
             | UiCommand::Edit(_) => "Edit",
             UiCommand::Reinfer
             | UiCommand::ToggleReinferOnEdit

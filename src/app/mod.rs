@@ -11,6 +11,7 @@
 //! shortcuts, and [`frames`] follows a frame from the worker into the editor.
 
 pub mod adapter;
+mod automatic;
 mod cloud_view;
 mod commands;
 mod compare;
@@ -40,6 +41,8 @@ mod worker;
 mod tests;
 #[cfg(test)]
 mod tests_loop;
+#[cfg(test)]
+mod view_tests;
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -98,6 +101,31 @@ pub struct Settings {
     pub show_confidence: bool,
     /// The dataset panel lists frames by the model's doubt, least confident first.
     pub doubt_order: bool,
+    /// The graph view shows the selected object with its supporter, what it supports and
+    /// its relations only.
+    pub graph_focus: bool,
+    /// How the central area shows the views.
+    pub layout: ViewLayout,
+}
+
+/// How the central area shows the image, the point cloud and the graph.
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
+pub enum ViewLayout {
+    /// The image or the point cloud (one at a time) beside the graph.
+    #[default]
+    SideBySide,
+    /// The image above the point cloud, beside the graph: all three at once.
+    ThreeViews,
 }
 
 impl Default for Settings {
@@ -117,6 +145,8 @@ impl Default for Settings {
             reinfer_on_edit: false,
             show_confidence: false,
             doubt_order: false,
+            graph_focus: false,
+            layout: ViewLayout::SideBySide,
         }
     }
 }
@@ -138,7 +168,14 @@ enum Mode {
     PickSupporter,
     Merge,
     Draw,
+    /// A line drawn across the selected object splits it.
+    Cut,
+    /// Strokes move pixels to the selected object.
+    Brush,
 }
+
+/// The brush's radius, image pixels.
+const BRUSH_RADIUS: f32 = 4.0;
 
 pub struct ViewerApp {
     dataset: Arc<dyn Dataset>,

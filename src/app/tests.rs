@@ -31,7 +31,7 @@ fn app_in(dir: &std::path::Path) -> ViewerApp {
 
 /// An app whose annotation folder (shown in the inspector, so in snapshots) has a fixed
 /// name; these tests never save.
-fn app() -> ViewerApp {
+pub(super) fn app() -> ViewerApp {
     app_in(&std::env::temp_dir().join("sg-app-snapshots"))
 }
 
@@ -48,7 +48,7 @@ pub(super) fn wait_for<S>(harness: &mut Harness<'_, S>, text: &str) {
 }
 
 /// Zeroes the measured times shown in the inspector: they differ from run to run.
-fn zero_times(app: &mut ViewerApp) {
+pub(super) fn zero_times(app: &mut ViewerApp) {
     if let Some(inf) = app.current.as_mut().and_then(|c| c.inference.as_mut()) {
         inf.build_ms = 0.0;
         inf.solve_ms = 0.0;
@@ -88,13 +88,13 @@ fn loads_the_first_frame_in_the_background_and_steps_on() {
 const SNAPSHOT_TOLERANCE_PIXELS: usize = 400;
 
 /// Snapshot comparison with [`SNAPSHOT_TOLERANCE_PIXELS`].
-fn snapshot_options() -> SnapshotOptions {
+pub(super) fn snapshot_options() -> SnapshotOptions {
     SnapshotOptions::new().max_failed_pixels(SNAPSHOT_TOLERANCE_PIXELS)
 }
 
 /// Whether a graphics adapter answers for the rendering tests, printing which one. Without
 /// one the test fails under `CI` and otherwise says it skipped.
-fn adapter_for(test: &str) -> bool {
+pub(super) fn adapter_for(test: &str) -> bool {
     match super::adapter::probe() {
         Ok(info) => {
             eprintln!("{test}: rendering on {}", super::adapter::describe(&info));
@@ -484,9 +484,10 @@ fn renders_real_frame_433_in_every_view() {
             0,
             view,
             [1400.0, 820.0],
-            super::render::RenderOptions {
+            &super::render::RenderOptions {
+                // The image view also times an edit.
                 edit: view == super::render::RenderView::Image,
-                ..super::render::RenderOptions::default()
+                ..Default::default()
             },
             &path,
         )
@@ -797,7 +798,7 @@ fn names_in_any_script_or_of_any_length_render() {
             frame,
             super::render::RenderView::All,
             [1000.0, 700.0],
-            super::render::RenderOptions::default(),
+            &super::render::RenderOptions::default(),
             &out,
         )
         .unwrap();
@@ -829,5 +830,86 @@ fn a_broken_annotation_stays_told_over_background_news() {
             .query_by_label_contains("synth-1-0003.annotation.json: invalid JSON")
             .is_some()
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The screen point of image point (x, y).
+fn image_on_screen(app: &ViewerApp, x: f64, y: f64) -> egui::Pos2 {
+    let (origin, scale) = app.view.screen.unwrap();
+    origin + egui::vec2(x as f32, y as f32) * scale
+}
+
+#[test]
+fn the_cut_splits_the_selected_object_and_the_brush_moves_pixels() {
+    let dir = folder("pixel-tools");
+    let mut harness = open_frame_3(&dir);
+    harness.get_by_label_contains("View"); // The UI is up.
+    let objects =
+        |h: &Harness<'_, ViewerApp>| h.state().editor.as_ref().unwrap().annotation.objects.len();
+    // The largest region, cut from top to bottom through the middle of its box.
+    let (region, bbox, pixels) = {
+        let r = harness.state().current.as_ref().unwrap();
+        let big = r.regions.iter().max_by_key(|x| x.pixel_count).unwrap();
+        (big.id, big.bbox, big.pixel_count)
+    };
+    let before = objects(&harness);
+    harness.state_mut().selected = Some(region);
+    harness.key_press_modifiers(egui::Modifiers::SHIFT, egui::Key::S);
+    harness.run();
+    let cx = f64::midpoint(bbox.x0, bbox.x1);
+    let (a, b) = (
+        image_on_screen(harness.state(), cx, bbox.y0.max(0.5)),
+        image_on_screen(harness.state(), cx, bbox.y1 - 0.5),
+    );
+    drag(&mut harness, a, b);
+    assert_eq!(objects(&harness), before + 1, "the cut made no new object");
+    {
+        let app = harness.state();
+        let ed = app.editor.as_ref().unwrap();
+        let r = app.current.as_ref().unwrap();
+        let kept = ed.region_of(ed.object_of(region).unwrap()).unwrap();
+        let new = ed.region_of(before).unwrap();
+        assert_eq!(
+            r.regions[kept].pixel_count + r.regions[new].pixel_count,
+            pixels
+        );
+    }
+    // Undo takes the cut back.
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    harness.run();
+    assert_eq!(objects(&harness), before);
+    // The brush: a stroke from another region's pixel moves pixels to the selected object.
+    let (other, from) = {
+        let r = harness.state().current.as_ref().unwrap();
+        let o = r
+            .regions
+            .iter()
+            .find(|x| x.id != region && x.pixel_count > 2000)
+            .unwrap();
+        (o.id, o.pixels[o.pixels.len() / 2])
+    };
+    let w = harness.state().current.as_ref().unwrap().frame.width();
+    let (x, y) = (f64::from(from % w) + 0.5, f64::from(from / w) + 0.5);
+    let grown_before = harness.state().current.as_ref().unwrap().regions[region].pixel_count;
+    harness.state_mut().selected = Some(region);
+    harness.key_press_modifiers(egui::Modifiers::SHIFT, egui::Key::B);
+    harness.run();
+    let (a, b) = (
+        image_on_screen(harness.state(), x, y),
+        image_on_screen(harness.state(), x + 6.0, y),
+    );
+    drag(&mut harness, a, b);
+    let app = harness.state();
+    let ed = app.editor.as_ref().unwrap();
+    let r = app.current.as_ref().unwrap();
+    let grown = ed.region_of(ed.object_of(region).unwrap()).unwrap();
+    assert!(
+        r.regions[grown].pixel_count > grown_before,
+        "the brush moved no pixel ({} before, {} after)",
+        grown_before,
+        r.regions[grown].pixel_count
+    );
+    assert!(ed.object_of(other).is_some());
+    assert!(ed.can_undo());
     let _ = std::fs::remove_dir_all(&dir);
 }

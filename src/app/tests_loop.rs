@@ -404,7 +404,7 @@ fn renders_real_frame_433_with_confidence_and_the_models_window() {
         0,
         super::render::RenderView::All,
         [1400.0, 820.0],
-        super::render::RenderOptions {
+        &super::render::RenderOptions {
             confidence: true,
             models_window: true,
             new_models: Some(models_dir),

@@ -1,5 +1,6 @@
-//! The central area: the image (or point cloud) beside the scene graph, linked (select in
-//! one, see it in all), and what a click or drag there asks for.
+//! The central area: the image (or point cloud) beside the scene graph, or the three views at
+//! once (image above point cloud, beside the graph), linked (select in one, see it in all),
+//! and what a click or drag there asks for.
 
 use egui::Color32;
 use support_graph::frame::classes::ClassList;
@@ -10,9 +11,13 @@ use support_graph::regions::truth::RegionSupporter;
 
 use super::cloud_view::{self, CloudData, Orbit};
 use super::{
-    GraphSource, Mode, UiCommand, ViewerApp, compare, confidence_view, graph_view, image_view,
-    render,
+    GraphSource, Mode, UiCommand, ViewLayout, ViewerApp, compare, confidence_view, graph_view,
+    image_view, render,
 };
+
+/// In the three-views layout, the most of the image column's height the image takes; the
+/// point cloud has the rest.
+const IMAGE_SHARE: f32 = 0.62;
 
 impl ViewerApp {
     #[allow(clippy::too_many_lines)]
@@ -28,9 +33,10 @@ impl ViewerApp {
         } else {
             Vec::new()
         };
+        let three = self.solo.is_none() && self.settings.layout == ViewLayout::ThreeViews;
         // The point cloud's vertices are rebuilt only when frame, colouring, selection or
         // the annotation change.
-        if self.settings.point_cloud {
+        if self.settings.point_cloud || three {
             let key = (
                 r.index,
                 self.settings.cloud_colour,
@@ -78,20 +84,64 @@ impl ViewerApp {
             Some(render::RenderView::Graph) => (None, Some(0), 1),
             Some(_) => (Some(0), None, 1),
         };
+        // The cut and the brush draw lines on the image.
+        self.drag.stroke_tool = match self.mode {
+            Mode::Cut => Some(0.0),
+            Mode::Brush => Some(super::BRUSH_RADIUS),
+            _ => None,
+        };
         ui.columns(n_cols, |cols| {
             if let Some(ic) = image_col {
                 cols[ic].horizontal(|ui| {
-                    ui.selectable_value(&mut self.settings.point_cloud, false, "image");
-                    ui.selectable_value(&mut self.settings.point_cloud, true, "point cloud");
+                    if three {
+                        ui.label("image and point cloud");
+                    } else {
+                        ui.selectable_value(&mut self.settings.point_cloud, false, "image");
+                        ui.selectable_value(&mut self.settings.point_cloud, true, "point cloud");
+                    }
                     let mode = match self.mode {
                         Mode::Normal => "",
                         Mode::PickSupporter => "picking a supporter: click it",
                         Mode::Merge => "merging: click the other object",
                         Mode::Draw => "drawing: drag a box",
+                        Mode::Cut => "splitting: draw the cut",
+                        Mode::Brush => "brush: drag over the pixels",
                     };
                     ui.colored_label(Color32::YELLOW, mode);
                 });
-                if let (Some(data), true) = (&self.cloud, self.settings.point_cloud) {
+                if three {
+                    // The image as wide as its column (its own aspect), the cloud below.
+                    let ui = &mut cols[ic];
+                    let w = ui.available_width();
+                    let aspect = r.frame.height() as f32 / (r.frame.width() as f32).max(1.0);
+                    let h = (w * aspect).min(ui.available_height() * IMAGE_SHARE);
+                    image_out = ui
+                        .allocate_ui(egui::vec2(w, h), |ui| {
+                            let area = ui.available_rect_before_wrap();
+                            let out = image_view::show(
+                                ui,
+                                r,
+                                tex,
+                                self.settings.channel,
+                                self.settings.overlays,
+                                &mut self.view,
+                                self.selected,
+                                &mut self.drag,
+                                self.mode == Mode::Draw,
+                            );
+                            if let (true, Some(screen)) =
+                                (self.settings.show_confidence, self.view.screen)
+                            {
+                                let painter = ui.painter_at(area);
+                                confidence_view::image_rings(&painter, r, screen, &confidence);
+                            }
+                            out
+                        })
+                        .inner;
+                    if let Some(data) = &self.cloud {
+                        cloud_view::show(ui, data, &mut self.orbit);
+                    }
+                } else if let (Some(data), true) = (&self.cloud, self.settings.point_cloud) {
                     cloud_view::show(&mut cols[ic], data, &mut self.orbit);
                 } else {
                     let area = cols[ic].available_rect_before_wrap();
@@ -149,6 +199,7 @@ impl ViewerApp {
                         self.selected,
                         &mut self.graph_state,
                         judged,
+                        self.settings.graph_focus,
                     );
                     if self.settings.show_confidence {
                         // Vertices of the annotation's graph name shown regions; the others
@@ -270,6 +321,9 @@ impl ViewerApp {
         }
         let drew = image_out.drawn_box.is_some();
         self.run_all(&ctx, commands);
+        if let Some(stroke) = image_out.stroke {
+            self.stroke(&ctx, stroke);
+        }
         if drew {
             self.windows.class_search = Some(String::new());
         }
