@@ -1,8 +1,8 @@
 //! The dataset panel: the frames with their status (not annotated, inferred, edited,
 //! verified), filtered by scene type or to frames not verified; a click opens a frame.
 
-use support_graph::frame::Dataset;
 use support_graph::frame::classes::ClassList;
+use support_graph::frame::{Dataset, FrameInfo};
 use support_graph::graph::file::GraphError;
 use support_graph::graph::store::{AnnotationFolder, FrameStatus};
 
@@ -64,14 +64,16 @@ impl DatasetPanel {
         }
     }
 
-    /// The panel; `unsaved(index)` says whether a frame has unsaved edits. Returns the
-    /// frame clicked, to open.
+    /// The panel over `frames` in the order given; `unsaved(index)` says whether a frame has
+    /// unsaved edits, `doubt(index)` the confidence shown beside it (in doubt order). Returns
+    /// the frame clicked, to open.
     pub fn ui(
         &self,
         ui: &mut egui::Ui,
         settings: &mut Settings,
-        dataset: &dyn Dataset,
+        frames: &[FrameInfo],
         unsaved: impl Fn(usize) -> bool,
+        doubt: impl Fn(usize) -> Option<f64>,
     ) -> Option<UiCommand> {
         let cl = ClassList::builtin();
         ui.heading("Frames");
@@ -97,9 +99,13 @@ impl DatasetPanel {
                 }
             });
         ui.checkbox(&mut settings.only_not_done, "only frames not verified");
+        ui.checkbox(
+            &mut settings.doubt_order,
+            "order by doubt (least confident first)",
+        );
         let mut pick = None;
         egui::ScrollArea::vertical().show(ui, |ui| {
-            for f in dataset.frames() {
+            for f in frames {
                 if settings.scene_filter.is_some() && f.scene_type != settings.scene_filter {
                     continue;
                 }
@@ -116,8 +122,11 @@ impl DatasetPanel {
                     .and_then(|s| cl.scene_types.get(s))
                     .map_or("-", String::as_str);
                 let mark = if unsaved(f.index) { " *" } else { "" };
+                let doubt = doubt(f.index).map_or_else(String::new, |c| {
+                    format!("  {}", super::confidence_view::percent(c))
+                });
                 let text = format!(
-                    "{:>3} {}  {scene}  ({}){mark}",
+                    "{:>3} {}  {scene}  ({}){mark}{doubt}",
                     f.index,
                     fonts::shown(&f.name),
                     status.name()

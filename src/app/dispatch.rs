@@ -97,6 +97,10 @@ impl ViewerApp {
                     self.tell_error(format!("marked verified with {n} problem(s) left"));
                 }
                 self.edit(ctx, &Edit::SetVerified { verified });
+                if let Some(ed) = &self.editor {
+                    self.clock
+                        .verified(ed.index, ed.annotation.provenance.verified);
+                }
             }
             UiCommand::FlipSupportType => {
                 if let Some(object) = self.selected_object() {
@@ -161,6 +165,13 @@ impl ViewerApp {
             }
             UiCommand::ExportAnnotations => self.export(),
             UiCommand::Help => self.windows.help_open = !self.windows.help_open,
+            UiCommand::RetrainModels
+            | UiCommand::ShowModels
+            | UiCommand::SwitchModels
+            | UiCommand::LoadModels
+            | UiCommand::ToggleConfidence
+            | UiCommand::NextLeastConfident
+            | UiCommand::ToggleDoubtOrder => self.apply_loop_command(ctx, &cmd),
             UiCommand::Edit(e) => self.edit(ctx, &e),
             UiCommand::OpenFrame(index) => self.request(ctx, index),
             UiCommand::Select(region) => self.selected = region,
@@ -385,7 +396,14 @@ impl ViewerApp {
         a.provenance.modified = Some(support_graph::util::now_rfc3339());
         let mut g = ed.graph.clone();
         g.provenance = a.provenance.clone();
-        match self.folder.save(&a, &g, self.writer.as_ref()) {
+        let stats = self.frame_stats(&a, r);
+        let Some(ed) = self.editor.as_mut() else {
+            return;
+        };
+        match self
+            .folder
+            .save_with_stats(&a, &g, Some(&stats), self.writer.as_ref())
+        {
             Ok(paths) => {
                 ed.annotation.provenance = a.provenance.clone();
                 ed.graph.provenance = a.provenance.clone();

@@ -32,7 +32,10 @@ impl ViewerApp {
         self.settings.frame = index;
         self.loading = Some(index);
         let ctx = ctx.clone();
-        let cached = self.inferences.get(&index).cloned();
+        let cached = self.inferences.get(&index).cloned().map(|i| {
+            let with = self.model_sets.inferred_with.get(&index).cloned().flatten();
+            (i, with)
+        });
         self.worker
             .request(index, cached, move || ctx.request_repaint());
     }
@@ -45,8 +48,11 @@ impl ViewerApp {
                 self.stash_editor();
                 let d: Arc<dyn Dataset> = Arc::from(d);
                 let classes = self.worker.classes;
+                let name = self.worker.models_name.take();
                 self.worker = Worker::new(Arc::clone(&d), self.worker.models.clone());
                 self.worker.classes = classes;
+                self.worker.models_name = name;
+                self.model_sets.inferred_with.clear();
                 self.dataset = d;
                 self.settings.frame = 0;
                 self.current = None;
@@ -115,7 +121,11 @@ impl ViewerApp {
             )),
         }
         let a = match &r.inference {
-            Some(inf) => Annotation::from_inference(&r.frame, &r.base_regions, inf),
+            Some(inf) => {
+                let mut a = Annotation::from_inference(&r.frame, &r.base_regions, inf);
+                a.provenance.models.clone_from(&r.inferred_with);
+                a
+            }
             None => Annotation::from_regions(&r.frame, &r.base_regions, &r.truth, &r.truth_colours),
         };
         (a, false)
@@ -153,13 +163,18 @@ impl ViewerApp {
                     self.loading = None;
                 }
                 let mut r = *r;
-                if let Some(inf) = &r.inference {
+                // An inference by a set switched away from meanwhile is not kept.
+                if let Some(inf) = &r.inference
+                    && self.model_sets.is_current(r.inferred_with.as_deref())
+                {
                     self.inferences.insert(r.index, inf.clone());
+                    self.model_sets.record(r.index, r.inferred_with.clone());
                     self.dataset_panel.inferred(r.index);
                 }
                 self.stash_editor();
                 self.windows.recovery_offer = None;
                 self.open_editor(&mut r);
+                self.clock.open(r.index);
                 self.textures = Some(FrameTextures::new(ctx, &r));
                 self.error = None;
                 self.selected = None;
@@ -187,7 +202,8 @@ impl ViewerApp {
                     if ed.generation == generation {
                         let keep = self.selected.and_then(|s| ed.object_of(s));
                         let joins = self.reinfer_joins.take() == Some(generation);
-                        ed.take_inference(&inference, r, joins);
+                        let models = self.worker.models_name.clone();
+                        ed.take_inference(&inference, r, joins, models);
                         self.selected = keep.and_then(|o| ed.region_of(o));
                         if let Some(t) = self.textures.as_mut() {
                             t.update_outlines(r);
@@ -198,8 +214,17 @@ impl ViewerApp {
                     }
                 }
             }
-            Message::Inferred { index, inference } => {
+            Message::Inferred {
+                index,
+                inference,
+                models,
+            } => {
+                // A run by a set switched away from meanwhile is dropped.
+                if !self.model_sets.is_current(models.as_deref()) {
+                    return;
+                }
                 self.inferences.insert(index, *inference);
+                self.model_sets.record(index, models);
                 self.dataset_panel.inferred(index);
             }
             Message::AllDone { done, cancelled } => {

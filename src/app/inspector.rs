@@ -213,6 +213,16 @@ pub fn ui(ui: &mut egui::Ui, v: Inspector<'_>) -> Vec<UiCommand> {
             "E_SP {:.3}, E_C {:.3}, C_C {:.3}, C_dist {:.3}",
             ri.e_sp, ri.e_c, ri.c_class_pair, ri.c_dist
         ));
+        if let Some(c) = ri.confidence {
+            ui.colored_label(
+                super::confidence_view::colour(c.probability),
+                format!(
+                    "supporter confidence {} (energy margin {:.2})",
+                    super::confidence_view::percent(c.probability),
+                    c.margin
+                ),
+            );
+        }
     }
     if let Some(t) = base.and_then(|b| r.truth.get(b))
         && *t != RegionSupporter::Unknown

@@ -1,4 +1,4 @@
-//! The menu bar: File, Edit, View, Inference and Help, every entry a [`UiCommand`] from
+//! The menu bar: File, Edit, View, Inference, Models and Help, every entry a [`UiCommand`] from
 //! [`UiCommand::ALL`] with its first shortcut; toggles and channels show whether they are on.
 
 use super::image_view::Channel;
@@ -9,7 +9,7 @@ pub fn ui(ui: &mut egui::Ui, settings: &Settings) -> Vec<UiCommand> {
     let ctx = ui.ctx().clone();
     let mut chosen = Vec::new();
     egui::MenuBar::new().ui(ui, |ui| {
-        for menu in ["File", "Edit", "View", "Inference", "Help"] {
+        for menu in ["File", "Edit", "View", "Inference", "Models", "Help"] {
             ui.menu_button(menu, |ui| {
                 for cmd in UiCommand::ALL.into_iter().filter(|c| c.menu() == menu) {
                     let text = format!(
@@ -46,6 +46,8 @@ fn is_on(settings: &Settings, cmd: &UiCommand) -> Option<bool> {
         UiCommand::ToggleGraphFocus => settings.graph_focus,
         UiCommand::ToggleThreeViews => settings.layout == ViewLayout::ThreeViews,
         UiCommand::ToggleReinferOnEdit => settings.reinfer_on_edit,
+        UiCommand::ToggleConfidence => settings.show_confidence,
+        UiCommand::ToggleDoubtOrder => settings.doubt_order,
         UiCommand::ShowRgb => settings.channel == Channel::Rgb,
         UiCommand::ShowDepth => settings.channel == Channel::Depth,
         UiCommand::ShowLabels => settings.channel == Channel::Labels,

@@ -15,6 +15,7 @@ mod automatic;
 mod cloud_view;
 mod commands;
 mod compare;
+mod confidence_view;
 mod dataset_panel;
 mod dialogs;
 mod dispatch;
@@ -26,7 +27,10 @@ mod graph_view;
 mod image_view;
 mod inspector;
 mod menu;
+mod model_set;
+mod models_menu;
 pub mod render;
+mod stats;
 mod status_bar;
 mod timing;
 mod views;
@@ -35,6 +39,8 @@ mod worker;
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_loop;
 #[cfg(test)]
 mod view_tests;
 
@@ -91,6 +97,10 @@ pub struct Settings {
     pub annotation_dir: Option<PathBuf>,
     /// Inference again after every edit, its answer part of the edit's undo step.
     pub reinfer_on_edit: bool,
+    /// Each object's supporter confidence drawn in the image and graph views.
+    pub show_confidence: bool,
+    /// The dataset panel lists frames by the model's doubt, least confident first.
+    pub doubt_order: bool,
     /// The graph view shows the selected object with its supporter, what it supports and
     /// its relations only.
     pub graph_focus: bool,
@@ -133,6 +143,8 @@ impl Default for Settings {
             annotator: String::new(),
             annotation_dir: None,
             reinfer_on_edit: false,
+            show_confidence: false,
+            doubt_order: false,
             graph_focus: false,
             layout: ViewLayout::SideBySide,
         }
@@ -216,6 +228,10 @@ pub struct ViewerApp {
     pick_folder: dialogs::FolderDialog,
     /// Compare mode's figures and edge judgements.
     compare: CompareMode,
+    /// The model set in use, a new one, a retrain (the Models menu).
+    model_sets: model_set::ModelsState,
+    /// Seconds each frame was open, for the annotation statistics.
+    clock: stats::AnnotationClock,
 }
 
 impl ViewerApp {
@@ -227,10 +243,11 @@ impl ViewerApp {
         settings: Settings,
         folder: AnnotationFolder,
     ) -> Self {
-        let (models, models_error) = match models {
-            Ok(m) => (Some(Arc::new(m)), None),
+        let (set, models_error) = match models {
+            Ok(m) => (Some(model_set::ModelSet::shipped(m)), None),
             Err(e) => (None, Some(e)),
         };
+        let models = set.as_ref().map(|s| Arc::clone(&s.models));
         let mut settings = settings;
         if settings.frame >= dataset.len() {
             settings.frame = 0;
@@ -276,7 +293,10 @@ impl ViewerApp {
             autosave_after: AUTOSAVE_SECS,
             pick_folder: dialogs::native_folder_dialog(),
             compare: CompareMode::default(),
+            model_sets: model_set::ModelsState::new(set),
+            clock: stats::AnnotationClock::default(),
         };
+        app.worker.models_name = app.model_sets.current_name();
         app.read_statuses();
         app
     }
@@ -330,6 +350,7 @@ impl ViewerApp {
             }
         }
         self.await_reinference(&ctx);
+        self.poll_retrain(&ctx);
         self.autosave(&ctx);
         if self.batch.is_some() {
             ctx.request_repaint_after(std::time::Duration::from_millis(200));
@@ -362,6 +383,7 @@ impl ViewerApp {
                     notice: self.notice.as_ref(),
                 }
                 .ui(ui);
+                self.retrain_progress(ui);
             });
         });
         egui::Panel::left("dataset")
@@ -374,9 +396,12 @@ impl ViewerApp {
                 let unsaved = |i: usize| {
                     pending.contains_key(&i) || editor.is_some_and(|e| e.index == i && e.dirty)
                 };
-                let pick =
-                    self.dataset_panel
-                        .ui(ui, &mut self.settings, self.dataset.as_ref(), unsaved);
+                let frames = self.panel_frames();
+                let doubts = self.panel_doubts();
+                let doubt = |i: usize| doubts.get(&i).copied();
+                let pick = self
+                    .dataset_panel
+                    .ui(ui, &mut self.settings, &frames, unsaved, doubt);
                 self.run_all(&ctx, pick.into_iter().collect());
             });
         egui::Panel::right("inspector")
@@ -406,6 +431,7 @@ impl ViewerApp {
             .show(ui, |ui| self.views(ui));
         let asked = self.windows.ui(&ctx, self.selected_object());
         self.run_all(&ctx, asked);
+        self.models_window(&ctx);
     }
 }
 

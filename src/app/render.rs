@@ -24,7 +24,7 @@ pub enum RenderView {
 }
 
 /// How the viewer is set up for the picture, besides the frame, the view and the size.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct RenderOptions {
     /// Compare mode: the inferred graph over the ground truth.
     pub compare: bool,
@@ -38,6 +38,12 @@ pub struct RenderOptions {
     pub select: Option<usize>,
     /// Focus mode of the graph view, on the selection.
     pub focus: bool,
+    /// Each object's supporter confidence as rings, the least confident object selected.
+    pub confidence: bool,
+    /// The Models window open.
+    pub models_window: bool,
+    /// A model set (`train all --out DIR`) shown in the Models window as the new one.
+    pub new_models: Option<std::path::PathBuf>,
 }
 
 /// What rendering measured.
@@ -146,7 +152,10 @@ pub fn render(
         layout,
         select,
         focus,
-    } = *options;
+        confidence,
+        models_window,
+        new_models,
+    } = options.clone();
     if index >= dataset.len() {
         return Err(format!(
             "frame {index} is out of range: the dataset has {} frame(s)",
@@ -159,6 +168,7 @@ pub fn render(
         frame: index,
         point_cloud: point_cloud || view == RenderView::Cloud,
         compare,
+        show_confidence: confidence,
         layout,
         graph_focus: focus,
         ..Settings::default()
@@ -195,6 +205,20 @@ pub fn render(
         std::thread::sleep(Duration::from_millis(10));
     }
     let load_ms = harness.state().current.as_ref().map_or(0.0, |c| c.load_ms);
+    if confidence {
+        let ctx = harness.ctx.clone();
+        harness
+            .state_mut()
+            .apply(&ctx, super::UiCommand::NextLeastConfident);
+    }
+    harness.state_mut().model_sets.window_open = models_window;
+    if let Some(dir) = new_models {
+        let set = super::model_set::ModelSet::load(&dir)?;
+        harness.state_mut().model_sets.candidate = Some(super::model_set::Retrained {
+            set,
+            report: vec![format!("loaded from {}", dir.display())],
+        });
+    }
     if let Some(region) = select {
         let regions = harness
             .state()

@@ -204,7 +204,7 @@ pub(super) fn open_frame_3(dir: &std::path::Path) -> Harness<'static, ViewerApp>
 }
 
 /// An object supported by another object, and a wall that is neither, as shown regions.
-fn supported_and_wall(app: &ViewerApp) -> (usize, usize) {
+pub(super) fn supported_and_wall(app: &ViewerApp) -> (usize, usize) {
     let cl = support_graph::frame::classes::ClassList::builtin();
     let ed = app.editor.as_ref().unwrap();
     let wall = cl.working_id("wall").unwrap();

@@ -11,7 +11,8 @@ use support_graph::regions::truth::RegionSupporter;
 
 use super::cloud_view::{self, CloudData, Orbit};
 use super::{
-    GraphSource, Mode, UiCommand, ViewLayout, ViewerApp, compare, graph_view, image_view, render,
+    GraphSource, Mode, UiCommand, ViewLayout, ViewerApp, compare, confidence_view, graph_view,
+    image_view, render,
 };
 
 /// In the three-views layout, the most of the image column's height the image takes; the
@@ -27,6 +28,11 @@ impl ViewerApp {
             return;
         };
         let generation = self.editor.as_ref().map_or(0, |e| e.generation);
+        let confidence = if self.settings.show_confidence {
+            self.shown_confidence()
+        } else {
+            Vec::new()
+        };
         let three = self.solo.is_none() && self.settings.layout == ViewLayout::ThreeViews;
         // The point cloud's vertices are rebuilt only when frame, colouring, selection or
         // the annotation change.
@@ -111,7 +117,8 @@ impl ViewerApp {
                     let h = (w * aspect).min(ui.available_height() * IMAGE_SHARE);
                     image_out = ui
                         .allocate_ui(egui::vec2(w, h), |ui| {
-                            image_view::show(
+                            let area = ui.available_rect_before_wrap();
+                            let out = image_view::show(
                                 ui,
                                 r,
                                 tex,
@@ -121,7 +128,14 @@ impl ViewerApp {
                                 self.selected,
                                 &mut self.drag,
                                 self.mode == Mode::Draw,
-                            )
+                            );
+                            if let (true, Some(screen)) =
+                                (self.settings.show_confidence, self.view.screen)
+                            {
+                                let painter = ui.painter_at(area);
+                                confidence_view::image_rings(&painter, r, screen, &confidence);
+                            }
+                            out
                         })
                         .inner;
                     if let Some(data) = &self.cloud {
@@ -130,6 +144,7 @@ impl ViewerApp {
                 } else if let (Some(data), true) = (&self.cloud, self.settings.point_cloud) {
                     cloud_view::show(&mut cols[ic], data, &mut self.orbit);
                 } else {
+                    let area = cols[ic].available_rect_before_wrap();
                     image_out = image_view::show(
                         &mut cols[ic],
                         r,
@@ -141,6 +156,11 @@ impl ViewerApp {
                         &mut self.drag,
                         self.mode == Mode::Draw,
                     );
+                    if let (true, Some(screen)) = (self.settings.show_confidence, self.view.screen)
+                    {
+                        let painter = cols[ic].painter_at(area);
+                        confidence_view::image_rings(&painter, r, screen, &confidence);
+                    }
                 }
             }
             let Some(gc) = graph_col else { return };
@@ -181,6 +201,23 @@ impl ViewerApp {
                         judged,
                         self.settings.graph_focus,
                     );
+                    if self.settings.show_confidence {
+                        // Vertices of the annotation's graph name shown regions; the others
+                        // name the regions as loaded.
+                        let own = compare.is_none()
+                            && self.settings.graph_source == GraphSource::Annotation;
+                        let ed = self.editor.as_ref();
+                        let painter = cols[gc].painter_at(rect);
+                        confidence_view::graph_rings(&painter, g, &self.graph_state.drawn, |v| {
+                            let k = if own {
+                                v
+                            } else {
+                                let ed = ed?;
+                                ed.region_of(ed.object_of_base(v)?)?
+                            };
+                            confidence.get(k).copied().flatten()
+                        });
+                    }
                     if let Some((_, c)) = &compare {
                         compare::overlay(&cols[gc], rect, c);
                     }

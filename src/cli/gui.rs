@@ -74,6 +74,16 @@ pub struct RenderArgs {
     /// set by hand, then inference again with it held), each until its frame is rendered.
     #[arg(long)]
     pub edit: bool,
+    /// Each object's supporter confidence as rings (red unsure to green sure), the least
+    /// confident object selected.
+    #[arg(long)]
+    pub confidence: bool,
+    /// The Models window open (the model set in use, held-out accuracy).
+    #[arg(long)]
+    pub models_window: bool,
+    /// A model set (`train all --out DIR`) shown in the Models window as the new one.
+    #[arg(long, value_name = "DIR")]
+    pub new_models: Option<PathBuf>,
     /// How the whole-window view shows the views: image or point cloud beside the graph, or
     /// all three at once.
     #[arg(long, value_enum, default_value = "side-by-side")]
@@ -165,6 +175,9 @@ pub fn render(a: &RenderArgs) -> Result<()> {
         layout: a.layout,
         select: a.select,
         focus: a.focus,
+        confidence: a.confidence,
+        models_window: a.models_window,
+        new_models: a.new_models.clone(),
     };
     let stats = app::render::render(dataset, models, frame, a.view, size, &options, out)
         .map_err(anyhow::Error::msg)
