@@ -446,3 +446,173 @@ fn derived_regions_name_neighbours_by_the_new_ids() {
         assert_eq!(got.neighbours, want.neighbours, "region {}", got.id);
     }
 }
+
+/// The regions of `f` with the other regions' basis.
+fn basis(
+    origin: support_graph::graph::annotation::RegionOrigin,
+    regions: &[support_graph::regions::Region],
+    f: &AnnotatedFrame,
+) -> support_graph::graph::annotation::RegionBasis {
+    support_graph::graph::annotation::RegionBasis::of(
+        origin,
+        regions,
+        f.frame.width(),
+        f.frame.height(),
+    )
+}
+
+#[test]
+fn an_annotation_file_records_its_regions_and_refuses_other_regions() {
+    use support_graph::graph::annotation::RegionOrigin;
+    let models = Models::shipped().unwrap();
+    let f = frame(6104);
+    let a = inferred(&f, &models);
+    let labels = basis(RegionOrigin::Labels, &f.regions, &f);
+    assert_eq!(a.regions, labels);
+    assert_eq!(a.regions.count, Some(f.regions.len()));
+    assert!(a.check_regions(&labels).is_ok());
+    // Saved and read back with its regions, as version 2.
+    let dir = std::env::temp_dir().join(format!("sg-annotation-basis-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let folder = AnnotationFolder::new(&dir);
+    let d = a.derive(&f.frame, &f.analysis, &f.regions);
+    folder
+        .save(
+            &a,
+            &a.graph(&f.analysis, &d, &GraphConfig::default()),
+            &AtomicWriter,
+        )
+        .unwrap();
+    let text = std::fs::read_to_string(folder.annotation_path(&a.frame.name)).unwrap();
+    let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(json["version"], 2);
+    assert_eq!(json["regions"]["origin"]["source"], "labels");
+    assert_eq!(json["regions"]["count"], f.regions.len());
+    assert!(
+        json["regions"]["fingerprint"]
+            .as_str()
+            .unwrap()
+            .starts_with("fnv1a64:")
+    );
+    let loaded = folder.load_annotation(&a.frame.name).unwrap().unwrap();
+    assert_eq!(loaded, a);
+    // Detection regions of the same frame: refused, naming both sources.
+    let dets = support_graph::regions::simulate::SimulatedDetector::default().detect(&f.frame);
+    let detected = support_graph::pipeline::prepare_detected(&f.frame, &dets);
+    let on_detections = basis(
+        RegionOrigin::Detections {
+            file: "dets.json".into(),
+        },
+        &detected.regions,
+        &f,
+    );
+    let err = loaded
+        .check_regions(&on_detections)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("made on label regions") && err.contains("detections from dets.json"),
+        "{err}"
+    );
+    // The same number of label regions with one pixel moved from one to another: refused.
+    let mut moved = f.regions.clone();
+    let p = moved[0].pixels.pop().unwrap();
+    moved[1].pixels.push(p);
+    moved[1].pixels.sort_unstable();
+    let other = basis(RegionOrigin::Labels, &moved, &f);
+    assert_eq!(other.count, labels.count);
+    assert!(loaded.check_regions(&other).is_err());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn automatic_regions_of_other_settings_refuse_an_annotation_made_on_the_defaults() {
+    use support_graph::graph::annotation::RegionOrigin;
+    use support_graph::regions::segment::{SegmentConfig, automatic_regions};
+    use support_graph::regions::{FrameGeometry, RegionConfig};
+    let f = frame(6105);
+    let geo = FrameGeometry {
+        cloud: &f.analysis.cloud,
+        normals: &f.analysis.normals,
+        alignment: &f.analysis.alignment,
+    };
+    let defaults = SegmentConfig::default();
+    let regions = automatic_regions(&f.frame, &geo, &defaults, &RegionConfig::default());
+    let a = Annotation::from_regions(&f.frame, &regions, &[], &[]);
+    let made_on = basis(RegionOrigin::Automatic { settings: defaults }, &regions, &f);
+    assert_eq!(a.regions, made_on);
+    assert!(a.check_regions(&made_on).is_ok());
+    let changed = SegmentConfig {
+        scale: defaults.scale * 4.0,
+        ..defaults
+    };
+    let others = automatic_regions(&f.frame, &geo, &changed, &RegionConfig::default());
+    let err = a
+        .check_regions(&basis(
+            RegionOrigin::Automatic { settings: changed },
+            &others,
+            &f,
+        ))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("automatic regions (default settings)")
+            && err.contains("automatic regions (other settings)"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_version_1_file_reads_as_label_regions_unfingerprinted() {
+    use support_graph::graph::annotation::{RegionBasis, RegionOrigin};
+    let models = Models::shipped().unwrap();
+    let f = frame(6106);
+    let a = inferred(&f, &models);
+    let mut json: serde_json::Value = serde_json::to_value(&a).unwrap();
+    let obj = json.as_object_mut().unwrap();
+    obj.remove("regions");
+    obj.insert("version".into(), 1.into());
+    let dir = std::env::temp_dir().join(format!("sg-annotation-v1-{}", std::process::id()));
+    let _ = std::fs::create_dir_all(&dir);
+    let path = dir.join("old.annotation.json");
+    std::fs::write(&path, serde_json::to_string(&json).unwrap()).unwrap();
+    let old = support_graph::graph::store::read_annotation(&path)
+        .unwrap()
+        .unwrap();
+    assert_eq!(old.regions, RegionBasis::default());
+    assert_eq!(old.objects, a.objects);
+    // On the frame's label regions it attaches; on detections, or on fewer regions than it
+    // names, it does not.
+    let labels = basis(RegionOrigin::Labels, &f.regions, &f);
+    assert!(old.check_regions(&labels).is_ok());
+    let dets = support_graph::regions::simulate::SimulatedDetector::default().detect(&f.frame);
+    let detected = support_graph::pipeline::prepare_detected(&f.frame, &dets);
+    let err = old
+        .check_regions(&basis(
+            RegionOrigin::Detections {
+                file: "d.json".into(),
+            },
+            &detected.regions,
+            &f,
+        ))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("unfingerprinted"), "{err}");
+    let fewer = basis(RegionOrigin::Labels, &f.regions[..2], &f);
+    assert!(old.check_regions(&fewer).is_err());
+    // A version this build does not know: a clear error naming the file.
+    obj_version(&mut json, 3);
+    std::fs::write(&path, serde_json::to_string(&json).unwrap()).unwrap();
+    let err = support_graph::graph::store::read_annotation(&path)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("old.annotation.json") && err.contains("version: 3"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn obj_version(json: &mut serde_json::Value, v: u32) {
+    json["version"] = v.into();
+}

@@ -13,6 +13,7 @@ use crate::frame::Frame;
 use crate::frame::classes::ClassList;
 use crate::frame::support::SupportType;
 use crate::geometry::FrameAnalysis;
+use crate::regions::segment::SegmentConfig;
 use crate::regions::truth::RegionSupporter;
 use crate::regions::{FrameGeometry, Region, RegionConfig, RegionSource, build_region, finish};
 use crate::support::energy::{FrameInference, HeldSupport};
@@ -22,8 +23,152 @@ use super::model::{FrameRef, Provenance, Relation, RelationEdge, SceneGraph};
 
 /// Format name of `*.annotation.json`.
 pub const ANNOTATION_FORMAT: &str = "support-graph/annotation";
-/// The version this build reads and writes.
-pub const ANNOTATION_VERSION: u32 = 1;
+/// The version this build writes; it reads this one and every earlier one. Version 2 added
+/// [`Annotation::regions`] and the objects' pixel runs (`added`, `removed`).
+pub const ANNOTATION_VERSION: u32 = 2;
+
+/// Where the regions an annotation names by their ids came from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "source", rename_all = "lowercase", deny_unknown_fields)]
+pub enum RegionOrigin {
+    /// The frame's ground-truth labels, one region per instance.
+    Labels,
+    /// Detections plus superpixels (as `infer --detections` builds them) from the detection
+    /// file of this name (empty when not known).
+    Detections { file: String },
+    /// The automatic class-agnostic segmentation with these settings.
+    Automatic { settings: SegmentConfig },
+}
+
+impl std::fmt::Display for RegionOrigin {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RegionOrigin::Labels => write!(f, "label regions"),
+            RegionOrigin::Detections { file } if file.is_empty() => write!(f, "detections"),
+            RegionOrigin::Detections { file } => write!(f, "detections from {file}"),
+            RegionOrigin::Automatic { settings } if *settings == SegmentConfig::default() => {
+                write!(f, "automatic regions (default settings)")
+            }
+            RegionOrigin::Automatic { .. } => write!(f, "automatic regions (other settings)"),
+        }
+    }
+}
+
+/// The regions an annotation indexes: where they came from, how many, and a fingerprint of
+/// the frame's per-pixel region map, so that an annotation is never attached to other
+/// regions than it was made on. A version 1 file records none of it: it reads as label
+/// regions, unfingerprinted.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RegionBasis {
+    pub origin: RegionOrigin,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub count: Option<usize>,
+    /// [`region_fingerprint`] of the regions.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fingerprint: Option<String>,
+}
+
+impl Default for RegionBasis {
+    /// What a version 1 file stands for: label regions, unfingerprinted.
+    fn default() -> Self {
+        Self {
+            origin: RegionOrigin::Labels,
+            count: None,
+            fingerprint: None,
+        }
+    }
+}
+
+impl RegionBasis {
+    /// The basis of `regions` of a `width` x `height` frame, from `origin`.
+    #[must_use]
+    pub fn of(origin: RegionOrigin, regions: &[Region], width: u32, height: u32) -> Self {
+        Self {
+            origin,
+            count: Some(regions.len()),
+            fingerprint: Some(region_fingerprint(regions, width, height)),
+        }
+    }
+
+    /// `regions` with the origin their sources tell (detections and automatic regions from
+    /// an unknown file and the default settings).
+    #[must_use]
+    pub fn guess(regions: &[Region], width: u32, height: u32) -> Self {
+        let origin = if regions
+            .iter()
+            .any(|r| r.source == RegionSource::Segmentation)
+        {
+            RegionOrigin::Automatic {
+                settings: SegmentConfig::default(),
+            }
+        } else if regions
+            .iter()
+            .any(|r| matches!(r.source, RegionSource::Detection | RegionSource::Geometry))
+        {
+            RegionOrigin::Detections {
+                file: String::new(),
+            }
+        } else {
+            RegionOrigin::Labels
+        };
+        Self::of(origin, regions, width, height)
+    }
+
+    /// Whether an annotation made on `self` names the same regions as `current` (the basis of
+    /// the regions a frame has now): same count and fingerprint; an unfingerprinted
+    /// (version 1) annotation was made on the frame's own regions, labels or, on a frame
+    /// without labels, the automatic ones.
+    #[must_use]
+    pub fn agrees_with(&self, current: &RegionBasis) -> bool {
+        match (&self.fingerprint, &current.fingerprint) {
+            (Some(a), Some(b)) => a == b && self.count == current.count,
+            _ => !matches!(current.origin, RegionOrigin::Detections { .. }),
+        }
+    }
+}
+
+impl std::fmt::Display for RegionBasis {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match (self.count, &self.fingerprint) {
+            (Some(n), Some(fp)) => write!(f, "{} ({n} regions, {fp})", self.origin),
+            _ => write!(f, "{} (unfingerprinted: annotation version 1)", self.origin),
+        }
+    }
+}
+
+/// A fingerprint of the regions of a `width` x `height` frame: FNV-1a (64 bits) of the size
+/// and the per-pixel region map (each pixel's region id, `u32::MAX` for none, little-endian),
+/// as `fnv1a64:` and 16 hex digits. Regions with the same ids over the same pixels have the
+/// same fingerprint, whatever else differs.
+#[must_use]
+pub fn region_fingerprint(regions: &[Region], width: u32, height: u32) -> String {
+    use std::hash::Hasher;
+    let n = width as usize * height as usize;
+    let mut map = vec![u32::MAX; n];
+    for r in regions {
+        for &p in &r.pixels {
+            if let Some(m) = map.get_mut(p as usize) {
+                *m = u32::try_from(r.id).unwrap_or(u32::MAX);
+            }
+        }
+    }
+    let mut h = fnv::FnvHasher::default();
+    h.write(&width.to_le_bytes());
+    h.write(&height.to_le_bytes());
+    for m in map {
+        h.write(&m.to_le_bytes());
+    }
+    format!("fnv1a64:{:016x}", h.finish())
+}
+
+/// An annotation opened on other regions than it was made on.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("it was made on {recorded}, but the frame's regions are {current}")]
+pub struct RegionMismatch {
+    pub recorded: Box<RegionBasis>,
+    pub current: Box<RegionBasis>,
+}
 
 /// One object of the annotation.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -99,6 +244,10 @@ pub struct Annotation {
     #[serde(default)]
     pub relations: Vec<RelationOverride>,
     pub provenance: Provenance,
+    /// The regions [`AnnotatedObject::parts`] name (absent in version 1 files: label
+    /// regions, unfingerprinted).
+    #[serde(default)]
+    pub regions: RegionBasis,
 }
 
 /// One change an annotator makes. Objects are named by their index in
@@ -221,6 +370,7 @@ impl Annotation {
             .collect();
         Self::new(
             frame,
+            RegionBasis::guess(regions, frame.width(), frame.height()),
             cl.scene_types.get(inference.scene_type).cloned(),
             objects,
             Provenance {
@@ -236,6 +386,7 @@ impl Annotation {
 
     fn new(
         frame: &Frame,
+        regions: RegionBasis,
         scene_type: Option<String>,
         objects: Vec<AnnotatedObject>,
         provenance: Provenance,
@@ -248,6 +399,31 @@ impl Annotation {
             objects,
             relations: Vec::new(),
             provenance,
+            regions,
+        }
+    }
+
+    /// The annotation, recorded as made on the regions of `basis` (in place of what the
+    /// regions' sources tell: the detection file's name, the segmentation's settings).
+    #[must_use]
+    pub fn on_regions(mut self, basis: RegionBasis) -> Self {
+        self.regions = basis;
+        self
+    }
+
+    /// Whether the annotation may be attached to regions of basis `current` (the regions a
+    /// frame has now; `count` of them): it was made on the same regions
+    /// ([`RegionBasis::agrees_with`]) and names none beyond them.
+    pub fn check_regions(&self, current: &RegionBasis) -> Result<(), RegionMismatch> {
+        let n = current.count.unwrap_or(usize::MAX);
+        let in_range = self.objects.iter().all(|o| o.parts.iter().all(|&p| p < n));
+        if self.regions.agrees_with(current) && in_range {
+            Ok(())
+        } else {
+            Err(RegionMismatch {
+                recorded: Box::new(self.regions.clone()),
+                current: Box::new(current.clone()),
+            })
         }
     }
 
@@ -281,6 +457,7 @@ impl Annotation {
             .collect();
         Self::new(
             frame,
+            RegionBasis::guess(regions, frame.width(), frame.height()),
             frame
                 .scene_type
                 .and_then(|s| cl.scene_types.get(s).cloned()),

@@ -223,9 +223,9 @@ pub fn read_annotation(path: &Path) -> Result<Option<Annotation>, GraphError> {
         .get("version")
         .and_then(serde_json::Value::as_u64)
         .unwrap_or(0);
-    if version != u64::from(ANNOTATION_VERSION) {
+    if version == 0 || version > u64::from(ANNOTATION_VERSION) {
         return Err(err(format!(
-            "version: {version} is not a version this build reads ({ANNOTATION_VERSION})"
+            "version: {version} is not a version this build reads (1 to {ANNOTATION_VERSION})"
         )));
     }
     let a: Annotation = serde_path_to_error::deserialize(value)
