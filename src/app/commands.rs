@@ -55,6 +55,11 @@ pub enum UiCommand {
     /// Strokes on the image move the pixels under the brush to the selected object.
     Brush,
     OpenDataset,
+    /// Asks for a detection file ([`UiCommand::LoadDetections`] with it).
+    OpenDetections,
+    /// Frames not yet annotated open with the regions of this detection file (detections
+    /// plus superpixels, as `infer --detections` builds them).
+    LoadDetections(std::path::PathBuf),
     ChooseAnnotationFolder,
     ExportAnnotations,
     Help,
@@ -72,8 +77,9 @@ pub enum UiCommand {
 
 impl UiCommand {
     /// The commands with a shortcut and a menu entry, in menu order.
-    pub const ALL: [UiCommand; 38] = [
+    pub const ALL: [UiCommand; 39] = [
         UiCommand::OpenDataset,
+        UiCommand::OpenDetections,
         UiCommand::ChooseAnnotationFolder,
         UiCommand::Save,
         UiCommand::ExportAnnotations,
@@ -154,11 +160,13 @@ impl UiCommand {
             UiCommand::SplitObject => vec![KeyboardShortcut::new(Modifiers::SHIFT, Key::S)],
             UiCommand::Brush => vec![KeyboardShortcut::new(Modifiers::SHIFT, Key::B)],
             UiCommand::OpenDataset => vec![cmd(Key::O)],
+            UiCommand::OpenDetections => vec![cmd(Key::D)],
             UiCommand::ChooseAnnotationFolder => vec![cmd_shift(Key::O)],
             UiCommand::ExportAnnotations => vec![cmd(Key::E)],
             UiCommand::Help => vec![key(Key::F1), key(Key::Questionmark)],
             UiCommand::Edit(_)
             | UiCommand::OpenFrame(_)
+            | UiCommand::LoadDetections(_)
             | UiCommand::Select(_)
             | UiCommand::RecoverEdits
             | UiCommand::DiscardRecovery => Vec::new(),
@@ -203,6 +211,8 @@ impl UiCommand {
             UiCommand::SplitObject => "Split the object (draw a cut across it)",
             UiCommand::Brush => "Brush pixels into the object (drag; Esc ends)",
             UiCommand::OpenDataset => "Open dataset...",
+            UiCommand::OpenDetections => "Open detections...",
+            UiCommand::LoadDetections(_) => "Open detections",
             UiCommand::ChooseAnnotationFolder => "Annotation folder...",
             UiCommand::ExportAnnotations => "Export annotations (bundle and CSVs)",
             UiCommand::Help => "Keyboard shortcuts",
@@ -218,6 +228,8 @@ impl UiCommand {
     pub fn menu(&self) -> &'static str {
         match self {
             UiCommand::OpenDataset
+            | UiCommand::OpenDetections
+            | UiCommand::LoadDetections(_)
             | UiCommand::ChooseAnnotationFolder
             | UiCommand::Save
             | UiCommand::ExportAnnotations => "File",

@@ -153,6 +153,19 @@ impl ViewerApp {
                     self.open_dataset(&p);
                 }
             }
+            UiCommand::OpenDetections => {
+                let start = self.dataset.sources().first().and_then(|p| {
+                    if p.is_dir() {
+                        Some(p.clone())
+                    } else {
+                        p.parent().map(std::path::Path::to_path_buf)
+                    }
+                });
+                if let Some(p) = (self.pick_file)(start.as_deref()) {
+                    self.apply(ctx, UiCommand::LoadDetections(p));
+                }
+            }
+            UiCommand::LoadDetections(p) => self.load_detections(ctx, &p),
             UiCommand::ChooseAnnotationFolder => {
                 let start = self.folder.dir.clone();
                 if let Some(p) = (self.pick_folder)(Some(&start)) {
@@ -166,6 +179,15 @@ impl ViewerApp {
             UiCommand::Select(region) => self.selected = region,
             UiCommand::RecoverEdits => {
                 if let Some(a) = self.windows.recovery_offer.take() {
+                    if let Some(r) = self.current.as_ref()
+                        && let Err(e) = a.check_regions(&r.basis)
+                    {
+                        let p = self.folder.recovery_path(&a.frame.name);
+                        return self.tell_error(format!(
+                            "{}: not recovered: {e} (the file is left as it is)",
+                            p.display()
+                        ));
+                    }
                     if let (Some(ed), Some(r)) = (self.editor.as_mut(), self.current.as_mut()) {
                         *ed = Editor::new(a, r, true);
                         if let Some(t) = self.textures.as_mut() {
@@ -364,8 +386,9 @@ impl ViewerApp {
             self.tell("inference on all frames is already running");
             return;
         }
-        let todo: Vec<usize> = (0..self.dataset.len())
+        let todo: Vec<_> = (0..self.dataset.len())
             .filter(|i| !self.inferences.contains_key(i))
+            .map(|i| (i, self.region_request(i)))
             .collect();
         let ctx = ctx.clone();
         self.batch = self.worker.infer_all(todo, move || ctx.request_repaint());
@@ -378,6 +401,9 @@ impl ViewerApp {
         let (Some(ed), Some(r)) = (self.editor.as_mut(), self.current.as_ref()) else {
             return;
         };
+        if let Some(why) = ed.refused.clone() {
+            return self.tell_error(format!("not saved: {why} (the file is left as it is)"));
+        }
         let mut a = ed.annotation.clone();
         if !self.settings.annotator.trim().is_empty() {
             a.provenance.annotator = Some(self.settings.annotator.trim().to_owned());

@@ -35,6 +35,9 @@ pub struct Editor {
     pub generation: u64,
     /// How long the last edit took to show (derive, graph), milliseconds.
     pub edit_ms: f64,
+    /// Why the frame's saved annotation was not attached (it was made on other regions):
+    /// saving and autosaving this frame are refused, so that the file stays as it is.
+    pub refused: Option<String>,
 }
 
 impl Editor {
@@ -61,6 +64,7 @@ impl Editor {
             last_change: Instant::now(),
             generation: 0,
             edit_ms: 0.0,
+            refused: None,
         };
         e.refresh(r);
         e

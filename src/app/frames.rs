@@ -5,13 +5,13 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use support_graph::frame::Dataset;
-use support_graph::graph::annotation::Annotation;
+use support_graph::graph::annotation::{Annotation, RegionOrigin};
 use support_graph::graph::store::AnnotationFolder;
 
 use super::editor::Editor;
 use super::graph_view::GraphViewState;
 use super::image_view::FrameTextures;
-use super::worker::{FrameResult, Message, Worker};
+use super::worker::{FrameResult, Message, OpenDetections, RegionRequest, Worker};
 use super::{Mode, REINFER_WAIT, ViewerApp};
 
 impl ViewerApp {
@@ -33,8 +33,63 @@ impl ViewerApp {
         self.loading = Some(index);
         let ctx = ctx.clone();
         let cached = self.inferences.get(&index).cloned();
+        let regions = self.region_request(index);
         self.worker
-            .request(index, cached, move || ctx.request_repaint());
+            .request(index, regions, cached, move || ctx.request_repaint());
+    }
+
+    /// The regions frame `index` opens with: those its annotation (unsaved edits, else the
+    /// saved file) was made on; for a frame not yet annotated, the open detection file's,
+    /// else its own. An annotation made on detections of a file not open gets the frame's
+    /// own regions, and is refused when the frame opens ([`Self::open_annotation`]).
+    pub(super) fn region_request(&self, index: usize) -> RegionRequest {
+        let recorded = match self.pending.get(&index) {
+            Some(a) => Some(a.regions.origin.clone()),
+            None => self
+                .dataset
+                .frames()
+                .get(index)
+                .and_then(|f| self.folder.load_annotation(&f.name).ok().flatten())
+                .map(|a| a.regions.origin),
+        };
+        match recorded {
+            Some(RegionOrigin::Detections { file }) => match &self.detections {
+                Some(d) if d.name() == file => RegionRequest::Detections(Arc::clone(d)),
+                _ => RegionRequest::Own,
+            },
+            Some(RegionOrigin::Automatic { settings }) => RegionRequest::Automatic(settings),
+            Some(RegionOrigin::Labels) => RegionRequest::Own,
+            None => self
+                .detections
+                .clone()
+                .map_or(RegionRequest::Own, RegionRequest::Detections),
+        }
+    }
+
+    /// Opens a detection file for the dataset: frames not yet annotated open with its
+    /// regions (detections plus superpixels); annotated frames keep the regions their
+    /// annotation was made on. The open frame opens again.
+    pub(super) fn load_detections(&mut self, ctx: &egui::Context, path: &std::path::Path) {
+        let file = match support_graph::regions::detections::DetectionFile::read(path, None) {
+            Ok(f) => f,
+            Err(e) => return self.tell_error(format!("detections not opened: {e}")),
+        };
+        let n = file.frames.len();
+        self.detections = Some(Arc::new(OpenDetections {
+            path: path.to_path_buf(),
+            file,
+        }));
+        // Inference cached per frame was over the regions the frames had.
+        self.inferences.clear();
+        self.stash_editor();
+        self.current = None;
+        self.textures = None;
+        self.loading = None;
+        self.request(ctx, self.settings.frame);
+        self.tell(format!(
+            "opened {} ({n} frame(s)): frames not yet annotated open with its detections",
+            path.display()
+        ));
     }
 
     /// Opens another dataset (from the menu or a drop); unsaved edits are kept in their
@@ -81,6 +136,7 @@ impl ViewerApp {
     pub(super) fn stash_editor(&mut self) {
         if let Some(ed) = self.editor.take()
             && ed.dirty
+            && ed.refused.is_none()
         {
             if let Err(e) = self.folder.autosave(&ed.annotation, self.writer.as_ref()) {
                 self.tell_error(format!("autosave failed: {e}"));
@@ -91,34 +147,84 @@ impl ViewerApp {
 
     /// The editor on frame `r`, with the annotation it opens with ([`Self::open_annotation`]).
     pub(super) fn open_editor(&mut self, r: &mut FrameResult) {
-        let (a, dirty) = self.open_annotation(r);
-        self.editor = Some(Editor::new(a, r, dirty));
+        let (a, dirty, refused) = self.open_annotation(r);
+        let mut ed = Editor::new(a, r, dirty);
+        ed.refused = refused;
+        self.editor = Some(ed);
     }
 
     /// The annotation a frame opens with: unsaved edits, a saved annotation, its inference,
-    /// or its ground truth.
-    pub(super) fn open_annotation(&mut self, r: &FrameResult) -> (Annotation, bool) {
-        if let Some(a) = self.pending.remove(&r.index) {
-            return (a, true);
-        }
+    /// or its ground truth, each only when made on the regions the frame has now
+    /// ([`Annotation::check_regions`]). An annotation made on other regions is never
+    /// attached: the frame opens from inference, saving it is refused (the third value
+    /// says why) and the file stays as it is.
+    pub(super) fn open_annotation(
+        &mut self,
+        r: &FrameResult,
+    ) -> (Annotation, bool, Option<String>) {
         let name = r.frame.source.name.clone();
-        match self.folder.recovery(&name) {
-            Ok(Some(a)) => self.windows.recovery_offer = Some(a),
-            Ok(None) => {}
-            Err(e) => self.tell_error(format!("recovery file unreadable: {e}")),
+        let mut refused = None;
+        if let Some(a) = self.pending.remove(&r.index) {
+            match a.check_regions(&r.basis) {
+                Ok(()) => return (a, true, None),
+                Err(e) => {
+                    let p = self.folder.recovery_path(&name);
+                    eprintln!("support-graph: {}: unsaved edits {e}", p.display());
+                    let why = format!(
+                        "the unsaved edits in {} are on {}, not this frame's {}",
+                        file_name(&p),
+                        e.recorded.origin,
+                        e.current.origin
+                    );
+                    self.tell_error(format!("{why}: not shown, kept in that file"));
+                    refused = Some(why);
+                }
+            }
         }
-        match self.folder.load_annotation(&name) {
-            Ok(Some(a)) => return (a, false),
-            Ok(None) => {}
-            Err(e) => self.tell_error(format!(
-                "{e}; starting from inference (the file is left as it is)"
-            )),
+        if refused.is_none() {
+            match self.folder.recovery(&name) {
+                Ok(Some(a)) => self.windows.recovery_offer = Some(a),
+                Ok(None) => {}
+                Err(e) => self.tell_error(format!("recovery file unreadable: {e}")),
+            }
+            match self.folder.load_annotation(&name) {
+                Ok(Some(a)) => match a.check_regions(&r.basis) {
+                    Ok(()) => return (a, false, None),
+                    Err(e) => {
+                        // The whole story (path, counts, fingerprints) on the terminal; the
+                        // status bar shows at most a line.
+                        let p = self.folder.annotation_path(&name);
+                        eprintln!(
+                            "support-graph: {}: {e}; not shown, saving this frame refused (the file is left as it is)",
+                            p.display()
+                        );
+                        let why = format!(
+                            "{} is on {}, not this frame's {}",
+                            file_name(&p),
+                            e.recorded.origin,
+                            e.current.origin
+                        );
+                        let hint = match &a.regions.origin {
+                            RegionOrigin::Detections { file } if !file.is_empty() => {
+                                format!("open {file} (File > Open detections...); ")
+                            }
+                            _ => String::new(),
+                        };
+                        self.tell_error(format!("{why}: {hint}not shown, saving refused"));
+                        refused = Some(why);
+                    }
+                },
+                Ok(None) => {}
+                Err(e) => self.tell_error(format!(
+                    "{e}; starting from inference (the file is left as it is)"
+                )),
+            }
         }
         let a = match &r.inference {
             Some(inf) => Annotation::from_inference(&r.frame, &r.base_regions, inf),
             None => Annotation::from_regions(&r.frame, &r.base_regions, &r.truth, &r.truth_colours),
         };
-        (a, false)
+        (a.on_regions(r.basis.clone()), false, refused)
     }
 
     pub(super) fn receive(&mut self, ctx: &egui::Context) {
@@ -218,7 +324,7 @@ impl ViewerApp {
         let Some(ed) = self.editor.as_mut() else {
             return;
         };
-        if !ed.since_autosave {
+        if !ed.since_autosave || ed.refused.is_some() {
             return;
         }
         let wait = self.autosave_after - ed.last_change.elapsed().as_secs_f32();
@@ -262,4 +368,12 @@ impl ViewerApp {
             }
         }
     }
+}
+
+/// A path's file name, for the status bar.
+fn file_name(p: &std::path::Path) -> String {
+    p.file_name().map_or_else(
+        || p.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    )
 }

@@ -34,6 +34,8 @@ mod windows;
 mod worker;
 
 #[cfg(test)]
+mod detection_tests;
+#[cfg(test)]
 mod tests;
 #[cfg(test)]
 mod view_tests;
@@ -214,6 +216,11 @@ pub struct ViewerApp {
     autosave_after: f32,
     /// Asks for a folder (to open a dataset, to choose the annotation folder).
     pick_folder: dialogs::FolderDialog,
+    /// Asks for a detection file.
+    pick_file: dialogs::FileDialog,
+    /// The detection file opened (File > Open detections..., `gui --detections`): frames
+    /// not yet annotated open with its regions.
+    detections: Option<Arc<worker::OpenDetections>>,
     /// Compare mode's figures and edge judgements.
     compare: CompareMode,
 }
@@ -275,6 +282,8 @@ impl ViewerApp {
             solo: None,
             autosave_after: AUTOSAVE_SECS,
             pick_folder: dialogs::native_folder_dialog(),
+            pick_file: dialogs::native_json_dialog(),
+            detections: None,
             compare: CompareMode::default(),
         };
         app.read_statuses();
@@ -454,6 +463,7 @@ pub fn run(
     folder: AnnotationFolder,
     time_window: bool,
     classes: support_graph::regions::ClassCondition,
+    detections: Option<(PathBuf, support_graph::regions::detections::DetectionFile)>,
 ) -> Result<(), eframe::Error> {
     // Without an adapter the window would fail inside its setup: say what is missing.
     let info = adapter::probe().map_err(|e| eframe::Error::AppCreation(Box::new(e)))?;
@@ -485,6 +495,8 @@ pub fn run(
                 .unwrap_or_default();
             let mut app = ViewerApp::new(dataset, models, settings, folder);
             app.worker.classes = classes;
+            app.detections =
+                detections.map(|(path, file)| Arc::new(worker::OpenDetections { path, file }));
             if time_window {
                 // The first edit is timed without inference after it; the user's setting
                 // is put back at the end.

@@ -10,10 +10,13 @@ use support_graph::regions::ClassCondition;
 use support_graph::frame::{Dataset, Frame};
 use support_graph::geometry::FrameAnalysis;
 use support_graph::graph::SceneGraph;
+use support_graph::graph::annotation::{RegionBasis, RegionOrigin};
 use support_graph::graph::build::GraphConfig;
 use support_graph::pipeline::{self, PreparedFrame};
-use support_graph::regions::Region;
+use support_graph::regions::detections::DetectionFile;
+use support_graph::regions::segment::SegmentConfig;
 use support_graph::regions::truth::RegionSupporter;
+use support_graph::regions::{Region, RegionSource};
 use support_graph::support::cache::FeatureCache;
 use support_graph::support::energy::{FrameInference, HeldSupport, infer_cached};
 use support_graph::support::{InferenceInput, Method, Models, SupportConfig};
@@ -23,8 +26,11 @@ pub struct FrameResult {
     pub index: usize,
     pub frame: Arc<Frame>,
     pub analysis: Arc<FrameAnalysis>,
-    /// The regions the frame was loaded with (from labels); annotations name them.
+    /// The regions the frame was loaded with (labels, detections or automatic); annotations
+    /// name them.
     pub base_regions: Arc<Vec<Region>>,
+    /// Where the base regions came from, their count and fingerprint.
+    pub basis: RegionBasis,
     /// What the views show: the annotation's regions (or the base regions), with the
     /// region under each pixel (`u32::MAX` for none), each region's supporter and the graph.
     pub regions: Vec<Region>,
@@ -107,6 +113,34 @@ pub struct BatchProgress {
     pub cancel: AtomicBool,
 }
 
+/// A detection file opened in the viewer (File > Open detections..., `gui --detections`).
+pub struct OpenDetections {
+    pub path: std::path::PathBuf,
+    pub file: DetectionFile,
+}
+
+impl OpenDetections {
+    /// The file's name, as annotations record it.
+    pub fn name(&self) -> String {
+        self.path
+            .file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
+    }
+}
+
+/// Which regions a frame is opened with.
+#[derive(Clone)]
+pub enum RegionRequest {
+    /// The frame's own: its label regions, or the automatic regions (default settings)
+    /// where it has no labels.
+    Own,
+    /// The automatic segmentation with these settings.
+    Automatic(SegmentConfig),
+    /// Detections plus superpixels from an open detection file (the frame's own regions
+    /// where the file has no detections for it).
+    Detections(Arc<OpenDetections>),
+}
+
 /// Runs one job per request on its own thread.
 pub struct Worker {
     dataset: Arc<dyn Dataset>,
@@ -134,6 +168,7 @@ impl Worker {
     pub fn request(
         &self,
         index: usize,
+        regions: RegionRequest,
         cached: Option<FrameInference>,
         repaint: impl Fn() + Send + 'static,
     ) {
@@ -142,7 +177,14 @@ impl Worker {
         let sender = self.sender.clone();
         let classes = self.classes;
         std::thread::spawn(move || {
-            let message = match load(dataset.as_ref(), models.as_deref(), index, cached, classes) {
+            let message = match load(
+                dataset.as_ref(),
+                models.as_deref(),
+                index,
+                &regions,
+                cached,
+                classes,
+            ) {
                 Ok(r) => Message::Loaded(Box::new(r)),
                 Err(error) => Message::Failed { index, error },
             };
@@ -199,11 +241,11 @@ impl Worker {
         });
     }
 
-    /// Infers every frame of `indices` on a background thread (all cores), reporting each;
-    /// stops early when `progress.cancel` is set.
+    /// Infers every frame of `indices` (each with its regions) on a background thread (all
+    /// cores), reporting each; stops early when `progress.cancel` is set.
     pub fn infer_all(
         &self,
-        indices: Vec<usize>,
+        indices: Vec<(usize, RegionRequest)>,
         repaint: impl Fn() + Send + Sync + 'static,
     ) -> Option<Arc<BatchProgress>> {
         let models = self.models.clone()?;
@@ -228,8 +270,10 @@ impl Worker {
                 if p.cancel.load(Ordering::Relaxed) {
                     return;
                 }
-                let index = indices[k];
-                if let Ok(inference) = infer_frame(dataset.as_ref(), &models, index, classes)
+                let (index, regions) = &indices[k];
+                let index = *index;
+                if let Ok(inference) =
+                    infer_frame(dataset.as_ref(), &models, index, regions, classes)
                     && let Ok(s) = sender.lock()
                 {
                     let _ = s.send(Message::Inferred {
@@ -252,18 +296,57 @@ impl Worker {
     }
 }
 
-/// A frame with its geometry and label regions (automatic regions where it has no labels),
-/// and its inference where models are given
-/// (keeping the regions' features in `cache`).
+/// A frame prepared as it is opened: with its geometry and label regions (automatic
+/// regions where it has no labels), or the regions `request` asks for, their basis, whether
+/// it has ground truth, and its inference where models are given (keeping the regions'
+/// features in `cache`).
 fn prepare(
     dataset: &dyn Dataset,
     models: Option<&Models>,
     index: usize,
+    request: &RegionRequest,
     cache: Option<&mut FeatureCache>,
     classes: ClassCondition,
-) -> Result<(PreparedFrame, bool, Option<FrameInference>), String> {
-    let (f, annotation) = PreparedFrame::load(dataset, index).map_err(|e| e.to_string())?;
-    let f = super::automatic::with_automatic_regions(f);
+) -> Result<(PreparedFrame, RegionBasis, bool, Option<FrameInference>), String> {
+    let (mut f, annotation) = PreparedFrame::load(dataset, index).map_err(|e| e.to_string())?;
+    let origin = match request {
+        RegionRequest::Detections(d) => {
+            let name = f.frame.source.name.clone();
+            match d.file.for_frame(&d.path, &name, index) {
+                Ok(dets) => {
+                    dets.check_size(&d.path, f.frame.width(), f.frame.height())
+                        .map_err(|e| e.to_string())?;
+                    for w in f.use_detected(pipeline::prepare_detected(&f.frame, dets)) {
+                        eprintln!("support-graph: {name}: {w}");
+                    }
+                    Some(RegionOrigin::Detections { file: d.name() })
+                }
+                // A detection file need not cover every frame.
+                Err(_) => None,
+            }
+        }
+        RegionRequest::Automatic(settings) if *settings != SegmentConfig::default() => {
+            f.use_automatic_with(settings);
+            Some(RegionOrigin::Automatic {
+                settings: *settings,
+            })
+        }
+        RegionRequest::Automatic(_) | RegionRequest::Own => None,
+    };
+    let (f, origin) = if let Some(o) = origin {
+        (f, o)
+    } else {
+        let f = super::automatic::with_automatic_regions(f);
+        let o = if f.regions.iter().all(|r| r.source == RegionSource::Labels) {
+            RegionOrigin::Labels
+        } else {
+            RegionOrigin::Automatic {
+                settings: SegmentConfig::default(),
+            }
+        };
+        (f, o)
+    };
+    let basis = RegionBasis::of(origin, &f.regions, f.frame.width(), f.frame.height());
     let inference = models.map(|m| {
         pipeline::infer_cached(
             &f,
@@ -275,17 +358,18 @@ fn prepare(
             cache,
         )
     });
-    Ok((f, annotation.is_some(), inference))
+    Ok((f, basis, annotation.is_some(), inference))
 }
 
 fn infer_frame(
     dataset: &dyn Dataset,
     models: &Models,
     index: usize,
+    request: &RegionRequest,
     classes: ClassCondition,
 ) -> Result<FrameInference, String> {
-    prepare(dataset, Some(models), index, None, classes)?
-        .2
+    prepare(dataset, Some(models), index, request, None, classes)?
+        .3
         .ok_or_else(|| "no inference".to_owned())
 }
 
@@ -293,14 +377,30 @@ pub(super) fn load(
     dataset: &dyn Dataset,
     models: Option<&Models>,
     index: usize,
+    request: &RegionRequest,
     cached: Option<FrameInference>,
     classes: ClassCondition,
 ) -> Result<FrameResult, String> {
     let t = Instant::now();
-    // A cached inference is used as it is: the frame is not inferred again.
-    let models = if cached.is_some() { None } else { models };
     let mut features = FeatureCache::new();
-    let (f, annotated, inferred) = prepare(dataset, models, index, Some(&mut features), classes)?;
+    let (f, basis, annotated, mut inferred) =
+        prepare(dataset, None, index, request, None, classes)?;
+    // A cached inference over these regions is used as it is; otherwise the frame is
+    // inferred (the features kept).
+    let cached = cached.filter(|c| c.regions.len() == f.regions.len());
+    if cached.is_none()
+        && let Some(m) = models
+    {
+        inferred = Some(pipeline::infer_cached(
+            &f,
+            m,
+            &SupportConfig::default(),
+            Method::Full,
+            classes,
+            &[],
+            Some(&mut features),
+        ));
+    }
     let gcfg = GraphConfig::default();
     let inference = cached.or(inferred);
     let inferred_graph = inference
@@ -348,6 +448,7 @@ pub(super) fn load(
         supporters: Vec::new(),
         graph: None,
         base_regions: Arc::new(f.regions.clone()),
+        basis,
         frame: Arc::new(f.frame),
         analysis: Arc::new(f.analysis),
         inference,

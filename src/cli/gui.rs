@@ -33,6 +33,12 @@ pub struct GuiArgs {
     /// (default: one beside the .mat file).
     #[arg(long)]
     pub support: Option<PathBuf>,
+    /// A detection file (or COCO results) for the dataset: frames not yet annotated open
+    /// with its regions (detections plus superpixels, as `infer --detections` builds them);
+    /// annotated frames keep the regions their annotation was made on. The viewer's File >
+    /// Open detections... does the same.
+    #[arg(long)]
+    pub detections: Option<PathBuf>,
 }
 
 impl Default for GuiArgs {
@@ -44,6 +50,7 @@ impl Default for GuiArgs {
             time_window: false,
             classes: ClassCondition::default(),
             support: None,
+            detections: None,
         }
     }
 }
@@ -96,16 +103,25 @@ pub fn gui(a: GuiArgs) -> Result<()> {
         time_window,
         classes,
         support,
+        detections,
     } = a;
     let dataset = support_graph::open_dataset_with_support(&path, support.as_deref())
         .with_context(|| format!("opening {}", path.display()))?;
+    let detections = match detections {
+        Some(p) => {
+            let file = support_graph::regions::detections::DetectionFile::read(&p, None)
+                .with_context(|| format!("reading {}", p.display()))?;
+            Some((p, file))
+        }
+        None => None,
+    };
     #[cfg(feature = "gui")]
     {
         let models = support_graph::support::Models::shipped().map_err(|e| e.to_string());
         let folder = support_graph::graph::store::AnnotationFolder::new(
             annotations.unwrap_or_else(|| default_annotation_dir(&path)),
         );
-        if let Err(e) = app::run(dataset, models, folder, time_window, classes) {
+        if let Err(e) = app::run(dataset, models, folder, time_window, classes, detections) {
             eprintln!("support-graph: could not open a window ({e}); listing the dataset instead");
             super::default_action();
         }
@@ -113,7 +129,7 @@ pub fn gui(a: GuiArgs) -> Result<()> {
     }
     #[cfg(not(feature = "gui"))]
     {
-        drop((dataset, annotations, time_window, classes));
+        drop((dataset, annotations, time_window, classes, detections));
         eprintln!("support-graph: built without the `gui` feature; listing the dataset instead");
         super::default_action();
         Ok(())

@@ -114,6 +114,28 @@ impl PreparedFrame {
             warnings: Vec::new(),
         });
     }
+
+    /// [`Self::use_automatic`] with other settings of the segmentation than the defaults
+    /// (those an annotation was made with).
+    pub fn use_automatic_with(&mut self, settings: &crate::regions::segment::SegmentConfig) {
+        let analysis = analyse(&self.frame, None, &AlignConfig::default());
+        let geo = FrameGeometry {
+            cloud: &analysis.cloud,
+            normals: &analysis.normals,
+            alignment: &analysis.alignment,
+        };
+        let regions = crate::regions::segment::automatic_regions(
+            &self.frame,
+            &geo,
+            settings,
+            &RegionConfig::default(),
+        );
+        self.use_detected(DetectedFrame {
+            analysis,
+            regions,
+            warnings: Vec::new(),
+        });
+    }
 }
 
 /// Loads and prepares frames `indices` of a dataset on every core, in index order. A frame
