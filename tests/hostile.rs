@@ -714,3 +714,20 @@ fn render_without_an_adapter_fails_cleanly() {
     assert!(text(&o).contains("no graphics adapter"), "{}", text(&o));
     assert!(!out.exists());
 }
+
+/// `gui --detections` with a file that is missing or not detections: a message naming the
+/// file before any window opens.
+#[test]
+fn gui_with_a_bad_detection_file_names_it() {
+    let dir = std::env::temp_dir().join(format!("sg-gui-dets-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let missing = dir.join("missing-dets.json");
+    let out = fails(&["gui", "builtin", "--detections", s(&missing)]);
+    assert!(out.contains("missing-dets.json"), "{out}");
+    let bad = dir.join("not-dets.json");
+    std::fs::write(&bad, r#"{"format": "something else"}"#).unwrap();
+    let out = fails(&["gui", "builtin", "--detections", s(&bad)]);
+    assert!(out.contains("not-dets.json"), "{out}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
