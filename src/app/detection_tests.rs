@@ -149,5 +149,9 @@ fn opened_detections_switch_frames_not_annotated_and_annotated_frames_keep_their
         notice.text
     );
     assert_eq!(origin(&h), on_detections);
+    // Another dataset: the detection file was for this one.
+    h.state_mut()
+        .open_dataset(std::path::Path::new("synth:5:1"));
+    assert!(h.state().detections.is_none());
     let _ = std::fs::remove_dir_all(&dir);
 }

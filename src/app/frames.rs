@@ -109,6 +109,8 @@ impl ViewerApp {
                 self.loading = None;
                 self.pending.clear();
                 self.inferences.clear();
+                // A detection file is for the dataset it was opened for.
+                self.detections = None;
                 self.read_statuses();
                 self.tell(format!("opened {}", path.display()));
             }
