@@ -161,7 +161,12 @@ impl ViewerApp {
             self.loading = None;
             self.request(ctx, i);
         }
-        let rest: Vec<usize> = again.iter().copied().filter(|&i| Some(i) != open).collect();
+        let rest: Vec<_> = again
+            .iter()
+            .copied()
+            .filter(|&i| Some(i) != open)
+            .map(|i| (i, self.region_request(i)))
+            .collect();
         if !rest.is_empty() {
             let c = ctx.clone();
             self.batch = self.worker.infer_all(rest, move || c.request_repaint());
