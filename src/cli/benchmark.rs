@@ -56,6 +56,9 @@ pub struct BenchmarkArgs {
     /// Setting of the simulated detector for the detected-regions columns.
     #[arg(long, default_value = "default", value_parser = clap::builder::PossibleValuesParser::new(PRESETS))]
     pub detector: String,
+    /// Test frames run in parallel on this many threads (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
 }
 
 const METHODS: [Method; 3] = [Method::Full, Method::Structure, Method::Nearest];
@@ -363,7 +366,9 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
         .collect();
     let progress = bar(test.len(), "testing");
     let reused = std::sync::atomic::AtomicUsize::new(0);
-    let results = support_graph::util::parallel_map(test.len(), 0, |k| {
+    let threads = super::thread_count(a.threads);
+    let started = Instant::now();
+    let results = support_graph::util::parallel_map(test.len(), threads, |k| {
         let index = test[k];
         let path = frame_paths[k].clone();
         if let Some(r) = path.as_deref().and_then(|p| stored(p, &key)) {
@@ -380,6 +385,7 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
         progress.inc(1);
         Ok::<_, anyhow::Error>(r)
     });
+    let seconds = started.elapsed().as_secs_f64();
     progress.finish_and_clear();
     let mut frames = Vec::new();
     let mut skipped = 0;
@@ -432,7 +438,16 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
     }
     let t2 = table2(&frames);
     let t3 = table3(&frames);
-    print_tables(&frames, &t2, &t3);
+    print_tables(&frames, &t2, &t3, threads);
+    println!(
+        "{}",
+        super::throughput_line(
+            test.len() - n_reused,
+            seconds,
+            threads.min((test.len() - n_reused).max(1)),
+            "computed (each loaded, then inferred by three methods under four region conditions)"
+        )
+    );
     if let Some(out) = &a.out {
         write_outputs(
             out,
@@ -476,7 +491,12 @@ fn paper_figures() -> serde_json::Value {
     })
 }
 
-fn print_tables(frames: &[FrameResult], t2: &[[SupportScore; 3]; 4], t3: &[[(f64, f64); 3]; 4]) {
+fn print_tables(
+    frames: &[FrameResult],
+    t2: &[[SupportScore; 3]; 4],
+    t3: &[[(f64, f64); 3]; 4],
+    threads: usize,
+) {
     println!();
     println!(
         "Table 2: support accuracy over {} ground-truth objects (floor, walls and ceilings not \
@@ -541,10 +561,7 @@ fn print_tables(frames: &[FrameResult], t2: &[[SupportScore; 3]; 4], t3: &[[(f64
         "paper, NYUv2", 0.19, 0.16, 0.20, 0.07, 0.41, 0.15
     );
     println!();
-    println!(
-        "time per frame, ms (median, 95th percentile; {} threads over frames)",
-        std::thread::available_parallelism().map_or(1, std::num::NonZero::get)
-    );
+    println!("time per frame, ms (median, 95th percentile; {threads} threads over frames)");
     for (s, name) in STAGES.iter().enumerate() {
         let mut v: Vec<f64> = frames.iter().map(|f| f.times[s]).collect();
         println!(

@@ -67,6 +67,9 @@ pub struct InferArgs {
     /// Also write each frame's ground-truth graph `FRAME.graph.json` (where annotated) here.
     #[arg(long)]
     pub truth_out: Option<PathBuf>,
+    /// Frames run in parallel on this many threads (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
 }
 
 /// One of NYUv2's two splits.
@@ -162,9 +165,11 @@ pub fn run(a: &InferArgs) -> Result<()> {
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     }
     let bar = progress(indices.len(), "inferring");
+    let threads = super::thread_count(a.threads);
+    let started = std::time::Instant::now();
     let results = support_graph::util::parallel_map(
         indices.len(),
-        0,
+        threads,
         |k| -> Result<(FrameInference, SupportScore, FrameOutputs)> {
             let index = indices[k];
             let (mut f, annotation) = PreparedFrame::load(dataset.as_ref(), index)
@@ -224,6 +229,7 @@ pub fn run(a: &InferArgs) -> Result<()> {
             Ok((inf, score, outputs))
         },
     );
+    let seconds = started.elapsed().as_secs_f64();
     bar.finish_and_clear();
     let mut results = results.into_iter().collect::<Result<Vec<_>>>()?;
     write_outputs(
@@ -267,6 +273,15 @@ pub fn run(a: &InferArgs) -> Result<()> {
         "detected regions"
     };
     println!("{frames} frames ({condition}), LP integral in {integral}");
+    println!(
+        "{}",
+        super::throughput_line(
+            frames,
+            seconds,
+            threads.min(frames.max(1)),
+            "loaded, prepared and inferred (load, geometry, regions, inference, graph)"
+        )
+    );
     if total.objects > 0 {
         println!(
             "support accuracy {:.3} (with type {:.3}) over {} annotated objects ({ACCURACY_DEFINITION}), {condition}",

@@ -38,6 +38,41 @@ pub fn frame_list(requested: &[usize], len: usize) -> anyhow::Result<Vec<usize>>
     Ok(requested.to_vec())
 }
 
+/// NYUv2's labelled frames, for the projected time of a whole run.
+pub const NYUV2_FRAMES: usize = 1449;
+
+/// The threads `--threads` asks for: 0 (the default) is every core.
+#[must_use]
+pub fn thread_count(requested: usize) -> usize {
+    if requested == 0 {
+        std::thread::available_parallelism().map_or(1, std::num::NonZero::get)
+    } else {
+        requested
+    }
+}
+
+/// The batch throughput line: frames a second over the wall time of `frames` frames on
+/// `threads` threads, and what NYUv2's 1449 frames take at that rate.
+#[must_use]
+pub fn throughput_line(frames: usize, seconds: f64, threads: usize, what: &str) -> String {
+    if frames == 0 || seconds <= 0.0 {
+        return format!("throughput: no frames were {what}");
+    }
+    let rate = frames as f64 / seconds;
+    let projected = NYUV2_FRAMES as f64 / rate;
+    format!(
+        "throughput: {frames} frames {what} in {seconds:.2} s on {threads} thread{}: {rate:.2} \
+         frames a second, {:.1} ms a frame; NYUv2's {NYUV2_FRAMES} frames at this rate: {}",
+        if threads == 1 { "" } else { "s" },
+        1000.0 / rate,
+        if projected < 120.0 {
+            format!("{projected:.0} s")
+        } else {
+            format!("{:.1} min", projected / 60.0)
+        }
+    )
+}
+
 /// What `support-graph` does with no arguments where no window can open: it says what the
 /// viewer would show, the built-in sample of generated rooms.
 pub fn default_action() {
