@@ -8,7 +8,8 @@
 //! conditions), the same two ways.
 //!
 //! `cargo bench --bench batch` (release). `BATCH_FRAMES` sets the number of rooms (default
-//! 24). Wall time: run it on an otherwise idle machine.
+//! 24); `BATCH_DIR` keeps the files in that folder (default: a temporary one). Wall time: run
+//! it on an otherwise idle machine.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -45,9 +46,11 @@ fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(24);
-    let dir = tempfile::tempdir().expect("tempdir");
+    let temporary = tempfile::tempdir().expect("tempdir");
+    let dir =
+        std::env::var_os("BATCH_DIR").map_or_else(|| temporary.path().to_path_buf(), Into::into);
     let started = std::time::Instant::now();
-    let fixture = common::nyu_fixture::write_fixture(dir.path(), 21, count);
+    let fixture = common::nyu_fixture::write_fixture(&dir, 21, count);
     println!(
         "{count} generated rooms (seed 21) written as folders and as NYUv2's files in {:.1} s",
         started.elapsed().as_secs_f64()
