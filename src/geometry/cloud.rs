@@ -17,19 +17,19 @@ impl PointCloud {
     #[must_use]
     pub fn from_depth(depth: &DepthMap, k: &Intrinsics) -> Self {
         let (w, h) = (depth.width as usize, depth.height as usize);
-        let mut points = Vec::with_capacity(w * h);
         let (ifx, ify) = (1.0 / k.fx, 1.0 / k.fy);
-        for v in 0..h {
+        // x / z of each column, once per column (the same f64 product, rounded to f32).
+        let xs: Vec<f32> = (0..w).map(|u| ((u as f64 - k.cx) * ifx) as f32).collect();
+        let mut points = Vec::with_capacity(w * h);
+        for (v, row) in depth.metres.chunks_exact(w.max(1)).take(h).enumerate() {
             let yk = ((v as f64 - k.cy) * ify) as f32;
-            for u in 0..w {
-                let z = depth.metres[v * w + u];
+            points.extend(row.iter().zip(&xs).map(|(&z, &xk)| {
                 if z.is_finite() && z > 0.0 {
-                    let xk = ((u as f64 - k.cx) * ifx) as f32;
-                    points.push([xk * z, yk * z, z]);
+                    [xk * z, yk * z, z]
                 } else {
-                    points.push([f32::NAN; 3]);
+                    [f32::NAN; 3]
                 }
-            }
+            }));
         }
         Self {
             width: depth.width,

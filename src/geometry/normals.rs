@@ -1,59 +1,8 @@
-//! Surface normals for every valid pixel, from box-averaged neighbourhoods (integral images of
-//! the valid points), with one-sided differences where a depth edge cuts a neighbourhood, and
-//! oriented towards the camera.
+//! Surface normals for every valid pixel, from box-averaged neighbourhoods (separable box sums
+//! of the valid points), with one-sided differences where a depth edge cuts a neighbourhood,
+//! and oriented towards the camera.
 
 use super::cloud::PointCloud;
-
-/// Integral images of x, y, z and the count of valid points.
-struct Integral {
-    w: usize,
-    sums: Vec<[f64; 4]>,
-}
-
-impl Integral {
-    fn new(cloud: &PointCloud) -> Self {
-        let (w, h) = (cloud.width as usize, cloud.height as usize);
-        let mut sums = vec![[0.0; 4]; (w + 1) * (h + 1)];
-        for v in 0..h {
-            let mut row = [0.0; 4];
-            for u in 0..w {
-                let p = cloud.points[v * w + u];
-                if p[2].is_finite() {
-                    row[0] += f64::from(p[0]);
-                    row[1] += f64::from(p[1]);
-                    row[2] += f64::from(p[2]);
-                    row[3] += 1.0;
-                }
-                let above = sums[v * (w + 1) + u + 1];
-                sums[(v + 1) * (w + 1) + u + 1] = [
-                    above[0] + row[0],
-                    above[1] + row[1],
-                    above[2] + row[2],
-                    above[3] + row[3],
-                ];
-            }
-        }
-        Self { w, sums }
-    }
-
-    /// Mean of the valid points in columns u0..u1, rows v0..v1 (exclusive ends), with count.
-    fn mean(&self, u0: usize, v0: usize, u1: usize, v1: usize) -> Option<([f64; 3], f64)> {
-        let s = |u: usize, v: usize| self.sums[v * (self.w + 1) + u];
-        let (a, b, c, d) = (s(u1, v1), s(u0, v1), s(u1, v0), s(u0, v0));
-        let n = a[3] - b[3] - c[3] + d[3];
-        if n < 1.0 {
-            return None;
-        }
-        Some((
-            [
-                (a[0] - b[0] - c[0] + d[0]) / n,
-                (a[1] - b[1] - c[1] + d[1]) / n,
-                (a[2] - b[2] - c[2] + d[2]) / n,
-            ],
-            n,
-        ))
-    }
-}
 
 /// Normal per pixel (row-major, unit length, pointing towards the camera); NaN where the
 /// neighbourhood has too few points.
@@ -62,6 +11,91 @@ pub struct Normals {
     pub width: u32,
     pub height: u32,
     pub normals: Vec<[f32; 3]>,
+}
+
+/// The smoothed point around each pixel: the mean of the valid points in a (2s+1)^2 box clipped
+/// to the image, NaN where the box holds fewer than `min_count`; as x, y and z planes
+/// (row-major). The box sums run along rows, then along columns over whole rows, so that both
+/// passes are plain slice arithmetic the compiler vectorises.
+fn smoothed(cloud: &PointCloud, s: usize, min_count: f32) -> [Vec<f32>; 3] {
+    let (w, h) = (cloud.width as usize, cloud.height as usize);
+    // Along rows: planes of the row sums of x, y, z and the count.
+    let mut rows = [
+        vec![0.0_f32; w * h],
+        vec![0.0_f32; w * h],
+        vec![0.0_f32; w * h],
+        vec![0.0_f32; w * h],
+    ];
+    let mut line = [
+        vec![0.0_f32; w],
+        vec![0.0_f32; w],
+        vec![0.0_f32; w],
+        vec![0.0_f32; w],
+    ];
+    for v in 0..h {
+        let src = &cloud.points[v * w..(v + 1) * w];
+        for (u, p) in src.iter().enumerate() {
+            let ok = p[2].is_finite();
+            line[0][u] = if ok { p[0] } else { 0.0 };
+            line[1][u] = if ok { p[1] } else { 0.0 };
+            line[2][u] = if ok { p[2] } else { 0.0 };
+            line[3][u] = if ok { 1.0 } else { 0.0 };
+        }
+        for (plane, l) in rows.iter_mut().zip(&line) {
+            row_box_sum(l, s, &mut plane[v * w..(v + 1) * w]);
+        }
+    }
+    // Along columns: output row v is the sum of the row-sum rows v-s..=v+s (clipped).
+    let column_sum = |src: &[f32], v: usize, o: &mut [f32]| {
+        let (v0, v1) = (v.saturating_sub(s), (v + s + 1).min(h));
+        o.copy_from_slice(&src[v0 * w..(v0 + 1) * w]);
+        for k in v0 + 1..v1 {
+            for (a, b) in o.iter_mut().zip(&src[k * w..(k + 1) * w]) {
+                *a += b;
+            }
+        }
+    };
+    let [rx, ry, rz, rn] = rows;
+    let mut count = vec![0.0_f32; w * h];
+    for v in 0..h {
+        column_sum(&rn, v, &mut count[v * w..(v + 1) * w]);
+    }
+    drop(rn);
+    let mut sum = vec![0.0_f32; w];
+    [rx, ry, rz].map(|src| {
+        let mut mean = vec![0.0_f32; w * h];
+        for v in 0..h {
+            column_sum(&src, v, &mut sum);
+            let n = &count[v * w..(v + 1) * w];
+            for ((m, &a), &n) in mean[v * w..(v + 1) * w].iter_mut().zip(&sum).zip(n) {
+                *m = if n >= min_count { a / n } else { f32::NAN };
+            }
+        }
+        mean
+    })
+}
+
+/// `out[u]` = sum of `line[u-s..=u+s]`, clipped to the line.
+fn row_box_sum(line: &[f32], s: usize, out: &mut [f32]) {
+    let w = line.len();
+    for (u, o) in out.iter_mut().enumerate() {
+        if u >= s && u + s < w {
+            break;
+        }
+        *o = line[u.saturating_sub(s)..(u + s + 1).min(w)].iter().sum();
+    }
+    if w > 2 * s {
+        let inner = &mut out[s..w - s];
+        inner.copy_from_slice(&line[..w - 2 * s]);
+        for k in 1..=2 * s {
+            for (a, b) in inner.iter_mut().zip(&line[k..k + w - 2 * s]) {
+                *a += b;
+            }
+        }
+        for u in (w - s).max(s)..w {
+            out[u] = line[u - s..w].iter().sum();
+        }
+    }
 }
 
 /// Estimates normals. `radius` is the half size of the averaging window in pixels;
@@ -77,54 +111,57 @@ pub fn estimate(cloud: &PointCloud, radius: usize, edge_threshold: f64) -> Norma
             normals,
         };
     }
-    let integral = Integral::new(cloud);
     let r = radius;
     let s = (r / 2).max(1);
-    let min_count = ((2 * s + 1) * (2 * s + 1)) as f64 * 0.5;
+    let min_count = ((2 * s + 1) * (2 * s + 1)) as f32 * 0.5;
     // Smoothed point around each pixel: the mean of a (2s+1)^2 box, NaN where the box holds
     // too few points. Computed once per pixel: each normal reads five of them.
-    let mut smoothed = vec![[f64::NAN; 3]; w * h];
-    for v in 0..h {
-        let (v0, v1) = (v.saturating_sub(s), (v + s + 1).min(h));
-        for u in 0..w {
-            if let Some((m, n)) = integral.mean(u.saturating_sub(s), v0, (u + s + 1).min(w), v1)
-                && n >= min_count
-            {
-                smoothed[v * w + u] = m;
-            }
-        }
-    }
-    let smooth = |u: usize, v: usize| -> Option<[f64; 3]> {
-        let m = smoothed[v * w + u];
-        m[0].is_finite().then_some(m)
-    };
-    let near = |a: &[f64; 3], b: &[f64; 3]| (a[2] - b[2]).abs() <= edge_threshold * a[2].max(b[2]);
-    let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    let [sx, sy, sz] = smoothed(cloud, s, min_count);
+    let thr = edge_threshold as f32;
+    let valid: Vec<bool> = cloud.points.iter().map(|p| p[2].is_finite()).collect();
+    // Row by row, without branches (the compiler vectorises it): the tangent along each image
+    // axis is the central difference of the smoothed points r pixels either side, or the
+    // one-sided one where a depth edge cuts one side off; NaN where both sides are cut off.
+    let span = w - 2 * r;
+    let (mut nx, mut ny, mut nz) = (
+        vec![0.0_f32; span],
+        vec![0.0_f32; span],
+        vec![0.0_f32; span],
+    );
     for v in r..h - r {
-        for u in r..w - r {
-            if !cloud.valid(v * w + u) {
-                continue;
-            }
-            let Some(c) = smooth(u, v) else {
-                continue;
+        fn row(
+            plane: &[f32],
+            w: usize,
+            r: usize,
+            span: usize,
+            v: usize,
+            du: isize,
+            dv: isize,
+        ) -> &[f32] {
+            let start = ((v as isize + dv) * w as isize + r as isize + du) as usize;
+            &plane[start..start + span]
+        }
+        let row = |plane, du, dv| row(plane, w, r, span, v, du, dv);
+        let ri = r as isize;
+        let (cx, cy, cz) = (row(&sx, 0, 0), row(&sy, 0, 0), row(&sz, 0, 0));
+        let sides = [(-ri, 0), (ri, 0), (0, -ri), (0, ri)]
+            .map(|(du, dv)| (row(&sx, du, dv), row(&sy, du, dv), row(&sz, du, dv)));
+        let ok = &valid[v * w + r..v * w + r + span];
+        for u in 0..span {
+            let c = [cx[u], cy[u], cz[u]];
+            let side = |k: usize| {
+                let (x, y, z) = sides[k];
+                let p = [x[u], y[u], z[u]];
+                // NaN (no smoothed point) compares false: not near.
+                ((p[2] - c[2]).abs() <= thr * p[2].max(c[2]), p)
             };
-            // Tangent along one image axis: central difference, or one-sided across an edge.
-            let tangent = |a: Option<[f64; 3]>, b: Option<[f64; 3]>| -> Option<[f64; 3]> {
-                let a = a.filter(|p| near(p, &c));
-                let b = b.filter(|p| near(p, &c));
-                match (a, b) {
-                    (Some(a), Some(b)) => Some(sub(b, a)),
-                    (Some(a), None) => Some(sub(c, a)),
-                    (None, Some(b)) => Some(sub(b, c)),
-                    (None, None) => None,
-                }
+            let tangent = |(na, a): (bool, [f32; 3]), (nb, b): (bool, [f32; 3])| {
+                let a = if na { a } else { c };
+                let b = if nb { b } else { c };
+                (na || nb, [b[0] - a[0], b[1] - a[1], b[2] - a[2]])
             };
-            let Some(tu) = tangent(smooth(u - r, v), smooth(u + r, v)) else {
-                continue;
-            };
-            let Some(tv) = tangent(smooth(u, v - r), smooth(u, v + r)) else {
-                continue;
-            };
+            let (hu, tu) = tangent(side(0), side(1));
+            let (hv, tv) = tangent(side(2), side(3));
             // n = tv x tu points towards the camera for a surface facing it.
             let n = [
                 tv[1] * tu[2] - tv[2] * tu[1],
@@ -132,14 +169,21 @@ pub fn estimate(cloud: &PointCloud, radius: usize, edge_threshold: f64) -> Norma
                 tv[0] * tu[1] - tv[1] * tu[0],
             ];
             let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-            if len.is_nan() || len <= 1e-12 {
-                continue;
-            }
-            let mut n = [n[0] / len, n[1] / len, n[2] / len];
-            if n[0] * c[0] + n[1] * c[1] + n[2] * c[2] > 0.0 {
-                n = [-n[0], -n[1], -n[2]];
-            }
-            normals[v * w + u] = [n[0] as f32, n[1] as f32, n[2] as f32];
+            let len = if n[0] * c[0] + n[1] * c[1] + n[2] * c[2] > 0.0 {
+                -len
+            } else {
+                len
+            };
+            // A valid pixel with a smoothed point (NaN compares false) and both tangents.
+            let good = ok[u] && c[2].is_finite() && hu && hv && len.abs() > 1e-12;
+            let k = if good { len } else { f32::NAN };
+            nx[u] = n[0] / k;
+            ny[u] = n[1] / k;
+            nz[u] = n[2] / k;
+        }
+        let out = &mut normals[v * w + r..v * w + r + span];
+        for (((o, &x), &y), &z) in out.iter_mut().zip(&nx).zip(&ny).zip(&nz) {
+            *o = [x, y, z];
         }
     }
     Normals {
@@ -206,5 +250,230 @@ mod tests {
         // The box front faces the camera.
         let e = normals.normals[30 * 80 + 10];
         assert!(e[2] < -0.999, "{e:?}");
+    }
+
+    /// The f64 integral-image estimate the separable one replaced, kept as the reference.
+    mod reference {
+        use super::super::{Normals, PointCloud};
+
+        struct Integral {
+            w: usize,
+            sums: Vec<[f64; 4]>,
+        }
+
+        impl Integral {
+            fn new(cloud: &PointCloud) -> Self {
+                let (w, h) = (cloud.width as usize, cloud.height as usize);
+                let mut sums = vec![[0.0; 4]; (w + 1) * (h + 1)];
+                for v in 0..h {
+                    let mut row = [0.0; 4];
+                    for u in 0..w {
+                        let p = cloud.points[v * w + u];
+                        if p[2].is_finite() {
+                            row[0] += f64::from(p[0]);
+                            row[1] += f64::from(p[1]);
+                            row[2] += f64::from(p[2]);
+                            row[3] += 1.0;
+                        }
+                        let above = sums[v * (w + 1) + u + 1];
+                        sums[(v + 1) * (w + 1) + u + 1] = [
+                            above[0] + row[0],
+                            above[1] + row[1],
+                            above[2] + row[2],
+                            above[3] + row[3],
+                        ];
+                    }
+                }
+                Self { w, sums }
+            }
+
+            /// Mean of the valid points in columns u0..u1, rows v0..v1 (exclusive ends), with count.
+            fn mean(&self, u0: usize, v0: usize, u1: usize, v1: usize) -> Option<([f64; 3], f64)> {
+                let s = |u: usize, v: usize| self.sums[v * (self.w + 1) + u];
+                let (a, b, c, d) = (s(u1, v1), s(u0, v1), s(u1, v0), s(u0, v0));
+                let n = a[3] - b[3] - c[3] + d[3];
+                if n < 1.0 {
+                    return None;
+                }
+                Some((
+                    [
+                        (a[0] - b[0] - c[0] + d[0]) / n,
+                        (a[1] - b[1] - c[1] + d[1]) / n,
+                        (a[2] - b[2] - c[2] + d[2]) / n,
+                    ],
+                    n,
+                ))
+            }
+        }
+
+        /// The integral-image estimate in f64, as it was before the separable box sums: the
+        /// reference the faster one must agree with.
+        pub(super) fn reference(cloud: &PointCloud, radius: usize, edge_threshold: f64) -> Normals {
+            let (w, h) = (cloud.width as usize, cloud.height as usize);
+            let mut normals = vec![[f32::NAN; 3]; w * h];
+            if w < 2 * radius + 3 || h < 2 * radius + 3 {
+                return Normals {
+                    width: cloud.width,
+                    height: cloud.height,
+                    normals,
+                };
+            }
+            let integral = Integral::new(cloud);
+            let r = radius;
+            let s = (r / 2).max(1);
+            let min_count = ((2 * s + 1) * (2 * s + 1)) as f64 * 0.5;
+            // Smoothed point around each pixel: the mean of a (2s+1)^2 box, NaN where the box holds
+            // too few points. Computed once per pixel: each normal reads five of them.
+            let mut smoothed = vec![[f64::NAN; 3]; w * h];
+            for v in 0..h {
+                let (v0, v1) = (v.saturating_sub(s), (v + s + 1).min(h));
+                for u in 0..w {
+                    if let Some((m, n)) =
+                        integral.mean(u.saturating_sub(s), v0, (u + s + 1).min(w), v1)
+                        && n >= min_count
+                    {
+                        smoothed[v * w + u] = m;
+                    }
+                }
+            }
+            let smooth = |u: usize, v: usize| -> Option<[f64; 3]> {
+                let m = smoothed[v * w + u];
+                m[0].is_finite().then_some(m)
+            };
+            let near =
+                |a: &[f64; 3], b: &[f64; 3]| (a[2] - b[2]).abs() <= edge_threshold * a[2].max(b[2]);
+            let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+            for v in r..h - r {
+                for u in r..w - r {
+                    if !cloud.valid(v * w + u) {
+                        continue;
+                    }
+                    let Some(c) = smooth(u, v) else {
+                        continue;
+                    };
+                    // Tangent along one image axis: central difference, or one-sided across an edge.
+                    let tangent = |a: Option<[f64; 3]>, b: Option<[f64; 3]>| -> Option<[f64; 3]> {
+                        let a = a.filter(|p| near(p, &c));
+                        let b = b.filter(|p| near(p, &c));
+                        match (a, b) {
+                            (Some(a), Some(b)) => Some(sub(b, a)),
+                            (Some(a), None) => Some(sub(c, a)),
+                            (None, Some(b)) => Some(sub(b, c)),
+                            (None, None) => None,
+                        }
+                    };
+                    let Some(tu) = tangent(smooth(u - r, v), smooth(u + r, v)) else {
+                        continue;
+                    };
+                    let Some(tv) = tangent(smooth(u, v - r), smooth(u, v + r)) else {
+                        continue;
+                    };
+                    // n = tv x tu points towards the camera for a surface facing it.
+                    let n = [
+                        tv[1] * tu[2] - tv[2] * tu[1],
+                        tv[2] * tu[0] - tv[0] * tu[2],
+                        tv[0] * tu[1] - tv[1] * tu[0],
+                    ];
+                    let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+                    if len.is_nan() || len <= 1e-12 {
+                        continue;
+                    }
+                    let mut n = [n[0] / len, n[1] / len, n[2] / len];
+                    if n[0] * c[0] + n[1] * c[1] + n[2] * c[2] > 0.0 {
+                        n = [-n[0], -n[1], -n[2]];
+                    }
+                    normals[v * w + u] = [n[0] as f32, n[1] as f32, n[2] as f32];
+                }
+            }
+            Normals {
+                width: cloud.width,
+                height: cloud.height,
+                normals,
+            }
+        }
+    }
+
+    /// Compares the estimate with the reference on `cloud`: normals in both, normals in one
+    /// only, and the 99.9th percentile and largest angle between them (degrees).
+    fn compare(cloud: &PointCloud) -> (usize, usize, f64, f64) {
+        let new = estimate(cloud, 4, 0.05);
+        let old = reference::reference(cloud, 4, 0.05);
+        let (mut differ, mut angles) = (0_usize, Vec::new());
+        for (a, b) in new.normals.iter().zip(&old.normals) {
+            match (a[0].is_finite(), b[0].is_finite()) {
+                (true, true) => {
+                    // The angle from the cross product: acos near 1 would be all rounding.
+                    let (a, b) = (a.map(f64::from), b.map(f64::from));
+                    let d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+                    let c = [
+                        a[1] * b[2] - a[2] * b[1],
+                        a[2] * b[0] - a[0] * b[2],
+                        a[0] * b[1] - a[1] * b[0],
+                    ];
+                    let s = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
+                    angles.push(s.atan2(d).to_degrees());
+                }
+                (false, false) => {}
+                _ => differ += 1,
+            }
+        }
+        angles.sort_by(f64::total_cmp);
+        let p999 = angles
+            .get(angles.len() * 999 / 1000)
+            .copied()
+            .unwrap_or(0.0);
+        let worst = angles.last().copied().unwrap_or(0.0);
+        (angles.len(), differ, p999, worst)
+    }
+
+    #[test]
+    fn agrees_with_the_f64_integral_image_estimate_on_a_generated_room() {
+        let f = crate::synth::generate(1, 3, &crate::synth::SynthConfig::default()).frame;
+        let cloud = PointCloud::from_depth(&f.depth, &f.intrinsics);
+        let (both, differ, p999, worst) = compare(&cloud);
+        println!(
+            "generated: {both} normals in both, {differ} in one only; angle p99.9 {p999:.5} deg, max {worst:.4} deg"
+        );
+        assert!(both > 200_000, "{both}");
+        assert!(
+            differ * 10_000 < both,
+            "{differ} of {both} normals exist in one estimate only"
+        );
+        assert!(
+            p999 < 0.01 && worst < 0.05,
+            "p99.9 {p999} deg, max {worst} deg"
+        );
+    }
+
+    /// The same on the real NYUv2 frames in `../shared`: raw depth with holes, edges and
+    /// quantisation. Skipped with a message where `../shared` is missing, a failure when `CI`
+    /// is set.
+    #[test]
+    fn agrees_with_the_f64_integral_image_estimate_on_real_frames() {
+        let shared = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/nyuv2");
+        if !shared.join("README.md").is_file() {
+            assert!(
+                std::env::var_os("CI").is_none(),
+                "needs the NYUv2 samples at {}; CI is set, so this is a failure",
+                shared.display()
+            );
+            eprintln!("SKIPPED: no NYUv2 samples at {}", shared.display());
+            return;
+        }
+        let ds = crate::open_dataset(&shared).unwrap();
+        for index in [0, 1] {
+            let f = ds.load(index).unwrap();
+            let cloud = PointCloud::from_depth(&f.depth, &f.intrinsics);
+            let (both, differ, p999, worst) = compare(&cloud);
+            println!(
+                "frame {index}: {both} normals in both, {differ} in one only; angle p99.9 {p999:.5} deg, max {worst:.4} deg"
+            );
+            assert!(both > 100_000, "{both}");
+            assert!(
+                differ * 1_000 < both,
+                "{differ} of {both} normals exist in one estimate only"
+            );
+            assert!(p999 < 0.01, "p99.9 {p999} deg");
+        }
     }
 }
