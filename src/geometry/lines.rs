@@ -72,49 +72,65 @@ pub fn detect(rgb: &image::RgbImage, cloud: &PointCloud, cfg: &LineConfig) -> Ve
             grey[v * w + u] = s * 0.25;
         }
     }
-    // Gradients (2x2 differences, as LSD).
+    // Gradients (2x2 differences, as LSD): magnitude and unit direction (cos, sin of the
+    // gradient angle), so that growing a region needs no trigonometry.
     let mut mag = vec![0.0_f32; w * h];
-    let mut ang = vec![0.0_f32; w * h];
+    let mut dir = vec![[0.0_f32; 2]; w * h];
     for v in 0..h - 1 {
+        let (r0, r1) = (&grey[v * w..(v + 1) * w], &grey[(v + 1) * w..(v + 2) * w]);
+        let (m, d) = (&mut mag[v * w..(v + 1) * w], &mut dir[v * w..(v + 1) * w]);
         for u in 0..w - 1 {
-            let (a, b, c, d) = (
-                grey[v * w + u],
-                grey[v * w + u + 1],
-                grey[(v + 1) * w + u],
-                grey[(v + 1) * w + u + 1],
-            );
-            let gx = 0.5 * (b + d - a - c);
-            let gy = 0.5 * (c + d - a - b);
-            mag[v * w + u] = gx.hypot(gy);
-            ang[v * w + u] = gy.atan2(gx);
+            let (a, b, c, e) = (r0[u], r0[u + 1], r1[u], r1[u + 1]);
+            let gx = 0.5 * (b + e - a - c);
+            let gy = 0.5 * (c + e - a - b);
+            // hypot, correctly rounded: the squares of f32 values are exact in f64.
+            let g = (f64::from(gx) * f64::from(gx) + f64::from(gy) * f64::from(gy)).sqrt();
+            m[u] = g as f32;
+            if g > 0.0 {
+                d[u] = [(f64::from(gx) / g) as f32, (f64::from(gy) / g) as f32];
+            }
         }
     }
-    // Pixels by falling magnitude (bucket sort).
+    // Pixels by falling magnitude (a stable counting sort into buckets).
     let max = mag.iter().copied().fold(0.0_f32, f32::max);
     let min_g = cfg.min_gradient as f32;
     if max <= min_g {
         return Vec::new();
     }
     let buckets = 1024;
-    let mut order: Vec<Vec<u32>> = vec![Vec::new(); buckets];
-    for (i, &m) in mag.iter().enumerate() {
+    let bucket = |m: f32| {
+        let b = (((m - min_g) / (max - min_g)) * (buckets - 1) as f32) as usize;
+        buckets - 1 - b.min(buckets - 1)
+    };
+    let mut starts = vec![0_usize; buckets + 1];
+    for &m in &mag {
         if m > min_g {
-            let b = (((m - min_g) / (max - min_g)) * (buckets - 1) as f32) as usize;
-            order[buckets - 1 - b.min(buckets - 1)].push(i as u32);
+            starts[bucket(m) + 1] += 1;
         }
     }
-    let tol = cfg.angle_tolerance_deg.to_radians() as f32;
-    let mut used = vec![false; w * h];
+    for b in 0..buckets {
+        starts[b + 1] += starts[b];
+    }
+    let mut order = vec![0_u32; starts[buckets]];
+    for (i, &m) in mag.iter().enumerate() {
+        if m > min_g {
+            let b = bucket(m);
+            order[starts[b]] = i as u32;
+            starts[b] += 1;
+        }
+    }
+    // A pixel is free until a region takes it; pixels too weak to be line pixels never are.
+    let mut used: Vec<bool> = mag.iter().map(|&m| m <= min_g).collect();
+    // angle(q) within `tol` of the region's angle theta: cos(angle - theta) >= cos(tol), with
+    // (cos theta, sin theta) the normalised sum of the region's unit gradients.
+    let cos_tol = cfg.angle_tolerance_deg.to_radians().cos() as f32;
     let mut segments = Vec::new();
     let mut region: Vec<usize> = Vec::new();
-    let angle_diff = |a: f32, b: f32| {
-        let mut d = (a - b).abs();
-        if d > std::f32::consts::PI {
-            d = std::f32::consts::TAU - d;
-        }
-        d
+    let offsets = {
+        let w = w as isize;
+        [-w - 1, -w, -w + 1, -1, 1, w - 1, w, w + 1]
     };
-    for seed in order.into_iter().flatten() {
+    for seed in order {
         let seed = seed as usize;
         if used[seed] {
             continue;
@@ -122,28 +138,40 @@ pub fn detect(rgb: &image::RgbImage, cloud: &PointCloud, cfg: &LineConfig) -> Ve
         region.clear();
         region.push(seed);
         used[seed] = true;
-        let (mut sx, mut sy) = (ang[seed].cos(), ang[seed].sin());
-        let mut theta = ang[seed];
+        let [mut sx, mut sy] = dir[seed];
+        let mut limit = cos_tol * sx.hypot(sy);
         let mut k = 0;
         while k < region.len() {
             let p = region[k];
             k += 1;
-            let (pu, pv) = ((p % w) as i64, (p / w) as i64);
-            for dv in -1..=1_i64 {
-                for du in -1..=1_i64 {
-                    let (nu, nv) = (pu + du, pv + dv);
-                    if nu < 0 || nv < 0 || nu >= w as i64 || nv >= h as i64 {
-                        continue;
+            let (pu, pv) = (p % w, p / w);
+            let mut visit = |q: usize| {
+                let [cx, cy] = dir[q];
+                if used[q] || cx * sx + cy * sy < limit {
+                    return;
+                }
+                used[q] = true;
+                region.push(q);
+                sx += cx;
+                sy += cy;
+                limit = cos_tol * sx.hypot(sy);
+            };
+            if pu >= 1 && pv >= 1 && pu + 1 < w && pv + 1 < h {
+                for o in offsets {
+                    visit(p.wrapping_add_signed(o));
+                }
+            } else {
+                for dv in -1..=1_isize {
+                    for du in -1..=1_isize {
+                        let (Some(nu), Some(nv)) =
+                            (pu.checked_add_signed(du), pv.checked_add_signed(dv))
+                        else {
+                            continue;
+                        };
+                        if nu < w && nv < h && (du, dv) != (0, 0) {
+                            visit(nv * w + nu);
+                        }
                     }
-                    let q = nv as usize * w + nu as usize;
-                    if used[q] || mag[q] <= min_g || angle_diff(ang[q], theta) > tol {
-                        continue;
-                    }
-                    used[q] = true;
-                    region.push(q);
-                    sx += ang[q].cos();
-                    sy += ang[q].sin();
-                    theta = sy.atan2(sx);
                 }
             }
         }
@@ -305,5 +333,182 @@ mod tests {
         assert!(top.length() > 60.0, "{top:?}");
         let d = top.direction.expect("3D direction");
         assert!(d[0].abs() > 0.99, "{d:?}");
+    }
+
+    /// The detector before its trigonometry-free region growing, kept as the reference.
+    mod reference {
+        use super::super::{LineConfig, LineSegment, PointCloud, direction_3d, fit_segment};
+
+        pub(super) fn detect(
+            rgb: &image::RgbImage,
+            cloud: &PointCloud,
+            cfg: &LineConfig,
+        ) -> Vec<LineSegment> {
+            let (fw, fh) = (rgb.width() as usize, rgb.height() as usize);
+            let (w, h) = (fw / 2, fh / 2);
+            if w < 4 || h < 4 {
+                return Vec::new();
+            }
+            // Half-resolution grey image (2x2 means).
+            let raw = rgb.as_raw();
+            let mut grey = vec![0.0_f32; w * h];
+            for v in 0..h {
+                for u in 0..w {
+                    let mut s = 0.0;
+                    for (du, dv) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                        let i = ((2 * v + dv) * fw + 2 * u + du) * 3;
+                        s += 0.299 * f32::from(raw[i])
+                            + 0.587 * f32::from(raw[i + 1])
+                            + 0.114 * f32::from(raw[i + 2]);
+                    }
+                    grey[v * w + u] = s * 0.25;
+                }
+            }
+            // Gradients (2x2 differences, as LSD).
+            let mut mag = vec![0.0_f32; w * h];
+            let mut ang = vec![0.0_f32; w * h];
+            for v in 0..h - 1 {
+                for u in 0..w - 1 {
+                    let (a, b, c, d) = (
+                        grey[v * w + u],
+                        grey[v * w + u + 1],
+                        grey[(v + 1) * w + u],
+                        grey[(v + 1) * w + u + 1],
+                    );
+                    let gx = 0.5 * (b + d - a - c);
+                    let gy = 0.5 * (c + d - a - b);
+                    mag[v * w + u] = gx.hypot(gy);
+                    ang[v * w + u] = gy.atan2(gx);
+                }
+            }
+            // Pixels by falling magnitude (bucket sort).
+            let max = mag.iter().copied().fold(0.0_f32, f32::max);
+            let min_g = cfg.min_gradient as f32;
+            if max <= min_g {
+                return Vec::new();
+            }
+            let buckets = 1024;
+            let mut order: Vec<Vec<u32>> = vec![Vec::new(); buckets];
+            for (i, &m) in mag.iter().enumerate() {
+                if m > min_g {
+                    let b = (((m - min_g) / (max - min_g)) * (buckets - 1) as f32) as usize;
+                    order[buckets - 1 - b.min(buckets - 1)].push(i as u32);
+                }
+            }
+            let tol = cfg.angle_tolerance_deg.to_radians() as f32;
+            let mut used = vec![false; w * h];
+            let mut segments = Vec::new();
+            let mut region: Vec<usize> = Vec::new();
+            let angle_diff = |a: f32, b: f32| {
+                let mut d = (a - b).abs();
+                if d > std::f32::consts::PI {
+                    d = std::f32::consts::TAU - d;
+                }
+                d
+            };
+            for seed in order.into_iter().flatten() {
+                let seed = seed as usize;
+                if used[seed] {
+                    continue;
+                }
+                region.clear();
+                region.push(seed);
+                used[seed] = true;
+                let (mut sx, mut sy) = (ang[seed].cos(), ang[seed].sin());
+                let mut theta = ang[seed];
+                let mut k = 0;
+                while k < region.len() {
+                    let p = region[k];
+                    k += 1;
+                    let (pu, pv) = ((p % w) as i64, (p / w) as i64);
+                    for dv in -1..=1_i64 {
+                        for du in -1..=1_i64 {
+                            let (nu, nv) = (pu + du, pv + dv);
+                            if nu < 0 || nv < 0 || nu >= w as i64 || nv >= h as i64 {
+                                continue;
+                            }
+                            let q = nv as usize * w + nu as usize;
+                            if used[q] || mag[q] <= min_g || angle_diff(ang[q], theta) > tol {
+                                continue;
+                            }
+                            used[q] = true;
+                            region.push(q);
+                            sx += ang[q].cos();
+                            sy += ang[q].sin();
+                            theta = sy.atan2(sx);
+                        }
+                    }
+                }
+                if region.len() < 8 {
+                    continue;
+                }
+                if let Some(seg) = fit_segment(&region, &mag, w, cfg) {
+                    segments.push(seg);
+                }
+            }
+            for seg in &mut segments {
+                seg.direction = direction_3d(seg, cloud, cfg.min_points_3d);
+            }
+            segments
+        }
+    }
+
+    /// Segments of `detect` and of the reference on a frame: the count in each and how many of
+    /// the new ones have a reference segment with both ends within a pixel and the same
+    /// 3D direction (or none in both).
+    fn compare(f: &crate::frame::Frame) -> (usize, usize, usize) {
+        let cloud = PointCloud::from_depth(&f.depth, &f.intrinsics);
+        let cfg = LineConfig::default();
+        let new = detect(&f.rgb, &cloud, &cfg);
+        let old = reference::detect(&f.rgb, &cloud, &cfg);
+        let close = |a: &[f64; 2], b: &[f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]) < 1.0;
+        let same_dir = |a: Option<[f64; 3]>, b: Option<[f64; 3]>| match (a, b) {
+            (Some(a), Some(b)) => (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]).abs() > 0.9999,
+            (None, None) => true,
+            _ => false,
+        };
+        let matched = new
+            .iter()
+            .filter(|s| {
+                old.iter().any(|o| {
+                    close(&s.start, &o.start)
+                        && close(&s.end, &o.end)
+                        && same_dir(s.direction, o.direction)
+                })
+            })
+            .count();
+        (new.len(), old.len(), matched)
+    }
+
+    #[test]
+    fn agrees_with_the_reference_detector_on_generated_and_real_frames() {
+        let mut frames =
+            vec![crate::synth::generate(1, 3, &crate::synth::SynthConfig::default()).frame];
+        let shared = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/nyuv2");
+        if shared.join("README.md").is_file() {
+            let ds = crate::open_dataset(&shared).unwrap();
+            frames.push(ds.load(0).unwrap());
+            frames.push(ds.load(1).unwrap());
+        } else {
+            assert!(
+                std::env::var_os("CI").is_none(),
+                "needs the NYUv2 samples at {}; CI is set, so this is a failure",
+                shared.display()
+            );
+            eprintln!(
+                "real frames SKIPPED: no NYUv2 samples at {}",
+                shared.display()
+            );
+        }
+        for f in &frames {
+            let (new, old, matched) = compare(f);
+            println!(
+                "{}: {new} segments, reference {old}, {matched} matched",
+                f.source.name
+            );
+            assert!(new > 20, "{new}");
+            assert!(new.abs_diff(old) * 100 <= old, "{new} against {old}");
+            assert!(matched * 100 >= 99 * new, "{matched} of {new}");
+        }
     }
 }
