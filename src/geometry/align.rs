@@ -154,8 +154,9 @@ impl Alignment {
     /// A camera point in room coordinates (y up, floor at 0).
     #[must_use]
     pub fn to_room(&self, p: [f64; 3]) -> [f64; 3] {
-        let q = self.rotation() * Vector3::from(p);
-        [q.x, q.y - self.floor_height, q.z]
+        let r = &self.room_from_camera;
+        let row = |i: usize| r[i][0] * p[0] + r[i][1] * p[1] + r[i][2] * p[2];
+        [row(0), row(1) - self.floor_height, row(2)]
     }
 }
 
@@ -306,17 +307,16 @@ pub fn align(
         .collect();
     ups.truncate(12);
     ups.push(cam_up);
-    let score_set: Vec<&Sample> = samples
-        .iter()
-        .step_by((samples.len() / 2000).max(1))
-        .collect();
-    let score_lines: Vec<Vector3<f64>> = line_dirs.iter().take(300).copied().collect();
+    let score_set = ScoreSet::normals(samples.iter().step_by((samples.len() / 2000).max(1)));
+    let score_lines = ScoreSet::lines(line_dirs.iter().take(300));
     // Every candidate is scored first on a quarter of the samples and lines; the best few are
-    // scored again on all of them.
-    let coarse_set: Vec<&Sample> = score_set.iter().step_by(4).copied().collect();
-    let coarse_lines: Vec<Vector3<f64>> = score_lines.iter().step_by(4).copied().collect();
+    // scored again on all of them. S is a sum over the three axes (see [`ScoreSet`]), so the
+    // up axis's share is computed once for all the candidates that share it.
+    let coarse_set = score_set.every(4);
+    let coarse_lines = score_lines.every(4);
     let mut coarse: Vec<(f64, Matrix3<f64>)> = Vec::new();
     for up in &ups {
+        let up_share = axis_score(up, &coarse_set, &coarse_lines, cfg);
         let mut seconds: Vec<Vector3<f64>> = Vec::new();
         for d in modes.iter().take(12).chain(line_dirs.iter().take(24)) {
             let p = d - up * d.dot(up);
@@ -354,7 +354,10 @@ pub fn align(
             scored.push(phi);
             let v3 = up.cross(&v2);
             let r = Matrix3::from_rows(&[v2.transpose(), up.transpose(), v3.transpose()]);
-            coarse.push((score(&r, &coarse_set, &coarse_lines, cfg), r));
+            let s = axis_score(&v2, &coarse_set, &coarse_lines, cfg)
+                + up_share
+                + axis_score(&v3, &coarse_set, &coarse_lines, cfg);
+            coarse.push((s, r));
         }
     }
     // The best candidates by the coarse score (stable: the first of equals stays first).
@@ -496,29 +499,185 @@ pub fn align(
     })
 }
 
-/// S(v1, v2, v3) of the paper for the axes in the rows of `r`.
-fn score(r: &Matrix3<f64>, normals: &[&Sample], lines: &[Vector3<f64>], cfg: &AlignConfig) -> f64 {
+/// Directions to score against, one plane per coordinate (so that the kernel sums vectorise),
+/// with each one's cue bonus I(y)P (0 for lines).
+struct ScoreSet {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    bonus: Vec<f64>,
+}
+
+impl ScoreSet {
+    fn normals<'a>(samples: impl Iterator<Item = &'a Sample>) -> Self {
+        let mut set = Self::empty();
+        for s in samples {
+            set.push(&s.n, s.bonus);
+        }
+        set
+    }
+
+    fn lines<'a>(dirs: impl Iterator<Item = &'a Vector3<f64>>) -> Self {
+        let mut set = Self::empty();
+        for d in dirs {
+            set.push(d, 0.0);
+        }
+        set
+    }
+
+    fn empty() -> Self {
+        Self {
+            x: Vec::new(),
+            y: Vec::new(),
+            z: Vec::new(),
+            bonus: Vec::new(),
+        }
+    }
+
+    fn push(&mut self, d: &Vector3<f64>, bonus: f64) {
+        self.x.push(d.x);
+        self.y.push(d.y);
+        self.z.push(d.z);
+        self.bonus.push(bonus);
+    }
+
+    /// Every `step`-th entry.
+    fn every(&self, step: usize) -> Self {
+        let pick = |v: &[f64]| v.iter().step_by(step).copied().collect();
+        Self {
+            x: pick(&self.x),
+            y: pick(&self.y),
+            z: pick(&self.z),
+            bonus: pick(&self.bonus),
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// One mean-shift step on the sphere from `m`: sum_i d_i sign(d_i . m) K(d_i, m) over the
+    /// directions within the cut (|d_i . m| >= `cut`), K = exp(-2 (1 - |d_i . m|) / h^2), with
+    /// the count of those directions.
+    fn mean_shift_step(&self, m: &Vector3<f64>, cut: f64, h2: f64) -> (Vector3<f64>, usize) {
+        const LANES: usize = 4;
+        let (mx, my, mz) = (m.x, m.y, m.z);
+        let inv = 2.0 / h2;
+        let weight = |x: f64, y: f64, z: f64| {
+            let c = mx * x + my * y + mz * z;
+            let a = c.abs();
+            let w = exp_neg(-(1.0 - a) * inv);
+            if a >= cut {
+                (w.copysign(c), 1)
+            } else {
+                (0.0, 0)
+            }
+        };
+        let (mut ax, mut ay, mut az) = ([0.0_f64; LANES], [0.0_f64; LANES], [0.0_f64; LANES]);
+        let mut count = 0_usize;
+        let chunks = self
+            .x
+            .chunks_exact(LANES)
+            .zip(self.y.chunks_exact(LANES))
+            .zip(self.z.chunks_exact(LANES));
+        for ((x, y), z) in chunks {
+            for j in 0..LANES {
+                let (w, n) = weight(x[j], y[j], z[j]);
+                ax[j] += w * x[j];
+                ay[j] += w * y[j];
+                az[j] += w * z[j];
+                count += n;
+            }
+        }
+        let sum = |a: [f64; LANES]| (a[0] + a[1]) + (a[2] + a[3]);
+        let mut acc = Vector3::new(sum(ax), sum(ay), sum(az));
+        for i in self.len() / LANES * LANES..self.len() {
+            let (w, n) = weight(self.x[i], self.y[i], self.z[i]);
+            acc += Vector3::new(self.x[i], self.y[i], self.z[i]) * w;
+            count += n;
+        }
+        (acc, count)
+    }
+
+    /// sum_i exp(-(d_i . v)^2 / sigma^2 + bonus_i), with `inv` = 1 / sigma^2. Terms below e^-36
+    /// (about 2e-16 of a term at the axis) are left out: they cannot move S, and a normal along
+    /// one axis makes one of its three terms that small.
+    fn kernel_sum(&self, v: &Vector3<f64>, inv: f64) -> f64 {
+        const LANES: usize = 4;
+        let (vx, vy, vz) = (v.x, v.y, v.z);
+        let term = |x: f64, y: f64, z: f64, b: f64| {
+            let d = vx * x + vy * y + vz * z;
+            let e = b - d * d * inv;
+            if e > -36.0 { exp_neg(e) } else { 0.0 }
+        };
+        let mut acc = [0.0_f64; LANES];
+        let chunks = self
+            .x
+            .chunks_exact(LANES)
+            .zip(self.y.chunks_exact(LANES))
+            .zip(self.z.chunks_exact(LANES))
+            .zip(self.bonus.chunks_exact(LANES));
+        for (((x, y), z), b) in chunks {
+            for j in 0..LANES {
+                acc[j] += term(x[j], y[j], z[j], b[j]);
+            }
+        }
+        let tail = self.len() / LANES * LANES;
+        let mut sum = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+        for i in tail..self.len() {
+            sum += term(self.x[i], self.y[i], self.z[i], self.bonus[i]);
+        }
+        sum
+    }
+}
+
+/// e^x for x in [-700, 1] (below e^-700, the tiny value of e^-700), to a relative error
+/// under 1e-14: x = k ln 2 + r with |r| <= ln 2 / 2, e^r by its Taylor polynomial of degree
+/// 11, 2^k by building the float's exponent. Plain arithmetic that the compiler vectorises,
+/// unlike a call to the system's exp.
+#[inline]
+fn exp_neg(x: f64) -> f64 {
+    // 1.5 * 2^52: adding it rounds to an integer held in the low bits of the mantissa.
+    const SHIFT: f64 = 6_755_399_441_055_744.0;
+    const LN2_HI: f64 = 6.931_471_803_691_238e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+    let x = if x < -700.0 { -700.0 } else { x };
+    let t = x * std::f64::consts::LOG2_E + SHIFT;
+    let k = t - SHIFT;
+    let r = (x - k * LN2_HI) - k * LN2_LO;
+    let mut p = 1.0 / 39_916_800.0;
+    for c in [
+        1.0 / 3_628_800.0,
+        1.0 / 362_880.0,
+        1.0 / 40_320.0,
+        1.0 / 5_040.0,
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        0.5,
+        1.0,
+        1.0,
+    ] {
+        p = p * r + c;
+    }
+    let ki = t.to_bits().wrapping_sub(SHIFT.to_bits()) as i64;
+    p * f64::from_bits(((ki + 1023) as u64) << 52)
+}
+
+/// One axis's share of S: SN_j + SL_j of the paper for v_j = `v`.
+fn axis_score(v: &Vector3<f64>, normals: &ScoreSet, lines: &ScoreSet, cfg: &AlignConfig) -> f64 {
     let inv = 1.0 / (cfg.sigma * cfg.sigma);
-    // Terms below e^-36 (about 2e-16 of a term at the axis) are left out: they cannot move
-    // S, and a normal along one axis makes one of its three terms that small.
-    let term = |e: f64| if e > -36.0 { e.exp() } else { 0.0 };
-    let mut sn = 0.0;
-    for s in normals {
-        let p = r * s.n;
-        for a in 0..3 {
-            sn += term(-(p[a] * p[a]) * inv + s.bonus);
-        }
-    }
-    let mut sl = 0.0;
-    for l in lines {
-        let p = r * l;
-        for a in 0..3 {
-            sl += term(-(p[a] * p[a]) * inv);
-        }
-    }
     let nn = normals.len().max(1) as f64;
     let nl = lines.len().max(1) as f64;
-    cfg.w_normals / nn * sn + cfg.w_lines / nl * sl
+    cfg.w_normals / nn * normals.kernel_sum(v, inv) + cfg.w_lines / nl * lines.kernel_sum(v, inv)
+}
+
+/// S(v1, v2, v3) of the paper for the axes in the rows of `r`: the sum of the axes' shares.
+fn score(r: &Matrix3<f64>, normals: &ScoreSet, lines: &ScoreSet, cfg: &AlignConfig) -> f64 {
+    (0..3)
+        .map(|a| axis_score(&r.row(a).transpose(), normals, lines, cfg))
+        .sum()
 }
 
 /// One Procrustes step: assign each normal and line within `inlier` of an axis to it, and find
@@ -533,17 +692,24 @@ fn refine(
     let c = inlier.cos();
     let mut b = Matrix3::<f64>::zeros();
     let mut count = 0_usize;
+    // The axis the direction is nearest (the first of equals), if within the inlier angle;
+    // b's row of that axis gains weight * sign * d (the outer product e_a d^T), the others
+    // nothing. Written without branches, so that the loop runs straight.
     let mut add = |d: &Vector3<f64>, weight: f64, b: &mut Matrix3<f64>| {
         let p = r * d;
-        let (a, v) = (0..3).map(|a| (a, p[a])).fold((0, 0.0_f64), |acc, x| {
-            if x.1.abs() > acc.1.abs() { x } else { acc }
-        });
-        if v.abs() >= c {
-            let mut e = Vector3::zeros();
-            e[a] = v.signum();
-            *b += weight * e * d.transpose();
-            count += 1;
+        let (a0, a1, a2) = (p[0].abs(), p[1].abs(), p[2].abs());
+        let pick = [
+            a0 >= a1 && a0 >= a2 && a0 >= c,
+            a1 > a0 && a1 >= a2 && a1 >= c,
+            a2 > a0 && a2 > a1 && a2 >= c,
+        ];
+        for k in 0..3 {
+            let m = if pick[k] { weight * p[k].signum() } else { 0.0 };
+            for j in 0..3 {
+                b[(k, j)] += m * d[j];
+            }
         }
+        count += usize::from(pick[0] || pick[1] || pick[2]);
     };
     for s in samples {
         add(&s.n, 1.0 + s.bonus, &mut b);
@@ -571,23 +737,26 @@ fn mean_shift_modes(dirs: &[Vector3<f64>], bandwidth: f64) -> Vec<Vector3<f64>> 
     let cut = (3.0 * bandwidth).cos();
     let h2 = bandwidth * bandwidth;
     let mut modes: Vec<(Vector3<f64>, usize)> = Vec::new();
+    // Each seed's iterations read only the directions near it: those within the kernel's cut
+    // plus MEAN_SHIFT_MARGIN of a centre, gathered again when the estimate leaves the margin
+    // (so every direction within the cut of the estimate is among them), as planes.
+    let near_cut = (3.0 * bandwidth + MEAN_SHIFT_MARGIN + 1e-6)
+        .min(std::f64::consts::PI)
+        .cos();
+    let stay = MEAN_SHIFT_MARGIN.cos();
+    let mut near = ScoreSet::empty();
     let seeds = dirs.iter().step_by((dirs.len() / 30).max(1));
     for seed in seeds {
         let mut m = *seed;
+        let mut centre: Option<Vector3<f64>> = None;
         let mut support = 0;
         for _ in 0..12 {
-            let mut acc = Vector3::zeros();
-            support = 0;
-            for d in dirs {
-                let c = d.dot(&m);
-                if c.abs() < cut {
-                    continue;
-                }
-                let ang2 = 2.0 * (1.0 - c.abs());
-                let wgt = (-ang2 / h2).exp();
-                acc += d * (wgt * c.signum());
-                support += 1;
+            if centre.is_none_or(|c| c.dot(&m).abs() < stay) {
+                near = ScoreSet::lines(dirs.iter().filter(|d| d.dot(&m).abs() >= near_cut));
+                centre = Some(m);
             }
+            let (acc, count) = near.mean_shift_step(&m, cut, h2);
+            support = count;
             if acc.norm() < 1e-12 {
                 break;
             }
@@ -615,6 +784,10 @@ fn mean_shift_modes(dirs: &[Vector3<f64>], bandwidth: f64) -> Vec<Vector3<f64>> 
         .map(|(m, _)| m)
         .collect()
 }
+
+/// Mean shift gathers the directions within its kernel's cut plus this angle of a seed's
+/// estimate, radians (10 degrees), and gathers them again when the estimate moves further.
+const MEAN_SHIFT_MARGIN: f64 = 10.0 * std::f64::consts::PI / 180.0;
 
 /// Candidates scored on all the samples after the coarse score on a quarter of them.
 const FINE_CANDIDATES: usize = 6;
@@ -754,4 +927,128 @@ fn find_floor(
     all.sort_by(f64::total_cmp);
     let low = all.get(all.len() / 100).copied().unwrap_or(-1.0);
     (low, Some("no floor in view: no large horizontal surface below the camera; the lowest points stand in for it".into()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn to_room_is_the_rotation_then_the_floor_shift() {
+        let (c, s) = (0.3_f64.cos(), 0.3_f64.sin());
+        let mut a = Alignment::unaligned(String::new());
+        a.room_from_camera = [[c, 0.0, s], [0.0, -1.0, 0.0], [-s, 0.0, c]];
+        a.floor_height = -1.25;
+        let p = [0.4, -0.7, 2.5];
+        let q = a.rotation() * Vector3::from(p);
+        let got = a.to_room(p);
+        let want = [q.x, q.y + 1.25, q.z];
+        for k in 0..3 {
+            assert!((got[k] - want[k]).abs() < 1e-12, "{got:?} against {want:?}");
+        }
+    }
+
+    #[test]
+    fn exp_neg_is_exp_to_a_part_in_1e13() {
+        let mut worst = 0.0_f64;
+        for k in 0..=100_000 {
+            let x = -700.0 + 701.0 * f64::from(k) / 100_000.0;
+            let (got, want) = (exp_neg(x), x.exp());
+            worst = worst.max(((got - want) / want).abs());
+        }
+        assert!(worst < 1e-13, "relative error {worst:e}");
+    }
+
+    /// S summed as the paper writes it, term by term with the system's exp.
+    fn direct_score(
+        r: &Matrix3<f64>,
+        normals: &[(Vector3<f64>, f64)],
+        lines: &[Vector3<f64>],
+        cfg: &AlignConfig,
+    ) -> f64 {
+        let inv = 1.0 / (cfg.sigma * cfg.sigma);
+        let term = |e: f64| if e > -36.0 { e.exp() } else { 0.0 };
+        let sn: f64 = normals
+            .iter()
+            .map(|(n, b)| {
+                (0..3)
+                    .map(|a| term(b - (r * n)[a].powi(2) * inv))
+                    .sum::<f64>()
+            })
+            .sum();
+        let sl: f64 = lines
+            .iter()
+            .map(|l| (0..3).map(|a| term(-(r * l)[a].powi(2) * inv)).sum::<f64>())
+            .sum();
+        cfg.w_normals / normals.len() as f64 * sn + cfg.w_lines / lines.len() as f64 * sl
+    }
+
+    /// Pseudo-random unit vectors (a fixed linear congruential sequence).
+    fn directions(count: usize, seed: u64) -> Vec<Vector3<f64>> {
+        let mut state = seed;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1_u64 << 53) as f64 * 2.0 - 1.0
+        };
+        (0..count)
+            .map(|_| Vector3::new(next(), next(), next()).normalize())
+            .collect()
+    }
+
+    #[test]
+    fn the_score_by_axes_is_the_papers_sum() {
+        let cfg = AlignConfig::default();
+        let dirs = directions(1003, 7);
+        let normals: Vec<(Vector3<f64>, f64)> = dirs
+            .iter()
+            .enumerate()
+            .map(|(i, d)| (*d, if i % 3 == 0 { 0.7 } else { 0.0 }))
+            .collect();
+        let lines = directions(77, 9);
+        let set = ScoreSet {
+            x: normals.iter().map(|(n, _)| n.x).collect(),
+            y: normals.iter().map(|(n, _)| n.y).collect(),
+            z: normals.iter().map(|(n, _)| n.z).collect(),
+            bonus: normals.iter().map(|(_, b)| *b).collect(),
+        };
+        let line_set = ScoreSet::lines(lines.iter());
+        for (k, axis) in directions(5, 11).iter().enumerate() {
+            let r = nalgebra::Rotation3::from_axis_angle(
+                &nalgebra::Unit::new_normalize(*axis),
+                0.3 * k as f64 + 0.1,
+            );
+            let r = *r.matrix();
+            let (got, want) = (
+                score(&r, &set, &line_set, &cfg),
+                direct_score(&r, &normals, &lines, &cfg),
+            );
+            assert!(((got - want) / want).abs() < 1e-12, "{got} against {want}");
+        }
+    }
+
+    #[test]
+    fn a_mean_shift_step_sums_the_directions_within_the_cut() {
+        let dirs = directions(999, 3);
+        let set = ScoreSet::lines(dirs.iter());
+        let (bandwidth, m) = (0.3_f64, Vector3::new(0.2, -0.9, 0.3).normalize());
+        let cut = (3.0 * bandwidth).cos();
+        let (got, count) = set.mean_shift_step(&m, cut, bandwidth * bandwidth);
+        let mut want = Vector3::zeros();
+        let mut n = 0;
+        for d in &dirs {
+            let c = d.dot(&m);
+            if c.abs() >= cut {
+                want += d * ((-2.0 * (1.0 - c.abs()) / (bandwidth * bandwidth)).exp() * c.signum());
+                n += 1;
+            }
+        }
+        assert_eq!(count, n);
+        assert!(n > 100 && n < 999, "{n}");
+        assert!(
+            (got - want).norm() < 1e-12 * want.norm(),
+            "{got} against {want}"
+        );
+    }
 }
