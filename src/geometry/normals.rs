@@ -34,12 +34,19 @@ fn smoothed(cloud: &PointCloud, s: usize, min_count: f32) -> [Vec<f32>; 3] {
     ];
     for v in 0..h {
         let src = &cloud.points[v * w..(v + 1) * w];
-        for (u, p) in src.iter().enumerate() {
+        let [lx, ly, lz, ln] = &mut line;
+        for ((((p, x), y), z), n) in src
+            .iter()
+            .zip(lx.iter_mut())
+            .zip(ly.iter_mut())
+            .zip(lz.iter_mut())
+            .zip(ln.iter_mut())
+        {
             let ok = p[2].is_finite();
-            line[0][u] = if ok { p[0] } else { 0.0 };
-            line[1][u] = if ok { p[1] } else { 0.0 };
-            line[2][u] = if ok { p[2] } else { 0.0 };
-            line[3][u] = if ok { 1.0 } else { 0.0 };
+            *x = if ok { p[0] } else { 0.0 };
+            *y = if ok { p[1] } else { 0.0 };
+            *z = if ok { p[2] } else { 0.0 };
+            *n = if ok { 1.0 } else { 0.0 };
         }
         for (plane, l) in rows.iter_mut().zip(&line) {
             row_box_sum(l, s, &mut plane[v * w..(v + 1) * w]);
@@ -98,6 +105,63 @@ fn row_box_sum(line: &[f32], s: usize, out: &mut [f32]) {
     }
 }
 
+/// One row of the normal loop's inputs: the smoothed points (x, y, z planes) at the pixels
+/// and r pixels left, right, above and below them, and whether the pixels are valid.
+struct RowInputs<'a> {
+    centre: [&'a [f32]; 3],
+    sides: [[&'a [f32]; 3]; 4],
+    valid: &'a [bool],
+    edge_threshold: f32,
+}
+
+/// Normals of one row, without branches (the compiler vectorises it; the outputs are separate
+/// arguments so that it knows they overlap nothing it reads): the tangent along each image
+/// axis is the central difference of the smoothed points either side, or the one-sided one
+/// where a depth edge cuts one side off; NaN where both sides are cut off, where the pixel or
+/// its smoothed point is missing, or where the tangents are parallel.
+fn normal_row(inp: &RowInputs, nx: &mut [f32], ny: &mut [f32], nz: &mut [f32]) {
+    let span = nx.len().min(ny.len()).min(nz.len());
+    let [cx, cy, cz] = inp.centre.map(|p| &p[..span]);
+    let sides = inp.sides.map(|s| s.map(|p| &p[..span]));
+    let valid = &inp.valid[..span];
+    let thr = inp.edge_threshold;
+    for u in 0..span {
+        let c = [cx[u], cy[u], cz[u]];
+        let side = |k: usize| {
+            let p = [sides[k][0][u], sides[k][1][u], sides[k][2][u]];
+            // NaN (no smoothed point) compares false: not near.
+            ((p[2] - c[2]).abs() <= thr * p[2].max(c[2]), p)
+        };
+        let tangent = |(na, a): (bool, [f32; 3]), (nb, b): (bool, [f32; 3])| {
+            let a = if na { a } else { c };
+            let b = if nb { b } else { c };
+            (na | nb, [b[0] - a[0], b[1] - a[1], b[2] - a[2]])
+        };
+        let (hu, tu) = tangent(side(0), side(1));
+        let (hv, tv) = tangent(side(2), side(3));
+        // n = tv x tu points towards the camera for a surface facing it.
+        let n = [
+            tv[1] * tu[2] - tv[2] * tu[1],
+            tv[2] * tu[0] - tv[0] * tu[2],
+            tv[0] * tu[1] - tv[1] * tu[0],
+        ];
+        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        let len = if n[0] * c[0] + n[1] * c[1] + n[2] * c[2] > 0.0 {
+            -len
+        } else {
+            len
+        };
+        // c[2] > 0 is false for NaN: no smoothed point. Bitwise, so that the loop has no
+        // branches to vectorise around.
+        #[allow(clippy::needless_bitwise_bool)]
+        let good = valid[u] & (c[2] > 0.0) & hu & hv & (len.abs() > 1e-12);
+        let k = if good { len } else { f32::NAN };
+        nx[u] = n[0] / k;
+        ny[u] = n[1] / k;
+        nz[u] = n[2] / k;
+    }
+}
+
 /// Estimates normals. `radius` is the half size of the averaging window in pixels;
 /// `edge_threshold` the relative depth jump (share of depth) that marks a depth edge.
 #[must_use]
@@ -128,59 +192,24 @@ pub fn estimate(cloud: &PointCloud, radius: usize, edge_threshold: f64) -> Norma
         vec![0.0_f32; span],
         vec![0.0_f32; span],
     );
+    let ri = r as isize;
     for v in r..h - r {
-        fn row(
-            plane: &[f32],
-            w: usize,
-            r: usize,
-            span: usize,
-            v: usize,
-            du: isize,
-            dv: isize,
-        ) -> &[f32] {
-            let start = ((v as isize + dv) * w as isize + r as isize + du) as usize;
-            &plane[start..start + span]
-        }
-        let row = |plane, du, dv| row(plane, w, r, span, v, du, dv);
-        let ri = r as isize;
-        let (cx, cy, cz) = (row(&sx, 0, 0), row(&sy, 0, 0), row(&sz, 0, 0));
-        let sides = [(-ri, 0), (ri, 0), (0, -ri), (0, ri)]
-            .map(|(du, dv)| (row(&sx, du, dv), row(&sy, du, dv), row(&sz, du, dv)));
-        let ok = &valid[v * w + r..v * w + r + span];
-        for u in 0..span {
-            let c = [cx[u], cy[u], cz[u]];
-            let side = |k: usize| {
-                let (x, y, z) = sides[k];
-                let p = [x[u], y[u], z[u]];
-                // NaN (no smoothed point) compares false: not near.
-                ((p[2] - c[2]).abs() <= thr * p[2].max(c[2]), p)
-            };
-            let tangent = |(na, a): (bool, [f32; 3]), (nb, b): (bool, [f32; 3])| {
-                let a = if na { a } else { c };
-                let b = if nb { b } else { c };
-                (na || nb, [b[0] - a[0], b[1] - a[1], b[2] - a[2]])
-            };
-            let (hu, tu) = tangent(side(0), side(1));
-            let (hv, tv) = tangent(side(2), side(3));
-            // n = tv x tu points towards the camera for a surface facing it.
-            let n = [
-                tv[1] * tu[2] - tv[2] * tu[1],
-                tv[2] * tu[0] - tv[0] * tu[2],
-                tv[0] * tu[1] - tv[1] * tu[0],
-            ];
-            let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-            let len = if n[0] * c[0] + n[1] * c[1] + n[2] * c[2] > 0.0 {
-                -len
-            } else {
-                len
-            };
-            // A valid pixel with a smoothed point (NaN compares false) and both tangents.
-            let good = ok[u] && c[2].is_finite() && hu && hv && len.abs() > 1e-12;
-            let k = if good { len } else { f32::NAN };
-            nx[u] = n[0] / k;
-            ny[u] = n[1] / k;
-            nz[u] = n[2] / k;
-        }
+        // The planes' pixels du, dv from this row's first normal, for the row's span.
+        let at = |du: isize, dv: isize| {
+            let start = ((v as isize + dv) * w as isize + ri + du) as usize;
+            [
+                &sx[start..start + span],
+                &sy[start..start + span],
+                &sz[start..start + span],
+            ]
+        };
+        let inputs = RowInputs {
+            centre: at(0, 0),
+            sides: [at(-ri, 0), at(ri, 0), at(0, -ri), at(0, ri)],
+            valid: &valid[v * w + r..v * w + r + span],
+            edge_threshold: thr,
+        };
+        normal_row(&inputs, &mut nx, &mut ny, &mut nz);
         let out = &mut normals[v * w + r..v * w + r + span];
         for (((o, &x), &y), &z) in out.iter_mut().zip(&nx).zip(&ny).zip(&nz) {
             *o = [x, y, z];
