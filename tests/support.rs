@@ -260,3 +260,185 @@ fn the_supporter_class_is_one_class_over_both_support_types() {
     );
     assert_eq!(s.optimality, Optimality::Integral);
 }
+
+/// A random problem shaped like the energy's: both support types for each supporter (with
+/// their own costs), up to three classes with the floor class possible for several regions,
+/// some impossible pairs (behind the floor among them).
+fn random_two_type_problem(rng: &mut Rng, n: usize) -> SupportProblem {
+    let classes: Vec<Vec<(u16, f64)>> = (0..n)
+        .map(|_| {
+            let k = rng.int(1, 3);
+            let mut ids: Vec<u16> = Vec::new();
+            if rng.chance(0.3) {
+                ids.push(FLOOR);
+            }
+            while ids.len() < k {
+                let c = rng.int(2, 6) as u16;
+                if !ids.contains(&c) {
+                    ids.push(c);
+                }
+            }
+            ids.into_iter().map(|c| (c, rng.range(0.0, 2.0))).collect()
+        })
+        .collect();
+    let regions = (0..n)
+        .map(|i| {
+            let mut options = Vec::new();
+            if classes[i].iter().any(|c| c.0 == FLOOR) && rng.chance(0.8) {
+                options.push(SupportOption {
+                    supporter: OptionSupporter::Floor,
+                    cost: 0.0,
+                    pair_cost: Vec::new(),
+                });
+            }
+            for t in [SupportType::Below, SupportType::Behind] {
+                options.push(SupportOption {
+                    supporter: OptionSupporter::Hidden { support_type: t },
+                    cost: rng.range(2.0, 6.0),
+                    pair_cost: classes[i]
+                        .iter()
+                        .map(|_| vec![rng.range(0.0, 1.0)])
+                        .collect(),
+                });
+            }
+            for j in (0..n).filter(|&j| j != i) {
+                for t in [SupportType::Below, SupportType::Behind] {
+                    if rng.chance(0.2) {
+                        continue;
+                    }
+                    let pair_cost = classes[i]
+                        .iter()
+                        .map(|_| {
+                            classes[j]
+                                .iter()
+                                .map(|&(cj, _)| {
+                                    if (cj == FLOOR && t == SupportType::Behind) || rng.chance(0.1)
+                                    {
+                                        f64::INFINITY
+                                    } else {
+                                        rng.range(0.0, 2.0)
+                                    }
+                                })
+                                .collect()
+                        })
+                        .collect();
+                    options.push(SupportOption {
+                        supporter: OptionSupporter::Region {
+                            region: j,
+                            support_type: t,
+                        },
+                        cost: rng.range(0.0, 3.0),
+                        pair_cost,
+                    });
+                }
+            }
+            ProblemRegion {
+                classes: classes[i].clone(),
+                options,
+            }
+        })
+        .collect();
+    SupportProblem {
+        regions,
+        floor_class: FLOOR,
+    }
+}
+
+/// The reduced form of `Lp::solve` against the full form it presolves: the same LP optimum
+/// (or the same infeasibility) under random fixes of B_SP and B_C to 0 or 1 (the fixes of
+/// rounding and branching, infeasible ones among them), the same integral answers' energy,
+/// and on fractional optima the same exact optimum by branch and bound.
+#[test]
+fn the_reduced_lp_has_the_full_forms_optimum() {
+    let mut rng = Rng::new(7);
+    let (mut fractional, mut infeasible, mut fixed_solves) = (0, 0, 0);
+    let (mut rounded_apart, mut optimality_apart) = (0, 0);
+    for case in 0..400 {
+        let n = 1 + case % 7;
+        let p = random_two_type_problem(&mut rng, n);
+        let lp = Lp::new(&p);
+        let full = Lp::new(&p).full_form();
+        let (Ok(r), Ok(f)) = (solve_rounded(&p, &lp, &[]), solve_rounded(&p, &full, &[])) else {
+            assert_eq!(
+                solve_rounded(&p, &lp, &[]).is_ok(),
+                solve_rounded(&p, &full, &[]).is_ok(),
+                "case {case}"
+            );
+            continue;
+        };
+        assert!(
+            (r.lp_bound - f.lp_bound).abs() < 1e-6,
+            "case {case}: bound {} vs {}",
+            r.lp_bound,
+            f.lp_bound
+        );
+        // Integrality is read at 1e-6, which an interior point's last iterate may miss by a
+        // little in either form (a near-integral optimum then goes through rounding, which
+        // reaches the same answer).
+        optimality_apart += usize::from(r.optimality != f.optimality);
+        if r.optimality == Optimality::Integral || f.optimality == Optimality::Integral {
+            assert!(
+                (r.energy - f.energy).abs() < 1e-6,
+                "case {case}: integral energy {} vs {}",
+                r.energy,
+                f.energy
+            );
+        } else {
+            // A fractional optimum need not be unique: the interior point ends at another
+            // point of the optimal face, and rounding may take another path. Both stay at
+            // or above the exact optimum, which both forms reach.
+            fractional += 1;
+            rounded_apart += usize::from((r.energy - f.energy).abs() > 1e-6);
+            let (er, ef) = (
+                solve_exact(&p, &lp, &[]).unwrap(),
+                solve_exact(&p, &full, &[]).unwrap(),
+            );
+            assert!(
+                (er.energy - ef.energy).abs() < 1e-6,
+                "case {case}: exact {} vs {}",
+                er.energy,
+                ef.energy
+            );
+            assert!(r.energy >= er.energy - 1e-6 && f.energy >= ef.energy - 1e-6);
+        }
+        // Random fixes: a supporter or a class of a few regions set to 1 or ruled out.
+        for _ in 0..4 {
+            let mut fixes = Vec::new();
+            for _ in 0..rng.int(1, 3) {
+                let i = rng.int(0, n - 1);
+                let value = if rng.chance(0.6) { 1.0 } else { 0.0 };
+                let var = if rng.chance(0.5) {
+                    lp.b_sp(i, rng.int(0, p.regions[i].options.len() - 1))
+                } else {
+                    lp.b_c(i, rng.int(0, p.regions[i].classes.len() - 1))
+                };
+                fixes.push(support_graph::support::lp::Fix { var, value });
+            }
+            fixed_solves += 1;
+            match (lp.solve(&fixes), full.solve(&fixes)) {
+                (Ok(a), Ok(b)) => assert!(
+                    (a.value - b.value).abs() < 1e-6,
+                    "case {case} {fixes:?}: {} vs {}",
+                    a.value,
+                    b.value
+                ),
+                (Err(a), Err(b)) => {
+                    assert_eq!(a, b, "case {case} {fixes:?}");
+                    infeasible += 1;
+                }
+                (a, b) => panic!(
+                    "case {case} {fixes:?}: reduced {:?} full {:?}",
+                    a.map(|s| s.value),
+                    b.map(|s| s.value)
+                ),
+            }
+        }
+    }
+    println!(
+        "{fractional} fractional optima ({rounded_apart} rounded to another energy), \
+         {optimality_apart} read integral by one form only, \
+         {infeasible} of {fixed_solves} fixed LPs infeasible"
+    );
+    assert!(fractional >= 10, "{fractional}");
+    assert!(infeasible >= 50, "{infeasible}");
+}

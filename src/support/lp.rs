@@ -39,6 +39,50 @@ pub struct Lp {
     /// Equality rows (coefficients, right-hand side) and inequality rows (a x <= b).
     eq: Vec<(Vec<(Var, f64)>, f64)>,
     ineq: Vec<(Vec<(Var, f64)>, f64)>,
+    /// The columns of the reduced form ([`Lp::solve`]), ordered by [`Link::key`].
+    links: Vec<Link>,
+    /// Per region: the index of its floor option and of its floor class, where it has them.
+    floor: Vec<(Option<usize>, Option<usize>)>,
+    /// False where a region has more than one floor option: [`Lp::solve`] then solves the
+    /// full form.
+    reducible: bool,
+}
+
+/// One column of the reduced LP before merging: option `o` of region `i` under class `ci`
+/// of `i` and, for a region supporter, class `cj` of supporter `j`. Its variable is the
+/// option's chi (`None` for the floor option, whose B_SP is its own column, NOTES 4).
+#[derive(Clone, Copy, Debug)]
+struct Link {
+    i: usize,
+    o: usize,
+    /// 0 for the floor option, 1 for a hidden supporter, 2 + j for region j.
+    group: usize,
+    ci: usize,
+    supporter: Option<(usize, usize)>,
+    chi: Option<Var>,
+    /// Option cost plus pair cost.
+    cost: f64,
+}
+
+impl Link {
+    /// Links with one key have the same column in the reduced LP (the two support types of
+    /// one supporter, or of the hidden supporter).
+    fn key(&self) -> (usize, usize, usize, usize) {
+        (
+            self.i,
+            self.group,
+            self.ci,
+            self.supporter.map_or(0, |s| s.1),
+        )
+    }
+}
+
+/// What a variable of the full LP stands for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum VarKind {
+    Option(usize, usize),
+    Class(usize, usize),
+    Chi,
 }
 
 /// Statistics of one LP solve.
@@ -92,54 +136,90 @@ impl Lp {
         let mut b_sp = Vec::with_capacity(p.regions.len());
         let mut eq = Vec::new();
         let mut ineq = Vec::new();
+        let mut links = Vec::new();
+        let mut floor = Vec::with_capacity(p.regions.len());
+        let mut reducible = true;
         for (i, r) in p.regions.iter().enumerate() {
+            let floor_class = (0..r.classes.len()).find(|&c| p.is_floor_class(i, c));
+            let floor_option = r
+                .options
+                .iter()
+                .position(|o| matches!(o.supporter, OptionSupporter::Floor));
+            floor.push((floor_option, floor_class));
+            reducible &= r
+                .options
+                .iter()
+                .filter(|o| matches!(o.supporter, OptionSupporter::Floor))
+                .count()
+                <= 1;
             let mut opts = Vec::with_capacity(r.options.len());
             // The supported side, per class of i, over every option (NOTES 4).
             let mut by_ci: Vec<Vec<(Var, f64)>> = vec![Vec::new(); r.classes.len()];
             // The supporter side, per (supporter region, its class), over both types.
             let mut by_cj: std::collections::BTreeMap<(usize, usize), Vec<(Var, f64)>> =
                 std::collections::BTreeMap::new();
-            for o in &r.options {
+            for (oi, o) in r.options.iter().enumerate() {
                 let v = var(o.cost, &mut cost);
                 opts.push(v);
+                let mut link = |ci: usize, supporter: Option<(usize, usize)>, chi, pc: f64| {
+                    let group = match o.supporter {
+                        OptionSupporter::Floor => 0,
+                        OptionSupporter::Hidden { .. } => 1,
+                        OptionSupporter::Region { region, .. } => 2 + region,
+                    };
+                    links.push(Link {
+                        i,
+                        o: oi,
+                        group,
+                        ci,
+                        supporter,
+                        chi,
+                        cost: o.cost + pc,
+                    });
+                };
                 match o.supporter {
                     OptionSupporter::Floor => {
                         // B_SP(i, floor) = B_C(i, floor class).
-                        if let Some(c) = (0..r.classes.len()).find(|&c| p.is_floor_class(i, c)) {
+                        if let Some(c) = floor_class {
                             eq.push((vec![(v, 1.0), (b_c[i][c], -1.0)], 0.0));
                             by_ci[c].push((v, 1.0));
+                            if floor_option == Some(oi) {
+                                link(c, None, None, 0.0);
+                            }
                         } else {
                             eq.push((vec![(v, 1.0)], 0.0));
                         }
                     }
                     OptionSupporter::Hidden { .. } => {
-                        let mut link = vec![(v, -1.0)];
+                        let mut link_row = vec![(v, -1.0)];
                         for (ci, row) in o.pair_cost.iter().enumerate() {
                             if let Some(&pc) = row.first()
                                 && pc.is_finite()
                                 && ci < by_ci.len()
                             {
                                 let x = var(pc, &mut cost);
-                                link.push((x, 1.0));
+                                link_row.push((x, 1.0));
                                 by_ci[ci].push((x, 1.0));
+                                link(ci, None, Some(x), pc);
                             }
                         }
-                        eq.push((link, 0.0));
+                        eq.push((link_row, 0.0));
                     }
                     OptionSupporter::Region { region: j, .. } => {
-                        let mut link = vec![(v, -1.0)];
+                        let mut link_row = vec![(v, -1.0)];
                         let classes_j = p.regions.get(j).map_or(0, |rj| rj.classes.len());
                         for (ci, row) in o.pair_cost.iter().enumerate() {
                             for (cj, &pc) in row.iter().enumerate() {
                                 if pc.is_finite() && ci < by_ci.len() && cj < classes_j {
                                     let x = var(pc, &mut cost);
-                                    link.push((x, 1.0));
+                                    link_row.push((x, 1.0));
                                     by_ci[ci].push((x, 1.0));
                                     by_cj.entry((j, cj)).or_default().push((x, 1.0));
+                                    link(ci, Some((j, cj)), Some(x), pc);
                                 }
                             }
                         }
-                        eq.push((link, 0.0));
+                        eq.push((link_row, 0.0));
                     }
                 }
             }
@@ -167,13 +247,25 @@ impl Lp {
             }
             b_sp.push(opts);
         }
+        // Stable: within a key, links stay in option order (the cheapest first option wins).
+        links.sort_by_key(Link::key);
         Self {
             b_sp,
             b_c,
             cost,
             eq,
             ineq,
+            links,
+            floor,
+            reducible,
         }
+    }
+
+    /// The same LP, always solved in the full form (the reference for tests and benches).
+    #[must_use]
+    pub fn full_form(mut self) -> Self {
+        self.reducible = false;
+        self
     }
 
     #[must_use]
@@ -197,8 +289,10 @@ impl Lp {
         self.b_c[i][c]
     }
 
-    /// Solves the relaxation with some variables fixed.
-    pub fn solve(&self, fixes: &[Fix]) -> Result<LpSolution, LpError> {
+    /// Solves the relaxation in the full form of the module's doc, with some variables
+    /// fixed: the reference that [`Lp::solve`]'s reduced form is tested against, and its
+    /// fallback where a fix is not on a B_SP or B_C variable or not 0 or 1.
+    pub fn solve_full(&self, fixes: &[Fix]) -> Result<LpSolution, LpError> {
         let n = self.cost.len();
         let (mut rows, mut cols, mut vals, mut b) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
@@ -225,48 +319,220 @@ impl Lp {
         for v in 0..n {
             push(&[(v, -1.0)], 0.0, &mut m);
         }
-        let a = CscMatrix::new_from_triplets(m, n, rows, cols, vals);
-        let p = CscMatrix::<f64>::zeros((n, n));
-        let cones = [ZeroConeT(n_eq), NonnegativeConeT(m - n_eq)];
-        let run = |refine: bool| -> Result<DefaultSolver<f64>, LpError> {
-            let settings = DefaultSettingsBuilder::default()
-                .verbose(false)
-                .max_iter(200)
-                .iterative_refinement_enable(refine)
-                .build()
-                .map_err(|e| LpError::Solver(format!("{e:?}")))?;
-            let mut solver = DefaultSolver::new(&p, &self.cost, &a, &b, &cones, settings)
-                .map_err(|e| LpError::Solver(format!("{e:?}")))?;
-            solver.solve();
-            Ok(solver)
-        };
-        // Without iterative refinement first: on these 0/1 programs the KKT solves are
-        // accurate enough, and refinement is over a third of the solve time. Anything short
-        // of "solved" is solved again with clarabel's defaults.
-        let mut solver = run(false)?;
-        let mut seconds = solver.solution.solve_time;
-        if solver.solution.status != SolverStatus::Solved {
-            solver = run(true)?;
-            seconds += solver.solution.solve_time;
+        let s = run_clarabel(m, n, n_eq, (rows, cols, vals), &b, &self.cost, false)?;
+        Ok(LpSolution {
+            stats: LpStats {
+                variables: n,
+                constraints: self.constraints() + fixes.len(),
+                ..s.stats
+            },
+            ..s
+        })
+    }
+
+    /// Solves the relaxation with some variables fixed, in a reduced form with the same
+    /// optimum (NOTES 4's constraints, presolved): B_SP(i, o) is the sum of its chi, so it
+    /// and its link row go, and with them the one-supporter row (the class rows sum to it);
+    /// the two support types of one supporter (and of the hidden supporter) then have the
+    /// same column, so only the cheaper is kept; a chi whose class or supporter class is
+    /// ruled out (by a fix, by the floor rule) is dropped, and a fix to 1 rules out the
+    /// other options or classes of its region. What is left: B_C and one column per kept
+    /// (region, supporter, c_i, c_j), about a third of the full form's rows and columns. The
+    /// solution is given back in the full form's variables.
+    pub fn solve(&self, fixes: &[Fix]) -> Result<LpSolution, LpError> {
+        if !self.reducible {
+            return self.solve_full(fixes);
         }
-        let s = &solver.solution;
-        let stats = LpStats {
-            variables: n,
-            constraints: self.constraints() + fixes.len(),
-            iterations: s.iterations,
-            solve_ms: seconds * 1000.0,
-        };
-        match s.status {
-            SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(LpSolution {
-                x: s.x.clone(),
-                value: s.obj_val,
-                stats,
-            }),
-            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                Err(LpError::Infeasible)
+        let kinds = self.kinds();
+        let n_regions = self.b_c.len();
+        let mut option_ok: Vec<Vec<bool>> = self.b_sp.iter().map(|o| vec![true; o.len()]).collect();
+        let mut class_ok: Vec<Vec<bool>> = self.b_c.iter().map(|c| vec![true; c.len()]).collect();
+        for f in fixes {
+            let one = if f.value == 1.0 {
+                true
+            } else if f.value == 0.0 {
+                false
+            } else {
+                return self.solve_full(fixes);
+            };
+            match kinds.get(f.var) {
+                Some(VarKind::Option(i, o)) => rule_out(&mut option_ok[*i], *o, one),
+                Some(VarKind::Class(i, c)) => rule_out(&mut class_ok[*i], *c, one),
+                _ => return self.solve_full(fixes),
             }
-            other => Err(LpError::Solver(format!("{other:?}"))),
         }
+        // The floor rule: B_SP(i, floor) = B_C(i, floor class), and without one of them
+        // the other is 0.
+        for (i, &(fo, fc)) in self.floor.iter().enumerate() {
+            match (fo, fc) {
+                (Some(o), Some(c)) => {
+                    let both = option_ok[i][o] && class_ok[i][c];
+                    option_ok[i][o] = both;
+                    class_ok[i][c] = both;
+                }
+                (Some(o), None) => option_ok[i][o] = false,
+                (None, Some(c)) => class_ok[i][c] = false,
+                (None, None) => {}
+            }
+        }
+        // Columns: B_C first, then the cheapest allowed link of each key.
+        let mut col_bc: Vec<Vec<Option<usize>>> = Vec::with_capacity(n_regions);
+        let mut cost = Vec::new();
+        for (i, classes) in self.b_c.iter().enumerate() {
+            col_bc.push(
+                (0..classes.len())
+                    .map(|c| {
+                        class_ok[i][c].then(|| {
+                            cost.push(self.cost[classes[c]]);
+                            cost.len() - 1
+                        })
+                    })
+                    .collect(),
+            );
+        }
+        let n_bc = cost.len();
+        let mut columns: Vec<&Link> = Vec::new();
+        let mut k = 0;
+        while k < self.links.len() {
+            let key = self.links[k].key();
+            let mut best: Option<&Link> = None;
+            while k < self.links.len() && self.links[k].key() == key {
+                let l = &self.links[k];
+                k += 1;
+                let floor_chi =
+                    l.group != 0 && self.floor[l.i].0.is_some() && self.floor[l.i].1 == Some(l.ci);
+                let ok = option_ok[l.i][l.o]
+                    && class_ok[l.i][l.ci]
+                    && !floor_chi
+                    && l.supporter.is_none_or(|(j, cj)| class_ok[j][cj]);
+                if ok && best.is_none_or(|b| l.cost < b.cost) {
+                    best = Some(l);
+                }
+            }
+            if let Some(l) = best {
+                columns.push(l);
+                cost.push(l.cost);
+            }
+        }
+        let n = cost.len();
+        // A region without any column cannot choose a supporter.
+        let mut has_column = vec![false; n_regions];
+        for l in &columns {
+            has_column[l.i] = true;
+        }
+        if has_column.contains(&false) {
+            return Err(LpError::Infeasible);
+        }
+        let (mut rows, mut cols, mut vals, mut b) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut m = 0;
+        // One class per region.
+        for bc in &col_bc {
+            for v in bc.iter().flatten() {
+                rows.push(m);
+                cols.push(*v);
+                vals.push(1.0);
+            }
+            b.push(1.0);
+            m += 1;
+        }
+        // The supported side: per (i, c_i), its columns sum to B_C(i, c_i).
+        let mut class_row: Vec<Vec<Option<usize>>> = Vec::with_capacity(n_regions);
+        for bc in &col_bc {
+            class_row.push(
+                bc.iter()
+                    .map(|v| {
+                        v.map(|v| {
+                            rows.push(m);
+                            cols.push(v);
+                            vals.push(-1.0);
+                            b.push(0.0);
+                            m += 1;
+                            m - 1
+                        })
+                    })
+                    .collect(),
+            );
+        }
+        for (k, l) in columns.iter().enumerate() {
+            if let Some(r) = class_row[l.i][l.ci] {
+                rows.push(r);
+                cols.push(n_bc + k);
+                vals.push(1.0);
+            }
+        }
+        let n_eq = m;
+        // The supporter side: per (i, j, c_j), over c_i and both types, at most B_C(j, c_j).
+        let mut supporter_rows: std::collections::BTreeMap<(usize, usize, usize), usize> =
+            std::collections::BTreeMap::new();
+        for (k, l) in columns.iter().enumerate() {
+            if let Some((j, cj)) = l.supporter {
+                let r = *supporter_rows.entry((l.i, j, cj)).or_insert_with(|| {
+                    if let Some(v) = col_bc[j][cj] {
+                        rows.push(m);
+                        cols.push(v);
+                        vals.push(-1.0);
+                    }
+                    b.push(0.0);
+                    m += 1;
+                    m - 1
+                });
+                rows.push(r);
+                cols.push(n_bc + k);
+                vals.push(1.0);
+            }
+        }
+        for v in 0..n {
+            rows.push(m);
+            cols.push(v);
+            vals.push(-1.0);
+            b.push(0.0);
+            m += 1;
+        }
+        // Gaps of 1e-10 rather than clarabel's 1e-8: the full form's many bound rows hold its
+        // near-zero variables nearer zero, and integrality is read at 1e-6.
+        let s = run_clarabel(m, n, n_eq, (rows, cols, vals), &b, &cost, true)?;
+        // Back to the full form's variables.
+        let mut x = vec![0.0; self.cost.len()];
+        for (i, bc) in col_bc.iter().enumerate() {
+            for (c, v) in bc.iter().enumerate() {
+                if let Some(v) = v {
+                    x[self.b_c[i][c]] = s.x[*v];
+                }
+            }
+        }
+        for (k, l) in columns.iter().enumerate() {
+            let v = s.x[n_bc + k];
+            x[self.b_sp[l.i][l.o]] += v;
+            if let Some(chi) = l.chi {
+                x[chi] = v;
+            }
+        }
+        Ok(LpSolution {
+            x,
+            value: s.value,
+            stats: LpStats {
+                variables: self.cost.len(),
+                constraints: self.constraints() + fixes.len(),
+                ..s.stats
+            },
+        })
+    }
+
+    /// What each variable stands for.
+    fn kinds(&self) -> Vec<VarKind> {
+        let mut k = vec![VarKind::Chi; self.cost.len()];
+        for (i, opts) in self.b_sp.iter().enumerate() {
+            for (o, &v) in opts.iter().enumerate() {
+                k[v] = VarKind::Option(i, o);
+            }
+        }
+        for (i, classes) in self.b_c.iter().enumerate() {
+            for (c, &v) in classes.iter().enumerate() {
+                k[v] = VarKind::Class(i, c);
+            }
+        }
+        k
     }
 
     /// The answer an LP solution encodes where it is integral (every region's B_SP and B_C
@@ -315,6 +581,76 @@ impl Lp {
             }
         }
         best.map(|(i, o, c, _)| (i, o, c))
+    }
+}
+
+/// A fix of one of a region's choices: to 1 rules out the others, to 0 rules out itself.
+fn rule_out(ok: &mut [bool], k: usize, one: bool) {
+    if one {
+        for (x, o) in ok.iter_mut().enumerate() {
+            if x != k {
+                *o = false;
+            }
+        }
+    } else if let Some(o) = ok.get_mut(k) {
+        *o = false;
+    }
+}
+
+/// min cost x subject to the first `n_eq` rows of A x + s = b with s = 0 and the rest with
+/// s >= 0, by clarabel.
+fn run_clarabel(
+    m: usize,
+    n: usize,
+    n_eq: usize,
+    (rows, cols, vals): (Vec<usize>, Vec<usize>, Vec<f64>),
+    b: &[f64],
+    cost: &[f64],
+    tight: bool,
+) -> Result<LpSolution, LpError> {
+    let a = CscMatrix::new_from_triplets(m, n, rows, cols, vals);
+    let p = CscMatrix::<f64>::zeros((n, n));
+    let cones = [ZeroConeT(n_eq), NonnegativeConeT(m - n_eq)];
+    let run = |refine: bool| -> Result<DefaultSolver<f64>, LpError> {
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .max_iter(200)
+            .iterative_refinement_enable(refine)
+            .tol_gap_abs(if tight { 1e-10 } else { 1e-8 })
+            .tol_gap_rel(if tight { 1e-10 } else { 1e-8 })
+            .build()
+            .map_err(|e| LpError::Solver(format!("{e:?}")))?;
+        let mut solver = DefaultSolver::new(&p, cost, &a, b, &cones, settings)
+            .map_err(|e| LpError::Solver(format!("{e:?}")))?;
+        solver.solve();
+        Ok(solver)
+    };
+    // Without iterative refinement first: on these 0/1 programs the KKT solves are
+    // accurate enough, and refinement is over a third of the solve time. Anything short
+    // of "solved" is solved again with clarabel's defaults.
+    let mut solver = run(false)?;
+    let mut seconds = solver.solution.solve_time;
+    if solver.solution.status != SolverStatus::Solved {
+        solver = run(true)?;
+        seconds += solver.solution.solve_time;
+    }
+    let s = &solver.solution;
+    let stats = LpStats {
+        variables: n,
+        constraints: m - n,
+        iterations: s.iterations,
+        solve_ms: seconds * 1000.0,
+    };
+    match s.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(LpSolution {
+            x: s.x.clone(),
+            value: s.obj_val,
+            stats,
+        }),
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+            Err(LpError::Infeasible)
+        }
+        other => Err(LpError::Solver(format!("{other:?}"))),
     }
 }
 
