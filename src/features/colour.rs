@@ -16,6 +16,10 @@ const PROTOTYPES: [[u8; 3]; 8] = [
     [128, 128, 128],
 ];
 
+/// Entries of [`colour_features`]'s table of colours met (a power of two).
+const MEMO_BITS: u32 = 10;
+const MEMO: usize = 1 << MEMO_BITS;
+
 /// The names of [`colour_features`], in order.
 pub const COLOUR_FEATURE_NAMES: [&str; 17] = [
     "mean_l",
@@ -53,20 +57,30 @@ pub fn colour_features(frame: &Frame, pixels: &[u32]) -> [f64; 17] {
     let mut nearest = [0u32; 8];
     let mut channels: [Vec<f64>; 3] =
         std::array::from_fn(|_| Vec::with_capacity(2000.min(pixels.len())));
+    // The Lab and nearest reference colour of the RGB values met so far, in a small
+    // direct-mapped table: a region's pixels repeat their colours, and both are pure
+    // functions of the RGB value, so the features stay bit for bit what they were.
+    let mut memo = vec![(u32::MAX, [0.0f64; 3], 0u8); MEMO];
     for &p in pixels.iter().step_by(step) {
         let k = 3 * p as usize;
         let Some(&[r, g, b]) = raw.get(k..k + 3).and_then(|s| <&[u8; 3]>::try_from(s).ok()) else {
             continue;
         };
-        let l = lab([r, g, b]);
-        let mut best = (0, f64::INFINITY);
-        for (k, q) in protos.iter().enumerate() {
-            let d = (l[0] - q[0]).powi(2) + (l[1] - q[1]).powi(2) + (l[2] - q[2]).powi(2);
-            if d < best.1 {
-                best = (k, d);
+        let key = u32::from_be_bytes([0, r, g, b]);
+        let slot = &mut memo[(key.wrapping_mul(0x9e37_79b1) >> (32 - MEMO_BITS)) as usize];
+        if slot.0 != key {
+            let l = lab([r, g, b]);
+            let mut best = (0, f64::INFINITY);
+            for (k, q) in protos.iter().enumerate() {
+                let d = (l[0] - q[0]).powi(2) + (l[1] - q[1]).powi(2) + (l[2] - q[2]).powi(2);
+                if d < best.1 {
+                    best = (k, d);
+                }
             }
+            *slot = (key, l, best.0 as u8);
         }
-        nearest[best.0] += 1;
+        let (_, l, best) = *slot;
+        nearest[usize::from(best)] += 1;
         for (c, v) in channels.iter_mut().zip(l) {
             c.push(v);
         }
@@ -98,6 +112,75 @@ pub fn colour_features(frame: &Frame, pixels: &[u32]) -> [f64; 17] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The features by the plain per-pixel computation, without the table of colours met.
+    fn reference(frame: &Frame, pixels: &[u32]) -> [f64; 17] {
+        let protos: [[f64; 3]; 8] = PROTOTYPES.map(lab);
+        let raw = frame.rgb.as_raw();
+        let mut nearest = [0u32; 8];
+        let mut channels: [Vec<f64>; 3] = Default::default();
+        for &p in pixels.iter().step_by((pixels.len() / 2000).max(1)) {
+            let k = 3 * p as usize;
+            let l = lab([raw[k], raw[k + 1], raw[k + 2]]);
+            let d = |q: &[f64; 3]| {
+                (l[0] - q[0]).powi(2) + (l[1] - q[1]).powi(2) + (l[2] - q[2]).powi(2)
+            };
+            let mut best = 0;
+            for k in 1..8 {
+                if d(&protos[k]) < d(&protos[best]) {
+                    best = k;
+                }
+            }
+            nearest[best] += 1;
+            for (c, v) in channels.iter_mut().zip(l) {
+                c.push(v);
+            }
+        }
+        let mut out = [0.0; 17];
+        let n = channels[0].len() as f64;
+        for (share, count) in out[9..].iter_mut().zip(nearest) {
+            for _ in 0..count {
+                *share += 1.0 / n;
+            }
+        }
+        for (c, v) in channels.iter_mut().enumerate() {
+            let mean = v.iter().sum::<f64>() / n;
+            let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n;
+            v.sort_by(f64::total_cmp);
+            out[c] = mean;
+            out[3 + c] = var.sqrt();
+            out[6 + c] = v[v.len() / 2];
+        }
+        out
+    }
+
+    /// Bit for bit the per-pixel computation, on a frame of many colours (more than the
+    /// table holds, so that its entries collide and are replaced) and on a few regions.
+    #[test]
+    fn the_table_of_colours_met_keeps_the_features_exact() {
+        let mut frame = crate::synth::generate(1, 3, &crate::synth::SynthConfig::default()).frame;
+        let mut rng = crate::synth::rng::Rng::new(5);
+        for (k, p) in frame.rgb.pixels_mut().enumerate() {
+            if k % 3 == 0 {
+                p.0 = [
+                    rng.int(0, 255) as u8,
+                    rng.int(0, 255) as u8,
+                    rng.int(0, 255) as u8,
+                ];
+            }
+        }
+        let all: Vec<u32> = (0..frame.rgb.width() * frame.rgb.height()).collect();
+        let some: Vec<u32> = all
+            .iter()
+            .copied()
+            .filter(|p| p % 7 < 3)
+            .take(1500)
+            .collect();
+        for pixels in [&all, &some, &all[..10]] {
+            let (got, want) = (colour_features(&frame, pixels), reference(&frame, pixels));
+            assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits));
+        }
+    }
 
     #[test]
     fn lab_of_white_black_and_red() {
