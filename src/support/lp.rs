@@ -336,7 +336,9 @@ impl Lp {
     /// the two support types of one supporter (and of the hidden supporter) then have the
     /// same column, so only the cheaper is kept; a chi whose class or supporter class is
     /// ruled out (by a fix, by the floor rule) is dropped, and a fix to 1 rules out the
-    /// other options or classes of its region. What is left: B_C and one column per kept
+    /// other options or classes of its region; a supporter's column dearer than the hidden
+    /// supporter's (or the floor's) under the same class of the region is dropped (no
+    /// optimum uses it: the hidden column sits in the same class row and in no other). What is left: B_C and one column per kept
     /// (region, supporter, c_i, c_j), about a third of the full form's rows and columns. The
     /// solution is given back in the full form's variables.
     pub fn solve(&self, fixes: &[Fix]) -> Result<LpSolution, LpError> {
@@ -392,6 +394,8 @@ impl Lp {
         }
         let n_bc = cost.len();
         let mut columns: Vec<&Link> = Vec::new();
+        // Per class of the region in hand: its cheapest column without a supporter region.
+        let (mut free, mut free_region) = (Vec::new(), usize::MAX);
         let mut k = 0;
         while k < self.links.len() {
             let key = self.links[k].key();
@@ -409,10 +413,24 @@ impl Lp {
                     best = Some(l);
                 }
             }
-            if let Some(l) = best {
-                columns.push(l);
-                cost.push(l.cost);
+            let Some(l) = best else { continue };
+            // Links are ordered by region, then floor and hidden before region supporters.
+            if l.i != free_region {
+                free_region = l.i;
+                free.clear();
+                free.resize(self.b_c[l.i].len(), f64::INFINITY);
             }
+            if l.supporter.is_none() {
+                free[l.ci] = free[l.ci].min(l.cost);
+            } else if l.cost > free[l.ci] + 1e-9 {
+                // Dominated by the hidden supporter (or the floor) under the same class:
+                // that column sits in the same class row and in no supporter row, so moving
+                // any weight onto it keeps every row and lowers the cost; no optimum uses
+                // this one.
+                continue;
+            }
+            columns.push(l);
+            cost.push(l.cost);
         }
         let n = cost.len();
         // A region without any column cannot choose a supporter.
