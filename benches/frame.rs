@@ -244,6 +244,20 @@ fn bench(c: &mut Criterion<CpuTime>) {
                 )
             });
         });
+        let inf = infer(
+            &InferenceInput {
+                scene: None,
+                frame: &frame,
+                analysis: &analysis,
+                regions: &inferred,
+            },
+            &models,
+            &SupportConfig::default(),
+            Method::Full,
+        );
+        g.bench_function("graph", |b| {
+            b.iter(|| from_inference(&frame, &analysis, &inferred, &inf, &GraphConfig::default()));
+        });
         g.bench_function("slic", |b| {
             b.iter(|| slic(&frame.rgb, &frame.depth, &SlicConfig::default()));
         });
