@@ -29,29 +29,37 @@ pub struct Descriptor {
     pub values: [f32; DESCRIPTOR_LEN],
 }
 
-/// Area-averaged resampling of a channel to the working resolution; NaN values are skipped.
-/// One pass over the input in row order, each pixel added to the working pixel it falls in
-/// (for 640x480, blocks of 4 x 4, summed in the same order as block by block).
-fn resample(width: usize, height: usize, value: impl Fn(usize, usize) -> f32) -> Vec<f32> {
-    let mut sum = vec![0.0f32; WIDTH * HEIGHT];
-    let mut count = vec![0u32; WIDTH * HEIGHT];
+/// Area-averaged resampling of two channels at once to the working resolution; NaN values
+/// are skipped. One pass over the input in row order, each pixel added to the working pixel
+/// it falls in (for 640x480, blocks of 4 x 4, summed in the same order as block by block).
+fn resample(
+    width: usize,
+    height: usize,
+    value: impl Fn(usize, usize) -> [f32; 2],
+) -> [Vec<f32>; 2] {
+    let mut sum = [vec![0.0f32; WIDTH * HEIGHT], vec![0.0f32; WIDTH * HEIGHT]];
+    let mut count = [vec![0u32; WIDTH * HEIGHT], vec![0u32; WIDTH * HEIGHT]];
     let column: Vec<usize> = (0..width)
         .map(|x| (x * WIDTH / width.max(1)).min(WIDTH - 1))
         .collect();
     for y in 0..height {
         let row = (y * HEIGHT / height.max(1)).min(HEIGHT - 1) * WIDTH;
         for (x, &u) in column.iter().enumerate() {
-            let q = value(x, y);
-            if q.is_finite() {
-                sum[row + u] += q;
-                count[row + u] += 1;
+            for (k, q) in value(x, y).into_iter().enumerate() {
+                if q.is_finite() {
+                    sum[k][row + u] += q;
+                    count[k][row + u] += 1;
+                }
             }
         }
     }
-    sum.iter()
-        .zip(&count)
-        .map(|(&s, &n)| if n > 0 { s / n as f32 } else { f32::NAN })
-        .collect()
+    std::array::from_fn(|k| {
+        sum[k]
+            .iter()
+            .zip(&count[k])
+            .map(|(&s, &n)| if n > 0 { s / n as f32 } else { f32::NAN })
+            .collect()
+    })
 }
 
 /// The unsigned orientation bin (0..8 over 0..pi) of a gradient, by which side of each bin
@@ -138,19 +146,19 @@ fn hog(gradients: &[(f32, u8)], cx: usize, cy: usize, out: &mut [f32]) {
 pub fn dense_descriptors(frame: &Frame, analysis: &FrameAnalysis) -> Vec<Descriptor> {
     let (w, h) = (frame.width() as usize, frame.height() as usize);
     let raw = frame.rgb.as_raw();
-    let grey = resample(w, h, |x, y| {
+    // The grey image, and depth in log scale so that gradients are comparable near and far
+    // (the logarithm of each cell's mean, which is cheaper than the mean of the logarithms).
+    let [grey, mut depth] = resample(w, h, |x, y| {
         let p = &raw[(y * w + x) * 3..(y * w + x) * 3 + 3];
-        (0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2])) / 255.0
-    });
-    // Depth in log scale, so that gradients are comparable near and far (the logarithm of
-    // each cell's mean, which is cheaper than the mean of the logarithms).
-    let mut depth = resample(w, h, |x, y| {
         let d = frame.depth.metres[y * w + x];
-        if d.is_finite() && d > 0.0 {
-            d
-        } else {
-            f32::NAN
-        }
+        [
+            (0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2])) / 255.0,
+            if d.is_finite() && d > 0.0 {
+                d
+            } else {
+                f32::NAN
+            },
+        ]
     });
     for d in &mut depth {
         *d = d.ln();
