@@ -22,7 +22,7 @@ use support_graph::frame::Frame;
 use support_graph::geometry::{AlignConfig, SurfaceCue, analyse, lines, normals};
 use support_graph::graph::build::{GraphConfig, from_inference};
 use support_graph::regions::detections::{
-    DetectionConfig, FrameDetections, regions_from_detections, surface_cue,
+    DetectionConfig, FrameDetections, detection_masks, regions_from_masks, surface_cue_of,
 };
 use support_graph::regions::simulate::SimulatedDetector;
 use support_graph::regions::slic::{SlicConfig, slic};
@@ -128,15 +128,15 @@ fn label_frame(frame: &Frame, models: &Models) -> usize {
 fn detection_frame(frame: &Frame, dets: &FrameDetections, models: &Models) -> usize {
     let dcfg = DetectionConfig::default();
     let sp = slic(&frame.rgb, &frame.depth, &SlicConfig::default());
-    let cue = surface_cue(frame, dets, &sp, &dcfg);
+    let masks = detection_masks(frame, dets, &sp, &dcfg);
+    let cue = surface_cue_of(frame, &masks);
     let analysis = analyse(frame, Some(&cue), &AlignConfig::default());
     let geo = FrameGeometry {
         cloud: &analysis.cloud,
         normals: &analysis.normals,
         alignment: &analysis.alignment,
     };
-    let (regions, _) =
-        regions_from_detections(frame, &geo, dets, &sp, &dcfg, &RegionConfig::default());
+    let (regions, _) = regions_from_masks(frame, &geo, masks, &dcfg, &RegionConfig::default());
     let inf = infer(
         &InferenceInput {
             scene: None,
@@ -247,12 +247,15 @@ fn bench(c: &mut Criterion<CpuTime>) {
         g.bench_function("slic", |b| {
             b.iter(|| slic(&frame.rgb, &frame.depth, &SlicConfig::default()));
         });
+        // The detections cleaned, suppressed and segmented, then the cue; the regions from
+        // those masks (a copy of them each time, as the pipeline hands its own over).
         g.bench_function("detection_cue", |b| {
-            b.iter(|| surface_cue(&frame, &dets, &sp, &dcfg));
+            b.iter(|| surface_cue_of(&frame, &detection_masks(&frame, &dets, &sp, &dcfg)));
         });
+        let masks = detection_masks(&frame, &dets, &sp, &dcfg);
         g.bench_function("detection_regions", |b| {
             b.iter(|| {
-                regions_from_detections(&frame, &geo, &dets, &sp, &dcfg, &RegionConfig::default())
+                regions_from_masks(&frame, &geo, masks.clone(), &dcfg, &RegionConfig::default())
             });
         });
         g.finish();

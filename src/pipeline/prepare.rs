@@ -174,11 +174,15 @@ pub fn prepare_detected(
     frame: &Frame,
     dets: &crate::regions::detections::FrameDetections,
 ) -> DetectedFrame {
-    use crate::regions::detections::{DetectionConfig, regions_from_detections, surface_cue};
+    use crate::regions::detections::{
+        DetectionConfig, detection_masks, regions_from_masks, surface_cue_of,
+    };
     use crate::regions::slic::{SlicConfig, slic};
     let dcfg = DetectionConfig::default();
     let sp = slic(&frame.rgb, &frame.depth, &SlicConfig::default());
-    let cue = surface_cue(frame, dets, &sp, &dcfg);
+    // Cleaned, suppressed and segmented once, for the cue and the regions.
+    let masks = detection_masks(frame, dets, &sp, &dcfg);
+    let cue = surface_cue_of(frame, &masks);
     let analysis = analyse(frame, Some(&cue), &AlignConfig::default());
     let geo = FrameGeometry {
         cloud: &analysis.cloud,
@@ -186,7 +190,7 @@ pub fn prepare_detected(
         alignment: &analysis.alignment,
     };
     let (regions, warnings) =
-        regions_from_detections(frame, &geo, dets, &sp, &dcfg, &RegionConfig::default());
+        regions_from_masks(frame, &geo, masks, &dcfg, &RegionConfig::default());
     DetectedFrame {
         analysis,
         regions,

@@ -22,7 +22,9 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::slic::Superpixels;
-use super::{Box2, FrameGeometry, Region, RegionConfig, RegionSource, build_region, finish};
+use super::{
+    Box2, FrameGeometry, Region, RegionConfig, RegionRequest, RegionSource, build_regions, finish,
+};
 use crate::frame::classes::ClassList;
 use crate::frame::{DepthMap, Frame};
 
@@ -509,6 +511,35 @@ pub fn segment(
     out
 }
 
+/// The kept detections of a frame with their superpixel masks and the warnings about the
+/// detections: clean, suppress and segment, done once for both the alignment's floor/wall cue
+/// ([`surface_cue_of`]) and the regions ([`regions_from_masks`]).
+#[derive(Clone, Debug)]
+pub struct DetectionMasks {
+    pub kept: Vec<CleanDetection>,
+    /// One pixel list per kept detection (maybe empty).
+    pub masks: Vec<Vec<u32>>,
+    pub warnings: Vec<String>,
+}
+
+/// Cleans, suppresses and segments a frame's detections.
+#[must_use]
+pub fn detection_masks(
+    frame: &Frame,
+    dets: &FrameDetections,
+    sp: &Superpixels,
+    cfg: &DetectionConfig,
+) -> DetectionMasks {
+    let (clean, warnings) = clean(dets, frame.width(), frame.height());
+    let kept = suppress(clean, cfg);
+    let masks = segment(&kept, sp, Some(&frame.depth), cfg);
+    DetectionMasks {
+        kept,
+        masks,
+        warnings,
+    }
+}
+
 /// The floor/wall cue of the alignment from detections: each kept detection's floor and wall
 /// probabilities over its superpixel mask (the paper's I(y) P term where only detections exist).
 #[must_use]
@@ -518,21 +549,26 @@ pub fn surface_cue(
     sp: &Superpixels,
     cfg: &DetectionConfig,
 ) -> crate::geometry::SurfaceCue {
+    surface_cue_of(frame, &detection_masks(frame, dets, sp, cfg))
+}
+
+/// [`surface_cue`] from detections already segmented.
+#[must_use]
+pub fn surface_cue_of(frame: &Frame, masks: &DetectionMasks) -> crate::geometry::SurfaceCue {
     let classes = ClassList::builtin();
     let n = (frame.width() * frame.height()) as usize;
     let (mut floor, mut wall) = (vec![0.0_f32; n], vec![0.0_f32; n]);
-    let (clean, _) = clean(dets, frame.width(), frame.height());
-    let kept = suppress(clean, cfg);
-    let masks = segment(&kept, sp, Some(&frame.depth), cfg);
     let idx = |name: &str| classes.working_id(name).map(|id| usize::from(id) - 1);
     let (fi, wi) = (idx("floor"), idx("wall"));
-    for (d, mask) in kept.iter().zip(&masks) {
+    for (d, mask) in masks.kept.iter().zip(&masks.masks) {
         let total: f64 = d.scores.iter().sum::<f64>().max(1e-9);
         let pf = fi.map_or(0.0, |i| d.scores[i] / total) as f32;
         let pw = wi.map_or(0.0, |i| d.scores[i] / total) as f32;
         for &p in mask {
-            floor[p as usize] = pf;
-            wall[p as usize] = pw;
+            if let (Some(f), Some(w)) = (floor.get_mut(p as usize), wall.get_mut(p as usize)) {
+                *f = pf;
+                *w = pw;
+            }
         }
     }
     crate::geometry::SurfaceCue::from_probabilities(&floor, &wall)
@@ -549,9 +585,23 @@ pub fn regions_from_detections(
     cfg: &DetectionConfig,
     rcfg: &RegionConfig,
 ) -> (Vec<Region>, Vec<String>) {
-    let (clean, warnings) = clean(dets, frame.width(), frame.height());
-    let kept = suppress(clean, cfg);
-    let masks = segment(&kept, sp, Some(&frame.depth), cfg);
+    regions_from_masks(frame, geo, detection_masks(frame, dets, sp, cfg), cfg, rcfg)
+}
+
+/// [`regions_from_detections`] from detections already segmented ([`detection_masks`]).
+#[must_use]
+pub fn regions_from_masks(
+    frame: &Frame,
+    geo: &FrameGeometry<'_>,
+    masks: DetectionMasks,
+    cfg: &DetectionConfig,
+    rcfg: &RegionConfig,
+) -> (Vec<Region>, Vec<String>) {
+    let DetectionMasks {
+        kept,
+        masks,
+        warnings,
+    } = masks;
     let classes = ClassList::builtin();
     let boxed = |name: &str| {
         let id = classes.working_id(name);
@@ -570,7 +620,7 @@ pub fn regions_from_detections(
     } else {
         Vec::new()
     };
-    let mut regions = Vec::new();
+    let mut requests = Vec::with_capacity(kept.len() + structure.len());
     for (d, pixels) in kept.iter().zip(masks) {
         // Class probabilities: the detector's scores, normalised, with a floor so no class is
         // impossible.
@@ -580,17 +630,12 @@ pub fn regions_from_detections(
             .iter()
             .map(|s| ((s + 1e-3) / total) as f32)
             .collect();
-        if let Some(r) = build_region(
-            frame,
-            geo,
-            RegionSource::Detection,
-            d.index,
+        requests.push(RegionRequest {
+            source: RegionSource::Detection,
+            origin: d.index,
             pixels,
-            probs,
-            rcfg,
-        ) {
-            regions.push(r);
-        }
+            class_probs: probs,
+        });
     }
     for (k, (class, pixels)) in structure.into_iter().enumerate() {
         let n = classes.working.len();
@@ -598,21 +643,96 @@ pub fn regions_from_detections(
         if let Some(p) = probs.get_mut(usize::from(class).saturating_sub(1)) {
             *p = 0.9;
         }
-        if let Some(r) = build_region(frame, geo, RegionSource::Geometry, k, pixels, probs, rcfg) {
-            regions.push(r);
-        }
+        requests.push(RegionRequest {
+            source: RegionSource::Geometry,
+            origin: k,
+            pixels,
+            class_probs: probs,
+        });
     }
+    // Detection masks and the structure's pixels are disjoint: one pass builds them all.
+    let mut regions: Vec<Region> = build_regions(frame, geo, requests, rcfg)
+        .into_iter()
+        .flatten()
+        .collect();
     finish(&mut regions, frame.width(), frame.height());
     (regions, warnings)
 }
-
-/// A pixel in room coordinates: its point, its normal (where known) and its camera depth.
-type RoomPixel = ([f64; 3], Option<[f64; 3]>, f64);
 
 /// Tolerance of the floor and wall planes at camera depth `z` (metres): 3 cm plus 1 cm a metre,
 /// about the sensor's noise at range.
 fn plane_tolerance(z: f64) -> f64 {
     0.03 + 0.01 * z
+}
+
+/// A pixel that may belong to a wall: its index, what it passes of the wall tests, its room
+/// x and z and the plane tolerance at its depth.
+#[derive(Clone, Copy)]
+struct WallCandidate {
+    p: u32,
+    /// [`ABOVE_FLOOR`], [`ABOVE_TOLERANCE`], [`HAS_NORMAL`], [`FACES_X`], [`FACES_Z`].
+    flags: u8,
+    x: f64,
+    z: f64,
+    tolerance: f64,
+}
+
+/// More than 5 cm above the floor (the pixels wall planes are looked for in).
+const ABOVE_FLOOR: u8 = 1;
+/// Above the floor by more than the plane tolerance (the pixels a wall may take).
+const ABOVE_TOLERANCE: u8 = 2;
+const HAS_NORMAL: u8 = 4;
+/// The normal within the wall angle of room x (of room z).
+const FACES_X: u8 = 8;
+const FACES_Z: u8 = 16;
+
+/// Pixel counts per distance bin: dense for the bins of any room, a map beyond.
+struct Bins {
+    dense: Vec<usize>,
+    sparse: BTreeMap<i64, usize>,
+}
+
+impl Bins {
+    const DENSE: i64 = 1 << 16;
+
+    fn new() -> Self {
+        Self {
+            dense: Vec::new(),
+            sparse: BTreeMap::new(),
+        }
+    }
+
+    fn add(&mut self, k: i64) {
+        let e = if (0..Self::DENSE).contains(&k) {
+            let i = k as usize;
+            if self.dense.len() <= i {
+                self.dense.resize(i + 1, 0);
+            }
+            &mut self.dense[i]
+        } else {
+            self.sparse.entry(k).or_insert(0)
+        };
+        *e += 1;
+    }
+
+    fn get(&self, k: i64) -> usize {
+        if (0..Self::DENSE).contains(&k) {
+            self.dense.get(k as usize).copied().unwrap_or(0)
+        } else {
+            self.sparse.get(&k).copied().unwrap_or(0)
+        }
+    }
+
+    /// The bins holding pixels, farthest first.
+    fn keys_descending(&self) -> impl Iterator<Item = i64> + '_ {
+        let high = self.sparse.range(Self::DENSE..).rev().map(|(&k, _)| k);
+        let dense = (0..self.dense.len())
+            .rev()
+            .filter(|&i| self.dense[i] > 0)
+            .map(|i| i as i64);
+        let low = self.sparse.range(..0).rev().map(|(&k, _)| k);
+        high.chain(dense).chain(low)
+    }
 }
 
 /// The floor and the walls from geometry, for detectors that box neither (most do not): the
@@ -638,93 +758,103 @@ pub fn structure_from_geometry(
     let n = (frame.width() * frame.height()) as usize;
     let rot = geo.alignment.rotation();
     let (cos_floor, cos_wall) = (25f64.to_radians().cos(), 30f64.to_radians().cos());
-    // Room coordinates, room normals (None where unknown) and camera depth of each pixel.
-    let mut room: Vec<Option<RoomPixel>> = Vec::with_capacity(n);
+    // One pass: each pixel's room point and normal (Alignment::to_room with the rotation built
+    // once), the floor's pixels, and the pixels that may belong to a wall.
+    let mut floor_pixels: Vec<u32> = Vec::new();
+    let mut candidates: Vec<WallCandidate> = Vec::new();
     for p in 0..n {
         let c = geo.cloud.points.get(p).copied().unwrap_or([f32::NAN; 3]);
         if taken.get(p).copied().unwrap_or(true) || !c[2].is_finite() {
-            room.push(None);
             continue;
         }
-        // Alignment::to_room with the rotation built once.
         let q = rot * nalgebra::Vector3::new(f64::from(c[0]), f64::from(c[1]), f64::from(c[2]));
         let r = [q.x, q.y - geo.alignment.floor_height, q.z];
         let nn = geo.normals.normals.get(p).copied().unwrap_or([f32::NAN; 3]);
         let normal = nn[0].is_finite().then(|| {
-            let v =
-                rot * nalgebra::Vector3::new(f64::from(nn[0]), f64::from(nn[1]), f64::from(nn[2]));
-            [v.x, v.y, v.z]
+            rot * nalgebra::Vector3::new(f64::from(nn[0]), f64::from(nn[1]), f64::from(nn[2]))
         });
-        room.push(Some((r, normal, f64::from(c[2]))));
+        let tolerance = plane_tolerance(f64::from(c[2]));
+        if floor && r[1].abs() <= tolerance && normal.is_none_or(|v| v.y >= cos_floor) {
+            floor_pixels.push(p as u32);
+            continue;
+        }
+        let mut flags = 0;
+        if r[1] > 0.05 {
+            flags |= ABOVE_FLOOR;
+        }
+        if r[1] > tolerance {
+            flags |= ABOVE_TOLERANCE;
+        }
+        if let Some(v) = normal {
+            flags |= HAS_NORMAL;
+            if v.x.abs() >= cos_wall {
+                flags |= FACES_X;
+            }
+            if v.z.abs() >= cos_wall {
+                flags |= FACES_Z;
+            }
+        }
+        if flags & (ABOVE_FLOOR | ABOVE_TOLERANCE) != 0 {
+            candidates.push(WallCandidate {
+                p: p as u32,
+                flags,
+                x: r[0],
+                z: r[2],
+                tolerance,
+            });
+        }
     }
     let mut out = Vec::new();
-    let mut used = vec![false; n];
-    if floor {
-        let pixels: Vec<u32> = (0..n)
-            .filter(|&p| {
-                room[p].is_some_and(|(r, normal, z)| {
-                    r[1].abs() <= plane_tolerance(z) && normal.is_none_or(|v| v[1] >= cos_floor)
-                })
-            })
-            .map(|p| p as u32)
-            .collect();
-        for &p in &pixels {
-            used[p as usize] = true;
-        }
-        if !pixels.is_empty() {
-            out.push((floor_id, pixels));
-        }
+    if !floor_pixels.is_empty() {
+        out.push((floor_id, floor_pixels));
     }
     if !walls {
         return out;
     }
     let camera = geo.alignment.to_room([0.0, 0.0, 0.0]);
+    let mut used = vec![false; candidates.len()];
     for (axis, sign) in [(0usize, 1.0f64), (0, -1.0), (2, 1.0), (2, -1.0)] {
+        let (faces, centre) = if axis == 0 {
+            (FACES_X, camera[0])
+        } else {
+            (FACES_Z, camera[2])
+        };
+        let along = |c: &WallCandidate| sign * (if axis == 0 { c.x } else { c.z } - centre);
         // Vertical pixels facing along this direction, by their distance from the camera.
-        let mut bins: BTreeMap<i64, usize> = BTreeMap::new();
-        for (p, x) in room.iter().enumerate() {
-            if let Some((r, Some(v), _)) = x
-                && !used[p]
-                && r[1] > 0.05
-                && v[axis].abs() >= cos_wall
-            {
-                let d = sign * (r[axis] - camera[axis]);
+        let mut bins = Bins::new();
+        for (c, _) in candidates.iter().zip(&used).filter(|(_, u)| !**u) {
+            if c.flags & (ABOVE_FLOOR | HAS_NORMAL | faces) == ABOVE_FLOOR | HAS_NORMAL | faces {
+                let d = along(c);
                 if d > 0.3 {
-                    *bins.entry((d / BIN).floor() as i64).or_insert(0) += 1;
+                    bins.add((d / BIN).floor() as i64);
                 }
             }
         }
         // The farthest bin that, with its two neighbours, holds enough pixels.
-        let Some(&plane_bin) = bins.keys().rev().find(|&&b| {
-            (b - 1..=b + 1)
-                .map(|k| bins.get(&k).copied().unwrap_or(0))
-                .sum::<usize>()
-                >= MIN_WALL_PIXELS
-        }) else {
+        let Some(plane_bin) = bins
+            .keys_descending()
+            .find(|&b| (b - 1..=b + 1).map(|k| bins.get(k)).sum::<usize>() >= MIN_WALL_PIXELS)
+        else {
             continue;
         };
         // The plane's distance: the pixel-weighted mean of the three bins.
         let (mut sum, mut count) = (0.0, 0usize);
         for k in plane_bin - 1..=plane_bin + 1 {
-            let c = bins.get(&k).copied().unwrap_or(0);
+            let c = bins.get(k);
             sum += (k as f64 + 0.5) * BIN * c as f64;
             count += c;
         }
         let plane = sum / count.max(1) as f64;
-        let pixels: Vec<u32> = (0..n)
-            .filter(|&p| {
-                !used[p]
-                    && room[p].is_some_and(|(r, normal, z)| {
-                        r[1] > plane_tolerance(z)
-                            && (sign * (r[axis] - camera[axis]) - plane).abs()
-                                <= plane_tolerance(z) + BIN
-                            && normal.is_none_or(|v| v[axis].abs() >= cos_wall)
-                    })
-            })
-            .map(|p| p as u32)
-            .collect();
-        for &p in &pixels {
-            used[p as usize] = true;
+        let mut pixels: Vec<u32> = Vec::new();
+        for (c, u) in candidates.iter().zip(used.iter_mut()) {
+            if !*u
+                && c.flags & ABOVE_TOLERANCE != 0
+                && (along(c) - plane).abs() <= c.tolerance + BIN
+                && (c.flags & HAS_NORMAL == 0 || c.flags & faces != 0)
+            {
+                *u = true;
+                pixels.push(c.p);
+            }
         }
         if !pixels.is_empty() {
             out.push((wall_id, pixels));

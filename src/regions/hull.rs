@@ -1,6 +1,9 @@
 //! Convex hulls of floor projections, and point-in-hull tests.
 
-/// Convex hull (Andrew's monotone chain), counter-clockwise, without repeated points.
+/// Convex hull (Andrew's monotone chain), counter-clockwise, without repeated points. Points
+/// well inside the polygon of the extreme points in eight directions cannot be hull vertices
+/// and are dropped before the sort (Akl and Toussaint's heuristic), so that the hull of a few
+/// thousand points sorts only those near its boundary.
 #[must_use]
 pub fn convex_hull(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
     let mut p: Vec<[f64; 2]> = points
@@ -8,7 +11,12 @@ pub fn convex_hull(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
         .copied()
         .filter(|q| q[0].is_finite() && q[1].is_finite())
         .collect();
-    p.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    if p.len() > 32 {
+        drop_interior(&mut p);
+    }
+    // Equal points are equal in both coordinates, so the unstable sort gives the stable
+    // sort's order.
+    p.sort_unstable_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
     p.dedup();
     if p.len() < 3 {
         return p;
@@ -36,6 +44,62 @@ pub fn convex_hull(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
     upper.pop();
     lower.extend(upper);
     lower
+}
+
+/// Drops the points strictly inside the polygon of the extreme points in eight directions
+/// (the axes and the diagonals), by a margin well above rounding: such a point is inside the
+/// hull, not a vertex of it, so the hull of what is left is the hull of all.
+fn drop_interior(p: &mut Vec<[f64; 2]>) {
+    // Directions in counter-clockwise order; the extreme point of each lies on the hull, and
+    // in this order they go round it counter-clockwise.
+    const DIRECTIONS: [[f64; 2]; 8] = [
+        [1.0, 0.0],
+        [1.0, 1.0],
+        [0.0, 1.0],
+        [-1.0, 1.0],
+        [-1.0, 0.0],
+        [-1.0, -1.0],
+        [0.0, -1.0],
+        [1.0, -1.0],
+    ];
+    let mut best = [(f64::NEG_INFINITY, [0.0; 2]); 8];
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for q in p.iter() {
+        for (b, d) in best.iter_mut().zip(&DIRECTIONS) {
+            let s = d[0] * q[0] + d[1] * q[1];
+            if s > b.0 {
+                *b = (s, *q);
+            }
+        }
+        for a in 0..2 {
+            lo[a] = lo[a].min(q[a]);
+            hi[a] = hi[a].max(q[a]);
+        }
+    }
+    let mut polygon: Vec<[f64; 2]> = Vec::with_capacity(8);
+    for (_, q) in best {
+        if polygon.last() != Some(&q) && polygon.first() != Some(&q) {
+            polygon.push(q);
+        }
+    }
+    if polygon.len() < 3 {
+        return;
+    }
+    let span = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+    // Each edge as (start, direction, margin): a point is well inside when it is left of
+    // every edge by more than the margin.
+    let edges: Vec<([f64; 2], [f64; 2], f64)> = (0..polygon.len())
+        .map(|i| {
+            let (a, b) = (polygon[i], polygon[(i + 1) % polygon.len()]);
+            let d = [b[0] - a[0], b[1] - a[1]];
+            (a, d, 1e-9 * span * d[0].hypot(d[1]))
+        })
+        .collect();
+    p.retain(|q| {
+        !edges
+            .iter()
+            .all(|(a, d, m)| d[0] * (q[1] - a[1]) - d[1] * (q[0] - a[0]) > *m)
+    });
 }
 
 /// Whether `q` lies inside (or on) a counter-clockwise convex polygon.

@@ -6,6 +6,8 @@
 pub mod detections;
 pub mod hull;
 pub mod planes;
+#[cfg(test)]
+mod reference;
 pub mod segment;
 pub mod simulate;
 pub mod slic;
@@ -206,6 +208,240 @@ fn percentiles(values: &mut [f64], lo: f64, hi: f64) -> (f64, f64) {
     (a, b)
 }
 
+/// The `lo` and `hi` quantiles of each coordinate of `points` (as `sorted[round((n - 1) q)]`
+/// of the sorted values would give them). For many points, a sorted sample of them gives
+/// bounds that hold each quantile's rank with a wide margin; one pass counts the values below
+/// the bounds and gathers those between, and the quantile is selected among the few gathered.
+/// Where the sample misled (the rank is not among those gathered), or a coordinate is not
+/// finite, the axis falls back to selection over all its values. NaN for no points.
+fn axis_percentiles(points: &[[f32; 3]], lo: f64, hi: f64) -> [(f64, f64); 3] {
+    const SAMPLE: usize = 1024;
+    // Sample ranks either side of a quantile's expected rank in the sample (its standard
+    // deviation is under 5 for the 1st and 99th percentiles of up to 2048 samples).
+    const MARGIN: usize = 24;
+    let n = points.len();
+    let full = |a: usize| {
+        let mut values: Vec<f64> = points.iter().map(|p| f64::from(p[a])).collect();
+        percentiles(&mut values, lo, hi)
+    };
+    if n < 8 * SAMPLE || points.iter().any(|p| p.iter().any(|v| !v.is_finite())) {
+        return std::array::from_fn(full);
+    }
+    let at = |q: f64| ((n - 1) as f64 * q).round() as usize;
+    let ranks = [at(lo), at(hi)];
+    let step = n / SAMPLE;
+    // Per axis and quantile: the bounds (values at or between them are gathered).
+    let bounds: [[(f32, f32); 2]; 3] = std::array::from_fn(|a| {
+        let mut sample: Vec<f32> = points.iter().step_by(step).map(|p| p[a]).collect();
+        sample.sort_unstable_by(f32::total_cmp);
+        let m = sample.len();
+        ranks.map(|rank| {
+            let k = rank * (m - 1) / (n - 1);
+            let low = if k >= MARGIN {
+                sample[k - MARGIN]
+            } else {
+                f32::NEG_INFINITY
+            };
+            let high = if k + MARGIN < m {
+                sample[k + MARGIN]
+            } else {
+                f32::INFINITY
+            };
+            (low, high)
+        })
+    });
+    let mut below = [[0_usize; 2]; 3];
+    let mut gathered: [[Vec<f32>; 2]; 3] = Default::default();
+    for p in points {
+        for a in 0..3 {
+            let v = p[a];
+            for (k, &(low, high)) in bounds[a].iter().enumerate() {
+                if v < low {
+                    below[a][k] += 1;
+                } else if v <= high {
+                    gathered[a][k].push(v);
+                }
+            }
+        }
+    }
+    std::array::from_fn(|a| {
+        let mut out = [f64::NAN; 2];
+        for k in 0..2 {
+            let values = &mut gathered[a][k];
+            let Some(r) = ranks[k]
+                .checked_sub(below[a][k])
+                .filter(|&r| r < values.len())
+            else {
+                return full(a);
+            };
+            out[k] = f64::from(*values.select_nth_unstable_by(r, f32::total_cmp).1);
+        }
+        (out[0], out[1])
+    })
+}
+
+/// A mask to build a region of ([`build_regions`]).
+pub struct RegionRequest {
+    pub source: RegionSource,
+    pub origin: usize,
+    /// Row-major pixel indices, ascending.
+    pub pixels: Vec<u32>,
+    pub class_probs: Vec<f32>,
+}
+
+/// What one pass over a region's pixels gathers: its box, whether it touches the border, its
+/// room points and the floor projection of its horizontal ones, and its horizontal and
+/// vertical counts.
+struct Gathered {
+    x0: usize,
+    y0: usize,
+    x1: usize,
+    y1: usize,
+    touches_border: bool,
+    points: Vec<[f32; 3]>,
+    horizontal_floor: Vec<[f64; 2]>,
+    horizontal: usize,
+    vertical: usize,
+}
+
+/// The per-pixel work of region building, with what is fixed for the frame computed once.
+struct Gatherer<'a> {
+    geo: &'a FrameGeometry<'a>,
+    w: usize,
+    h: usize,
+    rot: nalgebra::Matrix3<f64>,
+    up: nalgebra::Vector3<f64>,
+    floor_height: f64,
+    /// cos of the horizontal tolerance and sin of the vertical one.
+    ch: f64,
+    sv: f64,
+}
+
+impl<'a> Gatherer<'a> {
+    fn new(frame: &Frame, geo: &'a FrameGeometry<'a>, cfg: &RegionConfig) -> Self {
+        let rot = geo.alignment.rotation();
+        Self {
+            geo,
+            w: frame.width() as usize,
+            h: frame.height() as usize,
+            rot,
+            up: rot.row(1).transpose(),
+            floor_height: geo.alignment.floor_height,
+            ch: cfg.horizontal_deg.to_radians().cos(),
+            sv: cfg.vertical_deg.to_radians().sin(),
+        }
+    }
+
+    fn start(capacity: usize) -> Gathered {
+        Gathered {
+            x0: usize::MAX,
+            y0: usize::MAX,
+            x1: 0,
+            y1: 0,
+            touches_border: false,
+            points: Vec::with_capacity(capacity),
+            horizontal_floor: Vec::new(),
+            horizontal: 0,
+            vertical: 0,
+        }
+    }
+
+    /// Pixel `p` at column `x`, row `y` into `g`.
+    #[inline]
+    fn add(&self, g: &mut Gathered, p: usize, x: usize, y: usize) {
+        g.x0 = g.x0.min(x);
+        g.y0 = g.y0.min(y);
+        g.x1 = g.x1.max(x + 1);
+        g.y1 = g.y1.max(y + 1);
+        if x == 0 || y == 0 || x + 1 == self.w || y + 1 == self.h {
+            g.touches_border = true;
+        }
+        let c = self.geo.cloud.points[p];
+        // Alignment::to_room with the rotation built once.
+        let room = c[2].is_finite().then(|| {
+            let q = self.rot
+                * nalgebra::Vector3::new(f64::from(c[0]), f64::from(c[1]), f64::from(c[2]));
+            [q.x, q.y - self.floor_height, q.z]
+        });
+        if let Some(r) = room {
+            g.points.push([r[0] as f32, r[1] as f32, r[2] as f32]);
+        }
+        let n = self.geo.normals.normals[p];
+        if n[0].is_finite() {
+            let d = self.up.dot(&nalgebra::Vector3::new(
+                f64::from(n[0]),
+                f64::from(n[1]),
+                f64::from(n[2]),
+            ));
+            if d >= self.ch {
+                g.horizontal += 1;
+                if let Some(r) = room {
+                    g.horizontal_floor.push([r[0], r[2]]);
+                }
+            } else if d.abs() <= self.sv {
+                g.vertical += 1;
+            }
+        }
+    }
+}
+
+/// The region of a mask from what was gathered over its pixels: robust extents, hulls, class.
+fn region_from(g: Gathered, request: RegionRequest) -> Region {
+    let RegionRequest {
+        source,
+        origin,
+        pixels,
+        class_probs,
+    } = request;
+    // Robust extents: the 1st and 99th percentile along each axis.
+    let extents = axis_percentiles(&g.points, 0.01, 0.99);
+    let lo = |a: usize| extents[a].0;
+    let hi = |a: usize| extents[a].1;
+    let floor_points: Vec<[f64; 2]> = g
+        .points
+        .iter()
+        .step_by((g.points.len() / 2000).max(1))
+        .map(|p| [f64::from(p[0]), f64::from(p[2])])
+        .collect();
+    let class = class_probs
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .map_or(0, |(i, _)| i as u16 + 1);
+    Region {
+        id: 0,
+        source,
+        origin,
+        pixel_count: pixels.len(),
+        pixels,
+        bbox: Box2 {
+            x0: g.x0 as f64,
+            y0: g.y0 as f64,
+            x1: g.x1 as f64,
+            y1: g.y1 as f64,
+        },
+        class_probs,
+        class,
+        bottom: lo(1),
+        top: hi(1),
+        min: [lo(0), lo(1), lo(2)],
+        max: [hi(0), hi(1), hi(2)],
+        horizontal_pixels: g.horizontal,
+        vertical_pixels: g.vertical,
+        floor_hull: hull::convex_hull(&floor_points),
+        horizontal_hull: hull::convex_hull(
+            &g.horizontal_floor
+                .iter()
+                .step_by((g.horizontal_floor.len() / 2000).max(1))
+                .copied()
+                .collect::<Vec<_>>(),
+        ),
+        points: g.points,
+        neighbours: Vec::new(),
+        touches_border: g.touches_border,
+    }
+}
+
 /// Builds a region from its mask and class probabilities; `None` if it is too small.
 #[must_use]
 pub fn build_region(
@@ -220,104 +456,78 @@ pub fn build_region(
     if pixels.len() < cfg.min_pixels {
         return None;
     }
-    let w = frame.width() as usize;
-    let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
-    let mut touches_border = false;
-    let rot = geo.alignment.rotation();
-    let floor_height = geo.alignment.floor_height;
-    let up = rot.row(1).transpose();
-    let ch = cfg.horizontal_deg.to_radians().cos();
-    let sv = cfg.vertical_deg.to_radians().sin();
-    let (mut horizontal, mut vertical) = (0, 0);
-    let mut points = Vec::with_capacity(pixels.len());
-    let mut horizontal_floor = Vec::new();
-    let last_row = frame.height() as usize;
+    let gatherer = Gatherer::new(frame, geo, cfg);
+    let w = gatherer.w;
+    let mut g = Gatherer::start(pixels.len());
     for &p in &pixels {
-        let (x, y) = (p as usize % w, p as usize / w);
-        x0 = x0.min(x);
-        y0 = y0.min(y);
-        x1 = x1.max(x + 1);
-        y1 = y1.max(y + 1);
-        if x == 0 || y == 0 || x + 1 == w || y + 1 == last_row {
-            touches_border = true;
+        let p = p as usize;
+        gatherer.add(&mut g, p, p % w, p / w);
+    }
+    Some(region_from(
+        g,
+        RegionRequest {
+            source,
+            origin,
+            pixels,
+            class_probs,
+        },
+    ))
+}
+
+/// [`build_region`] for several masks at once, in one pass over the frame's pixels (the
+/// frame's points and normals are read in order, once, rather than once a region in pieces).
+/// Masks that overlap, are not ascending or reach outside the frame are built one at a time
+/// instead, which gives the same regions.
+#[must_use]
+pub fn build_regions(
+    frame: &Frame,
+    geo: &FrameGeometry<'_>,
+    requests: Vec<RegionRequest>,
+    cfg: &RegionConfig,
+) -> Vec<Option<Region>> {
+    let gatherer = Gatherer::new(frame, geo, cfg);
+    let (w, h) = (gatherer.w, gatherer.h);
+    let n = (w * h)
+        .min(geo.cloud.points.len())
+        .min(geo.normals.normals.len());
+    let kept = |r: &RegionRequest| r.pixels.len() >= cfg.min_pixels;
+    // The region of each pixel, checking that the masks are disjoint and ascending.
+    let mut owner = vec![u32::MAX; n];
+    let mut one_pass = true;
+    'masks: for (k, r) in requests.iter().enumerate().filter(|(_, r)| kept(r)) {
+        let mut before = None;
+        for &p in &r.pixels {
+            let p = p as usize;
+            if before.is_some_and(|b| p <= b) || owner.get(p) != Some(&u32::MAX) {
+                one_pass = false;
+                break 'masks;
+            }
+            owner[p] = k as u32;
+            before = Some(p);
         }
-        let c = geo.cloud.points[p as usize];
-        // Alignment::to_room with the rotation built once for the region.
-        let room = c[2].is_finite().then(|| {
-            let q = rot * nalgebra::Vector3::new(f64::from(c[0]), f64::from(c[1]), f64::from(c[2]));
-            [q.x, q.y - floor_height, q.z]
-        });
-        if let Some(r) = room {
-            points.push([r[0] as f32, r[1] as f32, r[2] as f32]);
-        }
-        let n = geo.normals.normals[p as usize];
-        if n[0].is_finite() {
-            let d = up.dot(&nalgebra::Vector3::new(
-                f64::from(n[0]),
-                f64::from(n[1]),
-                f64::from(n[2]),
-            ));
-            if d >= ch {
-                horizontal += 1;
-                if let Some(r) = room {
-                    horizontal_floor.push([r[0], r[2]]);
-                }
-            } else if d.abs() <= sv {
-                vertical += 1;
+    }
+    if !one_pass {
+        return requests
+            .into_iter()
+            .map(|r| build_region(frame, geo, r.source, r.origin, r.pixels, r.class_probs, cfg))
+            .collect();
+    }
+    let mut gathered: Vec<Option<Gathered>> = requests
+        .iter()
+        .map(|r| kept(r).then(|| Gatherer::start(r.pixels.len())))
+        .collect();
+    for (y, row) in owner.chunks(w.max(1)).enumerate() {
+        for (x, &k) in row.iter().enumerate() {
+            if let Some(Some(g)) = gathered.get_mut(k as usize) {
+                gatherer.add(g, y * w + x, x, y);
             }
         }
     }
-    // Robust extents: the 1st and 99th percentile along each axis.
-    let mut values: Vec<f64> = Vec::with_capacity(points.len());
-    let extents: [(f64, f64); 3] = std::array::from_fn(|a| {
-        values.clear();
-        values.extend(points.iter().map(|p| f64::from(p[a])));
-        percentiles(&mut values, 0.01, 0.99)
-    });
-    let lo = |a: usize| extents[a].0;
-    let hi = |a: usize| extents[a].1;
-    let floor_points: Vec<[f64; 2]> = points
-        .iter()
-        .step_by((points.len() / 2000).max(1))
-        .map(|p| [f64::from(p[0]), f64::from(p[2])])
-        .collect();
-    let class = class_probs
-        .iter()
-        .enumerate()
-        .max_by(|a, b| a.1.total_cmp(b.1))
-        .map_or(0, |(i, _)| i as u16 + 1);
-    Some(Region {
-        id: 0,
-        source,
-        origin,
-        pixel_count: pixels.len(),
-        pixels,
-        bbox: Box2 {
-            x0: x0 as f64,
-            y0: y0 as f64,
-            x1: x1 as f64,
-            y1: y1 as f64,
-        },
-        class_probs,
-        class,
-        bottom: lo(1),
-        top: hi(1),
-        min: [lo(0), lo(1), lo(2)],
-        max: [hi(0), hi(1), hi(2)],
-        horizontal_pixels: horizontal,
-        vertical_pixels: vertical,
-        floor_hull: hull::convex_hull(&floor_points),
-        horizontal_hull: hull::convex_hull(
-            &horizontal_floor
-                .iter()
-                .step_by((horizontal_floor.len() / 2000).max(1))
-                .copied()
-                .collect::<Vec<_>>(),
-        ),
-        points,
-        neighbours: Vec::new(),
-        touches_border,
-    })
+    requests
+        .into_iter()
+        .zip(gathered)
+        .map(|(r, g)| g.map(|g| region_from(g, r)))
+        .collect()
 }
 
 impl Region {
@@ -353,16 +563,32 @@ pub fn finish(regions: &mut [Region], width: u32, height: u32) {
         }
     };
     for y in 0..h {
+        let row = &owner[y * w..(y + 1) * w];
+        let below = owner.get((y + 1) * w..(y + 2) * w);
+        let below2 = owner.get((y + 2) * w..(y + 3) * w);
         for x in 0..w {
-            let a = owner[y * w + x];
+            let a = row[x];
             if a == u32::MAX {
                 continue;
             }
             // Neighbours within 2 pixels, so that a thin unlabelled seam does not separate.
-            for (dx, dy) in [(1, 0), (2, 0), (0, 1), (0, 2)] {
-                let (nx, ny) = (x + dx, y + dy);
-                if nx < w && ny < h {
-                    add(a, owner[ny * w + nx]);
+            // The one 2 pixels away only where the one between is not of this region: when it
+            // is, that pixel meets the one beyond itself.
+            if let Some(&b) = row.get(x + 1)
+                && b != a
+            {
+                add(a, b);
+                if let Some(&c) = row.get(x + 2) {
+                    add(a, c);
+                }
+            }
+            if let Some(below) = below {
+                let b = below[x];
+                if b != a {
+                    add(a, b);
+                    if let Some(below2) = below2 {
+                        add(a, below2[x]);
+                    }
                 }
             }
         }
@@ -425,26 +651,27 @@ pub fn from_labels(frame: &Frame, geo: &FrameGeometry<'_>, cfg: &RegionConfig) -
     if instances.derived {
         by_instance = join_surface_pieces(frame, by_instance, geo);
     }
-    let mut regions = Vec::new();
-    for (instance, (pixels, classes)) in by_instance {
-        // The instance's class: the most frequent label under it.
-        let class = instance_class(&classes);
-        let mut probs = vec![0.0_f32; n_classes];
-        if let Some(p) = probs.get_mut(usize::from(class).saturating_sub(1)) {
-            *p = 1.0;
-        }
-        if let Some(r) = build_region(
-            frame,
-            geo,
-            RegionSource::Labels,
-            usize::from(instance),
-            pixels,
-            probs,
-            cfg,
-        ) {
-            regions.push(r);
-        }
-    }
+    let requests: Vec<RegionRequest> = by_instance
+        .into_iter()
+        .map(|(instance, (pixels, classes))| {
+            // The instance's class: the most frequent label under it.
+            let class = instance_class(&classes);
+            let mut probs = vec![0.0_f32; n_classes];
+            if let Some(p) = probs.get_mut(usize::from(class).saturating_sub(1)) {
+                *p = 1.0;
+            }
+            RegionRequest {
+                source: RegionSource::Labels,
+                origin: usize::from(instance),
+                pixels,
+                class_probs: probs,
+            }
+        })
+        .collect();
+    let mut regions: Vec<Region> = build_regions(frame, geo, requests, cfg)
+        .into_iter()
+        .flatten()
+        .collect();
     finish(&mut regions, frame.width(), frame.height());
     regions
 }
@@ -516,22 +743,75 @@ fn join_surface_pieces(
                 continue;
             };
             if let Some(e) = out.get_mut(&first) {
-                e.0.extend(pixels);
+                e.0 = merge_ascending(&e.0, &pixels);
                 for (c, n) in counts {
                     *e.1.entry(c).or_insert(0) += n;
                 }
             }
         }
-        if let Some(e) = out.get_mut(&first) {
-            e.0.sort_unstable();
+    }
+    out
+}
+
+/// The union of two ascending pixel lists, ascending (an instance's pixels are listed in
+/// row-major order, so joined pieces merge rather than sort).
+fn merge_ascending(a: &[u32], b: &[u32]) -> Vec<u32> {
+    let mut out = Vec::with_capacity(a.len() + b.len());
+    let (mut i, mut j) = (0, 0);
+    while i < a.len() && j < b.len() {
+        if a[i] <= b[j] {
+            out.push(a[i]);
+            i += 1;
+        } else {
+            out.push(b[j]);
+            j += 1;
         }
     }
+    out.extend_from_slice(&a[i..]);
+    out.extend_from_slice(&b[j..]);
     out
 }
 
 #[cfg(test)]
 mod tests {
-    use super::percentiles;
+    use super::{axis_percentiles, percentiles};
+
+    /// The sampled quantiles are those of the sorted values, on clouds large enough to be
+    /// sampled: spread, clustered around one value with outliers, repeated, signed zeros, and
+    /// sorted (where the sample's bounds miss and selection over all of them takes over).
+    #[test]
+    fn sampled_percentiles_equal_those_of_the_sorted_values() {
+        let mut rng = crate::synth::rng::Rng::new(3);
+        for case in 0..40 {
+            let n = 4096 + case * 997;
+            let points: Vec<[f32; 3]> = (0..n)
+                .map(|i| {
+                    let spread = rng.range(-3.0, 3.0) as f32;
+                    let clustered = if i % 500 == 0 {
+                        1e4 * rng.range(-1.0, 1.0) as f32
+                    } else {
+                        1.0 + 1e-6 * rng.range(0.0, 1.0) as f32
+                    };
+                    let repeated = [0.0, -0.0, 0.5, 2.0][(i * 7 + case) % 4];
+                    [spread, clustered, repeated]
+                })
+                .collect();
+            let mut points = points;
+            if case % 5 == 0 {
+                points.sort_by(|p, q| p[0].total_cmp(&q[0]));
+            }
+            let got = axis_percentiles(&points, 0.01, 0.99);
+            for (a, g) in got.iter().enumerate() {
+                let mut v: Vec<f64> = points.iter().map(|p| f64::from(p[a])).collect();
+                let want = percentiles(&mut v, 0.01, 0.99);
+                assert_eq!(
+                    (g.0.to_bits(), g.1.to_bits()),
+                    (want.0.to_bits(), want.1.to_bits()),
+                    "case {case}, axis {a}"
+                );
+            }
+        }
+    }
 
     /// The selection gives the values of the sorted list at round((n - 1) q), for every
     /// length from 1 to 300, with repeats and in scrambled order.

@@ -17,7 +17,9 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use super::slic::{SlicConfig, Superpixels, lab, slic};
-use super::{FrameGeometry, Region, RegionConfig, RegionSource, build_region, finish};
+use super::{
+    FrameGeometry, Region, RegionConfig, RegionRequest, RegionSource, build_regions, finish,
+};
 use crate::frame::Frame;
 use crate::frame::classes::ClassList;
 
@@ -320,21 +322,22 @@ pub fn regions_from_segments(
     rcfg: &RegionConfig,
 ) -> Vec<Region> {
     let n_classes = ClassList::builtin().working.len();
-    let mut regions: Vec<Region> = segments
+    let requests = segments
         .into_iter()
         .enumerate()
-        .filter_map(|(k, pixels)| {
-            let mut r = build_region(
-                frame,
-                geo,
-                RegionSource::Segmentation,
-                k,
-                pixels,
-                vec![0.0; n_classes],
-                rcfg,
-            )?;
+        .map(|(k, pixels)| RegionRequest {
+            source: RegionSource::Segmentation,
+            origin: k,
+            pixels,
+            class_probs: vec![0.0; n_classes],
+        })
+        .collect();
+    let mut regions: Vec<Region> = build_regions(frame, geo, requests, rcfg)
+        .into_iter()
+        .flatten()
+        .map(|mut r| {
             r.class = 0;
-            Some(r)
+            r
         })
         .collect();
     finish(&mut regions, frame.width(), frame.height());

@@ -3,6 +3,8 @@
 //! that merges fragments into a neighbour. No maintained crate offers SLIC with a depth
 //! channel, so it is written here.
 
+use wide::{f32x4, u32x4};
+
 use crate::frame::DepthMap;
 
 /// SLIC settings.
@@ -44,40 +46,105 @@ pub fn lab(rgb: [u8; 3]) -> [f32; 3] {
     [l[0] as f32, l[1] as f32, l[2] as f32]
 }
 
-/// Computes superpixels of an RGB image with its depth (missing depth leaves the depth term out).
+/// sRGB component to linear light in single precision, for each of the 256 values.
+static SRGB_TO_LINEAR_F32: std::sync::LazyLock<[f32; 256]> = std::sync::LazyLock::new(|| {
+    std::array::from_fn(|i| crate::frame::colour::linear_rgb([i as u8, 0, 0])[0] as f32)
+});
+
+/// The cube roots of four positive finite numbers in single precision, as
+/// [`crate::frame::colour::cube_root`]: an exponent-thirding guess and two Halley steps.
+fn cube_root_x4(t: f32x4) -> f32x4 {
+    // The bit pattern divided by three (multiplying by 2^33 / 3, rounded up, and keeping the
+    // high word shifted by one is exact for every u32).
+    let third = t.to_bits().mul_keep_high(u32x4::splat(0xaaaa_aaab)) >> 1;
+    let mut y = f32x4::from_bits(third + u32x4::splat(0x2a51_37a0));
+    for _ in 0..2 {
+        let y3 = y * y * y;
+        y *= (y3 + t + t) / (y3 + y3 + t);
+    }
+    y
+}
+
+/// CIELAB (D65) of a run of sRGB pixels (`rgb` three bytes a pixel) into `l`, `a` and `b`,
+/// in single precision, four pixels at a time: [`lab`] to about 1e-4 Lab units.
+fn lab_run(rgb: &[u8], l: &mut [f32], a: &mut [f32], b: &mut [f32]) {
+    let lut = &*SRGB_TO_LINEAR_F32;
+    let n = (rgb.len() / 3).min(l.len()).min(a.len()).min(b.len());
+    let knee = f32x4::splat(0.008_856);
+    let f = |t: f32x4| {
+        // The cube root of a clamped value, so that it stays positive; the linear part below
+        // the knee.
+        let root = cube_root_x4(t.max(f32x4::splat(1e-6)));
+        let linear = t * 7.787 + 16.0 / 116.0;
+        t.simd_gt(knee).select(root, linear)
+    };
+    let mut i = 0;
+    while i < n {
+        let m = (n - i).min(4);
+        let (mut r, mut g, mut bl) = ([0.0_f32; 4], [0.0_f32; 4], [0.0_f32; 4]);
+        for k in 0..m {
+            let px = &rgb[3 * (i + k)..3 * (i + k) + 3];
+            r[k] = lut[usize::from(px[0])];
+            g[k] = lut[usize::from(px[1])];
+            bl[k] = lut[usize::from(px[2])];
+        }
+        let (r, g, bl) = (f32x4::new(r), f32x4::new(g), f32x4::new(bl));
+        let x = (r * 0.412_456_4 + g * 0.357_576_1 + bl * 0.180_437_5) / 0.950_47;
+        let y = r * 0.212_672_9 + g * 0.715_152_2 + bl * 0.072_175;
+        let z = (r * 0.019_333_9 + g * 0.119_192 + bl * 0.950_304_1) / 1.088_83;
+        let (fx, fy, fz) = (f(x), f(y), f(z));
+        let (ll, aa, bb) = (
+            (fy * 116.0 - 16.0).to_array(),
+            ((fx - fy) * 500.0).to_array(),
+            ((fy - fz) * 200.0).to_array(),
+        );
+        l[i..i + m].copy_from_slice(&ll[..m]);
+        a[i..i + m].copy_from_slice(&aa[..m]);
+        b[i..i + m].copy_from_slice(&bb[..m]);
+        i += m;
+    }
+}
+
+/// Computes superpixels of an RGB image with its depth (missing depth leaves the depth term
+/// out). The features are kept one plane each (L, a, b, depth), so that the distance to a
+/// centre is computed for a run of a row's pixels at once.
 #[must_use]
 pub fn slic(rgb: &image::RgbImage, depth: &DepthMap, cfg: &SlicConfig) -> Superpixels {
     let (w, h) = (rgb.width() as usize, rgb.height() as usize);
+    let n = w * h;
     let s = cfg.step.max(2);
-    // Lab colour via a 4096-entry table of quantised RGB would be faster; direct is fine here.
-    let feats: Vec<[f32; 4]> = rgb
-        .pixels()
-        .zip(&depth.metres)
-        .map(|(p, &d)| {
-            let l = lab(p.0);
-            let dz = if d.is_finite() && d > 0.0 {
-                d * cfg.depth_weight as f32
+    let (mut fl, mut fa, mut fb) = (vec![0.0_f32; n], vec![0.0_f32; n], vec![0.0_f32; n]);
+    lab_run(rgb.as_raw(), &mut fl, &mut fa, &mut fb);
+    let dw = cfg.depth_weight as f32;
+    let mut fd: Vec<f32> = depth
+        .metres
+        .iter()
+        .map(|&d| {
+            if d.is_finite() && d > 0.0 {
+                d * dw
             } else {
                 f32::NAN
-            };
-            [l[0], l[1], l[2], dz]
+            }
         })
         .collect();
+    fd.resize(n, f32::NAN);
+    let xs: Vec<f32> = (0..w).map(|x| x as f32).collect();
     // Centres: (L, a, b, depth, x, y).
     let mut centres: Vec<[f32; 6]> = Vec::new();
     let mut y = s / 2;
     while y < h {
         let mut x = s / 2;
         while x < w {
-            let f = feats[y * w + x];
-            centres.push([f[0], f[1], f[2], f[3], x as f32, y as f32]);
+            let i = y * w + x;
+            centres.push([fl[i], fa[i], fb[i], fd[i], x as f32, y as f32]);
             x += s;
         }
         y += s;
     }
-    let mut labels = vec![u32::MAX; w * h];
-    let mut dist = vec![f32::INFINITY; w * h];
+    let mut labels = vec![u32::MAX; n];
+    let mut dist = vec![f32::INFINITY; n];
     let spatial = (cfg.compactness / s as f64).powi(2) as f32;
+    let mut acc = vec![[0.0_f64; 8]; centres.len()];
     for _ in 0..cfg.iterations {
         dist.fill(f32::INFINITY);
         for (k, c) in centres.iter().enumerate() {
@@ -90,48 +157,97 @@ pub fn slic(rgb: &image::RgbImage, depth: &DepthMap, cfg: &SlicConfig) -> Superp
                 (cy - s as i64).max(0) as usize,
                 ((cy + s as i64) as usize).min(h - 1),
             );
+            let k = k as u32;
             for yy in y0..=y1 {
-                let row = yy * w;
+                let (r0, r1) = (yy * w + x0, yy * w + x1 + 1);
                 let dy = yy as f32 - c[5];
-                for xx in x0..=x1 {
-                    let f = &feats[row + xx];
-                    let dl = f[0] - c[0];
-                    let da = f[1] - c[1];
-                    let db = f[2] - c[2];
-                    let dd = f[3] - c[3];
+                let dy2 = dy * dy;
+                let l = &fl[r0..r1];
+                let len = l.len();
+                let (a, b, d) = (&fa[r0..r1], &fb[r0..r1], &fd[r0..r1]);
+                let x = &xs[x0..=x1];
+                let best = &mut dist[r0..r1];
+                let owner = &mut labels[r0..r1];
+                let (a, b, d, x) = (&a[..len], &b[..len], &d[..len], &x[..len]);
+                let (best, owner) = (&mut best[..len], &mut owner[..len]);
+                // Four pixels at a time, the same arithmetic as one at a time.
+                let (cl, ca, cb, cd) = (
+                    f32x4::splat(c[0]),
+                    f32x4::splat(c[1]),
+                    f32x4::splat(c[2]),
+                    f32x4::splat(c[3]),
+                );
+                let (cx4, sp4, dy4) =
+                    (f32x4::splat(c[4]), f32x4::splat(spatial), f32x4::splat(dy2));
+                let load = |v: &[f32], i: usize| f32x4::new([v[i], v[i + 1], v[i + 2], v[i + 3]]);
+                let mut i = 0;
+                while i + 4 <= len {
+                    let dl = load(l, i) - cl;
+                    let da = load(a, i) - ca;
+                    let db = load(b, i) - cb;
+                    let dd = load(d, i) - cd;
+                    let dd2 = dd.is_finite().select(dd * dd, f32x4::ZERO);
+                    let dx = load(x, i) - cx4;
+                    let e = dl * dl + da * da + db * db + dd2 + sp4 * (dx * dx + dy4);
+                    let old = load(best, i);
+                    let closer = e.simd_lt(old);
+                    best[i..i + 4].copy_from_slice(&closer.select(e, old).to_array());
+                    let owners = u32x4::new([owner[i], owner[i + 1], owner[i + 2], owner[i + 3]]);
+                    let owners = closer.select(u32x4::splat(k), owners);
+                    owner[i..i + 4].copy_from_slice(&owners.to_array());
+                    i += 4;
+                }
+                for i in i..len {
+                    let dl = l[i] - c[0];
+                    let da = a[i] - c[1];
+                    let db = b[i] - c[2];
+                    let dd = d[i] - c[3];
                     let dd2 = if dd.is_finite() { dd * dd } else { 0.0 };
-                    let dx = xx as f32 - c[4];
-                    let d = dl * dl + da * da + db * db + dd2 + spatial * (dx * dx + dy * dy);
-                    if d < dist[row + xx] {
-                        dist[row + xx] = d;
-                        labels[row + xx] = k as u32;
+                    let dx = x[i] - c[4];
+                    let e = dl * dl + da * da + db * db + dd2 + spatial * (dx * dx + dy2);
+                    if e < best[i] {
+                        best[i] = e;
+                        owner[i] = k;
                     }
                 }
             }
         }
-        // Update centres (the depth mean over pixels that have depth).
-        let mut acc = vec![[0.0_f64; 8]; centres.len()];
-        for (y, (row, frow)) in labels
-            .chunks_exact(w)
-            .zip(feats.chunks_exact(w))
-            .enumerate()
-        {
+        // Update centres (the depth mean over pixels that have depth), a row's run of one
+        // label at a time.
+        acc.fill([0.0; 8]);
+        for y in 0..h {
+            let row = y * w;
             let yf = y as f64;
-            for ((x, &l), f) in row.iter().enumerate().zip(frow) {
+            let mut x = 0;
+            while x < w {
+                let l = labels[row + x];
+                let start = x;
+                let mut sums = [0.0_f64; 5];
+                while x < w && labels[row + x] == l {
+                    let i = row + x;
+                    sums[0] += f64::from(fl[i]);
+                    sums[1] += f64::from(fa[i]);
+                    sums[2] += f64::from(fb[i]);
+                    if fd[i].is_finite() {
+                        sums[3] += f64::from(fd[i]);
+                        sums[4] += 1.0;
+                    }
+                    x += 1;
+                }
                 if l == u32::MAX {
                     continue;
                 }
+                let count = (x - start) as f64;
                 let a = &mut acc[l as usize];
-                a[0] += f64::from(f[0]);
-                a[1] += f64::from(f[1]);
-                a[2] += f64::from(f[2]);
-                if f[3].is_finite() {
-                    a[3] += f64::from(f[3]);
-                    a[7] += 1.0;
-                }
-                a[4] += x as f64;
-                a[5] += yf;
-                a[6] += 1.0;
+                a[0] += sums[0];
+                a[1] += sums[1];
+                a[2] += sums[2];
+                a[3] += sums[3];
+                a[7] += sums[4];
+                // The sum of the run's columns start..x.
+                a[4] += (start + x - 1) as f64 * count / 2.0;
+                a[5] += yf * count;
+                a[6] += count;
             }
         }
         for (c, a) in centres.iter_mut().zip(&acc) {
@@ -220,6 +336,34 @@ fn enforce_connectivity(labels: &mut [u32], w: usize, h: usize, min_size: usize)
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The single-precision Lab of a run of pixels is the double-precision one to 1e-3 Lab
+    /// units, over a grid of the sRGB cube (every channel value below 8, every 7th above).
+    #[test]
+    fn lab_runs_agree_with_the_double_precision_conversion() {
+        let values: Vec<u8> = (0..=255_u8)
+            .filter(|v| *v < 8 || v % 7 == 0 || *v == 255)
+            .collect();
+        let mut rgb = Vec::new();
+        for &r in &values {
+            for &g in &values {
+                for &b in &values {
+                    rgb.extend([r, g, b]);
+                }
+            }
+        }
+        let n = rgb.len() / 3;
+        let (mut l, mut a, mut b) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        lab_run(&rgb, &mut l, &mut a, &mut b);
+        let mut worst = 0.0_f64;
+        for (i, px) in rgb.chunks_exact(3).enumerate() {
+            let want = crate::frame::colour::lab([px[0], px[1], px[2]]);
+            for (got, want) in [l[i], a[i], b[i]].into_iter().zip(want) {
+                worst = worst.max((f64::from(got) - want).abs());
+            }
+        }
+        assert!(worst < 1e-3, "worst difference {worst} Lab units");
+    }
 
     #[test]
     fn superpixels_follow_a_colour_edge_and_are_connected() {
