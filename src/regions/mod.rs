@@ -233,17 +233,18 @@ fn axis_percentiles(points: &[[f32; 3]], lo: f64, hi: f64) -> [(f64, f64); 3] {
     // Per axis and quantile: the bounds (values at or between them are gathered).
     let bounds: [[(f32, f32); 2]; 3] = std::array::from_fn(|a| {
         let mut sample: Vec<f32> = points.iter().step_by(step).map(|p| p[a]).collect();
-        sample.sort_unstable_by(f32::total_cmp);
         let m = sample.len();
+        // The sample's values at the bounds' ranks, by selection.
+        let mut at_rank = |r: usize| *sample.select_nth_unstable_by(r, f32::total_cmp).1;
         ranks.map(|rank| {
             let k = rank * (m - 1) / (n - 1);
             let low = if k >= MARGIN {
-                sample[k - MARGIN]
+                at_rank(k - MARGIN)
             } else {
                 f32::NEG_INFINITY
             };
             let high = if k + MARGIN < m {
-                sample[k + MARGIN]
+                at_rank(k + MARGIN)
             } else {
                 f32::INFINITY
             };
@@ -346,8 +347,10 @@ impl<'a> Gatherer<'a> {
         }
     }
 
-    /// Pixel `p` at column `x`, row `y` into `g`.
-    #[inline]
+    /// Pixel `p` at column `x`, row `y` into `g`. Inlined into the pixel loops (left to
+    /// itself the compiler made it a call a pixel, a third of label regions' time).
+    #[allow(clippy::inline_always)]
+    #[inline(always)]
     fn add(&self, g: &mut Gathered, p: usize, x: usize, y: usize) {
         g.x0 = g.x0.min(x);
         g.y0 = g.y0.min(y);

@@ -179,7 +179,9 @@ pub fn slic(rgb: &image::RgbImage, depth: &DepthMap, cfg: &SlicConfig) -> Superp
                 );
                 let (cx4, sp4, dy4) =
                     (f32x4::splat(c[4]), f32x4::splat(spatial), f32x4::splat(dy2));
-                let load = |v: &[f32], i: usize| f32x4::new([v[i], v[i + 1], v[i + 2], v[i + 3]]);
+                let load = |v: &[f32], i: usize| {
+                    f32x4::new(<[f32; 4]>::try_from(&v[i..i + 4]).unwrap_or([0.0; 4]))
+                };
                 let mut i = 0;
                 while i + 4 <= len {
                     let dl = load(l, i) - cl;
@@ -192,7 +194,8 @@ pub fn slic(rgb: &image::RgbImage, depth: &DepthMap, cfg: &SlicConfig) -> Superp
                     let old = load(best, i);
                     let closer = e.simd_lt(old);
                     best[i..i + 4].copy_from_slice(&closer.select(e, old).to_array());
-                    let owners = u32x4::new([owner[i], owner[i + 1], owner[i + 2], owner[i + 3]]);
+                    let owners =
+                        u32x4::new(<[u32; 4]>::try_from(&owner[i..i + 4]).unwrap_or([0; 4]));
                     let owners = closer.select(u32x4::splat(k), owners);
                     owner[i..i + 4].copy_from_slice(&owners.to_array());
                     i += 4;
@@ -292,28 +295,28 @@ fn enforce_connectivity(labels: &mut [u32], w: usize, h: usize, min_size: usize)
             .map(|q| out[q])
             .find(|&v| v != u32::MAX);
         comp.clear();
-        stack.push(start);
+        // Pixels with their column (no division a pixel).
+        stack.push((start, sx));
         out[start] = next;
-        while let Some(p) = stack.pop() {
+        while let Some((p, x)) = stack.pop() {
             comp.push(p);
-            let (x, y) = (p % w, p / w);
-            let mut visit = |q: usize| {
+            let mut visit = |q: usize, qx: usize| {
                 if out[q] == u32::MAX && labels[q] == l {
                     out[q] = next;
-                    stack.push(q);
+                    stack.push((q, qx));
                 }
             };
             if x > 0 {
-                visit(p - 1);
+                visit(p - 1, x - 1);
             }
             if x + 1 < w {
-                visit(p + 1);
+                visit(p + 1, x + 1);
             }
-            if y > 0 {
-                visit(p - w);
+            if p >= w {
+                visit(p - w, x);
             }
-            if y + 1 < h {
-                visit(p + w);
+            if p + w < w * h {
+                visit(p + w, x);
             }
         }
         match adjacent {
