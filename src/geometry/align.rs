@@ -560,74 +560,103 @@ impl ScoreSet {
     /// directions within the cut (|d_i . m| >= `cut`), K = exp(-2 (1 - |d_i . m|) / h^2), with
     /// the count of those directions.
     fn mean_shift_step(&self, m: &Vector3<f64>, cut: f64, h2: f64) -> (Vector3<f64>, usize) {
-        const LANES: usize = 4;
         let (mx, my, mz) = (m.x, m.y, m.z);
         let inv = 2.0 / h2;
-        let weight = |x: f64, y: f64, z: f64| {
-            let c = mx * x + my * y + mz * z;
-            let a = c.abs();
-            let w = exp_neg(-(1.0 - a) * inv);
-            if a >= cut {
-                (w.copysign(c), 1)
-            } else {
-                (0.0, 0)
-            }
-        };
-        let (mut ax, mut ay, mut az) = ([0.0_f64; LANES], [0.0_f64; LANES], [0.0_f64; LANES]);
+        let (mut ax, mut ay, mut az) = (Lanes::default(), Lanes::default(), Lanes::default());
         let mut count = 0_usize;
-        let chunks = self
-            .x
-            .chunks_exact(LANES)
-            .zip(self.y.chunks_exact(LANES))
-            .zip(self.z.chunks_exact(LANES));
-        for ((x, y), z) in chunks {
-            for j in 0..LANES {
-                let (w, n) = weight(x[j], y[j], z[j]);
-                ax[j] += w * x[j];
-                ay[j] += w * y[j];
-                az[j] += w * z[j];
-                count += n;
+        let (mut wx, mut wy, mut wz) = ([0.0_f64; BLOCK], [0.0_f64; BLOCK], [0.0_f64; BLOCK]);
+        for start in (0..self.len()).step_by(BLOCK) {
+            let end = (start + BLOCK).min(self.len());
+            let (x, y, z) = (
+                &self.x[start..end],
+                &self.y[start..end],
+                &self.z[start..end],
+            );
+            let (wx, wy, wz) = (
+                &mut wx[..end - start],
+                &mut wy[..end - start],
+                &mut wz[..end - start],
+            );
+            for (((((ox, oy), oz), &x), &y), &z) in wx
+                .iter_mut()
+                .zip(wy.iter_mut())
+                .zip(wz.iter_mut())
+                .zip(x)
+                .zip(y)
+                .zip(z)
+            {
+                let c = mx * x + my * y + mz * z;
+                let a = c.abs();
+                let w = exp_neg(-(1.0 - a) * inv);
+                let w = if a >= cut { w.copysign(c) } else { 0.0 };
+                *ox = w * x;
+                *oy = w * y;
+                *oz = w * z;
             }
+            count += x
+                .iter()
+                .zip(y)
+                .zip(z)
+                .filter(|&((&x, &y), &z)| (mx * x + my * y + mz * z).abs() >= cut)
+                .count();
+            ax.add(wx);
+            ay.add(wy);
+            az.add(wz);
         }
-        let sum = |a: [f64; LANES]| (a[0] + a[1]) + (a[2] + a[3]);
-        let mut acc = Vector3::new(sum(ax), sum(ay), sum(az));
-        for i in self.len() / LANES * LANES..self.len() {
-            let (w, n) = weight(self.x[i], self.y[i], self.z[i]);
-            acc += Vector3::new(self.x[i], self.y[i], self.z[i]) * w;
-            count += n;
-        }
-        (acc, count)
+        (Vector3::new(ax.total(), ay.total(), az.total()), count)
     }
 
     /// sum_i exp(-(d_i . v)^2 / sigma^2 + bonus_i), with `inv` = 1 / sigma^2. Terms below e^-36
     /// (about 2e-16 of a term at the axis) are left out: they cannot move S, and a normal along
     /// one axis makes one of its three terms that small.
     fn kernel_sum(&self, v: &Vector3<f64>, inv: f64) -> f64 {
-        const LANES: usize = 4;
         let (vx, vy, vz) = (v.x, v.y, v.z);
-        let term = |x: f64, y: f64, z: f64, b: f64| {
-            let d = vx * x + vy * y + vz * z;
-            let e = b - d * d * inv;
-            if e > -36.0 { exp_neg(e) } else { 0.0 }
-        };
-        let mut acc = [0.0_f64; LANES];
-        let chunks = self
-            .x
-            .chunks_exact(LANES)
-            .zip(self.y.chunks_exact(LANES))
-            .zip(self.z.chunks_exact(LANES))
-            .zip(self.bonus.chunks_exact(LANES));
-        for (((x, y), z), b) in chunks {
-            for j in 0..LANES {
-                acc[j] += term(x[j], y[j], z[j], b[j]);
+        let mut sum = Lanes::default();
+        // Blocks of plain element-wise arithmetic into a buffer (what the compiler vectorises),
+        // then summed in lanes.
+        let mut t = [0.0_f64; BLOCK];
+        for start in (0..self.len()).step_by(BLOCK) {
+            let end = (start + BLOCK).min(self.len());
+            let t = &mut t[..end - start];
+            let (x, y, z, b) = (
+                &self.x[start..end],
+                &self.y[start..end],
+                &self.z[start..end],
+                &self.bonus[start..end],
+            );
+            for ((((t, &x), &y), &z), &b) in t.iter_mut().zip(x).zip(y).zip(z).zip(b) {
+                let d = vx * x + vy * y + vz * z;
+                let e = b - d * d * inv;
+                *t = if e > -36.0 { exp_neg(e) } else { 0.0 };
+            }
+            sum.add(t);
+        }
+        sum.total()
+    }
+}
+
+/// Elements per block of the vectorised kernels.
+const BLOCK: usize = 64;
+
+/// Four running sums, so that a long sum is not one chain of dependent additions.
+#[derive(Default)]
+struct Lanes([f64; 4]);
+
+impl Lanes {
+    fn add(&mut self, values: &[f64]) {
+        let mut chunks = values.chunks_exact(4);
+        for c in &mut chunks {
+            for (s, v) in self.0.iter_mut().zip(c) {
+                *s += v;
             }
         }
-        let tail = self.len() / LANES * LANES;
-        let mut sum = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-        for i in tail..self.len() {
-            sum += term(self.x[i], self.y[i], self.z[i], self.bonus[i]);
+        for (s, v) in self.0.iter_mut().zip(chunks.remainder()) {
+            *s += v;
         }
-        sum
+    }
+
+    fn total(&self) -> f64 {
+        (self.0[0] + self.0[1]) + (self.0[2] + self.0[3])
     }
 }
 
