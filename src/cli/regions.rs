@@ -10,7 +10,8 @@ use support_graph::frame::classes::ClassList;
 use support_graph::frame::colour;
 use support_graph::geometry::{AlignConfig, Alignment, Normals, PointCloud, SurfaceCue, analyse};
 use support_graph::regions::detections::{
-    DetectionConfig, DetectionFile, regions_from_detections, surface_cue,
+    DetectionConfig, DetectionFile, detection_masks, regions_from_detections, regions_from_masks,
+    surface_cue_of,
 };
 use support_graph::regions::segment::{SegmentConfig, automatic_regions, name_classes};
 use support_graph::regions::simulate::{PRESETS, SimulatedDetector};
@@ -243,7 +244,9 @@ pub fn run(args: &RegionsArgs) -> Result<()> {
             };
             let sp = slic(&frame.rgb, &frame.depth, &scfg);
             // The detections' floor and wall scores are the alignment's cue here.
-            let cue = surface_cue(&frame, &dets, &sp, &dcfg);
+            // The detections are cleaned, suppressed and segmented once, for both.
+            let masks = detection_masks(&frame, &dets, &sp, &dcfg);
+            let cue = surface_cue_of(&frame, &masks);
             let (cloud, normals, alignment) = geometry(&frame, Some(&cue));
             let geo = FrameGeometry {
                 cloud: &cloud,
@@ -251,7 +254,7 @@ pub fn run(args: &RegionsArgs) -> Result<()> {
                 alignment: &alignment,
             };
             warnings = alignment.warnings.clone();
-            let (r, w) = regions_from_detections(&frame, &geo, &dets, &sp, &dcfg, &rcfg);
+            let (r, w) = regions_from_masks(&frame, &geo, masks, &dcfg, &rcfg);
             warnings.extend(w);
             regions = r;
         }
