@@ -57,29 +57,59 @@ pub fn colour_features(frame: &Frame, pixels: &[u32]) -> [f64; 17] {
     let mut nearest = [0u32; 8];
     let mut channels: [Vec<f64>; 3] =
         std::array::from_fn(|_| Vec::with_capacity(2000.min(pixels.len())));
-    // The Lab and nearest reference colour of the RGB values met so far, in a small
-    // direct-mapped table: a region's pixels repeat their colours, and both are pure
-    // functions of the RGB value, so the features stay bit for bit what they were.
-    let mut memo = vec![(u32::MAX, [0.0f64; 3], 0u8); MEMO];
-    for &p in pixels.iter().step_by(step) {
-        let k = 3 * p as usize;
-        let Some(&[r, g, b]) = raw.get(k..k + 3).and_then(|s| <&[u8; 3]>::try_from(s).ok()) else {
-            continue;
-        };
-        let key = u32::from_be_bytes([0, r, g, b]);
+    // The RGB values met so far in a small direct-mapped table, each with the first read
+    // pixel of that value: a region's pixels repeat their colours, and the Lab value and
+    // nearest reference colour are pure functions of the RGB value, so a repeat takes the
+    // first one's and the features stay bit for bit what they were. The first of each colour
+    // is computed, four at a time.
+    let keys: Vec<u32> = pixels
+        .iter()
+        .step_by(step)
+        .filter_map(|&p| {
+            let k = 3 * p as usize;
+            let &[r, g, b] = raw
+                .get(k..k + 3)
+                .and_then(|s| <&[u8; 3]>::try_from(s).ok())?;
+            Some(u32::from_be_bytes([0, r, g, b]))
+        })
+        .collect();
+    let mut memo = vec![(u32::MAX, 0usize); MEMO];
+    // Each read pixel's first pixel of its colour (itself for a first).
+    let mut first: Vec<usize> = Vec::with_capacity(keys.len());
+    let mut firsts: Vec<usize> = Vec::new();
+    for (i, &key) in keys.iter().enumerate() {
         let slot = &mut memo[(key.wrapping_mul(0x9e37_79b1) >> (32 - MEMO_BITS)) as usize];
-        if slot.0 != key {
-            let l = lab([r, g, b]);
-            let mut best = (0, f64::INFINITY);
-            for (k, q) in protos.iter().enumerate() {
-                let d = (l[0] - q[0]).powi(2) + (l[1] - q[1]).powi(2) + (l[2] - q[2]).powi(2);
-                if d < best.1 {
-                    best = (k, d);
-                }
-            }
-            *slot = (key, l, best.0 as u8);
+        if slot.0 == key {
+            first.push(slot.1);
+        } else {
+            *slot = (key, i);
+            first.push(i);
+            firsts.push(i);
         }
-        let (_, l, best) = *slot;
+    }
+    let nearest_of = |l: &[f64; 3]| {
+        let mut best = (0, f64::INFINITY);
+        for (k, q) in protos.iter().enumerate() {
+            let d = (l[0] - q[0]).powi(2) + (l[1] - q[1]).powi(2) + (l[2] - q[2]).powi(2);
+            if d < best.1 {
+                best = (k, d);
+            }
+        }
+        best.0 as u8
+    };
+    let mut found: Vec<([f64; 3], u8)> = vec![([0.0; 3], 0); keys.len()];
+    for four in firsts.chunks(4) {
+        let mut rgb = [[0u8; 3]; 4];
+        for (c, &i) in rgb.iter_mut().zip(four) {
+            let [_, r, g, b] = keys[i].to_be_bytes();
+            *c = [r, g, b];
+        }
+        for (&i, l) in four.iter().zip(crate::frame::colour::lab_x4(rgb)) {
+            found[i] = (l, nearest_of(&l));
+        }
+    }
+    for &f in &first {
+        let (l, best) = found[f];
         nearest[usize::from(best)] += 1;
         for (c, v) in channels.iter_mut().zip(l) {
             c.push(v);

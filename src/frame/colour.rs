@@ -120,6 +120,49 @@ pub fn lab(rgb: [u8; 3]) -> [f64; 3] {
     lab_of_linear(linear_rgb(rgb))
 }
 
+/// [`lab`] of four sRGB colours at once, bit for bit the same values: the same operations in
+/// the same order, a colour a lane (the exponent-thirding guess of [`cube_root`] a lane at a
+/// time, as vectors have no 64-bit division).
+#[must_use]
+pub fn lab_x4(rgb: [[u8; 3]; 4]) -> [[f64; 3]; 4] {
+    use wide::f64x4;
+    let lin = rgb.map(linear_rgb);
+    let (r, g, b) = (
+        f64x4::new(lin.map(|c| c[0])),
+        f64x4::new(lin.map(|c| c[1])),
+        f64x4::new(lin.map(|c| c[2])),
+    );
+    let x = (f64x4::splat(0.412_456_4) * r
+        + f64x4::splat(0.357_576_1) * g
+        + f64x4::splat(0.180_437_5) * b)
+        / f64x4::splat(0.950_47);
+    let y =
+        f64x4::splat(0.212_672_9) * r + f64x4::splat(0.715_152_2) * g + f64x4::splat(0.072_175) * b;
+    let z = (f64x4::splat(0.019_333_9) * r
+        + f64x4::splat(0.119_192) * g
+        + f64x4::splat(0.950_304_1) * b)
+        / f64x4::splat(1.088_83);
+    let f = |t: f64x4| {
+        // Every lane above the knee is positive and finite, so `cube_root`'s fallback is never
+        // taken there; the lanes below take the linear part.
+        let guess = t
+            .to_array()
+            .map(|v| f64::from_bits(v.to_bits() / 3 + 0x2a9f_7893_782d_a1ce));
+        let mut root = f64x4::new(guess);
+        for _ in 0..2 {
+            let y3 = root * root * root;
+            root *= (y3 + f64x4::splat(2.0) * t) / (f64x4::splat(2.0) * y3 + t);
+        }
+        let linear = f64x4::splat(7.787) * t + f64x4::splat(16.0 / 116.0);
+        t.simd_gt(f64x4::splat(0.008_856)).select(root, linear)
+    };
+    let (fx, fy, fz) = (f(x), f(y), f(z));
+    let l = (f64x4::splat(116.0) * fy - f64x4::splat(16.0)).to_array();
+    let a = (f64x4::splat(500.0) * (fx - fy)).to_array();
+    let bb = (f64x4::splat(200.0) * (fy - fz)).to_array();
+    std::array::from_fn(|k| [l[k], a[k], bb[k]])
+}
+
 /// CIELAB (D65) of a linear-light RGB colour (0..1), such as the mean of several pixels.
 #[must_use]
 pub fn lab_of_linear([r, g, b]: [f64; 3]) -> [f64; 3] {
@@ -139,7 +182,28 @@ pub fn lab_of_linear([r, g, b]: [f64; 3]) -> [f64; 3] {
 
 #[cfg(test)]
 mod cube_root_tests {
-    use super::cube_root;
+    use super::{cube_root, lab, lab_x4};
+
+    /// Four at a time gives the very bits of one at a time, over a lattice of the sRGB cube
+    /// (every third value on each axis, both ends included) and the values near the knee.
+    #[test]
+    fn lab_x4_is_lab_bit_for_bit() {
+        let values: Vec<u8> = (0..=255).step_by(3).chain([1, 2, 4, 5, 254]).collect();
+        let mut colours = Vec::new();
+        for &r in &values {
+            for &g in &values {
+                for &b in &values {
+                    colours.push([r, g, b]);
+                }
+            }
+        }
+        for four in colours.chunks_exact(4) {
+            let got = lab_x4([four[0], four[1], four[2], four[3]]);
+            for (c, l) in four.iter().zip(got) {
+                assert_eq!(l.map(f64::to_bits), lab(*c).map(f64::to_bits), "{c:?}");
+            }
+        }
+    }
 
     /// Within 1e-11 relative of the correctly rounded cube root over the range Lab needs
     /// (and beyond); non-positive and non-finite inputs fall back to `cbrt`.
