@@ -607,6 +607,28 @@ fn the_nyuv2_route_scores_as_the_folder_route() {
         "{}",
         String::from_utf8_lossy(&ra.stderr)
     );
+    // The timing lines: a label-regions frame, whole, is its stages added up frame by frame,
+    // so its median and 95th percentile are at least its geometry and regions'.
+    let stdout = String::from_utf8_lossy(&ra.stdout);
+    let timing = |name: &str| -> [f64; 2] {
+        let line = stdout
+            .lines()
+            .find(|l| l.trim_start().starts_with(name))
+            .unwrap_or_else(|| panic!("no timing line {name:?} in\n{stdout}"));
+        let v: Vec<f64> = line[line.find(name).unwrap() + name.len()..]
+            .split_whitespace()
+            .map(|t| t.parse().unwrap())
+            .collect();
+        [v[0], v[1]]
+    };
+    let (whole, geometry) = (
+        timing("label-regions frame"),
+        timing("geometry + label regions"),
+    );
+    assert!(
+        whole[0] >= geometry[0] && whole[1] >= geometry[1] && whole[0] > 0.0,
+        "{whole:?} against {geometry:?}"
+    );
     let rb = run_benchmark(&f.folder, &[], &b);
     assert!(
         rb.status.success(),

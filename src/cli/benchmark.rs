@@ -570,6 +570,18 @@ fn print_tables(
             percentile(&mut v, 0.95)
         );
     }
+    // A frame with label regions, whole: its geometry and regions, features and problem, LP
+    // and graph added up frame by frame (so its percentiles are of frames, not of stages).
+    let mut whole: Vec<f64> = frames
+        .iter()
+        .map(|f| f.times[1] + f.times[3] + f.times[4] + f.times[5])
+        .collect();
+    println!(
+        "  {:<26} {:>8.1} {:>8.1}",
+        "label-regions frame",
+        percentile(&mut whole, 0.5),
+        percentile(&mut whole, 0.95)
+    );
 }
 
 fn write_outputs(
