@@ -76,7 +76,7 @@ const STAGES: [&str; 7] = [
     "geometry + label regions",
     "detection regions (SLIC)",
     "features + problem",
-    "LP (clarabel)",
+    "LP",
     "graph",
     "geometry + automatic regions",
 ];

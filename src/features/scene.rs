@@ -62,6 +62,81 @@ fn resample(
     })
 }
 
+/// [`resample`] of the grey image and of depth (NaN where not positive) for a frame of
+/// exactly 4 x 4 input pixels per working pixel, bit for bit its values: each input row's
+/// grey values computed into a row buffer (a loop the compiler vectorises, with the same
+/// operations in the same order per pixel), then added to their working pixels in the same
+/// order as there, and missing depth added as 0.0 (which leaves a sum of positive values
+/// as it is) rather than branched over.
+fn resample_grey_depth(raw: &[u8], depth: &[f32]) -> [Vec<f32>; 2] {
+    const BLOCK: usize = 4;
+    let w = WIDTH * BLOCK;
+    let mut grey = vec![0.0f32; WIDTH * HEIGHT];
+    let mut depth_sum = vec![0.0f32; WIDTH * HEIGHT];
+    let mut depth_count = vec![0u32; WIDTH * HEIGHT];
+    let mut row = vec![0.0f32; w];
+    for (y, (rgb, d)) in raw
+        .chunks_exact(w * 3)
+        .zip(depth.chunks_exact(w))
+        .take(HEIGHT * BLOCK)
+        .enumerate()
+    {
+        for (g, p) in row.iter_mut().zip(rgb.chunks_exact(3)) {
+            *g = (0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2]))
+                / 255.0;
+        }
+        let out = (y / BLOCK) * WIDTH;
+        let sums = grey[out..out + WIDTH]
+            .iter_mut()
+            .zip(row.chunks_exact(BLOCK));
+        for (s, g) in sums {
+            *s = *s + g[0] + g[1] + g[2] + g[3];
+        }
+        let sums = depth_sum[out..out + WIDTH]
+            .iter_mut()
+            .zip(&mut depth_count[out..out + WIDTH])
+            .zip(d.chunks_exact(BLOCK));
+        for ((s, n), d) in sums {
+            for &v in d {
+                let ok = v.is_finite() && v > 0.0;
+                *s += if ok { v } else { 0.0 };
+                *n += u32::from(ok);
+            }
+        }
+    }
+    let cell = (BLOCK * BLOCK) as f32;
+    for g in &mut grey {
+        *g /= cell;
+    }
+    let depth = depth_sum
+        .iter()
+        .zip(&depth_count)
+        .map(|(&s, &n)| if n > 0 { s / n as f32 } else { f32::NAN })
+        .collect();
+    [grey, depth]
+}
+
+/// The grey image (0..1) and depth (NaN where missing) at the working resolution.
+fn grey_and_depth(frame: &Frame) -> [Vec<f32>; 2] {
+    let (w, h) = (frame.width() as usize, frame.height() as usize);
+    let raw = frame.rgb.as_raw();
+    if w == 4 * WIDTH && h == 4 * HEIGHT && raw.len() == w * h * 3 {
+        return resample_grey_depth(raw, &frame.depth.metres);
+    }
+    resample(w, h, |x, y| {
+        let p = &raw[(y * w + x) * 3..(y * w + x) * 3 + 3];
+        let d = frame.depth.metres[y * w + x];
+        [
+            (0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2])) / 255.0,
+            if d.is_finite() && d > 0.0 {
+                d
+            } else {
+                f32::NAN
+            },
+        ]
+    })
+}
+
 /// The unsigned orientation bin (0..8 over 0..pi) of a gradient, by which side of each bin
 /// boundary it lies on (no arctangent: this runs for every working pixel of two channels).
 fn orientation_bin(gx: f32, gy: f32) -> u8 {
@@ -145,21 +220,9 @@ fn hog(gradients: &[(f32, u8)], cx: usize, cy: usize, out: &mut [f32]) {
 #[must_use]
 pub fn dense_descriptors(frame: &Frame, analysis: &FrameAnalysis) -> Vec<Descriptor> {
     let (w, h) = (frame.width() as usize, frame.height() as usize);
-    let raw = frame.rgb.as_raw();
     // The grey image, and depth in log scale so that gradients are comparable near and far
     // (the logarithm of each cell's mean, which is cheaper than the mean of the logarithms).
-    let [grey, mut depth] = resample(w, h, |x, y| {
-        let p = &raw[(y * w + x) * 3..(y * w + x) * 3 + 3];
-        let d = frame.depth.metres[y * w + x];
-        [
-            (0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2])) / 255.0,
-            if d.is_finite() && d > 0.0 {
-                d
-            } else {
-                f32::NAN
-            },
-        ]
-    });
+    let [grey, mut depth] = grey_and_depth(frame);
     for d in &mut depth {
         *d = d.ln();
     }
@@ -428,7 +491,49 @@ impl Codebook {
 
 #[cfg(test)]
 mod tests {
-    use super::{ORIENTATIONS, orientation_bin};
+    use super::{HEIGHT, ORIENTATIONS, WIDTH, orientation_bin, resample, resample_grey_depth};
+
+    /// The 640x480 path gives the general resampling's values bit for bit, on an image and
+    /// depth map with every kind of depth the frames hold (missing, zero, negative, NaN).
+    #[test]
+    fn the_block_resampling_is_the_general_one_bit_for_bit() {
+        let (w, h) = (4 * WIDTH, 4 * HEIGHT);
+        let mut rng = crate::synth::rng::Rng::new(17);
+        let raw: Vec<u8> = (0..w * h * 3).map(|_| (rng.unit() * 256.0) as u8).collect();
+        let depth: Vec<f32> = (0..w * h)
+            .map(|k| match k % 7 {
+                0 => f32::NAN,
+                1 => 0.0,
+                2 if k % 5 == 0 => -1.0,
+                _ => 0.5 + 9.0 * rng.unit() as f32,
+            })
+            .collect();
+        let general = resample(w, h, |x, y| {
+            let p = &raw[(y * w + x) * 3..(y * w + x) * 3 + 3];
+            let d = depth[y * w + x];
+            [
+                (0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2]))
+                    / 255.0,
+                if d.is_finite() && d > 0.0 {
+                    d
+                } else {
+                    f32::NAN
+                },
+            ]
+        });
+        let block = resample_grey_depth(&raw, &depth);
+        for k in 0..2 {
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&general[k]), bits(&block[k]), "channel {k}");
+        }
+        // A working pixel with no depth at all stays NaN.
+        let none = vec![f32::NAN; w * h];
+        assert!(
+            resample_grey_depth(&raw, &none)[1]
+                .iter()
+                .all(|d| d.is_nan())
+        );
+    }
 
     /// The boundary test gives the bin of the arctangent formula it replaced, for gradients
     /// in every direction (away from the boundaries, where rounding may differ).

@@ -1,5 +1,7 @@
 //! The integer program of the support problem in the paper's over-complete form, its LP
-//! relaxation solved with clarabel, rounding, and branch and bound for the exact optimum.
+//! relaxation (solved in a presolved reduced form by microlp's bounded-variable simplex, with
+//! clarabel's interior point where the simplex fails and for the full form), rounding, and
+//! branch and bound for the exact optimum.
 //!
 //! Variables: B_SP(i, o) for every support option o of region i (supporter and type, hidden,
 //! or "is the floor"), B_C(i, c) for every candidate class, and chi(i, o, c_i, c_j) linking a
@@ -106,7 +108,7 @@ pub struct LpSolution {
 pub enum LpError {
     #[error("the LP is infeasible")]
     Infeasible,
-    #[error("clarabel stopped: {0}")]
+    #[error("the LP solver stopped: {0}")]
     Solver(String),
 }
 
@@ -316,10 +318,17 @@ impl Lp {
         for (row, rhs) in &self.ineq {
             push(row, *rhs, &mut m);
         }
-        for v in 0..n {
-            push(&[(v, -1.0)], 0.0, &mut m);
-        }
-        let s = run_clarabel(m, n, n_eq, (rows, cols, vals), &b, &self.cost, false)?;
+        let s = run_clarabel(
+            RowForm {
+                m,
+                n,
+                n_eq,
+                triplets: (rows, cols, vals),
+                b,
+            },
+            &self.cost,
+            false,
+        )?;
         Ok(LpSolution {
             stats: LpStats {
                 variables: n,
@@ -500,16 +509,20 @@ impl Lp {
                 vals.push(1.0);
             }
         }
-        for v in 0..n {
-            rows.push(m);
-            cols.push(v);
-            vals.push(-1.0);
-            b.push(0.0);
-            m += 1;
-        }
-        // Gaps of 1e-10 rather than clarabel's 1e-8: the full form's many bound rows hold its
-        // near-zero variables nearer zero, and integrality is read at 1e-6.
-        let s = run_clarabel(m, n, n_eq, (rows, cols, vals), &b, &cost, true)?;
+        let form = RowForm {
+            m,
+            n,
+            n_eq,
+            triplets: (rows, cols, vals),
+            b,
+        };
+        let s = match run_simplex(&form, &cost) {
+            Ok(s) => s,
+            Err(LpError::Infeasible) => return Err(LpError::Infeasible),
+            // Gaps of 1e-10 rather than clarabel's 1e-8: the full form's many bound rows
+            // hold its near-zero variables nearer zero, and integrality is read at 1e-6.
+            Err(LpError::Solver(_)) => run_clarabel(form, &cost, true)?,
+        };
         // Back to the full form's variables.
         let mut x = vec![0.0; self.cost.len()];
         for (i, bc) in col_bc.iter().enumerate() {
@@ -615,17 +628,34 @@ fn rule_out(ok: &mut [bool], k: usize, one: bool) {
     }
 }
 
-/// min cost x subject to the first `n_eq` rows of A x + s = b with s = 0 and the rest with
-/// s >= 0, by clarabel.
-fn run_clarabel(
+/// An LP min cost x subject to A x = b on the first `n_eq` rows, A x <= b on the rest,
+/// and x >= 0; A as (row, column, value) triplets, `m` rows and `n` columns.
+struct RowForm {
     m: usize,
     n: usize,
     n_eq: usize,
-    (rows, cols, vals): (Vec<usize>, Vec<usize>, Vec<f64>),
-    b: &[f64],
-    cost: &[f64],
-    tight: bool,
-) -> Result<LpSolution, LpError> {
+    triplets: (Vec<usize>, Vec<usize>, Vec<f64>),
+    b: Vec<f64>,
+}
+
+/// The LP by clarabel's interior point method: the bounds x >= 0 become rows of the
+/// nonnegative cone.
+fn run_clarabel(form: RowForm, cost: &[f64], tight: bool) -> Result<LpSolution, LpError> {
+    let RowForm {
+        m,
+        n,
+        n_eq,
+        triplets: (mut rows, mut cols, mut vals),
+        mut b,
+    } = form;
+    for v in 0..n {
+        rows.push(m + v);
+        cols.push(v);
+        vals.push(-1.0);
+        b.push(0.0);
+    }
+    let m = m + n;
+    let b = &b[..];
     let a = CscMatrix::new_from_triplets(m, n, rows, cols, vals);
     let p = CscMatrix::<f64>::zeros((n, n));
     let cones = [ZeroConeT(n_eq), NonnegativeConeT(m - n_eq)];
@@ -670,6 +700,53 @@ fn run_clarabel(
         }
         other => Err(LpError::Solver(format!("{other:?}"))),
     }
+}
+
+/// The LP by microlp's bounded-variable simplex (x in [0, 1]: every variable of the
+/// reduced form is a 0/1 choice relaxed). An optimal vertex, where clarabel's interior
+/// point gives the centre of the optimal face: the two agree where the optimum is unique.
+fn run_simplex(form: &RowForm, cost: &[f64]) -> Result<LpSolution, LpError> {
+    let t = std::time::Instant::now();
+    let mut problem = microlp::Problem::new(microlp::OptimizationDirection::Minimize);
+    let vars: Vec<microlp::Variable> = cost
+        .iter()
+        .map(|&c| problem.add_var(c, (0.0, 1.0)))
+        .collect();
+    let (rows, cols, vals) = &form.triplets;
+    let mut by_row: Vec<Vec<(microlp::Variable, f64)>> = vec![Vec::new(); form.m];
+    for ((&r, &c), &v) in rows.iter().zip(cols).zip(vals) {
+        by_row[r].push((vars[c], v));
+    }
+    for (r, terms) in by_row.into_iter().enumerate() {
+        let op = if r < form.n_eq {
+            microlp::ComparisonOp::Eq
+        } else {
+            microlp::ComparisonOp::Le
+        };
+        problem.add_constraint(terms, op, form.b[r]);
+    }
+    let solution = match problem.solve() {
+        Ok(microlp::SolveOutcome::Solution(s)) => s,
+        Ok(microlp::SolveOutcome::Interrupted(_)) => {
+            return Err(LpError::Solver("the simplex was interrupted".into()));
+        }
+        Err(microlp::Error::Infeasible) => return Err(LpError::Infeasible),
+        Err(e) => return Err(LpError::Solver(format!("simplex: {e}"))),
+    };
+    let x: Vec<f64> = vars
+        .iter()
+        .map(|&v| solution.var_value(v).clamp(0.0, 1.0))
+        .collect();
+    Ok(LpSolution {
+        value: cost.iter().zip(&x).map(|(c, x)| c * x).sum(),
+        x,
+        stats: LpStats {
+            variables: form.n,
+            constraints: form.m,
+            iterations: u32::try_from(solution.stats().lp_iterations).unwrap_or(u32::MAX),
+            solve_ms: t.elapsed().as_secs_f64() * 1000.0,
+        },
+    })
 }
 
 fn argmax(it: impl Iterator<Item = f64>) -> (usize, f64) {
@@ -845,4 +922,77 @@ pub fn solve_exact(p: &SupportProblem, lp: &Lp, fixes: &[Fix]) -> Result<Solved,
         solves,
         stats,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{LpError, RowForm, run_clarabel, run_simplex};
+    use crate::synth::rng::Rng;
+
+    /// The simplex and the interior point (the reduced form's fallback) agree on random LPs
+    /// over the simplex sum x = 1 with a few random rows a x <= b: the same optimum value,
+    /// or both infeasible.
+    #[test]
+    fn simplex_and_interior_point_find_the_same_optimum() {
+        let mut rng = Rng::new(3);
+        let (mut solved, mut infeasible) = (0, 0);
+        for case in 0..300 {
+            let n = rng.int(2, 12);
+            let extra = rng.int(0, 4);
+            let (mut rows, mut cols, mut vals, mut b) =
+                (Vec::new(), Vec::new(), Vec::new(), vec![1.0]);
+            for v in 0..n {
+                rows.push(0);
+                cols.push(v);
+                vals.push(1.0);
+            }
+            for r in 1..=extra {
+                for v in 0..n {
+                    if rng.chance(0.6) {
+                        rows.push(r);
+                        cols.push(v);
+                        vals.push(rng.range(-1.0, 1.0));
+                    }
+                }
+                b.push(rng.range(-0.3, 0.6));
+            }
+            // Costs on a coarse grid, so that ties (a face of optima) are common.
+            let cost: Vec<f64> = (0..n)
+                .map(|_| [0.0, 0.5, 1.0, 1.5, 2.0][rng.int(0, 4)])
+                .collect();
+            let form = || RowForm {
+                m: 1 + extra,
+                n,
+                n_eq: 1,
+                triplets: (rows.clone(), cols.clone(), vals.clone()),
+                b: b.clone(),
+            };
+            match (
+                run_simplex(&form(), &cost),
+                run_clarabel(form(), &cost, true),
+            ) {
+                (Ok(s), Ok(c)) => {
+                    solved += 1;
+                    assert!(
+                        (s.value - c.value).abs() < 1e-6,
+                        "case {case}: simplex {} against interior point {}",
+                        s.value,
+                        c.value
+                    );
+                    let sum: f64 = s.x.iter().sum();
+                    assert!((sum - 1.0).abs() < 1e-7, "case {case}: sum {sum}");
+                }
+                (Err(LpError::Infeasible), Err(LpError::Infeasible)) => infeasible += 1,
+                (s, c) => panic!(
+                    "case {case}: simplex {:?}, interior point {:?}",
+                    s.map(|s| s.value),
+                    c.map(|c| c.value)
+                ),
+            }
+        }
+        assert!(
+            solved > 100 && infeasible > 10,
+            "{solved} solved, {infeasible} infeasible"
+        );
+    }
 }
