@@ -702,12 +702,18 @@ fn run_clarabel(form: RowForm, cost: &[f64], tight: bool) -> Result<LpSolution, 
     }
 }
 
+/// The simplex's wall-clock guard (see [`run_simplex`]).
+const SIMPLEX_TIME_LIMIT: std::time::Duration = std::time::Duration::from_secs(5);
+
 /// The LP by microlp's bounded-variable simplex (x in [0, 1]: every variable of the
 /// reduced form is a 0/1 choice relaxed). An optimal vertex, where clarabel's interior
 /// point gives the centre of the optimal face: the two agree where the optimum is unique.
 fn run_simplex(form: &RowForm, cost: &[f64]) -> Result<LpSolution, LpError> {
     let t = std::time::Instant::now();
     let mut problem = microlp::Problem::new(microlp::OptimizationDirection::Minimize);
+    // A guard, never reached on these programs (milliseconds): a solve that ran this long is
+    // interrupted and the interior point answers instead.
+    problem.set_time_limit(SIMPLEX_TIME_LIMIT);
     let vars: Vec<microlp::Variable> = cost
         .iter()
         .map(|&c| problem.add_var(c, (0.0, 1.0)))
