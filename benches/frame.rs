@@ -26,7 +26,7 @@ use support_graph::regions::detections::{
 };
 use support_graph::regions::simulate::SimulatedDetector;
 use support_graph::regions::slic::{SlicConfig, slic};
-use support_graph::regions::{ClassCondition, FrameGeometry, RegionConfig, for_inference};
+use support_graph::regions::{ClassCondition, FrameGeometry, RegionConfig};
 use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
 use support_graph::synth::{self, SynthConfig};
 
@@ -108,10 +108,10 @@ fn label_frame(frame: &Frame, models: &Models) -> usize {
         alignment: &analysis.alignment,
     };
     let regions = support_graph::regions::from_labels(frame, &geo, &RegionConfig::default());
-    let regions = for_inference(&regions, ClassCondition::Inferred);
     let inf = infer(
         &InferenceInput {
             scene: None,
+            classes: ClassCondition::Inferred,
             frame,
             analysis: &analysis,
             regions: &regions,
@@ -140,6 +140,7 @@ fn detection_frame(frame: &Frame, dets: &FrameDetections, models: &Models) -> us
     let inf = infer(
         &InferenceInput {
             scene: None,
+            classes: ClassCondition::Inferred,
             frame,
             analysis: &analysis,
             regions: &regions,
@@ -194,7 +195,6 @@ fn bench(c: &mut Criterion<CpuTime>) {
             alignment: &analysis.alignment,
         };
         let regions = support_graph::regions::from_labels(&frame, &geo, &RegionConfig::default());
-        let inferred = for_inference(&regions, ClassCondition::Inferred);
         let dcfg = DetectionConfig::default();
         let sp = slic(&frame.rgb, &frame.depth, &SlicConfig::default());
         let mut g = c.benchmark_group(format!("steps_{name}"));
@@ -234,9 +234,10 @@ fn bench(c: &mut Criterion<CpuTime>) {
                 infer(
                     &InferenceInput {
                         scene: None,
+                        classes: ClassCondition::Inferred,
                         frame: &frame,
                         analysis: &analysis,
-                        regions: &inferred,
+                        regions: &regions,
                     },
                     &models,
                     &SupportConfig::default(),
@@ -247,16 +248,17 @@ fn bench(c: &mut Criterion<CpuTime>) {
         let inf = infer(
             &InferenceInput {
                 scene: None,
+                classes: ClassCondition::Inferred,
                 frame: &frame,
                 analysis: &analysis,
-                regions: &inferred,
+                regions: &regions,
             },
             &models,
             &SupportConfig::default(),
             Method::Full,
         );
         g.bench_function("graph", |b| {
-            b.iter(|| from_inference(&frame, &analysis, &inferred, &inf, &GraphConfig::default()));
+            b.iter(|| from_inference(&frame, &analysis, &regions, &inf, &GraphConfig::default()));
         });
         g.bench_function("slic", |b| {
             b.iter(|| slic(&frame.rgb, &frame.depth, &SlicConfig::default()));

@@ -12,6 +12,7 @@ use support_graph::eval::compare::{CompareConfig, compare};
 use support_graph::frame::support::SupportType;
 use support_graph::graph::build::{GraphConfig, from_inference, from_truth};
 use support_graph::learn::data::AnnotatedFrame;
+use support_graph::regions::ClassCondition;
 use support_graph::regions::truth::RegionSupporter;
 use support_graph::support::cache::FeatureCache;
 use support_graph::support::energy::{HeldSupport, infer_cached, support_problem};
@@ -44,6 +45,7 @@ fn bench(c: &mut Criterion) {
         let f = frame_with(n, slack, clutter);
         let input = InferenceInput {
             scene: None,
+            classes: support_graph::regions::ClassCondition::Given,
             frame: &f.frame,
             analysis: &f.analysis,
             regions: &f.regions,
@@ -62,7 +64,7 @@ fn bench(c: &mut Criterion) {
             .map(|r| {
                 models
                     .classes
-                    .region_probabilities(&f.frame, &f.analysis, r)
+                    .region_probabilities(&f.frame, &f.analysis, r, ClassCondition::Given)
             })
             .collect();
         let mut g = c.benchmark_group(format!("inference_{}_regions", f.regions.len()));
@@ -86,6 +88,7 @@ fn bench(c: &mut Criterion) {
         let scene = infer(&input, &models, &cfg, Method::Full).scene_probabilities;
         let again = InferenceInput {
             scene: Some(&scene),
+            classes: support_graph::regions::ClassCondition::Given,
             ..input
         };
         g.bench_function("whole_inference_scene_kept", |b| {

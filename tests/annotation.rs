@@ -33,6 +33,7 @@ fn inferred(f: &AnnotatedFrame, models: &Models) -> Annotation {
             analysis: &f.analysis,
             regions: &f.regions,
             scene: None,
+            classes: support_graph::regions::ClassCondition::Given,
         },
         models,
         &SupportConfig::default(),
@@ -241,6 +242,7 @@ fn inference_again_keeps_what_the_annotator_set() {
             analysis: &f.analysis,
             regions: &d.regions,
             scene: None,
+            classes: support_graph::regions::ClassCondition::Given,
         },
         &models,
         &SupportConfig::default(),
@@ -395,6 +397,7 @@ fn cached_inference_equals_inference_through_edits() {
             analysis: &f.analysis,
             regions: &d.regions,
             scene: scene.as_deref(),
+            classes: support_graph::regions::ClassCondition::Given,
         };
         let held = a.held(&d);
         let before = cache.region_hits_and_misses();

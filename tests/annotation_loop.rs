@@ -24,6 +24,7 @@ fn confidence_separates_right_from_wrong_supporters_and_the_doubt_order_is_deter
     for f in &fs {
         let input = InferenceInput {
             scene: None,
+            classes: support_graph::regions::ClassCondition::Given,
             frame: &f.frame,
             analysis: &f.analysis,
             regions: &f.regions,
@@ -345,6 +346,7 @@ mod statistics {
                 analysis: &f.analysis,
                 regions: &f.regions,
                 scene: None,
+                classes: support_graph::regions::ClassCondition::Given,
             },
             &models,
             &SupportConfig::default(),

@@ -97,6 +97,7 @@ fn inference_beats_both_baselines_on_generated_rooms() {
     for f in &fs {
         let input = InferenceInput {
             scene: None,
+            classes: support_graph::regions::ClassCondition::Given,
             frame: &f.frame,
             analysis: &f.analysis,
             regions: &f.regions,
@@ -138,6 +139,7 @@ fn no_regions_and_one_region_get_a_defined_answer() {
     let f = &mut fs[0];
     let input = InferenceInput {
         scene: None,
+        classes: support_graph::regions::ClassCondition::Given,
         frame: &f.frame,
         analysis: &f.analysis,
         regions: &[],
@@ -159,6 +161,7 @@ fn no_regions_and_one_region_get_a_defined_answer() {
         .collect();
     let input = InferenceInput {
         scene: None,
+        classes: support_graph::regions::ClassCondition::Given,
         frame: &f.frame,
         analysis: &f.analysis,
         regions: &one,
@@ -249,6 +252,7 @@ fn a_held_supporter_is_kept_by_inference() {
     let f = &fs[0];
     let input = InferenceInput {
         scene: None,
+        classes: support_graph::regions::ClassCondition::Given,
         frame: &f.frame,
         analysis: &f.analysis,
         regions: &f.regions,

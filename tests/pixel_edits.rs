@@ -29,6 +29,7 @@ fn inferred(f: &AnnotatedFrame) -> Annotation {
             analysis: &f.analysis,
             regions: &f.regions,
             scene: None,
+            classes: support_graph::regions::ClassCondition::Given,
         },
         &models,
         &SupportConfig::default(),

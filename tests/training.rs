@@ -18,6 +18,7 @@ use support_graph::learn::support::frame_pairs;
 use support_graph::learn::{
     ModelKind, TrainConfig, Trained, TrainedModels, is_held_out, train_all,
 };
+use support_graph::regions::ClassCondition;
 use support_graph::support::Models;
 use support_graph::synth::{SynthConfig, SynthDataset};
 
@@ -76,7 +77,12 @@ fn samples_hold_what_the_frames_give() {
             without_scores += usize::from(rs.class_scores.is_none());
             assert_eq!(
                 bits(&classes.probabilities_of_samples(rs)),
-                bits(&classes.region_probabilities(&f.frame, &f.analysis, r)),
+                bits(&classes.region_probabilities(
+                    &f.frame,
+                    &f.analysis,
+                    r,
+                    ClassCondition::Given
+                )),
                 "P_C of region {k}"
             );
         }

@@ -240,6 +240,9 @@ impl Worker {
                     analysis: &analysis,
                     regions: &regions,
                     scene: scene.as_deref(),
+                    // The editor has already taken the truth's classes off the label regions
+                    // where classes are inferred, keeping those the annotator set by hand.
+                    classes: support_graph::regions::ClassCondition::Given,
                 },
                 &models,
                 &SupportConfig::default(),

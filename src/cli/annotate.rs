@@ -82,6 +82,7 @@ pub fn run(args: &EditBenchArgs) -> Result<()> {
                     analysis: &f.analysis,
                     regions: &d.regions,
                     scene: Some(&inf.scene_probabilities),
+                    classes: support_graph::regions::ClassCondition::Given,
                 },
                 &models,
                 &cfg,

@@ -16,23 +16,15 @@ pub struct Normals {
 /// The smoothed point around each pixel: the mean of the valid points in a (2s+1)^2 box clipped
 /// to the image, NaN where the box holds fewer than `min_count`; as x, y and z planes
 /// (row-major). The box sums run along rows, then along columns over whole rows, so that both
-/// passes are plain slice arithmetic the compiler vectorises.
+/// passes are plain slice arithmetic the compiler vectorises; the row sums are kept for the
+/// last 2s+1 rows only (a ring of rows), which stays in the cache.
 fn smoothed(cloud: &PointCloud, s: usize, min_count: f32) -> [Vec<f32>; 3] {
     let (w, h) = (cloud.width as usize, cloud.height as usize);
-    // Along rows: planes of the row sums of x, y, z and the count.
-    let mut rows = [
-        vec![0.0_f32; w * h],
-        vec![0.0_f32; w * h],
-        vec![0.0_f32; w * h],
-        vec![0.0_f32; w * h],
-    ];
-    let mut line = [
-        vec![0.0_f32; w],
-        vec![0.0_f32; w],
-        vec![0.0_f32; w],
-        vec![0.0_f32; w],
-    ];
-    for v in 0..h {
+    let k = 2 * s + 1;
+    // The row sums of x, y, z and the count of rows v - s..=v + s, row v in slot v % k.
+    let mut ring: [Vec<f32>; 4] = std::array::from_fn(|_| vec![0.0_f32; k * w]);
+    let mut line: [Vec<f32>; 4] = std::array::from_fn(|_| vec![0.0_f32; w]);
+    let mut row_sums = |v: usize, ring: &mut [Vec<f32>; 4]| {
         let src = &cloud.points[v * w..(v + 1) * w];
         let [lx, ly, lz, ln] = &mut line;
         for ((((p, x), y), z), n) in src
@@ -48,38 +40,41 @@ fn smoothed(cloud: &PointCloud, s: usize, min_count: f32) -> [Vec<f32>; 3] {
             *z = if ok { p[2] } else { 0.0 };
             *n = if ok { 1.0 } else { 0.0 };
         }
-        for (plane, l) in rows.iter_mut().zip(&line) {
-            row_box_sum(l, s, &mut plane[v * w..(v + 1) * w]);
+        let slot = v % k;
+        for (plane, l) in ring.iter_mut().zip(&line) {
+            row_box_sum(l, s, &mut plane[slot * w..(slot + 1) * w]);
         }
-    }
-    // Along columns: output row v is the sum of the row-sum rows v-s..=v+s (clipped).
-    let column_sum = |src: &[f32], v: usize, o: &mut [f32]| {
-        let (v0, v1) = (v.saturating_sub(s), (v + s + 1).min(h));
-        o.copy_from_slice(&src[v0 * w..(v0 + 1) * w]);
-        for k in v0 + 1..v1 {
-            for (a, b) in o.iter_mut().zip(&src[k * w..(k + 1) * w]) {
+    };
+    // Output row v is the sum of the row sums of rows v-s..=v+s (clipped), added from the
+    // top down.
+    let column_sum = |ring: &[f32], v0: usize, v1: usize, o: &mut [f32]| {
+        let row = |r: usize| &ring[(r % k) * w..(r % k + 1) * w];
+        o.copy_from_slice(row(v0));
+        for r in v0 + 1..v1 {
+            for (a, b) in o.iter_mut().zip(row(r)) {
                 *a += b;
             }
         }
     };
-    let [rx, ry, rz, rn] = rows;
-    let mut count = vec![0.0_f32; w * h];
-    for v in 0..h {
-        column_sum(&rn, v, &mut count[v * w..(v + 1) * w]);
-    }
-    drop(rn);
+    let mut means: [Vec<f32>; 3] = std::array::from_fn(|_| vec![0.0_f32; w * h]);
     let mut sum = vec![0.0_f32; w];
-    [rx, ry, rz].map(|src| {
-        let mut mean = vec![0.0_f32; w * h];
-        for v in 0..h {
-            column_sum(&src, v, &mut sum);
-            let n = &count[v * w..(v + 1) * w];
-            for ((m, &a), &n) in mean[v * w..(v + 1) * w].iter_mut().zip(&sum).zip(n) {
+    let mut count = vec![0.0_f32; w];
+    let mut filled = 0;
+    for v in 0..h {
+        let (v0, v1) = (v.saturating_sub(s), (v + s + 1).min(h));
+        while filled < v1 {
+            row_sums(filled, &mut ring);
+            filled += 1;
+        }
+        column_sum(&ring[3], v0, v1, &mut count);
+        for (plane, mean) in ring.iter().zip(means.iter_mut()) {
+            column_sum(plane, v0, v1, &mut sum);
+            for ((m, &a), &n) in mean[v * w..(v + 1) * w].iter_mut().zip(&sum).zip(&count) {
                 *m = if n >= min_count { a / n } else { f32::NAN };
             }
         }
-        mean
-    })
+    }
+    means
 }
 
 /// `out[u]` = sum of `line[u-s..=u+s]`, clipped to the line.
@@ -245,6 +240,78 @@ mod tests {
             width: w,
             height: h,
             metres,
+        }
+    }
+
+    /// The box mean of one pixel added up as `smoothed` adds it: each row's sum left to
+    /// right, the rows' sums from the top down.
+    fn box_mean(cloud: &PointCloud, s: usize, min_count: f32, u: usize, v: usize) -> [f32; 3] {
+        let (w, h) = (cloud.width as usize, cloud.height as usize);
+        let mut total: Option<[f32; 4]> = None;
+        for r in v.saturating_sub(s)..(v + s + 1).min(h) {
+            let mut row: Option<[f32; 4]> = None;
+            for c in u.saturating_sub(s)..(u + s + 1).min(w) {
+                let p = cloud.points[r * w + c];
+                let q = if p[2].is_finite() {
+                    [p[0], p[1], p[2], 1.0]
+                } else {
+                    [0.0; 4]
+                };
+                row = Some(row.map_or(q, |a| std::array::from_fn(|i| a[i] + q[i])));
+            }
+            let row = row.unwrap_or([0.0; 4]);
+            total = Some(total.map_or(row, |a| std::array::from_fn(|i| a[i] + row[i])));
+        }
+        let t = total.unwrap_or([0.0; 4]);
+        std::array::from_fn(|i| {
+            if t[3] >= min_count {
+                t[i] / t[3]
+            } else {
+                f32::NAN
+            }
+        })
+    }
+
+    #[test]
+    fn the_smoothed_points_are_the_box_means_bit_for_bit() {
+        let (w, h) = (37_usize, 23_usize);
+        let points = (0..w * h)
+            .map(|i| {
+                let (u, v) = ((i % w) as f32, (i / w) as f32);
+                // Holes in a few places, a ragged surface elsewhere.
+                if (i * 7919) % 13 == 0 || (u > 20.0 && v < 4.0) {
+                    [f32::NAN; 3]
+                } else {
+                    [
+                        0.01 * u - 0.2,
+                        0.013 * v + 0.1,
+                        1.5 + 0.37 * ((i * 31) % 17) as f32 / 17.0,
+                    ]
+                }
+            })
+            .collect();
+        let cloud = PointCloud {
+            width: w as u32,
+            height: h as u32,
+            points,
+        };
+        for s in [1, 2, 3] {
+            let min_count = ((2 * s + 1) * (2 * s + 1)) as f32 * 0.5;
+            let planes = smoothed(&cloud, s, min_count);
+            for v in 0..h {
+                for u in 0..w {
+                    let want = box_mean(&cloud, s, min_count, u, v);
+                    for a in 0..3 {
+                        let got = planes[a][v * w + u];
+                        assert!(
+                            got.to_bits() == want[a].to_bits()
+                                || (got.is_nan() && want[a].is_nan()),
+                            "s {s}, pixel ({u}, {v}), axis {a}: {got} against {}",
+                            want[a]
+                        );
+                    }
+                }
+            }
         }
     }
 

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::features::colour::colour_features;
 use crate::features::region::{region_feature_names, region_features_with_colour};
 use crate::frame::classes::ClassList;
+use crate::regions::ClassCondition;
 
 use super::logistic::{FitConfig, LogisticModel};
 use super::samples::{FrameSamples, RegionSamples};
@@ -87,16 +88,18 @@ impl ClassClassifier {
         p
     }
 
-    /// P_C of a region as the energy uses it: the detector's scores where the region has
-    /// them, else this classifier on the region's features.
+    /// P_C of a region as the energy uses it under `classes`: the region's own scores (a
+    /// detector's, a class set by hand, or with classes given a label region's class) where
+    /// it has them, else this classifier on the region's features.
     #[must_use]
     pub fn region_probabilities(
         &self,
         frame: &crate::frame::Frame,
         analysis: &crate::geometry::FrameAnalysis,
         region: &crate::regions::Region,
+        classes: ClassCondition,
     ) -> Vec<f64> {
-        self.region_probabilities_and_colour(frame, analysis, region)
+        self.region_probabilities_and_colour(frame, analysis, region, classes)
             .0
     }
 
@@ -109,9 +112,10 @@ impl ClassClassifier {
         frame: &crate::frame::Frame,
         analysis: &crate::geometry::FrameAnalysis,
         region: &crate::regions::Region,
+        classes: ClassCondition,
     ) -> (Vec<f64>, [f64; 17]) {
         let colour = colour_features(frame, &region.pixels);
-        let probs = if region.has_class_scores() {
+        let probs = if region.class_scores_under(classes) {
             scores(region)
         } else {
             self.probabilities(&region_features_with_colour(
@@ -125,11 +129,17 @@ impl ClassClassifier {
         (probs, colour)
     }
 
-    /// P_C of a region whose region features are already computed: the detector's scores
-    /// (or a class set by hand) where it has them, else the classifier's on `features`.
+    /// P_C of a region whose region features are already computed, under `classes`: its own
+    /// scores where inference takes them ([`crate::regions::Region::class_scores_under`]),
+    /// else the classifier's on `features`.
     #[must_use]
-    pub fn probabilities_of(&self, region: &crate::regions::Region, features: &[f64]) -> Vec<f64> {
-        if region.has_class_scores() {
+    pub fn probabilities_of(
+        &self,
+        region: &crate::regions::Region,
+        features: &[f64],
+        classes: ClassCondition,
+    ) -> Vec<f64> {
+        if region.class_scores_under(classes) {
             scores(region)
         } else {
             self.probabilities(features)

@@ -21,7 +21,7 @@ pub use prepare::{DetectedFrame, PipelineError, PreparedFrame, prepare_all, prep
 
 use crate::graph::SceneGraph;
 use crate::graph::build::{GraphConfig, from_inference, from_truth};
-use crate::regions::{ClassCondition, for_inference};
+use crate::regions::ClassCondition;
 use crate::support::cache::FeatureCache;
 use crate::support::energy::{FrameInference, HeldSupport, InferenceInput, infer_cached as energy};
 use crate::support::{Method, Models, SupportConfig};
@@ -54,9 +54,10 @@ pub fn infer_cached(
     energy(
         &InferenceInput {
             scene: None,
+            classes,
             frame: &f.frame,
             analysis: &f.analysis,
-            regions: &for_inference(&f.regions, classes),
+            regions: &f.regions,
         },
         models,
         cfg,
@@ -89,6 +90,54 @@ mod tests {
     use crate::regions::simulate::SimulatedDetector;
     use crate::regions::truth::RegionSupporter;
     use crate::synth::{SynthConfig, SynthDataset};
+
+    #[test]
+    fn inferred_classes_read_no_label_class_and_given_ones_do() {
+        let d = SynthDataset::new(11, 1, SynthConfig::default());
+        let (f, _) = PreparedFrame::load(&d, 0).expect("frame 0");
+        let models = Models::shipped().expect("shipped models");
+        let cfg = SupportConfig::default();
+        // The label regions with their classes taken off, as inference with classes inferred
+        // must see them.
+        let stripped: Vec<_> = f
+            .regions
+            .iter()
+            .cloned()
+            .map(|mut r| {
+                r.class = 0;
+                r.class_probs.iter_mut().for_each(|p| *p = 0.0);
+                r
+            })
+            .collect();
+        assert!(
+            f.regions
+                .iter()
+                .all(crate::regions::Region::has_class_scores)
+        );
+        for method in [Method::Full, Method::Nearest] {
+            let inferred = infer(&f, &models, &cfg, method, ClassCondition::Inferred);
+            let by_hand = energy(
+                &InferenceInput {
+                    scene: None,
+                    classes: ClassCondition::Given,
+                    frame: &f.frame,
+                    analysis: &f.analysis,
+                    regions: &stripped,
+                },
+                &models,
+                &cfg,
+                method,
+                &[],
+                None,
+            );
+            assert_eq!(inferred.regions, by_hand.regions, "{method:?}");
+            // With classes given, every region takes its true class.
+            let given = infer(&f, &models, &cfg, method, ClassCondition::Given);
+            let truth: Vec<u16> = f.regions.iter().map(|r| r.class).collect();
+            let classes: Vec<u16> = given.regions.iter().map(|r| r.class).collect();
+            assert_eq!(classes, truth, "{method:?}");
+        }
+    }
 
     #[test]
     fn detected_regions_replace_the_label_regions_and_their_truth() {

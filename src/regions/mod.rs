@@ -93,34 +93,6 @@ impl ClassCondition {
     }
 }
 
-/// The regions as inference sees them under `condition`: with classes inferred, label
-/// regions lose their class and its score (they keep everything else); detection regions and
-/// classes set by hand keep their scores either way.
-#[must_use]
-pub fn for_inference(
-    regions: &[Region],
-    condition: ClassCondition,
-) -> std::borrow::Cow<'_, [Region]> {
-    if condition == ClassCondition::Given
-        || regions.iter().all(|r| r.source != RegionSource::Labels)
-    {
-        return std::borrow::Cow::Borrowed(regions);
-    }
-    std::borrow::Cow::Owned(
-        regions
-            .iter()
-            .map(|r| {
-                let mut r = r.clone();
-                if r.source == RegionSource::Labels {
-                    r.class = 0;
-                    r.class_probs.iter_mut().for_each(|p| *p = 0.0);
-                }
-                r
-            })
-            .collect(),
-    )
-}
-
 /// One region with everything later stages need.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Region {
@@ -539,6 +511,15 @@ impl Region {
     #[must_use]
     pub fn has_class_scores(&self) -> bool {
         self.class_probs.iter().any(|&p| p > 0.0)
+    }
+
+    /// Whether inference takes the region's own class scores as P_C under `condition`: with
+    /// classes inferred, a label region's class (the truth) is not read, and the classifier
+    /// decides; detection regions and classes set by hand keep their scores either way.
+    #[must_use]
+    pub fn class_scores_under(&self, condition: ClassCondition) -> bool {
+        self.has_class_scores()
+            && !(condition == ClassCondition::Inferred && self.source == RegionSource::Labels)
     }
 }
 

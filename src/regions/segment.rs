@@ -18,7 +18,8 @@ use serde::{Deserialize, Serialize};
 
 use super::slic::{SlicConfig, Superpixels, lab, slic};
 use super::{
-    FrameGeometry, Region, RegionConfig, RegionRequest, RegionSource, build_regions, finish,
+    ClassCondition, FrameGeometry, Region, RegionConfig, RegionRequest, RegionSource,
+    build_regions, finish,
 };
 use crate::frame::Frame;
 use crate::frame::classes::ClassList;
@@ -354,7 +355,7 @@ pub fn name_classes(
     classifier: &crate::learn::classes::ClassClassifier,
 ) {
     for r in regions.iter_mut().filter(|r| !r.has_class_scores()) {
-        let probs = classifier.region_probabilities(frame, analysis, r);
+        let probs = classifier.region_probabilities(frame, analysis, r, ClassCondition::Given);
         r.class = probs
             .iter()
             .enumerate()

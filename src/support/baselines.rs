@@ -29,11 +29,13 @@ pub fn nearest_surface(input: &InferenceInput<'_>, models: &Models) -> FrameInfe
     let (classes, colour_features): (Vec<u16>, Vec<[f64; 17]>) = regions
         .iter()
         .map(|r| {
-            let (p, colour) =
-                models
-                    .classes
-                    .region_probabilities_and_colour(input.frame, input.analysis, r);
-            let class = if r.has_class_scores() {
+            let (p, colour) = models.classes.region_probabilities_and_colour(
+                input.frame,
+                input.analysis,
+                r,
+                input.classes,
+            );
+            let class = if r.class_scores_under(input.classes) {
                 r.class
             } else {
                 crate::learn::logistic::argmax(&p) as u16 + 1

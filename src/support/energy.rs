@@ -16,8 +16,8 @@ use crate::frame::Frame;
 use crate::frame::classes::{ClassList, StructureClass};
 use crate::frame::support::SupportType;
 use crate::geometry::FrameAnalysis;
-use crate::regions::Region;
 use crate::regions::truth::RegionSupporter;
+use crate::regions::{ClassCondition, Region};
 
 use super::cache::{CachedId, FeatureCache};
 use super::confidence::{SupporterConfidence, supporter_confidence};
@@ -31,6 +31,11 @@ pub struct InferenceInput<'a> {
     pub frame: &'a Frame,
     pub analysis: &'a FrameAnalysis,
     pub regions: &'a [Region],
+    /// Whether label regions' classes (the truth) are read as P_C (`Given`, an oracle) or
+    /// inferred by the class classifier (`Inferred`, the paper's protocol); detection
+    /// regions and classes set by hand keep their scores either way
+    /// ([`Region::class_scores_under`]).
+    pub classes: ClassCondition,
     /// The scene classifier's D_SC when already known (the GUI runs inference again on
     /// every edit, and the image has not changed); `None` computes it.
     pub scene: Option<&'a [f64]>,
@@ -185,9 +190,12 @@ fn region_terms(
             .regions
             .iter()
             .map(|r| {
-                models
-                    .classes
-                    .region_probabilities_and_colour(input.frame, input.analysis, r)
+                models.classes.region_probabilities_and_colour(
+                    input.frame,
+                    input.analysis,
+                    r,
+                    input.classes,
+                )
             })
             .unzip();
         return (probs, colour, Vec::new());
@@ -216,7 +224,10 @@ fn region_terms(
         .zip(&ids)
         .map(|(r, &id)| {
             let (features, colour) = cache.features(id);
-            (models.classes.probabilities_of(r, features), *colour)
+            (
+                models.classes.probabilities_of(r, features, input.classes),
+                *colour,
+            )
         })
         .unzip();
     (probs, colour, ids)
