@@ -128,6 +128,10 @@ struct PairPrior<'a> {
     structure: Vec<StructureClass>,
     pooled: std::collections::BTreeMap<(StructureClass, Option<StructureClass>, usize), f64>,
     pooled_total: std::collections::BTreeMap<StructureClass, f64>,
+    /// -log P_SP of every supported class (rows), supporter class or hidden (the last) and
+    /// type, for the 35-class prior: computed once a frame rather than once a pair.
+    table: Vec<[f64; 2]>,
+    classes: usize,
 }
 
 impl<'a> PairPrior<'a> {
@@ -136,7 +140,13 @@ impl<'a> PairPrior<'a> {
         let structure: Vec<StructureClass> = cl.working.iter().map(|c| c.structure).collect();
         let mut pooled = std::collections::BTreeMap::new();
         let mut pooled_total = std::collections::BTreeMap::new();
-        for (a, row) in models.priors.support.iter().enumerate() {
+        // Only the structure baseline reads the pooled counts.
+        let rows = if method == Method::Structure {
+            models.priors.support.as_slice()
+        } else {
+            &[]
+        };
+        for (a, row) in rows.iter().enumerate() {
             for (b, counts) in row.iter().enumerate() {
                 let sb = structure.get(b).copied();
                 for (t, n) in counts.iter().enumerate() {
@@ -145,12 +155,29 @@ impl<'a> PairPrior<'a> {
                 }
             }
         }
+        let classes = if method == Method::Structure {
+            0
+        } else {
+            models.priors.support.len()
+        };
+        let priors = &models.priors;
+        let table = (0..classes)
+            .flat_map(|a| {
+                (0..=classes).map(move |j| {
+                    let supporter = (j < classes).then(|| j as u16 + 1);
+                    [SupportType::Below, SupportType::Behind]
+                        .map(|t| nlog(priors.support_given_supported(a as u16 + 1, supporter, t)))
+                })
+            })
+            .collect();
         Self {
             models,
             method,
             structure,
             pooled,
             pooled_total,
+            table,
+            classes,
         }
     }
 
@@ -170,11 +197,22 @@ impl<'a> PairPrior<'a> {
             // Four structure classes and hidden, two types.
             return nlog((n + 1.0) / (total + 10.0));
         }
-        nlog(
-            self.models
-                .priors
-                .support_given_supported(supported, supporter, t),
-        )
+        let a = usize::from(supported).wrapping_sub(1);
+        let j = supporter.map_or(Some(self.classes), |c| {
+            Some(usize::from(c).wrapping_sub(1)).filter(|&j| j < self.classes)
+        });
+        let cached = j
+            .filter(|_| a < self.classes)
+            .and_then(|j| self.table.get(a * (self.classes + 1) + j));
+        match cached {
+            Some(c) => c[type_index(t)],
+            // A class outside the priors' (or none): as the prior itself answers it.
+            None => nlog(
+                self.models
+                    .priors
+                    .support_given_supported(supported, supporter, t),
+            ),
+        }
     }
 }
 
