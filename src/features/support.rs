@@ -167,6 +167,14 @@ fn floor_bounds(points: &[[f64; 3]]) -> ([f64; 2], [f64; 2]) {
     (lo, hi)
 }
 
+/// The bin of S5's grid at `x` bins from its low edge: `(x as usize).min(BINS - 1)` (NaN and
+/// below 0 to the first bin, beyond the last to the last), clamped as a float and truncated
+/// to a signed 32-bit integer, which x86 does in one instruction where an unsigned 64-bit
+/// conversion takes several.
+fn grid_bin(x: f64) -> usize {
+    x.max(0.0).min((BINS - 1) as f64) as i32 as usize
+}
+
 /// S5 on the grid spanning `lo..hi` (both regions' bounds, which the support context keeps
 /// per region); 1 when either has no points.
 fn chi_squared_within(a: &[[f64; 3]], b: &[[f64; 3]], lo: [f64; 2], hi: [f64; 2]) -> f64 {
@@ -181,7 +189,7 @@ fn chi_squared_within(a: &[[f64; 3]], b: &[[f64; 3]], lo: [f64; 2], hi: [f64; 2]
     let hist = |pts: &[[f64; 3]]| {
         let mut counts = [0u32; BINS * BINS];
         for p in pts {
-            let bin = |k: usize, v: f64| (((v - lo[k]) * scale[k]) as usize).min(BINS - 1);
+            let bin = |k: usize, v: f64| grid_bin((v - lo[k]) * scale[k]);
             counts[bin(1, p[2]) * BINS + bin(0, p[0])] += 1;
         }
         let n = pts.len() as f64;
@@ -303,6 +311,31 @@ pub fn support_features_hidden(i: &Region) -> [f64; 20] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The grid's bins are those of truncating to an unsigned integer and clamping, at the
+    /// edges, between them, beyond them, and for NaN and the infinities.
+    #[test]
+    fn grid_bins_are_the_clamped_truncations() {
+        let mut xs = vec![
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            -0.0,
+            0.0,
+            -1e-300,
+            1e300,
+            -1e300,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+        ];
+        for k in -40..=120 {
+            let x = f64::from(k) / 10.0;
+            xs.extend([x, x.next_down(), x.next_up()]);
+        }
+        for x in xs {
+            assert_eq!(grid_bin(x), (x as usize).min(BINS - 1), "x = {x}");
+        }
+    }
     use crate::regions::{Box2, RegionSource};
 
     /// A box-shaped region: points on a 7 x 7 x 7 grid filling [min, max] (fewer than the

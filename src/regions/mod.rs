@@ -163,21 +163,27 @@ pub struct FrameGeometry<'a> {
 
 /// The `lo` and `hi` quantiles of `values` (as `sorted[round((n - 1) q)]` of the sorted values
 /// would give them), by selection rather than a full sort; `values` is reordered. NaN for no
-/// values.
-fn percentiles(values: &mut [f64], lo: f64, hi: f64) -> (f64, f64) {
+/// values. `order` is the values' total order (`f32::total_cmp` or `f64::total_cmp`: an f32's
+/// quantile is that of the same values widened to f64, which keeps their order).
+fn percentiles<T: Copy + Into<f64>>(
+    values: &mut [T],
+    lo: f64,
+    hi: f64,
+    order: fn(&T, &T) -> std::cmp::Ordering,
+) -> (f64, f64) {
     if values.is_empty() {
         return (f64::NAN, f64::NAN);
     }
     let at = |q: f64| ((values.len() - 1) as f64 * q).round() as usize;
     let (i, j) = (at(lo), at(hi));
-    let (_, &mut a, right) = values.select_nth_unstable_by(i, f64::total_cmp);
+    let (_, &mut a, right) = values.select_nth_unstable_by(i, order);
     // The higher quantile lies at or right of the lower one.
     let b = if j > i {
-        *right.select_nth_unstable_by(j - i - 1, f64::total_cmp).1
+        *right.select_nth_unstable_by(j - i - 1, order).1
     } else {
         a
     };
-    (a, b)
+    (a.into(), b.into())
 }
 
 /// The `lo` and `hi` quantiles of each coordinate of `points` (as `sorted[round((n - 1) q)]`
@@ -193,8 +199,8 @@ fn axis_percentiles(points: &[[f32; 3]], lo: f64, hi: f64) -> [(f64, f64); 3] {
     const MARGIN: usize = 24;
     let n = points.len();
     let full = |a: usize| {
-        let mut values: Vec<f64> = points.iter().map(|p| f64::from(p[a])).collect();
-        percentiles(&mut values, lo, hi)
+        let mut values: Vec<f32> = points.iter().map(|p| p[a]).collect();
+        percentiles(&mut values, lo, hi, f32::total_cmp)
     };
     if n < 8 * SAMPLE || points.iter().any(|p| p.iter().any(|v| !v.is_finite())) {
         return std::array::from_fn(full);
@@ -601,33 +607,50 @@ pub fn from_labels(frame: &Frame, geo: &FrameGeometry<'_>, cfg: &RegionConfig) -
     };
     let n_classes = ClassList::builtin().working.len();
     // Pixels and class counts per instance id, in arrays indexed by id (a map lookup per
-    // pixel cost more than the rest of the region building).
-    let mut slots: Vec<(Vec<u32>, Vec<usize>)> = Vec::new();
-    for (p, (&i, &c)) in instances.map.values.iter().zip(&labels.values).enumerate() {
-        if i == 0 || c == 0 {
-            continue;
-        }
-        let (i, c) = (usize::from(i), usize::from(c));
-        if slots.len() <= i {
-            slots.resize_with(i + 1, Default::default);
-        }
-        let e = &mut slots[i];
-        e.0.push(p as u32);
-        if e.1.len() <= c {
-            e.1.resize(c + 1, 0);
-        }
-        e.1[c] += 1;
+    // pixel cost more than the rest of the region building). A first pass counts each
+    // instance's pixels, so that the second fills lists of the right size rather than growing
+    // and copying them.
+    let labelled = || {
+        instances
+            .map
+            .values
+            .iter()
+            .zip(&labels.values)
+            .enumerate()
+            .filter(|&(_, (&i, &c))| i != 0 && c != 0)
+            .map(|(p, (&i, &c))| (p as u32, usize::from(i), usize::from(c)))
+    };
+    let mut sizes = vec![0_usize; usize::from(u16::MAX) + 1];
+    let mut classes_seen = 0;
+    for (_, i, c) in labelled() {
+        sizes[i] += 1;
+        classes_seen = classes_seen.max(c + 1);
     }
-    let mut by_instance: std::collections::BTreeMap<u16, InstancePixels> = slots
+    let ids = sizes
+        .iter()
+        .rposition(|&n| n > 0)
+        .map_or(0, |last| last + 1);
+    let mut pixels: Vec<Vec<u32>> = sizes[..ids]
+        .iter()
+        .map(|&n| Vec::with_capacity(n))
+        .collect();
+    // Class counts of every instance in one table, `classes_seen` a row.
+    let mut counts = vec![0_usize; ids * classes_seen];
+    for (p, i, c) in labelled() {
+        pixels[i].push(p);
+        counts[i * classes_seen + c] += 1;
+    }
+    let mut by_instance: std::collections::BTreeMap<u16, InstancePixels> = pixels
         .into_iter()
+        .zip(counts.chunks(classes_seen.max(1)))
         .enumerate()
         .filter(|(_, (pixels, _))| !pixels.is_empty())
-        .map(|(i, (pixels, counts))| {
-            let classes = counts
-                .into_iter()
+        .map(|(i, (pixels, row))| {
+            let classes = row
+                .iter()
                 .enumerate()
-                .filter(|&(_, n)| n > 0)
-                .map(|(c, n)| (c as u16, n))
+                .filter(|&(_, &n)| n > 0)
+                .map(|(c, &n)| (c as u16, n))
                 .collect();
             (i as u16, (pixels, classes))
         })
@@ -787,11 +810,49 @@ mod tests {
             let got = axis_percentiles(&points, 0.01, 0.99);
             for (a, g) in got.iter().enumerate() {
                 let mut v: Vec<f64> = points.iter().map(|p| f64::from(p[a])).collect();
-                let want = percentiles(&mut v, 0.01, 0.99);
+                let want = percentiles(&mut v, 0.01, 0.99, f64::total_cmp);
                 assert_eq!(
                     (g.0.to_bits(), g.1.to_bits()),
                     (want.0.to_bits(), want.1.to_bits()),
                     "case {case}, axis {a}"
+                );
+            }
+        }
+    }
+
+    /// Quantiles selected among f32 values are those of the same values widened to f64, on
+    /// clouds too small to be sampled, with infinities, NaN and signed zeros among them.
+    #[test]
+    fn quantiles_of_f32_values_are_those_of_their_f64_widening() {
+        let mut rng = crate::synth::rng::Rng::new(11);
+        let odd = [
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            -f32::NAN,
+            0.0,
+            -0.0,
+        ];
+        for n in [1_usize, 2, 3, 17, 100, 999, 5000] {
+            let points: Vec<[f32; 3]> = (0..n)
+                .map(|i| {
+                    let x = rng.range(-3.0, 3.0) as f32;
+                    let y = if i % 13 == 0 {
+                        odd[i % odd.len()]
+                    } else {
+                        x * 0.5
+                    };
+                    [x, y, odd[i % odd.len()]]
+                })
+                .collect();
+            let got = axis_percentiles(&points, 0.01, 0.99);
+            for (a, g) in got.iter().enumerate() {
+                let mut v: Vec<f64> = points.iter().map(|p| f64::from(p[a])).collect();
+                let want = percentiles(&mut v, 0.01, 0.99, f64::total_cmp);
+                assert_eq!(
+                    (g.0.to_bits(), g.1.to_bits()),
+                    (want.0.to_bits(), want.1.to_bits()),
+                    "n {n}, axis {a}"
                 );
             }
         }
@@ -808,11 +869,15 @@ mod tests {
             let at = |q: f64| sorted[((n - 1) as f64 * q).round() as usize];
             let mut v = values.clone();
             assert_eq!(
-                percentiles(&mut v, 0.01, 0.99),
+                percentiles(&mut v, 0.01, 0.99, f64::total_cmp),
                 (at(0.01), at(0.99)),
                 "n = {n}"
             );
         }
-        assert!(percentiles(&mut [], 0.01, 0.99).0.is_nan());
+        assert!(
+            percentiles::<f64>(&mut [], 0.01, 0.99, f64::total_cmp)
+                .0
+                .is_nan()
+        );
     }
 }

@@ -83,7 +83,7 @@ pub(crate) fn build_region(
     let extents: [(f64, f64); 3] = std::array::from_fn(|a| {
         values.clear();
         values.extend(points.iter().map(|p| f64::from(p[a])));
-        percentiles(&mut values, 0.01, 0.99)
+        percentiles(&mut values, 0.01, 0.99, f64::total_cmp)
     });
     let lo = |a: usize| extents[a].0;
     let hi = |a: usize| extents[a].1;
