@@ -17,6 +17,16 @@ pub fn median(v: &mut [f64]) -> f64 {
     *v.select_nth_unstable_by(mid, f64::total_cmp).1
 }
 
+/// sqrt(x^2 + y^2) of finite f32 values, evaluated in f64 (the squares of f32 values are
+/// exact there) and rounded once to f32: what glibc's `hypotf` computes for finite
+/// arguments, as plain arithmetic that the compiler inlines and vectorises instead of a call
+/// a pixel. Not for infinities or NaN (`f32::hypot` gives infinity where either is infinite).
+#[must_use]
+#[inline]
+pub fn hypot_finite(x: f32, y: f32) -> f32 {
+    (f64::from(x) * f64::from(x) + f64::from(y) * f64::from(y)).sqrt() as f32
+}
+
 /// Writes `bytes` to `path` atomically: a temporary file beside it, flushed to disk, then
 /// renamed over the target, so a failure never leaves a half-written file behind.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
@@ -113,6 +123,39 @@ pub fn rfc3339(secs: u64) -> String {
 
 #[cfg(test)]
 mod tests {
+    /// The f64 evaluation is the system's `hypotf` bit for bit on finite values (glibc
+    /// evaluates it the same way; other C libraries may differ in the last bit): random
+    /// pairs over many magnitudes, signed zeros, subnormals and the largest values.
+    #[test]
+    fn the_finite_hypot_is_the_system_one() {
+        let mut rng = crate::synth::rng::Rng::new(5);
+        let mut pairs = vec![
+            (0.0_f32, 0.0_f32),
+            (-0.0, 0.0),
+            (f32::MAX, f32::MAX),
+            (f32::MIN_POSITIVE, 1e-45),
+            (3.0, 4.0),
+        ];
+        for _ in 0..100_000 {
+            let scale = 10_f64.powf(rng.range(-40.0, 38.0));
+            pairs.push((
+                (rng.range(-1.0, 1.0) * scale) as f32,
+                (rng.range(-1.0, 1.0) * scale * rng.range(0.0, 2.0)) as f32,
+            ));
+        }
+        for (x, y) in pairs {
+            let (got, want) = (super::hypot_finite(x, y), x.hypot(y));
+            if cfg!(all(target_os = "linux", target_env = "gnu")) {
+                assert_eq!(got.to_bits(), want.to_bits(), "hypot({x}, {y})");
+            } else {
+                assert!(
+                    (got - want).abs() <= want * 2.0 * f32::EPSILON,
+                    "hypot({x}, {y})"
+                );
+            }
+        }
+    }
+
     #[test]
     fn rfc3339_of_known_instants() {
         assert_eq!(super::rfc3339(0), "1970-01-01T00:00:00Z");

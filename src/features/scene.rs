@@ -10,6 +10,7 @@ use crate::frame::Frame;
 use crate::frame::colour::{lab_of_linear, linear_rgb};
 use crate::geometry::FrameAnalysis;
 use crate::synth::rng::Rng;
+use crate::util::hypot_finite;
 
 /// Working resolution of the descriptors (the frame is resampled to it).
 const WIDTH: usize = 160;
@@ -180,7 +181,7 @@ fn gradients(channel: &[f32]) -> Vec<(f32, u8)> {
             if !gx.is_finite() || !gy.is_finite() {
                 continue;
             }
-            out[y * WIDTH + x] = (gx.hypot(gy), orientation_bin(gx, gy));
+            out[y * WIDTH + x] = (hypot_finite(gx, gy), orientation_bin(gx, gy));
         }
     }
     out

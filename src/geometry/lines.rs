@@ -8,6 +8,7 @@
 //! A segment's 3D direction is the principal axis of the back-projected points beside it.
 
 use super::cloud::PointCloud;
+use crate::util::hypot_finite;
 
 /// A segment in full-resolution pixel coordinates, with its 3D direction where depth allows.
 #[derive(Clone, Debug, PartialEq)]
@@ -139,7 +140,7 @@ pub fn detect(rgb: &image::RgbImage, cloud: &PointCloud, cfg: &LineConfig) -> Ve
         region.push(seed);
         used[seed] = true;
         let [mut sx, mut sy] = dir[seed];
-        let mut limit = cos_tol * sx.hypot(sy);
+        let mut limit = cos_tol * hypot_finite(sx, sy);
         let mut k = 0;
         while k < region.len() {
             let p = region[k];
@@ -154,7 +155,7 @@ pub fn detect(rgb: &image::RgbImage, cloud: &PointCloud, cfg: &LineConfig) -> Ve
                 region.push(q);
                 sx += cx;
                 sy += cy;
-                limit = cos_tol * sx.hypot(sy);
+                limit = cos_tol * hypot_finite(sx, sy);
             };
             if pu >= 1 && pv >= 1 && pu + 1 < w && pv + 1 < h {
                 for o in offsets {
