@@ -3,7 +3,7 @@
 //! that merges fragments into a neighbour. No maintained crate offers SLIC with a depth
 //! channel, so it is written here.
 
-use wide::{f32x4, u32x4};
+use wide::{f32x4, f32x8, u32x4, u32x8};
 
 use crate::frame::DepthMap;
 
@@ -128,7 +128,6 @@ pub fn slic(rgb: &image::RgbImage, depth: &DepthMap, cfg: &SlicConfig) -> Superp
         })
         .collect();
     fd.resize(n, f32::NAN);
-    let xs: Vec<f32> = (0..w).map(|x| x as f32).collect();
     // Centres: (L, a, b, depth, x, y).
     let mut centres: Vec<[f32; 6]> = Vec::new();
     let mut y = s / 2;
@@ -165,48 +164,88 @@ pub fn slic(rgb: &image::RgbImage, depth: &DepthMap, cfg: &SlicConfig) -> Superp
                 let l = &fl[r0..r1];
                 let len = l.len();
                 let (a, b, d) = (&fa[r0..r1], &fb[r0..r1], &fd[r0..r1]);
-                let x = &xs[x0..=x1];
                 let best = &mut dist[r0..r1];
                 let owner = &mut labels[r0..r1];
-                let (a, b, d, x) = (&a[..len], &b[..len], &d[..len], &x[..len]);
+                let (a, b, d) = (&a[..len], &b[..len], &d[..len]);
                 let (best, owner) = (&mut best[..len], &mut owner[..len]);
-                // Four pixels at a time, the same arithmetic as one at a time.
+                // Eight pixels at a time (from arrays, no bounds checks in the loop), the same
+                // arithmetic as one at a time.
                 let (cl, ca, cb, cd) = (
-                    f32x4::splat(c[0]),
-                    f32x4::splat(c[1]),
-                    f32x4::splat(c[2]),
-                    f32x4::splat(c[3]),
+                    f32x8::splat(c[0]),
+                    f32x8::splat(c[1]),
+                    f32x8::splat(c[2]),
+                    f32x8::splat(c[3]),
                 );
-                let (cx4, sp4, dy4) =
-                    (f32x4::splat(c[4]), f32x4::splat(spatial), f32x4::splat(dy2));
-                let load = |v: &[f32], i: usize| {
-                    f32x4::new(<[f32; 4]>::try_from(&v[i..i + 4]).unwrap_or([0.0; 4]))
-                };
-                let mut i = 0;
-                while i + 4 <= len {
-                    let dl = load(l, i) - cl;
-                    let da = load(a, i) - ca;
-                    let db = load(b, i) - cb;
-                    let dd = load(d, i) - cd;
-                    let dd2 = dd.is_finite().select(dd * dd, f32x4::ZERO);
-                    let dx = load(x, i) - cx4;
-                    let e = dl * dl + da * da + db * db + dd2 + sp4 * (dx * dx + dy4);
-                    let old = load(best, i);
+                let (cx8, sp8, dy8) =
+                    (f32x8::splat(c[4]), f32x8::splat(spatial), f32x8::splat(dy2));
+                let k8 = u32x8::splat(k);
+                // The columns of eight pixels from the first one's (exact: whole numbers far
+                // below 2^24).
+                let lanes = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+                let eight = |l8: &[f32; 8],
+                             a8: &[f32; 8],
+                             b8: &[f32; 8],
+                             d8: &[f32; 8],
+                             first: usize,
+                             best8: &mut [f32; 8],
+                             owner8: &mut [u32; 8]| {
+                    let dl = f32x8::new(*l8) - cl;
+                    let da = f32x8::new(*a8) - ca;
+                    let db = f32x8::new(*b8) - cb;
+                    let dd = f32x8::new(*d8) - cd;
+                    let dd2 = dd.is_finite().select(dd * dd, f32x8::ZERO);
+                    let dx = (f32x8::splat(first as f32) + lanes) - cx8;
+                    let e = dl * dl + da * da + db * db + dd2 + sp8 * (dx * dx + dy8);
+                    let old = f32x8::new(*best8);
                     let closer = e.simd_lt(old);
-                    best[i..i + 4].copy_from_slice(&closer.select(e, old).to_array());
-                    let owners =
-                        u32x4::new(<[u32; 4]>::try_from(&owner[i..i + 4]).unwrap_or([0; 4]));
-                    let owners = closer.select(u32x4::splat(k), owners);
-                    owner[i..i + 4].copy_from_slice(&owners.to_array());
-                    i += 4;
+                    // `e < old ? e : old` by the minimum instruction, which is exactly that
+                    // (a select of the old value would be compiled to a masked store, slow
+                    // on some CPUs).
+                    *best8 = e.fast_min(old).to_array();
+                    *owner8 = closer.select(k8, u32x8::new(*owner8)).to_array();
+                };
+                let (l8, _) = l.as_chunks::<8>();
+                let (a8, _) = a.as_chunks::<8>();
+                let (b8, _) = b.as_chunks::<8>();
+                let (d8, _) = d.as_chunks::<8>();
+                let (best8, _) = best.as_chunks_mut::<8>();
+                let (owner8, _) = owner.as_chunks_mut::<8>();
+                for (j, (((((l8, a8), b8), d8), best8), owner8)) in l8
+                    .iter()
+                    .zip(a8)
+                    .zip(b8)
+                    .zip(d8)
+                    .zip(best8.iter_mut())
+                    .zip(owner8.iter_mut())
+                    .enumerate()
+                {
+                    eight(l8, a8, b8, d8, x0 + 8 * j, best8, owner8);
                 }
-                for i in i..len {
+                if len % 8 == 0 {
+                    continue;
+                }
+                // The rest as the last eight pixels of the run: those among them already
+                // done are left as they are (their distance is not below itself), so this
+                // is the same as one at a time, without the compiler's masked stores.
+                if let (Some(l8), Some(a8), Some(b8), Some(d8), Some(best8), Some(owner8)) = (
+                    l.as_rchunks::<8>().1.last(),
+                    a.as_rchunks::<8>().1.last(),
+                    b.as_rchunks::<8>().1.last(),
+                    d.as_rchunks::<8>().1.last(),
+                    best.as_rchunks_mut::<8>().1.last_mut(),
+                    owner.as_rchunks_mut::<8>().1.last_mut(),
+                ) {
+                    eight(l8, a8, b8, d8, x0 + len - 8, best8, owner8);
+                    continue;
+                }
+                // Runs of under eight pixels (narrow images, small steps at the borders).
+                for i in 0..len {
                     let dl = l[i] - c[0];
                     let da = a[i] - c[1];
                     let db = b[i] - c[2];
                     let dd = d[i] - c[3];
                     let dd2 = if dd.is_finite() { dd * dd } else { 0.0 };
-                    let dx = x[i] - c[4];
+                    let dx = (x0 + i) as f32 - c[4];
                     let e = dl * dl + da * da + db * db + dd2 + spatial * (dx * dx + dy2);
                     if e < best[i] {
                         best[i] = e;
@@ -366,6 +405,167 @@ mod tests {
             }
         }
         assert!(worst < 1e-3, "worst difference {worst} Lab units");
+    }
+
+    /// The assignment step one pixel at a time, with the same update and connectivity pass:
+    /// what [`slic`]'s four-lane loop and its tail must give, label for label.
+    fn slic_one_at_a_time(rgb: &image::RgbImage, depth: &DepthMap, cfg: &SlicConfig) -> Vec<u32> {
+        let (w, h) = (rgb.width() as usize, rgb.height() as usize);
+        let n = w * h;
+        let s = cfg.step.max(2);
+        let (mut fl, mut fa, mut fb) = (vec![0.0_f32; n], vec![0.0_f32; n], vec![0.0_f32; n]);
+        lab_run(rgb.as_raw(), &mut fl, &mut fa, &mut fb);
+        let dw = cfg.depth_weight as f32;
+        let fd: Vec<f32> = depth
+            .metres
+            .iter()
+            .map(|&d| {
+                if d.is_finite() && d > 0.0 {
+                    d * dw
+                } else {
+                    f32::NAN
+                }
+            })
+            .collect();
+        let mut centres: Vec<[f32; 6]> = Vec::new();
+        for y in (s / 2..h).step_by(s) {
+            for x in (s / 2..w).step_by(s) {
+                let i = y * w + x;
+                centres.push([fl[i], fa[i], fb[i], fd[i], x as f32, y as f32]);
+            }
+        }
+        let spatial = (cfg.compactness / s as f64).powi(2) as f32;
+        let mut labels = vec![u32::MAX; n];
+        for _ in 0..cfg.iterations {
+            let mut dist = vec![f32::INFINITY; n];
+            for (k, c) in centres.iter().enumerate() {
+                let (cx, cy) = (c[4] as i64, c[5] as i64);
+                let x0 = (cx - s as i64).max(0) as usize;
+                let x1 = ((cx + s as i64) as usize).min(w - 1);
+                let y0 = (cy - s as i64).max(0) as usize;
+                let y1 = ((cy + s as i64) as usize).min(h - 1);
+                for y in y0..=y1 {
+                    let dy = y as f32 - c[5];
+                    let dy2 = dy * dy;
+                    for x in x0..=x1 {
+                        let i = y * w + x;
+                        let (dl, da, db) = (fl[i] - c[0], fa[i] - c[1], fb[i] - c[2]);
+                        let dd = fd[i] - c[3];
+                        let dd2 = if dd.is_finite() { dd * dd } else { 0.0 };
+                        let dx = x as f32 - c[4];
+                        let e = dl * dl + da * da + db * db + dd2 + spatial * (dx * dx + dy2);
+                        if e < dist[i] {
+                            dist[i] = e;
+                            labels[i] = k as u32;
+                        }
+                    }
+                }
+            }
+            let mut acc = vec![[0.0_f64; 8]; centres.len()];
+            for y in 0..h {
+                let mut x = 0;
+                while x < w {
+                    let l = labels[y * w + x];
+                    let start = x;
+                    let mut sums = [0.0_f64; 5];
+                    while x < w && labels[y * w + x] == l {
+                        let i = y * w + x;
+                        sums[0] += f64::from(fl[i]);
+                        sums[1] += f64::from(fa[i]);
+                        sums[2] += f64::from(fb[i]);
+                        if fd[i].is_finite() {
+                            sums[3] += f64::from(fd[i]);
+                            sums[4] += 1.0;
+                        }
+                        x += 1;
+                    }
+                    if l == u32::MAX {
+                        continue;
+                    }
+                    let count = (x - start) as f64;
+                    let a = &mut acc[l as usize];
+                    for q in 0..4 {
+                        a[q] += sums[q];
+                    }
+                    a[7] += sums[4];
+                    a[4] += (start + x - 1) as f64 * count / 2.0;
+                    a[5] += y as f64 * count;
+                    a[6] += count;
+                }
+            }
+            for (c, a) in centres.iter_mut().zip(&acc) {
+                if a[6] > 0.0 {
+                    let n = a[6];
+                    let d = if a[7] > 0.0 {
+                        (a[3] / a[7]) as f32
+                    } else {
+                        f32::NAN
+                    };
+                    *c = [
+                        (a[0] / n) as f32,
+                        (a[1] / n) as f32,
+                        (a[2] / n) as f32,
+                        d,
+                        (a[4] / n) as f32,
+                        (a[5] / n) as f32,
+                    ];
+                }
+            }
+        }
+        enforce_connectivity(&mut labels, w, h, s * s / 4).labels
+    }
+
+    /// The four-lane assignment (with its overlapping last four pixels of each window row)
+    /// gives the labels of the plain loop, on noisy images with depth holes whose widths and
+    /// grid steps leave every remainder of a window row, and on images under four pixels wide.
+    #[test]
+    fn superpixels_are_those_of_the_plain_loop() {
+        let mut rng = crate::synth::rng::Rng::new(21);
+        for (w, h, step) in [
+            (53, 41, 6),
+            (64, 48, 7),
+            (37, 29, 5),
+            (70, 33, 8),
+            (3, 20, 2),
+            (1, 9, 2),
+        ] {
+            let rgb = image::RgbImage::from_fn(w, h, |x, y| {
+                let base = if (x / 9 + y / 7) % 2 == 0 {
+                    60.0
+                } else {
+                    180.0
+                };
+                let mut c = [0_u8; 3];
+                for v in &mut c {
+                    *v = (base + rng.range(-40.0, 40.0)).clamp(0.0, 255.0) as u8;
+                }
+                image::Rgb(c)
+            });
+            let metres = (0..w * h)
+                .map(|_| {
+                    if rng.unit() < 0.1 {
+                        f32::NAN
+                    } else {
+                        rng.range(1.0, 4.0) as f32
+                    }
+                })
+                .collect();
+            let depth = DepthMap {
+                width: w,
+                height: h,
+                metres,
+            };
+            let cfg = SlicConfig {
+                step,
+                ..SlicConfig::default()
+            };
+            let want = slic_one_at_a_time(&rgb, &depth, &cfg);
+            assert_eq!(
+                slic(&rgb, &depth, &cfg).labels,
+                want,
+                "{w}x{h}, step {step}"
+            );
+        }
     }
 
     #[test]
