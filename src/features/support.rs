@@ -187,13 +187,26 @@ fn chi_squared_within(a: &[[f64; 3]], b: &[[f64; 3]], lo: [f64; 2], hi: [f64; 2]
         BINS as f64 / (hi[1] - lo[1]).max(1e-9),
     ];
     let hist = |pts: &[[f64; 3]]| {
-        let mut counts = [0u32; BINS * BINS];
-        for p in pts {
-            let bin = |k: usize, v: f64| grid_bin((v - lo[k]) * scale[k]);
-            counts[bin(1, p[2]) * BINS + bin(0, p[0])] += 1;
+        let bin = |p: &[f64; 3]| {
+            let at = |k: usize, v: f64| grid_bin((v - lo[k]) * scale[k]);
+            at(1, p[2]) * BINS + at(0, p[0])
+        };
+        // Four tables, the points taken in turn, added at the end: neighbouring points fall
+        // in one bin, and one table would make each count wait for the one before.
+        let mut counts = [[0u32; BINS * BINS]; 4];
+        let mut fours = pts.chunks_exact(4);
+        for four in &mut fours {
+            for (table, p) in counts.iter_mut().zip(four) {
+                table[bin(p)] += 1;
+            }
+        }
+        for p in fours.remainder() {
+            counts[0][bin(p)] += 1;
         }
         let n = pts.len() as f64;
-        counts.map(|c| f64::from(c) / n)
+        std::array::from_fn::<f64, { BINS * BINS }, _>(|k| {
+            f64::from(counts[0][k] + counts[1][k] + counts[2][k] + counts[3][k]) / n
+        })
     };
     let (ha, hb) = (hist(a), hist(b));
     0.5 * ha
@@ -481,6 +494,59 @@ mod tests {
         // Disjoint bins: the largest distance, 1.
         assert!((floor_chi_squared(&a, &b) - 1.0).abs() < 1e-12);
         assert_eq!(floor_chi_squared(&a, &[]), 1.0);
+    }
+
+    /// S5 from four count tables is S5 from one, bit for bit, on clustered point sets of
+    /// every length remainder (and NaN coordinates, which fall in the first bin).
+    #[test]
+    fn s5_from_four_tables_is_s5_from_one() {
+        let one = |a: &[[f64; 3]], b: &[[f64; 3]], lo: [f64; 2], hi: [f64; 2]| {
+            let scale = [
+                BINS as f64 / (hi[0] - lo[0]).max(1e-9),
+                BINS as f64 / (hi[1] - lo[1]).max(1e-9),
+            ];
+            let hist = |pts: &[[f64; 3]]| {
+                let mut counts = [0u32; BINS * BINS];
+                for p in pts {
+                    let bin = |k: usize, v: f64| grid_bin((v - lo[k]) * scale[k]);
+                    counts[bin(1, p[2]) * BINS + bin(0, p[0])] += 1;
+                }
+                counts.map(|c| f64::from(c) / pts.len() as f64)
+            };
+            let (ha, hb) = (hist(a), hist(b));
+            0.5 * ha
+                .iter()
+                .zip(&hb)
+                .map(|(x, y)| {
+                    if x + y > 0.0 {
+                        (x - y).powi(2) / (x + y)
+                    } else {
+                        0.0
+                    }
+                })
+                .sum::<f64>()
+        };
+        let mut rng = crate::synth::rng::Rng::new(5);
+        for len in 1..40 {
+            let mut cloud = |n: usize, centre: f64| -> Vec<[f64; 3]> {
+                (0..n)
+                    .map(|k| {
+                        if k == 3 {
+                            [f64::NAN, 0.0, 1.0]
+                        } else {
+                            [centre + rng.range(-0.5, 0.5), 0.0, rng.range(0.0, 2.0)]
+                        }
+                    })
+                    .collect()
+            };
+            let (a, b) = (cloud(len, 0.0), cloud(len + 3, 0.3));
+            let (lo, hi) = ([-0.5, 0.0], [0.8, 2.0]);
+            assert_eq!(
+                chi_squared_within(&a, &b, lo, hi).to_bits(),
+                one(&a, &b, lo, hi).to_bits(),
+                "{len} points"
+            );
+        }
     }
 
     #[test]

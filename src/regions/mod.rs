@@ -169,7 +169,7 @@ fn percentiles<T: Copy + Into<f64>>(
     values: &mut [T],
     lo: f64,
     hi: f64,
-    order: fn(&T, &T) -> std::cmp::Ordering,
+    order: impl Fn(&T, &T) -> std::cmp::Ordering + Copy,
 ) -> (f64, f64) {
     if values.is_empty() {
         return (f64::NAN, f64::NAN);
@@ -278,7 +278,9 @@ struct Gathered {
     y1: usize,
     touches_border: bool,
     points: Vec<[f32; 3]>,
-    horizontal_floor: Vec<[f64; 2]>,
+    /// The pixels of the horizontal points (their floor projection is computed again for
+    /// the sample that the hull takes, rather than stored for every pixel).
+    horizontal_floor: Vec<u32>,
     horizontal: usize,
     vertical: usize,
 }
@@ -325,6 +327,28 @@ impl<'a> Gatherer<'a> {
         }
     }
 
+    /// A camera point in room axes (`Alignment::to_room` with the rotation built once, the
+    /// floor height not yet subtracted).
+    #[allow(clippy::inline_always)]
+    #[inline(always)]
+    fn rotated(&self, c: [f32; 3]) -> nalgebra::Vector3<f64> {
+        self.rot * nalgebra::Vector3::new(f64::from(c[0]), f64::from(c[1]), f64::from(c[2]))
+    }
+
+    /// The floor projections (x, z) of every `len / 2000`-th horizontal point of `g`, the
+    /// hull's sample: the values [`Gatherer::add`] computed for them.
+    fn horizontal_sample(&self, g: &Gathered) -> Vec<[f64; 2]> {
+        g.horizontal_floor
+            .iter()
+            .step_by((g.horizontal_floor.len() / 2000).max(1))
+            .filter_map(|&p| self.geo.cloud.points.get(p as usize))
+            .map(|&c| {
+                let q = self.rotated(c);
+                [q.x, q.z]
+            })
+            .collect()
+    }
+
     /// Pixel `p` at column `x`, row `y` into `g`. Inlined into the pixel loops (left to
     /// itself the compiler made it a call a pixel, a third of label regions' time).
     #[allow(clippy::inline_always)]
@@ -338,10 +362,8 @@ impl<'a> Gatherer<'a> {
             g.touches_border = true;
         }
         let c = self.geo.cloud.points[p];
-        // Alignment::to_room with the rotation built once.
         let room = c[2].is_finite().then(|| {
-            let q = self.rot
-                * nalgebra::Vector3::new(f64::from(c[0]), f64::from(c[1]), f64::from(c[2]));
+            let q = self.rotated(c);
             [q.x, q.y - self.floor_height, q.z]
         });
         if let Some(r) = room {
@@ -356,8 +378,8 @@ impl<'a> Gatherer<'a> {
             ));
             if d >= self.ch {
                 g.horizontal += 1;
-                if let Some(r) = room {
-                    g.horizontal_floor.push([r[0], r[2]]);
+                if room.is_some() {
+                    g.horizontal_floor.push(p as u32);
                 }
             } else if d.abs() <= self.sv {
                 g.vertical += 1;
@@ -367,7 +389,7 @@ impl<'a> Gatherer<'a> {
 }
 
 /// The region of a mask from what was gathered over its pixels: robust extents, hulls, class.
-fn region_from(g: Gathered, request: RegionRequest) -> Region {
+fn region_from(horizontal_sample: &[[f64; 2]], g: Gathered, request: RegionRequest) -> Region {
     let RegionRequest {
         source,
         origin,
@@ -410,13 +432,7 @@ fn region_from(g: Gathered, request: RegionRequest) -> Region {
         horizontal_pixels: g.horizontal,
         vertical_pixels: g.vertical,
         floor_hull: hull::convex_hull(&floor_points),
-        horizontal_hull: hull::convex_hull(
-            &g.horizontal_floor
-                .iter()
-                .step_by((g.horizontal_floor.len() / 2000).max(1))
-                .copied()
-                .collect::<Vec<_>>(),
-        ),
+        horizontal_hull: hull::convex_hull(horizontal_sample),
         points: g.points,
         neighbours: Vec::new(),
         touches_border: g.touches_border,
@@ -445,6 +461,7 @@ pub fn build_region(
         gatherer.add(&mut g, p, p % w, p / w);
     }
     Some(region_from(
+        &gatherer.horizontal_sample(&g),
         g,
         RegionRequest {
             source,
@@ -507,7 +524,7 @@ pub fn build_regions(
     requests
         .into_iter()
         .zip(gathered)
-        .map(|(r, g)| g.map(|g| region_from(g, r)))
+        .map(|(r, g)| g.map(|g| region_from(&gatherer.horizontal_sample(&g), g, r)))
         .collect()
 }
 
@@ -607,24 +624,16 @@ pub fn from_labels(frame: &Frame, geo: &FrameGeometry<'_>, cfg: &RegionConfig) -
     };
     let n_classes = ClassList::builtin().working.len();
     // Pixels and class counts per instance id, in arrays indexed by id (a map lookup per
-    // pixel cost more than the rest of the region building). A first pass counts each
-    // instance's pixels, so that the second fills lists of the right size rather than growing
-    // and copying them.
-    let labelled = || {
-        instances
-            .map
-            .values
-            .iter()
-            .zip(&labels.values)
-            .enumerate()
-            .filter(|&(_, (&i, &c))| i != 0 && c != 0)
-            .map(|(p, (&i, &c))| (p as u32, usize::from(i), usize::from(c)))
-    };
+    // pixel cost more than the rest of the region building). Both passes take the image in
+    // runs of one instance and class: a first counts each instance's pixels, so that the
+    // second fills lists of the right size, a run at a time.
+    let n = instances.map.values.len().min(labels.values.len());
+    let runs = labelled_runs(&instances.map.values[..n], &labels.values[..n]);
     let mut sizes = vec![0_usize; usize::from(u16::MAX) + 1];
     let mut classes_seen = 0;
-    for (_, i, c) in labelled() {
-        sizes[i] += 1;
-        classes_seen = classes_seen.max(c + 1);
+    for &(start, end, i, c) in &runs {
+        sizes[usize::from(i)] += end - start;
+        classes_seen = classes_seen.max(usize::from(c) + 1);
     }
     let ids = sizes
         .iter()
@@ -636,9 +645,10 @@ pub fn from_labels(frame: &Frame, geo: &FrameGeometry<'_>, cfg: &RegionConfig) -
         .collect();
     // Class counts of every instance in one table, `classes_seen` a row.
     let mut counts = vec![0_usize; ids * classes_seen];
-    for (p, i, c) in labelled() {
-        pixels[i].push(p);
-        counts[i * classes_seen + c] += 1;
+    for &(start, end, i, c) in &runs {
+        let (i, c) = (usize::from(i), usize::from(c));
+        pixels[i].extend(start as u32..end as u32);
+        counts[i * classes_seen + c] += end - start;
     }
     let mut by_instance: std::collections::BTreeMap<u16, InstancePixels> = pixels
         .into_iter()
@@ -681,6 +691,29 @@ pub fn from_labels(frame: &Frame, geo: &FrameGeometry<'_>, cfg: &RegionConfig) -
         .collect();
     finish(&mut regions, frame.width(), frame.height());
     regions
+}
+
+/// The runs of consecutive pixels (row-major, rows running on into the next) of one instance
+/// and one class, both labelled (not 0): `(start, end, instance, class)`, ascending.
+fn labelled_runs(instances: &[u16], classes: &[u16]) -> Vec<(usize, usize, u16, u16)> {
+    let n = instances.len().min(classes.len());
+    let (instances, classes) = (&instances[..n], &classes[..n]);
+    let mut runs = Vec::new();
+    let mut start = 0;
+    while start < n {
+        let (i, c) = (instances[start], classes[start]);
+        let len = instances[start..]
+            .iter()
+            .zip(&classes[start..])
+            .take_while(|&(&j, &d)| j == i && d == c)
+            .count();
+        let end = start + len.max(1);
+        if i != 0 && c != 0 {
+            runs.push((start, end, i, c));
+        }
+        start = end;
+    }
+    runs
 }
 
 /// The most frequent class under an instance's pixels.
@@ -765,14 +798,14 @@ fn join_surface_pieces(
 fn merge_ascending(a: &[u32], b: &[u32]) -> Vec<u32> {
     let mut out = Vec::with_capacity(a.len() + b.len());
     let (mut i, mut j) = (0, 0);
+    // Without a branch on the comparison (the two lists interleave row by row, which the
+    // branch predictor cannot follow).
     while i < a.len() && j < b.len() {
-        if a[i] <= b[j] {
-            out.push(a[i]);
-            i += 1;
-        } else {
-            out.push(b[j]);
-            j += 1;
-        }
+        let (x, y) = (a[i], b[j]);
+        let take_a = x <= y;
+        out.push(if take_a { x } else { y });
+        i += usize::from(take_a);
+        j += usize::from(!take_a);
     }
     out.extend_from_slice(&a[i..]);
     out.extend_from_slice(&b[j..]);
