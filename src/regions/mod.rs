@@ -798,23 +798,77 @@ fn join_surface_pieces(
 fn merge_ascending(a: &[u32], b: &[u32]) -> Vec<u32> {
     let mut out = Vec::with_capacity(a.len() + b.len());
     let (mut i, mut j) = (0, 0);
-    // Without a branch on the comparison (the two lists interleave row by row, which the
-    // branch predictor cannot follow).
+    // A run at a time: the pieces' pixels alternate in long runs (a row's stretch of one
+    // piece, then of the other), each found by a galloping search and copied at once. Ties
+    // take `a` first, as a merge one pixel at a time would.
     while i < a.len() && j < b.len() {
-        let (x, y) = (a[i], b[j]);
-        let take_a = x <= y;
-        out.push(if take_a { x } else { y });
-        i += usize::from(take_a);
-        j += usize::from(!take_a);
+        if a[i] <= b[j] {
+            let k = leading_run(&a[i..], |x| x <= b[j]);
+            out.extend_from_slice(&a[i..i + k]);
+            i += k;
+        } else {
+            let k = leading_run(&b[j..], |y| y < a[i]);
+            out.extend_from_slice(&b[j..j + k]);
+            j += k;
+        }
     }
     out.extend_from_slice(&a[i..]);
     out.extend_from_slice(&b[j..]);
     out
 }
 
+/// How many of the first values of `v` hold `holds`, which holds for `v[0]` and, once it
+/// fails, fails for all after (a galloping search: doubling steps, then a binary search).
+fn leading_run(v: &[u32], holds: impl Fn(u32) -> bool) -> usize {
+    let mut hi = 1;
+    while hi < v.len() && holds(v[hi]) {
+        hi *= 2;
+    }
+    let lo = hi / 2;
+    let hi = hi.min(v.len());
+    lo + v[lo..hi].partition_point(|&x| holds(x))
+}
+
 #[cfg(test)]
 mod tests {
-    use super::{axis_percentiles, percentiles};
+    use super::{axis_percentiles, merge_ascending, percentiles};
+
+    /// Run-at-a-time merging gives the merge of one value at a time, on lists that
+    /// interleave in runs of every length, with ties, and with either list empty.
+    #[test]
+    fn merging_by_runs_is_merging_one_at_a_time() {
+        let one_at_a_time = |a: &[u32], b: &[u32]| {
+            let mut out = Vec::new();
+            let (mut i, mut j) = (0, 0);
+            while i < a.len() && j < b.len() {
+                if a[i] <= b[j] {
+                    out.push(a[i]);
+                    i += 1;
+                } else {
+                    out.push(b[j]);
+                    j += 1;
+                }
+            }
+            out.extend_from_slice(&a[i..]);
+            out.extend_from_slice(&b[j..]);
+            out
+        };
+        let mut rng = crate::synth::rng::Rng::new(9);
+        for _ in 0..300 {
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            let mut v = 0_u32;
+            for _ in 0..rng.range(0.0, 12.0) as usize {
+                let run = rng.range(1.0, 70.0) as usize;
+                let into_a = rng.unit() < 0.5;
+                for _ in 0..run {
+                    v += rng.range(0.0, 3.0) as u32;
+                    if into_a { a.push(v) } else { b.push(v) }
+                }
+            }
+            assert_eq!(merge_ascending(&a, &b), one_at_a_time(&a, &b));
+            assert_eq!(merge_ascending(&b, &a), one_at_a_time(&b, &a));
+        }
+    }
 
     /// The sampled quantiles are those of the sorted values, on clouds large enough to be
     /// sampled: spread, clustered around one value with outliers, repeated, signed zeros, and
