@@ -118,7 +118,7 @@ pub fn read_frame(dir: &Path) -> Result<Frame, FrameError> {
     super::check_frame_size(&meta_path, meta.width.into(), meta.height.into())?;
     meta.intrinsics.check(&meta_path, meta.width, meta.height)?;
     let rgb_path = dir.join("rgb.png");
-    let rgb = read_png(&rgb_path)?.to_rgb8();
+    let rgb = read_png(&rgb_path)?.into_rgb8();
     if rgb.dimensions() != (meta.width, meta.height) {
         return Err(FrameError::format(
             &rgb_path,

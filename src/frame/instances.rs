@@ -9,49 +9,54 @@ pub const MIN_REGION_PIXELS: usize = 10;
 
 /// Splits each labelled class into connected components; returns instance ids 1..=n in scan
 /// order of each component's first pixel, 0 for unlabeled pixels and dropped components.
+///
+/// Works on runs of one class along each row: a run joins the runs of the row above that
+/// share its class and a column (4-connectivity), through a union-find whose root is always
+/// the component's first run in scan order, so the ids come out in the order of a flood fill
+/// started at each component's first pixel.
 #[must_use]
 pub fn derive_instances(labels: &LabelMap) -> InstanceMap {
     let (w, h) = (labels.width as usize, labels.height as usize);
-    let mut ids = vec![0_u16; w * h];
-    let mut visited = vec![false; w * h];
-    let mut next: u16 = 1;
-    let mut stack = Vec::new();
-    let mut component = Vec::new();
-    for start in 0..w * h {
-        let class = labels.values[start];
-        if class == 0 || visited[start] {
-            continue;
-        }
-        component.clear();
-        stack.push(start);
-        visited[start] = true;
-        while let Some(p) = stack.pop() {
-            component.push(p);
-            let (x, y) = (p % w, p / w);
-            let mut visit = |q: usize| {
-                if !visited[q] && labels.values[q] == class {
-                    visited[q] = true;
-                    stack.push(q);
+    let runs = class_runs(&labels.values, w, h);
+    let mut parent: Vec<usize> = (0..runs.runs.len()).collect();
+    for y in 1..h {
+        let (above, here) = (runs.row(y - 1), runs.row(y));
+        let mut a = above.start;
+        for r in here {
+            let run = runs.runs[r];
+            // Runs of the row above that end at or before this one starts cannot touch it,
+            // nor any later run of this row.
+            while a < above.end && runs.runs[a].end <= run.start {
+                a += 1;
+            }
+            let mut b = a;
+            while b < above.end && runs.runs[b].start < run.end {
+                if runs.runs[b].class == run.class {
+                    union(&mut parent, b, r);
                 }
-            };
-            if x > 0 {
-                visit(p - 1);
-            }
-            if x + 1 < w {
-                visit(p + 1);
-            }
-            if y > 0 {
-                visit(p - w);
-            }
-            if y + 1 < h {
-                visit(p + w);
+                b += 1;
             }
         }
-        if component.len() >= MIN_REGION_PIXELS && next < u16::MAX {
-            for &p in &component {
-                ids[p] = next;
-            }
+    }
+    let mut size = vec![0_usize; runs.runs.len()];
+    for r in 0..runs.runs.len() {
+        let root = find(&mut parent, r);
+        size[root] += runs.runs[r].end - runs.runs[r].start;
+    }
+    let mut id = vec![0_u16; runs.runs.len()];
+    let mut next: u16 = 1;
+    for r in 0..runs.runs.len() {
+        if parent[r] == r && size[r] >= MIN_REGION_PIXELS && next < u16::MAX {
+            id[r] = next;
             next += 1;
+        }
+    }
+    let mut ids = vec![0_u16; w * h];
+    for y in 0..h {
+        for r in runs.row(y) {
+            let run = runs.runs[r];
+            let root = find(&mut parent, r);
+            ids[y * w + run.start..y * w + run.end].fill(id[root]);
         }
     }
     InstanceMap {
@@ -64,9 +69,205 @@ pub fn derive_instances(labels: &LabelMap) -> InstanceMap {
     }
 }
 
+/// A row's stretch of pixels of one class, columns `start..end`.
+#[derive(Clone, Copy)]
+struct Run {
+    start: usize,
+    end: usize,
+    class: u16,
+}
+
+/// The labelled runs of every row, in scan order, with where each row's runs begin.
+struct Runs {
+    runs: Vec<Run>,
+    row_starts: Vec<usize>,
+}
+
+impl Runs {
+    fn row(&self, y: usize) -> std::ops::Range<usize> {
+        self.row_starts[y]..self.row_starts[y + 1]
+    }
+}
+
+fn class_runs(values: &[u16], w: usize, h: usize) -> Runs {
+    let mut runs = Vec::new();
+    let mut row_starts = Vec::with_capacity(h + 1);
+    for y in 0..h {
+        row_starts.push(runs.len());
+        let row = &values[y * w..(y + 1) * w];
+        let mut x = 0;
+        while x < w {
+            let class = row[x];
+            let start = x;
+            while x < w && row[x] == class {
+                x += 1;
+            }
+            if class != 0 {
+                runs.push(Run {
+                    start,
+                    end: x,
+                    class,
+                });
+            }
+        }
+    }
+    row_starts.push(runs.len());
+    Runs { runs, row_starts }
+}
+
+/// The root of `r`'s set, halving the path on the way.
+fn find(parent: &mut [usize], mut r: usize) -> usize {
+    while parent[r] != r {
+        parent[r] = parent[parent[r]];
+        r = parent[r];
+    }
+    r
+}
+
+/// Joins the sets of `a` and `b` under the smaller root (the earlier run in scan order).
+fn union(parent: &mut [usize], a: usize, b: usize) {
+    let (ra, rb) = (find(parent, a), find(parent, b));
+    if ra < rb {
+        parent[rb] = ra;
+    } else if rb < ra {
+        parent[ra] = rb;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The flood fill the run-based labelling replaced: components in scan order of their
+    /// first pixel.
+    fn flood_fill_instances(labels: &LabelMap) -> Vec<u16> {
+        let (w, h) = (labels.width as usize, labels.height as usize);
+        let mut ids = vec![0_u16; w * h];
+        let mut visited = vec![false; w * h];
+        let mut next: u16 = 1;
+        let mut stack = Vec::new();
+        let mut component = Vec::new();
+        for start in 0..w * h {
+            let class = labels.values[start];
+            if class == 0 || visited[start] {
+                continue;
+            }
+            component.clear();
+            stack.push(start);
+            visited[start] = true;
+            while let Some(p) = stack.pop() {
+                component.push(p);
+                let (x, y) = (p % w, p / w);
+                let mut neighbours = Vec::with_capacity(4);
+                if x > 0 {
+                    neighbours.push(p - 1);
+                }
+                if x + 1 < w {
+                    neighbours.push(p + 1);
+                }
+                if y > 0 {
+                    neighbours.push(p - w);
+                }
+                if y + 1 < h {
+                    neighbours.push(p + w);
+                }
+                for q in neighbours {
+                    if !visited[q] && labels.values[q] == class {
+                        visited[q] = true;
+                        stack.push(q);
+                    }
+                }
+            }
+            if component.len() >= MIN_REGION_PIXELS && next < u16::MAX {
+                for &p in &component {
+                    ids[p] = next;
+                }
+                next += 1;
+            }
+        }
+        ids
+    }
+
+    #[test]
+    fn runs_give_the_instances_of_a_flood_fill() {
+        // Blobby label maps (a few classes grown from seeds, with noise and holes, so that
+        // components wind, touch diagonally only, and merge from below), of several sizes.
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for (w, h, classes, noise) in [
+            (1, 1, 2, 0),
+            (1, 40, 3, 5),
+            (40, 1, 3, 5),
+            (13, 11, 2, 10),
+            (64, 48, 4, 20),
+            (97, 61, 6, 3),
+            (160, 120, 3, 40),
+        ] {
+            for round in 0..6 {
+                let mut values = vec![0_u16; w * h];
+                // Coarse blocks of a class, then single-pixel noise.
+                let block = 1 + round;
+                for y in 0..h {
+                    for x in 0..w {
+                        let cell = ((y / block) * 7919 + (x / block) * 104_729) as u64;
+                        values[y * w + x] = ((cell ^ (cell >> 3)) % (classes + 1)) as u16;
+                    }
+                }
+                for _ in 0..(w * h * noise / 100) {
+                    let p = (next() % (w * h) as u64) as usize;
+                    values[p] = (next() % (classes + 1)) as u16;
+                }
+                let labels = LabelMap {
+                    width: w as u32,
+                    height: h as u32,
+                    values,
+                };
+                assert_eq!(
+                    derive_instances(&labels).map.values,
+                    flood_fill_instances(&labels),
+                    "{w}x{h}, {classes} classes, noise {noise}%, blocks of {block}"
+                );
+            }
+        }
+        // A spiral of one class: one component that winds back on itself row after row.
+        let n = 41;
+        let mut values = vec![0_u16; n * n];
+        let (mut x0, mut y0, mut x1, mut y1) = (0, 0, n - 1, n - 1);
+        while x0 <= x1 && y0 <= y1 {
+            for x in x0..=x1 {
+                values[y0 * n + x] = 1;
+            }
+            for y in y0..=y1 {
+                values[y * n + x1] = 1;
+            }
+            for x in x0..=x1 {
+                values[y1 * n + x] = 1;
+            }
+            if y0 + 2 <= y1 {
+                for y in y0 + 2..=y1 {
+                    values[y * n + x0] = 1;
+                }
+            }
+            x0 += 2;
+            y0 += 2;
+            x1 = x1.saturating_sub(2);
+            y1 = y1.saturating_sub(2);
+        }
+        let labels = LabelMap {
+            width: n as u32,
+            height: n as u32,
+            values,
+        };
+        assert_eq!(
+            derive_instances(&labels).map.values,
+            flood_fill_instances(&labels)
+        );
+    }
 
     #[test]
     fn splits_classes_into_components_and_drops_specks() {

@@ -365,14 +365,21 @@ impl Dataset for NyuMatDataset {
                 })
                 .collect(),
         };
-        let labels = if self.has_labels {
+        // The 894-class labels in row-major order, read once for the labels and the regions'
+        // numbering.
+        let raw_labels = if self.has_labels {
             let (raw, _) = self
                 .file
                 .read_last_dim_slice::<u16>("labels", index)
                 .map_err(mat_err)?;
             self.check_len("labels", raw.len(), 1)?;
+            Some(self.to_row_major(&raw, 1))
+        } else {
+            None
+        };
+        let labels = if let Some(raw) = &raw_labels {
             let mut values = Vec::with_capacity(raw.len());
-            for v in self.to_row_major(&raw, 1) {
+            for &v in raw {
                 let working = if v == 0 {
                     0
                 } else {
@@ -380,7 +387,7 @@ impl Dataset for NyuMatDataset {
                         .get(usize::from(v) - 1)
                         .copied()
                         .flatten()
-                        .ok_or(FrameError::LabelOutOfRange {
+                        .ok_or_else(|| FrameError::LabelOutOfRange {
                             path: self.path.clone(),
                             value: u32::from(v),
                             max: self.label_map.len() as u32,
@@ -402,18 +409,15 @@ impl Dataset for NyuMatDataset {
                 .read_last_dim_slice::<u8>("instances", index)
                 .map_err(mat_err)?;
             self.check_len("instances", raw.len(), 1)?;
-            let (labels_raw, _) = if self.has_labels {
-                self.file
-                    .read_last_dim_slice::<u16>("labels", index)
-                    .map_err(mat_err)?
+            let unlabelled;
+            let labels_raw = if let Some(l) = &raw_labels {
+                l
             } else {
-                (vec![0; raw.len()], Vec::new())
+                unlabelled = vec![0; raw.len()];
+                &unlabelled
             };
-            let values = region_numbering(
-                &self.to_row_major(&labels_raw, 1),
-                &self.to_row_major(&raw, 1),
-            )
-            .map_err(|m| FrameError::format(&self.path, format!("frame {}: {m}", index + 1)))?;
+            let values = region_numbering(labels_raw, &self.to_row_major(&raw, 1))
+                .map_err(|m| FrameError::format(&self.path, format!("frame {}: {m}", index + 1)))?;
             Some(InstanceMap {
                 map: LabelMap {
                     width: w,

@@ -206,13 +206,14 @@ fn read_labels(
                 }
             }
         };
-        let working = classes
-            .working_of_nyu40(nyu40)
-            .ok_or(FrameError::LabelOutOfRange {
-                path: path.to_path_buf(),
-                value: u32::from(nyu40),
-                max: 40,
-            })?;
+        let working =
+            classes
+                .working_of_nyu40(nyu40)
+                .ok_or_else(|| FrameError::LabelOutOfRange {
+                    path: path.to_path_buf(),
+                    value: u32::from(nyu40),
+                    max: 40,
+                })?;
         values.push(working);
     }
     Ok(LabelMap {
@@ -245,7 +246,7 @@ impl Dataset for NyuSamples {
     fn load(&self, index: usize) -> Result<Frame, FrameError> {
         check_index(&self.root, index, self.samples.len())?;
         let s = &self.samples[index];
-        let rgb = decode(&s.rgb)?.to_rgb8();
+        let rgb = decode(&s.rgb)?.into_rgb8();
         let size = rgb.dimensions();
         let depth = match &s.depth {
             Some(path) => {
