@@ -251,16 +251,7 @@ impl NyuMatDataset {
 
     /// Column-major H x W (x C) to row-major, channel-interleaved.
     fn to_row_major<T: Copy>(&self, col_major: &[T], channels: usize) -> Vec<T> {
-        let (h, w) = (self.height, self.width);
-        let mut out = Vec::with_capacity(col_major.len());
-        for r in 0..h {
-            for c in 0..w {
-                for ch in 0..channels {
-                    out.push(col_major[r + h * c + h * w * ch]);
-                }
-            }
-        }
-        out
+        row_major(col_major, self.height, self.width, channels)
     }
 
     fn check_len(&self, what: &str, len: usize, channels: usize) -> Result<(), FrameError> {
@@ -448,6 +439,33 @@ impl Dataset for NyuMatDataset {
     }
 }
 
+/// MATLAB's column-major `h x w x channels` values (one frame's slice, `h * w * channels` of
+/// them) in row-major order with the channels interleaved. By tiles of rows and columns, each
+/// pixel's channels written together, so that the reads down the columns stay in cache while
+/// the writes go along the rows.
+fn row_major<T: Copy>(col_major: &[T], h: usize, w: usize, channels: usize) -> Vec<T> {
+    const TILE: usize = 32;
+    let plane_len = h * w;
+    let (Some(&first), true) = (col_major.first(), col_major.len() >= plane_len * channels) else {
+        return Vec::new();
+    };
+    let mut out = vec![first; plane_len * channels];
+    for r0 in (0..h).step_by(TILE) {
+        for c0 in (0..w).step_by(TILE) {
+            let c1 = (c0 + TILE).min(w);
+            for r in r0..(r0 + TILE).min(h) {
+                let row = &mut out[(r * w + c0) * channels..(r * w + c1) * channels];
+                for (c, pixel) in (c0..c1).zip(row.chunks_exact_mut(channels)) {
+                    for (ch, v) in pixel.iter_mut().enumerate() {
+                        *v = col_major[plane_len * ch + h * c + r];
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
 /// The region id of every pixel as Silberman et al.'s toolbox numbers a frame's regions
 /// (`get_regions_from_labels` through `get_instance_masks`): the distinct `(label, instance)`
 /// pairs of the frame's 894-class labels and per-class instance ids, without the pair `(0, 0)`,
@@ -491,7 +509,28 @@ pub fn region_numbering(labels: &[u16], instances: &[u8]) -> Result<Vec<u16>, St
 
 #[cfg(test)]
 mod tests {
-    use super::region_numbering;
+    #[test]
+    fn tiles_transpose_as_the_plain_loop() {
+        for (h, w, channels) in [(1, 1, 1), (3, 70, 3), (33, 31, 1), (64, 65, 3), (97, 5, 2)] {
+            let col: Vec<u32> = (0..(h * w * channels) as u32).collect();
+            let mut plain = Vec::new();
+            for r in 0..h {
+                for c in 0..w {
+                    for ch in 0..channels {
+                        plain.push(col[r + h * c + h * w * ch]);
+                    }
+                }
+            }
+            assert_eq!(row_major(&col, h, w, channels), plain, "{h}x{w}x{channels}");
+        }
+        assert!(row_major::<u8>(&[], 4, 4, 1).is_empty());
+        assert!(
+            row_major(&[1_u8, 2, 3], 2, 2, 1).is_empty(),
+            "too few values"
+        );
+    }
+
+    use super::{region_numbering, row_major};
 
     #[test]
     fn regions_are_numbered_as_sorted_label_instance_pairs() {

@@ -110,10 +110,17 @@ pub fn check_rows(
     use super::classes::{ClassList, StructureClass};
     let classes = ClassList::builtin();
     // Each region's class: the most frequent label under it.
+    // Counted a run of one (region, label) pair at a time: neighbouring pixels mostly share
+    // both.
     let mut votes: BTreeMap<u16, BTreeMap<u16, usize>> = BTreeMap::new();
-    for (&i, &c) in instances.map.values.iter().zip(&labels.values) {
+    let mut pairs = instances.map.values.iter().zip(&labels.values).peekable();
+    while let Some((&i, &c)) = pairs.next() {
+        let mut n = 1;
+        while pairs.next_if(|&(&j, &d)| (j, d) == (i, c)).is_some() {
+            n += 1;
+        }
         if i != 0 {
-            *votes.entry(i).or_default().entry(c).or_insert(0) += 1;
+            *votes.entry(i).or_default().entry(c).or_insert(0) += n;
         }
     }
     let count = votes.keys().next_back().copied().unwrap_or(0);
