@@ -349,18 +349,43 @@ impl<'a> Gatherer<'a> {
             .collect()
     }
 
-    /// Pixel `p` at column `x`, row `y` into `g`. Inlined into the pixel loops (left to
-    /// itself the compiler made it a call a pixel, a third of label regions' time).
+    /// Pixel `p` at column `x`, row `y` into `g`.
     #[allow(clippy::inline_always)]
     #[inline(always)]
     fn add(&self, g: &mut Gathered, p: usize, x: usize, y: usize) {
-        g.x0 = g.x0.min(x);
+        self.add_span(g, x, x + 1, y);
+        self.add_point(g, p);
+    }
+
+    /// The pixels of row `y`, columns `x0..x1`, into `g`: the box and the border once for
+    /// the run, then each pixel's point and normal in order.
+    #[allow(clippy::inline_always)]
+    #[inline(always)]
+    fn add_run(&self, g: &mut Gathered, y: usize, x0: usize, x1: usize) {
+        self.add_span(g, x0, x1, y);
+        for p in y * self.w + x0..y * self.w + x1 {
+            self.add_point(g, p);
+        }
+    }
+
+    /// Columns `x0..x1` (not empty) of row `y` into `g`'s box and border flag.
+    #[allow(clippy::inline_always)]
+    #[inline(always)]
+    fn add_span(&self, g: &mut Gathered, x0: usize, x1: usize, y: usize) {
+        g.x0 = g.x0.min(x0);
         g.y0 = g.y0.min(y);
-        g.x1 = g.x1.max(x + 1);
+        g.x1 = g.x1.max(x1);
         g.y1 = g.y1.max(y + 1);
-        if x == 0 || y == 0 || x + 1 == self.w || y + 1 == self.h {
+        if x0 == 0 || y == 0 || x1 == self.w || y + 1 == self.h {
             g.touches_border = true;
         }
+    }
+
+    /// Pixel `p`'s room point and its normal's class into `g`. Inlined into the pixel loops
+    /// (left to itself the compiler made it a call a pixel, a third of label regions' time).
+    #[allow(clippy::inline_always)]
+    #[inline(always)]
+    fn add_point(&self, g: &mut Gathered, p: usize) {
         let c = self.geo.cloud.points[p];
         let room = c[2].is_finite().then(|| {
             let q = self.rotated(c);
@@ -514,10 +539,14 @@ pub fn build_regions(
         .iter()
         .map(|r| kept(r).then(|| Gatherer::start(r.pixels.len())))
         .collect();
+    // Each row in runs of one owner, so that a run looks its region up once.
     for (y, row) in owner.chunks(w.max(1)).enumerate() {
-        for (x, &k) in row.iter().enumerate() {
+        let mut x = 0;
+        while let Some(&k) = row.get(x) {
+            let start = x;
+            x += row[x..].iter().take_while(|&&o| o == k).count();
             if let Some(Some(g)) = gathered.get_mut(k as usize) {
-                gatherer.add(g, y * w + x, x, y);
+                gatherer.add_run(g, y, start, x);
             }
         }
     }
