@@ -1,5 +1,6 @@
 //! Small helpers shared by the stages.
 
+pub mod components;
 pub mod names;
 pub mod output;
 

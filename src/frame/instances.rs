@@ -3,61 +3,31 @@
 //! as Silberman et al.'s region extraction does.
 
 use super::{InstanceMap, LabelMap};
+use crate::util::components::Components;
 
 /// Components smaller than this many pixels get no instance (id 0).
 pub const MIN_REGION_PIXELS: usize = 10;
 
 /// Splits each labelled class into connected components; returns instance ids 1..=n in scan
 /// order of each component's first pixel, 0 for unlabeled pixels and dropped components.
-///
-/// Works on runs of one class along each row: a run joins the runs of the row above that
-/// share its class and a column (4-connectivity), through a union-find whose root is always
-/// the component's first run in scan order, so the ids come out in the order of a flood fill
-/// started at each component's first pixel.
+/// The components are found on runs ([`Components`]), in the order of a flood fill started at
+/// each component's first pixel.
 #[must_use]
 pub fn derive_instances(labels: &LabelMap) -> InstanceMap {
     let (w, h) = (labels.width as usize, labels.height as usize);
-    let runs = class_runs(&labels.values, w, h);
-    let mut parent: Vec<usize> = (0..runs.runs.len()).collect();
-    for y in 1..h {
-        let (above, here) = (runs.row(y - 1), runs.row(y));
-        let mut a = above.start;
-        for r in here {
-            let run = runs.runs[r];
-            // Runs of the row above that end at or before this one starts cannot touch it,
-            // nor any later run of this row.
-            while a < above.end && runs.runs[a].end <= run.start {
-                a += 1;
-            }
-            let mut b = a;
-            while b < above.end && runs.runs[b].start < run.end {
-                if runs.runs[b].class == run.class {
-                    union(&mut parent, b, r);
-                }
-                b += 1;
-            }
-        }
-    }
-    let mut size = vec![0_usize; runs.runs.len()];
-    for r in 0..runs.runs.len() {
-        let root = find(&mut parent, r);
-        size[root] += runs.runs[r].end - runs.runs[r].start;
-    }
-    let mut id = vec![0_u16; runs.runs.len()];
+    let components = Components::of(&labels.values, w, h, Some(0));
+    let runs = components.runs();
+    let mut id = vec![0_u16; runs.len()];
     let mut next: u16 = 1;
-    for r in 0..runs.runs.len() {
-        if parent[r] == r && size[r] >= MIN_REGION_PIXELS && next < u16::MAX {
-            id[r] = next;
+    for (r, id) in id.iter_mut().enumerate() {
+        if components.root(r) == r && components.size(r) >= MIN_REGION_PIXELS && next < u16::MAX {
+            *id = next;
             next += 1;
         }
     }
     let mut ids = vec![0_u16; w * h];
-    for y in 0..h {
-        for r in runs.row(y) {
-            let run = runs.runs[r];
-            let root = find(&mut parent, r);
-            ids[y * w + run.start..y * w + run.end].fill(id[root]);
-        }
+    for (r, run) in runs.iter().enumerate() {
+        ids[run.row * w + run.start..run.row * w + run.end].fill(id[components.root(r)]);
     }
     InstanceMap {
         map: LabelMap {
@@ -66,71 +36,6 @@ pub fn derive_instances(labels: &LabelMap) -> InstanceMap {
             values: ids,
         },
         derived: true,
-    }
-}
-
-/// A row's stretch of pixels of one class, columns `start..end`.
-#[derive(Clone, Copy)]
-struct Run {
-    start: usize,
-    end: usize,
-    class: u16,
-}
-
-/// The labelled runs of every row, in scan order, with where each row's runs begin.
-struct Runs {
-    runs: Vec<Run>,
-    row_starts: Vec<usize>,
-}
-
-impl Runs {
-    fn row(&self, y: usize) -> std::ops::Range<usize> {
-        self.row_starts[y]..self.row_starts[y + 1]
-    }
-}
-
-fn class_runs(values: &[u16], w: usize, h: usize) -> Runs {
-    let mut runs = Vec::new();
-    let mut row_starts = Vec::with_capacity(h + 1);
-    for y in 0..h {
-        row_starts.push(runs.len());
-        let row = &values[y * w..(y + 1) * w];
-        let mut x = 0;
-        while x < w {
-            let class = row[x];
-            let start = x;
-            while x < w && row[x] == class {
-                x += 1;
-            }
-            if class != 0 {
-                runs.push(Run {
-                    start,
-                    end: x,
-                    class,
-                });
-            }
-        }
-    }
-    row_starts.push(runs.len());
-    Runs { runs, row_starts }
-}
-
-/// The root of `r`'s set, halving the path on the way.
-fn find(parent: &mut [usize], mut r: usize) -> usize {
-    while parent[r] != r {
-        parent[r] = parent[parent[r]];
-        r = parent[r];
-    }
-    r
-}
-
-/// Joins the sets of `a` and `b` under the smaller root (the earlier run in scan order).
-fn union(parent: &mut [usize], a: usize, b: usize) {
-    let (ra, rb) = (find(parent, a), find(parent, b));
-    if ra < rb {
-        parent[rb] = ra;
-    } else if rb < ra {
-        parent[ra] = rb;
     }
 }
 

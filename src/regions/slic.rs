@@ -6,6 +6,7 @@
 use wide::{f32x4, f32x8, u32x4, u32x8};
 
 use crate::frame::DepthMap;
+use crate::util::components::Components;
 
 /// SLIC settings.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -311,61 +312,45 @@ pub fn slic(rgb: &image::RgbImage, depth: &DepthMap, cfg: &SlicConfig) -> Superp
             }
         }
     }
-    enforce_connectivity(&mut labels, w, h, s * s / 4)
+    enforce_connectivity(&labels, w, h, s * s / 4)
 }
 
-/// Relabels into 4-connected components numbered 0..count; components under `min_size` join
-/// the previous adjacent component.
-fn enforce_connectivity(labels: &mut [u32], w: usize, h: usize, min_size: usize) -> Superpixels {
-    let mut out = vec![u32::MAX; w * h];
+/// Relabels into 4-connected components numbered 0..count in scan order of their first
+/// pixels; a component under `min_size` joins the component of the pixel left of its first
+/// pixel (above it at a row's start). The components are found on runs ([`Components`]).
+fn enforce_connectivity(labels: &[u32], w: usize, h: usize, min_size: usize) -> Superpixels {
+    let components = Components::of(labels, w, h, None);
+    let runs = components.runs();
+    // The number of each component, at its root; each row's first run.
+    let mut number = vec![u32::MAX; runs.len()];
+    let mut row_first = Vec::with_capacity(h);
     let mut next = 0_u32;
-    let mut stack = Vec::new();
-    let mut comp = Vec::new();
-    for start in 0..w * h {
-        if out[start] != u32::MAX {
+    for (r, run) in runs.iter().enumerate() {
+        if run.start == 0 {
+            row_first.push(r);
+        }
+        if components.root(r) != r {
             continue;
         }
-        let l = labels[start];
-        // An adjacent, already numbered component to merge small fragments into.
-        let (sx, sy) = (start % w, start / w);
-        let adjacent = [(sx > 0).then(|| start - 1), (sy > 0).then(|| start - w)]
-            .into_iter()
-            .flatten()
-            .map(|q| out[q])
-            .find(|&v| v != u32::MAX);
-        comp.clear();
-        // Pixels with their column (no division a pixel).
-        stack.push((start, sx));
-        out[start] = next;
-        while let Some((p, x)) = stack.pop() {
-            comp.push(p);
-            let mut visit = |q: usize, qx: usize| {
-                if out[q] == u32::MAX && labels[q] == l {
-                    out[q] = next;
-                    stack.push((q, qx));
-                }
-            };
-            if x > 0 {
-                visit(p - 1, x - 1);
+        // The runs of a row cover it, so the run before is the pixel to the left.
+        let adjacent = if run.start > 0 {
+            Some(r - 1)
+        } else if run.row > 0 {
+            row_first.get(run.row - 1).copied()
+        } else {
+            None
+        };
+        number[r] = match adjacent {
+            Some(a) if components.size(r) < min_size => number[components.root(a)],
+            _ => {
+                next += 1;
+                next - 1
             }
-            if x + 1 < w {
-                visit(p + 1, x + 1);
-            }
-            if p >= w {
-                visit(p - w, x);
-            }
-            if p + w < w * h {
-                visit(p + w, x);
-            }
-        }
-        match adjacent {
-            Some(a) if comp.len() < min_size => {
-                for &p in &comp {
-                    out[p] = a;
-                }
-            }
-            _ => next += 1,
-        }
+        };
+    }
+    let mut out = vec![u32::MAX; w * h];
+    for (r, run) in runs.iter().enumerate() {
+        out[run.row * w + run.start..run.row * w + run.end].fill(number[components.root(r)]);
     }
     Superpixels {
         width: w as u32,
@@ -378,6 +363,102 @@ fn enforce_connectivity(labels: &mut [u32], w: usize, h: usize, min_size: usize)
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The flood fill that [`enforce_connectivity`] replaced.
+    fn enforce_connectivity_by_flood_fill(
+        labels: &[u32],
+        w: usize,
+        h: usize,
+        min_size: usize,
+    ) -> Superpixels {
+        let mut out = vec![u32::MAX; w * h];
+        let mut next = 0_u32;
+        let mut stack = Vec::new();
+        let mut comp = Vec::new();
+        for start in 0..w * h {
+            if out[start] != u32::MAX {
+                continue;
+            }
+            let l = labels[start];
+            // An adjacent, already numbered component to merge small fragments into.
+            let (sx, sy) = (start % w, start / w);
+            let adjacent = [(sx > 0).then(|| start - 1), (sy > 0).then(|| start - w)]
+                .into_iter()
+                .flatten()
+                .map(|q| out[q])
+                .find(|&v| v != u32::MAX);
+            comp.clear();
+            // Pixels with their column (no division a pixel).
+            stack.push((start, sx));
+            out[start] = next;
+            while let Some((p, x)) = stack.pop() {
+                comp.push(p);
+                let mut visit = |q: usize, qx: usize| {
+                    if out[q] == u32::MAX && labels[q] == l {
+                        out[q] = next;
+                        stack.push((q, qx));
+                    }
+                };
+                if x > 0 {
+                    visit(p - 1, x - 1);
+                }
+                if x + 1 < w {
+                    visit(p + 1, x + 1);
+                }
+                if p >= w {
+                    visit(p - w, x);
+                }
+                if p + w < w * h {
+                    visit(p + w, x);
+                }
+            }
+            match adjacent {
+                Some(a) if comp.len() < min_size => {
+                    for &p in &comp {
+                        out[p] = a;
+                    }
+                }
+                _ => next += 1,
+            }
+        }
+        Superpixels {
+            width: w as u32,
+            height: h as u32,
+            labels: out,
+            count: next as usize,
+        }
+    }
+
+    #[test]
+    fn connectivity_by_runs_is_that_of_the_flood_fill() {
+        // Superpixel-like label maps: blocks of a label with noise that leaves fragments of
+        // every size, on sizes with one row, one column and odd widths.
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for (w, h) in [(1, 1), (1, 30), (30, 1), (17, 13), (64, 48), (101, 77)] {
+            for (block, noise, min_size) in [(4, 10, 4), (8, 30, 20), (3, 50, 2), (16, 5, 64)] {
+                let mut labels: Vec<u32> = (0..w * h)
+                    .map(|p| ((p % w) / block + 7 * ((p / w) / block)) as u32)
+                    .collect();
+                for _ in 0..w * h * noise / 100 {
+                    let p = (next() % (w * h) as u64) as usize;
+                    labels[p] = (next() % 6) as u32;
+                }
+                let got = enforce_connectivity(&labels, w, h, min_size);
+                let want = enforce_connectivity_by_flood_fill(&labels, w, h, min_size);
+                assert_eq!(
+                    got.labels, want.labels,
+                    "{w}x{h}, blocks {block}, noise {noise}%"
+                );
+                assert_eq!(got.count, want.count, "{w}x{h}");
+            }
+        }
+    }
 
     /// The single-precision Lab of a run of pixels is the double-precision one to 1e-3 Lab
     /// units, over a grid of the sRGB cube (every channel value below 8, every 7th above).
@@ -512,7 +593,7 @@ mod tests {
                 }
             }
         }
-        enforce_connectivity(&mut labels, w, h, s * s / 4).labels
+        enforce_connectivity(&labels, w, h, s * s / 4).labels
     }
 
     /// The four-lane assignment (with its overlapping last four pixels of each window row)
