@@ -106,29 +106,48 @@ fn lab_run(rgb: &[u8], l: &mut [f32], a: &mut [f32], b: &mut [f32]) {
     }
 }
 
+/// The features of an image, one plane each (L, a, b, and depth times its weight, NaN where
+/// depth is missing), so that the distance to a centre is computed for a run of a row's
+/// pixels at once.
+struct Planes {
+    w: usize,
+    h: usize,
+    l: Vec<f32>,
+    a: Vec<f32>,
+    b: Vec<f32>,
+    d: Vec<f32>,
+}
+
+impl Planes {
+    fn of(rgb: &image::RgbImage, depth: &DepthMap, cfg: &SlicConfig) -> Self {
+        let (w, h) = (rgb.width() as usize, rgb.height() as usize);
+        let n = w * h;
+        let (mut l, mut a, mut b) = (vec![0.0_f32; n], vec![0.0_f32; n], vec![0.0_f32; n]);
+        lab_run(rgb.as_raw(), &mut l, &mut a, &mut b);
+        let dw = cfg.depth_weight as f32;
+        let mut d: Vec<f32> = depth
+            .metres
+            .iter()
+            .map(|&d| {
+                if d.is_finite() && d > 0.0 {
+                    d * dw
+                } else {
+                    f32::NAN
+                }
+            })
+            .collect();
+        d.resize(n, f32::NAN);
+        Self { w, h, l, a, b, d }
+    }
+}
+
 /// Computes superpixels of an RGB image with its depth (missing depth leaves the depth term
-/// out). The features are kept one plane each (L, a, b, depth), so that the distance to a
-/// centre is computed for a run of a row's pixels at once.
+/// out).
 #[must_use]
 pub fn slic(rgb: &image::RgbImage, depth: &DepthMap, cfg: &SlicConfig) -> Superpixels {
-    let (w, h) = (rgb.width() as usize, rgb.height() as usize);
-    let n = w * h;
+    let full = Planes::of(rgb, depth, cfg);
+    let (w, h) = (full.w, full.h);
     let s = cfg.step.max(2);
-    let (mut fl, mut fa, mut fb) = (vec![0.0_f32; n], vec![0.0_f32; n], vec![0.0_f32; n]);
-    lab_run(rgb.as_raw(), &mut fl, &mut fa, &mut fb);
-    let dw = cfg.depth_weight as f32;
-    let mut fd: Vec<f32> = depth
-        .metres
-        .iter()
-        .map(|&d| {
-            if d.is_finite() && d > 0.0 {
-                d * dw
-            } else {
-                f32::NAN
-            }
-        })
-        .collect();
-    fd.resize(n, f32::NAN);
     // Centres: (L, a, b, depth, x, y).
     let mut centres: Vec<[f32; 6]> = Vec::new();
     let mut y = s / 2;
@@ -136,183 +155,218 @@ pub fn slic(rgb: &image::RgbImage, depth: &DepthMap, cfg: &SlicConfig) -> Superp
         let mut x = s / 2;
         while x < w {
             let i = y * w + x;
-            centres.push([fl[i], fa[i], fb[i], fd[i], x as f32, y as f32]);
+            centres.push([
+                full.l[i], full.a[i], full.b[i], full.d[i], x as f32, y as f32,
+            ]);
             x += s;
         }
         y += s;
     }
-    let mut labels = vec![u32::MAX; n];
-    let mut dist = vec![f32::INFINITY; n];
+    let mut labels = vec![u32::MAX; w * h];
+    let mut dist = vec![f32::INFINITY; w * h];
     let spatial = (cfg.compactness / s as f64).powi(2) as f32;
-    let mut acc = vec![[0.0_f64; 8]; centres.len()];
-    for _ in 0..cfg.iterations {
-        dist.fill(f32::INFINITY);
-        for (k, c) in centres.iter().enumerate() {
-            let (cx, cy) = (c[4] as i64, c[5] as i64);
-            let (x0, x1) = (
-                (cx - s as i64).max(0) as usize,
-                ((cx + s as i64) as usize).min(w - 1),
-            );
-            let (y0, y1) = (
-                (cy - s as i64).max(0) as usize,
-                ((cy + s as i64) as usize).min(h - 1),
-            );
-            let k = k as u32;
-            for yy in y0..=y1 {
-                let (r0, r1) = (yy * w + x0, yy * w + x1 + 1);
-                let dy = yy as f32 - c[5];
-                let dy2 = dy * dy;
-                let l = &fl[r0..r1];
-                let len = l.len();
-                let (a, b, d) = (&fa[r0..r1], &fb[r0..r1], &fd[r0..r1]);
-                let best = &mut dist[r0..r1];
-                let owner = &mut labels[r0..r1];
-                let (a, b, d) = (&a[..len], &b[..len], &d[..len]);
-                let (best, owner) = (&mut best[..len], &mut owner[..len]);
-                // Eight pixels at a time (from arrays, no bounds checks in the loop), the same
-                // arithmetic as one at a time.
-                let (cl, ca, cb, cd) = (
-                    f32x8::splat(c[0]),
-                    f32x8::splat(c[1]),
-                    f32x8::splat(c[2]),
-                    f32x8::splat(c[3]),
-                );
-                let (cx8, sp8, dy8) =
-                    (f32x8::splat(c[4]), f32x8::splat(spatial), f32x8::splat(dy2));
-                let k8 = u32x8::splat(k);
-                // The columns of eight pixels from the first one's (exact: whole numbers far
-                // below 2^24).
-                let lanes = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
-                let eight = |l8: &[f32; 8],
-                             a8: &[f32; 8],
-                             b8: &[f32; 8],
-                             d8: &[f32; 8],
-                             first: usize,
-                             best8: &mut [f32; 8],
-                             owner8: &mut [u32; 8]| {
-                    let dl = f32x8::new(*l8) - cl;
-                    let da = f32x8::new(*a8) - ca;
-                    let db = f32x8::new(*b8) - cb;
-                    let dd = f32x8::new(*d8) - cd;
-                    let dd2 = dd.is_finite().select(dd * dd, f32x8::ZERO);
-                    let dx = (f32x8::splat(first as f32) + lanes) - cx8;
-                    let e = dl * dl + da * da + db * db + dd2 + sp8 * (dx * dx + dy8);
-                    let old = f32x8::new(*best8);
-                    let closer = e.simd_lt(old);
-                    // `e < old ? e : old` by the minimum instruction, which is exactly that
-                    // (a select of the old value would be compiled to a masked store, slow
-                    // on some CPUs).
-                    *best8 = e.fast_min(old).to_array();
-                    *owner8 = closer.select(k8, u32x8::new(*owner8)).to_array();
-                };
-                let (l8, _) = l.as_chunks::<8>();
-                let (a8, _) = a.as_chunks::<8>();
-                let (b8, _) = b.as_chunks::<8>();
-                let (d8, _) = d.as_chunks::<8>();
-                let (best8, _) = best.as_chunks_mut::<8>();
-                let (owner8, _) = owner.as_chunks_mut::<8>();
-                for (j, (((((l8, a8), b8), d8), best8), owner8)) in l8
-                    .iter()
-                    .zip(a8)
-                    .zip(b8)
-                    .zip(d8)
-                    .zip(best8.iter_mut())
-                    .zip(owner8.iter_mut())
-                    .enumerate()
-                {
-                    eight(l8, a8, b8, d8, x0 + 8 * j, best8, owner8);
-                }
-                if len % 8 == 0 {
-                    continue;
-                }
-                // The rest as the last eight pixels of the run: those among them already
-                // done are left as they are (their distance is not below itself), so this
-                // is the same as one at a time, without the compiler's masked stores.
-                if let (Some(l8), Some(a8), Some(b8), Some(d8), Some(best8), Some(owner8)) = (
-                    l.as_rchunks::<8>().1.last(),
-                    a.as_rchunks::<8>().1.last(),
-                    b.as_rchunks::<8>().1.last(),
-                    d.as_rchunks::<8>().1.last(),
-                    best.as_rchunks_mut::<8>().1.last_mut(),
-                    owner.as_rchunks_mut::<8>().1.last_mut(),
-                ) {
-                    eight(l8, a8, b8, d8, x0 + len - 8, best8, owner8);
-                    continue;
-                }
-                // Runs of under eight pixels (narrow images, small steps at the borders).
-                for i in 0..len {
-                    let dl = l[i] - c[0];
-                    let da = a[i] - c[1];
-                    let db = b[i] - c[2];
-                    let dd = d[i] - c[3];
-                    let dd2 = if dd.is_finite() { dd * dd } else { 0.0 };
-                    let dx = (x0 + i) as f32 - c[4];
-                    let e = dl * dl + da * da + db * db + dd2 + spatial * (dx * dx + dy2);
-                    if e < best[i] {
-                        best[i] = e;
-                        owner[i] = k;
-                    }
-                }
-            }
-        }
-        // Update centres (the depth mean over pixels that have depth), a row's run of one
-        // label at a time.
-        acc.fill([0.0; 8]);
-        for y in 0..h {
-            let row = y * w;
-            let yf = y as f64;
-            let mut x = 0;
-            while x < w {
-                let l = labels[row + x];
-                let start = x;
-                let mut sums = [0.0_f64; 5];
-                while x < w && labels[row + x] == l {
-                    let i = row + x;
-                    sums[0] += f64::from(fl[i]);
-                    sums[1] += f64::from(fa[i]);
-                    sums[2] += f64::from(fb[i]);
-                    if fd[i].is_finite() {
-                        sums[3] += f64::from(fd[i]);
-                        sums[4] += 1.0;
-                    }
-                    x += 1;
-                }
-                if l == u32::MAX {
-                    continue;
-                }
-                let count = (x - start) as f64;
-                let a = &mut acc[l as usize];
-                a[0] += sums[0];
-                a[1] += sums[1];
-                a[2] += sums[2];
-                a[3] += sums[3];
-                a[7] += sums[4];
-                // The sum of the run's columns start..x.
-                a[4] += (start + x - 1) as f64 * count / 2.0;
-                a[5] += yf * count;
-                a[6] += count;
-            }
-        }
-        for (c, a) in centres.iter_mut().zip(&acc) {
-            if a[6] > 0.0 {
-                let n = a[6];
-                let d = if a[7] > 0.0 {
-                    (a[3] / a[7]) as f32
-                } else {
-                    f32::NAN
-                };
-                *c = [
-                    (a[0] / n) as f32,
-                    (a[1] / n) as f32,
-                    (a[2] / n) as f32,
-                    d,
-                    (a[4] / n) as f32,
-                    (a[5] / n) as f32,
-                ];
-            }
+    let mut acc = Vec::new();
+    for iteration in 0..cfg.iterations {
+        assign(&full, &centres, s, spatial, &mut labels, &mut dist);
+        // The last assignment's labels are the answer: the centres it would move are not
+        // used.
+        if iteration + 1 < cfg.iterations {
+            update(&full, &labels, &mut centres, &mut acc);
         }
     }
     enforce_connectivity(&labels, w, h, s * s / 4)
+}
+
+/// SLIC's assignment step: each pixel to the nearest centre whose 2S x 2S window holds it,
+/// the first of equals in the centres' order.
+fn assign(
+    p: &Planes,
+    centres: &[[f32; 6]],
+    s: usize,
+    spatial: f32,
+    labels: &mut [u32],
+    dist: &mut [f32],
+) {
+    let (w, h) = (p.w, p.h);
+    dist.fill(f32::INFINITY);
+    for (k, c) in centres.iter().enumerate() {
+        let (cx, cy) = (c[4] as i64, c[5] as i64);
+        let (x0, x1) = (
+            (cx - s as i64).max(0) as usize,
+            ((cx + s as i64) as usize).min(w - 1),
+        );
+        let (y0, y1) = (
+            (cy - s as i64).max(0) as usize,
+            ((cy + s as i64) as usize).min(h - 1),
+        );
+        let k = k as u32;
+        for yy in y0..=y1 {
+            let (r0, r1) = (yy * w + x0, yy * w + x1 + 1);
+            let dy = yy as f32 - c[5];
+            let dy2 = dy * dy;
+            let l = &p.l[r0..r1];
+            let len = l.len();
+            let (a, b, d) = (&p.a[r0..r1], &p.b[r0..r1], &p.d[r0..r1]);
+            let best = &mut dist[r0..r1];
+            let owner = &mut labels[r0..r1];
+            let (a, b, d) = (&a[..len], &b[..len], &d[..len]);
+            let (best, owner) = (&mut best[..len], &mut owner[..len]);
+            // Eight pixels at a time (from arrays, no bounds checks in the loop), the same
+            // arithmetic as one at a time.
+            let (cl, ca, cb, cd) = (
+                f32x8::splat(c[0]),
+                f32x8::splat(c[1]),
+                f32x8::splat(c[2]),
+                f32x8::splat(c[3]),
+            );
+            let (cx8, sp8, dy8) = (f32x8::splat(c[4]), f32x8::splat(spatial), f32x8::splat(dy2));
+            let k8 = u32x8::splat(k);
+            // The columns of eight pixels from the first one's (exact: whole numbers far
+            // below 2^24).
+            let lanes = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+            let eight = |l8: &[f32; 8],
+                         a8: &[f32; 8],
+                         b8: &[f32; 8],
+                         d8: &[f32; 8],
+                         first: usize,
+                         best8: &mut [f32; 8],
+                         owner8: &mut [u32; 8]| {
+                let dx = (f32x8::splat(first as f32) + lanes) - cx8;
+                let spatial8 = sp8 * (dx * dx + dy8);
+                let old = f32x8::new(*best8);
+                // The distance is its colour and depth part, a sum of squares, plus this
+                // spatial part; rounding is monotone, so the sum is not below the spatial
+                // part, and where that is not below a pixel's distance so far, the pixel
+                // stays as it is. Eight such pixels are left without the colour part.
+                if spatial8.simd_ge(old).all() {
+                    return;
+                }
+                let dl = f32x8::new(*l8) - cl;
+                let da = f32x8::new(*a8) - ca;
+                let db = f32x8::new(*b8) - cb;
+                let dd = f32x8::new(*d8) - cd;
+                let dd2 = dd.is_finite().select(dd * dd, f32x8::ZERO);
+                let e = dl * dl + da * da + db * db + dd2 + spatial8;
+                let closer = e.simd_lt(old);
+                // `e < old ? e : old` by the minimum instruction, which is exactly that
+                // (a select of the old value would be compiled to a masked store, slow
+                // on some CPUs).
+                *best8 = e.fast_min(old).to_array();
+                *owner8 = closer.select(k8, u32x8::new(*owner8)).to_array();
+            };
+            let (l8, _) = l.as_chunks::<8>();
+            let (a8, _) = a.as_chunks::<8>();
+            let (b8, _) = b.as_chunks::<8>();
+            let (d8, _) = d.as_chunks::<8>();
+            let (best8, _) = best.as_chunks_mut::<8>();
+            let (owner8, _) = owner.as_chunks_mut::<8>();
+            for (j, (((((l8, a8), b8), d8), best8), owner8)) in l8
+                .iter()
+                .zip(a8)
+                .zip(b8)
+                .zip(d8)
+                .zip(best8.iter_mut())
+                .zip(owner8.iter_mut())
+                .enumerate()
+            {
+                eight(l8, a8, b8, d8, x0 + 8 * j, best8, owner8);
+            }
+            if len.is_multiple_of(8) {
+                continue;
+            }
+            // The rest as the last eight pixels of the run: those among them already
+            // done are left as they are (their distance is not below itself), so this
+            // is the same as one at a time, without the compiler's masked stores.
+            if let (Some(l8), Some(a8), Some(b8), Some(d8), Some(best8), Some(owner8)) = (
+                l.as_rchunks::<8>().1.last(),
+                a.as_rchunks::<8>().1.last(),
+                b.as_rchunks::<8>().1.last(),
+                d.as_rchunks::<8>().1.last(),
+                best.as_rchunks_mut::<8>().1.last_mut(),
+                owner.as_rchunks_mut::<8>().1.last_mut(),
+            ) {
+                eight(l8, a8, b8, d8, x0 + len - 8, best8, owner8);
+                continue;
+            }
+            // Runs of under eight pixels (narrow images, small steps at the borders).
+            for i in 0..len {
+                let dl = l[i] - c[0];
+                let da = a[i] - c[1];
+                let db = b[i] - c[2];
+                let dd = d[i] - c[3];
+                let dd2 = if dd.is_finite() { dd * dd } else { 0.0 };
+                let dx = (x0 + i) as f32 - c[4];
+                let e = dl * dl + da * da + db * db + dd2 + spatial * (dx * dx + dy2);
+                if e < best[i] {
+                    best[i] = e;
+                    owner[i] = k;
+                }
+            }
+        }
+    }
+}
+
+/// SLIC's update step: each centre to the mean of its pixels (the depth mean over pixels
+/// that have depth), a row's run of one label at a time; `acc` is room for the sums.
+fn update(p: &Planes, labels: &[u32], centres: &mut [[f32; 6]], acc: &mut Vec<[f64; 8]>) {
+    let (w, h) = (p.w, p.h);
+    // Update centres (the depth mean over pixels that have depth), a row's run of one
+    // label at a time.
+    acc.clear();
+    acc.resize(centres.len(), [0.0; 8]);
+    for y in 0..h {
+        let row = y * w;
+        let yf = y as f64;
+        let mut x = 0;
+        while x < w {
+            let l = labels[row + x];
+            let start = x;
+            let mut sums = [0.0_f64; 5];
+            while x < w && labels[row + x] == l {
+                let i = row + x;
+                sums[0] += f64::from(p.l[i]);
+                sums[1] += f64::from(p.a[i]);
+                sums[2] += f64::from(p.b[i]);
+                if p.d[i].is_finite() {
+                    sums[3] += f64::from(p.d[i]);
+                    sums[4] += 1.0;
+                }
+                x += 1;
+            }
+            if l == u32::MAX {
+                continue;
+            }
+            let count = (x - start) as f64;
+            let a = &mut acc[l as usize];
+            a[0] += sums[0];
+            a[1] += sums[1];
+            a[2] += sums[2];
+            a[3] += sums[3];
+            a[7] += sums[4];
+            // The sum of the run's columns start..x.
+            a[4] += (start + x - 1) as f64 * count / 2.0;
+            a[5] += yf * count;
+            a[6] += count;
+        }
+    }
+    for (c, a) in centres.iter_mut().zip(acc.iter()) {
+        if a[6] > 0.0 {
+            let n = a[6];
+            let d = if a[7] > 0.0 {
+                (a[3] / a[7]) as f32
+            } else {
+                f32::NAN
+            };
+            *c = [
+                (a[0] / n) as f32,
+                (a[1] / n) as f32,
+                (a[2] / n) as f32,
+                d,
+                (a[4] / n) as f32,
+                (a[5] / n) as f32,
+            ];
+        }
+    }
 }
 
 /// Relabels into 4-connected components numbered 0..count in scan order of their first
@@ -574,7 +628,7 @@ mod tests {
                     a[6] += count;
                 }
             }
-            for (c, a) in centres.iter_mut().zip(&acc) {
+            for (c, a) in centres.iter_mut().zip(acc.iter()) {
                 if a[6] > 0.0 {
                     let n = a[6];
                     let d = if a[7] > 0.0 {
@@ -602,14 +656,19 @@ mod tests {
     #[test]
     fn superpixels_are_those_of_the_plain_loop() {
         let mut rng = crate::synth::rng::Rng::new(21);
-        for (w, h, step) in [
+        // Strong noise, and weak noise on smooth depth, where most of a window's far pixels
+        // are left by the spatial bound alone.
+        for ((w, h, step), noise) in [
             (53, 41, 6),
             (64, 48, 7),
             (37, 29, 5),
             (70, 33, 8),
             (3, 20, 2),
             (1, 9, 2),
-        ] {
+        ]
+        .into_iter()
+        .flat_map(|size| [(size, 40.0), (size, 2.0)])
+        {
             let rgb = image::RgbImage::from_fn(w, h, |x, y| {
                 let base = if (x / 9 + y / 7) % 2 == 0 {
                     60.0
@@ -618,14 +677,16 @@ mod tests {
                 };
                 let mut c = [0_u8; 3];
                 for v in &mut c {
-                    *v = (base + rng.range(-40.0, 40.0)).clamp(0.0, 255.0) as u8;
+                    *v = (base + rng.range(-noise, noise)).clamp(0.0, 255.0) as u8;
                 }
                 image::Rgb(c)
             });
             let metres = (0..w * h)
-                .map(|_| {
+                .map(|p| {
                     if rng.unit() < 0.1 {
                         f32::NAN
+                    } else if noise < 10.0 {
+                        2.0 + 0.001 * (p % w) as f32
                     } else {
                         rng.range(1.0, 4.0) as f32
                     }
@@ -644,7 +705,7 @@ mod tests {
             assert_eq!(
                 slic(&rgb, &depth, &cfg).labels,
                 want,
-                "{w}x{h}, step {step}"
+                "{w}x{h}, step {step}, noise {noise}"
             );
         }
     }
