@@ -145,8 +145,8 @@ impl Planes {
 /// out).
 #[must_use]
 pub fn slic(rgb: &image::RgbImage, depth: &DepthMap, cfg: &SlicConfig) -> Superpixels {
-    let full = Planes::of(rgb, depth, cfg);
-    let (w, h) = (full.w, full.h);
+    let planes = Planes::of(rgb, depth, cfg);
+    let (w, h) = (planes.w, planes.h);
     let s = cfg.step.max(2);
     // Centres: (L, a, b, depth, x, y).
     let mut centres: Vec<[f32; 6]> = Vec::new();
@@ -156,7 +156,12 @@ pub fn slic(rgb: &image::RgbImage, depth: &DepthMap, cfg: &SlicConfig) -> Superp
         while x < w {
             let i = y * w + x;
             centres.push([
-                full.l[i], full.a[i], full.b[i], full.d[i], x as f32, y as f32,
+                planes.l[i],
+                planes.a[i],
+                planes.b[i],
+                planes.d[i],
+                x as f32,
+                y as f32,
             ]);
             x += s;
         }
@@ -167,11 +172,11 @@ pub fn slic(rgb: &image::RgbImage, depth: &DepthMap, cfg: &SlicConfig) -> Superp
     let spatial = (cfg.compactness / s as f64).powi(2) as f32;
     let mut acc = Vec::new();
     for iteration in 0..cfg.iterations {
-        assign(&full, &centres, s, spatial, &mut labels, &mut dist);
+        assign(&planes, &centres, s, spatial, &mut labels, &mut dist);
         // The last assignment's labels are the answer: the centres it would move are not
         // used.
         if iteration + 1 < cfg.iterations {
-            update(&full, &labels, &mut centres, &mut acc);
+            update(&planes, &labels, &mut centres, &mut acc);
         }
     }
     enforce_connectivity(&labels, w, h, s * s / 4)
