@@ -3,7 +3,7 @@
 //! that merges fragments into a neighbour. No maintained crate offers SLIC with a depth
 //! channel, so it is written here.
 
-use wide::{f32x4, f32x8, u32x4, u32x8};
+use wide::{f32x8, u32x8};
 
 use crate::frame::DepthMap;
 use crate::util::components::Components;
@@ -52,13 +52,13 @@ static SRGB_TO_LINEAR_F32: std::sync::LazyLock<[f32; 256]> = std::sync::LazyLock
     std::array::from_fn(|i| crate::frame::colour::linear_rgb([i as u8, 0, 0])[0] as f32)
 });
 
-/// The cube roots of four positive finite numbers in single precision, as
+/// The cube roots of eight positive finite numbers in single precision, as
 /// [`crate::frame::colour::cube_root`]: an exponent-thirding guess and two Halley steps.
-fn cube_root_x4(t: f32x4) -> f32x4 {
+fn cube_root_x8(t: f32x8) -> f32x8 {
     // The bit pattern divided by three (multiplying by 2^33 / 3, rounded up, and keeping the
     // high word shifted by one is exact for every u32).
-    let third = t.to_bits().mul_keep_high(u32x4::splat(0xaaaa_aaab)) >> 1;
-    let mut y = f32x4::from_bits(third + u32x4::splat(0x2a51_37a0));
+    let third = t.to_bits().mul_keep_high(u32x8::splat(0xaaaa_aaab)) >> 1;
+    let mut y = f32x8::from_bits(third + u32x8::splat(0x2a51_37a0));
     for _ in 0..2 {
         let y3 = y * y * y;
         y *= (y3 + t + t) / (y3 + y3 + t);
@@ -67,29 +67,29 @@ fn cube_root_x4(t: f32x4) -> f32x4 {
 }
 
 /// CIELAB (D65) of a run of sRGB pixels (`rgb` three bytes a pixel) into `l`, `a` and `b`,
-/// in single precision, four pixels at a time: [`lab`] to about 1e-4 Lab units.
+/// in single precision, eight pixels at a time: [`lab`] to about 1e-4 Lab units.
 fn lab_run(rgb: &[u8], l: &mut [f32], a: &mut [f32], b: &mut [f32]) {
     let lut = &*SRGB_TO_LINEAR_F32;
     let n = (rgb.len() / 3).min(l.len()).min(a.len()).min(b.len());
-    let knee = f32x4::splat(0.008_856);
-    let f = |t: f32x4| {
+    let knee = f32x8::splat(0.008_856);
+    let f = |t: f32x8| {
         // The cube root of a clamped value, so that it stays positive; the linear part below
         // the knee.
-        let root = cube_root_x4(t.max(f32x4::splat(1e-6)));
+        let root = cube_root_x8(t.max(f32x8::splat(1e-6)));
         let linear = t * 7.787 + 16.0 / 116.0;
         t.simd_gt(knee).select(root, linear)
     };
     let mut i = 0;
     while i < n {
-        let m = (n - i).min(4);
-        let (mut r, mut g, mut bl) = ([0.0_f32; 4], [0.0_f32; 4], [0.0_f32; 4]);
+        let m = (n - i).min(8);
+        let (mut r, mut g, mut bl) = ([0.0_f32; 8], [0.0_f32; 8], [0.0_f32; 8]);
         for k in 0..m {
             let px = &rgb[3 * (i + k)..3 * (i + k) + 3];
             r[k] = lut[usize::from(px[0])];
             g[k] = lut[usize::from(px[1])];
             bl[k] = lut[usize::from(px[2])];
         }
-        let (r, g, bl) = (f32x4::new(r), f32x4::new(g), f32x4::new(bl));
+        let (r, g, bl) = (f32x8::new(r), f32x8::new(g), f32x8::new(bl));
         let x = (r * 0.412_456_4 + g * 0.357_576_1 + bl * 0.180_437_5) / 0.950_47;
         let y = r * 0.212_672_9 + g * 0.715_152_2 + bl * 0.072_175;
         let z = (r * 0.019_333_9 + g * 0.119_192 + bl * 0.950_304_1) / 1.088_83;
@@ -99,9 +99,9 @@ fn lab_run(rgb: &[u8], l: &mut [f32], a: &mut [f32], b: &mut [f32]) {
             ((fx - fy) * 500.0).to_array(),
             ((fy - fz) * 200.0).to_array(),
         );
-        l[i..i + m].copy_from_slice(&ll[..m]);
-        a[i..i + m].copy_from_slice(&aa[..m]);
-        b[i..i + m].copy_from_slice(&bb[..m]);
+        copy_run::<f32, 8>(&mut l[i..i + m], &ll);
+        copy_run::<f32, 8>(&mut a[i..i + m], &aa);
+        copy_run::<f32, 8>(&mut b[i..i + m], &bb);
         i += m;
     }
 }
@@ -167,12 +167,21 @@ pub fn slic(rgb: &image::RgbImage, depth: &DepthMap, cfg: &SlicConfig) -> Superp
         }
         y += s;
     }
+    let tiles = Tiles::of(&planes);
+    let mut lists = TileCentres::default();
     let mut labels = vec![u32::MAX; w * h];
-    let mut dist = vec![f32::INFINITY; w * h];
     let spatial = (cfg.compactness / s as f64).powi(2) as f32;
     let mut acc = Vec::new();
     for iteration in 0..cfg.iterations {
-        assign(&planes, &centres, s, spatial, &mut labels, &mut dist);
+        assign(
+            &planes,
+            &tiles,
+            &centres,
+            s,
+            spatial,
+            &mut labels,
+            &mut lists,
+        );
         // The last assignment's labels are the answer: the centres it would move are not
         // used.
         if iteration + 1 < cfg.iterations {
@@ -182,131 +191,227 @@ pub fn slic(rgb: &image::RgbImage, depth: &DepthMap, cfg: &SlicConfig) -> Superp
     enforce_connectivity(&labels, w, h, s * s / 4)
 }
 
+/// `dst` from the start of `src`; a run of `N` (the common case) is copied as a whole, without
+/// a call to `memcpy`.
+fn copy_run<T: Copy, const N: usize>(dst: &mut [T], src: &[T]) {
+    if let (Ok(dst), Some(src)) = (<&mut [T; N]>::try_from(&mut *dst), src.first_chunk::<N>()) {
+        *dst = *src;
+    } else {
+        dst.copy_from_slice(&src[..dst.len()]);
+    }
+}
+
+/// Columns of an assignment tile: four groups of eight pixels.
+const TILE_W: usize = 32;
+/// Rows of an assignment tile.
+const TILE_H: usize = 16;
+/// Pixels of an assignment tile.
+const TILE: usize = TILE_W * TILE_H;
+/// Groups of eight pixels in a tile row.
+const GROUPS: usize = TILE_W / 8;
+
+/// The features of [`Planes`] again, in tiles of [`TILE_H`] x [`TILE_W`] pixels, each tile's
+/// L, a, b and depth contiguous (zero outside the image): the assignment tries every centre
+/// whose window meets a tile on the tile's pixels while they are in the first-level cache,
+/// instead of reading a window's pixels from memory for each of the four or so centres whose
+/// windows hold them.
+struct Tiles {
+    across: usize,
+    down: usize,
+    /// Tile by tile, its planes one after the other, each [`TILE`] values row by row.
+    features: Vec<f32>,
+}
+
+impl Tiles {
+    fn of(p: &Planes) -> Self {
+        let (across, down) = (p.w.div_ceil(TILE_W), p.h.div_ceil(TILE_H));
+        // Each value written once (a zeroed vector would be written twice).
+        let mut features = Vec::with_capacity(across * down * 4 * TILE);
+        for t in 0..across * down {
+            let (x0, y0) = ((t % across) * TILE_W, (t / across) * TILE_H);
+            let (len, rows) = (TILE_W.min(p.w - x0), TILE_H.min(p.h - y0));
+            for src in [&p.l, &p.a, &p.b, &p.d] {
+                for r in 0..rows {
+                    let i = (y0 + r) * p.w + x0;
+                    match src[i..].first_chunk::<TILE_W>() {
+                        Some(run) if len == TILE_W => features.extend_from_slice(run),
+                        _ => {
+                            features.extend_from_slice(&src[i..i + len]);
+                            features.resize(features.len() + TILE_W - len, 0.0);
+                        }
+                    }
+                }
+                features.resize(features.len() + (TILE_H - rows) * TILE_W, 0.0);
+            }
+        }
+        Self {
+            across,
+            down,
+            features,
+        }
+    }
+
+    /// Tile `t`'s L, a, b and depth.
+    fn planes(&self, t: usize) -> &[[f32; TILE]] {
+        let (planes, _) = self.features.as_chunks::<TILE>();
+        &planes[4 * t..4 * t + 4]
+    }
+}
+
+/// A centre's 2S x 2S window, clipped to the image: first and last column, first and last
+/// row.
+fn window(c: &[f32; 6], s: usize, w: usize, h: usize) -> [usize; 4] {
+    let (cx, cy) = (c[4] as i64, c[5] as i64);
+    [
+        (cx - s as i64).max(0) as usize,
+        ((cx + s as i64) as usize).min(w - 1),
+        (cy - s as i64).max(0) as usize,
+        ((cy + s as i64) as usize).min(h - 1),
+    ]
+}
+
+/// The centres whose windows meet each tile, in the centres' order; `first` and `members` are
+/// reused from one assignment to the next.
+#[derive(Default)]
+struct TileCentres {
+    first: Vec<usize>,
+    members: Vec<u32>,
+}
+
+impl TileCentres {
+    fn fill(&mut self, windows: &[[usize; 4]], tiles: &Tiles) {
+        let n = tiles.across * tiles.down;
+        let tiles_of = |win: &[usize; 4]| {
+            let cols = win[0] / TILE_W..=win[1] / TILE_W;
+            (win[2] / TILE_H..=win[3] / TILE_H)
+                .flat_map(move |ty| cols.clone().map(move |tx| ty * tiles.across + tx))
+        };
+        // A counting sort: the count of each tile, their running sum, then the centres.
+        self.first.clear();
+        self.first.resize(n + 1, 0);
+        for win in windows {
+            for t in tiles_of(win) {
+                self.first[t + 1] += 1;
+            }
+        }
+        for t in 0..n {
+            self.first[t + 1] += self.first[t];
+        }
+        self.members.clear();
+        self.members.resize(self.first[n], 0);
+        let mut next = self.first.clone();
+        for (k, win) in windows.iter().enumerate() {
+            for t in tiles_of(win) {
+                self.members[next[t]] = k as u32;
+                next[t] += 1;
+            }
+        }
+    }
+
+    fn of(&self, t: usize) -> &[u32] {
+        &self.members[self.first[t]..self.first[t + 1]]
+    }
+}
+
 /// SLIC's assignment step: each pixel to the nearest centre whose 2S x 2S window holds it,
-/// the first of equals in the centres' order.
+/// the first of equals in the centres' order (a pixel in no window keeps its label). A tile
+/// at a time, its centres in order, eight pixels at a time: each pixel meets its centres in
+/// the same order, with the same arithmetic, as in the plain loop over centres.
 fn assign(
     p: &Planes,
+    tiles: &Tiles,
     centres: &[[f32; 6]],
     s: usize,
     spatial: f32,
     labels: &mut [u32],
-    dist: &mut [f32],
+    lists: &mut TileCentres,
 ) {
     let (w, h) = (p.w, p.h);
-    dist.fill(f32::INFINITY);
-    for (k, c) in centres.iter().enumerate() {
-        let (cx, cy) = (c[4] as i64, c[5] as i64);
-        let (x0, x1) = (
-            (cx - s as i64).max(0) as usize,
-            ((cx + s as i64) as usize).min(w - 1),
-        );
-        let (y0, y1) = (
-            (cy - s as i64).max(0) as usize,
-            ((cy + s as i64) as usize).min(h - 1),
-        );
-        let k = k as u32;
-        for yy in y0..=y1 {
-            let (r0, r1) = (yy * w + x0, yy * w + x1 + 1);
-            let dy = yy as f32 - c[5];
-            let dy2 = dy * dy;
-            let l = &p.l[r0..r1];
-            let len = l.len();
-            let (a, b, d) = (&p.a[r0..r1], &p.b[r0..r1], &p.d[r0..r1]);
-            let best = &mut dist[r0..r1];
-            let owner = &mut labels[r0..r1];
-            let (a, b, d) = (&a[..len], &b[..len], &d[..len]);
-            let (best, owner) = (&mut best[..len], &mut owner[..len]);
-            // Eight pixels at a time (from arrays, no bounds checks in the loop), the same
-            // arithmetic as one at a time.
+    let windows: Vec<[usize; 4]> = centres.iter().map(|c| window(c, s, w, h)).collect();
+    lists.fill(&windows, tiles);
+    let lanes = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+    let sp8 = f32x8::splat(spatial);
+    // A tile's distances so far and owners (its owners outside the image are never read back,
+    // so they are left from the tile before).
+    let mut best = [[f32::INFINITY; 8]; TILE / 8];
+    let mut owner = [[u32::MAX; 8]; TILE / 8];
+    for t in 0..tiles.across * tiles.down {
+        let tile = tiles.planes(t);
+        let (tx0, ty0) = ((t % tiles.across) * TILE_W, (t / tiles.across) * TILE_H);
+        let (cols, rows) = (TILE_W.min(w - tx0), TILE_H.min(h - ty0));
+        best.fill([f32::INFINITY; 8]);
+        let (owner_px, _) = owner.as_flattened_mut().as_chunks_mut::<TILE_W>();
+        for (r, row) in owner_px.iter_mut().enumerate().take(rows) {
+            let i = (ty0 + r) * w + tx0;
+            copy_run::<u32, TILE_W>(&mut row[..cols], &labels[i..]);
+        }
+        let (l8, _) = tile[0].as_chunks::<8>();
+        let (a8, _) = tile[1].as_chunks::<8>();
+        let (b8, _) = tile[2].as_chunks::<8>();
+        let (d8, _) = tile[3].as_chunks::<8>();
+        for &k in lists.of(t) {
+            let (c, win) = (&centres[k as usize], &windows[k as usize]);
+            // The window within the tile (it meets the tile, or it would not be listed).
+            let (r0, r1) = (win[2].max(ty0) - ty0, win[3].min(ty0 + rows - 1) - ty0);
+            let (g0, g1) = (
+                (win[0].max(tx0) - tx0) / 8,
+                (win[1].min(tx0 + cols - 1) - tx0) / 8,
+            );
+            // Per group of eight columns, dx^2, and infinity added to the spatial term of
+            // columns outside the window, so that they stay as they are (adding zero to the
+            // others changes nothing).
+            let (first, last) = (f32x8::splat(win[0] as f32), f32x8::splat(win[1] as f32));
+            let cx8 = f32x8::splat(c[4]);
+            let mut dx2 = [f32x8::ZERO; GROUPS];
+            let mut outside = [f32x8::ZERO; GROUPS];
+            for g in g0..=g1 {
+                let x = f32x8::splat((tx0 + 8 * g) as f32) + lanes;
+                let dx = x - cx8;
+                dx2[g] = dx * dx;
+                let inside = x.simd_ge(first) & x.simd_le(last);
+                outside[g] = inside.select(f32x8::ZERO, f32x8::splat(f32::INFINITY));
+            }
             let (cl, ca, cb, cd) = (
                 f32x8::splat(c[0]),
                 f32x8::splat(c[1]),
                 f32x8::splat(c[2]),
                 f32x8::splat(c[3]),
             );
-            let (cx8, sp8, dy8) = (f32x8::splat(c[4]), f32x8::splat(spatial), f32x8::splat(dy2));
             let k8 = u32x8::splat(k);
-            // The columns of eight pixels from the first one's (exact: whole numbers far
-            // below 2^24).
-            let lanes = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
-            let eight = |l8: &[f32; 8],
-                         a8: &[f32; 8],
-                         b8: &[f32; 8],
-                         d8: &[f32; 8],
-                         first: usize,
-                         best8: &mut [f32; 8],
-                         owner8: &mut [u32; 8]| {
-                let dx = (f32x8::splat(first as f32) + lanes) - cx8;
-                let spatial8 = sp8 * (dx * dx + dy8);
-                let old = f32x8::new(*best8);
-                // The distance is its colour and depth part, a sum of squares, plus this
-                // spatial part; rounding is monotone, so the sum is not below the spatial
-                // part, and where that is not below a pixel's distance so far, the pixel
-                // stays as it is. Eight such pixels are left without the colour part.
-                if spatial8.simd_ge(old).all() {
-                    return;
-                }
-                let dl = f32x8::new(*l8) - cl;
-                let da = f32x8::new(*a8) - ca;
-                let db = f32x8::new(*b8) - cb;
-                let dd = f32x8::new(*d8) - cd;
-                let dd2 = dd.is_finite().select(dd * dd, f32x8::ZERO);
-                let e = dl * dl + da * da + db * db + dd2 + spatial8;
-                let closer = e.simd_lt(old);
-                // `e < old ? e : old` by the minimum instruction, which is exactly that
-                // (a select of the old value would be compiled to a masked store, slow
-                // on some CPUs).
-                *best8 = e.fast_min(old).to_array();
-                *owner8 = closer.select(k8, u32x8::new(*owner8)).to_array();
-            };
-            let (l8, _) = l.as_chunks::<8>();
-            let (a8, _) = a.as_chunks::<8>();
-            let (b8, _) = b.as_chunks::<8>();
-            let (d8, _) = d.as_chunks::<8>();
-            let (best8, _) = best.as_chunks_mut::<8>();
-            let (owner8, _) = owner.as_chunks_mut::<8>();
-            for (j, (((((l8, a8), b8), d8), best8), owner8)) in l8
-                .iter()
-                .zip(a8)
-                .zip(b8)
-                .zip(d8)
-                .zip(best8.iter_mut())
-                .zip(owner8.iter_mut())
-                .enumerate()
-            {
-                eight(l8, a8, b8, d8, x0 + 8 * j, best8, owner8);
-            }
-            if len.is_multiple_of(8) {
-                continue;
-            }
-            // The rest as the last eight pixels of the run: those among them already
-            // done are left as they are (their distance is not below itself), so this
-            // is the same as one at a time, without the compiler's masked stores.
-            if let (Some(l8), Some(a8), Some(b8), Some(d8), Some(best8), Some(owner8)) = (
-                l.as_rchunks::<8>().1.last(),
-                a.as_rchunks::<8>().1.last(),
-                b.as_rchunks::<8>().1.last(),
-                d.as_rchunks::<8>().1.last(),
-                best.as_rchunks_mut::<8>().1.last_mut(),
-                owner.as_rchunks_mut::<8>().1.last_mut(),
-            ) {
-                eight(l8, a8, b8, d8, x0 + len - 8, best8, owner8);
-                continue;
-            }
-            // Runs of under eight pixels (narrow images, small steps at the borders).
-            for i in 0..len {
-                let dl = l[i] - c[0];
-                let da = a[i] - c[1];
-                let db = b[i] - c[2];
-                let dd = d[i] - c[3];
-                let dd2 = if dd.is_finite() { dd * dd } else { 0.0 };
-                let dx = (x0 + i) as f32 - c[4];
-                let e = dl * dl + da * da + db * db + dd2 + spatial * (dx * dx + dy2);
-                if e < best[i] {
-                    best[i] = e;
-                    owner[i] = k;
+            for r in r0..=r1 {
+                let dy = (ty0 + r) as f32 - c[5];
+                let dy8 = f32x8::splat(dy * dy);
+                for g in g0..=g1 {
+                    let i = r * GROUPS + g;
+                    let spatial8 = sp8 * (dx2[g] + dy8) + outside[g];
+                    let old = f32x8::new(best[i]);
+                    // The distance is its colour and depth part, a sum of squares, plus this
+                    // spatial part; rounding is monotone, so the sum is not below the
+                    // spatial part, and where that is not below a pixel's distance so far,
+                    // the pixel stays as it is. Eight such pixels are left without the
+                    // colour part.
+                    if spatial8.simd_ge(old).all() {
+                        continue;
+                    }
+                    let dl = f32x8::new(l8[i]) - cl;
+                    let da = f32x8::new(a8[i]) - ca;
+                    let db = f32x8::new(b8[i]) - cb;
+                    let dd = f32x8::new(d8[i]) - cd;
+                    let dd2 = dd.is_finite().select(dd * dd, f32x8::ZERO);
+                    let e = dl * dl + da * da + db * db + dd2 + spatial8;
+                    let closer = e.simd_lt(old);
+                    // `e < old ? e : old` by the minimum instruction, which is exactly that
+                    // (a select of the old value would be compiled to a masked store, slow
+                    // on some CPUs).
+                    best[i] = e.fast_min(old).to_array();
+                    owner[i] = closer.select(k8, u32x8::new(owner[i])).to_array();
                 }
             }
+        }
+        let (owner_px, _) = owner.as_flattened().as_chunks::<TILE_W>();
+        for (r, row) in owner_px.iter().enumerate().take(rows) {
+            let i = (ty0 + r) * w + tx0;
+            copy_run::<u32, TILE_W>(&mut labels[i..i + cols], row);
         }
     }
 }
@@ -332,10 +437,10 @@ fn update(p: &Planes, labels: &[u32], centres: &mut [[f32; 6]], acc: &mut Vec<[f
                 sums[0] += f64::from(p.l[i]);
                 sums[1] += f64::from(p.a[i]);
                 sums[2] += f64::from(p.b[i]);
-                if p.d[i].is_finite() {
-                    sums[3] += f64::from(p.d[i]);
-                    sums[4] += 1.0;
-                }
+                // Without a branch: adding zero changes no sum begun at +0.
+                let has_depth = p.d[i].is_finite();
+                sums[3] += if has_depth { f64::from(p.d[i]) } else { 0.0 };
+                sums[4] += if has_depth { 1.0 } else { 0.0 };
                 x += 1;
             }
             if l == u32::MAX {
@@ -548,7 +653,7 @@ mod tests {
     }
 
     /// The assignment step one pixel at a time, with the same update and connectivity pass:
-    /// what [`slic`]'s four-lane loop and its tail must give, label for label.
+    /// what [`slic`]'s tiled, eight-lane assignment must give, label for label.
     fn slic_one_at_a_time(rgb: &image::RgbImage, depth: &DepthMap, cfg: &SlicConfig) -> Vec<u32> {
         let (w, h) = (rgb.width() as usize, rgb.height() as usize);
         let n = w * h;
@@ -655,14 +760,15 @@ mod tests {
         enforce_connectivity(&labels, w, h, s * s / 4).labels
     }
 
-    /// The four-lane assignment (with its overlapping last four pixels of each window row)
-    /// gives the labels of the plain loop, on noisy images with depth holes whose widths and
-    /// grid steps leave every remainder of a window row, and on images under four pixels wide.
+    /// The tiled, eight-lane assignment gives the labels of the plain loop, on noisy images
+    /// with depth holes whose widths and grid steps leave every remainder of a tile and of a
+    /// group of eight, windows wider than a tile, images under eight pixels wide, and flat
+    /// images where the first of equally near centres wins.
     #[test]
     fn superpixels_are_those_of_the_plain_loop() {
         let mut rng = crate::synth::rng::Rng::new(21);
         // Strong noise, and weak noise on smooth depth, where most of a window's far pixels
-        // are left by the spatial bound alone.
+        // are left by the spatial bound alone; no noise, where ties between centres decide.
         for ((w, h, step), noise) in [
             (53, 41, 6),
             (64, 48, 7),
@@ -670,9 +776,10 @@ mod tests {
             (70, 33, 8),
             (3, 20, 2),
             (1, 9, 2),
+            (100, 70, 20),
         ]
         .into_iter()
-        .flat_map(|size| [(size, 40.0), (size, 2.0)])
+        .flat_map(|size| [(size, 40.0), (size, 2.0), (size, 0.0)])
         {
             let rgb = image::RgbImage::from_fn(w, h, |x, y| {
                 let base = if (x / 9 + y / 7) % 2 == 0 {
