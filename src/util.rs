@@ -29,8 +29,62 @@ pub fn hypot_finite(x: f32, y: f32) -> f32 {
 }
 
 /// Writes `bytes` to `path` atomically: a temporary file beside it, flushed to disk, then
-/// renamed over the target, so a failure never leaves a half-written file behind.
+/// renamed over the target, so a failure never leaves a half-written file behind. A link is
+/// written through (its target replaced, the link kept); a file replaced keeps its
+/// permissions; a pipe or character device (`/dev/stdout`, a FIFO) is written to as it is,
+/// never replaced; a folder, socket or block device is refused.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let target = link_target(path)?;
+    if let Ok(meta) = std::fs::metadata(&target) {
+        let kind = meta.file_type();
+        if kind.is_dir() {
+            return Err(std::io::Error::other("is a folder, expected a file"));
+        }
+        if !kind.is_file() {
+            return write_stream(&target, kind, bytes);
+        }
+    }
+    replace_file(&target, bytes)
+}
+
+/// The file `path` names, following links (to a target that may not exist yet).
+fn link_target(path: &Path) -> std::io::Result<std::path::PathBuf> {
+    let mut p = path.to_path_buf();
+    // A bounded walk: a loop of links ends in an error, not a hang.
+    for _ in 0..40 {
+        match std::fs::symlink_metadata(&p) {
+            Ok(m) if m.file_type().is_symlink() => {
+                let to = std::fs::read_link(&p)?;
+                p = match p.parent() {
+                    Some(dir) if to.is_relative() => dir.join(to),
+                    _ => to,
+                };
+            }
+            _ => return Ok(p),
+        }
+    }
+    Err(std::io::Error::other("too many levels of links"))
+}
+
+/// Writes to a pipe or character device in place; anything else that is not a regular
+/// file is refused.
+fn write_stream(path: &Path, kind: std::fs::FileType, bytes: &[u8]) -> std::io::Result<()> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if kind.is_fifo() || kind.is_char_device() {
+            let mut f = std::fs::OpenOptions::new().write(true).open(path)?;
+            return f.write_all(bytes);
+        }
+    }
+    let _ = kind;
+    Err(std::io::Error::other(
+        "is not a regular file, a pipe or a terminal (a socket or device); refusing to replace it",
+    ))
+}
+
+/// The temporary file, then the rename; the old file's permissions carried over.
+fn replace_file(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
     let dir = path
         .parent()
@@ -46,10 +100,14 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         .collect();
     let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let tmp = dir.join(format!(".{name}.tmp-{}-{k}", std::process::id()));
+    let old = std::fs::metadata(path).ok().map(|m| m.permissions());
     let result = (|| {
         let mut file = std::fs::File::create(&tmp)?;
         file.write_all(bytes)?;
         file.sync_all()?;
+        if let Some(p) = old {
+            file.set_permissions(p)?;
+        }
         std::fs::rename(&tmp, path)
     })();
     if result.is_err() {
@@ -155,6 +213,56 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// A link is written through and kept, a replaced file keeps its mode, a FIFO is written
+    /// to in place (not replaced by a file), a folder is refused.
+    #[cfg(unix)]
+    #[test]
+    fn atomic_writes_keep_links_modes_and_pipes() {
+        use std::io::Read;
+        use std::os::unix::fs::{FileTypeExt, PermissionsExt};
+        let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+        let target = dir.path().join("target.json");
+        std::fs::write(&target, b"old").unwrap_or_else(|e| panic!("{e}"));
+        let link = dir.path().join("link.json");
+        std::os::unix::fs::symlink("target.json", &link).unwrap_or_else(|e| panic!("{e}"));
+        super::write_atomic(&link, b"new").unwrap_or_else(|e| panic!("{e}"));
+        assert!(std::fs::symlink_metadata(&link).is_ok_and(|m| m.file_type().is_symlink()));
+        assert_eq!(std::fs::read(&target).unwrap_or_default(), b"new");
+        // A link to a file not made yet makes its target.
+        let dangling = dir.path().join("dangling.json");
+        std::os::unix::fs::symlink("later.json", &dangling).unwrap_or_else(|e| panic!("{e}"));
+        super::write_atomic(&dangling, b"x").unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(
+            std::fs::read(dir.path().join("later.json")).unwrap_or_default(),
+            b"x"
+        );
+        std::fs::set_permissions(&target, std::fs::Permissions::from_mode(0o600))
+            .unwrap_or_else(|e| panic!("{e}"));
+        super::write_atomic(&target, b"again").unwrap_or_else(|e| panic!("{e}"));
+        let mode = std::fs::metadata(&target).map_or(0, |m| m.permissions().mode());
+        assert_eq!(mode & 0o777, 0o600);
+        assert!(super::write_atomic(dir.path(), b"x").is_err());
+        let fifo = dir.path().join("fifo");
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        if !made.is_ok_and(|s| s.success()) {
+            eprintln!("skipped the FIFO case: mkfifo is not available");
+            return;
+        }
+        let reader = {
+            let fifo = fifo.clone();
+            std::thread::spawn(move || {
+                let mut got = Vec::new();
+                std::fs::File::open(&fifo)
+                    .and_then(|mut f| f.read_to_end(&mut got))
+                    .map(|_| got)
+            })
+        };
+        super::write_atomic(&fifo, b"streamed").unwrap_or_else(|e| panic!("{e}"));
+        let got = reader.join().ok().and_then(Result::ok).unwrap_or_default();
+        assert_eq!(got, b"streamed");
+        assert!(std::fs::symlink_metadata(&fifo).is_ok_and(|m| m.file_type().is_fifo()));
     }
 
     #[test]

@@ -543,6 +543,35 @@ fn careless_values_are_told() {
         .expect("write");
     let msg = fails(&["info", s(&data)]);
     assert!(msg.contains("depth.png") && msg.contains("16-bit"), "{msg}");
+    // Knobs out of range, and an instance map of another size, named as such.
+    let msg = fails(&[
+        "regions",
+        "builtin",
+        "--source",
+        "detections",
+        "--jitter",
+        "NaN",
+        "--out",
+        s(tmp.path()),
+    ]);
+    assert!(msg.contains("--jitter"), "{msg}");
+    let msg = fails(&[
+        "regions",
+        "builtin",
+        "--source",
+        "detections",
+        "--superpixel-step",
+        "0",
+        "--out",
+        s(tmp.path()),
+    ]);
+    assert!(msg.contains("--superpixel-step"), "{msg}");
+    let (_, frames) = generated(&tmp.path().join("second"), 1);
+    image::DynamicImage::ImageLuma16(image::ImageBuffer::new(10, 10))
+        .save(frames[0].join("instances.png"))
+        .expect("write");
+    let msg = fails(&["info", s(&frames[0])]);
+    assert!(msg.contains("instances.png"), "{msg}");
 }
 
 /// A small kitchen: floor, wall, a table on the floor, books on the table.
@@ -621,6 +650,20 @@ fn several_supporters_never_score_and_bad_truth_is_named() {
     }
     let problems = ground_truth_problems(&cycle).join("; ");
     assert!(problems.contains("support cycle"), "{problems}");
+    // The scene root in a support relation, and a second root.
+    let root = vertex_of(&gt, "kitchen");
+    let mut on_root = gt.clone();
+    for e in &mut on_root.supports {
+        if e.supported == books && !e.structural {
+            e.supporter = root;
+        }
+    }
+    let problems = ground_truth_problems(&on_root).join("; ");
+    assert!(problems.contains("the scene root"), "{problems}");
+    let mut two_roots = gt.clone();
+    two_roots.vertices[chair].kind = support_graph::graph::VertexKind::Root;
+    let problems = ground_truth_problems(&two_roots).join("; ");
+    assert!(problems.contains("2 scene roots"), "{problems}");
 }
 
 // 5: a broken status file stops a save before anything is written.
@@ -730,4 +773,212 @@ fn gui_with_a_bad_detection_file_names_it() {
     let out = fails(&["gui", "builtin", "--detections", s(&bad)]);
     assert!(out.contains("not-dets.json"), "{out}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The stem of each file of a folder, sorted.
+fn names_in(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .map(|rd| {
+            rd.filter_map(Result::ok)
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+// Each option does what it says: automatic regions are the automatic segmentation (not the
+// label regions under another name), oracles are named as such in the output and in the
+// files, so that `eval` names them too.
+#[test]
+fn region_sources_and_oracles_are_what_the_output_says() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let labels = tmp.path().join("labels");
+    let auto = tmp.path().join("auto");
+    let truth = tmp.path().join("truth");
+    let said = ok(&[
+        "infer",
+        "builtin",
+        "--frames",
+        "0",
+        "--out",
+        s(&labels),
+        "--truth-out",
+        s(&truth),
+    ]);
+    assert!(said.contains("support accuracy"), "{said}");
+    let said = ok(&[
+        "infer",
+        "builtin",
+        "--frames",
+        "0",
+        "--regions",
+        "automatic",
+        "--out",
+        s(&auto),
+    ]);
+    assert!(said.contains("automatic regions"), "{said}");
+    assert!(
+        !said.contains("support accuracy"),
+        "automatic regions scored as label regions: {said}"
+    );
+    let graph =
+        |dir: &Path| std::fs::read_to_string(dir.join("synth-1-0000.graph.json")).expect("graph");
+    assert_ne!(
+        graph(&labels),
+        graph(&auto),
+        "--regions automatic gave the label regions' graph"
+    );
+    let auto_support: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(auto.join("synth-1-0000.support.json")).expect("support"),
+    )
+    .expect("json");
+    let label_support: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(labels.join("synth-1-0000.support.json")).expect("support"),
+    )
+    .expect("json");
+    assert_ne!(auto_support["regions"], label_support["regions"]);
+    // The simulated detector is an oracle: said on the command's output and in the graph.
+    let sim = tmp.path().join("sim");
+    let said = ok(&[
+        "infer",
+        "builtin",
+        "--frames",
+        "0",
+        "--regions",
+        "detections",
+        "--out",
+        s(&sim),
+    ]);
+    assert!(said.contains("oracle-derived"), "{said}");
+    let g: serde_json::Value = serde_json::from_str(&graph(&sim)).expect("json");
+    assert!(g["provenance"]["oracle"].is_string(), "{}", g["provenance"]);
+    // Classes given: the graph records it and eval names the figure an oracle.
+    let given = tmp.path().join("given");
+    ok(&[
+        "infer",
+        "builtin",
+        "--frames",
+        "0",
+        "--classes",
+        "given",
+        "--out",
+        s(&given),
+    ]);
+    let report = ok(&["eval", "--pred", s(&given), "--gt", s(&truth)]);
+    assert!(
+        report.contains("ORACLE") && report.contains("classes given"),
+        "{report}"
+    );
+    let report = ok(&["eval", "--pred", s(&labels), "--gt", s(&truth)]);
+    assert!(!report.contains("ORACLE"), "{report}");
+    let g: serde_json::Value = serde_json::from_str(&graph(&labels)).expect("json");
+    assert!(
+        g["provenance"].get("oracle").is_none(),
+        "{}",
+        g["provenance"]
+    );
+    let msg = fails(&[
+        "infer",
+        "builtin",
+        "--frames",
+        "0",
+        "--regions",
+        "automatic",
+        "--classes",
+        "given",
+    ]);
+    assert!(msg.contains("--classes given"), "{msg}");
+}
+
+// Two outputs of one path, or the predictions scored against themselves, are refused before
+// anything is written.
+#[test]
+fn outputs_that_would_replace_each_other_are_refused() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let both = tmp.path().join("both");
+    let msg = fails(&[
+        "infer",
+        "builtin",
+        "--frames",
+        "0",
+        "--out",
+        s(&both),
+        "--truth-out",
+        s(&both),
+    ]);
+    assert!(msg.contains("--out and --truth-out both name"), "{msg}");
+    assert!(
+        names_in(&both).is_empty(),
+        "files written: {:?}",
+        names_in(&both)
+    );
+    let f = tmp.path().join("g.json");
+    let msg = fails(&["graph", "builtin", "--out", s(&f), "--csv", s(&f)]);
+    assert!(msg.contains("--out and --csv both name"), "{msg}");
+    assert!(!f.exists());
+    let pred = tmp.path().join("pred");
+    ok(&["infer", "builtin", "--frames", "0", "--out", s(&pred)]);
+    let msg = fails(&["eval", "--pred", s(&pred), "--gt", s(&pred.join("."))]);
+    assert!(msg.contains("one folder"), "{msg}");
+    let msg = fails(&["eval", "--pred", s(&pred), "--gt", s(&pred), "--iou", "NaN"]);
+    assert!(msg.contains("--iou"), "{msg}");
+    // Generating over frames already there would mix two seeds in one dataset.
+    let data = tmp.path().join("data");
+    ok(&["generate", "--count", "1", "--seed", "3", s(&data)]);
+    let msg = fails(&["generate", "--count", "2", "--seed", "4", s(&data)]);
+    assert!(msg.contains("0000") && msg.contains("--force"), "{msg}");
+    ok(&[
+        "generate",
+        "--count",
+        "1",
+        "--seed",
+        "4",
+        "--first",
+        "1",
+        s(&data),
+    ]);
+    ok(&[
+        "generate",
+        "--count",
+        "1",
+        "--seed",
+        "4",
+        "--force",
+        s(&data),
+    ]);
+}
+
+// One unreadable frame stops neither the other frames nor the writing of their files; the
+// run still fails, naming it. A configuration with an unknown field or a negative weight is
+// refused, naming the file.
+#[test]
+fn a_bad_frame_loses_no_other_frame_and_bad_configurations_are_named() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let (data, frames) = generated(tmp.path(), 3);
+    let depth = frames[1].join("depth.png");
+    let bytes = std::fs::read(&depth).expect("read");
+    std::fs::write(&depth, &bytes[..bytes.len() / 2]).expect("write");
+    let out = tmp.path().join("out");
+    let msg = fails(&["infer", s(&data), "--out", s(&out)]);
+    assert!(
+        msg.contains("depth.png") && msg.contains("1 of 3 frames failed"),
+        "{msg}"
+    );
+    let written = names_in(&out);
+    assert_eq!(written.len(), 4, "{written:?}");
+    let cfg = tmp.path().join("cfg.json");
+    std::fs::write(&cfg, r#"{"alpha_clas": 100}"#).expect("write");
+    let msg = fails(&["infer", "builtin", "--frames", "0", "--config", s(&cfg)]);
+    assert!(
+        msg.contains("cfg.json") && msg.contains("alpha_clas"),
+        "{msg}"
+    );
+    std::fs::write(&cfg, r#"{"k_hidden": -50}"#).expect("write");
+    let msg = fails(&["infer", "builtin", "--frames", "0", "--config", s(&cfg)]);
+    assert!(
+        msg.contains("cfg.json") && msg.contains("k_hidden"),
+        "{msg}"
+    );
 }

@@ -456,6 +456,22 @@ fn the_splits_file_is_the_real_layout() {
     );
 }
 
+/// A frame listed twice in a split would count twice in every figure: refused, naming it.
+#[test]
+fn a_split_that_lists_a_frame_twice_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("splits.mat");
+    common::nyu_fixture::splits_file(&p, &[0, 2], &[1, 3, 1]);
+    let e = support_graph::frame::support::read_splits(&p, 4).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("'testNdxs' lists frame 2 more than once"),
+        "{e}"
+    );
+    common::nyu_fixture::splits_file(&p, &[0, 2], &[1, 3]);
+    assert!(support_graph::frame::support::read_splits(&p, 4).is_ok());
+}
+
 #[test]
 fn the_shuffled_support_file_is_rotated_by_one_frame_and_most_frames_show_it() {
     let f = fixture();

@@ -193,6 +193,25 @@ fn models_from_cached_samples_are_identical() {
     for (k, (a, b)) in want.iter().zip(&got).enumerate() {
         assert!(a == b, "model {k} differs");
     }
+    // Another dataset in the same folder: its own frames' samples, never the cached ones of
+    // the same index (the folder is emptied and claimed by the other dataset).
+    let other = SynthDataset::new(33, 3, SynthConfig::default());
+    let fresh: Vec<FrameSamples> = load_annotated(&other, &[0, 1, 2], &|| {})
+        .map(|f| samples_of(&f))
+        .unwrap();
+    let read = load_samples(&other, &[0, 1, 2], Some(dir.path()), &|| {}).unwrap();
+    for (a, b) in read.iter().zip(&fresh) {
+        assert_eq!(
+            a.to_bytes().unwrap(),
+            b.to_bytes().unwrap(),
+            "frame {}",
+            a.index
+        );
+    }
+    assert!(
+        !cache_file(dir.path(), 5).exists(),
+        "the other dataset's samples stayed"
+    );
 }
 
 /// One model asked for is the only one trained; the scene classifier alone still gets its

@@ -351,7 +351,13 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
         seed: a.detector_seed,
         ..SimulatedDetector::preset(&a.detector).unwrap_or_default()
     };
-    let key = fingerprint(&models, &detector)?;
+    // Stored results are taken only for this dataset as it is now, these models and this
+    // detector.
+    let key = format!(
+        "dataset {}, {}",
+        support_graph::frame::dataset::fingerprint(dataset.as_ref()),
+        fingerprint(&models, &detector)?
+    );
     // One plain, unique file name per test frame (frame names come from data).
     let mut stems = support_graph::util::names::UniqueStems::new();
     let frame_paths: Vec<Option<PathBuf>> = test

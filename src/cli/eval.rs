@@ -79,6 +79,8 @@ struct Report {
     class_triplets: (f64, f64, f64),
     vertex_triplets: (f64, f64, f64),
     per_predicate_recall: BTreeMap<String, (usize, f64)>,
+    /// The ground truth some predictions had in their input (an oracle), if any.
+    oracle: Vec<String>,
 }
 
 fn summarise(items: &[(String, Comparison)], skipped: Vec<String>) -> Report {
@@ -135,12 +137,24 @@ fn print_report(r: &Report) {
     for s in &r.skipped {
         println!("  skipped: {s}");
     }
-    println!(
-        "support accuracy {:.3}, with type {:.3} ({} objects; {ACCURACY_DEFINITION})",
-        r.support.accuracy(),
-        r.support.accuracy_with_type(),
-        r.support.objects
-    );
+    if r.support.objects == 0 {
+        println!("support accuracy n/a (no ground-truth objects; {ACCURACY_DEFINITION})");
+    } else {
+        println!(
+            "support accuracy {:.3}, with type {:.3} ({} objects; {ACCURACY_DEFINITION}){}",
+            r.support.accuracy(),
+            r.support.accuracy_with_type(),
+            r.support.objects,
+            if r.oracle.is_empty() {
+                ""
+            } else {
+                ", an ORACLE (below)"
+            }
+        );
+    }
+    for o in &r.oracle {
+        println!("  oracle: predictions made with {o}");
+    }
     println!("support types of right supporters (rows truth, columns predicted):");
     println!("          below  behind");
     println!(
@@ -255,6 +269,18 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
         either_wall: a.either_wall,
         lonely_hidden: a.lonely_hidden,
     };
+    if !(a.iou > 0.0 && a.iou <= 1.0) {
+        bail!("--iou {}: the box IoU threshold must be in (0, 1]", a.iou);
+    }
+    if std::fs::canonicalize(&a.pred).ok()
+        == Some(&a.gt).and_then(|g| std::fs::canonicalize(g).ok())
+    {
+        bail!(
+            "--pred {} and --gt {} are one folder: the predictions would be scored against themselves",
+            a.pred.display(),
+            a.gt.display()
+        );
+    }
     let started = Instant::now();
     let mut skipped = Vec::new();
     let pred_files = load_graphs(&a.pred, &mut skipped)?;
@@ -266,6 +292,11 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
     // Every file of both folders, the unreadable ones too.
     inputs.add([&a.pred, &a.gt]);
     let repeated = repeated_names([pred_files.as_slice(), gt_files.as_slice()]);
+    // Predictions made with ground truth in their input: the report says so.
+    let oracles: std::collections::BTreeSet<String> = pred_files
+        .iter()
+        .filter_map(|(_, g)| g.provenance.oracle.clone())
+        .collect();
     let pred = graphs_by_frame(pred_files, &repeated)?;
     let gt = graphs_by_frame(gt_files, &repeated)?;
     let mut items = Vec::new();
@@ -285,6 +316,12 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
                 problems.join("; ")
             ));
             continue;
+        }
+        if gg.provenance.inferred_by.is_some() && !gg.provenance.edited && !gg.provenance.verified {
+            eprintln!(
+                "warning: {name}: the ground truth {} is an inference nobody edited or verified",
+                gp.display()
+            );
         }
         let c = compare(pg, gg, &cfg);
         let _ = writeln!(
@@ -315,7 +352,8 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
             skipped.len()
         );
     }
-    let r = summarise(&items, skipped);
+    let mut r = summarise(&items, skipped);
+    r.oracle = oracles.into_iter().collect();
     print_report(&r);
     println!(
         "loaded and compared {} frame pairs in {:.3} s ({:.2} ms a frame, one thread)",

@@ -43,6 +43,10 @@ pub struct GenerateArgs {
     /// statistics, colours and placements; frames named synth-b-SEED-INDEX).
     #[arg(long, value_enum, default_value_t = support_graph::synth::layout::Style::Default)]
     pub style: support_graph::synth::layout::Style,
+    /// Replace frame folders that are already there (without it, a folder of the range is
+    /// an error: a dataset of two seeds would look like one).
+    #[arg(long)]
+    pub force: bool,
 }
 
 pub fn run(args: &GenerateArgs) -> Result<()> {
@@ -73,6 +77,15 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
         scene_type,
         ..SynthConfig::default()
     };
+    if !args.force
+        && let Some(k) = (args.first..args.first + args.count)
+            .find(|k| args.out.join(format!("{k:04}")).exists())
+    {
+        bail!(
+            "{}: frame {k:04} is already there; give --first past the frames there, another folder, or --force to replace them",
+            args.out.join(format!("{k:04}")).display()
+        );
+    }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let bar = ProgressBar::new(args.count as u64);

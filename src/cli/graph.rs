@@ -70,6 +70,16 @@ fn write(inputs: &Inputs, path: &std::path::Path, text: &str) -> Result<()> {
 }
 
 pub fn run(a: &GraphArgs) -> Result<()> {
+    support_graph::util::output::distinct_outputs(
+        [
+            ("--out", &a.out),
+            ("--dot", &a.dot),
+            ("--csv", &a.csv),
+            ("--vg", &a.vg),
+        ]
+        .into_iter()
+        .filter_map(|(flag, p)| Some((flag, p.as_deref()?))),
+    )?;
     let dataset = support_graph::open_dataset_with_support(&a.path, a.support.as_deref())
         .with_context(|| format!("opening {}", a.path.display()))?;
     let (frame, annotation) = dataset

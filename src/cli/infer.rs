@@ -93,8 +93,13 @@ pub fn load_config(path: Option<&Path>) -> Result<SupportConfig> {
         return Ok(SupportConfig::default());
     };
     let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-    serde_json::from_str(&text)
-        .with_context(|| format!("{}: not a support configuration", p.display()))
+    let cfg: SupportConfig = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a support configuration", p.display()))?;
+    let problems = cfg.problems();
+    if !problems.is_empty() {
+        bail!("{}: {}", p.display(), problems.join("; "));
+    }
+    Ok(cfg)
 }
 
 fn parse_shard(s: &str) -> Result<(usize, usize)> {
@@ -120,7 +125,36 @@ fn progress(n: usize, what: &str) -> ProgressBar {
     bar
 }
 
+/// How a run's regions are named where its figures are printed; oracles say so.
+fn condition_label(a: &InferArgs) -> String {
+    use super::regions::Source;
+    match (a.regions, &a.detections) {
+        (Source::Labels, _) => a.classes.label().to_owned(),
+        (Source::Detections, Some(p)) => {
+            format!("detected regions (detections of {})", p.display())
+        }
+        (Source::Detections, None) => SIMULATED.to_owned(),
+        (Source::Automatic, _) => "automatic regions (class-agnostic segmentation)".to_owned(),
+    }
+}
+
+/// Detected regions from the simulated detector, whose boxes and classes come from the
+/// ground truth.
+const SIMULATED: &str = "detected regions (simulated detector: oracle-derived)";
+
 pub fn run(a: &InferArgs) -> Result<()> {
+    if a.classes == ClassCondition::Given && a.regions != super::regions::Source::Labels {
+        bail!(
+            "--classes given gives label regions their true classes; detected and automatic regions have no true class to give"
+        );
+    }
+    if let (Some(out), Some(truth)) = (&a.out, &a.truth_out) {
+        // Both write FRAME.graph.json: the ground truth would replace the inferred graphs.
+        support_graph::util::output::distinct_outputs([
+            ("--out", out.as_path()),
+            ("--truth-out", truth.as_path()),
+        ])?;
+    }
     let models = load_models(a.models.as_deref())?;
     let mut cfg = load_config(a.config.as_deref())?;
     cfg.exact |= a.exact;
@@ -189,7 +223,12 @@ pub fn run(a: &InferArgs) -> Result<()> {
             }
             let mut warnings: Vec<String> = f.frame.depth_warning().into_iter().collect();
             let mut score_regions = true;
-            if a.regions == super::regions::Source::Detections {
+            let mut oracle = None;
+            if a.regions == super::regions::Source::Automatic {
+                // As on a frame without labels: the alignment without their cue too.
+                f.use_automatic();
+                score_regions = false;
+            } else if a.regions == super::regions::Source::Detections {
                 let dets = match &detections {
                     Some((p, file)) => {
                         let d = file.for_frame(p, &f.frame.source.name, index)?;
@@ -197,6 +236,7 @@ pub fn run(a: &InferArgs) -> Result<()> {
                         d.clone()
                     }
                     None if f.frame.labels.is_some() => {
+                        oracle = Some(SIMULATED.to_owned());
                         SimulatedDetector::default().detect(&f.frame)
                     }
                     None => bail!(
@@ -212,6 +252,9 @@ pub fn run(a: &InferArgs) -> Result<()> {
                 eprintln!("warning: {w}");
             }
             inf.flags.extend(warnings);
+            if let Some(o) = &oracle {
+                inf.flags.push(format!("{o}: its figures are an oracle's"));
+            }
             let pred: Vec<_> = inf.regions.iter().map(|r| r.supporter).collect();
             // Detected regions are scored against the truth by `benchmark` and `eval`, which
             // match them to the ground-truth objects.
@@ -222,7 +265,10 @@ pub fn run(a: &InferArgs) -> Result<()> {
             };
             if a.out.is_some() {
                 outputs.support = Some(serde_json::to_string_pretty(&inf)?);
-                let g = pipeline::inferred_graph(&f, &inf, &GraphConfig::default());
+                let mut g = pipeline::inferred_graph(&f, &inf, &GraphConfig::default());
+                if oracle.is_some() {
+                    g.provenance.oracle = oracle;
+                }
                 outputs.graph = Some(file::to_json(&g));
             }
             bar.inc(1);
@@ -231,7 +277,16 @@ pub fn run(a: &InferArgs) -> Result<()> {
     );
     let seconds = started.elapsed().as_secs_f64();
     bar.finish_and_clear();
-    let mut results = results.into_iter().collect::<Result<Vec<_>>>()?;
+    if results.len() != indices.len() {
+        bail!("a worker thread panicked while inferring; nothing was written");
+    }
+    // The frames that failed are reported after the others' files are written, so that one
+    // unreadable frame does not lose a long run's work.
+    let mut failed = Vec::new();
+    let mut results: Vec<_> = results
+        .into_iter()
+        .filter_map(|r| r.map_err(|e| failed.push(format!("{e:#}"))).ok())
+        .collect();
     write_outputs(
         results.iter_mut().map(|r| &mut r.2),
         a.out.as_deref(),
@@ -240,19 +295,26 @@ pub fn run(a: &InferArgs) -> Result<()> {
     )?;
     let mut total = SupportScore::default();
     let mut integral = 0;
+    let mut lp_failed = 0;
     let mut frames = 0;
     for (inf, score, _) in results {
         frames += 1;
         integral += usize::from(inf.optimality == support_graph::support::lp::Optimality::Integral);
+        lp_failed += usize::from(inf.optimality == support_graph::support::lp::Optimality::Failed);
         total.add(score);
         if indices.len() <= 20 {
+            let energy = if inf.optimality == support_graph::support::lp::Optimality::Failed {
+                "no energy (the LP failed)".to_owned()
+            } else {
+                format!(
+                    "energy {:.3} (LP bound {:.3}, {:?})",
+                    inf.energy, inf.lp_bound, inf.optimality
+                )
+            };
             println!(
-                "{}: {} regions, energy {:.3} (LP bound {:.3}, {:?}), {} variables, {} constraints, {} iterations, build {:.1} ms (scene {:.1}), solve {:.1} ms{}",
+                "{}: {} regions, {energy}, {} variables, {} constraints, {} iterations, build {:.1} ms (scene {:.1}), solve {:.1} ms{}",
                 inf.frame,
                 inf.regions.len(),
-                inf.energy,
-                inf.lp_bound,
-                inf.optimality,
                 inf.lp.variables,
                 inf.lp.constraints,
                 inf.lp.iterations,
@@ -267,12 +329,13 @@ pub fn run(a: &InferArgs) -> Result<()> {
             );
         }
     }
-    let condition = if a.regions == super::regions::Source::Labels {
-        a.classes.label()
-    } else {
-        "detected regions"
-    };
+    let condition = condition_label(a);
     println!("{frames} frames ({condition}), LP integral in {integral}");
+    if lp_failed > 0 {
+        eprintln!(
+            "warning: the LP failed on {lp_failed} of {frames} frames: their supporters are a fallback (every region on a hidden supporter), not an inference"
+        );
+    }
     println!(
         "{}",
         super::throughput_line(
@@ -288,6 +351,16 @@ pub fn run(a: &InferArgs) -> Result<()> {
             total.accuracy(),
             total.accuracy_with_type(),
             total.objects
+        );
+    }
+    if !failed.is_empty() {
+        for e in &failed {
+            eprintln!("error: {e}");
+        }
+        bail!(
+            "{} of {} frames failed (above); the other frames' results are written",
+            failed.len(),
+            indices.len()
         );
     }
     Ok(())

@@ -57,9 +57,23 @@ pub struct SimArgs {
 }
 
 impl SimArgs {
-    pub fn detector(&self) -> SimulatedDetector {
+    /// The detector, each knob given checked: a share, a rate or a count, finite and not
+    /// negative (the confusion a probability).
+    pub fn detector(&self) -> Result<SimulatedDetector> {
+        for (flag, v, most) in [
+            ("--jitter", self.jitter, f64::INFINITY),
+            ("--confusion", self.confusion, 1.0),
+            ("--recall-scale", self.recall_scale, f64::INFINITY),
+            ("--false-positives", self.false_positives, f64::INFINITY),
+        ] {
+            if let Some(v) = v
+                && !(v.is_finite() && (0.0..=most).contains(&v))
+            {
+                bail!("{flag} {v}: must be a finite number from 0 to {most}");
+            }
+        }
         let d = SimulatedDetector::preset(&self.detector).unwrap_or_default();
-        SimulatedDetector {
+        Ok(SimulatedDetector {
             seed: self.detector_seed,
             jitter: self.jitter.unwrap_or(d.jitter),
             confusion: self.confusion.unwrap_or(d.confusion),
@@ -67,7 +81,7 @@ impl SimArgs {
             false_positives: self.false_positives.unwrap_or(d.false_positives),
             box_structure: self.box_structure || d.box_structure,
             ..d
-        }
+        })
     }
 }
 
@@ -194,6 +208,18 @@ fn overlay(frame: &Frame, regions: &[Region]) -> image::RgbImage {
 pub fn run(args: &RegionsArgs) -> Result<()> {
     let dataset = support_graph::open_dataset(&args.path)?;
     let frame = dataset.load(args.frame)?;
+    if args.superpixel_step < 2 {
+        bail!(
+            "--superpixel-step {}: at least 2 pixels",
+            args.superpixel_step
+        );
+    }
+    if !(args.compactness.is_finite() && args.compactness > 0.0) {
+        bail!(
+            "--compactness {}: must be a positive number",
+            args.compactness
+        );
+    }
     let rcfg = RegionConfig::default();
     let dcfg = DetectionConfig::default();
     let scfg = SlicConfig {
@@ -239,7 +265,7 @@ pub fn run(args: &RegionsArgs) -> Result<()> {
                     println!(
                         "no --detections: using the simulated detector on the frame's ground truth"
                     );
-                    args.sim.detector().detect(&frame)
+                    args.sim.detector()?.detect(&frame)
                 }
             };
             let sp = slic(&frame.rgb, &frame.depth, &scfg);
@@ -319,9 +345,6 @@ pub fn run(args: &RegionsArgs) -> Result<()> {
         png.display(),
         json.display()
     );
-    for w in &warnings {
-        println!("warning: {w}");
-    }
     Ok(())
 }
 
@@ -371,7 +394,7 @@ fn accuracy(count: usize, seed: u64, source: Source, sim: &SimArgs) -> Result<()
         ProgressStyle::with_template("{bar:30} {pos}/{len} frames {elapsed}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let detector = sim.detector();
+    let detector = sim.detector()?;
     let classes = ClassList::builtin();
     let rcfg = RegionConfig::default();
     let frames = support_graph::util::parallel_map(count, 0, |k| {

@@ -223,10 +223,29 @@ pub fn ground_truth_problems(g: &SceneGraph) -> Vec<String> {
             .map_or_else(|| format!("vertex {v}"), |x| format!("{} ({v})", x.class))
     };
     let mut out = Vec::new();
+    let kind = |v: usize| g.vertices.get(v).map(|x| x.kind);
+    let roots = (0..n)
+        .filter(|&v| kind(v) == Some(VertexKind::Root))
+        .count();
+    if roots != 1 {
+        out.push(format!("{roots} scene roots (a graph has one)"));
+    }
     let mut supporter: Vec<Option<usize>> = vec![None; n];
     let mut count = vec![0usize; n];
     for e in g.supports.iter().filter(|e| !e.structural) {
         if e.supported >= n {
+            continue;
+        }
+        // The root and the hidden vertex hold the structure layer and hidden support by
+        // structural edges; as one end of a support relation they are a broken file.
+        if kind(e.supporter) == Some(VertexKind::Root)
+            || kind(e.supported) == Some(VertexKind::Root)
+        {
+            out.push(format!(
+                "{} is supported by {}: the scene root is in no support relation",
+                name(e.supported),
+                name(e.supporter)
+            ));
             continue;
         }
         if e.supporter == e.supported {

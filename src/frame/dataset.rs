@@ -49,6 +49,41 @@ pub trait Dataset: Send + Sync {
     }
 }
 
+/// A fingerprint of a dataset's frames as they are now: its description, its frame names
+/// and each source file's path, size and modification time (FNV-1a, hex). Results cached
+/// for one dataset are not taken for another, nor for frames edited since (a file
+/// rewritten gets a new time). Generated rooms, which have no files, are named by their
+/// seed, count and style, and by the program's version (the generator's code).
+#[must_use]
+pub fn fingerprint(d: &dyn Dataset) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |bytes: &[u8]| {
+        for &b in bytes.iter().chain(&[0xff]) {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    eat(env!("CARGO_PKG_VERSION").as_bytes());
+    eat(d.describe().as_bytes());
+    for f in d.frames() {
+        eat(f.name.as_bytes());
+    }
+    for p in d.sources() {
+        eat(p.to_string_lossy().as_bytes());
+        let meta = std::fs::metadata(&p).ok();
+        eat(&meta
+            .as_ref()
+            .map_or(0, std::fs::Metadata::len)
+            .to_le_bytes());
+        let modified = meta
+            .and_then(|m| m.modified().ok())
+            .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
+            .map_or(0, |t| t.as_nanos());
+        eat(&modified.to_le_bytes());
+    }
+    format!("{h:016x}")
+}
+
 pub(crate) fn check_index(path: &Path, index: usize, len: usize) -> Result<(), FrameError> {
     if index < len {
         Ok(())

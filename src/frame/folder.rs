@@ -184,8 +184,17 @@ pub fn read_frame(dir: &Path) -> Result<Frame, FrameError> {
     };
     let inst_path = dir.join("instances.png");
     let instances = if inst_path.exists() {
+        let map = read_u16_map(&inst_path)?;
+        if (map.width, map.height) != rgb.dimensions() {
+            return Err(FrameError::SizeMismatch {
+                path: inst_path,
+                what: "instances".into(),
+                expected: rgb.dimensions(),
+                found: (map.width, map.height),
+            });
+        }
         Some(InstanceMap {
-            map: read_u16_map(&inst_path)?,
+            map,
             derived: meta.instances_derived,
         })
     } else {

@@ -274,6 +274,12 @@ impl Dataset for NyuMatDataset {
         format!("NYUv2 labeled MAT file {}", self.path.display())
     }
 
+    fn sources(&self) -> Vec<PathBuf> {
+        std::iter::once(self.path.clone())
+            .chain(self.support.as_ref().map(|(p, _)| p.clone()))
+            .collect()
+    }
+
     fn frames(&self) -> &[FrameInfo] {
         self.frames
             .get_or_init(|| (0..self.count).map(|k| self.info(k)).collect())

@@ -307,7 +307,8 @@ pub struct Splits {
 }
 
 /// Reads `splits.mat`: its 1-based indices become 0-based positions. Every index must be
-/// a positive integer, at most `frames`, and in one split only.
+/// a positive integer, at most `frames`, in one split only and there once (a repeat would
+/// count a frame twice in every figure).
 pub fn read_splits(path: &Path, frames: usize) -> Result<Splits, FrameError> {
     let read = |name: &str| -> Result<Vec<usize>, FrameError> {
         let v = crate::frame::matlab::read_variable(path, name)
@@ -336,6 +337,15 @@ pub fn read_splits(path: &Path, frames: usize) -> Result<Splits, FrameError> {
         train: read("trainNdxs")?,
         test: read("testNdxs")?,
     };
+    for (name, list) in [("trainNdxs", &splits.train), ("testNdxs", &splits.test)] {
+        let mut seen = std::collections::BTreeSet::new();
+        if let Some(k) = list.iter().find(|&&k| !seen.insert(k)) {
+            return Err(FrameError::format(
+                path,
+                format!("'{name}' lists frame {} more than once", k + 1),
+            ));
+        }
+    }
     let train: std::collections::BTreeSet<usize> = splits.train.iter().copied().collect();
     if let Some(both) = splits.test.iter().find(|k| train.contains(k)) {
         return Err(FrameError::format(

@@ -379,6 +379,7 @@ impl Annotation {
                     env!("CARGO_PKG_VERSION"),
                     inference.method
                 )),
+                oracle: inference.oracle(),
                 ..Provenance::default()
             },
         )

@@ -411,6 +411,7 @@ pub fn from_inference(
         env!("CARGO_PKG_VERSION"),
         inference.method
     ));
+    g.provenance.oracle = inference.oracle();
     g
 }
 

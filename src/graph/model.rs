@@ -163,6 +163,11 @@ pub struct Provenance {
     /// set trained from annotations (the viewer's Models menu).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub models: Option<String>,
+    /// Where the inference had ground truth in its input (the true classes given, regions
+    /// from a detector simulated from the truth): its figures are an oracle's. `None` for a
+    /// fair inference and for ground truth.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub oracle: Option<String>,
     #[serde(default)]
     pub edited: bool,
     #[serde(default)]

@@ -98,6 +98,7 @@ pub fn graph_schema() -> Value {
                     "inferred_by": {"type": "string"},
                     "configuration": {},
                     "models": {"type": "string"},
+                    "oracle": {"type": "string"},
                     "edited": {"type": "boolean"},
                     "verified": {"type": "boolean"},
                     "annotator": {"type": "string"},

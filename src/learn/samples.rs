@@ -197,6 +197,28 @@ pub fn cache_file(cache: &Path, index: usize) -> PathBuf {
     cache.join(format!("frame-{index:05}.samples"))
 }
 
+/// Makes a cache folder this dataset's: where its `dataset.key` is missing or names
+/// another fingerprint, every samples file in it is removed before the key is written.
+fn claim_cache(dir: &Path, key: &str) -> Result<(), LearnError> {
+    let key_file = dir.join("dataset.key");
+    let err = |path: &Path, e: std::io::Error| LearnError::Model {
+        path: path.to_path_buf(),
+        message: format!("the samples cache: {e}"),
+    };
+    if std::fs::read_to_string(&key_file).is_ok_and(|k| k.trim() == key) {
+        return Ok(());
+    }
+    let entries = std::fs::read_dir(dir).map_err(|e| err(dir, e))?;
+    for e in entries {
+        let p = e.map_err(|e| err(dir, e))?.path();
+        if p.extension().is_some_and(|x| x == "samples") {
+            std::fs::remove_file(&p).map_err(|e| err(&p, e))?;
+        }
+    }
+    crate::util::write_atomic(&key_file, format!("{key}\n").as_bytes())
+        .map_err(|e| err(&key_file, e))
+}
+
 /// The samples of one frame of a dataset: loaded, prepared and reduced to its samples, the
 /// frame dropped before returning.
 pub fn frame_samples(dataset: &dyn Dataset, index: usize) -> Result<FrameSamples, LearnError> {
@@ -207,8 +229,10 @@ pub fn frame_samples(dataset: &dyn Dataset, index: usize) -> Result<FrameSamples
 /// The samples of frames `indices` of a dataset, in that order, prepared on every core one
 /// frame at a time per core (peak memory: the samples plus one frame in flight per core).
 /// With `cache`, a frame whose samples are in the folder (same version and index) is read
-/// from there, never recomputed, and every computed one is saved there (atomically);
-/// the folder must belong to this dataset. `progress` is called once per frame.
+/// from there, never recomputed, and every computed one is saved there (atomically). The
+/// folder keeps the dataset's [`crate::frame::dataset::fingerprint`] in `dataset.key`: where
+/// it names another dataset (or other versions of its files), the folder's samples are
+/// removed first, never taken. `progress` is called once per frame.
 pub fn load_samples(
     dataset: &dyn Dataset,
     indices: &[usize],
@@ -220,6 +244,7 @@ pub fn load_samples(
             path: dir.to_path_buf(),
             message: format!("creating the samples cache: {e}"),
         })?;
+        claim_cache(dir, &crate::frame::dataset::fingerprint(dataset))?;
     }
     let all = crate::util::parallel_map(indices.len(), 0, |k| {
         let index = indices[k];

@@ -123,10 +123,12 @@ pub fn nearest_surface(input: &InferenceInput<'_>, models: &Models) -> FrameInfe
             confidence: None,
         });
     }
+    let flags = super::energy::support_cycles(&out);
     FrameInference {
         frame: input.frame.source.name.clone(),
         index: input.frame.source.index,
         method: Method::Nearest,
+        classes: input.classes,
         scene_type: 0,
         scene_probabilities: Vec::new(),
         regions: out,
@@ -138,6 +140,6 @@ pub fn nearest_surface(input: &InferenceInput<'_>, models: &Models) -> FrameInfe
         build_ms: 0.0,
         scene_ms: 0.0,
         solve_ms: 0.0,
-        flags: Vec::new(),
+        flags,
     }
 }

@@ -72,6 +72,10 @@ pub struct FrameInference {
     pub frame: String,
     pub index: usize,
     pub method: Method,
+    /// Label regions' classes inferred or given (an oracle): what the figures of this
+    /// inference may be compared with.
+    #[serde(default)]
+    pub classes: ClassCondition,
     /// The most probable scene type (index into the class list's) and D_SC.
     pub scene_type: usize,
     pub scene_probabilities: Vec<f64>,
@@ -89,6 +93,15 @@ pub struct FrameInference {
     pub solve_ms: f64,
     /// Why the answer is doubtful, if it is (empty frame, solver trouble, no floor).
     pub flags: Vec<String>,
+}
+
+impl FrameInference {
+    /// What ground truth the inference had in its input, if any (the true classes given).
+    #[must_use]
+    pub fn oracle(&self) -> Option<String> {
+        (self.classes == ClassCondition::Given)
+            .then(|| "classes given: each region's true class (oracle)".to_owned())
+    }
 }
 
 /// Parts of an option's cost kept for the report.
@@ -538,6 +551,7 @@ pub fn infer_cached(
         frame: input.frame.source.name.clone(),
         index: input.frame.source.index,
         method,
+        classes: input.classes,
         scene_type,
         scene_probabilities: built.scene.clone(),
         regions: Vec::new(),
@@ -609,6 +623,7 @@ pub fn infer_cached(
             flags.push(format!(
                 "LP failed ({e}): every region set to a hidden supporter"
             ));
+            out.optimality = Optimality::Failed;
             built
                 .problem
                 .regions
@@ -679,7 +694,49 @@ pub fn infer_cached(
             confidence: confidence.get(i).copied().flatten(),
         });
     }
+    flags.extend(support_cycles(&out.regions));
     out.flags = flags;
+    out
+}
+
+/// A flag for each cycle of regions supporting each other (the integer program does not
+/// rule them out: two regions may each be the other's cheapest supporter). The scene graph
+/// cannot hold a cycle: it puts the lowest of the regions under the hidden vertex
+/// ([`crate::graph::build`]), so the flag says why the graph and the supporters differ.
+#[must_use]
+pub fn support_cycles(regions: &[RegionInference]) -> Vec<String> {
+    let n = regions.len();
+    let next = |i: usize| match regions[i].supporter {
+        RegionSupporter::Region { region, .. } if region < n => Some(region),
+        _ => None,
+    };
+    let mut out = Vec::new();
+    // 0 unvisited, 1 on the current path, 2 done.
+    let mut state = vec![0_u8; n];
+    for start in 0..n {
+        let mut path = Vec::new();
+        let mut v = Some(start);
+        while let Some(i) = v.filter(|&i| state[i] == 0) {
+            state[i] = 1;
+            path.push(i);
+            v = next(i);
+        }
+        if let Some(i) = v.filter(|&i| state[i] == 1) {
+            let from = path.iter().position(|&x| x == i).unwrap_or(0);
+            let names: Vec<String> = path[from..]
+                .iter()
+                .chain(std::iter::once(&i))
+                .map(|&r| format!("region {r} ({})", regions[r].class_name))
+                .collect();
+            out.push(format!(
+                "support cycle: {} is supported by the next; the scene graph puts the lowest of them under the hidden vertex",
+                names.join(" -> ")
+            ));
+        }
+        for x in path {
+            state[x] = 2;
+        }
+    }
     out
 }
 
@@ -693,4 +750,64 @@ pub fn support_problem(
     method: Method,
 ) -> SupportProblem {
     build_problem(input, models, cfg, method, None).problem
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn region(id: usize, supporter: RegionSupporter) -> RegionInference {
+        RegionInference {
+            region: id,
+            class: 0,
+            class_name: format!("r{id}"),
+            supporter,
+            e_sp: 0.0,
+            e_c: 0.0,
+            c_class_pair: 0.0,
+            c_dist: 0.0,
+            hidden: false,
+            colour: String::new(),
+            colour_probability: 0.0,
+            confidence: None,
+        }
+    }
+
+    fn on(r: usize) -> RegionSupporter {
+        RegionSupporter::Region {
+            region: r,
+            support_type: SupportType::Below,
+        }
+    }
+
+    /// Two regions on each other, and a three-cycle beside a chain into it: one flag for
+    /// each cycle, naming its regions in order, none for the chain or for a tree.
+    #[test]
+    fn each_support_cycle_is_flagged_once() {
+        let tree = [
+            region(0, RegionSupporter::Floor),
+            region(1, on(0)),
+            region(2, on(1)),
+        ];
+        assert!(support_cycles(&tree).is_empty());
+        let cycles = [
+            region(0, RegionSupporter::Floor),
+            region(1, on(2)),
+            region(2, on(1)),
+            region(3, on(4)),
+            region(4, on(5)),
+            region(5, on(3)),
+            region(6, on(3)),
+        ];
+        let flags = support_cycles(&cycles);
+        assert_eq!(flags.len(), 2, "{flags:?}");
+        assert!(
+            flags[0].contains("region 1 (r1) -> region 2 (r2) -> region 1 (r1)"),
+            "{flags:?}"
+        );
+        assert!(
+            flags[1].contains("region 3 (r3) -> region 4 (r4) -> region 5 (r5) -> region 3 (r3)"),
+            "{flags:?}"
+        );
+    }
 }

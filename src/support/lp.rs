@@ -775,6 +775,9 @@ pub enum Optimality {
     Rounded,
     /// Proven optimal by branch and bound.
     Exact,
+    /// The LP gave no solution: the answer is a fallback (every region on a hidden
+    /// supporter), not an inference, and its energy and bound mean nothing.
+    Failed,
 }
 
 /// The result of solving a problem.

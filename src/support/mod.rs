@@ -18,7 +18,7 @@ pub use models::Models;
 
 /// Every weight of the energy, with its default.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct SupportConfig {
     /// alpha_C: weight of the class-pair prior C_C = -log P_SP(C_{S_i}, ST_i | C_i).
     pub alpha_class: f64,
@@ -58,6 +58,34 @@ impl Default for SupportConfig {
             floor_tolerance: 0.15,
             exact: false,
         }
+    }
+}
+
+impl SupportConfig {
+    /// What is wrong with the weights, if anything: each weight and tolerance finite and not
+    /// negative (a negative cost would reward hidden supporters or wrong classes without
+    /// bound), at least one candidate class.
+    #[must_use]
+    pub fn problems(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        for (name, v) in [
+            ("alpha_class", self.alpha_class),
+            ("alpha_dist", self.alpha_dist),
+            ("alpha_spc", self.alpha_spc),
+            ("k_hidden", self.k_hidden),
+            ("height_tolerance", self.height_tolerance),
+            ("floor_tolerance", self.floor_tolerance),
+        ] {
+            if !v.is_finite() || v < 0.0 {
+                out.push(format!(
+                    "{name} is {v}; it must be a finite number, 0 or more"
+                ));
+            }
+        }
+        if self.top_classes == 0 {
+            out.push("top_classes is 0; at least one candidate class is needed".into());
+        }
+        out
     }
 }
 

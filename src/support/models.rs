@@ -34,36 +34,41 @@ impl Models {
     /// (the model files `support-graph train all --out DIR` writes) from a folder, checking
     /// each model's version, class list and sizes.
     pub fn load(dir: &Path) -> Result<Self, LearnError> {
+        // A model that reads but does not hold together: the error names its file.
+        let named = |kind: ModelKind, e: &LearnError| LearnError::Model {
+            path: dir.join(kind.asset_file()),
+            message: e.to_string(),
+        };
         let support = ModelFile::<SupportClassifier>::load(
             &dir.join(ModelKind::Support.asset_file()),
             ModelKind::Support,
         )?
         .model;
-        support.check()?;
+        support.check().map_err(|e| named(ModelKind::Support, &e))?;
         let classes = ModelFile::<ClassClassifier>::load(
             &dir.join(ModelKind::Classes.asset_file()),
             ModelKind::Classes,
         )?
         .model;
-        classes.check()?;
+        classes.check().map_err(|e| named(ModelKind::Classes, &e))?;
         let scenes = ModelFile::<SceneClassifier>::load(
             &dir.join(ModelKind::Scenes.asset_file()),
             ModelKind::Scenes,
         )?
         .model;
-        scenes.check()?;
+        scenes.check().map_err(|e| named(ModelKind::Scenes, &e))?;
         let priors = ModelFile::<Priors>::load(
             &dir.join(ModelKind::Priors.asset_file()),
             ModelKind::Priors,
         )?
         .model;
-        priors.check()?;
+        priors.check().map_err(|e| named(ModelKind::Priors, &e))?;
         let colours = ModelFile::<ColourClassifier>::load(
             &dir.join(ModelKind::Colours.asset_file()),
             ModelKind::Colours,
         )?
         .model;
-        colours.check()?;
+        colours.check().map_err(|e| named(ModelKind::Colours, &e))?;
         Ok(Self {
             support,
             classes,

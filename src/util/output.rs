@@ -18,6 +18,12 @@ pub enum OutputError {
     Format { path: PathBuf, message: String },
     #[error("{path}: is an input of this command ({input}); refusing to overwrite it")]
     IsInput { path: PathBuf, input: PathBuf },
+    #[error("{first} and {second} both name {path}; give each output a path of its own")]
+    SameOutput {
+        path: PathBuf,
+        first: String,
+        second: String,
+    },
 }
 
 /// The image formats outputs are written in, chosen by the file's extension.
@@ -88,6 +94,26 @@ fn canonical(path: &Path) -> Option<PathBuf> {
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
     let dir = std::fs::canonicalize(dir.unwrap_or_else(|| Path::new("."))).ok()?;
     Some(dir.join(name))
+}
+
+/// An error when two of a command's outputs (named by their options, `--out`, `--dot`) are
+/// the same file or folder, so that one would silently replace the other.
+pub fn distinct_outputs<'a>(
+    outputs: impl IntoIterator<Item = (&'a str, &'a Path)>,
+) -> Result<(), OutputError> {
+    let mut seen: Vec<(&str, PathBuf)> = Vec::new();
+    for (flag, path) in outputs {
+        let c = canonical(path).unwrap_or_else(|| path.to_path_buf());
+        if let Some((first, _)) = seen.iter().find(|(_, q)| *q == c) {
+            return Err(OutputError::SameOutput {
+                path: path.to_path_buf(),
+                first: (*first).to_owned(),
+                second: flag.to_owned(),
+            });
+        }
+        seen.push((flag, c));
+    }
+    Ok(())
 }
 
 /// The files a command reads; an output onto any of them is refused (compared by canonical
@@ -223,6 +249,20 @@ mod tests {
         ));
         assert_eq!(std::fs::read(&input).unwrap_or_default(), b"{}");
         assert!(inputs.write(&dir.path().join("new.json"), b"x").is_ok());
+    }
+
+    #[test]
+    fn two_outputs_of_one_path_are_refused() {
+        let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+        let a = dir.path().join("g.json");
+        let same = dir.path().join(".").join("g.json");
+        let b = dir.path().join("g.dot");
+        assert!(distinct_outputs([("--out", a.as_path()), ("--dot", b.as_path())]).is_ok());
+        let e = distinct_outputs([("--out", a.as_path()), ("--csv", same.as_path())]);
+        assert!(
+            matches!(&e, Err(OutputError::SameOutput { first, second, .. }) if first == "--out" && second == "--csv"),
+            "{e:?}"
+        );
     }
 
     #[cfg(unix)]

@@ -352,7 +352,7 @@ pub fn write_support_labels(path: &Path, frames: &[Vec<[i32; 3]>]) {
     std::fs::write(path, bytes).expect("write support_labels.mat");
 }
 
-fn splits_file(path: &Path, train: &[usize], test: &[usize]) {
+pub fn splits_file(path: &Path, train: &[usize], test: &[usize]) {
     let column = |ks: &[usize]| {
         V5Value::column(
             ks.iter().map(|&k| (k + 1) as f64).collect(),
