@@ -274,6 +274,23 @@ fn bad_graph_files_are_refused_with_the_place_named() {
         matches!(e, GraphError::Format { .. }) && e.to_string().contains("invalid JSON"),
         "{e}"
     );
+    for (text, what) in [
+        ("null", "null"),
+        ("[]", "an array"),
+        ("3", "a single value"),
+    ] {
+        let e = file::parse(text, std::path::Path::new("a.graph.json")).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains(&format!("is JSON {what}, not a scene graph")),
+            "{e}"
+        );
+    }
+    // A byte-order mark before a good file is read past.
+    let mut rng = support_graph::synth::rng::Rng::new(4);
+    let g = random_graph(&mut rng, 1);
+    let text = format!("\u{feff}{}", file::to_json(&g));
+    assert!(file::parse(&text, std::path::Path::new("a.graph.json")).is_ok());
     assert!(bad(|v| v["version"] = serde_json::json!(99)).contains("newer"));
     assert!(
         bad(|v| v["vertices"][3]["class"] = serde_json::json!("spaceship"))

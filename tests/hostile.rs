@@ -466,6 +466,13 @@ fn bad_intrinsics_are_refused_and_frames_without_depth_are_flagged() {
             .expect("read")
             .contains("no usable depth")
     );
+    // A depth saturated at the PNG's largest value (65.535 m) is told as beyond a sensor's
+    // range.
+    image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_pixel(w, h, image::Luma([u16::MAX]))
+        .save(frames[0].join("depth.png"))
+        .expect("depth");
+    let o = run(&["align", s(&data)]);
+    assert!(text(&o).contains("beyond 10 m"), "{}", text(&o));
 }
 
 // 12: eval pairs files by the frame each names and fails when nothing is compared.

@@ -273,3 +273,31 @@ fn bad_mat_files_give_errors_that_name_the_file() {
         }
     }
 }
+
+/// A deflate bomb (256 MiB and one byte of zeros in a compressed element of a quarter of a
+/// MiB) is refused with its size, not inflated into memory without bound.
+#[test]
+fn a_compressed_element_that_inflates_past_the_bound_is_refused() {
+    use std::io::Write;
+    let mut z = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::best());
+    let zeros = vec![0_u8; 1 << 20];
+    for _ in 0..256 {
+        z.write_all(&zeros).expect("deflate");
+    }
+    z.write_all(&[0]).expect("deflate");
+    let data = z.finish().expect("deflate");
+    let mut bytes = vec![b' '; 116];
+    bytes[..10].copy_from_slice(b"MATLAB 5.0");
+    bytes.extend([0_u8; 8]);
+    bytes.extend(0x0100_u16.to_le_bytes());
+    bytes.extend(b"IM");
+    bytes.extend(15_u32.to_le_bytes());
+    bytes.extend(u32::try_from(data.len()).expect("size").to_le_bytes());
+    bytes.extend(&data);
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = dir.path().join("bomb.mat");
+    std::fs::write(&p, &bytes).expect("write");
+    let e = matlab::read_variable(&p, "trainNdxs").expect_err("a bomb must fail");
+    let msg = e.to_string();
+    assert!(msg.contains("bomb.mat") && msg.contains("256 MiB"), "{msg}");
+}

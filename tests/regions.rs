@@ -266,6 +266,13 @@ fn detection_files_and_coco_results_read_and_wrong_frames_are_errors() {
             r#"[{"image_id": 1, "category_id": 999, "bbox": [0, 0, 1, 1], "score": 0.5}]"#,
             "unknown category_id 999",
         ),
+        (
+            "twice.json",
+            r#"{"format": "support-graph/detections", "version": 1, "frames": [
+            {"frame": "a", "width": 4, "height": 4, "detections": []},
+            {"frame": "a", "width": 4, "height": 4, "detections": []}]}"#,
+            "frame 'a' is listed more than once",
+        ),
     ] {
         let q = dir.path().join(name);
         std::fs::write(&q, text).unwrap();

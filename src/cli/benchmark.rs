@@ -382,8 +382,14 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
             progress.inc(1);
             return Ok(Some(r));
         }
-        let r = run_frame(dataset.as_ref(), index, &models, &key, &detector)
-            .with_context(|| format!("frame {} of {}", index + 1, a.data.display()))?;
+        let r =
+            run_frame(dataset.as_ref(), index, &models, &key, &detector).with_context(|| {
+                format!(
+                    "frame {index} of {} (0-based, as --frames counts; {} in splits.mat)",
+                    a.data.display(),
+                    index + 1
+                )
+            })?;
         if let (Some(r), Some(p)) = (&r, &path) {
             support_graph::util::write_atomic(p, serde_json::to_string(r)?.as_bytes())
                 .with_context(|| format!("writing {}", p.display()))?;
@@ -515,7 +521,7 @@ fn print_tables(
     );
     println!(
         "{:<38} {:>17} {:>17} {:>17} {:>17}",
-        "method", "classes inferred", "classes (oracle)", "(sim. detector)", "(initial seg.)"
+        "method", "classes inferred", "classes (oracle)", "(sim.: oracle)", "(initial seg.)"
     );
     for (m, name) in METHOD_NAMES.iter().enumerate() {
         let mut line = format!("{name:<38}");

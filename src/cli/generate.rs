@@ -77,6 +77,9 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
         scene_type,
         ..SynthConfig::default()
     };
+    if args.count == 0 {
+        eprintln!("warning: --count 0: no frame to generate");
+    }
     if !args.force
         && let Some(k) = (args.first..args.first + args.count)
             .find(|k| args.out.join(format!("{k:04}")).exists())

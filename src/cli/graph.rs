@@ -203,6 +203,9 @@ pub fn export(a: &ExportArgs) -> Result<()> {
             a.path.display()
         );
     }
+    if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
     export::write_bundle(&dataset.describe(), &graphs, &a.out)?;
     println!("wrote {} graphs to {}", graphs.len(), a.out.display());
     if skipped > 0 {

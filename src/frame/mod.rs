@@ -24,6 +24,10 @@ use serde::{Deserialize, Serialize};
 /// (NYUv2's raw depth has about 10 to 20% holes).
 pub const MIN_DEPTH_SHARE: f64 = 0.1;
 
+/// Metres past an indoor RGB-D sensor's range: [`Frame::depth_warning`] warns where most
+/// depths are beyond it.
+pub const FAR_DEPTH_M: f32 = 10.0;
+
 /// The most frames a dataset may list (NYUv2 has 1449): a larger declared count is refused
 /// before anything is allocated for it.
 pub const MAX_FRAMES: usize = 1_000_000;
@@ -275,13 +279,28 @@ impl Frame {
     #[must_use]
     pub fn depth_warning(&self) -> Option<String> {
         let valid = 1.0 - self.depth.missing_share();
-        (valid < MIN_DEPTH_SHARE).then(|| {
-            format!(
+        if valid < MIN_DEPTH_SHARE {
+            return Some(format!(
                 "{}: no usable depth ({:.1}% of pixels have a depth, at least {:.0}% needed); \
                  geometry, 3D positions and support are not meaningful for this frame",
                 self.source.name,
                 valid * 100.0,
                 MIN_DEPTH_SHARE * 100.0
+            ));
+        }
+        // Indoor RGB-D sensors see to about 10 m (NYUv2's Kinect): a frame mostly beyond it
+        // is saturated or in another unit.
+        let (mut far, mut seen) = (0_usize, 0_usize);
+        for &d in self.depth.metres.iter().filter(|d| d.is_finite()) {
+            seen += 1;
+            far += usize::from(d > FAR_DEPTH_M);
+        }
+        (far * 2 > seen).then(|| {
+            format!(
+                "{}: {:.0}% of the depths are beyond {FAR_DEPTH_M} m, past an indoor sensor's range \
+                 (saturated, or depth.png not in millimetres?); geometry and support are doubtful",
+                self.source.name,
+                far as f64 * 100.0 / seen.max(1) as f64
             )
         })
     }

@@ -215,8 +215,20 @@ pub fn parse(text: &str, path: &Path) -> Result<SceneGraph, GraphError> {
         path: path.to_path_buf(),
         message,
     };
+    // A byte-order mark (some Windows editors write one) is not JSON, but harmless.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let value: serde_json::Value =
         serde_json::from_str(text).map_err(|e| err(format!("invalid JSON: {e}")))?;
+    if !value.is_object() {
+        return Err(err(format!(
+            "is JSON {}, not a scene graph (an object with \"format\": {GRAPH_FORMAT:?})",
+            match value {
+                serde_json::Value::Null => "null",
+                serde_json::Value::Array(_) => "an array",
+                _ => "a single value",
+            }
+        )));
+    }
     let format = value.get("format").and_then(|v| v.as_str()).unwrap_or("");
     if format != GRAPH_FORMAT {
         return Err(err(format!(

@@ -192,6 +192,14 @@ impl DetectionFile {
                 file.version
             )));
         }
+        // Two entries of one frame: which to take would be a guess.
+        let mut seen = std::collections::BTreeSet::new();
+        if let Some(f) = file.frames.iter().find(|f| !seen.insert(f.frame.as_str())) {
+            return Err(fmt(format!(
+                "frame '{}' is listed more than once; merge its detections into one entry",
+                f.frame
+            )));
+        }
         Ok(file)
     }
 
@@ -207,15 +215,19 @@ impl DetectionFile {
             .find(|f| f.frame == name || f.frame == index.to_string())
             .ok_or_else(|| DetectionError::Format {
                 path: path.to_path_buf(),
-                message: format!(
-                    "no detections for frame '{name}' (the file has: {})",
-                    self.frames
-                        .iter()
-                        .map(|f| f.frame.as_str())
-                        .take(10)
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
+                message: if self.frames.is_empty() {
+                    format!("no detections for frame '{name}' (the file lists no frame)")
+                } else {
+                    format!(
+                        "no detections for frame '{name}' (the file has: {})",
+                        self.frames
+                            .iter()
+                            .map(|f| f.frame.as_str())
+                            .take(10)
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    )
+                },
             })
     }
 }

@@ -15,8 +15,9 @@ use super::{MatError, MatValue};
 
 /// Nested arrays deeper than this are reported as corrupt.
 const MAX_DEPTH: usize = 32;
-/// The largest decompressed element accepted.
-const MAX_INFLATED: u64 = 1 << 30;
+/// The largest decompressed element accepted (a deflate bomb of a few hundred KiB would
+/// otherwise take gigabytes); `splits.mat` and `support_labels.mat` inflate to well under.
+const MAX_INFLATED: u64 = 1 << 28;
 
 /// Reads every variable of a v5 MAT file.
 pub fn read_file(path: &Path) -> Result<Vec<(String, MatValue)>, MatError> {
@@ -103,9 +104,15 @@ const MI_UTF32: u32 = 18;
 fn inflate(data: &[u8]) -> Result<Vec<u8>, String> {
     let mut out = Vec::new();
     flate2::read::ZlibDecoder::new(data)
-        .take(MAX_INFLATED)
+        .take(MAX_INFLATED + 1)
         .read_to_end(&mut out)
         .map_err(|e| format!("bad zlib stream: {e}"))?;
+    if out.len() as u64 > MAX_INFLATED {
+        return Err(format!(
+            "inflates to more than {} MiB; refusing (a v5 file of splits or support labels is a few MiB)",
+            MAX_INFLATED >> 20
+        ));
+    }
     Ok(out)
 }
 
