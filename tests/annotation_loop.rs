@@ -275,6 +275,62 @@ mod from_annotations {
         ));
     }
 
+    /// An annotation goes onto the regions it was made on or not at all: one made on another
+    /// frame's regions (same name) is a warning and the frame keeps the dataset's truth; an
+    /// annotation file naming no frame of the dataset is a warning; pixel runs past the image
+    /// neither panic nor allocate without bound.
+    #[test]
+    fn annotations_that_do_not_fit_are_told_and_the_truth_is_kept() {
+        let dir = tempfile::tempdir().unwrap();
+        let folder = AnnotationFolder::new(dir.path());
+        let truth = SynthDataset::new(4261, 2, SynthConfig::default());
+        let (f0, _) = prepared(&truth, 0);
+        let (f1, _) = prepared(&truth, 1);
+        // Frame 1's annotation, renamed to frame 0: its regions are frame 1's.
+        let (mut a1, _, _) = edited(&f1);
+        a1.apply(&Edit::SetVerified { verified: true }).unwrap();
+        a1.frame.index = f0.frame.source.index;
+        a1.frame.name = f0.frame.source.name.clone();
+        save(&folder, &f1, &a1);
+        // An annotation of a frame the dataset does not have.
+        let (mut stray, _, _) = edited(&f0);
+        stray.frame.name = "kitchen-0099".into();
+        save(&folder, &f0, &stray);
+        let never = AtomicBool::new(false);
+        let p = plan(&truth, &folder, CollectOptions::default());
+        assert!(
+            p.warnings
+                .iter()
+                .any(|w| w.contains("kitchen-0099") && w.contains("matches no frame")),
+            "{:?}",
+            p.warnings
+        );
+        let (_, report) = collect(&truth, &p, &|_| {}, &never).unwrap();
+        assert!(report.verified.is_empty(), "{report:?}");
+        assert_eq!(report.dataset, vec![0, 1]);
+        assert!(
+            report
+                .warnings
+                .iter()
+                .any(|w| w.contains("it was made on") && w.contains("not taken")),
+            "{:?}",
+            report.warnings
+        );
+        // Runs past the image: clamped when derived, refused when beyond any frame.
+        let (mut a0, _, _) = edited(&f0);
+        a0.objects[0].added = vec![[400_000, 50]];
+        let d = a0.derive(&f0.frame, &f0.analysis, &f0.regions);
+        let n = f0.frame.depth.metres.len() as u32;
+        assert!(d.regions.iter().all(|r| r.pixels.iter().all(|&p| p < n)));
+        a0.objects[0].added = vec![[0, u32::MAX]];
+        let d = a0.derive(&f0.frame, &f0.analysis, &f0.regions);
+        assert!(d.regions.iter().all(|r| r.pixels.len() <= n as usize));
+        let path = folder.annotation_path(&f0.frame.source.name);
+        std::fs::write(&path, support_graph::graph::store::annotation_json(&a0)).unwrap();
+        let e = support_graph::graph::store::read_annotation(&path).unwrap_err();
+        assert!(e.to_string().contains("objects[0].added"), "{e}");
+    }
+
     /// Every model trained from an annotation folder records the folder and the frames in
     /// its file; progress reaches the end.
     #[test]
@@ -530,7 +586,18 @@ mod command_line {
         assert!(text.contains("2 frames in both"), "{text}");
         assert!(text.contains("objects only"), "{text}");
         assert!(!text.contains("support accuracy 1.000"), "{text}");
-        let (ok, same) = run(&["annotations", &pa, "--against", &pa]);
+        // One folder against itself is refused; against a copy of itself it agrees fully.
+        let (ok, refused) = run(&["annotations", &pa, "--against", &pa]);
+        assert!(!ok && refused.contains("one folder"), "{refused}");
+        let copy = dir.path().join("a-copy");
+        std::fs::create_dir_all(&copy).unwrap();
+        for e in std::fs::read_dir(&a.dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_file() {
+                std::fs::copy(&p, copy.join(p.file_name().unwrap())).unwrap();
+            }
+        }
+        let (ok, same) = run(&["annotations", &pa, "--against", copy.to_str().unwrap()]);
         assert!(ok, "{same}");
         assert!(
             same.contains("support accuracy 1.000, with type 1.000"),

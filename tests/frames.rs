@@ -114,6 +114,12 @@ fn folder_frames_round_trip() {
     let ds = open_dataset(dir.path()).expect("folder dataset");
     assert_eq!(ds.len(), 1);
     assert_eq!(ds.frames()[0].name, "f0");
+    // A frame is named by its frame.json, not its folder (`generate` writes synth-1-0000 into
+    // 0000): the name its graphs and annotations are saved under.
+    let other = tempfile::tempdir().expect("tempdir");
+    write_frame(&f, &other.path().join("0007")).expect("write");
+    let ds = open_dataset(other.path()).expect("folder dataset");
+    assert_eq!(ds.frames()[0].name, "f0");
 }
 
 fn write_u16(path: &std::path::Path, w: u32, h: u32, v: u16) {

@@ -277,7 +277,12 @@ fn the_folder_holds_the_generated_rooms_with_the_second_rows() {
             .map(|i| i.name.clone())
             .collect::<Vec<_>>()
     };
-    let expect = |ks: &[usize]| ks.iter().map(|&k| format!("{k:04}")).collect::<Vec<_>>();
+    // Frames are named by their frame.json (the generated rooms' names), not their folders.
+    let expect = |ks: &[usize]| {
+        ks.iter()
+            .map(|&k| format!("synth-{}-{k:04}", f.seed))
+            .collect::<Vec<_>>()
+    };
     assert_eq!(names(train.as_ref()), expect(&f.train));
     assert_eq!(names(test.as_ref()), expect(&f.test));
 }

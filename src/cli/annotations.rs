@@ -31,17 +31,31 @@ pub fn run(a: &AnnotationsArgs) -> Result<()> {
     if !a.dir.is_dir() {
         bail!("{}: not an annotation folder", a.dir.display());
     }
-    let c = Campaign::of(&AnnotationFolder::new(&a.dir))
-        .with_context(|| format!("reading {}", a.dir.display()))?;
-    let total = match &a.data {
+    let dataset = match &a.data {
         Some(d) => Some(
-            support_graph::open_dataset(d)
-                .with_context(|| format!("opening {}", d.display()))?
-                .len(),
+            support_graph::open_dataset(d).with_context(|| format!("opening {}", d.display()))?,
         ),
         None => None,
     };
+    let names: Option<std::collections::BTreeSet<String>> = dataset
+        .as_ref()
+        .map(|d| d.frames().iter().map(|f| f.name.clone()).collect());
+    let (c, left_out) = Campaign::of_frames(&AnnotationFolder::new(&a.dir), names.as_ref())
+        .with_context(|| format!("reading {}", a.dir.display()))?;
+    let total = dataset.as_ref().map(|d| d.len());
     println!("{}:", a.dir.display());
+    if !left_out.is_empty() {
+        println!(
+            "  {} entries of status.json name no frame of the dataset, left out: {}",
+            left_out.len(),
+            left_out
+                .iter()
+                .take(10)
+                .cloned()
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
     match total {
         Some(n) => println!(
             "  frames verified {} of {n}, edited but not verified {}, not started {}",
@@ -78,18 +92,29 @@ pub fn run(a: &AnnotationsArgs) -> Result<()> {
         if !other.is_dir() {
             bail!("--against {}: not an annotation folder", other.display());
         }
+        if std::fs::canonicalize(&a.dir).ok() == std::fs::canonicalize(other).ok() {
+            bail!(
+                "{} and --against {} are one folder: it would agree with itself",
+                a.dir.display(),
+                other.display()
+            );
+        }
         let g = agreement(&a.dir, other, &CompareConfig::default())
             .with_context(|| format!("comparing {} with {}", a.dir.display(), other.display()))?;
         println!(
-            "agreement of {} against {}: {} frames in both, {} only in the first, {} only in the second",
+            "agreement of {} against {}: {} frames in both ({} verified in both, the others edited or inferred in one), {} only in the first, {} only in the second",
             a.dir.display(),
             other.display(),
             g.frames,
+            g.verified_both,
             g.only_first.len(),
             g.only_second.len()
         );
         for u in &g.unreadable {
             println!("  left out: {u}");
+        }
+        for d in &g.other_dataset {
+            println!("  warning: {d}: check that they are one frame");
         }
         if g.frames > 0 {
             println!(

@@ -573,7 +573,10 @@ fn print_tables(
         "paper, NYUv2", 0.19, 0.16, 0.20, 0.07, 0.41, 0.15
     );
     println!();
-    println!("time per frame, ms (median, 95th percentile; {threads} threads over frames)");
+    println!(
+        "time per frame, ms (median, 95th percentile; {threads} thread{} over frames; the label-regions frame line adds up geometry + label regions, features + problem, LP and graph frame by frame)",
+        if threads == 1 { "" } else { "s" }
+    );
     for (s, name) in STAGES.iter().enumerate() {
         let mut v: Vec<f64> = frames.iter().map(|f| f.times[s]).collect();
         println!(

@@ -297,8 +297,10 @@ pub fn run(a: &InferArgs) -> Result<()> {
     let mut integral = 0;
     let mut lp_failed = 0;
     let mut frames = 0;
+    let mut without_depth = 0;
     for (inf, score, _) in results {
         frames += 1;
+        without_depth += usize::from(inf.flags.iter().any(|f| f.contains("no usable depth")));
         integral += usize::from(inf.optimality == support_graph::support::lp::Optimality::Integral);
         lp_failed += usize::from(inf.optimality == support_graph::support::lp::Optimality::Failed);
         total.add(score);
@@ -345,6 +347,11 @@ pub fn run(a: &InferArgs) -> Result<()> {
             "loaded, prepared and inferred (load, geometry, regions, inference, graph)"
         )
     );
+    if without_depth > 0 {
+        println!(
+            "  {without_depth} of the {frames} frames had no usable depth (their geometry is nearly free): the rate and projection run fast for a dataset with depth"
+        );
+    }
     if total.objects > 0 {
         println!(
             "support accuracy {:.3} (with type {:.3}) over {} annotated objects ({ACCURACY_DEFINITION}), {condition}",

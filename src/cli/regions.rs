@@ -460,7 +460,7 @@ fn accuracy(count: usize, seed: u64, source: Source, sim: &SimArgs) -> Result<()
     }
     let what = match source {
         Source::Automatic => "automatic regions (class-agnostic segmentation, no labels)",
-        _ => "detection-mode regions",
+        _ => "detection-mode regions (simulated detector: oracle-derived)",
     };
     println!("{what} on {count} generated frames (seed {seed}):");
     let line = |name: &str, sel: &dyn Fn(&(bool, f64, bool)) -> bool| {

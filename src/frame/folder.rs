@@ -341,11 +341,19 @@ impl FolderDataset {
         let mut frames = Vec::with_capacity(dirs.len());
         for (index, dir) in dirs.iter().enumerate() {
             let meta = read_meta(dir)?;
+            // The frame's own name (what its graphs, annotations and outputs are named by),
+            // the folder's where frame.json gives none.
+            let folder = || {
+                dir.file_name()
+                    .map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into())
+            };
             frames.push(FrameInfo {
                 index,
-                name: dir
-                    .file_name()
-                    .map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into()),
+                name: if meta.source.name.is_empty() {
+                    folder()
+                } else {
+                    meta.source.name.clone()
+                },
                 scene_type: meta
                     .scene_type
                     .as_deref()

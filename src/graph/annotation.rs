@@ -1124,12 +1124,16 @@ fn base_pixels(o: &AnnotatedObject, base: &[Region], taken: &[bool], w: usize) -
 /// took ([`AnnotatedObject::added`], [`AnnotatedObject::removed`]), ascending.
 fn pixels_of(o: &AnnotatedObject, base: &[Region], taken: &[bool], w: usize) -> Vec<u32> {
     let mut pixels = base_pixels(o, base, taken, w);
+    // Runs are kept to the image (`taken` has a flag a pixel): a hand-edited file's run past
+    // it would index out of the frame, a huge count take gigabytes.
+    let n = taken.len();
     if !o.removed.is_empty() {
-        let removed: std::collections::BTreeSet<u32> = from_runs(&o.removed).into_iter().collect();
+        let removed: std::collections::BTreeSet<u32> =
+            runs_within(&o.removed, n).into_iter().collect();
         pixels.retain(|p| !removed.contains(p));
     }
     if !o.added.is_empty() {
-        pixels.extend(from_runs(&o.added));
+        pixels.extend(runs_within(&o.added, n));
         pixels.sort_unstable();
         pixels.dedup();
     }
@@ -1154,6 +1158,15 @@ pub fn to_runs(pixels: &[u32]) -> Vec<[u32; 2]> {
 pub fn from_runs(runs: &[[u32; 2]]) -> Vec<u32> {
     runs.iter()
         .flat_map(|&[first, count]| first..first.saturating_add(count))
+        .collect()
+}
+
+/// [`from_runs`] of the pixels below `n` only.
+fn runs_within(runs: &[[u32; 2]], n: usize) -> Vec<u32> {
+    let n = u32::try_from(n).unwrap_or(u32::MAX);
+    runs.iter()
+        .filter(|&&[first, _]| first < n)
+        .flat_map(|&[first, count]| first..first.saturating_add(count).min(n))
         .collect()
 }
 

@@ -40,7 +40,26 @@ pub struct Campaign {
 impl Campaign {
     /// The campaign of an annotation folder (its `status.json`; none yet: all zero).
     pub fn of(folder: &AnnotationFolder) -> Result<Self, GraphError> {
-        let records = folder.records()?;
+        Ok(Self::of_frames(folder, None)?.0)
+    }
+
+    /// [`Self::of`] over the status entries of the frames `names` only (a dataset's), with
+    /// the names of the entries left out (frames renamed or removed, another dataset's).
+    pub fn of_frames(
+        folder: &AnnotationFolder,
+        names: Option<&std::collections::BTreeSet<String>>,
+    ) -> Result<(Self, Vec<String>), GraphError> {
+        let mut records = folder.records()?;
+        let mut left_out = Vec::new();
+        if let Some(names) = names {
+            records.retain(|k, _| {
+                let keep = names.contains(k);
+                if !keep {
+                    left_out.push(k.clone());
+                }
+                keep
+            });
+        }
         let mut c = Self::default();
         let mut times = Vec::new();
         let (mut sup, mut typ, mut cls, mut obj) = (0usize, 0usize, 0usize, 0usize);
@@ -72,7 +91,8 @@ impl Campaign {
             c.mean_seconds = Some(times.iter().sum::<f64>() / times.len() as f64);
             c.median_seconds = Some(crate::util::median(&mut times));
         }
-        Ok(c)
+        left_out.sort();
+        Ok((c, left_out))
     }
 }
 
@@ -80,8 +100,12 @@ impl Campaign {
 /// against the other's (`against`) as predictions against ground truth.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct Agreement {
-    /// Frames in both folders, compared.
+    /// Frames in both folders, compared, and how many of them are verified in both.
     pub frames: usize,
+    pub verified_both: usize,
+    /// Frames of one name whose two graphs name other datasets (compared: a dataset's path
+    /// differs between machines), and those of other frame indices (left out: not one frame).
+    pub other_dataset: Vec<String>,
     /// Frame names in one folder only.
     pub only_first: Vec<String>,
     pub only_second: Vec<String>,
@@ -152,8 +176,22 @@ pub fn agreement(
     let (mut ch, mut sp, mut nv) = (0.0, 0.0, 0.0);
     for (name, ga) in &a {
         let Some(gb) = b.get(name) else { continue };
+        if ga.frame.index != gb.frame.index {
+            out.unreadable.push(format!(
+                "{name}: frame {} of {} in the first, frame {} of {} in the second: not one frame, left out",
+                ga.frame.index, ga.frame.dataset, gb.frame.index, gb.frame.dataset
+            ));
+            continue;
+        }
+        if ga.frame.dataset != gb.frame.dataset {
+            out.other_dataset.push(format!(
+                "{name}: of {} in the first, of {} in the second",
+                ga.frame.dataset, gb.frame.dataset
+            ));
+        }
         let c = compare(ga, gb, cfg);
         out.frames += 1;
+        out.verified_both += usize::from(ga.provenance.verified && gb.provenance.verified);
         out.support.add(c.support);
         ch += c.cheeger;
         sp += c.spectral;

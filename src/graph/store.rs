@@ -287,7 +287,9 @@ impl AnnotationFolder {
         match crate::util::output::read_regular_string(&p) {
             Ok(text) => serde_json::from_str(&text).map_err(|e| GraphError::Format {
                 path: p.clone(),
-                message: format!("invalid status file: {e}"),
+                message: format!(
+                    "invalid status file: {e} (each frame's entry is \"edited\", \"verified\" or {{\"status\": ..., \"stats\": ...}})"
+                ),
             }),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(BTreeMap::new()),
             Err(e) => Err(io(&p)(e)),
@@ -347,5 +349,20 @@ pub fn read_annotation(path: &Path) -> Result<Option<Annotation>, GraphError> {
     }
     let a: Annotation = serde_path_to_error::deserialize(value)
         .map_err(|e| err(format!("{}: {}", e.path(), e.inner())))?;
+    // No frame opened has more pixels than the largest side squared: a run past that is a
+    // broken file (and a huge count would take gigabytes to expand).
+    let most = u64::from(crate::frame::max_frame_side()).pow(2);
+    for (k, o) in a.objects.iter().enumerate() {
+        for (what, runs) in [("added", &o.added), ("removed", &o.removed)] {
+            if let Some([first, count]) = runs
+                .iter()
+                .find(|&&[first, count]| u64::from(first) + u64::from(count) > most)
+            {
+                return Err(err(format!(
+                    "objects[{k}].{what}: the run [{first}, {count}] reaches past any frame ({most} pixels)"
+                )));
+            }
+        }
+    }
     Ok(Some(a))
 }

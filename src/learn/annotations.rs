@@ -82,8 +82,10 @@ pub fn plan(
         authored: vec![None; dataset.len()],
         ..AnnotationPlan::default()
     };
+    let mut claimed = BTreeSet::new();
     for info in dataset.frames() {
         let path = folder.annotation_path(&info.name);
+        claimed.insert(path.clone());
         let annotation = match read_annotation(&path) {
             Ok(Some(a)) => a,
             Ok(None) => {
@@ -132,6 +134,29 @@ pub fn plan(
                 source,
             });
         }
+    }
+    // Authored work that matches no frame (a frame renamed or removed, a folder of another
+    // dataset) is not silently left out.
+    let mut orphans: Vec<PathBuf> = std::fs::read_dir(&folder.dir)
+        .map(|rd| {
+            rd.filter_map(Result::ok)
+                .map(|e| e.path())
+                .filter(|p| {
+                    p.file_name()
+                        .and_then(|n| n.to_str())
+                        .is_some_and(|n| n.ends_with(".annotation.json"))
+                        && !claimed.contains(p)
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    orphans.sort();
+    for p in orphans {
+        out.warnings.push(format!(
+            "{}: matches no frame of {} (renamed or removed, or another dataset's): not read",
+            p.display(),
+            dataset.describe()
+        ));
     }
     out
 }
@@ -296,6 +321,10 @@ pub fn collect(
     };
     let mut samples = Vec::new();
     for (index, r) in results.into_iter().enumerate() {
+        let r = r.map(|(samples, warning)| {
+            report.warnings.extend(warning);
+            samples
+        });
         match r {
             Ok(Some((s, source))) => {
                 match source {
@@ -316,12 +345,16 @@ pub fn collect(
     Ok((samples, report))
 }
 
+/// One frame's samples and where its truth came from (`None` without any truth), and a
+/// warning where its annotation was not taken.
+type FrameOutcome = (Option<(FrameSamples, TruthSource)>, Option<String>);
+
 /// One frame's samples and where its truth came from; `None` without any truth.
 fn collect_one(
     dataset: &dyn Dataset,
     index: usize,
     authored: Option<&Authored>,
-) -> Result<Option<(FrameSamples, TruthSource)>, String> {
+) -> Result<FrameOutcome, String> {
     let name = || {
         dataset
             .frames()
@@ -335,16 +368,75 @@ fn collect_one(
             name()
         )
     })?;
-    let f = PreparedFrame::prepare(index, frame, truth.as_ref());
+    let mut f = PreparedFrame::prepare(index, frame, truth.as_ref());
+    let mut warning = None;
     if let Some(a) = authored {
-        return match authored_samples(f, &a.annotation) {
-            Ok(s) => Ok(Some((s, a.source))),
-            Err(e) => Err(format!("{}: {e}: skipped", a.path.display())),
-        };
+        // The annotation goes onto the regions it was made on, or not at all: then the frame
+        // falls back to the dataset's truth, with a warning.
+        match onto_recorded_regions(&mut f, &a.annotation) {
+            Ok(()) => {
+                return match authored_samples(f, &a.annotation) {
+                    Ok(s) => Ok((Some((s, a.source)), None)),
+                    Err(e) => Err(format!("{}: {e}: skipped", a.path.display())),
+                };
+            }
+            Err(e) => {
+                warning = Some(format!(
+                    "{}: {e}: not taken; the frame's own truth, if any, is used",
+                    a.path.display()
+                ));
+            }
+        }
     }
     let s = FrameSamples::new(&f);
-    Ok(s.has_support_annotation()
-        .then_some((s, TruthSource::Dataset)))
+    Ok((
+        s.has_support_annotation()
+            .then_some((s, TruthSource::Dataset)),
+        warning,
+    ))
+}
+
+/// Gives `f` the regions `a` was made on where training can rebuild them (label regions
+/// as prepared; the automatic segmentation with the recorded settings, the room aligned
+/// without the labels' cue, as the viewer opens a frame without labels), checked as the
+/// viewer checks them ([`Annotation::check_regions`]: origin, count and fingerprint). `f` is
+/// left as it was on an error.
+fn onto_recorded_regions(f: &mut PreparedFrame, a: &Annotation) -> Result<(), String> {
+    use crate::graph::annotation::{RegionBasis, RegionOrigin};
+    let (w, h) = (f.frame.width(), f.frame.height());
+    match &a.regions.origin {
+        RegionOrigin::Labels => {
+            let basis = RegionBasis::of(RegionOrigin::Labels, &f.regions, w, h);
+            a.check_regions(&basis).map_err(|e| e.to_string())
+        }
+        RegionOrigin::Automatic { settings } => {
+            let analysis =
+                crate::geometry::analyse(&f.frame, None, &crate::geometry::AlignConfig::default());
+            let geo = crate::regions::FrameGeometry {
+                cloud: &analysis.cloud,
+                normals: &analysis.normals,
+                alignment: &analysis.alignment,
+            };
+            let regions = crate::regions::segment::automatic_regions(
+                &f.frame,
+                &geo,
+                settings,
+                &crate::regions::RegionConfig::default(),
+            );
+            let basis = RegionBasis::of(a.regions.origin.clone(), &regions, w, h);
+            a.check_regions(&basis).map_err(|e| e.to_string())?;
+            f.use_detected(crate::pipeline::DetectedFrame {
+                analysis,
+                regions,
+                warnings: Vec::new(),
+            });
+            Ok(())
+        }
+        RegionOrigin::Detections { .. } => Err(format!(
+            "it was made on {}, which training does not rebuild (label and automatic regions only)",
+            a.regions.origin
+        )),
+    }
 }
 
 /// What an annotation-trained model set records of its training data.
@@ -399,7 +491,7 @@ pub fn train_from_annotations(
     let samples_seconds = t.elapsed().as_secs_f64();
     if samples.is_empty() {
         return Err(LearnError::Invalid(format!(
-            "{}: no frame to train on: {} frames without an annotation taken or the dataset's truth{}",
+            "{}: no frame to train on: {} frames without an annotation taken or the dataset's truth{}{}",
             folder.dir.display(),
             report.skipped.len(),
             if report.not_verified.is_empty() {
@@ -409,7 +501,12 @@ pub fn train_from_annotations(
                     ", {} annotated but not verified (take them with --include-edited)",
                     report.not_verified.len()
                 )
-            }
+            },
+            report.warnings.iter().fold(String::new(), |mut s, w| {
+                s.push_str("\n  ");
+                s.push_str(w);
+                s
+            })
         )));
     }
     if cancel.load(Ordering::Relaxed) {
