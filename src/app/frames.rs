@@ -171,8 +171,27 @@ impl ViewerApp {
         r: &FrameResult,
     ) -> (Annotation, bool, Option<String>) {
         let name = r.frame.source.name.clone();
-        let mut refused = None;
-        if let Some(a) = self.pending.remove(&r.index) {
+        // Files are named by the frame's name: two frames of one name would share them.
+        let namesake = self
+            .dataset
+            .frames()
+            .iter()
+            .find(|f| f.index != r.index && f.name == name)
+            .map(|f| f.index);
+        let mut refused = namesake.map(|other| {
+            format!(
+                "frames {} and {} are both named {name:?}, so their annotations would share one file (rename one in its frame.json)",
+                r.index.min(other),
+                r.index.max(other)
+            )
+        });
+        if let Some(why) = &refused {
+            self.tell_error(format!("{why}: saving refused"));
+        }
+        if refused.is_some() {
+            // Neither the saved annotation nor unsaved edits of that name are this frame's
+            // for certain.
+        } else if let Some(a) = self.pending.remove(&r.index) {
             match a.check_regions(&r.basis) {
                 Ok(()) => return (a, true, None),
                 Err(e) => {

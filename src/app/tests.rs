@@ -913,3 +913,55 @@ fn the_cut_splits_the_selected_object_and_the_brush_moves_pixels() {
     assert!(ed.can_undo());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Two frames of one name would share their annotation files: the viewer opens them but
+/// refuses to save either (and autosaves nothing), saying why.
+#[test]
+fn frames_of_one_name_are_never_saved_over_each_other() {
+    let dir = folder("namesakes");
+    let data = dir.join("data");
+    for k in 0..2 {
+        let frame =
+            support_graph::synth::generate(1, k, &support_graph::synth::SynthConfig::default());
+        let d = data.join(format!("{k:04}"));
+        support_graph::synth::write(&frame, &d).unwrap();
+        let meta = d.join("frame.json");
+        let mut v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&meta).unwrap()).unwrap();
+        v["source"]["name"] = "kitchen".into();
+        std::fs::write(&meta, v.to_string()).unwrap();
+    }
+    let dataset: Arc<dyn support_graph::frame::Dataset> =
+        Arc::from(support_graph::open_dataset(&data).unwrap());
+    let annotations = dir.join("annotations");
+    let mut app = ViewerApp::new(
+        dataset,
+        Models::shipped().map_err(|e| e.to_string()),
+        Settings::default(),
+        support_graph::graph::store::AnnotationFolder::new(&annotations),
+    );
+    app.autosave_after = 0.0;
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1400.0, 820.0))
+        .build_ui_state(|ui, app: &mut ViewerApp| app.show(ui), app);
+    wait_for(&mut harness, "kitchen: ");
+    let refused = harness
+        .state()
+        .editor
+        .as_ref()
+        .and_then(|e| e.refused.clone())
+        .unwrap_or_default();
+    assert!(refused.contains("both named \"kitchen\""), "{refused:?}");
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
+    harness.run();
+    let written: Vec<_> = std::fs::read_dir(&annotations)
+        .map(|rd| rd.filter_map(Result::ok).map(|e| e.path()).collect())
+        .unwrap_or_default();
+    assert!(
+        written
+            .iter()
+            .all(|p| !p.to_string_lossy().contains("kitchen")),
+        "{written:?}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
