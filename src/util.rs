@@ -31,20 +31,36 @@ pub fn hypot_finite(x: f32, y: f32) -> f32 {
 /// Writes `bytes` to `path` atomically: a temporary file beside it, flushed to disk, then
 /// renamed over the target, so a failure never leaves a half-written file behind. A link is
 /// written through (its target replaced, the link kept); a file replaced keeps its
-/// permissions; a pipe or character device (`/dev/stdout`, a FIFO) is written to as it is,
+/// permissions. The process's own streams (`/dev/stdout`, `/dev/stderr`, `/dev/fd/1`) are
+/// written to as streams, whatever they are redirected to (a pipe, a file appended to); any
+/// other path under `/dev` or `/proc`, a pipe or a character device is written to in place,
 /// never replaced; a folder, socket or block device is refused.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let target = link_target(path)?;
-    if let Ok(meta) = std::fs::metadata(&target) {
+    match std_stream(path) {
+        Some(1) => return std::io::stdout().lock().write_all(bytes),
+        Some(_) => return std::io::stderr().lock().write_all(bytes),
+        None => {}
+    }
+    let special = path.starts_with("/dev") || path.starts_with("/proc");
+    if let Ok(meta) = std::fs::metadata(path) {
         let kind = meta.file_type();
         if kind.is_dir() {
             return Err(std::io::Error::other("is a folder, expected a file"));
         }
-        if !kind.is_file() {
-            return write_stream(&target, kind, bytes);
+        if !kind.is_file() || special {
+            return write_stream(path, kind, bytes);
         }
     }
-    replace_file(&target, bytes)
+    replace_file(&link_target(path)?, bytes)
+}
+
+/// 1 or 2 where `path` names this process's standard output or error.
+fn std_stream(path: &Path) -> Option<u8> {
+    match path.to_str()? {
+        "/dev/stdout" | "/dev/fd/1" | "/proc/self/fd/1" => Some(1),
+        "/dev/stderr" | "/dev/fd/2" | "/proc/self/fd/2" => Some(2),
+        _ => None,
+    }
 }
 
 /// The file `path` names, following links (to a target that may not exist yet).
@@ -66,13 +82,13 @@ fn link_target(path: &Path) -> std::io::Result<std::path::PathBuf> {
     Err(std::io::Error::other("too many levels of links"))
 }
 
-/// Writes to a pipe or character device in place; anything else that is not a regular
-/// file is refused.
+/// Writes to a pipe or character device (or a file under `/dev` or `/proc`) in place;
+/// anything else that is not a regular file is refused.
 fn write_stream(path: &Path, kind: std::fs::FileType, bytes: &[u8]) -> std::io::Result<()> {
     #[cfg(unix)]
     {
         use std::os::unix::fs::FileTypeExt;
-        if kind.is_fifo() || kind.is_char_device() {
+        if kind.is_fifo() || kind.is_char_device() || kind.is_file() {
             let mut f = std::fs::OpenOptions::new().write(true).open(path)?;
             return f.write_all(bytes);
         }

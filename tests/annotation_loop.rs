@@ -329,6 +329,11 @@ mod from_annotations {
         std::fs::write(&path, support_graph::graph::store::annotation_json(&a0)).unwrap();
         let e = support_graph::graph::store::read_annotation(&path).unwrap_err();
         assert!(e.to_string().contains("objects[0].added"), "{e}");
+        // Overlapping runs (a file the viewer never writes) are refused too.
+        a0.objects[0].added = vec![[10, 5], [12, 3]];
+        std::fs::write(&path, support_graph::graph::store::annotation_json(&a0)).unwrap();
+        let e = support_graph::graph::store::read_annotation(&path).unwrap_err();
+        assert!(e.to_string().contains("overlaps"), "{e}");
     }
 
     /// Every model trained from an annotation folder records the folder and the frames in

@@ -196,6 +196,9 @@ fn models_from_cached_samples_are_identical() {
     // Another dataset in the same folder: its own frames' samples, never the cached ones of
     // the same index (the folder is emptied and claimed by the other dataset).
     let other = SynthDataset::new(33, 3, SynthConfig::default());
+    // Files of the folder that are not the cache's own stay.
+    std::fs::write(dir.path().join("notes.samples"), b"mine").unwrap();
+    std::fs::write(dir.path().join("frame-x.samples"), b"mine").unwrap();
     let fresh: Vec<FrameSamples> = load_annotated(&other, &[0, 1, 2], &|| {})
         .map(|f| samples_of(&f))
         .unwrap();
@@ -211,6 +214,9 @@ fn models_from_cached_samples_are_identical() {
     assert!(
         !cache_file(dir.path(), 5).exists(),
         "the other dataset's samples stayed"
+    );
+    assert!(
+        dir.path().join("notes.samples").is_file() && dir.path().join("frame-x.samples").is_file()
     );
 }
 

@@ -953,10 +953,25 @@ fn frames_of_one_name_are_never_saved_over_each_other() {
         .unwrap_or_default();
     assert!(refused.contains("both named \"kitchen\""), "{refused:?}");
     harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
+    // An edit waiting for its autosave (the wait is 0 here): nothing is autosaved either.
+    if let Some(ed) = harness.state_mut().editor.as_mut() {
+        ed.since_autosave = true;
+        ed.dirty = true;
+    }
     harness.run();
-    let written: Vec<_> = std::fs::read_dir(&annotations)
-        .map(|rd| rd.filter_map(Result::ok).map(|e| e.path()).collect())
-        .unwrap_or_default();
+    harness.run();
+    let mut written = Vec::new();
+    let mut dirs = vec![annotations.clone()];
+    while let Some(d) = dirs.pop() {
+        for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                dirs.push(p);
+            } else {
+                written.push(p);
+            }
+        }
+    }
     assert!(
         written
             .iter()

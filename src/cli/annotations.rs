@@ -92,7 +92,9 @@ pub fn run(a: &AnnotationsArgs) -> Result<()> {
         if !other.is_dir() {
             bail!("--against {}: not an annotation folder", other.display());
         }
-        if std::fs::canonicalize(&a.dir).ok() == std::fs::canonicalize(other).ok() {
+        if let (Ok(x), Ok(y)) = (std::fs::canonicalize(&a.dir), std::fs::canonicalize(other))
+            && x == y
+        {
             bail!(
                 "{} and --against {} are one folder: it would agree with itself",
                 a.dir.display(),

@@ -272,8 +272,8 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
     if !(a.iou > 0.0 && a.iou <= 1.0) {
         bail!("--iou {}: the box IoU threshold must be in (0, 1]", a.iou);
     }
-    if std::fs::canonicalize(&a.pred).ok()
-        == Some(&a.gt).and_then(|g| std::fs::canonicalize(g).ok())
+    if let (Ok(p), Ok(g)) = (std::fs::canonicalize(&a.pred), std::fs::canonicalize(&a.gt))
+        && p == g
     {
         bail!(
             "--pred {} and --gt {} are one folder: the predictions would be scored against themselves",

@@ -198,6 +198,11 @@ pub fn run(a: &InferArgs) -> Result<()> {
     for out in a.out.iter().chain(&a.truth_out) {
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     }
+    let stems = if a.out.is_some() || a.truth_out.is_some() {
+        frame_stems(dataset.as_ref(), &indices)
+    } else {
+        BTreeMap::new()
+    };
     let bar = progress(indices.len(), "inferring");
     let threads = super::thread_count(a.threads);
     let started = std::time::Instant::now();
@@ -292,6 +297,7 @@ pub fn run(a: &InferArgs) -> Result<()> {
         a.out.as_deref(),
         a.truth_out.as_deref(),
         &inputs,
+        &stems,
     )?;
     let mut total = SupportScore::default();
     let mut integral = 0;
@@ -384,25 +390,46 @@ struct FrameOutputs {
     truth: Option<String>,
 }
 
-/// Writes each frame's files under a name of its own ([`UniqueStems`]), warning where two
-/// frames share a name, never onto an input.
+/// The file stem of each frame of a run, handed out in frame order over every frame asked
+/// for ([`UniqueStems`]; a frame that fails keeps its stem, so the others' names do not
+/// depend on it), warning where two frames share a name.
+fn frame_stems(
+    dataset: &dyn support_graph::frame::Dataset,
+    indices: &[usize],
+) -> BTreeMap<usize, String> {
+    let mut stems = UniqueStems::new();
+    let mut first: BTreeMap<String, usize> = BTreeMap::new();
+    let mut out = BTreeMap::new();
+    for &index in indices {
+        let name = dataset
+            .frames()
+            .get(index)
+            .map_or_else(String::new, |f| f.name.clone());
+        let (stem, renamed) = stems.claim(&name);
+        let earlier = *first.entry(name.clone()).or_insert(index);
+        if renamed {
+            eprintln!(
+                "warning: frames {earlier} and {index} are both named {name:?}; frame {index}'s files are {stem}.*"
+            );
+        }
+        out.insert(index, stem);
+    }
+    out
+}
+
+/// Writes each frame's files under its stem ([`frame_stems`]), never onto an input.
 fn write_outputs<'a>(
     frames: impl Iterator<Item = &'a mut FrameOutputs>,
     out: Option<&Path>,
     truth_out: Option<&Path>,
     inputs: &Inputs,
+    stems: &BTreeMap<usize, String>,
 ) -> Result<()> {
-    let mut stems = UniqueStems::new();
-    let mut first: BTreeMap<String, usize> = BTreeMap::new();
     for f in frames {
-        let (stem, renamed) = stems.claim(&f.name);
-        let earlier = *first.entry(f.name.clone()).or_insert(f.index);
-        if renamed {
-            eprintln!(
-                "warning: frames {earlier} and {} are both named {:?}; frame {}'s files are {stem}.*",
-                f.index, f.name, f.index
-            );
-        }
+        let stem = stems
+            .get(&f.index)
+            .cloned()
+            .unwrap_or_else(|| support_graph::util::names::file_stem(&f.name));
         let files = [
             (out, "support", f.support.take()),
             (out, "graph", f.graph.take()),

@@ -64,11 +64,17 @@ pub fn fingerprint(d: &dyn Dataset) -> String {
         }
     };
     eat(env!("CARGO_PKG_VERSION").as_bytes());
-    eat(d.describe().as_bytes());
+    let sources = d.sources();
+    // The description names the path as typed (`./x` or `x`): only a dataset without files
+    // (generated rooms) is known by it; the others by their files, canonical.
+    if sources.is_empty() {
+        eat(d.describe().as_bytes());
+    }
     for f in d.frames() {
         eat(f.name.as_bytes());
     }
-    for p in d.sources() {
+    for p in sources {
+        let p = std::fs::canonicalize(&p).unwrap_or(p);
         eat(p.to_string_lossy().as_bytes());
         let meta = std::fs::metadata(&p).ok();
         eat(&meta

@@ -391,6 +391,13 @@ impl Dataset for FolderDataset {
         if frame.source.dataset.is_empty() {
             frame.source.dataset = self.root.display().to_string();
         }
+        // A frame.json without a name: the listing's (the folder's), so that the frame's
+        // files are named as the dataset lists it.
+        if frame.source.name.is_empty()
+            && let Some(info) = self.frames.get(index)
+        {
+            frame.source.name.clone_from(&info.name);
+        }
         Ok(frame)
     }
 

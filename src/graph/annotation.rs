@@ -379,7 +379,6 @@ impl Annotation {
                     env!("CARGO_PKG_VERSION"),
                     inference.method
                 )),
-                oracle: inference.oracle(),
                 ..Provenance::default()
             },
         )

@@ -103,8 +103,8 @@ pub struct Agreement {
     /// Frames in both folders, compared, and how many of them are verified in both.
     pub frames: usize,
     pub verified_both: usize,
-    /// Frames of one name whose two graphs name other datasets (compared: a dataset's path
-    /// differs between machines), and those of other frame indices (left out: not one frame).
+    /// Frames of one name whose two graphs name other datasets or frame indices (compared:
+    /// both depend on what was opened, a path or a file of the dataset).
     pub other_dataset: Vec<String>,
     /// Frame names in one folder only.
     pub only_first: Vec<String>,
@@ -176,17 +176,12 @@ pub fn agreement(
     let (mut ch, mut sp, mut nv) = (0.0, 0.0, 0.0);
     for (name, ga) in &a {
         let Some(gb) = b.get(name) else { continue };
-        if ga.frame.index != gb.frame.index {
-            out.unreadable.push(format!(
-                "{name}: frame {} of {} in the first, frame {} of {} in the second: not one frame, left out",
-                ga.frame.index, ga.frame.dataset, gb.frame.index, gb.frame.dataset
-            ));
-            continue;
-        }
-        if ga.frame.dataset != gb.frame.dataset {
+        // A frame's index and dataset path depend on what was opened (NYU 433 is frame 0
+        // of the samples, 432 of the .mat): told, not left out.
+        if ga.frame.index != gb.frame.index || ga.frame.dataset != gb.frame.dataset {
             out.other_dataset.push(format!(
-                "{name}: of {} in the first, of {} in the second",
-                ga.frame.dataset, gb.frame.dataset
+                "{name}: frame {} of {} in the first, frame {} of {} in the second",
+                ga.frame.index, ga.frame.dataset, gb.frame.index, gb.frame.dataset
             ));
         }
         let c = compare(ga, gb, cfg);

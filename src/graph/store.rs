@@ -351,15 +351,29 @@ pub fn read_annotation(path: &Path) -> Result<Option<Annotation>, GraphError> {
         .map_err(|e| err(format!("{}: {}", e.path(), e.inner())))?;
     // No frame opened has more pixels than the largest side squared: a run past that is a
     // broken file (and a huge count would take gigabytes to expand).
+    // Runs are ascending and disjoint (as the viewer writes them), and no object's pixels,
+    // nor all objects' together (each pixel is one object's), outnumber a frame's.
     let most = u64::from(crate::frame::max_frame_side()).pow(2);
+    let mut totals = [0_u64; 2];
     for (k, o) in a.objects.iter().enumerate() {
-        for (what, runs) in [("added", &o.added), ("removed", &o.removed)] {
-            if let Some([first, count]) = runs
-                .iter()
-                .find(|&&[first, count]| u64::from(first) + u64::from(count) > most)
-            {
+        for (t, (what, runs)) in [("added", &o.added), ("removed", &o.removed)]
+            .into_iter()
+            .enumerate()
+        {
+            let mut end = 0_u64;
+            for &[first, count] in runs {
+                let (first, count) = (u64::from(first), u64::from(count));
+                if first < end || first + count > most {
+                    return Err(err(format!(
+                        "objects[{k}].{what}: the run [{first}, {count}] overlaps the one before or reaches past any frame ({most} pixels)"
+                    )));
+                }
+                end = first + count;
+                totals[t] += count;
+            }
+            if totals[t] > most {
                 return Err(err(format!(
-                    "objects[{k}].{what}: the run [{first}, {count}] reaches past any frame ({most} pixels)"
+                    "objects[..].{what}: more pixels than any frame has ({most})"
                 )));
             }
         }

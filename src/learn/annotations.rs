@@ -83,9 +83,29 @@ pub fn plan(
         ..AnnotationPlan::default()
     };
     let mut claimed = BTreeSet::new();
+    // A name two frames share names one file: whose it is cannot be told (the viewer refuses
+    // to save such frames).
+    let mut seen = BTreeSet::new();
+    let shared: BTreeSet<&str> = dataset
+        .frames()
+        .iter()
+        .filter(|f| !seen.insert(f.name.as_str()))
+        .map(|f| f.name.as_str())
+        .collect();
     for info in dataset.frames() {
         let path = folder.annotation_path(&info.name);
         claimed.insert(path.clone());
+        if shared.contains(info.name.as_str()) {
+            if path.is_file() {
+                out.warnings.push(format!(
+                    "{}: more than one frame of the dataset is named {:?}, so the file cannot be told to be frame {}'s: not read for it",
+                    path.display(),
+                    info.name,
+                    info.index
+                ));
+            }
+            continue;
+        }
         let annotation = match read_annotation(&path) {
             Ok(Some(a)) => a,
             Ok(None) => {

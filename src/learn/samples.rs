@@ -211,7 +211,13 @@ fn claim_cache(dir: &Path, key: &str) -> Result<(), LearnError> {
     let entries = std::fs::read_dir(dir).map_err(|e| err(dir, e))?;
     for e in entries {
         let p = e.map_err(|e| err(dir, e))?.path();
-        if p.extension().is_some_and(|x| x == "samples") {
+        // Only the files `cache_file` names (frame-NNNNN.samples), nothing else the folder holds.
+        let ours = p.file_name().and_then(|n| n.to_str()).is_some_and(|n| {
+            n.strip_prefix("frame-")
+                .and_then(|n| n.strip_suffix(".samples"))
+                .is_some_and(|k| !k.is_empty() && k.bytes().all(|b| b.is_ascii_digit()))
+        });
+        if ours {
             std::fs::remove_file(&p).map_err(|e| err(&p, e))?;
         }
     }

@@ -47,6 +47,8 @@ pub fn read_bytes(bytes: &[u8]) -> Result<Vec<(String, MatValue)>, String> {
         pos: 128,
         little,
     };
+    // The bound holds over the whole file, not per element: many small bombs add up.
+    let mut inflated_total = 0_u64;
     while r.pos < bytes.len() {
         let at = r.pos;
         let (kind, data) = r
@@ -54,8 +56,9 @@ pub fn read_bytes(bytes: &[u8]) -> Result<Vec<(String, MatValue)>, String> {
             .map_err(|e| format!("data element at byte {at}: {e}"))?;
         let (name, value) = match kind {
             MI_COMPRESSED => {
-                let inflated =
-                    inflate(data).map_err(|e| format!("compressed element at byte {at}: {e}"))?;
+                let inflated = inflate(data, MAX_INFLATED - inflated_total)
+                    .map_err(|e| format!("compressed element at byte {at}: {e}"))?;
+                inflated_total += inflated.len() as u64;
                 let mut inner = Reader {
                     data: &inflated,
                     pos: 0,
@@ -101,15 +104,16 @@ const MI_UTF8: u32 = 16;
 const MI_UTF16: u32 = 17;
 const MI_UTF32: u32 = 18;
 
-fn inflate(data: &[u8]) -> Result<Vec<u8>, String> {
+/// A zlib stream inflated, refused past `room` bytes (what is left of [`MAX_INFLATED`]).
+fn inflate(data: &[u8], room: u64) -> Result<Vec<u8>, String> {
     let mut out = Vec::new();
     flate2::read::ZlibDecoder::new(data)
-        .take(MAX_INFLATED + 1)
+        .take(room + 1)
         .read_to_end(&mut out)
         .map_err(|e| format!("bad zlib stream: {e}"))?;
-    if out.len() as u64 > MAX_INFLATED {
+    if out.len() as u64 > room {
         return Err(format!(
-            "inflates to more than {} MiB; refusing (a v5 file of splits or support labels is a few MiB)",
+            "inflates the file to more than {} MiB; refusing (a v5 file of splits or support labels is a few MiB)",
             MAX_INFLATED >> 20
         ));
     }
