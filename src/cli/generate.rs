@@ -77,12 +77,18 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
         scene_type,
         ..SynthConfig::default()
     };
+    let Some(end) = args.first.checked_add(args.count) else {
+        bail!(
+            "--first {} with --count {}: past the largest frame index",
+            args.first,
+            args.count
+        );
+    };
     if args.count == 0 {
         eprintln!("warning: --count 0: no frame to generate");
     }
     if !args.force
-        && let Some(k) = (args.first..args.first + args.count)
-            .find(|k| args.out.join(format!("{k:04}")).exists())
+        && let Some(k) = (args.first..end).find(|k| args.out.join(format!("{k:04}")).exists())
     {
         bail!(
             "{}: frame {k:04} is already there; give --first past the frames there, another folder, or --force to replace them",
@@ -98,7 +104,7 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
     );
     let start = Instant::now();
     let mut generating = std::time::Duration::ZERO;
-    for k in args.first..args.first + args.count {
+    for k in args.first..end {
         let t = Instant::now();
         let frame = synth::generate(args.seed, k, &cfg);
         generating += t.elapsed();
