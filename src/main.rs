@@ -58,7 +58,33 @@ enum Command {
     Load(cli::info::LoadArgs),
 }
 
-fn main() -> Result<()> {
+fn main() -> std::process::ExitCode {
+    match run() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("Error: {}", error_report(&e));
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+/// The error and its causes, each said once: a cause whose text the message before it
+/// already holds (an error that names its source in its own message) is not repeated.
+fn error_report(e: &anyhow::Error) -> String {
+    let mut out = e.to_string();
+    let mut before = out.clone();
+    for cause in e.chain().skip(1) {
+        let text = cause.to_string();
+        if !before.contains(&text) {
+            out.push_str("\n  caused by: ");
+            out.push_str(&text);
+        }
+        before = text;
+    }
+    out
+}
+
+fn run() -> Result<()> {
     let args = Args::parse();
     support_graph::frame::set_max_frame_side(args.max_frame_side);
     let Some(command) = args.command else {
