@@ -989,3 +989,23 @@ fn a_bad_frame_loses_no_other_frame_and_bad_configurations_are_named() {
         "{msg}"
     );
 }
+
+// Shards of one run writing to one folder name the frames alike: two frames of one name in
+// different shards keep a file each.
+#[test]
+fn shards_sharing_an_output_folder_keep_namesakes_apart() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let (data, frames) = generated(tmp.path(), 2);
+    for f in &frames {
+        edit_meta(f, |v| v["source"]["name"] = "twin".into());
+    }
+    let out = tmp.path().join("out");
+    for shard in ["1/2", "2/2"] {
+        ok(&["infer", s(&data), "--shard", shard, "--out", s(&out)]);
+    }
+    let graphs: Vec<String> = names_in(&out)
+        .into_iter()
+        .filter(|n| n.ends_with(".graph.json"))
+        .collect();
+    assert_eq!(graphs.len(), 2, "{graphs:?}");
+}

@@ -183,6 +183,9 @@ pub fn run(a: &InferArgs) -> Result<()> {
         .into_iter()
         .map(|k| all[k])
         .collect();
+    // Every shard names the frames of the whole run alike, so shards sharing an --out
+    // never write two frames of one name to one file.
+    let run_frames = indices.clone();
     if let Some(s) = &a.shard {
         let (k, n) = parse_shard(s)?;
         indices = indices
@@ -199,7 +202,7 @@ pub fn run(a: &InferArgs) -> Result<()> {
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     }
     let stems = if a.out.is_some() || a.truth_out.is_some() {
-        frame_stems(dataset.as_ref(), &indices)
+        frame_stems(dataset.as_ref(), &run_frames)
     } else {
         BTreeMap::new()
     };
