@@ -292,11 +292,9 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
     // Every file of both folders, the unreadable ones too.
     inputs.add([&a.pred, &a.gt]);
     let repeated = repeated_names([pred_files.as_slice(), gt_files.as_slice()]);
-    // Predictions made with ground truth in their input: the report says so.
-    let oracles: std::collections::BTreeSet<String> = pred_files
-        .iter()
-        .filter_map(|(_, g)| g.provenance.oracle.clone())
-        .collect();
+    // Predictions made with ground truth in their input, among those scored: the report
+    // says so.
+    let mut oracles: std::collections::BTreeSet<String> = std::collections::BTreeSet::new();
     let pred = graphs_by_frame(pred_files, &repeated)?;
     let gt = graphs_by_frame(gt_files, &repeated)?;
     let mut items = Vec::new();
@@ -324,6 +322,7 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
             );
         }
         let c = compare(pg, gg, &cfg);
+        oracles.extend(pg.provenance.oracle.clone());
         let _ = writeln!(
             rows,
             "{},{},{},{},{},{},{},{}",
