@@ -32,6 +32,8 @@ enum Command {
     AlignAccuracy(cli::align::AlignAccuracyArgs),
     Regions(cli::regions::RegionsArgs),
     RegionsAccuracy(cli::regions::RegionsAccuracyArgs),
+    DomainGap(cli::domain_gap::DomainGapArgs),
+    ClassAccuracy(cli::class_accuracy::ClassAccuracyArgs),
     /// Compare predicted scene graphs with ground-truth ones (folders of *.graph.json).
     Eval(cli::eval::EvalArgs),
     /// The paper's Tables 2 and 3 and the time per stage on a dataset with support ground truth.
@@ -99,6 +101,8 @@ fn run() -> Result<()> {
         Command::AlignAccuracy(a) => cli::align::align_accuracy(&a),
         Command::Regions(a) => cli::regions::run(&a),
         Command::RegionsAccuracy(a) => cli::regions::regions_accuracy(&a),
+        Command::DomainGap(a) => cli::domain_gap::run(&a),
+        Command::ClassAccuracy(a) => cli::class_accuracy::run(&a),
         Command::Eval(a) => cli::eval::eval(&a),
         Command::Benchmark(a) => cli::benchmark::benchmark(&a),
         Command::Graph(a) => cli::graph::run(&a),

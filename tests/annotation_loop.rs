@@ -648,22 +648,32 @@ mod style {
         })
     }
 
-    /// The default style is what it was before the style knob, byte for byte: the files
-    /// `generate --count 4 --seed 1` writes (every file of each frame folder, in name order)
-    /// hash to what the build before the knob wrote; and a room built through the styled
-    /// builder in the default style is the plain builder's room.
+    /// The default style is what it was before the style knob, byte for byte, but for the
+    /// shading: the files `generate --count 4 --seed 1` writes (every file of each frame
+    /// folder but `rgb.png`, in name order) hash to what the build before the knob wrote
+    /// (the shading draws its frame parameters from one value of the generator's random
+    /// stream, as before, so layout, depth, labels and truth are unchanged); `rgb.png` hashes
+    /// to today's shading; and a room built through the styled builder in the default style
+    /// is the plain builder's room.
     #[test]
     fn the_default_style_is_unchanged() {
-        // FNV-1a of the concatenated files of frame folders 0000..0003, written by the
-        // build before the style knob (commit bc02170's generator).
+        // FNV-1a of the concatenated files but rgb.png of frame folders 0000..0003, as the
+        // build before the style knob wrote them (commit bc02170's generator), and of rgb.png
+        // as the textured, lamp-lit shading writes it.
         let before = [
-            0x0cb5_ae91_49cd_14a0_u64,
-            0x3c50_a47d_f60e_669d,
-            0x259c_7a9c_ff4d_d48e,
-            0x8bca_6cad_3c78_f23a,
+            0x4cdf_4f1d_9e6a_3ffe_u64,
+            0x75cc_8436_8a52_5d15,
+            0x1be4_a4f2_24f7_b868,
+            0x754d_79b6_8a2a_05fc,
+        ];
+        let rgb = [
+            0xad08_498c_6b5f_08d9_u64,
+            0xb0a7_fb92_355a_42d0,
+            0x5341_c555_fc03_b5b5,
+            0x10ac_0a34_b0aa_f738,
         ];
         let dir = tempfile::tempdir().unwrap();
-        for (k, want) in before.iter().enumerate() {
+        for (k, (want, want_rgb)) in before.iter().zip(rgb).enumerate() {
             let out = dir.path().join(format!("{k:04}"));
             support_graph::synth::write(&generate(1, k, &SynthConfig::default()), &out).unwrap();
             let mut names: Vec<_> = std::fs::read_dir(&out)
@@ -673,9 +683,15 @@ mod style {
             names.sort();
             let bytes: Vec<u8> = names
                 .iter()
+                .filter(|p| !p.ends_with("rgb.png"))
                 .flat_map(|p| std::fs::read(p).unwrap())
                 .collect();
             assert_eq!(fnv(&bytes), *want, "frame {k}: {names:?}");
+            assert_eq!(
+                fnv(&std::fs::read(out.join("rgb.png")).unwrap()),
+                want_rgb,
+                "frame {k}: rgb.png"
+            );
         }
         for k in 0..20 {
             let a = build_room(k % 10, 1.0, &mut Rng::new(77 + k as u64));

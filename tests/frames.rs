@@ -18,12 +18,13 @@ fn sample_frame_433_has_rgb_depth_and_derived_instances() {
         return;
     };
     let ds = open_dataset(&shared.join("nyuv2")).expect("open samples");
-    assert_eq!(ds.len(), 7);
+    assert_eq!(ds.len(), 8);
     let names: Vec<&str> = ds.frames().iter().map(|f| f.name.as_str()).collect();
     assert_eq!(
         names,
         [
-            "nyu-0433", "nyu-0464", "nyu-0834", "nyu-0972", "nyu-1096", "nyu-1299", "nyu-1391"
+            "nyu-0433", "nyu-0464", "nyu-0834", "nyu-0972", "nyu-1096", "nyu-1299", "nyu-1391",
+            "nyu-0551"
         ]
     );
     let f = ds.load(0).expect("load 433");
@@ -55,6 +56,19 @@ fn sample_frame_433_has_rgb_depth_and_derived_instances() {
     assert_eq!(
         classes.scene_types[crop.scene_type.expect("scene")],
         "kitchen"
+    );
+
+    // NYU 551: a JPEG with raw depth in millimetres (a quarter of it missing) and labels.
+    let f = ds.load(7).expect("load 551");
+    assert_eq!((f.width(), f.height()), (640, 480));
+    let (lo, hi) = f.depth.range().expect("valid depth");
+    assert!(lo >= 0.3 && hi <= 4.5, "depth range {lo}..{hi}");
+    let missing = f.depth.missing_share();
+    assert!((0.2..0.3).contains(&missing), "missing share {missing}");
+    assert!(f.instances.as_ref().expect("instances").derived);
+    assert_eq!(
+        classes.scene_types[f.scene_type.expect("scene")],
+        "dining_room"
     );
 }
 

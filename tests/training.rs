@@ -67,7 +67,13 @@ fn samples_hold_what_the_frames_give() {
             assert_eq!(rs.class, r.class);
             assert_eq!(rs.supporter, f.supporters[k]);
             assert_eq!(rs.colour, f.colours[k]);
-            let features = region_features(&f.frame, &f.analysis.normals, &f.analysis.alignment, r);
+            let features = region_features(
+                &f.frame,
+                &f.analysis.normals,
+                &f.analysis.alignment,
+                &f.analysis.room,
+                r,
+            );
             assert_eq!(bits(&rs.features), bits(&features), "region {k}");
             assert_eq!(
                 bits(&rs.colour_features),

@@ -6,6 +6,8 @@ pub mod annotation_curve;
 pub mod annotations;
 pub mod assets;
 pub mod benchmark;
+pub mod class_accuracy;
+pub mod domain_gap;
 pub mod eval;
 pub mod generate;
 pub mod graph;

@@ -2,6 +2,7 @@
 //! paper counts it).
 
 pub mod compare;
+pub mod domain_gap;
 pub mod measures;
 pub mod plots;
 pub mod support;

@@ -79,6 +79,100 @@ pub fn histogram(path: &Path, title: &str, values: &[f64], bins: usize) -> std::
     save(path, w, h, buf)
 }
 
+/// Two distributions of one feature as overlaid histograms over their common range, each
+/// normalised to its own count: the reference (blue) and the real values (orange).
+pub fn two_histograms(
+    path: &Path,
+    title: &str,
+    reference: &[f64],
+    real: &[f64],
+    bins: usize,
+) -> std::io::Result<()> {
+    register_font();
+    let bins = bins.max(1);
+    let finite = |v: &[f64]| -> Vec<f64> { v.iter().copied().filter(|x| x.is_finite()).collect() };
+    let (a, b) = (finite(reference), finite(real));
+    let lo = a.iter().chain(&b).copied().fold(f64::INFINITY, f64::min);
+    let hi = a
+        .iter()
+        .chain(&b)
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max);
+    let (lo, hi) = if lo.is_finite() && hi > lo {
+        (lo, hi)
+    } else if lo.is_finite() {
+        (lo - 0.5, lo + 0.5)
+    } else {
+        (0.0, 1.0)
+    };
+    let share = |v: &[f64]| -> Vec<f64> {
+        let mut c = vec![0.0; bins];
+        for x in v {
+            c[(((x - lo) / (hi - lo) * bins as f64) as usize).min(bins - 1)] += 1.0;
+        }
+        let n = v.len().max(1) as f64;
+        c.into_iter().map(|k| k / n).collect()
+    };
+    let (sa, sb) = (share(&a), share(&b));
+    let top = sa
+        .iter()
+        .chain(&sb)
+        .copied()
+        .fold(0.0_f64, f64::max)
+        .max(1e-9)
+        * 1.05;
+    let (w, h) = (640, 400);
+    let mut buf = vec![0u8; w as usize * h as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(path, e))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(52)
+            .build_cartesian_2d(lo..hi, 0.0..top)
+            .map_err(|e| err(path, e))?;
+        chart
+            .configure_mesh()
+            .x_desc("value")
+            .y_desc("share of samples")
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(|e| err(path, e))?;
+        let bw = (hi - lo) / bins as f64;
+        for (shares, colour, label) in [
+            (
+                &sa,
+                RGBColor(40, 120, 200),
+                format!("generated ({})", a.len()),
+            ),
+            (&sb, RGBColor(230, 120, 20), format!("real ({})", b.len())),
+        ] {
+            let style = colour.mix(0.55).filled();
+            chart
+                .draw_series(shares.iter().enumerate().map(|(k, &c)| {
+                    Rectangle::new(
+                        [(lo + k as f64 * bw, 0.0), (lo + (k as f64 + 1.0) * bw, c)],
+                        style,
+                    )
+                }))
+                .map_err(|e| err(path, e))?
+                .label(label)
+                .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], style));
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(|e| err(path, e))?;
+        root.present().map_err(|e| err(path, e))?;
+    }
+    save(path, w, h, buf)
+}
+
 /// Horizontal bars of values in [0, 1] with their labels (accuracy per class).
 pub fn bars(path: &Path, title: &str, items: &[(String, f64)]) -> std::io::Result<()> {
     register_font();

@@ -1,14 +1,17 @@
 //! Region features for the class classifier of regions without detector scores: height above
-//! the floor, 3D size, horizontal and vertical shares, mean normal, colour and image position.
+//! the floor, 3D size, horizontal and vertical shares, mean normal, image position, the
+//! structure classes' geometric evidence ([`super::structure`]) and colour.
 
 use crate::frame::Frame;
-use crate::geometry::{Alignment, Normals};
+use crate::geometry::{Alignment, Normals, RoomExtent};
 use crate::regions::Region;
 
 use super::colour::{COLOUR_FEATURE_NAMES, colour_features};
+use super::structure::{STRUCTURE_FEATURE_NAMES, structure_features};
 
-/// Names of the geometric part of [`region_features`]; the colour part follows with
-/// [`COLOUR_FEATURE_NAMES`] prefixed by `colour_`.
+/// Names of the geometric part of [`region_features`]; the structure evidence follows with
+/// [`STRUCTURE_FEATURE_NAMES`], then the colour part with [`COLOUR_FEATURE_NAMES`] prefixed
+/// by `colour_`.
 const GEOMETRY_NAMES: [&str; 17] = [
     "bottom",
     "top",
@@ -34,6 +37,7 @@ const GEOMETRY_NAMES: [&str; 17] = [
 pub fn region_feature_names() -> Vec<String> {
     GEOMETRY_NAMES
         .iter()
+        .chain(STRUCTURE_FEATURE_NAMES.iter())
         .map(|s| (*s).to_owned())
         .chain(COLOUR_FEATURE_NAMES.iter().map(|s| format!("colour_{s}")))
         .collect()
@@ -47,12 +51,14 @@ pub fn region_features(
     frame: &Frame,
     normals: &Normals,
     alignment: &Alignment,
+    room: &RoomExtent,
     r: &Region,
 ) -> Vec<f64> {
     region_features_with_colour(
         frame,
         normals,
         alignment,
+        room,
         r,
         &colour_features(frame, &r.pixels),
     )
@@ -65,6 +71,7 @@ pub fn region_features_with_colour(
     frame: &Frame,
     normals: &Normals,
     alignment: &Alignment,
+    room: &RoomExtent,
     r: &Region,
     colour: &[f64; 17],
 ) -> Vec<f64> {
@@ -119,6 +126,7 @@ pub fn region_features_with_colour(
         if r.touches_border { 1.0 } else { 0.0 },
         median,
     ];
+    out.extend(structure_features(r, room));
     out.extend(colour);
     out
 }

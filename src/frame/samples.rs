@@ -1,6 +1,8 @@
 //! The real NYUv2 samples of `../shared/nyuv2` (see its README): frames 433 and 464 with raw
-//! depth (uint16, 1/5000 m) and 40-class labels, and five RGB-only crops (625x468 at rows
-//! 6..473, columns 7..631) with 40-class labels. Scene types come from the BTS test list.
+//! depth (uint16, 1/5000 m) and 40-class labels, five RGB-only crops (625x468 at rows
+//! 6..473, columns 7..631) with 40-class labels, and frame 551 (a JPEG with raw depth in
+//! millimetres and 40-class labels), listed last so that the others keep their indices.
+//! Scene types come from the BTS test list.
 //! Without instance maps, instances are derived from the labels
 //! ([`super::instances::derive_instances`]).
 
@@ -16,6 +18,9 @@ use super::{
 /// Metres per unit of the DrSleep depth PNGs.
 pub const SAMPLE_DEPTH_SCALE: f32 = 1.0 / 5000.0;
 
+/// Metres per unit of the depth_any_camera depth PNG (`nyu_sample.json`: depth_scale 1000).
+pub const MILLIMETRE_DEPTH_SCALE: f32 = 1.0 / 1000.0;
+
 /// Crop of the light-weight-refinenet RGB frames against the full 640x480 frame.
 pub const LWRN_CROP: CropOffset = CropOffset { x: 7, y: 6 };
 
@@ -24,6 +29,8 @@ struct Sample {
     nyu_index: u32,
     rgb: PathBuf,
     depth: Option<PathBuf>,
+    /// Metres per unit of the depth PNG.
+    depth_scale: f32,
     /// Label PNG and how its values encode the 40 classes.
     labels: Option<(PathBuf, LabelEncoding)>,
     crop: CropOffset,
@@ -76,6 +83,7 @@ impl NyuSamples {
             samples.push(Sample {
                 nyu_index: i,
                 depth: Some(mtr.join(sub).join(format!("depth_gt_{i:06}.png"))),
+                depth_scale: SAMPLE_DEPTH_SCALE,
                 rgb,
                 labels,
                 crop: CropOffset::default(),
@@ -92,10 +100,25 @@ impl NyuSamples {
                 nyu_index: i,
                 rgb,
                 depth: None,
+                depth_scale: SAMPLE_DEPTH_SCALE,
                 labels: class40(i)
                     .is_file()
                     .then(|| (class40(i), LabelEncoding::Class40)),
                 crop: LWRN_CROP,
+            });
+        }
+        // NYU 551 (dining room): the full 640x480 frame as a JPEG, raw depth in millimetres.
+        let dac = root.join("yuliangguo-depth_any_camera/demo/input");
+        if dac.join("nyu_rgb.jpg").is_file() {
+            samples.push(Sample {
+                nyu_index: 551,
+                rgb: dac.join("nyu_rgb.jpg"),
+                depth: Some(dac.join("nyu_depth.png")).filter(|p| p.is_file()),
+                depth_scale: MILLIMETRE_DEPTH_SCALE,
+                labels: class40(551)
+                    .is_file()
+                    .then(|| (class40(551), LabelEncoding::Class40)),
+                crop: CropOffset::default(),
             });
         }
         if samples.is_empty() {
@@ -272,7 +295,7 @@ impl Dataset for NyuSamples {
                             if v == 0 {
                                 f32::NAN
                             } else {
-                                f32::from(v) * SAMPLE_DEPTH_SCALE
+                                f32::from(v) * s.depth_scale
                             }
                         })
                         .collect(),

@@ -1,6 +1,7 @@
 //! Everything the geometry stage computes for a frame, in one pass: the point cloud, the
 //! normals and the alignment, each computed once.
 
+use super::room::RoomExtent;
 use super::{AlignConfig, Alignment, Normals, PointCloud, SurfaceCue, align, lines, normals};
 
 /// A frame's geometry.
@@ -8,6 +9,8 @@ pub struct FrameAnalysis {
     pub cloud: PointCloud,
     pub normals: Normals,
     pub alignment: Alignment,
+    /// The room the frame sees along the aligned axes (the structure classes' evidence).
+    pub room: RoomExtent,
 }
 
 impl FrameAnalysis {
@@ -43,9 +46,11 @@ pub fn analyse(
             .to_string(),
         )
     };
+    let room = RoomExtent::new(&cloud, &alignment);
     FrameAnalysis {
         cloud,
         normals,
         alignment,
+        room,
     }
 }

@@ -7,11 +7,13 @@ pub mod analysis;
 pub mod cloud;
 pub mod lines;
 pub mod normals;
+pub mod room;
 
 pub use align::{AlignConfig, Alignment, SurfaceCue, align_frame, align_frame_with};
 pub use analysis::{FrameAnalysis, analyse};
 pub use cloud::PointCloud;
 pub use normals::Normals;
+pub use room::RoomExtent;
 
 /// Why a frame could not be aligned at all.
 #[derive(Debug, thiserror::Error)]

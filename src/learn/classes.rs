@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::features::colour::colour_features;
 use crate::features::region::{region_feature_names, region_features_with_colour};
+use crate::features::structure::{GateInputs, STRUCTURE_FEATURE_NAMES, StructureGate};
 use crate::frame::classes::ClassList;
 use crate::regions::ClassCondition;
 
@@ -20,6 +21,56 @@ pub struct ClassClassifier {
     pub model: LogisticModel,
     /// Working class ids never seen in training: they get only the smoothing floor.
     pub unseen: Vec<u16>,
+}
+
+/// Region features P_C does not read, though they are computed for every region: generated
+/// rooms are rendered flat-shaded, without texture, so the within-region colour spread of a
+/// real region lies four to six generated standard deviations away (`support-graph
+/// domain-gap`); and NYUv2's labels leave a band without labels or depth along the image
+/// border, so no real label region touches the border while half of the generated ones do.
+/// A model fitted on generated rooms would read both as evidence it never saw.
+pub const CLASS_FEATURES_LEFT_OUT: [&str; 4] = [
+    "colour_std_l",
+    "colour_std_a",
+    "colour_std_b",
+    "touches_border",
+];
+
+/// The positions in [`region_feature_names`] of the features P_C reads.
+fn class_columns() -> &'static [usize] {
+    static COLUMNS: std::sync::OnceLock<Vec<usize>> = std::sync::OnceLock::new();
+    COLUMNS.get_or_init(|| {
+        region_feature_names()
+            .iter()
+            .enumerate()
+            .filter(|(_, n)| !CLASS_FEATURES_LEFT_OUT.contains(&n.as_str()))
+            .map(|(i, _)| i)
+            .collect()
+    })
+}
+
+/// The names of the features P_C reads, in order.
+#[must_use]
+pub fn class_feature_names() -> Vec<String> {
+    let all = region_feature_names();
+    class_columns().iter().map(|&i| all[i].clone()).collect()
+}
+
+/// The features P_C reads of a region's features.
+fn class_row(features: &[f64]) -> Vec<f64> {
+    class_columns()
+        .iter()
+        .map(|&i| features.get(i).copied().unwrap_or(f64::NAN))
+        .collect()
+}
+
+/// The position of a region feature by name.
+fn position(name: &str) -> Option<usize> {
+    static NAMES: std::sync::OnceLock<Vec<String>> = std::sync::OnceLock::new();
+    NAMES
+        .get_or_init(region_feature_names)
+        .iter()
+        .position(|n| n == name)
 }
 
 /// Smallest probability any class gets, so that a class never seen in training is not
@@ -48,10 +99,11 @@ impl ClassClassifier {
         frames: &[S],
         cfg: &FitConfig,
     ) -> Result<Self, LearnError> {
-        let (mut x, y) = samples(frames);
+        let (x, y) = samples(frames);
+        let mut x: Vec<Vec<f64>> = x.iter().map(|r| class_row(r)).collect();
         // Regions without depth have NaN geometry; they train with the column means.
         super::logistic::impute_missing(&mut x);
-        let names = region_feature_names();
+        let names = class_feature_names();
         let cl = ClassList::builtin();
         let mut seen = vec![false; cl.working.len()];
         for &l in &y {
@@ -74,10 +126,19 @@ impl ClassClassifier {
     }
 
     /// P_C over the working classes (index = id - 1), floored at [`PROBABILITY_FLOOR`] and
-    /// renormalised.
+    /// renormalised. Where the region has depth, the geometric first stage
+    /// ([`StructureGate`]) decides how much of the mass goes to floor, wall and ceiling, and
+    /// the logistic model shares the rest among the other classes.
     #[must_use]
     pub fn probabilities(&self, features: &[f64]) -> Vec<f64> {
-        let mut p = self.model.predict(features);
+        let mut p = self.model.predict(&class_row(features));
+        if let Some(gate) = self.gate(features) {
+            let cl = ClassList::builtin();
+            let id = |name: &str| cl.working_id(name).map(|c| usize::from(c) - 1);
+            if let (Some(f), Some(w), Some(c)) = (id("floor"), id("wall"), id("ceiling")) {
+                return gate.apply(&p, [f, w, c], PROBABILITY_FLOOR);
+            }
+        }
         for v in &mut p {
             *v = v.max(PROBABILITY_FLOOR);
         }
@@ -86,6 +147,27 @@ impl ClassClassifier {
             *v /= s;
         }
         p
+    }
+
+    /// The structure gate of a region's features (all of [`region_feature_names`]), where
+    /// the region has depth.
+    #[must_use]
+    pub fn gate(&self, features: &[f64]) -> Option<StructureGate> {
+        let at =
+            |name: &str| -> Option<f64> { position(name).and_then(|i| features.get(i).copied()) };
+        let mut structure = [0.0; 4];
+        for (v, name) in structure.iter_mut().zip(STRUCTURE_FEATURE_NAMES) {
+            *v = at(name)?;
+        }
+        StructureGate::new(&GateInputs {
+            bottom: at("bottom")?,
+            top: at("top")?,
+            size_x: at("size_x")?,
+            size_z: at("size_z")?,
+            normal_up: at("normal_up")?,
+            normal_across: at("normal_across")?,
+            structure,
+        })
     }
 
     /// P_C of a region as the energy uses it under `classes`: the region's own scores (a
@@ -122,6 +204,7 @@ impl ClassClassifier {
                 frame,
                 &analysis.normals,
                 &analysis.alignment,
+                &analysis.room,
                 region,
                 &colour,
             ))
@@ -156,15 +239,21 @@ impl ClassClassifier {
         }
     }
 
+    /// Accuracy and confusion of P_C as inference uses it (the structure gate included).
     #[must_use]
     pub fn evaluate<S: Borrow<FrameSamples>>(&self, frames: &[S]) -> Evaluation {
         let (x, y) = samples(frames);
-        self.model.evaluate(&x, &y)
+        Evaluation::new(
+            self.model.labels.clone(),
+            x.iter()
+                .zip(y)
+                .map(|(r, l)| (l, super::logistic::argmax(&self.probabilities(r)))),
+        )
     }
 
     pub fn check(&self) -> Result<(), LearnError> {
         self.model.check()?;
-        if self.model.feature_names != region_feature_names() {
+        if self.model.feature_names != class_feature_names() {
             return Err(LearnError::Invalid(
                 "class model: features differ from this build's region features".into(),
             ));

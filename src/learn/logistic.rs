@@ -8,11 +8,19 @@ use serde::{Deserialize, Serialize};
 
 use super::LearnError;
 
-/// Mean and standard deviation of each feature over the training set.
+/// Mean, standard deviation and range of each feature over the training set.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Standardizer {
     pub mean: Vec<f64>,
     pub std: Vec<f64>,
+    /// The smallest and largest value of each feature in training: a value outside is
+    /// clipped to them, so that a model never extrapolates its linear terms past what it
+    /// saw (real frames lie far outside generated rooms on some features). Empty in models
+    /// written before the range was kept: no clipping.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub min: Vec<f64>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub max: Vec<f64>,
 }
 
 impl Standardizer {
@@ -36,7 +44,30 @@ impl Standardizer {
             .into_iter()
             .map(|v| if v > 1e-18 { v.sqrt() } else { 1.0 })
             .collect();
-        Self { mean, std }
+        let mut min = vec![f64::INFINITY; dims];
+        let mut max = vec![f64::NEG_INFINITY; dims];
+        for row in x {
+            for ((lo, hi), &v) in min.iter_mut().zip(max.iter_mut()).zip(row) {
+                if v.is_finite() {
+                    *lo = lo.min(v);
+                    *hi = hi.max(v);
+                }
+            }
+        }
+        // A feature never seen finite is left unclipped (the largest finite values: JSON has
+        // no infinity).
+        for (lo, hi) in min.iter_mut().zip(max.iter_mut()) {
+            if lo > hi {
+                *lo = f64::MIN;
+                *hi = f64::MAX;
+            }
+        }
+        Self {
+            mean,
+            std,
+            min,
+            max,
+        }
     }
 
     /// The standardised row with a leading 1 for the bias. A missing (non-finite) value is
@@ -47,8 +78,14 @@ impl Standardizer {
         let mut out = Vec::with_capacity(row.len() + 1);
         out.push(1.0);
         let mut replaced = 0;
-        for ((v, m), s) in row.iter().zip(&self.mean).zip(&self.std) {
+        let clipped = self.min.len() == row.len() && self.max.len() == row.len();
+        for (i, ((v, m), s)) in row.iter().zip(&self.mean).zip(&self.std).enumerate() {
             if v.is_finite() {
+                let v = if clipped {
+                    v.clamp(self.min[i], self.max[i])
+                } else {
+                    *v
+                };
                 out.push((v - m) / s);
             } else {
                 replaced += 1;
@@ -259,6 +296,14 @@ impl LogisticModel {
             && self.standardizer.std.len() == d
             && self.weights.len() == self.labels.len()
             && self.weights.iter().all(|w| w.len() == d + 1)
+            && self.standardizer.min.len() == self.standardizer.max.len()
+            && (self.standardizer.min.is_empty() || self.standardizer.min.len() == d)
+            && self
+                .standardizer
+                .min
+                .iter()
+                .zip(&self.standardizer.max)
+                .all(|(lo, hi)| lo <= hi)
             && self
                 .weights
                 .iter()

@@ -19,7 +19,7 @@ use crate::pipeline::PreparedFrame;
 
 /// The schema version of [`FrameSamples`]: bump it whenever what the samples hold or how
 /// they are computed changes, so that cached samples of an older build are recomputed.
-pub const SAMPLES_VERSION: u32 = 1;
+pub const SAMPLES_VERSION: u32 = 2;
 
 /// What the trainers read of one region.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -81,6 +81,7 @@ impl FrameSamples {
                         &f.frame,
                         &f.analysis.normals,
                         &f.analysis.alignment,
+                        &f.analysis.room,
                         r,
                         &colour_stats,
                     ),

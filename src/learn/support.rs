@@ -80,6 +80,22 @@ pub fn frame_pairs(f: &PreparedFrame) -> Vec<([f64; 20], usize)> {
     out
 }
 
+/// The features of every ordered (region, candidate supporter) pair of a frame, labelled or
+/// not, as inference reads them (the domain-gap report compares these).
+#[must_use]
+pub fn all_pairs(f: &PreparedFrame) -> Vec<[f64; 20]> {
+    let ctx = SupportContext::new(&f.regions, f.analysis.camera());
+    let mut out = Vec::new();
+    for (i, r) in f.regions.iter().enumerate() {
+        for (j, s) in f.regions.iter().enumerate() {
+            if i != j {
+                out.push(support_features(&ctx, r, s));
+            }
+        }
+    }
+    out
+}
+
 impl SupportClassifier {
     /// Fits on the support pairs of the frames' samples.
     pub fn train<S: Borrow<FrameSamples>>(

@@ -41,6 +41,28 @@ impl PreparedFrame {
         // Label regions come with labels: they are the alignment's floor/wall cue too.
         let cue = crate::geometry::SurfaceCue::from_labels(&frame);
         let analysis = analyse(&frame, cue.as_ref(), &AlignConfig::default());
+        Self::with_analysis(index, frame, analysis, annotation)
+    }
+
+    /// [`Self::prepare`] with the room aligned without the labels' floor/wall cue: the label
+    /// regions (the ground-truth segmentation) with no class of the labels in the geometry,
+    /// as classes inferred on ground-truth regions must be measured.
+    #[must_use]
+    pub fn prepare_without_label_cue(
+        index: usize,
+        frame: Frame,
+        annotation: Option<&FrameAnnotation>,
+    ) -> Self {
+        let analysis = analyse(&frame, None, &AlignConfig::default());
+        Self::with_analysis(index, frame, analysis, annotation)
+    }
+
+    fn with_analysis(
+        index: usize,
+        frame: Frame,
+        analysis: FrameAnalysis,
+        annotation: Option<&FrameAnnotation>,
+    ) -> Self {
         let geo = FrameGeometry {
             cloud: &analysis.cloud,
             normals: &analysis.normals,

@@ -262,6 +262,7 @@ fn region_terms(
                     input.frame,
                     &input.analysis.normals,
                     &input.analysis.alignment,
+                    &input.analysis.room,
                     r,
                     &colour,
                 );

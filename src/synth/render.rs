@@ -1,6 +1,7 @@
 //! Ray casting of a room at the camera's resolution: nearest part per pixel (a z-buffer over
-//! each part's screen rectangle, with exact ray-box intersection), Lambert shading with
-//! texture noise, and depth with Kinect-like errors: axial noise growing with the square of
+//! each part's screen rectangle, with exact ray-box intersection), shading with a window
+//! light, a ceiling lamp, textured materials and a camera's exposure, white balance,
+//! vignetting and sensor noise, and depth with Kinect-like errors: axial noise growing with the square of
 //! distance (Nguyen et al. 2012), disparity quantisation, and holes at depth edges, on dark and
 //! glancing surfaces and beyond 10 m.
 
@@ -173,50 +174,134 @@ pub fn cast(room: &Room, cam: &Camera) -> Vec<Hit> {
     hits
 }
 
-/// Shades the hits: Lambert with a ceiling light and a window light, ambient, and texture
-/// noise; sRGB-encoded u8.
+/// Shades the hits as a camera sees a lit room, with domain randomisation where the real
+/// value is unknown:
+/// - light: ambient, a distant window light (Lambert) and a ceiling lamp whose irradiance
+///   falls off with the square of distance, so walls and floors carry gradients;
+/// - light colour: the lamp warm (about 2700-3500 K), the window light cool (about
+///   6500-9000 K), so a surface's tint follows the light that reaches it;
+/// - materials: each object's texture contrast drawn from 5% to 60% (most mild, some strong:
+///   plain paint to wood grain, fabric patterns and book spines), three octaves of smooth
+///   value noise (2, 6 and 20 cm) in brightness and a weaker one (10 cm) in each channel;
+/// - the camera: exposure, white balance (each channel's gain 0.9-1.1), vignetting (10-35% at
+///   the corners) and sensor noise (1.5-4 sRGB levels per channel).
+///
+/// Every frame parameter comes from one draw of `rng` (a salt), so the depth drawn after it
+/// is the same as without them. sRGB-encoded u8.
 #[must_use]
 pub fn shade(room: &Room, cam: &Camera, hits: &[Hit], rng: &mut Rng) -> Vec<u8> {
     let light = Vector3::new(rng.range(-0.4, 0.4), 1.0, rng.range(-0.4, 0.4)).normalize();
     let exposure = rng.range(0.85, 1.15);
     let salt = rng.next_u64();
+    // Frame parameters, each from its own hash of the salt.
+    let draw = |k: i64| hash3(k, -1, -1, salt);
+    let lamp = Vector3::new(
+        room.size[0] * (0.2 + 0.6 * draw(1)),
+        room.size[1] - 0.05,
+        room.size[2] * (0.2 + 0.6 * draw(2)),
+    );
+    let lamp_power = 0.25 + 0.35 * draw(3);
+    let ambient = 0.25 + 0.15 * draw(4);
+    let window = 0.25 + 0.25 * draw(5);
+    let white = [
+        0.9 + 0.2 * draw(6),
+        0.9 + 0.2 * draw(7),
+        0.9 + 0.2 * draw(8),
+    ];
+    let vignette = 0.10 + 0.25 * draw(9);
+    let sensor_sigma = (1.5 + 2.5 * draw(10)) / 255.0;
+    // Light colours (linear RGB, about unit luminance): a warm lamp (about 2700-3500 K), a
+    // cool sky through the window (about 6500-9000 K), neutral ambient.
+    let warmth = draw(11);
+    let warm = [1.15 + 0.1 * warmth, 0.97, 0.70 - 0.1 * warmth];
+    let coolness = draw(12);
+    let sky = [0.88 - 0.05 * coolness, 1.0, 1.15 + 0.1 * coolness];
+    let white_light = [1.0, 1.0, 1.0];
+    let (cx, cy) = (f64::from(cam.width) / 2.0, f64::from(cam.height) / 2.0);
+    let corner2 = cx * cx + cy * cy;
     let mut out = Vec::with_capacity(hits.len() * 3);
     for (p, hit) in hits.iter().enumerate() {
         let Some(obj) = room.objects.get(hit.object) else {
             out.extend_from_slice(&[0, 0, 0]);
             continue;
         };
-        let n = Vector3::from(hit.normal);
-        let view = -(cam.ray(
+        let (u, v) = (
             (p % cam.width as usize) as f64,
             (p / cam.width as usize) as f64,
-        ))
-        .normalize();
-        let lambert = n.dot(&light).max(0.0);
+        );
+        let n = Vector3::from(hit.normal);
+        let view = -(cam.ray(u, v)).normalize();
+        let point = Vector3::from(hit.point);
+        let to_lamp = lamp - point;
+        let d2 = to_lamp.norm_squared().max(0.05);
+        let lamp_term = lamp_power * n.dot(&to_lamp.normalize()).max(0.0) * 4.0 / (1.0 + d2);
         let facing = n.dot(&view).max(0.0);
-        let shade = 0.35 + 0.45 * lambert + 0.2 * facing;
-        // Texture: a coarse lattice (5 cm) and fine grain (1 cm).
-        let q = |s: f64| {
-            hash3(
-                (hit.point[0] / s).floor() as i64,
-                (hit.point[1] / s).floor() as i64,
-                (hit.point[2] / s).floor() as i64,
-                salt ^ hit.object as u64,
+        let window_term = window * n.dot(&light).max(0.0);
+        let shade = ambient + window_term + lamp_term + 0.1 * facing;
+        // Material texture: three octaves of smooth lattice noise in brightness, one in
+        // each colour channel, at the object's own contrast.
+        let object_salt = salt ^ (hit.object as u64).wrapping_mul(0x2545_f491_4f6c_dd1d);
+        let contrast = 0.05 + 0.55 * hash3(hit.object as i64, -2, -2, salt).powf(1.5);
+        let noise = |scale: f64, channel: u64| -> f64 {
+            smooth_noise(
+                hit.point,
+                scale,
+                object_salt ^ channel.wrapping_mul(0x9e37_79b9),
             )
         };
-        let texture = 0.92 + 0.1 * q(0.05) + 0.06 * q(0.01);
-        let pixel_noise = 0.97 + 0.06 * hash3(p as i64, 0, 0, salt);
+        let octaves = 0.25 * noise(0.02, 0) + 0.35 * noise(0.06, 0) + 0.40 * noise(0.20, 0);
+        let texture = (1.0 + contrast * 2.2 * octaves).max(0.05);
+        let r2 = ((u - cx).powi(2) + (v - cy).powi(2)) / corner2;
+        let lens = 1.0 - vignette * r2;
         for c in 0..3 {
-            let linear = (obj.albedo[c] * shade * texture * pixel_noise * exposure).clamp(0.0, 1.0);
+            let chroma = 1.0 + contrast * 0.45 * noise(0.10, c as u64 + 1);
+            // The warm lamp and the cool window light tint what each lights most.
+            let light_colour =
+                (ambient * white_light[c] + window_term * sky[c] + lamp_term * warm[c])
+                    / (ambient + window_term + lamp_term).max(1e-9);
+            let shade = shade * light_colour;
+            let linear = (obj.albedo[c] * shade * texture * chroma * exposure * white[c] * lens)
+                .clamp(0.0, 1.0);
             let srgb = if linear <= 0.003_130_8 {
                 12.92 * linear
             } else {
                 1.055 * linear.powf(1.0 / 2.4) - 0.055
             };
-            out.push((srgb * 255.0).round() as u8);
+            // Sensor noise: the sum of two uniforms, about normal, of the frame's spread.
+            let grain = (hash3(p as i64, c as i64, 0, salt) + hash3(p as i64, c as i64, 1, salt)
+                - 1.0)
+                * sensor_sigma
+                * 2.45;
+            out.push(((srgb + grain).clamp(0.0, 1.0) * 255.0).round() as u8);
         }
     }
     out
+}
+
+/// Smooth value noise in [-1, 1] at a point: the lattice of cell size `scale` (metres) with a
+/// hashed value at each corner, interpolated trilinearly with a smoothstep.
+fn smooth_noise(p: [f64; 3], scale: f64, salt: u64) -> f64 {
+    let g = [p[0] / scale, p[1] / scale, p[2] / scale];
+    let base = [g[0].floor(), g[1].floor(), g[2].floor()];
+    let t = [
+        smoothstep(g[0] - base[0]),
+        smoothstep(g[1] - base[1]),
+        smoothstep(g[2] - base[2]),
+    ];
+    let (x, y, z) = (base[0] as i64, base[1] as i64, base[2] as i64);
+    let mut sum = 0.0;
+    for corner in 0..8_i64 {
+        let (dx, dy, dz) = (corner & 1, (corner >> 1) & 1, (corner >> 2) & 1);
+        let w = (if dx == 1 { t[0] } else { 1.0 - t[0] })
+            * (if dy == 1 { t[1] } else { 1.0 - t[1] })
+            * (if dz == 1 { t[2] } else { 1.0 - t[2] });
+        sum += w * hash3(x + dx, y + dy, z + dz, salt);
+    }
+    2.0 * sum - 1.0
+}
+
+fn smoothstep(t: f64) -> f64 {
+    t * t * (3.0 - 2.0 * t)
 }
 
 /// Kinect v1's focal length times baseline (pixels times metres), for disparity quantisation.

@@ -1,0 +1,320 @@
+//! `support-graph class-accuracy`: how right the inferred classes and scene types are on
+//! ground-truth regions, with no truth in the input but the segmentation.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use serde::Serialize;
+use support_graph::eval::score_frame;
+use support_graph::frame::classes::ClassList;
+use support_graph::pipeline::{PreparedFrame, infer};
+use support_graph::regions::ClassCondition;
+use support_graph::support::{Method, SupportConfig};
+
+/// Class, structure-class and scene-type accuracy with classes inferred on label regions.
+///
+/// Regions are the frame's label regions (the ground-truth segmentation, as the paper's
+/// protocol has them); no class of the labels enters the input: the room is aligned without
+/// the labels' floor/wall cue and every class comes from the class classifier and the energy.
+/// Reported: accuracy over the 35 working classes, over Silberman et al.'s four structure
+/// classes (floor / structure / furniture / prop), floors, walls and ceilings right, the
+/// scene type, and support accuracy where the frame has support labels.
+///
+/// Example: support-graph class-accuracy ../shared/nyuv2 --frames 0,1,7
+#[derive(clap::Args, Debug)]
+pub struct ClassAccuracyArgs {
+    /// Any dataset with labels (a NYUv2 .mat, the NYUv2 samples, `synth:SEED:COUNT`, folders).
+    pub path: PathBuf,
+    /// Only these frames (default: all).
+    #[arg(long, value_delimiter = ',')]
+    pub frames: Vec<usize>,
+    /// The folder of the five models (default: the shipped `assets/`).
+    #[arg(long)]
+    pub models: Option<PathBuf>,
+    /// Also write the figures as JSON to this file.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Print every region: its true and inferred class and the geometric evidence of the
+    /// structure classes (the first stage of P_C).
+    #[arg(long)]
+    pub regions: bool,
+}
+
+/// Right and counted.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct Count {
+    pub right: usize,
+    pub of: usize,
+}
+
+impl Count {
+    fn add(&mut self, right: bool) {
+        self.of += 1;
+        self.right += usize::from(right);
+    }
+
+    fn merge(&mut self, o: Count) {
+        self.right += o.right;
+        self.of += o.of;
+    }
+
+    fn show(self) -> String {
+        if self.of == 0 {
+            "n/a".into()
+        } else {
+            format!(
+                "{:.3} ({}/{})",
+                self.right as f64 / self.of as f64,
+                self.right,
+                self.of
+            )
+        }
+    }
+}
+
+/// One frame's figures, or their totals.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct ClassFigures {
+    pub frame: String,
+    /// Labelled regions whose inferred working class is their true one.
+    pub classes: Count,
+    /// ... whose inferred class has their true class's structure class.
+    pub structure_classes: Count,
+    /// True floors, walls and ceilings inferred as such.
+    pub floor_wall_ceiling: Count,
+    /// Frames whose inferred scene type is their true one.
+    pub scene_type: Count,
+    /// Support accuracy (objects with a supporter right), where support labels exist.
+    pub support: Count,
+    pub inferred_scene: Option<String>,
+    pub true_scene: Option<String>,
+}
+
+impl ClassFigures {
+    fn merge(&mut self, o: &ClassFigures) {
+        self.classes.merge(o.classes);
+        self.structure_classes.merge(o.structure_classes);
+        self.floor_wall_ceiling.merge(o.floor_wall_ceiling);
+        self.scene_type.merge(o.scene_type);
+        self.support.merge(o.support);
+    }
+}
+
+/// One line per labelled region: classes and the structure gate's inputs and answer.
+fn print_regions(
+    f: &PreparedFrame,
+    models: &support_graph::support::Models,
+    inference: &support_graph::support::energy::FrameInference,
+) {
+    let cl = ClassList::builtin();
+    let names = support_graph::features::region::region_feature_names();
+    let shown = [
+        "bottom",
+        "top",
+        "horizontal_share",
+        "vertical_share",
+        "normal_up",
+        "floor_plane_share",
+        "ceiling_share",
+        "beyond_plane_share",
+        "plane_thickness",
+    ];
+    println!(
+        "  {:>3} {:<16} {:<16} {}  gate floor/wall/ceiling",
+        "id",
+        "true",
+        "inferred",
+        shown.join(" ")
+    );
+    for (r, ri) in f.regions.iter().zip(&inference.regions) {
+        if r.class == 0 {
+            continue;
+        }
+        let features = support_graph::features::region::region_features(
+            &f.frame,
+            &f.analysis.normals,
+            &f.analysis.alignment,
+            &f.analysis.room,
+            r,
+        );
+        let values: Vec<String> = shown
+            .iter()
+            .map(|n| {
+                names
+                    .iter()
+                    .position(|m| m == n)
+                    .and_then(|i| features.get(i))
+                    .map_or("-".into(), |v| format!("{v:.2}"))
+            })
+            .collect();
+        let gate = models.classes.gate(&features).map_or("-".into(), |g| {
+            format!("{:.2}/{:.2}/{:.2}", g.floor, g.wall, g.ceiling)
+        });
+        println!(
+            "  {:>3} {:<16} {:<16} {}  {gate}",
+            r.id,
+            cl.working_name(r.class),
+            cl.working_name(ri.class),
+            values.join(" ")
+        );
+    }
+}
+
+fn figures(
+    f: &PreparedFrame,
+    models: &support_graph::support::Models,
+    regions: bool,
+) -> ClassFigures {
+    let cl = ClassList::builtin();
+    let inference = infer(
+        f,
+        models,
+        &SupportConfig::default(),
+        Method::Full,
+        ClassCondition::Inferred,
+    );
+    if regions {
+        println!("{}:", f.frame.source.name);
+        print_regions(f, models, &inference);
+    }
+    let structure_ids: Vec<u16> = ["floor", "wall", "ceiling"]
+        .iter()
+        .filter_map(|n| cl.working_id(n))
+        .collect();
+    let mut out = ClassFigures {
+        frame: f.frame.source.name.clone(),
+        ..ClassFigures::default()
+    };
+    for (r, ri) in f.regions.iter().zip(&inference.regions) {
+        if r.class == 0 {
+            continue;
+        }
+        out.classes.add(ri.class == r.class);
+        out.structure_classes
+            .add(cl.structure_of(ri.class) == cl.structure_of(r.class));
+        if structure_ids.contains(&r.class) {
+            out.floor_wall_ceiling.add(ri.class == r.class);
+        }
+    }
+    if let Some(t) = f.frame.scene_type {
+        out.scene_type.add(inference.scene_type == t);
+        out.true_scene = cl.scene_types.get(t).cloned();
+    }
+    out.inferred_scene = cl.scene_types.get(inference.scene_type).cloned();
+    if f.supporters
+        .iter()
+        .any(|s| *s != support_graph::regions::truth::RegionSupporter::Unknown)
+    {
+        let pred: Vec<_> = inference.regions.iter().map(|r| r.supporter).collect();
+        let classes: Vec<u16> = f.regions.iter().map(|r| r.class).collect();
+        let s = score_frame(&pred, &f.supporters, &classes);
+        out.support = Count {
+            right: s.correct,
+            of: s.objects,
+        };
+    }
+    out
+}
+
+/// `support-graph class-accuracy`.
+pub fn run(a: &ClassAccuracyArgs) -> Result<()> {
+    let dataset = support_graph::open_dataset(&a.path)
+        .with_context(|| format!("opening {}", a.path.display()))?;
+    if let Some(json) = &a.json {
+        let mut inputs = support_graph::util::output::Inputs::new();
+        inputs.add_dataset(&a.path, dataset.as_ref());
+        inputs.add(a.models.iter());
+        inputs.check(json)?;
+    }
+    let models = super::infer::load_models(a.models.as_deref())?;
+    let indices = super::frame_list(&a.frames, dataset.len())?;
+    let mut rows = Vec::new();
+    let mut skipped = Vec::new();
+    for &i in &indices {
+        let (frame, annotation) = dataset.load_annotated(i)?;
+        if frame.labels.is_none() {
+            skipped.push(format!("{} (no labels)", frame.source.name));
+            continue;
+        }
+        if frame.depth.missing_share() >= 1.0 {
+            skipped.push(format!("{} (no depth)", frame.source.name));
+            continue;
+        }
+        let f = PreparedFrame::prepare_without_label_cue(i, frame, annotation.as_ref());
+        rows.push(figures(&f, &models, a.regions));
+    }
+    if rows.is_empty() {
+        anyhow::bail!(
+            "{}: no frame with labels and depth among those asked for{}",
+            a.path.display(),
+            if skipped.is_empty() {
+                String::new()
+            } else {
+                format!(" (left out: {})", skipped.join(", "))
+            }
+        );
+    }
+    println!(
+        "class accuracy on {} with classes inferred on label regions (the ground-truth segmentation; no class of the labels in the input)",
+        a.path.display()
+    );
+    println!(
+        "{:<12} {:>18} {:>18} {:>18} {:>28} {:>18}",
+        "frame",
+        "35 classes",
+        "4 structure",
+        "floor/wall/ceil",
+        "scene (inferred / true)",
+        "support"
+    );
+    let mut total = ClassFigures {
+        frame: "all".into(),
+        ..ClassFigures::default()
+    };
+    for r in &rows {
+        total.merge(r);
+        let scene = format!(
+            "{} / {}",
+            r.inferred_scene.as_deref().unwrap_or("-"),
+            r.true_scene.as_deref().unwrap_or("-")
+        );
+        println!(
+            "{:<12} {:>18} {:>18} {:>18} {:>28} {:>18}",
+            r.frame,
+            r.classes.show(),
+            r.structure_classes.show(),
+            r.floor_wall_ceiling.show(),
+            scene,
+            if r.support.of == 0 {
+                "n/a (no labels)".into()
+            } else {
+                r.support.show()
+            }
+        );
+    }
+    println!(
+        "{:<12} {:>18} {:>18} {:>18} {:>28} {:>18}",
+        "all",
+        total.classes.show(),
+        total.structure_classes.show(),
+        total.floor_wall_ceiling.show(),
+        format!("{} right", total.scene_type.show()),
+        total.support.show()
+    );
+    if !skipped.is_empty() {
+        println!("left out: {}", skipped.join(", "));
+    }
+    if let Some(path) = &a.json {
+        #[derive(Serialize)]
+        struct Out<'a> {
+            frames: &'a [ClassFigures],
+            total: &'a ClassFigures,
+        }
+        let json = serde_json::to_vec_pretty(&Out {
+            frames: &rows,
+            total: &total,
+        })?;
+        support_graph::util::output::write_bytes(path, &json)?;
+    }
+    Ok(())
+}
