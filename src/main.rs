@@ -17,7 +17,8 @@ struct Args {
     command: Option<Command>,
     /// The longest frame side (pixels) readers accept; larger declared sizes are refused
     /// before their pixels are read.
-    #[arg(long, global = true, default_value_t = support_graph::frame::DEFAULT_MAX_FRAME_SIDE)]
+    #[arg(long, global = true, default_value_t = support_graph::frame::DEFAULT_MAX_FRAME_SIDE,
+          value_parser = clap::value_parser!(u32).range(1..))]
     max_frame_side: u32,
 }
 
@@ -59,8 +60,10 @@ enum Command {
 }
 
 fn main() -> std::process::ExitCode {
-    match run() {
+    match run().and_then(|()| Ok(cli::flush_stdout()?)) {
         Ok(()) => std::process::ExitCode::SUCCESS,
+        // The reader of the output went away (`| head`): a quiet end, as Unix tools make.
+        Err(e) if cli::is_broken_pipe(&e) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("Error: {}", error_report(&e));
             std::process::ExitCode::FAILURE

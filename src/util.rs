@@ -35,11 +35,22 @@ pub fn hypot_finite(x: f32, y: f32) -> f32 {
 /// written to as streams, whatever they are redirected to (a pipe, a file appended to); any
 /// other path under `/dev` or `/proc`, a pipe or a character device is written to in place,
 /// never replaced; a folder, socket or block device is refused.
+///
+/// Inside a folder the program fills ([`fill_folder`]) nothing is followed: a link (or a
+/// pipe) where an output goes is replaced by the file, and a link among the folders between
+/// the filled folder and the file is refused, naming it.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     match std_stream(path) {
         Some(1) => return std::io::stdout().lock().write_all(bytes),
         Some(_) => return std::io::stderr().lock().write_all(bytes),
         None => {}
+    }
+    if let Some(root) = filled_root(path) {
+        check_no_links_below(&root, path)?;
+        if std::fs::symlink_metadata(path).is_ok_and(|m| m.is_dir()) {
+            return Err(std::io::Error::other("is a folder, expected a file"));
+        }
+        return replace_file(path, bytes);
     }
     let special = path.starts_with("/dev") || path.starts_with("/proc");
     if let Ok(meta) = std::fs::metadata(path) {
@@ -52,6 +63,81 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         }
     }
     replace_file(&link_target(path)?, bytes)
+}
+
+/// The folders the program fills (it chooses the names of the files in them), absolute but
+/// with their links unresolved, as the command was given them.
+static FILLED: std::sync::Mutex<Vec<std::path::PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+/// `path` made absolute (from the current folder), links not resolved.
+fn absolute(path: &Path) -> std::path::PathBuf {
+    if path.is_absolute() {
+        path.to_path_buf()
+    } else {
+        std::env::current_dir().map_or_else(|_| path.to_path_buf(), |d| d.join(path))
+    }
+}
+
+/// Declares `root` a folder the program fills: from now on, writes below it replace a link
+/// where a file goes instead of following it, and refuse a link among its subfolders
+/// ([`write_atomic`], [`create_dir_below`]). `root` itself was named by the user and may be
+/// a link; its target is returned then, so that the command can say where it writes.
+pub fn fill_folder(root: &Path) -> Option<std::path::PathBuf> {
+    let abs = absolute(root);
+    let mut filled = FILLED
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if !filled.contains(&abs) {
+        filled.push(abs);
+    }
+    drop(filled);
+    std::fs::symlink_metadata(root)
+        .is_ok_and(|m| m.file_type().is_symlink())
+        .then(|| std::fs::canonicalize(root).unwrap_or_else(|_| root.to_path_buf()))
+}
+
+/// The filled folder `path` lies in (the innermost), if any.
+fn filled_root(path: &Path) -> Option<std::path::PathBuf> {
+    let abs = absolute(path);
+    let filled = FILLED
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    filled
+        .iter()
+        .filter(|r| abs.starts_with(r) && abs != **r)
+        .max_by_key(|r| r.components().count())
+        .cloned()
+}
+
+/// An error naming the first link among the folders strictly between `root` and `path`.
+fn check_no_links_below(root: &Path, path: &Path) -> std::io::Result<()> {
+    let abs = absolute(path);
+    let Ok(rest) = abs.strip_prefix(root) else {
+        return Ok(());
+    };
+    let mut at = root.to_path_buf();
+    let parts: Vec<_> = rest.components().collect();
+    for part in parts.iter().take(parts.len().saturating_sub(1)) {
+        at.push(part);
+        if std::fs::symlink_metadata(&at).is_ok_and(|m| m.file_type().is_symlink()) {
+            return Err(std::io::Error::other(format!(
+                "{} is a link inside the output folder {}, which the program fills; refusing \
+                 to follow it (remove it)",
+                at.display(),
+                root.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// `std::fs::create_dir_all`, but below a filled folder ([`fill_folder`]) a link among the
+/// folders is refused, naming it, instead of followed.
+pub fn create_dir_below(dir: &Path) -> std::io::Result<()> {
+    if let Some(root) = filled_root(dir) {
+        check_no_links_below(&root, &dir.join("x"))?;
+    }
+    std::fs::create_dir_all(dir)
 }
 
 /// 1 or 2 where `path` names this process's standard output or error.
@@ -99,6 +185,59 @@ fn write_stream(path: &Path, kind: std::fs::FileType, bytes: &[u8]) -> std::io::
     ))
 }
 
+/// Whether process `pid` is running: `Some` only where that can be told (Linux's `/proc`).
+#[must_use]
+pub fn process_alive(pid: u32) -> Option<bool> {
+    let proc = Path::new("/proc");
+    if !proc.join("self").exists() {
+        return None;
+    }
+    Some(proc.join(pid.to_string()).exists())
+}
+
+/// The process id in a temporary name `{prefix}{PID}-{rest}`, if it has that form.
+#[must_use]
+pub fn temporary_pid(name: &str, prefix: &str) -> Option<u32> {
+    let rest = name.strip_prefix(prefix)?;
+    let (pid, k) = rest.split_once('-')?;
+    (!k.is_empty()).then_some(())?;
+    pid.parse().ok()
+}
+
+/// Removes from `dir` the temporary files of [`write_atomic`] (`.NAME.tmp-PID-K`) that a
+/// process no longer running left (killed mid-write); each folder once per process, as it
+/// is first written to. Files of running processes, and anything else, stay.
+fn remove_stale_temporaries(dir: &Path) {
+    static SWEPT: std::sync::Mutex<Vec<std::path::PathBuf>> = std::sync::Mutex::new(Vec::new());
+    let mut swept = SWEPT
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if swept.iter().any(|d| d == dir) {
+        return;
+    }
+    swept.push(dir.to_path_buf());
+    drop(swept);
+    if process_alive(std::process::id()) != Some(true) {
+        return;
+    }
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in rd.filter_map(Result::ok) {
+        let name = e.file_name();
+        let Some(name) = name.to_str() else { continue };
+        let Some(at) = name.rfind(".tmp-") else {
+            continue;
+        };
+        let stale = name.starts_with('.')
+            && temporary_pid(&name[at..], ".tmp-")
+                .is_some_and(|pid| process_alive(pid) == Some(false));
+        if stale && e.file_type().is_ok_and(|t| t.is_file()) {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
 /// The temporary file, then the rename; the old file's permissions carried over.
 fn replace_file(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
@@ -106,6 +245,7 @@ fn replace_file(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or_else(|| Path::new("."));
+    remove_stale_temporaries(dir);
     // The temporary name stays short (a long target name would make it too long for the
     // file system) and differs between threads of this process.
     let name: String = path
@@ -116,7 +256,11 @@ fn replace_file(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         .collect();
     let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let tmp = dir.join(format!(".{name}.tmp-{}-{k}", std::process::id()));
-    let old = std::fs::metadata(path).ok().map(|m| m.permissions());
+    // A link or pipe replaced gives no permissions to keep.
+    let old = std::fs::symlink_metadata(path)
+        .ok()
+        .filter(std::fs::Metadata::is_file)
+        .map(|m| m.permissions());
     let result = (|| {
         let mut file = std::fs::File::create(&tmp)?;
         file.write_all(bytes)?;

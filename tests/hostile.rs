@@ -1009,3 +1009,465 @@ fn shards_sharing_an_output_folder_keep_namesakes_apart() {
         .collect();
     assert_eq!(graphs.len(), 2, "{graphs:?}");
 }
+
+// Issue 36, 1: `train` and `assets` refuse an output that is one of their inputs, also
+// reached through a link or a hard link, before any work.
+#[cfg(unix)]
+#[test]
+fn train_and_assets_never_write_over_their_inputs() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let (data, frames) = generated(tmp.path(), 2);
+    let truth = frames[0].join("truth.json");
+    let meta = frames[1].join("frame.json");
+    let (truth_before, meta_before) = (
+        std::fs::read(&truth).expect("truth"),
+        std::fs::read(&meta).expect("meta"),
+    );
+    let link = tmp.path().join("model.json");
+    std::os::unix::fs::symlink(&meta, &link).expect("symlink");
+    let hard = tmp.path().join("hard.json");
+    std::fs::hard_link(&truth, &hard).expect("hard link");
+    for out in [&truth, &link, &hard] {
+        let msg = fails(&["train", "priors", "--data", s(&data), "--out", s(out)]);
+        assert!(msg.contains("is an input"), "{msg}");
+    }
+    let msg = fails(&["train", "support", "--data", s(&data), "--out", s(&meta)]);
+    assert!(msg.contains("is an input"), "{msg}");
+    assert_eq!(std::fs::read(&truth).expect("truth"), truth_before);
+    assert_eq!(std::fs::read(&meta).expect("meta"), meta_before);
+    // A .mat dataset, its support labels and splits: the check comes before they are read.
+    let mat = tmp.path().join("nyu.mat");
+    let splits = tmp.path().join("splits.mat");
+    let support = tmp.path().join("support_labels.mat");
+    for p in [&mat, &splits, &support] {
+        std::fs::write(p, b"precious").expect("write");
+    }
+    for (extra, out) in [
+        (vec![], &mat),
+        (vec!["--splits", s(&splits)], &splits),
+        (vec!["--support", s(&support)], &support),
+        (vec![], &support),
+    ] {
+        let mut args = vec!["train", "priors", "--data", s(&mat), "--out", s(out)];
+        args.extend(extra);
+        let msg = fails(&args);
+        assert!(msg.contains("is an input"), "{args:?}: {msg}");
+        assert_eq!(std::fs::read(out).expect("read"), b"precious");
+    }
+    // `assets classes` onto the mapping it reads.
+    let nyu = tmp.path().join("nyu");
+    let map40 = nyu.join("h-0-0-nyuv2-meta-data/classMapping40.mat");
+    std::fs::create_dir_all(map40.parent().expect("dir")).expect("mkdir");
+    std::fs::write(&map40, b"precious").expect("write");
+    let msg = fails(&["assets", "classes", "--nyu", s(&nyu), "--out", s(&map40)]);
+    assert!(msg.contains("is an input"), "{msg}");
+    assert_eq!(std::fs::read(&map40).expect("read"), b"precious");
+}
+
+// Issue 36, 2: inside a folder the program fills, a planted link to a file is replaced, not
+// followed, and a planted link to a folder is refused, naming it; `--out` itself given as a
+// link is written through, and said so.
+#[cfg(unix)]
+#[test]
+fn links_planted_in_output_folders_are_not_followed() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let victim = tmp.path().join("victim");
+    std::fs::create_dir_all(&victim).expect("mkdir");
+    let precious = victim.join("precious.txt");
+    std::fs::write(&precious, b"precious").expect("write");
+    let out = tmp.path().join("out");
+    std::fs::create_dir_all(&out).expect("mkdir");
+    let planted = out.join("synth-1-0000.graph.json");
+    std::os::unix::fs::symlink(&precious, &planted).expect("symlink");
+    ok(&["infer", "builtin", "--frames", "0", "--out", s(&out)]);
+    assert_eq!(std::fs::read(&precious).expect("read"), b"precious");
+    let meta = std::fs::symlink_metadata(&planted).expect("graph");
+    assert!(meta.is_file(), "the planted link is still there");
+    // benchmark: a planted result link, and a planted folder link.
+    let bench = tmp.path().join("bench");
+    std::fs::create_dir_all(bench.join("frames")).expect("mkdir");
+    let result = bench.join("frames/synth-1-0000.json");
+    std::os::unix::fs::symlink(&precious, &result).expect("symlink");
+    ok(&[
+        "benchmark",
+        "--data",
+        "synth:1:1",
+        "--out",
+        s(&bench),
+        "--threads",
+        "1",
+    ]);
+    assert_eq!(std::fs::read(&precious).expect("read"), b"precious");
+    assert!(
+        std::fs::symlink_metadata(&result)
+            .expect("result")
+            .is_file()
+    );
+    let bench2 = tmp.path().join("bench2");
+    std::fs::create_dir_all(&bench2).expect("mkdir");
+    std::os::unix::fs::symlink(&victim, bench2.join("frames")).expect("symlink");
+    let msg = fails(&["benchmark", "--data", "synth:1:1", "--out", s(&bench2)]);
+    assert!(
+        msg.contains("is a link inside the output folder") && msg.contains("frames"),
+        "{msg}"
+    );
+    assert_eq!(names_in(&victim), vec!["precious.txt".to_owned()]);
+    // --out given as a link to a folder: written there, and said so.
+    let real = tmp.path().join("real");
+    std::fs::create_dir_all(&real).expect("mkdir");
+    let dirlink = tmp.path().join("dirlink");
+    std::os::unix::fs::symlink(&real, &dirlink).expect("symlink");
+    let log = ok(&["infer", "builtin", "--frames", "0", "--out", s(&dirlink)]);
+    assert!(log.contains("is a link to"), "{log}");
+    assert!(real.join("synth-1-0000.graph.json").is_file());
+}
+
+/// The `support accuracy` lines of a benchmark's Table 2 and its reuse count.
+fn benchmark_table(log: &str) -> String {
+    log.lines()
+        .filter(|l| l.starts_with("this method") || l.starts_with("Table 2"))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+// Issue 36, 3: a resumed benchmark checks each stored result against its frame: a result
+// copied over another frame's, or edited, is computed again, with a warning.
+#[test]
+fn resumed_benchmark_results_are_checked_against_their_frames() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let out = tmp.path().join("bench");
+    let args = [
+        "benchmark",
+        "--data",
+        "synth:1:2",
+        "--out",
+        s(&out),
+        "--threads",
+        "1",
+    ];
+    let first = ok(&args);
+    let again = ok(&args);
+    assert!(again.contains("2 results reused"), "{again}");
+    assert_eq!(benchmark_table(&first), benchmark_table(&again));
+    let a = out.join("frames/synth-1-0000.json");
+    let b = out.join("frames/synth-1-0001.json");
+    std::fs::copy(&a, &b).expect("copy");
+    let log = ok(&args);
+    assert!(
+        log.contains("1 results reused") && log.contains("synth-1-0001.json"),
+        "{log}"
+    );
+    assert_eq!(benchmark_table(&first), benchmark_table(&log));
+    // An edited count.
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&a).expect("read")).expect("json");
+    v["inferred"][0]["support"]["correct"] = 1000.into();
+    v["inferred"][0]["support"]["objects"] = 5.into();
+    std::fs::write(&a, v.to_string()).expect("write");
+    let log = ok(&args);
+    assert!(
+        log.contains("1 results reused") && log.contains("synth-1-0000.json"),
+        "{log}"
+    );
+    assert_eq!(benchmark_table(&first), benchmark_table(&log));
+}
+
+// Issue 36, 9: a closed pipe ends the program quietly; a full disk is an error naming the
+// stream, never a panic.
+#[cfg(unix)]
+#[test]
+fn closed_and_full_stdout_are_no_panic() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let pred = tmp.path().join("pred");
+    let gt = tmp.path().join("gt");
+    ok(&[
+        "infer",
+        "builtin",
+        "--frames",
+        "0,1",
+        "--out",
+        s(&pred),
+        "--truth-out",
+        s(&gt),
+    ]);
+    let sh = |script: &str| {
+        let o = Command::new("sh")
+            .arg("-c")
+            .arg(script)
+            .output()
+            .expect("sh");
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let bin = bin_path();
+    if std::path::Path::new("/dev/full").exists() {
+        for args in ["info builtin", "graph builtin --frame 0"] {
+            let (code, err) = sh(&format!("'{bin}' {args} > /dev/full"));
+            assert_eq!(code, Some(1), "{args}: {err}");
+            assert!(
+                err.contains("standard output") && !err.contains("panicked"),
+                "{args}: {err}"
+            );
+        }
+    }
+    // The reader is gone before the program starts (`true` reads nothing; `sleep` lets it
+    // end first): every write meets a closed pipe.
+    for args in [
+        "info builtin".to_owned(),
+        "export builtin --out /dev/stdout".to_owned(),
+        format!(
+            "eval --pred '{}' --gt '{}' --json /dev/stdout",
+            s(&pred),
+            s(&gt)
+        ),
+    ] {
+        let (_, err) = sh(&format!(
+            "(sleep 0.5; '{bin}' {args}; echo \"status $?\" >&2) | true"
+        ));
+        assert!(
+            !err.contains("panicked") && !err.contains("Error") && err.contains("status 0"),
+            "{args}: {err}"
+        );
+    }
+}
+
+// Issue 36, 4: benchmark warns of frames without usable depth (all zero or no depth.png),
+// counts them and says so in the tables' headers.
+#[test]
+fn benchmark_counts_frames_without_depth() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let (data, frames) = generated(tmp.path(), 3);
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(frames[0].join("frame.json")).expect("read"))
+            .expect("json");
+    let (w, h) = (
+        meta["width"].as_u64().expect("w") as u32,
+        meta["height"].as_u64().expect("h") as u32,
+    );
+    image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::new(w, h)
+        .save(frames[0].join("depth.png"))
+        .expect("depth");
+    std::fs::remove_file(frames[1].join("depth.png")).expect("rm");
+    let out = tmp.path().join("bench");
+    let log = ok(&[
+        "benchmark",
+        "--data",
+        s(&data),
+        "--out",
+        s(&out),
+        "--threads",
+        "1",
+    ]);
+    assert!(log.contains("no usable depth"), "{log}");
+    let header = log
+        .lines()
+        .find(|l| l.starts_with("Table 2"))
+        .expect("Table 2");
+    assert!(
+        header.contains("2 of 3 frames without usable depth"),
+        "{header}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("benchmark.json")).expect("read"))
+            .expect("json");
+    assert_eq!(summary["frames_without_usable_depth"], 2);
+}
+
+/// An annotation folder with frame 0 of `synth:4270:6` annotated from its truth and marked
+/// verified, saved as the viewer saves it.
+fn annotation_folder(dir: &Path) -> PathBuf {
+    use support_graph::frame::Dataset;
+    use support_graph::graph::annotation::{Annotation, Edit};
+    let truth = support_graph::synth::SynthDataset::new(
+        4270,
+        6,
+        support_graph::synth::SynthConfig::default(),
+    );
+    let (frame, ann) = truth.load_annotated(0).expect("frame");
+    let f = support_graph::learn::data::AnnotatedFrame::prepare(0, frame, ann.as_ref());
+    let cl = support_graph::frame::classes::ClassList::builtin();
+    let colours: Vec<Option<String>> = f
+        .colours
+        .iter()
+        .map(|c| c.and_then(|c| cl.colours.get(c).cloned()))
+        .collect();
+    let mut a = Annotation::from_regions(&f.frame, &f.regions, &f.supporters, &colours);
+    a.apply(&Edit::SetVerified { verified: true })
+        .expect("verify");
+    let d = a.derive(&f.frame, &f.analysis, &f.regions);
+    let g = a.graph(
+        &f.analysis,
+        &d,
+        &support_graph::graph::build::GraphConfig::default(),
+    );
+    let ann_dir = dir.join("ann");
+    support_graph::graph::store::AnnotationFolder::new(&ann_dir)
+        .save(&a, &g, &support_graph::graph::store::AtomicWriter)
+        .expect("save");
+    ann_dir
+}
+
+// Issue 36, 5: `train --annotations` takes a frame as verified only when status.json says
+// so (as `annotations` counts it), and a broken status.json is an error naming it.
+#[cfg(unix)]
+#[test]
+fn train_reads_the_status_file_as_annotations_does() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let ann = annotation_folder(tmp.path());
+    let status = ann.join("status.json");
+    let model = tmp.path().join("support.json");
+    let train = || {
+        run(&[
+            "train",
+            "support",
+            "--data",
+            "synth:4270:6",
+            "--annotations",
+            s(&ann),
+            "--out",
+            s(&model),
+        ])
+    };
+    let o = train();
+    assert!(
+        o.status.success() && text(&o).contains("1 annotated and verified"),
+        "{}",
+        text(&o)
+    );
+    // The status calls it edited: not verified, for training as for `annotations`.
+    let edited = std::fs::read_to_string(&status)
+        .expect("status")
+        .replace("verified", "edited");
+    std::fs::write(&status, &edited).expect("write");
+    let o = train();
+    assert!(
+        o.status.success() && text(&o).contains("0 annotated and verified"),
+        "{}",
+        text(&o)
+    );
+    let counted = ok(&["annotations", s(&ann)]);
+    assert!(counted.contains("frames verified 0"), "{counted}");
+    // A truncated status, an array, a folder, a FIFO: each an error naming status.json.
+    let whole = std::fs::read_to_string(&status).expect("status");
+    for bad in ["truncated", "array", "folder", "fifo"] {
+        let _ = std::fs::remove_file(&status);
+        let _ = std::fs::remove_dir(&status);
+        match bad {
+            "truncated" => std::fs::write(&status, &whole[..whole.len() / 2]).expect("write"),
+            "array" => std::fs::write(&status, "[1, 2]").expect("write"),
+            "folder" => std::fs::create_dir(&status).expect("mkdir"),
+            _ => {
+                if !Command::new("mkfifo")
+                    .arg(&status)
+                    .status()
+                    .is_ok_and(|s| s.success())
+                {
+                    continue;
+                }
+            }
+        }
+        let o = run_within(
+            &[
+                "train",
+                "support",
+                "--data",
+                "synth:4270:6",
+                "--annotations",
+                s(&ann),
+                "--out",
+                s(&model),
+            ],
+            Duration::from_mins(2),
+        );
+        assert_eq!(o.status.code(), Some(1), "{bad}: {}", text(&o));
+        assert!(text(&o).contains("status.json"), "{bad}: {}", text(&o));
+    }
+}
+
+// Issue 36, 6: `annotations --against` leaves out graphs of one name but another frame
+// index, and fails (saying so) when no frame is in both folders.
+#[test]
+fn annotation_agreement_needs_a_frame_in_both() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let ann = annotation_folder(tmp.path());
+    let copy = tmp.path().join("copy");
+    std::fs::create_dir_all(&copy).expect("mkdir");
+    for p in files_under(&ann) {
+        std::fs::copy(&p, copy.join(p.file_name().expect("name"))).expect("copy");
+    }
+    let same = ok(&["annotations", s(&ann), "--against", s(&copy)]);
+    assert!(same.contains("support accuracy 1.000"), "{same}");
+    let graph = files_under(&copy)
+        .into_iter()
+        .find(|p| s(p).ends_with(".graph.json"))
+        .expect("a graph");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&graph).expect("read")).expect("json");
+    v["frame"]["index"] = 3.into();
+    std::fs::write(&graph, v.to_string()).expect("write");
+    let msg = fails(&["annotations", s(&ann), "--against", s(&copy)]);
+    assert!(
+        msg.contains("not compared") && msg.contains("no frame to compare"),
+        "{msg}"
+    );
+    let msg = fails(&["annotations", s(&ann), "--against", "/"]);
+    assert!(msg.contains("no frame to compare"), "{msg}");
+}
+
+// Issue 36, 10: the temporary files a killed run left in an output folder are removed when
+// the folder is next written; those of a running process stay.
+#[cfg(target_os = "linux")]
+#[test]
+fn temporary_files_of_killed_runs_are_removed() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let out = tmp.path().join("out");
+    std::fs::create_dir_all(&out).expect("mkdir");
+    let mut gone = Command::new("true").spawn().expect("spawn");
+    let dead = gone.id();
+    gone.wait().expect("wait");
+    let stale = out.join(format!(".synth-1-0000.graph.json.tmp-{dead}-0"));
+    let live = out.join(format!(".other.json.tmp-{}-0", std::process::id()));
+    let mine = out.join("notes.tmp-1-0");
+    for p in [&stale, &live, &mine] {
+        std::fs::write(p, b"x").expect("write");
+    }
+    ok(&["infer", "builtin", "--frames", "0", "--out", s(&out)]);
+    assert!(
+        !stale.exists(),
+        "a killed run's temporary file is still there"
+    );
+    assert!(live.exists() && mine.exists());
+}
+
+// Issue 36, 8: a v7.3 file's declared size counts every stack (depth, labels, instances
+// too) against the file's size, not only the images.
+#[test]
+fn every_stack_of_a_mat_file_counts_against_its_size() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let (w, h) = (8, 6);
+    let frames: Vec<_> = (0..2)
+        .map(|k| common::nyu_writer::make_frame(k, w, h, 3))
+        .collect();
+    let names: Vec<String> = ["bed", "chair", "table"]
+        .iter()
+        .map(|s| (*s).to_owned())
+        .collect();
+    let good = tmp.path().join("good.mat");
+    common::nyu_writer::write_nyu_layout(&good, &frames, w, h, &names);
+    let bytes = std::fs::read(&good).expect("read");
+    // Frames whose images alone the file could hold (at deflate's best ratio, 1032:1), but
+    // not with their depths, labels and instances: 4096 wide, as tall as that allows.
+    let can_hold = bytes.len() as u64 * 1032;
+    let (new_w, new_h) = (4096_u64, can_hold * 9 / 10 / 3 / 2 / 4096);
+    assert!(new_h > 0 && new_h <= 4096, "{new_h}");
+    let mut b = bytes.clone();
+    assert!(patch_u64s(&mut b, &[2, 3, w as u64, h as u64], &[2, 3, new_w, new_h]) > 0);
+    patch_u64s(&mut b, &[2, w as u64, h as u64], &[2, new_w, new_h]);
+    fix_object_header_checksums(&mut b);
+    let p = tmp.path().join("hollow.mat");
+    std::fs::write(&p, &b).expect("write");
+    let msg = fails(&["load", s(&p), "--frame", "0"]);
+    assert!(msg.contains("can hold") && msg.contains("depths"), "{msg}");
+}

@@ -136,6 +136,38 @@ pub fn render_state() -> Result<eframe::egui_wgpu::RenderState, String> {
 
 /// Renders frame `index` of `dataset` as the viewer shows it, set up as `options` say, and
 /// writes a PNG to `out`.
+/// The start of `render`'s private folders' names in the temporary folder.
+const RENDER_PREFIX: &str = "support-graph-render-";
+
+/// Removes the private folders of `render` runs that are no longer running (killed), where
+/// they are this user's.
+fn remove_stale_render_folders() {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        let Ok(me) = std::fs::metadata("/proc/self").map(|m| m.uid()) else {
+            return;
+        };
+        let Ok(rd) = std::fs::read_dir(std::env::temp_dir()) else {
+            return;
+        };
+        for e in rd.filter_map(Result::ok) {
+            let name = e.file_name();
+            let Some(pid) = name
+                .to_str()
+                .and_then(|n| support_graph::util::temporary_pid(n, RENDER_PREFIX))
+            else {
+                continue;
+            };
+            let ours =
+                std::fs::symlink_metadata(e.path()).is_ok_and(|m| m.is_dir() && m.uid() == me);
+            if ours && support_graph::util::process_alive(pid) == Some(false) {
+                let _ = std::fs::remove_dir_all(e.path());
+            }
+        }
+    }
+}
+
 pub fn render(
     dataset: Box<dyn Dataset>,
     models: Result<Models, String>,
@@ -175,8 +207,10 @@ pub fn render(
     };
     // A fresh private folder (removed when rendering ends): rendering never saves, and
     // nothing another user left in a shared temporary folder is read as an annotation.
+    // Its name holds this process's id, so that a later run removes what a killed one left.
+    remove_stale_render_folders();
     let private = tempfile::Builder::new()
-        .prefix("support-graph-render-")
+        .prefix(&format!("{RENDER_PREFIX}{}-", std::process::id()))
         .tempdir()
         .map_err(|e| format!("creating a private temporary folder: {e}"))?;
     let folder = AnnotationFolder::new(private.path());

@@ -57,43 +57,49 @@ fn run(path: &Path, index: usize, json: bool) -> Result<()> {
     let a = align_frame(&frame, &AlignConfig::default())
         .with_context(|| format!("aligning frame {index} of {}", path.display()))?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&a)?);
+        outln!("{}", serde_json::to_string_pretty(&a)?);
         return Ok(());
     }
     let v = |d: [f64; 3]| format!("({:+.4}, {:+.4}, {:+.4})", d[0], d[1], d[2]);
-    println!(
+    outln!(
         "{} (frame {index} of {})",
         frame.source.name,
         dataset.describe()
     );
-    println!("  up (camera coordinates)   {}", v(a.up));
-    println!(
+    outln!("  up (camera coordinates)   {}", v(a.up));
+    outln!(
         "  wall directions           {}  {}",
         v(a.wall_x),
         v(a.wall_z)
     );
-    println!("  rotation room_from_camera {}", v(a.room_from_camera[0]));
-    println!("                            {}", v(a.room_from_camera[1]));
-    println!("                            {}", v(a.room_from_camera[2]));
-    println!(
+    outln!("  rotation room_from_camera {}", v(a.room_from_camera[0]));
+    outln!("                            {}", v(a.room_from_camera[1]));
+    outln!("                            {}", v(a.room_from_camera[2]));
+    outln!(
         "  floor height              {:+.3} m (rotated camera frame)",
         a.floor_height
     );
-    println!(
+    outln!(
         "  camera height             {:.3} m above the floor",
         a.camera_height
     );
-    println!(
+    outln!(
         "  confidence                {:.2} ({} normals, {} lines)",
-        a.confidence, a.normals_used, a.lines_used
+        a.confidence,
+        a.normals_used,
+        a.lines_used
     );
     for w in &a.warnings {
-        println!("  warning: {w}");
+        outln!("  warning: {w}");
     }
     let t = &a.timings;
-    println!(
+    outln!(
         "  time (ms)                 cloud {:.1}, normals {:.1}, lines {:.1}, directions {:.1}, floor {:.1}",
-        t.cloud_ms, t.normals_ms, t.lines_ms, t.directions_ms, t.floor_ms
+        t.cloud_ms,
+        t.normals_ms,
+        t.lines_ms,
+        t.directions_ms,
+        t.floor_ms
     );
     Ok(())
 }
@@ -182,7 +188,7 @@ fn accuracy(count: usize, seed: u64, without_labels: bool) -> Result<()> {
     if failed == count {
         bail!("no generated frame could be aligned");
     }
-    println!(
+    outln!(
         "alignment on {count} generated frames (seed {seed}, {}), {failed} failed:",
         if without_labels {
             "without labels"
@@ -190,19 +196,19 @@ fn accuracy(count: usize, seed: u64, without_labels: bool) -> Result<()> {
             "labels as the floor/wall cue"
         }
     );
-    println!(
+    outln!(
         "  up error (deg)            median {:.3}  p95 {:.3}  max {:.3}",
         percentile(&mut ups, 0.5),
         percentile(&mut ups, 0.95),
         percentile(&mut ups, 1.0)
     );
-    println!(
+    outln!(
         "  wall error mod 90 (deg)   median {:.3}  p95 {:.3}  max {:.3}",
         percentile(&mut walls, 0.5),
         percentile(&mut walls, 0.95),
         percentile(&mut walls, 1.0)
     );
-    println!(
+    outln!(
         "  camera height error (cm)  median {:.2}  p95 {:.2}  max {:.2}",
         100.0 * percentile(&mut heights, 0.5),
         100.0 * percentile(&mut heights, 0.95),
@@ -210,7 +216,7 @@ fn accuracy(count: usize, seed: u64, without_labels: bool) -> Result<()> {
     );
     worst.sort_by(|a, b| b.0.total_cmp(&a.0));
     for (h, k, u, fp) in worst.iter().take(3) {
-        println!(
+        outln!(
             "  worst: frame {k}: camera height off by {:.1} cm, up by {u:.2} deg ({fp} floor pixels in view)",
             100.0 * h
         );
@@ -220,6 +226,6 @@ fn accuracy(count: usize, seed: u64, without_labels: bool) -> Result<()> {
     for (n, v) in names.iter().zip(steps.iter_mut()) {
         let _ = write!(line, " {n} {:.1}", percentile(v, 0.5));
     }
-    println!("{line} (medians)");
+    outln!("{line} (medians)");
     Ok(())
 }

@@ -96,9 +96,9 @@ pub fn run(args: &EditBenchArgs) -> Result<()> {
         rows.push((f.regions.len(), median(&mut shown), median(&mut again)));
     }
     rows.sort_by_key(|r| r.0);
-    println!("regions  edit shown ms  re-inference ms  total ms");
+    outln!("regions  edit shown ms  re-inference ms  total ms");
     for (n, s, i) in &rows {
-        println!("{n:>7}  {s:>13.1}  {i:>15.1}  {:>8.1}", s + i);
+        outln!("{n:>7}  {s:>13.1}  {i:>15.1}  {:>8.1}", s + i);
     }
     for (lo, hi) in [(0, 25), (25, 35), (35, 1000)] {
         let sel: Vec<&(usize, f64, f64)> = rows.iter().filter(|r| r.0 >= lo && r.0 < hi).collect();
@@ -108,7 +108,7 @@ pub fn run(args: &EditBenchArgs) -> Result<()> {
         let n = sel.len() as f64;
         let mean =
             |f: &dyn Fn(&(usize, f64, f64)) -> f64| sel.iter().map(|r| f(r)).sum::<f64>() / n;
-        println!(
+        outln!(
             "{lo}-{} regions ({} frames): edit shown {:.1} ms + re-inference {:.1} ms = {:.1} ms (mean)",
             hi - 1,
             sel.len(),

@@ -160,6 +160,19 @@ pub fn run(a: &AnnotationCurveArgs) -> Result<()> {
     let train = open(&a.train)?;
     let pool = open(&a.pool)?;
     let test = open(&a.test)?;
+    let mut inputs = support_graph::util::output::Inputs::new();
+    for (path, d) in [(&a.train, &train), (&a.pool, &pool), (&a.test, &test)] {
+        inputs.add_dataset(path, d.as_ref());
+    }
+    support_graph::util::output::distinct_outputs(
+        [("--plot", &a.plot), ("--json", &a.json)]
+            .into_iter()
+            .filter_map(|(f, p)| p.as_deref().map(|p| (f, p))),
+    )?;
+    inputs.check_all(a.plot.iter().chain(&a.json).map(PathBuf::as_path))?;
+    if let Some(cache) = &a.cache {
+        super::output_folder("--cache", cache)?;
+    }
     if steps.last().copied().unwrap_or(0) > pool.len() {
         bail!(
             "--steps goes to {} annotated frames, but the pool {} has {}",
@@ -298,14 +311,14 @@ pub fn run(a: &AnnotationCurveArgs) -> Result<()> {
         }
         curves.push((order, points));
     }
-    println!(
+    outln!(
         "support accuracy on {} ({} frames, classes inferred; {ACCURACY_DEFINITION}), models retrained on {} plus annotated frames of {}:",
         a.test.display(),
         test.len(),
         a.train.display(),
         a.pool.display()
     );
-    println!(
+    outln!(
         "order   annotated  accuracy  with type  test corrections/frame (sup+type+class)  batch corrections/frame  fit s"
     );
     for (order, points) in &curves {
@@ -323,7 +336,7 @@ pub fn run(a: &AnnotationCurveArgs) -> Result<()> {
                     )
                 },
             );
-            println!(
+            outln!(
                 "{:<7} {:>9}  {:>8.3}  {:>9.3}  {:>6.1} ({:.1}+{:.1}+{:.1})  {:>30}  {:>5.1}",
                 format!("{order:?}").to_lowercase(),
                 p.annotated,
@@ -361,7 +374,7 @@ pub fn run(a: &AnnotationCurveArgs) -> Result<()> {
             &series,
         )
         .with_context(|| format!("writing {}", path.display()))?;
-        println!("wrote {}", path.display());
+        outln!("wrote {}", path.display());
     }
     if let Some(path) = &a.json {
         let value = serde_json::json!({
@@ -376,7 +389,7 @@ pub fn run(a: &AnnotationCurveArgs) -> Result<()> {
         let text = serde_json::to_string_pretty(&value)?;
         support_graph::util::write_atomic(path, text.as_bytes())
             .with_context(|| format!("writing {}", path.display()))?;
-        println!("wrote {}", path.display());
+        outln!("wrote {}", path.display());
     }
     Ok(())
 }

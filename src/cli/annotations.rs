@@ -43,9 +43,9 @@ pub fn run(a: &AnnotationsArgs) -> Result<()> {
     let (c, left_out) = Campaign::of_frames(&AnnotationFolder::new(&a.dir), names.as_ref())
         .with_context(|| format!("reading {}", a.dir.display()))?;
     let total = dataset.as_ref().map(|d| d.len());
-    println!("{}:", a.dir.display());
+    outln!("{}:", a.dir.display());
     if !left_out.is_empty() {
-        println!(
+        outln!(
             "  {} entries of status.json name no frame of the dataset, left out: {}",
             left_out.len(),
             left_out
@@ -57,21 +57,22 @@ pub fn run(a: &AnnotationsArgs) -> Result<()> {
         );
     }
     match total {
-        Some(n) => println!(
+        Some(n) => outln!(
             "  frames verified {} of {n}, edited but not verified {}, not started {}",
             c.verified,
             c.edited,
             n.saturating_sub(c.verified + c.edited)
         ),
-        None => println!(
+        None => outln!(
             "  frames verified {}, edited but not verified {}",
-            c.verified, c.edited
+            c.verified,
+            c.edited
         ),
     }
     if c.with_stats == 0 {
-        println!("  no annotation statistics recorded yet");
+        outln!("  no annotation statistics recorded yet");
     } else {
-        println!(
+        outln!(
             "  corrections per frame ({} frames with statistics, {:.1} objects each): {:.2} = supporter {:.2} + type {:.2} + class {:.2}",
             c.with_stats,
             c.objects,
@@ -82,11 +83,11 @@ pub fn run(a: &AnnotationsArgs) -> Result<()> {
         );
     }
     match (c.median_seconds, c.mean_seconds) {
-        (Some(m), Some(mean)) => println!(
+        (Some(m), Some(mean)) => outln!(
             "  time from opening to verified: median {m:.0} s, mean {mean:.0} s ({} frames)",
             c.timed
         ),
-        _ => println!("  time from opening to verified: none recorded"),
+        _ => outln!("  time from opening to verified: none recorded"),
     }
     if let Some(other) = &a.against {
         if !other.is_dir() {
@@ -103,7 +104,7 @@ pub fn run(a: &AnnotationsArgs) -> Result<()> {
         }
         let g = agreement(&a.dir, other, &CompareConfig::default())
             .with_context(|| format!("comparing {} with {}", a.dir.display(), other.display()))?;
-        println!(
+        outln!(
             "agreement of {} against {}: {} frames in both ({} verified in both, the others edited or inferred in one), {} only in the first, {} only in the second",
             a.dir.display(),
             other.display(),
@@ -112,24 +113,39 @@ pub fn run(a: &AnnotationsArgs) -> Result<()> {
             g.only_first.len(),
             g.only_second.len()
         );
-        for u in &g.unreadable {
-            println!("  left out: {u}");
+        for u in g.unreadable.iter().chain(&g.other_index) {
+            outln!("  left out: {u}");
         }
         for d in &g.other_dataset {
-            println!("  warning: {d}: check that they are one frame");
+            outln!("  warning: {d}: check that they are one frame");
         }
-        if g.frames > 0 {
-            println!(
-                "  support accuracy {:.3}, with type {:.3} ({} objects; {ACCURACY_DEFINITION})",
-                g.support.accuracy(),
-                g.support.accuracy_with_type(),
-                g.support.objects
-            );
-            println!(
-                "  Cheeger {:.4}, Spectral {:.4}, Naive {:.4} (means; {MEASURES_DEFINITION})",
-                g.cheeger, g.spectral, g.naive
+        if g.frames == 0 {
+            bail!(
+                "no frame to compare: {} and --against {} share no frame's graph{}",
+                a.dir.display(),
+                other.display(),
+                if g.other_index.is_empty() {
+                    String::new()
+                } else {
+                    format!(
+                        " ({} names are of other frames in the two folders)",
+                        g.other_index.len()
+                    )
+                }
             );
         }
+        outln!(
+            "  support accuracy {:.3}, with type {:.3} ({} objects; {ACCURACY_DEFINITION})",
+            g.support.accuracy(),
+            g.support.accuracy_with_type(),
+            g.support.objects
+        );
+        outln!(
+            "  Cheeger {:.4}, Spectral {:.4}, Naive {:.4} (means; {MEASURES_DEFINITION})",
+            g.cheeger,
+            g.spectral,
+            g.naive
+        );
     }
     Ok(())
 }

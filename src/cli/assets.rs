@@ -52,15 +52,18 @@ fn run(command: AssetsCommand) -> Result<()> {
                 serde_json::to_string_pretty(&support_graph::graph::schema::graph_schema())? + "\n";
             support_graph::util::write_atomic(&out, text.as_bytes())
                 .with_context(|| format!("writing {}", out.display()))?;
-            println!("wrote {}", out.display());
+            outln!("wrote {}", out.display());
             Ok(())
         }
         AssetsCommand::Classes { nyu, out } => {
+            let mut inputs = support_graph::util::output::Inputs::new();
+            inputs.add([nyu.join(MAP40), nyu.join(SCENE_MAPPING)]);
+            inputs.check(&out)?;
             let list = build_class_list(&nyu)?;
             let text = serde_json::to_string_pretty(&list)? + "\n";
             support_graph::util::write_atomic(&out, text.as_bytes())
                 .with_context(|| format!("writing {}", out.display()))?;
-            println!(
+            outln!(
                 "wrote {}: {} working classes, {} NYUv2 40-classes, {} NYUv2 names, {} scene types",
                 out.display(),
                 list.working.len(),
@@ -73,9 +76,13 @@ fn run(command: AssetsCommand) -> Result<()> {
     }
 }
 
+/// The class mapping and the scene mapping under `--nyu`.
+const MAP40: &str = "h-0-0-nyuv2-meta-data/classMapping40.mat";
+const SCENE_MAPPING: &str = "s-gupta-rgbd/data/benchmarkData/metadata/sceneMapping10.mat";
+
 /// Builds the class list from the code tables and NYUv2's mapping files under `nyu`.
 pub fn build_class_list(nyu: &Path) -> Result<ClassList> {
-    let map40 = nyu.join("h-0-0-nyuv2-meta-data/classMapping40.mat");
+    let map40 = nyu.join(MAP40);
     let vars = matlab::read_all(&map40)?;
     let get = |name: &str| {
         vars.iter()
@@ -146,7 +153,7 @@ pub fn build_class_list(nyu: &Path) -> Result<ClassList> {
             nyu40: id as u16,
         })
         .collect();
-    let scene_path = nyu.join("s-gupta-rgbd/data/benchmarkData/metadata/sceneMapping10.mat");
+    let scene_path = nyu.join(SCENE_MAPPING);
     let scene_vars = matlab::read_all(&scene_path)?;
     let sget = |name: &str| {
         scene_vars

@@ -69,8 +69,8 @@ const METHOD_NAMES: [&str; 3] = [
 ];
 /// Per-frame results of an older layout, or of older measures (2: Cheeger and Spectral on
 /// each graph's own vertices, the tight LP; 3: the automatic regions' column), are computed
-/// again, never misread.
-const RESULT_VERSION: u32 = 3;
+/// again, never misread; 4: each result carries a checksum of its contents).
+const RESULT_VERSION: u32 = 4;
 const STAGES: [&str; 7] = [
     "load",
     "geometry + label regions",
@@ -105,6 +105,64 @@ struct FrameResult {
     times: [f64; 7],
     /// Support rows left out of this frame (they cannot be right for it).
     problems: Vec<String>,
+    /// Why the frame's depth is not usable (none, or mostly beyond a sensor's range), if so:
+    /// the frame is scored all the same, and counted in the tables' headers.
+    #[serde(default)]
+    depth_warning: Option<String>,
+    /// A checksum of everything above (with this field empty), so that a result edited or
+    /// copied by hand is noticed when a run resumes.
+    #[serde(default)]
+    check: String,
+}
+
+impl FrameResult {
+    /// The checksum of the result's contents (FNV-1a over its JSON with `check` empty).
+    fn checksum(&self) -> Result<String> {
+        let text = serde_json::to_string(&Self {
+            check: String::new(),
+            ..self.clone()
+        })?;
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for b in text.bytes() {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+        Ok(format!("{h:016x}"))
+    }
+
+    /// Why the result cannot be frame `index` (named `name`) of this run, if it cannot: its
+    /// frame, its checksum, or counts that cannot be (more right than objects, objects that
+    /// differ between columns of one frame).
+    fn mismatch(&self, index: usize, name: &str) -> Option<String> {
+        if self.index != index || self.name != name {
+            return Some(format!(
+                "it is the result of frame {} ({:?}), not of frame {index} ({name:?})",
+                self.index, self.name
+            ));
+        }
+        if self.checksum().ok().as_deref() != Some(self.check.as_str()) {
+            return Some("its checksum does not match its contents (edited?)".into());
+        }
+        let objects = self.inferred[0].support.objects;
+        let all = [&self.inferred, &self.given, &self.detected, &self.automatic];
+        for c in all.into_iter().flatten() {
+            let s = c.support;
+            if s.objects != objects || s.correct > s.objects || s.correct_with_type > s.correct {
+                return Some(format!(
+                    "its counts cannot be right ({} objects, {} right, {} right with type; \
+                     {objects} objects in its first column)",
+                    s.objects, s.correct, s.correct_with_type
+                ));
+            }
+            if ![c.cheeger, c.spectral, c.naive]
+                .iter()
+                .all(|v| v.is_finite())
+            {
+                return Some("its graph measures are not finite".into());
+            }
+        }
+        None
+    }
 }
 
 fn bar(len: usize, what: &str) -> ProgressBar {
@@ -159,6 +217,7 @@ fn run_frame(
     let Some(annotation) = annotation else {
         return Ok(None);
     };
+    let depth_warning = frame.depth_warning();
     let t = Instant::now();
     let mut f = PreparedFrame::prepare(index, frame, Some(&annotation));
     let prep = ms(t);
@@ -166,7 +225,11 @@ fn run_frame(
     let mut result = FrameResult {
         version: RESULT_VERSION,
         key: key.to_owned(),
-        name: f.frame.source.name.clone(),
+        // The listing's name, which a resumed run checks the stored result against.
+        name: dataset
+            .frames()
+            .get(index)
+            .map_or_else(|| f.frame.source.name.clone(), |i| i.name.clone()),
         index,
         scene_type: truth.scene_type.clone(),
         inferred: Default::default(),
@@ -177,6 +240,8 @@ fn run_frame(
         lp_gap: 0.0,
         times: [load, prep, 0.0, 0.0, 0.0, 0.0, 0.0],
         problems: annotation.problems.clone(),
+        depth_warning,
+        check: String::new(),
     };
     for condition in [ClassCondition::Inferred, ClassCondition::Given] {
         for (k, m) in METHODS.iter().enumerate() {
@@ -220,14 +285,46 @@ fn run_frame(
         let g = pipeline::inferred_graph(&f, &inf, &gcfg);
         result.automatic[k] = compare(&g, &truth, &ccfg);
     }
+    result.check = result.checksum()?;
     Ok(Some(result))
 }
 
-/// A stored result of `path`, if it is one of this run's.
-fn stored(path: &Path, key: &str) -> Option<FrameResult> {
-    let text = std::fs::read_to_string(path).ok()?;
-    let r: FrameResult = serde_json::from_str(&text).ok()?;
-    (r.version == RESULT_VERSION && r.key == key).then_some(r)
+/// What `frames/` holds for a frame.
+enum Stored {
+    /// A result of this run for this frame, checked.
+    Reused(FrameResult),
+    /// No result, or one of another build, dataset, models or detector: computed, quietly.
+    Absent,
+    /// A file that claims to be this run's result but is not this frame's, or not whole:
+    /// computed again, with this warning.
+    Rejected(String),
+}
+
+/// The stored result at `path` for frame `index` (named `name`), checked against the frame.
+fn stored(path: &Path, key: &str, index: usize, name: &str) -> Stored {
+    let Ok(text) = support_graph::util::output::read_regular_string(path) else {
+        return Stored::Absent;
+    };
+    let head: Option<(u64, String)> = serde_json::from_str::<serde_json::Value>(&text)
+        .ok()
+        .and_then(|v| {
+            Some((
+                v.get("version")?.as_u64()?,
+                v.get("key")?.as_str()?.to_owned(),
+            ))
+        });
+    match head {
+        Some((v, k)) if v == u64::from(RESULT_VERSION) && k == key => {}
+        _ => return Stored::Absent,
+    }
+    let r: FrameResult = match serde_json::from_str(&text) {
+        Ok(r) => r,
+        Err(e) => return Stored::Rejected(format!("{}: not a whole result ({e})", path.display())),
+    };
+    match r.mismatch(index, name) {
+        None => Stored::Reused(r),
+        Some(why) => Stored::Rejected(format!("{}: {why}", path.display())),
+    }
 }
 
 fn percentile(v: &mut [f64], q: f64) -> f64 {
@@ -293,6 +390,8 @@ struct Summary<'a> {
     test_frames: usize,
     skipped_without_annotation: usize,
     frames_with_left_out_rows: usize,
+    /// Frames scored although their depth is not usable (none, or beyond a sensor's range).
+    frames_without_usable_depth: usize,
     accuracy_counts: &'static str,
     conditions: [&'static str; 4],
     methods: [&'static str; 3],
@@ -322,8 +421,10 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
         None => (None, limit((0..dataset.len()).collect())),
     };
     if let Some(out) = &a.out {
-        std::fs::create_dir_all(out.join("frames"))
-            .with_context(|| format!("creating {}", out.join("frames").display()))?;
+        super::output_folder("--out", out)?;
+        let frames = out.join("frames");
+        support_graph::util::create_dir_below(&frames)
+            .with_context(|| format!("creating {}", frames.display()))?;
     }
     let (models, models_name, trained_on) = match (&train, &a.models) {
         (_, Some(dir)) => (load_models(Some(dir))?, dir.display().to_string(), None),
@@ -372,15 +473,24 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
         .collect();
     let progress = bar(test.len(), "testing");
     let reused = std::sync::atomic::AtomicUsize::new(0);
+    let rejected = std::sync::Mutex::new(Vec::new());
     let threads = super::thread_count(a.threads);
     let started = Instant::now();
     let results = support_graph::util::parallel_map(test.len(), threads, |k| {
         let index = test[k];
         let path = frame_paths[k].clone();
-        if let Some(r) = path.as_deref().and_then(|p| stored(p, &key)) {
-            reused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            progress.inc(1);
-            return Ok(Some(r));
+        let name = dataset.frames().get(index).map_or("", |f| f.name.as_str());
+        match path.as_deref().map(|p| stored(p, &key, index, name)) {
+            Some(Stored::Reused(r)) => {
+                reused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                progress.inc(1);
+                return Ok(Some(r));
+            }
+            Some(Stored::Rejected(why)) => rejected
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner)
+                .push((k, why)),
+            Some(Stored::Absent) | None => {}
         }
         let r =
             run_frame(dataset.as_ref(), index, &models, &key, &detector).with_context(|| {
@@ -399,6 +509,13 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
     });
     let seconds = started.elapsed().as_secs_f64();
     progress.finish_and_clear();
+    let mut rejected = rejected
+        .into_inner()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    rejected.sort();
+    for (_, why) in &rejected {
+        eprintln!("warning: {why}; computed again");
+    }
     let mut frames = Vec::new();
     let mut skipped = 0;
     for r in results {
@@ -431,27 +548,41 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
         );
     }
     let n_reused = reused.load(std::sync::atomic::Ordering::Relaxed);
-    println!(
+    outln!(
         "{}: {} test frames with support ground truth ({skipped} without, skipped; {n_reused} \
          results reused from an earlier run)",
         dataset.describe(),
         frames.len()
     );
-    println!("models: {models_name}");
-    println!(
+    outln!("models: {models_name}");
+    outln!(
         "detected regions: the simulated detector, setting {} (seed {}; floor and walls from \
          geometry unless boxed)",
-        a.detector, a.detector_seed
+        a.detector,
+        a.detector_seed
     );
     for f in &with_problems {
         for p in &f.problems {
-            println!("  warning: {}: support row left out: {p}", f.name);
+            outln!("  warning: {}: support row left out: {p}", f.name);
         }
+    }
+    let bad_depth: Vec<&str> = frames
+        .iter()
+        .filter_map(|f| f.depth_warning.as_deref())
+        .collect();
+    for w in bad_depth.iter().take(5) {
+        eprintln!("warning: {w}");
+    }
+    if bad_depth.len() > 5 {
+        eprintln!(
+            "warning: {} more frames without usable depth (frames.csv marks them)",
+            bad_depth.len() - 5
+        );
     }
     let t2 = table2(&frames);
     let t3 = table3(&frames);
-    print_tables(&frames, &t2, &t3, threads);
-    println!(
+    print_tables(&frames, &t2, &t3, threads)?;
+    outln!(
         "{}",
         super::throughput_line(
             test.len() - n_reused,
@@ -473,6 +604,7 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
                 test_frames: frames.len(),
                 skipped_without_annotation: skipped,
                 frames_with_left_out_rows: with_problems.len(),
+                frames_without_usable_depth: bad_depth.len(),
                 accuracy_counts: "ground-truth objects with a supporter (floor, walls and \
                                   ceilings not counted); detected and automatic regions matched \
                                   by box IoU >= 0.5, unmatched objects wrong",
@@ -485,7 +617,7 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
                 paper: &paper_figures(),
             },
         )?;
-        println!("wrote {}", out.display());
+        outln!("wrote {}", out.display());
     }
     Ok(())
 }
@@ -508,20 +640,37 @@ fn print_tables(
     t2: &[[SupportScore; 3]; 4],
     t3: &[[(f64, f64); 3]; 4],
     threads: usize,
-) {
-    println!();
-    println!(
+) -> Result<()> {
+    let bad_depth = frames.iter().filter(|f| f.depth_warning.is_some()).count();
+    let depth_note = if bad_depth == 0 {
+        String::new()
+    } else {
+        format!(
+            "; {bad_depth} of {} frames without usable depth, scored all the same",
+            frames.len()
+        )
+    };
+    outln!();
+    outln!(
         "Table 2: support accuracy over {} ground-truth objects (floor, walls and ceilings not \
-         counted), without / with support type",
+         counted), without / with support type{depth_note}",
         t2[0][0].objects
     );
-    println!(
+    outln!(
         "{:<38} {:>17} {:>17} {:>17} {:>17}",
-        "", "GT regions,", "GT regions,", "detected regions", "automatic regions"
+        "",
+        "GT regions,",
+        "GT regions,",
+        "detected regions",
+        "automatic regions"
     );
-    println!(
+    outln!(
         "{:<38} {:>17} {:>17} {:>17} {:>17}",
-        "method", "classes inferred", "classes (oracle)", "(sim.: oracle)", "(initial seg.)"
+        "method",
+        "classes inferred",
+        "classes (oracle)",
+        "(sim.: oracle)",
+        "(initial seg.)"
     );
     for (m, name) in METHOD_NAMES.iter().enumerate() {
         let mut line = format!("{name:<38}");
@@ -533,53 +682,88 @@ fn print_tables(
                 c[m].accuracy_with_type()
             );
         }
-        println!("{line}");
+        outln!("{line}");
     }
-    println!(
+    outln!(
         "{:<38} {:>8.3} {:>8.3} {:>17} {:>8.3} {:>8.3} {:>17}",
-        "paper, NYUv2 (object seg. for detected)", 0.884, 0.821, "", 0.657, 0.615, "-"
+        "paper, NYUv2 (object seg. for detected)",
+        0.884,
+        0.821,
+        "",
+        0.657,
+        0.615,
+        "-"
     );
-    println!(
+    outln!(
         "{:<38} {:>8.3} {:>8.3} {:>17} {:>8.3} {:>8.3} {:>8.3} {:>8.3}",
-        "Silberman et al. 2012, NYUv2", 0.759, 0.726, "", 0.551, 0.549, 0.541, 0.535
+        "Silberman et al. 2012, NYUv2",
+        0.759,
+        0.726,
+        "",
+        0.551,
+        0.549,
+        0.541,
+        0.535
     );
-    println!(
+    outln!(
         "{:<38} {:>8.3} {:>8.3} {:>17} {:>8.3} {:>8.3} {:>8.3} {:>8.3}",
-        "Xue et al. 2015, NYUv2", 0.774, 0.745, "", 0.586, 0.560, 0.562, 0.553
+        "Xue et al. 2015, NYUv2",
+        0.774,
+        0.745,
+        "",
+        0.586,
+        0.560,
+        0.562,
+        0.553
     );
     let integral = frames.iter().filter(|f| f.lp_integral).count();
     let gap = frames.iter().map(|f| f.lp_gap).sum::<f64>() / frames.len().max(1) as f64;
-    println!(
+    outln!(
         "LP optimum integral in {integral} of {} frames with classes inferred (mean rounding \
          gap above the bound {gap:.4})",
         frames.len()
     );
-    println!();
-    println!(
-        "Table 3: graph measures of this method's graphs, mean (variance); {MEASURES_DEFINITION}"
+    outln!();
+    outln!(
+        "Table 3: graph measures of this method's graphs, mean (variance); {MEASURES_DEFINITION}{depth_note}"
     );
-    println!(
+    outln!(
         "{:<54} {:>17} {:>17} {:>17}",
-        "regions", "Cheeger", "Spectral", "Naive"
+        "regions",
+        "Cheeger",
+        "Spectral",
+        "Naive"
     );
     for (c, row) in t3.iter().enumerate() {
-        println!(
+        outln!(
             "{:<54} {:>8.4} ({:.4}) {:>8.4} ({:.4}) {:>8.4} ({:.4})",
-            CONDITIONS[c], row[0].0, row[0].1, row[1].0, row[1].1, row[2].0, row[2].1
+            CONDITIONS[c],
+            row[0].0,
+            row[0].1,
+            row[1].0,
+            row[1].1,
+            row[2].0,
+            row[2].1
         );
     }
-    println!(
+    outln!(
         "{:<54} {:>8.4} ({:.4}) {:>8.4} ({:.4}) {:>8.4} ({:.4})",
-        "paper, NYUv2", 0.19, 0.16, 0.20, 0.07, 0.41, 0.15
+        "paper, NYUv2",
+        0.19,
+        0.16,
+        0.20,
+        0.07,
+        0.41,
+        0.15
     );
-    println!();
-    println!(
+    outln!();
+    outln!(
         "time per frame, ms (median, 95th percentile; {threads} thread{} over frames; the label-regions frame line adds up geometry + label regions, features + problem, LP and graph frame by frame)",
         if threads == 1 { "" } else { "s" }
     );
     for (s, name) in STAGES.iter().enumerate() {
         let mut v: Vec<f64> = frames.iter().map(|f| f.times[s]).collect();
-        println!(
+        outln!(
             "  {name:<26} {:>8.1} {:>8.1}",
             percentile(&mut v, 0.5),
             percentile(&mut v, 0.95)
@@ -591,12 +775,13 @@ fn print_tables(
         .iter()
         .map(|f| f.times[1] + f.times[3] + f.times[4] + f.times[5])
         .collect();
-    println!(
+    outln!(
         "  {:<26} {:>8.1} {:>8.1}",
         "label-regions frame",
         percentile(&mut whole, 0.5),
         percentile(&mut whole, 0.95)
     );
+    Ok(())
 }
 
 fn write_outputs(
@@ -642,7 +827,7 @@ fn write_outputs(
     }
     write("table3.csv", &csv)?;
     let mut csv = String::from(
-        "frame,index,scene_type,objects,correct_inferred,correct_with_type_inferred,correct_given,correct_with_type_given,correct_detected,correct_with_type_detected,correct_automatic,correct_with_type_automatic,cheeger,spectral,naive,lp_integral\n",
+        "frame,index,scene_type,objects,correct_inferred,correct_with_type_inferred,correct_given,correct_with_type_given,correct_detected,correct_with_type_detected,correct_automatic,correct_with_type_automatic,cheeger,spectral,naive,lp_integral,usable_depth\n",
     );
     for f in frames {
         let (i, g, d, u) = (
@@ -653,7 +838,7 @@ fn write_outputs(
         );
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{},{}",
             f.name,
             f.index,
             f.scene_type,
@@ -669,12 +854,14 @@ fn write_outputs(
             f.inferred[0].cheeger,
             f.inferred[0].spectral,
             f.inferred[0].naive,
-            f.lp_integral
+            f.lp_integral,
+            f.depth_warning.is_none()
         );
     }
     write("frames.csv", &csv)?;
     let dir = out.join("plots");
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    support_graph::util::create_dir_below(&dir)
+        .with_context(|| format!("creating {}", dir.display()))?;
     let col = |sel: fn(&Comparison) -> f64| {
         frames
             .iter()
@@ -712,8 +899,10 @@ fn train_split(
 ) -> Result<String> {
     use support_graph::learn::training::{TrainConfig, train_all};
     use support_graph::learn::{ModelFile, ModelKind, is_held_out, samples::load_samples};
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    std::fs::create_dir_all(cache).with_context(|| format!("creating {}", cache.display()))?;
+    support_graph::util::create_dir_below(dir)
+        .with_context(|| format!("creating {}", dir.display()))?;
+    support_graph::util::create_dir_below(cache)
+        .with_context(|| format!("creating {}", cache.display()))?;
     let progress = bar(train.len(), "preparing the train split");
     let samples = load_samples(dataset, train, Some(cache), &|| progress.inc(1))?;
     progress.finish_and_clear();

@@ -132,15 +132,15 @@ fn summarise(items: &[(String, Comparison)], skipped: Vec<String>) -> Report {
     r
 }
 
-fn print_report(r: &Report) {
-    println!("{} frames compared, {} skipped", r.frames, r.skipped.len());
+fn print_report(r: &Report) -> anyhow::Result<()> {
+    outln!("{} frames compared, {} skipped", r.frames, r.skipped.len());
     for s in &r.skipped {
-        println!("  skipped: {s}");
+        outln!("  skipped: {s}");
     }
     if r.support.objects == 0 {
-        println!("support accuracy n/a (no ground-truth objects; {ACCURACY_DEFINITION})");
+        outln!("support accuracy n/a (no ground-truth objects; {ACCURACY_DEFINITION})");
     } else {
-        println!(
+        outln!(
             "support accuracy {:.3}, with type {:.3} ({} objects; {ACCURACY_DEFINITION}){}",
             r.support.accuracy(),
             r.support.accuracy_with_type(),
@@ -153,42 +153,45 @@ fn print_report(r: &Report) {
         );
     }
     for o in &r.oracle {
-        println!("  oracle: predictions made with {o}");
+        outln!("  oracle: predictions made with {o}");
     }
-    println!("support types of right supporters (rows truth, columns predicted):");
-    println!("          below  behind");
-    println!(
+    outln!("support types of right supporters (rows truth, columns predicted):");
+    outln!("          below  behind");
+    outln!(
         "  below  {:>6}  {:>6}",
-        r.type_confusion[0][0], r.type_confusion[0][1]
+        r.type_confusion[0][0],
+        r.type_confusion[0][1]
     );
-    println!(
+    outln!(
         "  behind {:>6}  {:>6}",
-        r.type_confusion[1][0], r.type_confusion[1][1]
+        r.type_confusion[1][0],
+        r.type_confusion[1][1]
     );
-    println!("measure     mean      variance   ({MEASURES_DEFINITION})");
+    outln!("measure     mean      variance   ({MEASURES_DEFINITION})");
     for (name, (m, v)) in [
         ("Cheeger", r.cheeger),
         ("Spectral", r.spectral),
         ("Naive", r.naive),
         ("edit dist", r.edit_distance),
     ] {
-        println!("{name:<10} {m:>8.4}  {v:>10.6}");
+        outln!("{name:<10} {m:>8.4}  {v:>10.6}");
     }
     let (p, rc, f) = r.class_triplets;
-    println!("class triplets: precision {p:.3}, recall {rc:.3}, F1 {f:.3}");
+    outln!("class triplets: precision {p:.3}, recall {rc:.3}, F1 {f:.3}");
     let (p, rc, f) = r.vertex_triplets;
-    println!("vertex-pair triplets: precision {p:.3}, recall {rc:.3}, F1 {f:.3}");
+    outln!("vertex-pair triplets: precision {p:.3}, recall {rc:.3}, F1 {f:.3}");
     for (k, (n, rec)) in &r.per_predicate_recall {
-        println!("  recall of {k:<22} {rec:.3} ({n})");
+        outln!("  recall of {k:<22} {rec:.3} ({n})");
     }
-    println!("support accuracy per scene type:");
+    outln!("support accuracy per scene type:");
     for (k, s) in &r.per_scene {
-        println!("  {k:<12} {:.3} ({} objects)", s.accuracy(), s.objects);
+        outln!("  {k:<12} {:.3} ({} objects)", s.accuracy(), s.objects);
     }
-    println!("support accuracy per class:");
+    outln!("support accuracy per class:");
     for (k, (n, right)) in &r.per_class {
-        println!("  {k:<16} {:.3} ({n})", *right as f64 / (*n).max(1) as f64);
+        outln!("  {k:<16} {:.3} ({n})", *right as f64 / (*n).max(1) as f64);
     }
+    Ok(())
 }
 
 /// The `*.graph.json` files of a folder, in file name order.
@@ -353,8 +356,8 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
     }
     let mut r = summarise(&items, skipped);
     r.oracle = oracles.into_iter().collect();
-    print_report(&r);
-    println!(
+    print_report(&r)?;
+    outln!(
         "loaded and compared {} frame pairs in {:.3} s ({:.2} ms a frame, one thread)",
         items.len(),
         started.elapsed().as_secs_f64(),
@@ -367,7 +370,7 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
         inputs.write(p, rows.as_bytes())?;
     }
     if let Some(dir) = &a.plots {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        super::output_folder("--plots", dir)?;
         let col = |f: fn(&Comparison) -> f64| items.iter().map(|(_, c)| f(c)).collect::<Vec<f64>>();
         for (name, values) in [
             ("cheeger", col(|c| c.cheeger)),
@@ -393,7 +396,7 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
         let path = dir.join("accuracy_per_class.png");
         inputs.check(&path)?;
         plots::bars(&path, "support accuracy per class", &per_class)?;
-        println!("wrote plots to {}", dir.display());
+        outln!("wrote plots to {}", dir.display());
     }
     Ok(())
 }

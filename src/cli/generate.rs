@@ -95,8 +95,7 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
             args.out.join(format!("{k:04}")).display()
         );
     }
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating {}", args.out.display()))?;
+    super::output_folder("the output folder", &args.out)?;
     let bar = ProgressBar::new(args.count as u64);
     bar.set_style(
         ProgressStyle::with_template("{bar:30} {pos}/{len} frames {elapsed} {msg}")
@@ -114,7 +113,7 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
     }
     bar.finish_and_clear();
     let n = args.count.max(1) as f64;
-    println!(
+    outln!(
         "wrote {} frames to {} in {:.2} s: {:.1} ms per frame to generate, {:.1} ms with writing",
         args.count,
         args.out.display(),

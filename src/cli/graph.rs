@@ -65,7 +65,7 @@ fn frame_graph(
 
 fn write(inputs: &Inputs, path: &std::path::Path, text: &str) -> Result<()> {
     inputs.write(path, text.as_bytes())?;
-    println!("wrote {}", path.display());
+    outln!("wrote {}", path.display());
     Ok(())
 }
 
@@ -107,9 +107,9 @@ pub fn run(a: &GraphArgs) -> Result<()> {
         }
     }
     let g = frame_graph(&f, a.truth, models.as_ref(), a.method, a.classes);
-    print!("{}", export::adjacency_csv(&g));
+    out!("{}", export::adjacency_csv(&g));
     for r in &g.relations {
-        println!(
+        outln!(
             "{} ({}) {} {} ({})",
             g.vertices[r.subject].class,
             r.subject,
@@ -119,7 +119,7 @@ pub fn run(a: &GraphArgs) -> Result<()> {
         );
     }
     for p in validate(&g) {
-        println!("problem: {} {:?}", p.message, p.vertices);
+        outln!("problem: {} {:?}", p.message, p.vertices);
     }
     let mut inputs = Inputs::new();
     inputs.add_dataset(&a.path, dataset.as_ref());
@@ -207,9 +207,9 @@ pub fn export(a: &ExportArgs) -> Result<()> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
     export::write_bundle(&dataset.describe(), &graphs, &a.out)?;
-    println!("wrote {} graphs to {}", graphs.len(), a.out.display());
+    outln!("wrote {} graphs to {}", graphs.len(), a.out.display());
     if skipped > 0 {
-        println!("{skipped} frames without a support annotation were left out");
+        outln!("{skipped} frames without a support annotation were left out");
     }
     Ok(())
 }

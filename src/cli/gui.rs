@@ -128,12 +128,18 @@ pub fn gui(a: GuiArgs) -> Result<()> {
     #[cfg(feature = "gui")]
     {
         let models = support_graph::support::Models::shipped().map_err(|e| e.to_string());
-        let folder = support_graph::graph::store::AnnotationFolder::new(
-            annotations.unwrap_or_else(|| default_annotation_dir(&path)),
-        );
+        let dir = annotations.unwrap_or_else(|| default_annotation_dir(&path));
+        if let Some(target) = support_graph::util::fill_folder(&dir) {
+            eprintln!(
+                "note: the annotation folder {} is a link to {}: saving there",
+                dir.display(),
+                target.display()
+            );
+        }
+        let folder = support_graph::graph::store::AnnotationFolder::new(dir);
         if let Err(e) = app::run(dataset, models, folder, time_window, classes, detections) {
             eprintln!("support-graph: could not open a window ({e}); listing the dataset instead");
-            super::default_action();
+            super::default_action()?;
         }
         Ok(())
     }
@@ -141,7 +147,7 @@ pub fn gui(a: GuiArgs) -> Result<()> {
     {
         drop((dataset, annotations, time_window, classes, detections));
         eprintln!("support-graph: built without the `gui` feature; listing the dataset instead");
-        super::default_action();
+        super::default_action()?;
         Ok(())
     }
 }
@@ -198,7 +204,7 @@ pub fn render(a: &RenderArgs) -> Result<()> {
     let stats = app::render::render(dataset, models, frame, a.view, size, &options, out)
         .map_err(anyhow::Error::msg)
         .with_context(|| format!("rendering frame {frame} of {}", path.display()))?;
-    println!(
+    outln!(
         "wrote {} ({}x{}): frame loaded in {:.0} ms; one UI frame {:.1} ms (median of {}: UI {:.1} ms, render and read-back {:.1} ms, software or GPU renderer as wgpu chose){}",
         out.display(),
         size[0],
@@ -215,9 +221,12 @@ pub fn render(a: &RenderArgs) -> Result<()> {
         }
     );
     if let Some(e) = stats.edit {
-        println!(
+        outln!(
             "edit on {} regions: shown {:.1} ms after the command; inference again shown {:.1} ms after its command ({:.1} ms of it on the worker)",
-            e.regions, e.edit_shown_ms, e.reinference_shown_ms, e.reinference_ms
+            e.regions,
+            e.edit_shown_ms,
+            e.reinference_shown_ms,
+            e.reinference_ms
         );
     }
     Ok(())

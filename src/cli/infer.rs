@@ -198,8 +198,11 @@ pub fn run(a: &InferArgs) -> Result<()> {
     let mut inputs = Inputs::new();
     inputs.add_dataset(&a.path, dataset.as_ref());
     inputs.add(a.detections.iter().chain(&a.config));
-    for out in a.out.iter().chain(&a.truth_out) {
-        std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    if let Some(out) = &a.out {
+        super::output_folder("--out", out)?;
+    }
+    if let Some(out) = &a.truth_out {
+        super::output_folder("--truth-out", out)?;
     }
     let stems = if a.out.is_some() || a.truth_out.is_some() {
         frame_stems(dataset.as_ref(), &run_frames)
@@ -322,7 +325,7 @@ pub fn run(a: &InferArgs) -> Result<()> {
                     inf.energy, inf.lp_bound, inf.optimality
                 )
             };
-            println!(
+            outln!(
                 "{}: {} regions, {energy}, {} variables, {} constraints, {} iterations, build {:.1} ms (scene {:.1}), solve {:.1} ms{}",
                 inf.frame,
                 inf.regions.len(),
@@ -341,13 +344,13 @@ pub fn run(a: &InferArgs) -> Result<()> {
         }
     }
     let condition = condition_label(a);
-    println!("{frames} frames ({condition}), LP integral in {integral}");
+    outln!("{frames} frames ({condition}), LP integral in {integral}");
     if lp_failed > 0 {
         eprintln!(
             "warning: the LP failed on {lp_failed} of {frames} frames: their supporters are a fallback (every region on a hidden supporter), not an inference"
         );
     }
-    println!(
+    outln!(
         "{}",
         super::throughput_line(
             frames,
@@ -357,12 +360,12 @@ pub fn run(a: &InferArgs) -> Result<()> {
         )
     );
     if without_depth > 0 {
-        println!(
+        outln!(
             "  {without_depth} of the {frames} frames had no usable depth (their geometry is nearly free): the rate and projection run fast for a dataset with depth"
         );
     }
     if total.objects > 0 {
-        println!(
+        outln!(
             "support accuracy {:.3} (with type {:.3}) over {} annotated objects ({ACCURACY_DEFINITION}), {condition}",
             total.accuracy(),
             total.accuracy_with_type(),
@@ -474,13 +477,17 @@ pub fn tune(a: &TuneArgs) -> Result<()> {
     let frames = pipeline::prepare_all(dataset.as_ref(), &indices, &|| bar.inc(1))?;
     bar.finish_and_clear();
     let mut best: Option<(f64, SupportConfig)> = None;
-    println!(
+    outln!(
         "support accuracy ({ACCURACY_DEFINITION}) on {} validation frames",
         frames.len()
     );
-    println!(
+    outln!(
         "{:>8} {:>10} {:>9} {:>9} {:>9}",
-        "alpha_C", "alpha_dist", "k_hidden", "accuracy", "with type"
+        "alpha_C",
+        "alpha_dist",
+        "k_hidden",
+        "accuracy",
+        "with type"
     );
     for alpha_class in [0.5, 1.0, 2.0] {
         for alpha_dist in [0.0, 1.0, 4.0] {
@@ -501,7 +508,7 @@ pub fn tune(a: &TuneArgs) -> Result<()> {
                 for x in scores {
                     s.add(x);
                 }
-                println!(
+                outln!(
                     "{alpha_class:>8} {alpha_dist:>10} {k_hidden:>9} {:>9.4} {:>9.4}",
                     s.accuracy(),
                     s.accuracy_with_type()
@@ -515,14 +522,16 @@ pub fn tune(a: &TuneArgs) -> Result<()> {
     let Some((acc, cfg)) = best else {
         bail!("nothing searched")
     };
-    println!(
+    outln!(
         "chosen: alpha_C {}, alpha_dist {}, k_hidden {} (support accuracy with type {acc:.4}, {ACCURACY_DEFINITION})",
-        cfg.alpha_class, cfg.alpha_dist, cfg.k_hidden
+        cfg.alpha_class,
+        cfg.alpha_dist,
+        cfg.k_hidden
     );
     let mut inputs = Inputs::new();
     inputs.add_dataset(&a.data, dataset.as_ref());
     inputs.add(a.models.iter());
     inputs.write(&a.out, serde_json::to_string_pretty(&cfg)?.as_bytes())?;
-    println!("wrote {}", a.out.display());
+    outln!("wrote {}", a.out.display());
     Ok(())
 }

@@ -59,11 +59,11 @@ fn list_mat(path: &Path, json: bool) -> Result<()> {
             .iter()
             .map(|(n, v)| serde_json::json!({"name": n, "class": v.class(), "size": v.dims()}))
             .collect();
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        outln!("{}", serde_json::to_string_pretty(&out)?);
     } else {
-        println!("{}: {} variables", path.display(), vars.len());
+        outln!("{}: {} variables", path.display(), vars.len());
         for (name, v) in &vars {
-            println!("  {name:<24} {:<8} {:?}", v.class(), v.dims());
+            outln!("  {name:<24} {:<8} {:?}", v.class(), v.dims());
         }
     }
     Ok(())
@@ -168,18 +168,24 @@ fn run(path: &Path, only: &[usize], json: bool) -> Result<()> {
             "dataset": dataset.describe(),
             "frames": summaries,
         });
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        outln!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());
     }
-    print_table(dataset.as_ref(), &summaries);
+    print_table(dataset.as_ref(), &summaries)?;
     Ok(())
 }
 
-fn print_table(dataset: &dyn Dataset, summaries: &[FrameSummary]) {
-    println!("{}: {} frames", dataset.describe(), dataset.len());
-    println!(
+fn print_table(dataset: &dyn Dataset, summaries: &[FrameSummary]) -> anyhow::Result<()> {
+    outln!("{}: {} frames", dataset.describe(), dataset.len());
+    outln!(
         "{:>5}  {:<12} {:>9}  {:<14} {:>8}  {:>11}  {:>9}  classes",
-        "index", "name", "size", "scene type", "no depth", "depth (m)", "instances"
+        "index",
+        "name",
+        "size",
+        "scene type",
+        "no depth",
+        "depth (m)",
+        "instances"
     );
     let mut all_classes = BTreeMap::new();
     let mut scene_counts = BTreeMap::new();
@@ -192,7 +198,7 @@ fn print_table(dataset: &dyn Dataset, summaries: &[FrameSummary]) {
             (Some(n), _) => n.to_string(),
             _ => "-".into(),
         };
-        println!(
+        outln!(
             "{:>5}  {:<12} {:>9}  {:<14} {:>7.1}%  {:>11}  {:>9}  {}",
             s.index,
             s.name,
@@ -214,12 +220,13 @@ fn print_table(dataset: &dyn Dataset, summaries: &[FrameSummary]) {
         .iter()
         .map(|(k, v)| format!("{k} {v}"))
         .collect();
-    println!("scene types: {}", scenes.join(", "));
+    outln!("scene types: {}", scenes.join(", "));
     let cls: Vec<String> = all_classes
         .iter()
         .map(|(k, v)| format!("{k} ({v})"))
         .collect();
-    println!("classes present (frames): {}", cls.join(", "));
+    outln!("classes present (frames): {}", cls.join(", "));
+    Ok(())
 }
 
 /// Peak resident memory of this process in KiB (Linux `VmHWM`), if known.
@@ -251,7 +258,7 @@ fn load_stats(path: &Path, frame: usize) -> Result<()> {
     let Some(peak) = peak_rss_kib() else {
         bail!("cannot read peak memory from /proc/self/status");
     };
-    println!(
+    outln!(
         "{}",
         serde_json::json!({
             "frames": dataset.len(),

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use support_graph::frame::Frame;
 use support_graph::frame::classes::ClassList;
@@ -262,7 +262,7 @@ pub fn run(args: &RegionsArgs) -> Result<()> {
                             frame.source.name
                         );
                     }
-                    println!(
+                    outln!(
                         "no --detections: using the simulated detector on the frame's ground truth"
                     );
                     args.sim.detector()?.detect(&frame)
@@ -307,8 +307,7 @@ pub fn run(args: &RegionsArgs) -> Result<()> {
     for w in &warnings {
         eprintln!("warning: {w}");
     }
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating {}", args.out.display()))?;
+    super::output_folder("--out", &args.out)?;
     let name = &frame.source.name;
     let stem = file_stem(name);
     let png = args.out.join(format!("{stem}-regions.png"));
@@ -339,7 +338,7 @@ pub fn run(args: &RegionsArgs) -> Result<()> {
         })).collect::<Vec<_>>(),
     });
     inputs.write(&json, serde_json::to_string_pretty(&summary)?.as_bytes())?;
-    println!(
+    outln!(
         "{} regions; wrote {} and {}",
         regions.len(),
         png.display(),
@@ -462,29 +461,30 @@ fn accuracy(count: usize, seed: u64, source: Source, sim: &SimArgs) -> Result<()
         Source::Automatic => "automatic regions (class-agnostic segmentation, no labels)",
         _ => "detection-mode regions (simulated detector: oracle-derived)",
     };
-    println!("{what} on {count} generated frames (seed {seed}):");
+    outln!("{what} on {count} generated frames (seed {seed}):");
     let line = |name: &str, sel: &dyn Fn(&(bool, f64, bool)) -> bool| {
         let v: Vec<f64> = all.iter().filter(|o| sel(o)).map(|o| o.1).collect();
         let found = v.iter().filter(|&&x| x >= 0.5).count();
-        println!(
+        outln!(
             "  {name:<26} {:>6}, with a region at IoU >= 0.5: {found} ({:.1}%), mean best IoU {:.3}",
             v.len(),
             100.0 * found as f64 / v.len().max(1) as f64,
             v.iter().sum::<f64>() / v.len().max(1) as f64
         );
+        Ok::<_, anyhow::Error>(())
     };
-    line("objects", &|_| true);
-    line("  floor, walls, ceiling", &|o| o.0);
-    line("  other objects", &|o| !o.0);
+    line("objects", &|_| true)?;
+    line("  floor, walls, ceiling", &|o| o.0)?;
+    line("  other objects", &|o| !o.0)?;
     let regions: usize = frames.iter().map(|f| f.regions).sum();
-    println!(
+    outln!(
         "  regions per frame {:.1} (true objects per frame {:.1})",
         regions as f64 / count.max(1) as f64,
         all.len() as f64 / count.max(1) as f64
     );
     if source == Source::Detections {
         let found: Vec<f64> = all.iter().filter(|o| o.2).map(|o| o.1).collect();
-        println!(
+        outln!(
             "  found by the simulated detector ({} setting; a box at IoU > 0.5): {} ({:.1}%), \
              their mean best IoU {:.3}",
             sim.detector,
@@ -495,7 +495,7 @@ fn accuracy(count: usize, seed: u64, source: Source, sim: &SimArgs) -> Result<()
     }
     let mut times: Vec<f64> = frames.iter().map(|f| f.ms).collect();
     times.sort_by(f64::total_cmp);
-    println!(
+    outln!(
         "  superpixels + segmentation per frame: median {:.1} ms, p95 {:.1} ms ({} threads)",
         times[times.len() / 2],
         times[(times.len() - 1) * 95 / 100],

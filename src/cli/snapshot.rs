@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use support_graph::frame::colour;
 use support_graph::util::names::file_stem;
 use support_graph::util::output::Inputs;
@@ -27,14 +27,14 @@ pub fn snapshot(a: &SnapshotArgs) -> Result<()> {
 fn run(path: &Path, index: usize, out: &Path) -> Result<()> {
     let dataset = support_graph::open_dataset(path)?;
     let frame = dataset.load(index)?;
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    super::output_folder("--out", out)?;
     let mut inputs = Inputs::new();
     inputs.add_dataset(path, dataset.as_ref());
     let name = file_stem(&frame.source.name);
     let save = |img: &image::RgbImage, what: &str| -> Result<()> {
         let p = out.join(format!("{name}-{what}.png"));
         inputs.write_image(&p, &image::DynamicImage::ImageRgb8(img.clone()))?;
-        println!("wrote {}", p.display());
+        outln!("wrote {}", p.display());
         Ok(())
     };
     save(&frame.rgb, "rgb")?;

@@ -168,8 +168,17 @@ fn from_annotations(
     .with_context(|| format!("training from {} and {}", dir.display(), data.display()))?;
     bar.finish_and_clear();
     let r = &t.report;
-    for w in &r.warnings {
+    // Past a few, the warnings are summed up (2000 stray files make no 2000 lines).
+    const SHOWN: usize = 10;
+    for w in r.warnings.iter().take(SHOWN) {
         eprintln!("warning: {w}");
+    }
+    if r.warnings.len() > SHOWN {
+        eprintln!(
+            "warning: and {} more like these in {}",
+            r.warnings.len() - SHOWN,
+            dir.display()
+        );
     }
     eprintln!(
         "{}: {} frames trained on: {} annotated and verified, {} annotated and edited, {} with the dataset's own truth; {} skipped (no truth){}",
@@ -195,26 +204,69 @@ fn from_annotations(
     Ok(t.models)
 }
 
-fn report<T>(name: &str, t: &Trained<T>, full_table: bool) {
+fn report<T>(name: &str, t: &Trained<T>, full_table: bool) -> anyhow::Result<()> {
     let Some(e) = t.held_out.as_ref().filter(|e| e.total() > 0) else {
-        println!("{name}: no held-out samples");
-        return;
+        outln!("{name}: no held-out samples");
+        return Ok(());
     };
-    println!(
+    outln!(
         "{name}: held-out accuracy {:.3} over {} samples",
         e.accuracy(),
         e.total()
     );
     if full_table {
-        print!("{}", e.table());
+        out!("{}", e.table());
     } else {
         for (label, r, n) in e.recalls() {
-            println!("  {label:>20}: recall {r:.3} ({n})");
+            outln!("  {label:>20}: recall {r:.3} ({n})");
         }
+    }
+    Ok(())
+}
+
+/// The files `train` writes: the model file, or with `all` the five in the folder.
+fn outputs(a: &TrainArgs) -> Vec<PathBuf> {
+    if a.what == TrainWhat::All {
+        TrainConfig::all(String::new())
+            .kinds
+            .iter()
+            .map(|k| a.out.join(k.asset_file()))
+            .collect()
+    } else {
+        vec![a.out.clone()]
     }
 }
 
+/// Refuses, before any work, an output that is one of the command's inputs: the dataset's
+/// files (a .mat file and its support labels, or frame folders), the splits, the annotation
+/// folder and the priors' sources, compared through links.
+fn check_outputs(a: &TrainArgs) -> Result<()> {
+    let mut inputs = support_graph::util::output::Inputs::new();
+    if let Some(d) = &a.data {
+        inputs.add_tree(d, 3);
+        if d.is_file() {
+            inputs.add([d.with_file_name("support_labels.mat")]);
+        }
+    }
+    if let Some(dir) = &a.annotations {
+        inputs.add_tree(dir, 2);
+    }
+    let files = [
+        &a.support,
+        &a.splits,
+        &a.nyu_test_labels,
+        &a.bts_list,
+        &a.coca,
+    ];
+    inputs.add(files.into_iter().flatten());
+    for out in outputs(a) {
+        inputs.check(&out)?;
+    }
+    Ok(())
+}
+
 pub fn run(a: &TrainArgs) -> Result<()> {
+    check_outputs(a)?;
     let fit = FitConfig {
         l2: a.l2,
         balanced: a.balanced,
@@ -263,29 +315,29 @@ pub fn run(a: &TrainArgs) -> Result<()> {
         (None, None) => bail!("--data is needed to train {:?}", a.what),
     };
     if let Some(t) = &trained.support {
-        report("support pairs", t, true);
+        report("support pairs", t, true)?;
     }
     if let Some(t) = &trained.classes {
-        report("region classes", t, false);
+        report("region classes", t, false)?;
     }
     if let Some(t) = &trained.scenes {
-        report("scene types", t, true);
+        report("scene types", t, true)?;
     }
     if let Some(t) = &trained.colours {
-        report("colours", t, true);
+        report("colours", t, true)?;
     }
     if let Some(p) = trained.priors.as_mut().map(|t| &mut t.model) {
         match (&a.nyu_test_labels, &a.bts_list) {
             (Some(t), Some(b)) => {
                 let n = p.add_nyu_test_labels(t, b)?;
-                println!("counted class presence in {n} NYUv2 test frames");
+                outln!("counted class presence in {n} NYUv2 test frames");
             }
             (None, None) => {}
             _ => bail!("--nyu-test-labels and --bts-list go together"),
         }
         if let Some(c) = &a.coca {
             let n = p.add_coca_bedrooms(c)?;
-            println!("counted {n} COCA bedroom supports");
+            outln!("counted {n} COCA bedroom supports");
         }
         if p.sources.is_empty() {
             bail!(
@@ -294,8 +346,9 @@ pub fn run(a: &TrainArgs) -> Result<()> {
         }
     }
     if a.what == TrainWhat::All {
+        super::output_folder("--out", &a.out)?;
         for path in trained.save_all(&a.out).context("saving the models")? {
-            println!("wrote {}", path.display());
+            outln!("wrote {}", path.display());
         }
     } else {
         for &kind in &cfg.kinds {
@@ -303,7 +356,7 @@ pub fn run(a: &TrainArgs) -> Result<()> {
                 .save(kind, &a.out)
                 .with_context(|| format!("saving the {} model", kind.name()))?
             {
-                println!("wrote {}", a.out.display());
+                outln!("wrote {}", a.out.display());
             }
         }
     }

@@ -63,12 +63,15 @@ fn mat_err(e: MatError) -> FrameError {
 const MAX_DEFLATE_RATIO: u64 = 1032;
 
 /// Checks the declared frame size and count against the limits and the file's size, before
-/// anything is allocated for them.
+/// anything is allocated for them: `bytes_per_pixel` is what the stacks counted (`arrays`)
+/// hold for each pixel of a frame.
 fn check_declared_size(
     path: &Path,
     width: usize,
     height: usize,
     count: usize,
+    bytes_per_pixel: u64,
+    arrays: &str,
 ) -> Result<(), FrameError> {
     super::check_frame_size(path, width as u64, height as u64)?;
     if count > super::MAX_FRAMES {
@@ -85,13 +88,13 @@ fn check_declared_size(
         .len();
     let declared = (width as u64)
         .saturating_mul(height as u64)
-        .saturating_mul(3)
+        .saturating_mul(bytes_per_pixel)
         .saturating_mul(count as u64);
     if declared > file_len.saturating_mul(MAX_DEFLATE_RATIO) {
         return Err(FrameError::format(
             path,
             format!(
-                "declares {count} frames of {width}x{height} ({declared} bytes of images), \
+                "declares {count} frames of {width}x{height} ({declared} bytes of {arrays}), \
                  more than a {file_len}-byte file can hold"
             ),
         ));
@@ -124,7 +127,7 @@ impl NyuMatDataset {
                 format!("'images' is {dims:?}, expected H x W x 3 x N"),
             ));
         };
-        check_declared_size(path, width, height, count)?;
+        check_declared_size(path, width, height, count, 3, "images")?;
         let depth_var = match depth_source {
             DepthSource::Raw if vars.iter().any(|v| v == "rawDepths") => "rawDepths",
             _ => "depths",
@@ -134,8 +137,13 @@ impl NyuMatDataset {
         } else {
             DepthSource::Filled
         };
-        for var in [depth_var, "labels", "instances"] {
+        // Every stack counts against the file's size, at the least its elements can take
+        // (NYUv2's: depth single, labels 16-bit, instances 8-bit), so that a file of
+        // unallocated chunks cannot declare frames it does not hold.
+        let mut bytes_per_pixel = 3;
+        for (var, bytes) in [(depth_var, 4), ("labels", 2), ("instances", 1)] {
             if vars.iter().any(|v| v == var) {
+                bytes_per_pixel += bytes;
                 let d = file.dims(var).map_err(mat_err)?;
                 if d != [height, width, count] {
                     return Err(FrameError::format(
@@ -150,6 +158,14 @@ impl NyuMatDataset {
                 ));
             }
         }
+        check_declared_size(
+            path,
+            width,
+            height,
+            count,
+            bytes_per_pixel,
+            "images, depths, labels and instances",
+        )?;
         let classes = ClassList::builtin();
         let scene_names = if vars.iter().any(|v| v == "sceneTypes") {
             let v = file.variable("sceneTypes").map_err(mat_err)?;

@@ -177,6 +177,28 @@ pub fn check_rows(
             )));
         }
     }
+    // Two regions that support each other: the later row of the pair cannot be meant.
+    let bad: std::collections::BTreeSet<usize> = problems.iter().map(|(k, _)| *k).collect();
+    let mut seen: BTreeMap<(i32, i32), usize> = BTreeMap::new();
+    for (k, &[a, b, _]) in rows.iter().enumerate() {
+        if bad.contains(&k) || b <= 0 {
+            continue;
+        }
+        if let Some(&j) = seen.get(&(b, a)) {
+            problems.push((
+                k,
+                format!(
+                    "row {} {:?}: regions {a} and {b} support each other (row {})",
+                    k + 1,
+                    rows[k],
+                    j + 1
+                ),
+            ));
+            continue;
+        }
+        seen.entry((a, b)).or_insert(k);
+    }
+    problems.sort_by_key(|(k, _)| *k);
     problems
 }
 
@@ -407,5 +429,11 @@ mod tests {
         assert_eq!(rows, vec![0, 1, 2, 3, 4], "{problems:?}");
         assert!(problems[0].1.contains("a floor supported by a picture"));
         assert!(problems[1].1.contains("the frame has 4 regions"));
+        // Two regions supporting each other (issue 36): the second row of the pair.
+        let mutual = [[2, 3, 1], [3, 2, 1], [1, 0, 0]];
+        let problems = check_rows(&mutual, &labels, &instances);
+        assert_eq!(problems.len(), 1, "{problems:?}");
+        assert_eq!(problems[0].0, 1);
+        assert!(problems[0].1.contains("support each other"), "{problems:?}");
     }
 }

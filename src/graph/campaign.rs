@@ -103,9 +103,12 @@ pub struct Agreement {
     /// Frames in both folders, compared, and how many of them are verified in both.
     pub frames: usize,
     pub verified_both: usize,
-    /// Frames of one name whose two graphs name other datasets or frame indices (compared:
-    /// both depend on what was opened, a path or a file of the dataset).
+    /// Frames of one name whose two graphs name other datasets (compared, with a warning:
+    /// the dataset's path, and with it the frame index, depend on what was opened).
     pub other_dataset: Vec<String>,
+    /// Frames of one name and one dataset whose two graphs name other frame indices: two
+    /// frames, not compared.
+    pub other_index: Vec<String>,
     /// Frame names in one folder only.
     pub only_first: Vec<String>,
     pub only_second: Vec<String>,
@@ -177,8 +180,16 @@ pub fn agreement(
     for (name, ga) in &a {
         let Some(gb) = b.get(name) else { continue };
         // A frame's index and dataset path depend on what was opened (NYU 433 is frame 0
-        // of the samples, 432 of the .mat): told, not left out.
-        if ga.frame.index != gb.frame.index || ga.frame.dataset != gb.frame.dataset {
+        // of the samples, 432 of the .mat): told, not left out. Within one dataset, another
+        // index is another frame: left out.
+        if ga.frame.dataset == gb.frame.dataset && ga.frame.index != gb.frame.index {
+            out.other_index.push(format!(
+                "{name}: frame {} in the first, frame {} in the second (of {}): two frames of one name, not compared",
+                ga.frame.index, gb.frame.index, ga.frame.dataset
+            ));
+            continue;
+        }
+        if ga.frame.dataset != gb.frame.dataset {
             out.other_dataset.push(format!(
                 "{name}: frame {} of {} in the first, frame {} of {} in the second",
                 ga.frame.index, ga.frame.dataset, gb.frame.index, gb.frame.dataset

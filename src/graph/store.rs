@@ -26,7 +26,7 @@ pub struct AtomicWriter;
 impl FileWriter for AtomicWriter {
     fn write(&self, path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir)?;
+            crate::util::create_dir_below(dir)?;
         }
         crate::util::write_atomic(path, bytes)
     }
@@ -326,12 +326,14 @@ pub fn read_annotation(path: &Path) -> Result<Option<Annotation>, GraphError> {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
         Err(e) => return Err(io(path)(e)),
     };
+    // A byte-order mark (some Windows editors write one) is read past, as in graph files.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     let err = |message: String| GraphError::Format {
         path: path.to_path_buf(),
         message,
     };
     let value: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| err(format!("invalid JSON: {e}")))?;
+        serde_json::from_str(text).map_err(|e| err(format!("invalid JSON: {e}")))?;
     let format = value.get("format").and_then(|v| v.as_str()).unwrap_or("");
     if format != ANNOTATION_FORMAT {
         return Err(err(format!(

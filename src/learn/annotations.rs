@@ -66,12 +66,17 @@ pub struct AnnotationPlan {
     pub not_verified: Vec<usize>,
     /// Broken or mismatched annotation files, one message each naming the file.
     pub warnings: Vec<String>,
+    /// Why the folder's `status.json` could not be read (naming it), if it could not:
+    /// training from the folder then stops with this error ([`collect`]).
+    pub status_error: Option<String>,
 }
 
 /// Reads the annotation folder for `dataset`'s frames. An annotation file that does not
 /// read, names another frame, or refers to regions or classes that do not exist is a
 /// warning and is not taken. A graph file without its annotation file is a warning too: the
-/// annotation holds the regions the graph was made from.
+/// annotation holds the regions the graph was made from. Whether a frame is verified is
+/// what `status.json` says (an annotation without an entry there is edited, with a warning);
+/// a `status.json` that does not read stops the training ([`AnnotationPlan::status_error`]).
 #[must_use]
 pub fn plan(
     dataset: &dyn Dataset,
@@ -81,6 +86,15 @@ pub fn plan(
     let mut out = AnnotationPlan {
         authored: vec![None; dataset.len()],
         ..AnnotationPlan::default()
+    };
+    // `status.json` says which frames are verified, for training as for the campaign's
+    // figures (`support-graph annotations`): one rule for both.
+    let records = match folder.records() {
+        Ok(r) => r,
+        Err(e) => {
+            out.status_error = Some(e.to_string());
+            std::collections::BTreeMap::new()
+        }
     };
     let mut claimed = BTreeSet::new();
     // A name two frames share names one file: whose it is cannot be told (the viewer refuses
@@ -139,7 +153,16 @@ pub fn plan(
                 .push(format!("{}: {problem}: skipped", path.display()));
             continue;
         }
-        let source = if annotation.provenance.verified {
+        let status = records.get(&info.name).map(|r| r.status);
+        if status.is_none() && out.status_error.is_none() {
+            out.warnings.push(format!(
+                "{}: frame {:?} has no entry in {}: taken as edited, not verified",
+                path.display(),
+                info.name,
+                folder.status_path().display()
+            ));
+        }
+        let source = if status == Some(crate::graph::store::FrameStatus::Verified) {
             TruthSource::Verified
         } else if opts.include_edited {
             TruthSource::Edited
@@ -311,6 +334,9 @@ pub fn collect(
     progress: &(dyn Fn(TrainProgress) + Sync),
     cancel: &AtomicBool,
 ) -> Result<(Vec<FrameSamples>, CollectReport), LearnError> {
+    if let Some(e) = &plan.status_error {
+        return Err(LearnError::Invalid(e.clone()));
+    }
     let n = dataset.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
     let results = crate::util::parallel_map(n, 0, |index| {

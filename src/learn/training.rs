@@ -201,6 +201,19 @@ impl TrainedModels {
     }
 }
 
+/// An empty training set named: which model, and from how many frames.
+fn name_empty(e: LearnError, kind: ModelKind, train: usize, held_out: usize) -> LearnError {
+    match e {
+        LearnError::EmptyTrainingSet => LearnError::Invalid(format!(
+            "the {} model has nothing to learn from: {train} training frames ({held_out} more \
+             held out, every fifth) give no samples of what it learns (too few frames, or \
+             frames without that truth)",
+            kind.name()
+        )),
+        other => other,
+    }
+}
+
 /// Fits `f` and evaluates it, timed.
 fn timed<T>(
     frames: usize,
@@ -238,6 +251,7 @@ pub fn train_all(
                 let e = model.evaluate(&test);
                 Ok((model, Some(e)))
             })
+            .map_err(|e| name_empty(e, ModelKind::Support, n, m))
         })
         .transpose()?;
     let needs_classes = cfg.wants(ModelKind::Classes) || cfg.wants(ModelKind::Scenes);
@@ -248,16 +262,20 @@ pub fn train_all(
                 let e = model.evaluate(&test);
                 Ok((model, Some(e)))
             })
+            .map_err(|e| name_empty(e, ModelKind::Classes, n, m))
         })
         .transpose()?;
     let scenes = match (&classes, cfg.wants(ModelKind::Scenes)) {
         // The object presence reads P_C of the regions: from the class classifier of the
         // same training frames.
-        (Some(c), true) => Some(timed(n, m, || {
-            let model = SceneClassifier::train(&train, &c.model, &cfg.scene, &cfg.scene_fit)?;
-            let e = model.evaluate(&test, &c.model);
-            Ok((model, Some(e)))
-        })?),
+        (Some(c), true) => Some(
+            timed(n, m, || {
+                let model = SceneClassifier::train(&train, &c.model, &cfg.scene, &cfg.scene_fit)?;
+                let e = model.evaluate(&test, &c.model);
+                Ok((model, Some(e)))
+            })
+            .map_err(|e| name_empty(e, ModelKind::Scenes, n, m))?,
+        ),
         _ => None,
     };
     let colours = cfg
@@ -268,6 +286,7 @@ pub fn train_all(
                 let e = model.evaluate(&test);
                 Ok((model, Some(e)))
             })
+            .map_err(|e| name_empty(e, ModelKind::Colours, n, m))
         })
         .transpose()?;
     let priors = cfg

@@ -80,7 +80,7 @@ pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
         source,
     };
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(io)?;
+        super::create_dir_below(dir).map_err(io)?;
     }
     super::write_atomic(path, bytes).map_err(io)
 }
@@ -117,10 +117,29 @@ pub fn distinct_outputs<'a>(
 }
 
 /// The files a command reads; an output onto any of them is refused (compared by canonical
-/// path, so `./a/../a/x` and links to it count too).
+/// path, so `./a/../a/x` and links to it count too, and on Unix by device and inode, so a
+/// hard link to an input counts as well).
 #[derive(Clone, Debug, Default)]
 pub struct Inputs {
     files: Vec<PathBuf>,
+    ids: Vec<((u64, u64), PathBuf)>,
+}
+
+/// The most files a folder given as an input adds (a folder such as `/` is not walked whole).
+const MAX_INPUT_FILES: usize = 200_000;
+
+/// The device and inode of an existing file (Unix), the same for every name it has.
+fn file_id(path: &Path) -> Option<(u64, u64)> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        std::fs::metadata(path).ok().map(|m| (m.dev(), m.ino()))
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = path;
+        None
+    }
 }
 
 impl Inputs {
@@ -132,20 +151,41 @@ impl Inputs {
     /// Adds input files (or folders: then every regular file in them, one level deep).
     pub fn add<P: AsRef<Path>>(&mut self, paths: impl IntoIterator<Item = P>) {
         for p in paths {
-            let p = p.as_ref();
-            if p.is_dir() {
-                if let Ok(rd) = std::fs::read_dir(p) {
-                    for e in rd.filter_map(Result::ok) {
-                        if e.file_type().is_ok_and(|t| t.is_file())
-                            && let Ok(c) = std::fs::canonicalize(e.path())
-                        {
-                            self.files.push(c);
-                        }
-                    }
-                }
-            } else if let Ok(c) = std::fs::canonicalize(p) {
-                self.files.push(c);
+            self.add_tree(p.as_ref(), 1);
+        }
+    }
+
+    /// Adds the file `path`, or every regular file in the folder `path` down to `depth`
+    /// levels (links to files followed, links to folders not walked).
+    pub fn add_tree(&mut self, path: &Path, depth: usize) {
+        if path.is_dir() {
+            if depth == 0 || self.files.len() >= MAX_INPUT_FILES {
+                return;
             }
+            let Ok(rd) = std::fs::read_dir(path) else {
+                return;
+            };
+            for e in rd.filter_map(Result::ok) {
+                let Ok(kind) = e.file_type() else {
+                    continue;
+                };
+                if kind.is_dir() {
+                    self.add_tree(&e.path(), depth - 1);
+                } else if e.path().is_file() {
+                    self.add_file(&e.path());
+                }
+            }
+        } else {
+            self.add_file(path);
+        }
+    }
+
+    fn add_file(&mut self, path: &Path) {
+        if let Ok(c) = std::fs::canonicalize(path) {
+            if let Some(id) = file_id(&c) {
+                self.ids.push((id, c.clone()));
+            }
+            self.files.push(c);
         }
     }
 
@@ -162,13 +202,27 @@ impl Inputs {
         let Some(c) = canonical(out) else {
             return Ok(());
         };
-        match self.files.iter().find(|f| **f == c) {
+        let same_file = file_id(&c).and_then(|id| {
+            self.ids
+                .iter()
+                .find(|(other, _)| *other == id)
+                .map(|(_, p)| p)
+        });
+        match self.files.iter().find(|f| **f == c).or(same_file) {
             Some(input) => Err(OutputError::IsInput {
                 path: out.to_path_buf(),
                 input: input.clone(),
             }),
             None => Ok(()),
         }
+    }
+
+    /// [`Inputs::check`] of every path.
+    pub fn check_all<'a>(
+        &self,
+        outs: impl IntoIterator<Item = &'a Path>,
+    ) -> Result<(), OutputError> {
+        outs.into_iter().try_for_each(|p| self.check(p))
     }
 
     /// [`write_bytes`] after [`Inputs::check`].
