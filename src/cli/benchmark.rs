@@ -292,7 +292,7 @@ fn run_frame(
 /// What `frames/` holds for a frame.
 enum Stored {
     /// A result of this run for this frame, checked.
-    Reused(FrameResult),
+    Reused(Box<FrameResult>),
     /// No result, or one of another build, dataset, models or detector: computed, quietly.
     Absent,
     /// A file that claims to be this run's result but is not this frame's, or not whole:
@@ -322,7 +322,7 @@ fn stored(path: &Path, key: &str, index: usize, name: &str) -> Stored {
         Err(e) => return Stored::Rejected(format!("{}: not a whole result ({e})", path.display())),
     };
     match r.mismatch(index, name) {
-        None => Stored::Reused(r),
+        None => Stored::Reused(Box::new(r)),
         Some(why) => Stored::Rejected(format!("{}: {why}", path.display())),
     }
 }
@@ -484,7 +484,7 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
             Some(Stored::Reused(r)) => {
                 reused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 progress.inc(1);
-                return Ok(Some(r));
+                return Ok(Some(*r));
             }
             Some(Stored::Rejected(why)) => rejected
                 .lock()

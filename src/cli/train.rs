@@ -126,6 +126,10 @@ fn prepare(
     Ok(samples)
 }
 
+/// The warnings of an annotation folder printed one by one; past them, a count (2000 stray
+/// files make no 2000 lines).
+const SHOWN_WARNINGS: usize = 10;
+
 /// Every model of `cfg` trained from an annotation folder over its dataset, with a progress
 /// bar; prints what was taken and what was skipped.
 fn from_annotations(
@@ -168,15 +172,13 @@ fn from_annotations(
     .with_context(|| format!("training from {} and {}", dir.display(), data.display()))?;
     bar.finish_and_clear();
     let r = &t.report;
-    // Past a few, the warnings are summed up (2000 stray files make no 2000 lines).
-    const SHOWN: usize = 10;
-    for w in r.warnings.iter().take(SHOWN) {
+    for w in r.warnings.iter().take(SHOWN_WARNINGS) {
         eprintln!("warning: {w}");
     }
-    if r.warnings.len() > SHOWN {
+    if r.warnings.len() > SHOWN_WARNINGS {
         eprintln!(
             "warning: and {} more like these in {}",
-            r.warnings.len() - SHOWN,
+            r.warnings.len() - SHOWN_WARNINGS,
             dir.display()
         );
     }
