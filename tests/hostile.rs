@@ -1471,3 +1471,43 @@ fn every_stack_of_a_mat_file_counts_against_its_size() {
     let msg = fails(&["load", s(&p), "--frame", "0"]);
     assert!(msg.contains("can hold") && msg.contains("depths"), "{msg}");
 }
+
+// Issue 36, 11: messages that name what is wrong: `--max-frame-side 0`, a model with
+// nothing to learn from; an annotation file with a byte-order mark reads as graph files do.
+#[test]
+fn careless_training_input_is_told_plainly() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let o = run(&["info", "builtin", "--max-frame-side", "0"]);
+    assert!(
+        !o.status.success()
+            && text(&o).contains("--max-frame-side")
+            && !text(&o).contains("larger than 1 pixels"),
+        "{}",
+        text(&o)
+    );
+    let (data, frames) = generated(tmp.path(), 2);
+    for f in &frames {
+        std::fs::remove_file(f.join("truth.json")).expect("rm");
+    }
+    let model = tmp.path().join("m.json");
+    let msg = fails(&["train", "support", "--data", s(&data), "--out", s(&model)]);
+    assert!(msg.contains("the support model"), "{msg}");
+    let ann = annotation_folder(tmp.path());
+    let file = files_under(&ann)
+        .into_iter()
+        .find(|p| s(p).ends_with(".annotation.json"))
+        .expect("an annotation");
+    let text_before = std::fs::read_to_string(&file).expect("read");
+    std::fs::write(&file, format!("\u{feff}{text_before}")).expect("write");
+    let log = ok(&[
+        "train",
+        "support",
+        "--data",
+        "synth:4270:6",
+        "--annotations",
+        s(&ann),
+        "--out",
+        s(&model),
+    ]);
+    assert!(log.contains("1 annotated and verified"), "{log}");
+}
