@@ -1511,3 +1511,71 @@ fn careless_training_input_is_told_plainly() {
     ]);
     assert!(log.contains("1 annotated and verified"), "{log}");
 }
+
+/// An edit of a JSON file's contents.
+type JsonEdit = dyn Fn(&mut serde_json::Value);
+
+// Issue 36, 7: annotations that cannot be meant (two objects supporting each other, two
+// objects claiming one region, an object of nothing) are not trained on, with a warning.
+#[test]
+fn inconsistent_annotations_are_told_and_not_trained_on() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let ann = annotation_folder(tmp.path());
+    let file = files_under(&ann)
+        .into_iter()
+        .find(|p| s(p).ends_with(".annotation.json"))
+        .expect("an annotation");
+    let whole: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&file).expect("read")).expect("json");
+    let objects = whole["objects"].as_array().expect("objects").clone();
+    let (a, j) = objects
+        .iter()
+        .enumerate()
+        .find_map(|(a, o)| {
+            (o["supporter"]["kind"] == "region").then(|| {
+                (
+                    a,
+                    o["supporter"]["region"].as_u64().expect("region") as usize,
+                )
+            })
+        })
+        .expect("an object on another");
+    let model = tmp.path().join("m.json");
+    let edits: [(&str, Box<JsonEdit>); 3] = [
+        (
+            "support each other",
+            Box::new(move |v| {
+                let mut s = v["objects"][a]["supporter"].clone();
+                s["region"] = a.into();
+                v["objects"][j]["supporter"] = s;
+            }),
+        ),
+        (
+            "both claim region",
+            Box::new(move |v| v["objects"][j]["parts"] = v["objects"][a]["parts"].clone()),
+        ),
+        (
+            "has no parts",
+            Box::new(move |v| v["objects"][a]["parts"] = serde_json::json!([])),
+        ),
+    ];
+    for (what, edit) in edits {
+        let mut v = whole.clone();
+        edit(&mut v);
+        std::fs::write(&file, v.to_string()).expect("write");
+        let log = ok(&[
+            "train",
+            "support",
+            "--data",
+            "synth:4270:6",
+            "--annotations",
+            s(&ann),
+            "--out",
+            s(&model),
+        ]);
+        assert!(
+            log.contains(what) && log.contains("0 annotated and verified"),
+            "{what}: {log}"
+        );
+    }
+}

@@ -228,6 +228,30 @@ fn check(a: &Annotation) -> Option<String> {
             ));
         }
     }
+    // Truth that cannot be meant: two objects supporting each other, two objects made of
+    // one region, an object of nothing (no region, box or pixels).
+    let mut owner = std::collections::BTreeMap::new();
+    for (k, o) in a.live_objects() {
+        if let crate::regions::truth::RegionSupporter::Region { region: j, .. } = o.supporter
+            && let Some(other) = a.objects.get(j).filter(|other| !other.deleted)
+            && matches!(other.supporter,
+                crate::regions::truth::RegionSupporter::Region { region, .. } if region == k)
+        {
+            return Some(format!("objects {k} and {j} support each other"));
+        }
+        if o.parts.is_empty() && o.drawn_box.is_none() && o.added.is_empty() {
+            return Some(format!(
+                "object {k} has no parts (no region, box or pixels)"
+            ));
+        }
+        for &r in &o.parts {
+            if let Some(j) = owner.insert(r, k)
+                && j != k
+            {
+                return Some(format!("objects {j} and {k} both claim region {r}"));
+            }
+        }
+    }
     None
 }
 
