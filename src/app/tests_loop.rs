@@ -42,6 +42,33 @@ fn open_index(h: &Harness<'_, ViewerApp>) -> Option<usize> {
     h.state().current.as_ref().map(|r| r.index)
 }
 
+/// What an annotator does before verifying a frame whose inference put two objects on each
+/// other (training leaves such an annotation out): the first of each pair marked hidden.
+fn break_mutual_supports(app: &mut ViewerApp) {
+    use support_graph::graph::annotation::Edit;
+    use support_graph::regions::truth::RegionSupporter;
+    let (Some(ed), Some(r)) = (app.editor.as_mut(), app.current.as_mut()) else {
+        return;
+    };
+    let supporter = |k: usize| match ed.annotation.objects.get(k).map(|o| o.supporter) {
+        Some(RegionSupporter::Region { region, .. }) => Some(region),
+        _ => None,
+    };
+    let mut firsts: Vec<usize> = ed
+        .annotation
+        .live_objects()
+        .filter_map(|(k, _)| {
+            let j = supporter(k)?;
+            (supporter(j) == Some(k)).then_some(k.min(j))
+        })
+        .collect();
+    firsts.sort_unstable();
+    firsts.dedup();
+    for k in firsts {
+        ed.edit(&Edit::MarkHidden { object: k }, r).unwrap();
+    }
+}
+
 /// Frame 3 verified and saved, frame 4 edited and not saved, frame 5 untouched and open;
 /// `switch` then puts a new model set in use and names it. Checks that the untouched frame
 /// takes the new set's inference and the others keep theirs, and ends on frame 3.
@@ -54,6 +81,7 @@ fn three_frames_then(
     h.state_mut().selected = Some(obj);
     h.key_press(egui::Key::F);
     h.run();
+    break_mutual_supports(h.state_mut());
     h.key_press(egui::Key::V);
     h.run();
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);

@@ -105,7 +105,7 @@ fn print_regions(
     f: &PreparedFrame,
     models: &support_graph::support::Models,
     inference: &support_graph::support::energy::FrameInference,
-) {
+) -> Result<()> {
     let cl = ClassList::builtin();
     let names = support_graph::features::region::region_feature_names();
     let shown = [
@@ -119,7 +119,7 @@ fn print_regions(
         "beyond_plane_share",
         "plane_thickness",
     ];
-    println!(
+    outln!(
         "  {:>3} {:<16} {:<16} {}  gate floor/wall/ceiling",
         "id",
         "true",
@@ -150,7 +150,7 @@ fn print_regions(
         let gate = models.classes.gate(&features).map_or("-".into(), |g| {
             format!("{:.2}/{:.2}/{:.2}", g.floor, g.wall, g.ceiling)
         });
-        println!(
+        outln!(
             "  {:>3} {:<16} {:<16} {}  {gate}",
             r.id,
             cl.working_name(r.class),
@@ -158,13 +158,14 @@ fn print_regions(
             values.join(" ")
         );
     }
+    Ok(())
 }
 
 fn figures(
     f: &PreparedFrame,
     models: &support_graph::support::Models,
     regions: bool,
-) -> ClassFigures {
+) -> Result<ClassFigures> {
     let cl = ClassList::builtin();
     let inference = infer(
         f,
@@ -174,8 +175,8 @@ fn figures(
         ClassCondition::Inferred,
     );
     if regions {
-        println!("{}:", f.frame.source.name);
-        print_regions(f, models, &inference);
+        outln!("{}:", f.frame.source.name);
+        print_regions(f, models, &inference)?;
     }
     let structure_ids: Vec<u16> = ["floor", "wall", "ceiling"]
         .iter()
@@ -213,7 +214,7 @@ fn figures(
             of: s.objects,
         };
     }
-    out
+    Ok(out)
 }
 
 /// `support-graph class-accuracy`.
@@ -241,7 +242,7 @@ pub fn run(a: &ClassAccuracyArgs) -> Result<()> {
             continue;
         }
         let f = PreparedFrame::prepare_without_label_cue(i, frame, annotation.as_ref());
-        rows.push(figures(&f, &models, a.regions));
+        rows.push(figures(&f, &models, a.regions)?);
     }
     if rows.is_empty() {
         anyhow::bail!(
@@ -254,11 +255,11 @@ pub fn run(a: &ClassAccuracyArgs) -> Result<()> {
             }
         );
     }
-    println!(
+    outln!(
         "class accuracy on {} with classes inferred on label regions (the ground-truth segmentation; no class of the labels in the input)",
         a.path.display()
     );
-    println!(
+    outln!(
         "{:<12} {:>18} {:>18} {:>18} {:>28} {:>18}",
         "frame",
         "35 classes",
@@ -278,7 +279,7 @@ pub fn run(a: &ClassAccuracyArgs) -> Result<()> {
             r.inferred_scene.as_deref().unwrap_or("-"),
             r.true_scene.as_deref().unwrap_or("-")
         );
-        println!(
+        outln!(
             "{:<12} {:>18} {:>18} {:>18} {:>28} {:>18}",
             r.frame,
             r.classes.show(),
@@ -292,7 +293,7 @@ pub fn run(a: &ClassAccuracyArgs) -> Result<()> {
             }
         );
     }
-    println!(
+    outln!(
         "{:<12} {:>18} {:>18} {:>18} {:>28} {:>18}",
         "all",
         total.classes.show(),
@@ -302,7 +303,7 @@ pub fn run(a: &ClassAccuracyArgs) -> Result<()> {
         total.support.show()
     );
     if !skipped.is_empty() {
-        println!("left out: {}", skipped.join(", "));
+        outln!("left out: {}", skipped.join(", "));
     }
     if let Some(path) = &a.json {
         #[derive(Serialize)]

@@ -129,11 +129,18 @@ fn fmt(v: f64, decimals: usize) -> String {
     }
 }
 
-fn print_rows(title: &str, rows: &[&FeatureGap]) {
-    println!("\n{title}");
-    println!(
+fn print_rows(title: &str, rows: &[&FeatureGap]) -> Result<()> {
+    outln!("\n{title}");
+    outln!(
         "{:<32} {:>9} {:>9} {:>9} {:>9} {:>7} {:>7} {:>8}",
-        "feature", "gen mean", "gen sd", "real med", "shift sd", "spread", "KS", "outside"
+        "feature",
+        "gen mean",
+        "gen sd",
+        "real med",
+        "shift sd",
+        "spread",
+        "KS",
+        "outside"
     );
     for g in rows {
         let far = if g.median_offset.abs() > 1.0 {
@@ -141,7 +148,7 @@ fn print_rows(title: &str, rows: &[&FeatureGap]) {
         } else {
             ""
         };
-        println!(
+        outln!(
             "{:<32} {:>9} {:>9} {:>9} {:>9} {:>7} {:>7} {:>8}{far}",
             g.name,
             fmt(g.reference.mean, 3),
@@ -153,6 +160,7 @@ fn print_rows(title: &str, rows: &[&FeatureGap]) {
             fmt(g.outside, 2),
         );
     }
+    Ok(())
 }
 
 /// `support-graph domain-gap`.
@@ -177,7 +185,7 @@ pub fn run(a: &DomainGapArgs) -> Result<()> {
         &r.support,
     ));
     let scene = table_gaps(&descriptor_names(), "scene", &g.scene, &r.scene);
-    println!(
+    outln!(
         "domain gap of {} ({} frames: {} regions, {} support pairs, {} scene descriptors) against {} ({} frames: {} regions, {} pairs, {} descriptors)",
         a.data.display(),
         real.len(),
@@ -190,7 +198,7 @@ pub fn run(a: &DomainGapArgs) -> Result<()> {
         g.support.len(),
         g.scene.len()
     );
-    println!(
+    outln!(
         "shift sd: the real median in generated standard deviations (* beyond 1, the aim); spread: real sd / generated sd; outside: share of real values outside the generated range"
     );
     let group =
@@ -198,8 +206,8 @@ pub fn run(a: &DomainGapArgs) -> Result<()> {
     print_rows(
         "region features (the class classifier P_C):",
         &group("region"),
-    );
-    print_rows("support-pair features (D_SP):", &group("support"));
+    )?;
+    print_rows("support-pair features (D_SP):", &group("support"))?;
     let mut far: Vec<&FeatureGap> = scene.iter().collect();
     if !a.all {
         far.sort_by(|x, y| {
@@ -217,10 +225,10 @@ pub fn run(a: &DomainGapArgs) -> Result<()> {
             "scene descriptor components (D_SC), the ten farthest (--all for every one):"
         },
         &far,
-    );
+    )?;
     let all: Vec<&FeatureGap> = gaps.iter().chain(&scene).collect();
     let beyond = all.iter().filter(|g| g.median_offset.abs() > 1.0).count();
-    println!(
+    outln!(
         "\n{beyond} of {} features have a real median more than one generated sd from the generated mean",
         all.len()
     );
@@ -291,7 +299,7 @@ fn write_outputs(
             )?;
         }
     }
-    println!(
+    outln!(
         "wrote {}, {} and {} plots under {}",
         out.join("gaps.json").display(),
         out.join("gaps.csv").display(),
