@@ -67,7 +67,10 @@ fn main() -> std::process::ExitCode {
         // The reader of the output went away (`| head`): a quiet end, as Unix tools make.
         Err(e) if cli::is_broken_pipe(&e) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("Error: {}", error_report(&e));
+            // Never a panic where standard error is closed (`2>&-`): there is nowhere left to
+            // say it.
+            use std::io::Write as _;
+            let _ = writeln!(std::io::stderr().lock(), "Error: {}", error_report(&e));
             std::process::ExitCode::FAILURE
         }
     }

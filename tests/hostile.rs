@@ -1231,6 +1231,25 @@ fn closed_and_full_stdout_are_no_panic() {
             "{args}: {err}"
         );
     }
+    // A closed or full standard error (`2>&-`, `2>/dev/full`): the error and the warnings
+    // are dropped, never a panic (exit 101 before); the exit status still says what happened.
+    for args in [
+        "info /nonexistent/dataset",
+        "generate --count 1 --seed 1 --first 0 /dev/null/x",
+    ] {
+        for redirect in ["2>&-", "2>/dev/full"] {
+            if redirect.contains("/dev/full") && !std::path::Path::new("/dev/full").exists() {
+                continue;
+            }
+            let o = Command::new("sh")
+                .arg("-c")
+                .arg(format!("'{bin}' {args} {redirect}; echo $?"))
+                .output()
+                .expect("sh");
+            let status = String::from_utf8_lossy(&o.stdout).trim().to_owned();
+            assert_eq!(status, "1", "{args} {redirect}: exit status {status}");
+        }
+    }
 }
 
 // Issue 36, 4: benchmark warns of frames without usable depth (all zero or no depth.png),

@@ -52,7 +52,7 @@ fn run(path: &Path, index: usize, json: bool) -> Result<()> {
     let dataset = support_graph::open_dataset(path)?;
     let frame = dataset.load(index)?;
     if let Some(w) = frame.depth_warning() {
-        eprintln!("warning: {w}");
+        errln!("warning: {w}");
     }
     let a = align_frame(&frame, &AlignConfig::default())
         .with_context(|| format!("aligning frame {index} of {}", path.display()))?;

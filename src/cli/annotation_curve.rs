@@ -189,7 +189,7 @@ pub fn run(a: &AnnotationCurveArgs) -> Result<()> {
         &|| {},
     )
     .context("the training data's samples")?;
-    eprintln!(
+    errln!(
         "{}: {} frames' samples in {:.1} s",
         a.train.display(),
         base.len(),
@@ -207,7 +207,7 @@ pub fn run(a: &AnnotationCurveArgs) -> Result<()> {
     };
     let (base_models, base_fit) = fit(&[])?;
     let (base_score, base_corr) = evaluate(test.as_ref(), &base_models)?;
-    eprintln!(
+    errln!(
         "0 annotated: support accuracy {:.3} (fit {base_fit:.1} s)",
         base_score.accuracy()
     );
@@ -292,7 +292,7 @@ pub fn run(a: &AnnotationCurveArgs) -> Result<()> {
             let (m, fit_seconds) = fit(&annotated)?;
             models = m;
             let (score, corr) = evaluate(test.as_ref(), &models)?;
-            eprintln!(
+            errln!(
                 "{order:?} order, {step} annotated: support accuracy {:.3} (batch {:?}; fit {fit_seconds:.1} s)",
                 score.accuracy(),
                 batch

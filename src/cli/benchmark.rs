@@ -514,7 +514,7 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
         .unwrap_or_else(std::sync::PoisonError::into_inner);
     rejected.sort();
     for (_, why) in &rejected {
-        eprintln!("warning: {why}; computed again");
+        errln!("warning: {why}; computed again");
     }
     let mut frames = Vec::new();
     let mut skipped = 0;
@@ -571,10 +571,10 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
         .filter_map(|f| f.depth_warning.as_deref())
         .collect();
     for w in bad_depth.iter().take(5) {
-        eprintln!("warning: {w}");
+        errln!("warning: {w}");
     }
     if bad_depth.len() > 5 {
-        eprintln!(
+        errln!(
             "warning: {} more frames without usable depth (frames.csv marks them)",
             bad_depth.len() - 5
         );
@@ -954,7 +954,7 @@ fn train_split(
         )
         .save(&dir.join(ModelKind::Colours.asset_file()))
         .with_context(|| format!("saving the colour model in {}", dir.display()))?;
-        eprintln!("no colour names in the train split: the shipped colour model is kept");
+        errln!("no colour names in the train split: the shipped colour model is kept");
     }
     Ok(trained_on)
 }

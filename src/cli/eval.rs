@@ -319,7 +319,7 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
             continue;
         }
         if gg.provenance.inferred_by.is_some() && !gg.provenance.edited && !gg.provenance.verified {
-            eprintln!(
+            errln!(
                 "warning: {name}: the ground truth {} is an inference nobody edited or verified",
                 gp.display()
             );
@@ -345,7 +345,7 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
     }
     if items.is_empty() {
         for s in &skipped {
-            eprintln!("  skipped: {s}");
+            errln!("  skipped: {s}");
         }
         bail!(
             "no frame compared: no frame has both a prediction in {} and usable ground truth in {} ({} skipped)",

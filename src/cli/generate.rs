@@ -85,7 +85,7 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
         );
     };
     if args.count == 0 {
-        eprintln!("warning: --count 0: no frame to generate");
+        errln!("warning: --count 0: no frame to generate");
     }
     if !args.force
         && let Some(k) = (args.first..end).find(|k| args.out.join(format!("{k:04}")).exists())

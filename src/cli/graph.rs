@@ -93,7 +93,7 @@ pub fn run(a: &GraphArgs) -> Result<()> {
         );
     }
     if let Some(w) = frame.depth_warning() {
-        eprintln!("warning: {w}");
+        errln!("warning: {w}");
     }
     let f = PreparedFrame::prepare(a.frame, frame, annotation.as_ref());
     let models = if a.truth {
@@ -103,7 +103,7 @@ pub fn run(a: &GraphArgs) -> Result<()> {
     };
     if let Some(a) = &annotation {
         for p in &a.problems {
-            eprintln!("warning: support labels: {p} (left out)");
+            errln!("warning: support labels: {p} (left out)");
         }
     }
     let g = frame_graph(&f, a.truth, models.as_ref(), a.method, a.classes);

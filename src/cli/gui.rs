@@ -130,7 +130,7 @@ pub fn gui(a: GuiArgs) -> Result<()> {
         let models = support_graph::support::Models::shipped().map_err(|e| e.to_string());
         let dir = annotations.unwrap_or_else(|| default_annotation_dir(&path));
         if let Some(target) = support_graph::util::fill_folder(&dir) {
-            eprintln!(
+            errln!(
                 "note: the annotation folder {} is a link to {}: saving there",
                 dir.display(),
                 target.display()
@@ -138,7 +138,7 @@ pub fn gui(a: GuiArgs) -> Result<()> {
         }
         let folder = support_graph::graph::store::AnnotationFolder::new(dir);
         if let Err(e) = app::run(dataset, models, folder, time_window, classes, detections) {
-            eprintln!("support-graph: could not open a window ({e}); listing the dataset instead");
+            errln!("support-graph: could not open a window ({e}); listing the dataset instead");
             super::default_action()?;
         }
         Ok(())
@@ -146,7 +146,7 @@ pub fn gui(a: GuiArgs) -> Result<()> {
     #[cfg(not(feature = "gui"))]
     {
         drop((dataset, annotations, time_window, classes, detections));
-        eprintln!("support-graph: built without the `gui` feature; listing the dataset instead");
+        errln!("support-graph: built without the `gui` feature; listing the dataset instead");
         super::default_action()?;
         Ok(())
     }

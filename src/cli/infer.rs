@@ -260,7 +260,7 @@ pub fn run(a: &InferArgs) -> Result<()> {
             }
             let mut inf = pipeline::infer(&f, &models, &cfg, a.method, a.classes);
             for w in &warnings {
-                eprintln!("warning: {w}");
+                errln!("warning: {w}");
             }
             inf.flags.extend(warnings);
             if let Some(o) = &oracle {
@@ -346,7 +346,7 @@ pub fn run(a: &InferArgs) -> Result<()> {
     let condition = condition_label(a);
     outln!("{frames} frames ({condition}), LP integral in {integral}");
     if lp_failed > 0 {
-        eprintln!(
+        errln!(
             "warning: the LP failed on {lp_failed} of {frames} frames: their supporters are a fallback (every region on a hidden supporter), not an inference"
         );
     }
@@ -374,7 +374,7 @@ pub fn run(a: &InferArgs) -> Result<()> {
     }
     if !failed.is_empty() {
         for e in &failed {
-            eprintln!("error: {e}");
+            errln!("error: {e}");
         }
         bail!(
             "{} of {} frames failed (above); the other frames' results are written",
@@ -414,7 +414,7 @@ fn frame_stems(
         let (stem, renamed) = stems.claim(&name);
         let earlier = *first.entry(name.clone()).or_insert(index);
         if renamed {
-            eprintln!(
+            errln!(
                 "warning: frames {earlier} and {index} are both named {name:?}; frame {index}'s files are {stem}.*"
             );
         }

@@ -1,5 +1,14 @@
 //! The subcommands' work, kept out of `main.rs` so that it stays a thin parser.
 
+/// `eprintln!` that never panics: a message for standard error is dropped where that stream
+/// is closed or full (`2>&-`), there being nowhere left to report it.
+macro_rules! errln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr().lock(), $($arg)*);
+    }};
+}
+
 /// `print!` that returns an error from the enclosing function (`?`) instead of panicking
 /// when standard output is closed or full.
 macro_rules! out {
@@ -97,7 +106,7 @@ pub fn frame_list(requested: &[usize], len: usize) -> anyhow::Result<Vec<usize>>
 pub fn output_folder(flag: &str, dir: &std::path::Path) -> anyhow::Result<()> {
     use anyhow::Context as _;
     if let Some(target) = support_graph::util::fill_folder(dir) {
-        eprintln!(
+        errln!(
             "note: {flag} {} is a link to {}: writing there",
             dir.display(),
             target.display()

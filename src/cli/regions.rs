@@ -305,7 +305,7 @@ pub fn run(args: &RegionsArgs) -> Result<()> {
     }
     warnings.extend(frame.depth_warning());
     for w in &warnings {
-        eprintln!("warning: {w}");
+        errln!("warning: {w}");
     }
     super::output_folder("--out", &args.out)?;
     let name = &frame.source.name;

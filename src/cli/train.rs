@@ -104,7 +104,7 @@ fn prepare(
         .iter()
         .filter(|f| f.has_support_annotation())
         .count();
-    eprintln!(
+    errln!(
         "{}: {} frames ({} with support annotations), {} regions",
         data.display(),
         samples.len(),
@@ -112,7 +112,7 @@ fn prepare(
         samples.iter().map(|f| f.regions.len()).sum::<usize>()
     );
     let per_frame = |bytes: usize| bytes as f64 / samples.len().max(1) as f64 / 1024.0;
-    eprintln!(
+    errln!(
         "samples in memory: {:.0} KiB a frame, of which scene descriptors {:.0} KiB",
         per_frame(samples.iter().map(FrameSamples::memory_bytes).sum()),
         per_frame(samples.iter().map(FrameSamples::descriptors_bytes).sum())
@@ -173,16 +173,16 @@ fn from_annotations(
     bar.finish_and_clear();
     let r = &t.report;
     for w in r.warnings.iter().take(SHOWN_WARNINGS) {
-        eprintln!("warning: {w}");
+        errln!("warning: {w}");
     }
     if r.warnings.len() > SHOWN_WARNINGS {
-        eprintln!(
+        errln!(
             "warning: and {} more like these in {}",
             r.warnings.len() - SHOWN_WARNINGS,
             dir.display()
         );
     }
-    eprintln!(
+    errln!(
         "{}: {} frames trained on: {} annotated and verified, {} annotated and edited, {} with the dataset's own truth; {} skipped (no truth){}",
         dir.display(),
         r.frames(),
@@ -199,9 +199,10 @@ fn from_annotations(
             )
         }
     );
-    eprintln!(
+    errln!(
         "time: {:.1} s reading frames into samples, {:.1} s fitting",
-        t.samples_seconds, t.fit_seconds
+        t.samples_seconds,
+        t.fit_seconds
     );
     Ok(t.models)
 }
