@@ -1,6 +1,6 @@
 //! The `support-graph` command line: a thin layer over the library (and, later, the GUI).
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
 #[cfg(feature = "gui")]
@@ -94,6 +94,14 @@ fn error_report(e: &anyhow::Error) -> String {
 
 fn run() -> Result<()> {
     let args = Args::parse();
+    // SIGINT, SIGTERM or SIGHUP: the temporary files being written are removed, then the
+    // program ends with status 130 (killed outright, SIGKILL, the next write to the folder
+    // removes them).
+    ctrlc::set_handler(|| {
+        support_graph::util::remove_in_flight();
+        std::process::exit(130);
+    })
+    .context("installing the handler for SIGINT and SIGTERM")?;
     support_graph::frame::set_max_frame_side(args.max_frame_side);
     let Some(command) = args.command else {
         return cli::gui::gui(cli::gui::GuiArgs::default());

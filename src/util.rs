@@ -4,8 +4,45 @@ pub mod components;
 pub mod names;
 pub mod output;
 
+use std::collections::BTreeSet;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// The temporary files and folders this process is writing now: what a signal that ends it
+/// (SIGINT, SIGTERM, SIGHUP) must not leave behind ([`remove_in_flight`]).
+static IN_FLIGHT: Mutex<BTreeSet<PathBuf>> = Mutex::new(BTreeSet::new());
+
+/// Records a temporary file or folder as being written (see [`remove_in_flight`]).
+pub fn track_in_flight(path: &Path) {
+    let mut set = IN_FLIGHT
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    set.insert(path.to_path_buf());
+}
+
+/// The temporary file or folder is done with (renamed into place or removed).
+pub fn untrack_in_flight(path: &Path) {
+    let mut set = IN_FLIGHT
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    set.remove(path);
+}
+
+/// Removes every temporary file and folder this process is writing: the binary calls it when
+/// a signal ends the program, before it exits.
+pub fn remove_in_flight() {
+    let mut set = IN_FLIGHT
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    for p in std::mem::take(&mut *set) {
+        if p.is_dir() {
+            let _ = std::fs::remove_dir_all(&p);
+        } else {
+            let _ = std::fs::remove_file(&p);
+        }
+    }
+}
 
 /// The median of `v` (the middle element, the upper one of an even count), 0 for none;
 /// reorders `v`.
@@ -261,6 +298,7 @@ fn replace_file(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         .ok()
         .filter(std::fs::Metadata::is_file)
         .map(|m| m.permissions());
+    track_in_flight(&tmp);
     let result = (|| {
         let mut file = std::fs::File::create(&tmp)?;
         file.write_all(bytes)?;
@@ -273,6 +311,7 @@ fn replace_file(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
+    untrack_in_flight(&tmp);
     result
 }
 
@@ -338,6 +377,31 @@ pub fn rfc3339(secs: u64) -> String {
         rem % 3600 / 60,
         rem % 60
     )
+}
+
+#[cfg(test)]
+mod in_flight_tests {
+    use super::*;
+
+    #[test]
+    fn what_is_in_flight_is_removed_and_what_is_done_is_not() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let (a, b, c) = (
+            dir.path().join("a"),
+            dir.path().join("b"),
+            dir.path().join("c"),
+        );
+        std::fs::write(&a, b"x").expect("write");
+        std::fs::create_dir(&b).expect("mkdir");
+        std::fs::write(b.join("inside"), b"y").expect("write");
+        std::fs::write(&c, b"z").expect("write");
+        track_in_flight(&a);
+        track_in_flight(&b);
+        track_in_flight(&c);
+        untrack_in_flight(&c);
+        remove_in_flight();
+        assert!(!a.exists() && !b.exists() && c.exists());
+    }
 }
 
 #[cfg(test)]

@@ -1460,6 +1460,51 @@ fn temporary_files_of_killed_runs_are_removed() {
     assert!(live.exists() && mine.exists());
 }
 
+// Issue 36, 10: SIGINT or SIGTERM during a run that writes a folder: the temporary files in
+// flight are removed and the program ends with status 130 (before: killed by the signal, its
+// temporary files left behind).
+#[cfg(target_os = "linux")]
+#[test]
+fn a_run_ended_by_a_signal_removes_its_temporary_files() {
+    for signal in ["INT", "TERM"] {
+        let tmp = tempfile::tempdir().expect("tempdir");
+        let out = tmp.path().join("bench");
+        let mut child = Command::new(bin_path())
+            .args(["benchmark", "--data", "synth:1:400", "--out", s(&out)])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("spawn");
+        // Until it has written results (its temporary files come and go all the while).
+        let t = std::time::Instant::now();
+        while t.elapsed() < Duration::from_mins(2)
+            && std::fs::read_dir(out.join("frames")).map_or(0, Iterator::count) < 2
+        {
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        let sent = Command::new("kill")
+            .args([format!("-{signal}"), child.id().to_string()])
+            .status()
+            .expect("kill");
+        assert!(sent.success());
+        let status = child.wait().expect("wait");
+        assert_eq!(status.code(), Some(130), "SIG{signal}: {status:?}");
+        let mut left = Vec::new();
+        let mut stack = vec![out.clone()];
+        while let Some(d) = stack.pop() {
+            for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
+                let p = e.path();
+                if p.is_dir() {
+                    stack.push(p);
+                } else if e.file_name().to_string_lossy().contains(".tmp-") {
+                    left.push(p);
+                }
+            }
+        }
+        assert!(left.is_empty(), "SIG{signal}: left behind {left:?}");
+    }
+}
+
 // Issue 36, 8: a v7.3 file's declared size counts every stack (depth, labels, instances
 // too) against the file's size, not only the images.
 #[test]

@@ -213,6 +213,8 @@ pub fn render(
         .prefix(&format!("{RENDER_PREFIX}{}-", std::process::id()))
         .tempdir()
         .map_err(|e| format!("creating a private temporary folder: {e}"))?;
+    // Removed also when a signal ends the program (the folder is untracked when it drops).
+    support_graph::util::track_in_flight(private.path());
     let folder = AnnotationFolder::new(private.path());
     let mut app = ViewerApp::new(Arc::from(dataset), models, settings, folder);
     app.solo = match view {
