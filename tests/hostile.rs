@@ -475,6 +475,37 @@ fn bad_intrinsics_are_refused_and_frames_without_depth_are_flagged() {
     assert!(text(&o).contains("beyond 10 m"), "{}", text(&o));
 }
 
+// Issue 36, 11: a prediction naming the ground truth's frame under another index (here
+// 2^64-1) is compared by name, with a warning that names both indices.
+#[test]
+fn eval_warns_of_a_conflicting_frame_index() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let pred = tmp.path().join("pred");
+    let gt = tmp.path().join("gt");
+    ok(&[
+        "infer",
+        "builtin",
+        "--frames",
+        "0",
+        "--out",
+        s(&pred),
+        "--truth-out",
+        s(&gt),
+    ]);
+    let file = pred.join("synth-1-0000.graph.json");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&file).expect("read")).expect("json");
+    v["frame"]["index"] = u64::MAX.into();
+    std::fs::write(&file, v.to_string()).expect("write");
+    let o = run(&["eval", "--pred", s(&pred), "--gt", s(&gt)]);
+    let all = text(&o);
+    assert!(o.status.success(), "{all}");
+    assert!(
+        all.contains("frame index 18446744073709551615") && all.contains("frame index 0"),
+        "{all}"
+    );
+}
+
 // 12: eval pairs files by the frame each names and fails when nothing is compared.
 #[test]
 fn eval_pairs_by_frame_and_fails_when_nothing_compares() {

@@ -309,6 +309,18 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
             skipped.push(format!("{name}: no ground truth ({})", pp.display()));
             continue;
         };
+        // One name, two indices: the files may come from two listings of one dataset (a
+        // `.mat` and its frames exported as folders), so they are compared by name, but
+        // the user is told.
+        if pg.frame.index != gg.frame.index {
+            errln!(
+                "warning: {name}: {} names frame index {}, the ground truth {} frame index {}; compared by name",
+                pp.display(),
+                pg.frame.index,
+                gp.display(),
+                gg.frame.index
+            );
+        }
         let problems = ground_truth_problems(gg);
         if !problems.is_empty() {
             skipped.push(format!(
