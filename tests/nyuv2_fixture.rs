@@ -568,6 +568,30 @@ fn a_hanging_support_row_is_reported_with_its_row() {
     }
 }
 
+/// Support labels of nothing but type-3 rows (hanging, which the evaluation refuses): the
+/// whole NYUv2 route refuses them saying so, not only that no train frame has support truth.
+#[test]
+fn support_labels_of_hanging_rows_only_are_refused_saying_why() {
+    let f = fixture();
+    let dir = tempfile::tempdir().unwrap();
+    let rows: Vec<Vec<[i32; 3]>> = f
+        .frames
+        .iter()
+        .map(|x| {
+            x.support_rows
+                .iter()
+                .map(|&[a, b, t]| if b > 0 { [a, b, 3] } else { [a, b, t] })
+                .collect()
+        })
+        .collect();
+    let path = dir.path().join("support_labels.mat");
+    write_support_labels(&path, &rows);
+    let o = run_benchmark(&f.labeled, &[&path], &dir.path().join("out"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{err}");
+    assert!(err.contains("type 3") && err.contains("refused"), "{err}");
+}
+
 #[test]
 fn each_working_class_is_written_as_an_894_name_of_its_own_40_class() {
     let classes = ClassList::builtin();

@@ -886,6 +886,31 @@ fn write_outputs(
     Ok(())
 }
 
+/// Why the train split gives little to learn from, where its support rows were refused (a
+/// type-3 row, rows of another frame): the first frames with refused rows, or nothing.
+fn refused_rows(dataset: &dyn Dataset, train: &[usize]) -> String {
+    let mut why = String::new();
+    let mut frames = 0;
+    for &i in train {
+        if let Ok((_, Some(a))) = dataset.load_annotated(i)
+            && !a.problems.is_empty()
+        {
+            frames += 1;
+            if frames <= 3 {
+                let _ = write!(why, "\n  frame {i}: {}", a.problems.join("; "));
+            }
+        }
+    }
+    if frames == 0 {
+        String::new()
+    } else {
+        format!(
+            " (support rows of {frames} of its {} frames are refused{why})",
+            train.len()
+        )
+    }
+}
+
 /// Trains every learned part on the train split's frames that have support ground truth
 /// (every fifth of them held out for the figures each model records) and saves the five
 /// models in `dir`; returns what they were trained on. Frames are read one at a time and
@@ -912,8 +937,9 @@ fn train_split(
         .collect();
     if annotated.is_empty() {
         bail!(
-            "{}: no frame of the train split has support ground truth",
-            data.display()
+            "{}: no frame of the train split has support ground truth{}",
+            data.display(),
+            refused_rows(dataset, train)
         );
     }
     // Every fifth annotated frame of the split is held out for the models' own figures.
@@ -938,8 +964,12 @@ fn train_split(
         cfg.kinds.retain(|k| *k != ModelKind::Colours);
     }
     let step = bar(1, "training");
-    let models = train_all(&annotated, |i| held.contains(&i), &cfg)
-        .context("training on the train split")?;
+    let models = train_all(&annotated, |i| held.contains(&i), &cfg).with_context(|| {
+        format!(
+            "training on the train split{}",
+            refused_rows(dataset, train)
+        )
+    })?;
     step.finish_and_clear();
     models
         .save_all(dir)
