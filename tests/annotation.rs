@@ -213,6 +213,32 @@ fn delete_merge_and_a_drawn_object_keep_supporters_consistent() {
             .any(|p| p.message.starts_with("support cycle") && p.objects.len() == 2),
         "{problems:?}"
     );
+    // Parts that cannot be meant (issue 36, 7), as the file may hold them: two objects of
+    // one region, an object of nothing.
+    let mut b = a.clone();
+    let y = b
+        .live_objects()
+        .map(|(k, _)| k)
+        .find(|&k| k != x && !b.objects[k].parts.is_empty() && b.objects[k].drawn_box.is_none())
+        .unwrap();
+    b.objects[x].parts = b.objects[y].parts.clone();
+    let problems = b.problems();
+    assert!(
+        problems
+            .iter()
+            .any(|p| p.message.contains("both claim region") && p.objects.contains(&y)),
+        "{problems:?}"
+    );
+    b.objects[x].parts.clear();
+    b.objects[x].added.clear();
+    b.objects[x].drawn_box = None;
+    let problems = b.problems();
+    assert!(
+        problems
+            .iter()
+            .any(|p| p.message.contains("has no parts") && p.objects == vec![x]),
+        "{problems:?}"
+    );
 }
 
 #[test]

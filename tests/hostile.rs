@@ -1455,6 +1455,7 @@ fn annotation_agreement_needs_a_frame_in_both() {
         .expect("a graph");
     let mut v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&graph).expect("read")).expect("json");
+    let index = v["frame"]["index"].clone();
     v["frame"]["index"] = 3.into();
     std::fs::write(&graph, v.to_string()).expect("write");
     let msg = fails(&["annotations", s(&ann), "--against", s(&copy)]);
@@ -1464,6 +1465,40 @@ fn annotation_agreement_needs_a_frame_in_both() {
     );
     let msg = fails(&["annotations", s(&ann), "--against", "/"]);
     assert!(msg.contains("no frame to compare"), "{msg}");
+    // A graph whose supports run in a cycle is no ground truth for either side (issue 36,
+    // 7): left out with its problem, as `eval` leaves it out.
+    v["frame"]["index"] = index;
+    let supports = v["supports"].as_array_mut().expect("supports");
+    let object_edge = |e: &serde_json::Value| e["structural"] != true;
+    let (a, b) = supports
+        .iter()
+        .filter(|e| object_edge(e))
+        .find(|e| {
+            supports
+                .iter()
+                .any(|u| object_edge(u) && u["supported"] == e["supporter"])
+        })
+        .map(|e| (e["supporter"].clone(), e["supported"].clone()))
+        .expect("an object on another object");
+    let under_a = supports
+        .iter_mut()
+        .find(|e| object_edge(e) && e["supported"] == a)
+        .expect("a's supporter");
+    let old = under_a["supporter"].as_u64().expect("index") as usize;
+    under_a["supporter"] = b.clone();
+    // The adjacency matrix says the same (rows: supported, columns: supporter).
+    let (a, b) = (
+        a.as_u64().expect("index") as usize,
+        b.as_u64().expect("index") as usize,
+    );
+    v["adjacency"]["rows"][a][old] = 0.into();
+    v["adjacency"]["rows"][a][b] = 1.into();
+    std::fs::write(&graph, v.to_string()).expect("write");
+    let msg = fails(&["annotations", s(&ann), "--against", s(&copy)]);
+    assert!(
+        msg.contains("not usable ground truth") && msg.contains("support cycle"),
+        "{msg}"
+    );
 }
 
 // Issue 36, 10: the temporary files a killed run left in an output folder are removed when
@@ -1635,14 +1670,27 @@ fn inconsistent_annotations_are_told_and_not_trained_on() {
             })
         })
         .expect("an object on another");
+    let x = (0..objects.len())
+        .find(|&x| x != a && x != j)
+        .expect("a third object");
     let model = tmp.path().join("m.json");
-    let edits: [(&str, Box<JsonEdit>); 3] = [
+    let edits: [(&str, Box<JsonEdit>); 4] = [
         (
             "support each other",
             Box::new(move |v| {
                 let mut s = v["objects"][a]["supporter"].clone();
                 s["region"] = a.into();
                 v["objects"][j]["supporter"] = s;
+            }),
+        ),
+        (
+            "support one another in a cycle",
+            Box::new(move |v| {
+                let mut s = v["objects"][a]["supporter"].clone();
+                s["region"] = x.into();
+                v["objects"][j]["supporter"] = s.clone();
+                s["region"] = a.into();
+                v["objects"][x]["supporter"] = s;
             }),
         ),
         (
@@ -1673,4 +1721,92 @@ fn inconsistent_annotations_are_told_and_not_trained_on() {
             "{what}: {log}"
         );
     }
+}
+
+// Issue 36, 11: the warnings of reading an annotation folder are printed also when training
+// then fails (before: only the error, the stray and broken files unmentioned).
+#[test]
+fn warnings_are_told_when_training_then_fails() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let data = tmp.path().join("data");
+    ok(&["generate", "--count", "2", "--seed", "4270", s(&data)]);
+    for e in std::fs::read_dir(&data).expect("read data") {
+        let truth = e.expect("entry").path().join("truth.json");
+        if truth.is_file() {
+            std::fs::remove_file(truth).expect("rm");
+        }
+    }
+    let ann = annotation_folder(tmp.path());
+    let file = files_under(&ann)
+        .into_iter()
+        .find(|p| s(p).ends_with(".annotation.json"))
+        .expect("an annotation");
+    // No object but the floor with a supporter: no pair to learn support from.
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&file).expect("read")).expect("json");
+    for o in v["objects"].as_array_mut().expect("objects") {
+        if o["supporter"]["kind"] != "floor" {
+            o["supporter"] = serde_json::json!({"kind": "unknown"});
+        }
+    }
+    std::fs::write(&file, v.to_string()).expect("write");
+    std::fs::write(ann.join("stray.annotation.json"), b"{}").expect("write");
+    let model = tmp.path().join("m.json");
+    let msg = fails(&[
+        "train",
+        "support",
+        "--data",
+        s(&data),
+        "--annotations",
+        s(&ann),
+        "--out",
+        s(&model),
+    ]);
+    assert!(
+        msg.contains("nothing to learn from") && msg.contains("stray.annotation.json"),
+        "{msg}"
+    );
+}
+
+// Issue 36, 11: a prediction whose support edges repeat (a 35 MB file of one edge 700000
+// times) is refused naming the repeat, in a bounded message and bounded memory (before:
+// accepted, scored, 605 MB at the peak). Run under a 300 MB address-space limit.
+#[cfg(target_os = "linux")]
+#[test]
+fn repeated_support_edges_are_refused_in_bounded_memory() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let (pred, gt) = (tmp.path().join("pred"), tmp.path().join("gt"));
+    ok(&["infer", "builtin", "--frames", "0", "--out", s(&gt)]);
+    std::fs::create_dir_all(&pred).expect("mkdir");
+    let graph = files_under(&gt)
+        .into_iter()
+        .find(|p| s(p).ends_with(".graph.json"))
+        .expect("a graph");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&graph).expect("read")).expect("json");
+    let supports = v["supports"].as_array_mut().expect("supports");
+    let edge = supports
+        .iter()
+        .find(|e| e["structural"] != true)
+        .cloned()
+        .expect("an object's edge");
+    supports.extend(std::iter::repeat_n(edge, 700_000));
+    std::fs::write(
+        pred.join(graph.file_name().expect("name")),
+        v.to_string().as_bytes(),
+    )
+    .expect("write");
+    let o = Command::new("sh")
+        .arg("-c")
+        .arg("ulimit -v 300000; exec \"$0\" eval --pred \"$1\" --gt \"$2\"")
+        .args([bin_path().as_str(), s(&pred), s(&gt)])
+        .output()
+        .expect("sh");
+    let msg = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{msg}");
+    assert!(
+        msg.contains("a second edge from vertex") && msg.contains("more problems"),
+        "{msg}"
+    );
+    assert!(msg.lines().count() < 60, "{msg}");
 }

@@ -113,7 +113,12 @@ pub fn run(a: &AnnotationsArgs) -> Result<()> {
             g.only_first.len(),
             g.only_second.len()
         );
-        for u in g.unreadable.iter().chain(&g.other_index) {
+        for u in g
+            .unreadable
+            .iter()
+            .chain(&g.other_index)
+            .chain(&g.inconsistent)
+        {
             outln!("  left out: {u}");
         }
         for d in &g.other_dataset {

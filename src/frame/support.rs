@@ -177,29 +177,89 @@ pub fn check_rows(
             )));
         }
     }
-    // Two regions that support each other: the later row of the pair cannot be meant.
+    // Regions that support one another in a cycle (two that support each other, or a
+    // longer ring): the row that closes the cycle, the latest in the file, cannot be meant.
+    // A region's first row is its supporter, as for training.
     let bad: std::collections::BTreeSet<usize> = problems.iter().map(|(k, _)| *k).collect();
-    let mut seen: BTreeMap<(i32, i32), usize> = BTreeMap::new();
+    let mut first: BTreeMap<i32, (i32, usize)> = BTreeMap::new();
     for (k, &[a, b, _]) in rows.iter().enumerate() {
-        if bad.contains(&k) || b <= 0 {
-            continue;
+        if !bad.contains(&k) && b > 0 {
+            first.entry(a).or_insert((b, k));
         }
-        if let Some(&j) = seen.get(&(b, a)) {
-            problems.push((
-                k,
-                format!(
-                    "row {} {:?}: regions {a} and {b} support each other (row {})",
-                    k + 1,
-                    rows[k],
-                    j + 1
-                ),
-            ));
-            continue;
-        }
-        seen.entry((a, b)).or_insert(k);
+    }
+    while let Some(cycle) = first_support_cycle(&first) {
+        let Some((last, region)) = cycle
+            .iter()
+            .filter_map(|r| first.get(r).map(|&(_, k)| (k, *r)))
+            .max()
+        else {
+            break;
+        };
+        let others: Vec<String> = cycle
+            .iter()
+            .filter(|&&r| r != region)
+            .filter_map(|r| first.get(r).map(|&(_, k)| (k + 1).to_string()))
+            .collect();
+        let message = if cycle.len() == 2 {
+            format!(
+                "row {} {:?}: regions {} and {} support each other (row {})",
+                last + 1,
+                rows[last],
+                cycle[0],
+                cycle[1],
+                others.join(", ")
+            )
+        } else {
+            let ring: Vec<String> = cycle.iter().map(ToString::to_string).collect();
+            format!(
+                "row {} {:?}: regions {} support one another in a cycle (rows {})",
+                last + 1,
+                rows[last],
+                ring.join(" -> "),
+                others.join(", ")
+            )
+        };
+        problems.push((last, message));
+        first.remove(&region);
     }
     problems.sort_by_key(|(k, _)| *k);
     problems
+}
+
+/// The first cycle along "supported by" in `first` (region -> its supporter and row), its
+/// regions in order from the smallest id; none when the supports form a forest.
+fn first_support_cycle(first: &BTreeMap<i32, (i32, usize)>) -> Option<Vec<i32>> {
+    // 1 on the current walk, 2 done.
+    let mut state: BTreeMap<i32, u8> = BTreeMap::new();
+    for &start in first.keys() {
+        let mut path = Vec::new();
+        let mut v = start;
+        while !state.contains_key(&v) {
+            state.insert(v, 1);
+            path.push(v);
+            match first.get(&v) {
+                Some(&(s, _)) => v = s,
+                None => break,
+            }
+        }
+        if state.get(&v) == Some(&1)
+            && first.contains_key(&v)
+            && let Some(from) = path.iter().position(|&x| x == v)
+        {
+            let mut cycle = path[from..].to_vec();
+            let low = cycle
+                .iter()
+                .enumerate()
+                .min_by_key(|(_, r)| **r)
+                .map_or(0, |(i, _)| i);
+            cycle.rotate_left(low);
+            return Some(cycle);
+        }
+        for x in path {
+            state.insert(x, 2);
+        }
+    }
+    None
 }
 
 /// The annotations a dataset may hold for a frame beyond its labels: support rows and each
@@ -435,5 +495,19 @@ mod tests {
         assert_eq!(problems.len(), 1, "{problems:?}");
         assert_eq!(problems[0].0, 1);
         assert!(problems[0].1.contains("support each other"), "{problems:?}");
+        // A longer ring: the row that closes it, naming the regions in order; a chain into
+        // the ring and second supporters are no cycle.
+        let ring = [[2, 3, 1], [3, 4, 2], [4, 2, 1], [2, 1, 1], [1, 0, 0]];
+        let problems = check_rows(&ring, &labels, &instances);
+        assert_eq!(problems.len(), 1, "{problems:?}");
+        assert_eq!(problems[0].0, 2);
+        assert!(
+            problems[0]
+                .1
+                .contains("regions 2 -> 3 -> 4 support one another"),
+            "{problems:?}"
+        );
+        let chain = [[2, 3, 1], [3, 4, 2], [2, 4, 1], [1, 0, 0]];
+        assert!(check_rows(&chain, &labels, &instances).is_empty());
     }
 }

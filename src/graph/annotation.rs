@@ -716,7 +716,40 @@ impl Annotation {
                 });
             }
         }
-        // Cycles along "supported by".
+        for cycle in self.support_cycles() {
+            let names: Vec<String> = cycle.iter().map(|&c| name(c)).collect();
+            out.push(AnnotationProblem {
+                message: format!("support cycle: {}", names.join(" -> ")),
+                objects: cycle,
+            });
+        }
+        // Parts that cannot be meant: two objects made of one region, an object of nothing.
+        let mut owner = std::collections::BTreeMap::new();
+        for (k, o) in self.live_objects() {
+            if o.parts.is_empty() && o.drawn_box.is_none() && o.added.is_empty() {
+                out.push(AnnotationProblem {
+                    message: format!("{} has no parts (no region, box or pixels)", name(k)),
+                    objects: vec![k],
+                });
+            }
+            for &r in &o.parts {
+                if let Some(j) = owner.insert(r, k)
+                    && j != k
+                {
+                    out.push(AnnotationProblem {
+                        message: format!("{} and {} both claim region {r}", name(j), name(k)),
+                        objects: vec![j, k],
+                    });
+                }
+            }
+        }
+        out
+    }
+
+    /// Every cycle along "supported by" among the live objects (two objects that support each
+    /// other, or a longer ring), each once, in the order the walk meets it.
+    #[must_use]
+    pub fn support_cycles(&self) -> Vec<Vec<usize>> {
         let next = |k: usize| match self.objects.get(k).map(|o| o.supporter) {
             Some(RegionSupporter::Region { region, .. })
                 if self.objects.get(region).is_some_and(|o| !o.deleted) =>
@@ -725,6 +758,7 @@ impl Annotation {
             }
             _ => None,
         };
+        let mut out = Vec::new();
         let mut state = vec![0u8; self.objects.len()];
         for (start, _) in self.live_objects() {
             let mut path = Vec::new();
@@ -746,12 +780,7 @@ impl Annotation {
             if let Some(v) = back_at
                 && let Some(from) = path.iter().position(|&x| x == v)
             {
-                let cycle = path[from..].to_vec();
-                let names: Vec<String> = cycle.iter().map(|&c| name(c)).collect();
-                out.push(AnnotationProblem {
-                    message: format!("support cycle: {}", names.join(" -> ")),
-                    objects: cycle,
-                });
+                out.push(path[from..].to_vec());
             }
             for x in path {
                 state[x] = 2;

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use crate::eval::SupportScore;
-use crate::eval::compare::{CompareConfig, compare};
+use crate::eval::compare::{CompareConfig, compare, ground_truth_problems};
 
 use super::file::GraphError;
 use super::model::SceneGraph;
@@ -109,6 +109,10 @@ pub struct Agreement {
     /// Frames of one name and one dataset whose two graphs name other frame indices: two
     /// frames, not compared.
     pub other_index: Vec<String>,
+    /// Frames whose graph in either folder is no usable ground truth (a support cycle, a
+    /// vertex with several supporters: [`ground_truth_problems`]), with the problems: not
+    /// compared, as `eval` leaves them out.
+    pub inconsistent: Vec<String>,
     /// Frame names in one folder only.
     pub only_first: Vec<String>,
     pub only_second: Vec<String>,
@@ -194,6 +198,21 @@ pub fn agreement(
                 "{name}: frame {} of {} in the first, frame {} of {} in the second",
                 ga.frame.index, ga.frame.dataset, gb.frame.index, gb.frame.dataset
             ));
+        }
+        let problems: Vec<String> = [("first", ga), ("second", gb)]
+            .iter()
+            .flat_map(|(which, g)| {
+                ground_truth_problems(g)
+                    .into_iter()
+                    .map(move |p| format!("{p} (in the {which})"))
+            })
+            .collect();
+        if !problems.is_empty() {
+            out.inconsistent.push(format!(
+                "{name}: not usable ground truth, not compared: {}",
+                problems.join("; ")
+            ));
+            continue;
         }
         let c = compare(ga, gb, cfg);
         out.frames += 1;

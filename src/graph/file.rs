@@ -106,10 +106,14 @@ pub fn load(path: &Path) -> Result<SceneGraph, GraphError> {
     parse(&text, path)
 }
 
+/// The most problems a file's error lists; past them, a count (a file of a million
+/// repeated edges makes no million-line message).
+const SHOWN_PROBLEMS: usize = 20;
+
 /// Checks a parsed file: format, version, classes, vertex ids, edges, adjacency.
-fn check(f: &GraphFile) -> Vec<String> {
+fn check(f: &SceneGraph, adjacency: &AdjacencyMatrix) -> Vec<String> {
     let cl = ClassList::builtin();
-    let mut problems = Vec::new();
+    let mut problems = Problems::default();
     if !cl.scene_types.contains(&f.scene_type) {
         problems.push(format!("scene_type: unknown scene type {:?}", f.scene_type));
     }
@@ -160,14 +164,24 @@ fn check(f: &GraphFile) -> Vec<String> {
         ("supports", &f.supports),
         ("other_supports", &f.other_supports),
     ] {
+        // One edge a pair of vertices: a repeat (or one of another type) cannot be meant.
+        let mut first = std::collections::BTreeMap::new();
         for (k, e) in edges.iter().enumerate() {
             for (field, v) in [("supporter", e.supporter), ("supported", e.supported)] {
                 if v >= n {
                     problems.push(format!("{list}[{k}].{field}: no vertex {v} ({n} vertices)"));
                 }
             }
+            if let Some(j) = first.insert((e.supporter, e.supported), k) {
+                first.insert((e.supporter, e.supported), j);
+                problems.push(format!(
+                    "{list}[{k}]: a second edge from vertex {} to vertex {} ({list}[{j}])",
+                    e.supporter, e.supported
+                ));
+            }
         }
     }
+    let mut first = std::collections::BTreeMap::new();
     for (k, e) in f.relations.iter().enumerate() {
         for (field, v) in [("subject", e.subject), ("object", e.object)] {
             if v >= n {
@@ -176,26 +190,21 @@ fn check(f: &GraphFile) -> Vec<String> {
                 ));
             }
         }
+        if let Some(j) = first.insert(*e, k) {
+            first.insert(*e, j);
+            problems.push(format!("relations[{k}]: repeats relations[{j}]"));
+        }
     }
     if problems.is_empty() {
-        let g = SceneGraph {
-            frame: f.frame.clone(),
-            scene_type: f.scene_type.clone(),
-            vertices: f.vertices.clone(),
-            supports: f.supports.clone(),
-            other_supports: f.other_supports.clone(),
-            relations: f.relations.clone(),
-            provenance: f.provenance.clone(),
-        };
-        if f.adjacency.labels != g.labels() {
+        if adjacency.labels != f.labels() {
             problems.push("adjacency.labels: do not match the vertices' classes".into());
         }
-        let m = g.adjacency();
-        if f.adjacency.rows.len() != m.len() || f.adjacency.rows.iter().any(|r| r.len() != m.len())
-        {
+        // The size first: the matrix the edges give is n x n.
+        if adjacency.rows.len() != n || adjacency.rows.iter().any(|r| r.len() != n) {
             problems.push(format!("adjacency.rows: expected a {n} x {n} matrix"));
         } else {
-            for (r, (a, b)) in f.adjacency.rows.iter().zip(&m).enumerate() {
+            let m = f.adjacency();
+            for (r, (a, b)) in adjacency.rows.iter().zip(&m).enumerate() {
                 for (c, (x, y)) in a.iter().zip(b).enumerate() {
                     if x != y {
                         problems.push(format!(
@@ -206,7 +215,42 @@ fn check(f: &GraphFile) -> Vec<String> {
             }
         }
     }
-    problems
+    problems.into_list()
+}
+
+/// A file's problems: the first [`SHOWN_PROBLEMS`] kept, the rest counted.
+#[derive(Default)]
+struct Problems {
+    shown: Vec<String>,
+    more: usize,
+}
+
+impl Problems {
+    fn push(&mut self, problem: String) {
+        if self.shown.len() < SHOWN_PROBLEMS {
+            self.shown.push(problem);
+        } else {
+            self.more += 1;
+        }
+    }
+
+    fn is_empty(&self) -> bool {
+        self.shown.is_empty()
+    }
+
+    fn into_list(mut self) -> Vec<String> {
+        if self.more > 0 {
+            self.shown.push(format!("and {} more problems", self.more));
+        }
+        self.shown
+    }
+}
+
+/// The two fields read before the rest: every other field is skipped unread.
+#[derive(Deserialize)]
+struct Header {
+    format: Option<serde_json::Value>,
+    version: Option<serde_json::Value>,
 }
 
 /// Parses graph JSON; `path` names the file in errors.
@@ -217,26 +261,35 @@ pub fn parse(text: &str, path: &Path) -> Result<SceneGraph, GraphError> {
     };
     // A byte-order mark (some Windows editors write one) is not JSON, but harmless.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let value: serde_json::Value =
-        serde_json::from_str(text).map_err(|e| err(format!("invalid JSON: {e}")))?;
-    if !value.is_object() {
+    // Read in three passes that keep no tree of the document (a JSON value of a 50 MB file
+    // takes over half a gigabyte): the syntax, the format and version, then the layout.
+    serde_json::from_str::<serde::de::IgnoredAny>(text)
+        .map_err(|e| err(format!("invalid JSON: {e}")))?;
+    if !text.trim_start().starts_with('{') {
         return Err(err(format!(
             "is JSON {}, not a scene graph (an object with \"format\": {GRAPH_FORMAT:?})",
-            match value {
-                serde_json::Value::Null => "null",
-                serde_json::Value::Array(_) => "an array",
+            match text.trim_start().as_bytes().first() {
+                Some(b'n') => "null",
+                Some(b'[') => "an array",
                 _ => "a single value",
             }
         )));
     }
-    let format = value.get("format").and_then(|v| v.as_str()).unwrap_or("");
+    let header: Header =
+        serde_json::from_str(text).map_err(|e| err(format!("invalid JSON: {e}")))?;
+    let format = header
+        .format
+        .as_ref()
+        .and_then(serde_json::Value::as_str)
+        .unwrap_or("");
     if format != GRAPH_FORMAT {
         return Err(err(format!(
             "format: {format:?}, expected {GRAPH_FORMAT:?}"
         )));
     }
-    let version = value
-        .get("version")
+    let version = header
+        .version
+        .as_ref()
         .and_then(serde_json::Value::as_u64)
         .unwrap_or(0);
     if version > u64::from(GRAPH_VERSION) {
@@ -249,16 +302,11 @@ pub fn parse(text: &str, path: &Path) -> Result<SceneGraph, GraphError> {
             "version: {version} is not a version this build reads ({GRAPH_VERSION})"
         )));
     }
-    let f: GraphFile = serde_path_to_error::deserialize(value)
-        .map_err(|e| err(format!("{}: {}", e.path(), e.inner())))?;
-    let problems = check(&f);
-    if !problems.is_empty() {
-        return Err(GraphError::Invalid {
-            path: path.to_path_buf(),
-            problems,
-        });
-    }
-    Ok(SceneGraph {
+    let f: GraphFile =
+        serde_path_to_error::deserialize(&mut serde_json::Deserializer::from_str(text))
+            .map_err(|e| err(format!("{}: {}", e.path(), e.inner())))?;
+    let adjacency = f.adjacency;
+    let g = SceneGraph {
         frame: f.frame,
         scene_type: f.scene_type,
         vertices: f.vertices,
@@ -266,5 +314,13 @@ pub fn parse(text: &str, path: &Path) -> Result<SceneGraph, GraphError> {
         other_supports: f.other_supports,
         relations: f.relations,
         provenance: f.provenance,
-    })
+    };
+    let problems = check(&g, &adjacency);
+    if !problems.is_empty() {
+        return Err(GraphError::Invalid {
+            path: path.to_path_buf(),
+            problems,
+        });
+    }
+    Ok(g)
 }

@@ -228,17 +228,21 @@ fn check(a: &Annotation) -> Option<String> {
             ));
         }
     }
-    // Truth that cannot be meant: two objects supporting each other, two objects made of
-    // one region, an object of nothing (no region, box or pixels).
+    // Truth that cannot be meant: objects that support one another in a cycle, two objects
+    // made of one region, an object of nothing (no region, box or pixels).
+    if let Some(cycle) = a.support_cycles().first() {
+        let ring: Vec<String> = cycle.iter().map(ToString::to_string).collect();
+        return Some(if let [k, j] = cycle[..] {
+            format!("objects {k} and {j} support each other")
+        } else {
+            format!(
+                "objects {} support one another in a cycle",
+                ring.join(" -> ")
+            )
+        });
+    }
     let mut owner = std::collections::BTreeMap::new();
     for (k, o) in a.live_objects() {
-        if let crate::regions::truth::RegionSupporter::Region { region: j, .. } = o.supporter
-            && let Some(other) = a.objects.get(j).filter(|other| !other.deleted)
-            && matches!(other.supporter,
-                crate::regions::truth::RegionSupporter::Region { region, .. } if region == k)
-        {
-            return Some(format!("objects {k} and {j} support each other"));
-        }
         if o.parts.is_empty() && o.drawn_box.is_none() && o.added.is_empty() {
             return Some(format!(
                 "object {k} has no parts (no region, box or pixels)"
@@ -333,6 +337,21 @@ impl CollectReport {
     pub fn frames(&self) -> usize {
         self.verified.len() + self.edited.len() + self.dataset.len()
     }
+}
+
+/// Warnings told in an error, one indented line each; past ten, a count.
+fn warning_lines(warnings: &[String]) -> String {
+    use std::fmt::Write as _;
+    const SHOWN: usize = 10;
+    let mut s = String::new();
+    for w in warnings.iter().take(SHOWN) {
+        s.push_str("\n  ");
+        s.push_str(w);
+    }
+    if warnings.len() > SHOWN {
+        let _ = write!(s, "\n  and {} more like these", warnings.len() - SHOWN);
+    }
+    s
 }
 
 /// Progress of a training run, for a progress bar.
@@ -572,11 +591,7 @@ pub fn train_from_annotations(
                     report.not_verified.len()
                 )
             },
-            report.warnings.iter().fold(String::new(), |mut s, w| {
-                s.push_str("\n  ");
-                s.push_str(w);
-                s
-            })
+            warning_lines(&report.warnings)
         )));
     }
     if cancel.load(Ordering::Relaxed) {
@@ -584,7 +599,20 @@ pub fn train_from_annotations(
     }
     progress(TrainProgress::Fitting);
     let t = Instant::now();
-    let mut models = train_all(&samples, super::is_held_out, cfg)?;
+    // A fit that fails carries the folder's warnings: the run ends with the error, and a
+    // stray or broken file may be why.
+    let mut models = train_all(&samples, super::is_held_out, cfg).map_err(|e| {
+        if report.warnings.is_empty() {
+            e
+        } else {
+            LearnError::Invalid(format!(
+                "{e}\n  reading {} gave {} warning(s):{}",
+                folder.dir.display(),
+                report.warnings.len(),
+                warning_lines(&report.warnings)
+            ))
+        }
+    })?;
     let fit_seconds = t.elapsed().as_secs_f64();
     if cancel.load(Ordering::Relaxed) {
         return Err(LearnError::Cancelled);
