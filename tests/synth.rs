@@ -25,6 +25,14 @@ fn frames_of_every_scene_type(per_type: usize) -> Vec<SynthFrame> {
 fn check_supports(f: &SynthFrame) {
     let t = &f.truth;
     let name = &f.frame.source.name;
+    // The checks real support labels get leave every generated row in (a folder of
+    // generated frames is read through them).
+    let (labels, instances) = (
+        f.frame.labels.as_ref().expect("labels"),
+        f.frame.instances.as_ref().expect("instances"),
+    );
+    let left_out = support_graph::frame::support::check_rows(&t.support_labels, labels, instances);
+    assert!(left_out.is_empty(), "{name}: {left_out:?}");
     let by_inst = |i: u16| t.objects.iter().find(|o| o.instance == i);
     // Exactly one row per labelled object.
     assert_eq!(t.support_labels.len(), t.objects.len(), "{name}");

@@ -65,6 +65,18 @@ pub fn ui(ui: &mut egui::Ui, v: Inspector<'_>) -> Vec<UiCommand> {
         r.camera_height
     ));
     ui.label(format!("loaded in {:.0} ms", r.load_ms));
+    if !r.truth_problems.is_empty() {
+        ui.colored_label(
+            Color32::YELLOW,
+            format!(
+                "{} support row(s) of the dataset left out of its truth:",
+                r.truth_problems.len()
+            ),
+        );
+        for p in &r.truth_problems {
+            ui.colored_label(Color32::YELLOW, p);
+        }
+    }
     if let Some(inf) = &r.inference {
         ui.label(format!(
             "inferred scene: {}; energy {:.2} (LP bound {:.2}, {:?}); build {:.1} ms, LP {:.1} ms",

@@ -980,3 +980,46 @@ fn frames_of_one_name_are_never_saved_over_each_other() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A frame whose dataset support rows run in a cycle (issue 36, 7): the inspector says which
+/// rows were left out of its truth.
+#[test]
+fn support_rows_left_out_of_the_truth_are_shown() {
+    let dir = folder("cycle-rows");
+    let data = dir.join("data");
+    let f = support_graph::synth::generate(9, 0, &support_graph::synth::SynthConfig::default());
+    support_graph::synth::write(&f, &data.join("0000")).unwrap();
+    let truth = data.join("0000").join("truth.json");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&truth).unwrap()).unwrap();
+    let rows = v["support_labels"].as_array_mut().unwrap();
+    let row = |r: &serde_json::Value, k: usize| r[k].as_i64().unwrap();
+    // An object on another object, whose own first row is turned to point back at it.
+    let (a, b) = rows
+        .iter()
+        .map(|r| (row(r, 0), row(r, 1)))
+        .find(|&(_, b)| b > 0 && rows.iter().any(|r| row(r, 0) == b && row(r, 1) > 0))
+        .unwrap();
+    let under_b = rows.iter_mut().find(|r| row(r, 0) == b).unwrap();
+    under_b[1] = a.into();
+    std::fs::write(&truth, v.to_string()).unwrap();
+    let dataset: Arc<dyn support_graph::frame::Dataset> =
+        Arc::from(support_graph::open_dataset(&data).unwrap());
+    let app = ViewerApp::new(
+        dataset,
+        Models::shipped().map_err(|e| e.to_string()),
+        Settings::default(),
+        support_graph::graph::store::AnnotationFolder::new(dir.join("ann")),
+    );
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1400.0, 820.0))
+        .build_ui_state(|ui, app: &mut ViewerApp| app.show(ui), app);
+    wait_for(&mut harness, "left out of its truth");
+    assert!(
+        harness
+            .query_by_label_contains("left out of its truth")
+            .is_some(),
+        "the inspector does not say that rows were left out"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

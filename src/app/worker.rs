@@ -39,6 +39,9 @@ pub struct FrameResult {
     pub graph: Option<SceneGraph>,
     /// The dataset's ground truth over the base regions.
     pub truth: Vec<RegionSupporter>,
+    /// The dataset's support rows that cannot be right for the frame (a cycle, a floor with
+    /// a supporter), left out of its truth ([`support_graph::frame::support::check_rows`]).
+    pub truth_problems: Vec<String>,
     pub truth_colours: Vec<Option<String>>,
     pub inference: Option<FrameInference>,
     pub inferred_graph: Option<SceneGraph>,
@@ -318,10 +321,19 @@ impl Worker {
     }
 }
 
+/// What [`prepare`] gives: the frame, its regions' basis, its ground truth's problems (none
+/// without ground truth) and its inference.
+type Prepared = (
+    PreparedFrame,
+    RegionBasis,
+    Option<Vec<String>>,
+    Option<FrameInference>,
+);
+
 /// A frame prepared as it is opened: with its geometry and label regions (automatic
-/// regions where it has no labels), or the regions `request` asks for, their basis, whether
-/// it has ground truth, and its inference where models are given (keeping the regions'
-/// features in `cache`).
+/// regions where it has no labels), or the regions `request` asks for, their basis, its
+/// ground truth's problems where it has ground truth, and its inference where models are
+/// given (keeping the regions' features in `cache`).
 fn prepare(
     dataset: &dyn Dataset,
     models: Option<&Models>,
@@ -329,7 +341,7 @@ fn prepare(
     request: &RegionRequest,
     cache: Option<&mut FeatureCache>,
     classes: ClassCondition,
-) -> Result<(PreparedFrame, RegionBasis, bool, Option<FrameInference>), String> {
+) -> Result<Prepared, String> {
     let (mut f, annotation) = PreparedFrame::load(dataset, index).map_err(|e| e.to_string())?;
     let origin = match request {
         RegionRequest::Detections(d) => {
@@ -380,7 +392,7 @@ fn prepare(
             cache,
         )
     });
-    Ok((f, basis, annotation.is_some(), inference))
+    Ok((f, basis, annotation.map(|a| a.problems), inference))
 }
 
 fn infer_frame(
@@ -428,7 +440,9 @@ pub(super) fn load(
     let inferred_graph = inference
         .as_ref()
         .map(|inf| pipeline::inferred_graph(&f, inf, &gcfg));
-    let truth_graph = annotated.then(|| pipeline::truth_graph(&f, &gcfg));
+    let truth_graph = annotated
+        .is_some()
+        .then(|| pipeline::truth_graph(&f, &gcfg));
     let room_points = f
         .analysis
         .cloud
@@ -464,6 +478,7 @@ pub(super) fn load(
         index,
         camera_height: f.analysis.alignment.camera_height,
         truth: f.supporters.clone(),
+        truth_problems: annotated.unwrap_or_default(),
         truth_colours,
         regions: Vec::new(),
         owner: Vec::new(),

@@ -406,9 +406,14 @@ impl Dataset for FolderDataset {
         index: usize,
     ) -> Result<(Frame, Option<super::support::FrameAnnotation>), FrameError> {
         let frame = self.load(index)?;
-        Ok((
-            frame,
-            super::support::read_folder_annotation(&self.dirs[index])?,
-        ))
+        // Rows that cannot be right are left out, each with its reason, as for a `.mat`.
+        let annotation =
+            super::support::read_folder_annotation(&self.dirs[index])?.map(|a| {
+                match (&frame.labels, &frame.instances) {
+                    (Some(l), Some(i)) => a.checked(l, i),
+                    _ => a,
+                }
+            });
+        Ok((frame, annotation))
     }
 }

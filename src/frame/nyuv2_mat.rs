@@ -313,7 +313,7 @@ impl Dataset for NyuMatDataset {
         let Some((_, all)) = &self.support else {
             return Ok((frame, None));
         };
-        let mut rows = all.get(index).cloned().unwrap_or_default();
+        let rows = all.get(index).cloned().unwrap_or_default();
         if rows.is_empty() {
             return Ok((frame, None));
         }
@@ -327,21 +327,12 @@ impl Dataset for NyuMatDataset {
                 ),
             ));
         };
-        let bad = super::support::check_rows(&rows, l, i);
-        let problems = bad.iter().map(|(_, m)| m.clone()).collect();
-        let mut k = 0;
-        rows.retain(|_| {
-            k += 1;
-            !bad.iter().any(|(b, _)| *b == k - 1)
-        });
-        Ok((
-            frame,
-            Some(super::support::FrameAnnotation {
-                support_labels: rows,
-                problems,
-                ..Default::default()
-            }),
-        ))
+        let annotation = super::support::FrameAnnotation {
+            support_labels: rows,
+            ..Default::default()
+        }
+        .checked(l, i);
+        Ok((frame, Some(annotation)))
     }
 
     fn load(&self, index: usize) -> Result<Frame, FrameError> {

@@ -278,6 +278,23 @@ pub struct FrameAnnotation {
     pub problems: Vec<String>,
 }
 
+impl FrameAnnotation {
+    /// The annotation with the rows that cannot be right for the frame left out
+    /// ([`check_rows`]), each with its reason in [`Self::problems`].
+    #[must_use]
+    pub fn checked(mut self, labels: &LabelMap, instances: &InstanceMap) -> Self {
+        let bad = check_rows(&self.support_labels, labels, instances);
+        let left_out: std::collections::BTreeSet<usize> = bad.iter().map(|(k, _)| *k).collect();
+        self.problems.extend(bad.into_iter().map(|(_, m)| m));
+        let mut k = 0;
+        self.support_labels.retain(|_| {
+            k += 1;
+            !left_out.contains(&(k - 1))
+        });
+        self
+    }
+}
+
 /// The part of a generated frame's `truth.json` that a frame folder's annotation needs.
 #[derive(Deserialize)]
 struct TruthFile {
