@@ -276,7 +276,7 @@ fn inference_again_keeps_what_the_annotator_set() {
         &held,
     );
     let before = a.clone();
-    a.update_from_inference(&d, &inf);
+    a.update_from_inference(&d, &inf, f.frame.scene_type);
     assert_eq!(a.objects[obj].supporter, before.objects[obj].supporter);
     assert!(matches!(
         a.objects[obj].supporter,

@@ -30,6 +30,9 @@ pub enum UiCommand {
     Reinfer,
     /// Inference again after every edit, on or off.
     ToggleReinferOnEdit,
+    /// Label regions' classes from the dataset's labels, or the class classifier's
+    /// (inspecting it): inference runs again on the frames nobody has edited.
+    ToggleClassesFromLabels,
     InferAllFrames,
     /// Leaves a picking mode, closes a dialog, or stops a run over all frames.
     Cancel,
@@ -91,7 +94,7 @@ pub enum UiCommand {
 
 impl UiCommand {
     /// The commands with a shortcut and a menu entry, in menu order.
-    pub const ALL: [UiCommand; 46] = [
+    pub const ALL: [UiCommand; 47] = [
         UiCommand::OpenDataset,
         UiCommand::OpenDetections,
         UiCommand::ChooseAnnotationFolder,
@@ -114,6 +117,7 @@ impl UiCommand {
         UiCommand::ToggleThreeViews,
         UiCommand::Reinfer,
         UiCommand::ToggleReinferOnEdit,
+        UiCommand::ToggleClassesFromLabels,
         UiCommand::InferAllFrames,
         UiCommand::Cancel,
         UiCommand::Undo,
@@ -164,6 +168,7 @@ impl UiCommand {
             UiCommand::Reinfer => vec![cmd(Key::I)],
             UiCommand::ToggleReinferOnEdit => vec![KeyboardShortcut::new(Modifiers::ALT, Key::I)],
             UiCommand::InferAllFrames => vec![cmd_shift(Key::I)],
+            UiCommand::ToggleClassesFromLabels => vec![cmd(Key::L)],
             UiCommand::Cancel => vec![key(Key::Escape)],
             UiCommand::Undo => vec![cmd(Key::Z)],
             UiCommand::Redo => vec![cmd_shift(Key::Z), cmd(Key::Y)],
@@ -222,6 +227,9 @@ impl UiCommand {
             UiCommand::Reinfer => "Run inference again, edits held",
             UiCommand::ToggleReinferOnEdit => "Inference again after every edit",
             UiCommand::InferAllFrames => "Run inference on all frames",
+            UiCommand::ToggleClassesFromLabels => {
+                "Classes from the labels (off: the classifier's guesses)"
+            }
             UiCommand::Cancel => "Cancel (picking, dialog, run)",
             UiCommand::Undo => "Undo",
             UiCommand::Redo => "Redo",
@@ -286,6 +294,7 @@ impl UiCommand {
             | UiCommand::Edit(_) => "Edit",
             UiCommand::Reinfer
             | UiCommand::ToggleReinferOnEdit
+            | UiCommand::ToggleClassesFromLabels
             | UiCommand::InferAllFrames
             | UiCommand::Cancel => "Inference",
             UiCommand::Help => "Help",

@@ -72,6 +72,7 @@ impl ViewerApp {
                 });
             }
             UiCommand::InferAllFrames => self.infer_all(ctx),
+            UiCommand::ToggleClassesFromLabels => self.toggle_classes_from_labels(ctx),
             UiCommand::Cancel => {
                 if let Some(b) = &self.batch {
                     b.cancel.store(true, Ordering::Relaxed);

@@ -177,7 +177,7 @@ impl Editor {
     ) {
         let before = self.annotation.clone();
         self.annotation
-            .update_from_inference(&self.derived, inference);
+            .update_from_inference(&self.derived, inference, r.frame.scene_type);
         if models.is_some() {
             self.annotation.provenance.models = models;
         }

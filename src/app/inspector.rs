@@ -236,6 +236,44 @@ pub fn ui(ui: &mut egui::Ui, v: Inspector<'_>) -> Vec<UiCommand> {
             );
         }
     }
+    // Where the class comes from: the labels, the annotator, or the classifier's guess,
+    // with the classifier's guess beside a class from the labels.
+    if let Some(b) = base {
+        let held = editor
+            .and_then(|e| e.object_of(id).map(|o| e.annotation.objects[o].class_held))
+            .unwrap_or(false);
+        let from_labels = r
+            .base_regions
+            .get(b)
+            .is_some_and(|x| x.source == support_graph::regions::RegionSource::Labels)
+            && r.inference
+                .as_ref()
+                .is_none_or(|i| i.classes == support_graph::regions::ClassCondition::Given);
+        let guess = r.class_guesses.get(b);
+        let origin = if held {
+            "class set by the annotator".to_owned()
+        } else if from_labels {
+            "class from the dataset's labels".to_owned()
+        } else {
+            match guess.filter(|g| g.0 == reg.class) {
+                Some(&(_, p)) => format!(
+                    "class: the classifier's guess ({})",
+                    super::confidence_view::percent(p)
+                ),
+                None => "class: the classifier's guess".to_owned(),
+            }
+        };
+        ui.label(origin);
+        if (held || from_labels)
+            && let Some(&(c, p)) = guess
+        {
+            ui.label(format!(
+                "classifier: {} ({})",
+                cl.working_name(c),
+                super::confidence_view::percent(p)
+            ));
+        }
+    }
     if let Some(t) = base.and_then(|b| r.truth.get(b))
         && *t != RegionSupporter::Unknown
     {

@@ -5,7 +5,11 @@ use super::image_view::Channel;
 use super::{Settings, UiCommand, ViewLayout};
 
 /// The menus; returns the command chosen.
-pub fn ui(ui: &mut egui::Ui, settings: &Settings) -> Vec<UiCommand> {
+pub fn ui(
+    ui: &mut egui::Ui,
+    settings: &Settings,
+    classes: support_graph::regions::ClassCondition,
+) -> Vec<UiCommand> {
     let ctx = ui.ctx().clone();
     let mut chosen = Vec::new();
     egui::MenuBar::new().ui(ui, |ui| {
@@ -19,7 +23,11 @@ pub fn ui(ui: &mut egui::Ui, settings: &Settings) -> Vec<UiCommand> {
                             .first()
                             .map_or_else(String::new, |s| ctx.format_shortcut(s))
                     );
-                    let on = is_on(settings, &cmd);
+                    let on = if cmd == UiCommand::ToggleClassesFromLabels {
+                        Some(classes == support_graph::regions::ClassCondition::Given)
+                    } else {
+                        is_on(settings, &cmd)
+                    };
                     let button = egui::Button::new(text).selected(on == Some(true));
                     if ui.add(button).clicked() {
                         chosen.push(cmd);

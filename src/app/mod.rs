@@ -380,15 +380,18 @@ impl ViewerApp {
             return;
         }
         egui::Panel::top("menu").frame(side).show(ui, |ui| {
+            let chosen = menu::ui(ui, &self.settings, self.worker.classes);
+            self.run_all(&ctx, chosen);
+        });
+        // The status bar has its own row: beside the menus it was pushed out of the window.
+        egui::Panel::bottom("status").frame(side).show(ui, |ui| {
             ui.horizontal(|ui| {
-                let chosen = menu::ui(ui, &self.settings);
-                self.run_all(&ctx, chosen);
-                ui.separator();
                 status_bar::StatusBar {
                     dataset: &self.dataset.describe(),
                     loading: self.loading,
                     batch: self.batch.as_deref(),
                     models_error: self.models_error.as_deref(),
+                    models: self.models_in_use(),
                     notice: self.notice.as_ref(),
                 }
                 .ui(ui);

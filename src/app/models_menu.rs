@@ -128,6 +128,61 @@ impl ViewerApp {
         }
     }
 
+    /// The status bar's line on the model set in use: its name and what its class model was
+    /// trained on (generated rooms named so), or none without models.
+    pub(super) fn models_in_use(&self) -> Option<String> {
+        let set = self.model_sets.current.as_ref()?;
+        let trained = set
+            .trained_on(support_graph::learn::ModelKind::Classes)
+            .map_or_else(String::new, |t| {
+                if t.starts_with("synth:") {
+                    format!(", trained on generated rooms ({t})")
+                } else {
+                    format!(", trained on {t}")
+                }
+            });
+        Some(format!("models: {}{trained}", set.name))
+    }
+
+    /// Label regions' classes from the labels, or the classifier's, from now on: as a
+    /// switch of model set, untouched frames are inferred again; edited and verified ones
+    /// keep their annotations (Ctrl+I infers one again, edits held).
+    pub(super) fn toggle_classes_from_labels(&mut self, ctx: &egui::Context) {
+        use support_graph::regions::ClassCondition;
+        if let Some(b) = &self.batch {
+            b.cancel.store(true, Ordering::Relaxed);
+        }
+        self.worker.classes = match self.worker.classes {
+            ClassCondition::Given => ClassCondition::Inferred,
+            ClassCondition::Inferred => ClassCondition::Given,
+        };
+        let again: Vec<usize> = self
+            .inferences
+            .keys()
+            .copied()
+            .filter(|&i| self.untouched(i))
+            .collect();
+        for i in &again {
+            self.inferences.remove(i);
+            self.model_sets.inferred_with.remove(i);
+        }
+        let open = self.current.as_ref().map(|r| r.index);
+        let reopened = open.filter(|&i| self.untouched(i));
+        if let Some(i) = reopened {
+            self.loading = None;
+            self.request(ctx, i);
+        }
+        let what = match self.worker.classes {
+            ClassCondition::Given => "classes from the dataset's labels",
+            ClassCondition::Inferred => "classes from the classifier (its guesses)",
+        };
+        self.tell(if open.is_some() && reopened.is_none() {
+            format!("{what}; this frame is edited: Ctrl+I infers it again, edits held")
+        } else {
+            what.to_owned()
+        });
+    }
+
     /// Infers with `set` from now on: the cached inference of every untouched frame is
     /// dropped and computed again (the open frame reopens from it); edited and verified
     /// frames keep their annotations and their inference.

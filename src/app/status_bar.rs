@@ -25,6 +25,8 @@ pub struct StatusBar<'a> {
     pub batch: Option<&'a BatchProgress>,
     /// Why there is no inference (no models).
     pub models_error: Option<&'a str>,
+    /// The model set inference uses and what its class model was trained on.
+    pub models: Option<String>,
     pub notice: Option<&'a Notice>,
 }
 
@@ -32,7 +34,8 @@ impl StatusBar<'_> {
     pub fn ui(self, ui: &mut egui::Ui) {
         ui.label(fonts::shown(self.dataset));
         if let Some(i) = self.loading {
-            ui.spinner();
+            // A label, not a spinner: a spinner repaints without end, and the worker's message
+            // repaints when the frame is there.
             ui.label(format!("loading frame {i}..."));
         }
         if let Some(b) = self.batch {
@@ -45,6 +48,10 @@ impl StatusBar<'_> {
             if ui.button("cancel").clicked() {
                 b.cancel.store(true, Ordering::Relaxed);
             }
+        }
+        if let Some(m) = &self.models {
+            ui.separator();
+            ui.label(m);
         }
         if let Some(e) = self.models_error {
             ui.colored_label(Color32::YELLOW, format!("no inference: {e}"));

@@ -1023,3 +1023,66 @@ fn support_rows_left_out_of_the_truth_are_shown() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 37: a labelled frame opens with the dataset's classes and scene type, the
+/// inspector says where a class comes from with the classifier's guess beside it, and
+/// Ctrl+L switches to the classifier's classes; the status bar names the models.
+#[test]
+fn frames_open_with_the_dataset_classes_and_ctrl_l_shows_the_classifier() {
+    use support_graph::frame::Dataset;
+    let dir = folder("labels-first");
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1400.0, 820.0))
+        .build_ui_state(|ui, app: &mut ViewerApp| app.show(ui), app_in(&dir));
+    wait_for(&mut harness, "synth-1-0000: ");
+    let cl = support_graph::frame::classes::ClassList::builtin();
+    let frame = SynthDataset::builtin().load(0).unwrap();
+    let truth_scene = cl.scene_types[frame.scene_type.unwrap()].clone();
+    {
+        let app = harness.state();
+        assert_eq!(
+            app.worker.classes,
+            support_graph::regions::ClassCondition::Given
+        );
+        let ed = app.editor.as_ref().unwrap();
+        assert_eq!(ed.annotation.scene_type, truth_scene);
+        let r = app.current.as_ref().unwrap();
+        // Every label region's class is its label's.
+        for (o, reg) in ed.annotation.objects.iter().zip(r.base_regions.iter()) {
+            assert_eq!(o.class, reg.class, "region {}", reg.id);
+        }
+        assert_eq!(r.class_guesses.len(), r.base_regions.len());
+    }
+    assert!(
+        harness
+            .query_by_label_contains("models: shipped, trained on generated rooms")
+            .is_some()
+    );
+    let at = region_on_screen(harness.state(), 1);
+    harness.hover_at(at);
+    harness.run();
+    harness.get_by_label_contains("class from the dataset's labels");
+    harness.get_by_label_contains("classifier: ");
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::L);
+    wait_for(&mut harness, "classes from the classifier");
+    assert_eq!(
+        harness.state().worker.classes,
+        support_graph::regions::ClassCondition::Inferred
+    );
+    wait_for(&mut harness, "synth-1-0000: ");
+    for _ in 0..100 {
+        harness.run();
+        if harness.state().loading.is_none() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let at = region_on_screen(harness.state(), 1);
+    harness.hover_at(at);
+    harness.run();
+    harness.get_by_label_contains("the classifier's guess");
+    // The scene type stays the dataset's.
+    let ed = harness.state().editor.as_ref().unwrap();
+    assert_eq!(ed.annotation.scene_type, truth_scene);
+    let _ = std::fs::remove_dir_all(&dir);
+}

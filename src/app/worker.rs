@@ -42,6 +42,9 @@ pub struct FrameResult {
     /// The dataset's support rows that cannot be right for the frame (a cycle, a floor with
     /// a supporter), left out of its truth ([`support_graph::frame::support::check_rows`]).
     pub truth_problems: Vec<String>,
+    /// The class classifier's guess for each base region (class id and probability), shown
+    /// beside a class taken from the labels; empty without models.
+    pub class_guesses: Vec<(u16, f64)>,
     pub truth_colours: Vec<Option<String>>,
     pub inference: Option<FrameInference>,
     pub inferred_graph: Option<SceneGraph>,
@@ -166,7 +169,8 @@ impl Worker {
             dataset,
             models,
             models_name: None,
-            classes: ClassCondition::default(),
+            // The viewer starts from the dataset's labels where a frame has them.
+            classes: ClassCondition::Given,
             sender,
             receiver,
         }
@@ -395,6 +399,24 @@ fn prepare(
     Ok((f, basis, annotation.map(|a| a.problems), inference))
 }
 
+/// The class classifier's top class (id) and its probability for each region of `f`, as
+/// inference with classes inferred reads it.
+fn class_guesses(models: &Models, f: &PreparedFrame) -> Vec<(u16, f64)> {
+    f.regions
+        .iter()
+        .map(|r| {
+            let (p, _) = models.classes.region_probabilities_and_colour(
+                &f.frame,
+                &f.analysis,
+                r,
+                ClassCondition::Inferred,
+            );
+            let k = support_graph::learn::logistic::argmax(&p);
+            (k as u16 + 1, p.get(k).copied().unwrap_or(0.0))
+        })
+        .collect()
+}
+
 fn infer_frame(
     dataset: &dyn Dataset,
     models: &Models,
@@ -479,6 +501,7 @@ pub(super) fn load(
         camera_height: f.analysis.alignment.camera_height,
         truth: f.supporters.clone(),
         truth_problems: annotated.unwrap_or_default(),
+        class_guesses: models.map_or_else(Vec::new, |m| class_guesses(m, &f)),
         truth_colours,
         regions: Vec::new(),
         owner: Vec::new(),

@@ -25,9 +25,11 @@ pub struct GuiArgs {
     /// edit with inference after every edit, each until shown; print the figures and close.
     #[arg(long)]
     pub time_window: bool,
-    /// Label regions' classes inferred by the class classifier (the paper's protocol) or
-    /// given from the labels (an oracle; classes the annotator sets are always held).
-    #[arg(long, value_enum, default_value_t = ClassCondition::Inferred)]
+    /// Label regions' classes given from the dataset's labels (the default: what an
+    /// annotator starts from) or inferred by the class classifier (the paper's protocol,
+    /// for inspecting it); classes the annotator sets are always held. View > Classes from
+    /// the labels (Ctrl+L) switches in the window.
+    #[arg(long, value_enum, default_value_t = ClassCondition::Given)]
     pub classes: ClassCondition,
     /// NYUv2: Silberman et al.'s support_labels.mat, the "ground truth" graph source
     /// (default: one beside the .mat file).
@@ -48,7 +50,7 @@ impl Default for GuiArgs {
             path: PathBuf::from("builtin"),
             annotations: None,
             time_window: false,
-            classes: ClassCondition::default(),
+            classes: ClassCondition::Given,
             support: None,
             detections: None,
         }

@@ -368,10 +368,16 @@ impl Annotation {
                 }
             })
             .collect();
+        // The dataset's scene type where it has one (NYUv2's sceneTypes, a folder's
+        // frame.json), else the scene classifier's.
         Self::new(
             frame,
             RegionBasis::guess(regions, frame.width(), frame.height()),
-            cl.scene_types.get(inference.scene_type).cloned(),
+            frame
+                .scene_type
+                .and_then(|s| cl.scene_types.get(s))
+                .or_else(|| cl.scene_types.get(inference.scene_type))
+                .cloned(),
             objects,
             Provenance {
                 inferred_by: Some(format!(
@@ -1028,8 +1034,14 @@ impl Annotation {
     }
 
     /// Takes what an inference over the derived regions found for every class and supporter
-    /// the annotator has not set.
-    pub fn update_from_inference(&mut self, d: &Derived, inference: &FrameInference) {
+    /// the annotator has not set, and its scene type where the dataset has none for the
+    /// frame (`dataset_scene_type`) and the annotator has not edited.
+    pub fn update_from_inference(
+        &mut self,
+        d: &Derived,
+        inference: &FrameInference,
+        dataset_scene_type: Option<usize>,
+    ) {
         let cl = ClassList::builtin();
         for ri in &inference.regions {
             let Some(&o) = d.object_of.get(ri.region) else {
@@ -1059,6 +1071,7 @@ impl Annotation {
             }
         }
         if !self.provenance.edited
+            && dataset_scene_type.is_none()
             && let Some(s) = cl.scene_types.get(inference.scene_type)
         {
             self.scene_type.clone_from(s);
