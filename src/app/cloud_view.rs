@@ -445,7 +445,11 @@ pub fn show(ui: &mut egui::Ui, data: &CloudData, orbit: &mut Orbit) {
     painter.text(
         rect.left_top() + Vec2::new(6.0, 4.0),
         egui::Align2::LEFT_TOP,
-        format!("{} points", data.points.len()),
+        if data.points.is_empty() {
+            "no points: the frame has no usable depth".to_owned()
+        } else {
+            format!("{} points", data.points.len())
+        },
         egui::FontId::proportional(11.0),
         Color32::GRAY,
     );

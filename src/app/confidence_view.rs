@@ -17,6 +17,10 @@ use super::worker::FrameResult;
 /// How a frame's doubt is measured in the dataset panel: its least confident object.
 pub const PANEL_DOUBT: DoubtMeasure = DoubtMeasure::Lowest;
 
+/// The selected vertex's outline: magenta, which no confidence ring (red through yellow to
+/// green, [`colour`]) takes.
+pub const SELECTION_COLOUR: Color32 = Color32::from_rgb(255, 80, 255);
+
 /// Red at 0 through yellow at 0.5 to green at 1.
 pub fn colour(p: f64) -> Color32 {
     let p = p.clamp(0.0, 1.0) as f32;
@@ -116,14 +120,18 @@ impl ViewerApp {
             self.tell("no object with a confidence left (the annotator set every supporter)");
             return;
         }
+        // On from the object J last selected; from any other selection (a click), the least
+        // confident object first, not the next more confident one after the clicked.
         let next = match self
             .selected
+            .filter(|&s| self.jumped_to == Some(s))
             .and_then(|s| order.iter().position(|&k| k == s))
         {
             Some(at) => order[(at + 1) % order.len()],
             None => order[0],
         };
         self.selected = Some(next);
+        self.jumped_to = Some(next);
         if let Some(c) = confidence.get(next).copied().flatten() {
             let cl = support_graph::frame::classes::ClassList::builtin();
             let name = r

@@ -74,6 +74,14 @@ impl ViewerApp {
             UiCommand::InferAllFrames => self.infer_all(ctx),
             UiCommand::ToggleClassesFromLabels => self.toggle_classes_from_labels(ctx),
             UiCommand::Cancel => {
+                // With nothing to leave (no mode, dialog or run), Escape clears the selection.
+                let idle = self.mode == Mode::Normal
+                    && self.windows.class_search.is_none()
+                    && !self.windows.help_open
+                    && self.batch.is_none();
+                if idle {
+                    self.selected = None;
+                }
                 if let Some(b) = &self.batch {
                     b.cancel.store(true, Ordering::Relaxed);
                 }
@@ -308,6 +316,11 @@ impl ViewerApp {
                 {
                     self.start_reinfer(ctx, true);
                 }
+            }
+            // A failed cut ends the mode as a good one does, saying so; the brush stays.
+            Err(err) if self.mode == Mode::Cut => {
+                self.mode = Mode::Normal;
+                self.tell_error(format!("{err}: nothing split (Shift+S draws another cut)"));
             }
             Err(err) => self.tell_error(err.to_string()),
         }

@@ -462,7 +462,7 @@ pub fn show(
             Stroke::new(
                 if is_selected { 2.5 } else { 1.0 },
                 if is_selected {
-                    Color32::YELLOW
+                    super::confidence_view::SELECTION_COLOUR
                 } else {
                     Color32::GRAY
                 },

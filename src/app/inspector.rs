@@ -57,6 +57,9 @@ pub fn ui(ui: &mut egui::Ui, v: Inspector<'_>) -> Vec<UiCommand> {
     };
     if let Some(w) = r.frame.depth_warning() {
         ui.colored_label(Color32::YELLOW, fonts::shown(&w));
+        if r.inference.is_none() {
+            ui.label("not inferred: annotate from the labels (or by hand)");
+        }
     }
     ui.label(format!(
         "{}: {} regions, camera {:.2} m above the floor",

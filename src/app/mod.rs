@@ -192,6 +192,8 @@ pub struct ViewerApp {
     models_error: Option<String>,
     view: ViewTransform,
     selected: Option<usize>,
+    /// The object the last J (next least confident) selected: J goes on from it only.
+    jumped_to: Option<usize>,
     hovered: Option<usize>,
     cloud: Option<CloudData>,
     cloud_key: Option<(usize, CloudColour, Option<usize>, u64)>,
@@ -275,6 +277,7 @@ impl ViewerApp {
             models_error,
             view: ViewTransform::default(),
             selected: None,
+            jumped_to: None,
             hovered: None,
             cloud: None,
             cloud_key: None,

@@ -1086,3 +1086,36 @@ fn frames_open_with_the_dataset_classes_and_ctrl_l_shows_the_classifier() {
     assert_eq!(ed.annotation.scene_type, truth_scene);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 37, 8: a frame without usable depth is not inferred (it was given a full graph); it
+/// opens for annotation from its labels, and the inspector and cloud say why.
+#[test]
+fn a_frame_without_depth_is_not_inferred() {
+    let dir = folder("no-depth");
+    let data = dir.join("data");
+    let f = support_graph::synth::generate(9, 0, &support_graph::synth::SynthConfig::default());
+    support_graph::synth::write(&f, &data.join("0000")).unwrap();
+    let depth = data.join("0000").join("depth.png");
+    let zero =
+        image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::new(f.frame.width(), f.frame.height());
+    zero.save(&depth).unwrap();
+    let dataset: Arc<dyn support_graph::frame::Dataset> =
+        Arc::from(support_graph::open_dataset(&data).unwrap());
+    let app = ViewerApp::new(
+        dataset,
+        Models::shipped().map_err(|e| e.to_string()),
+        Settings::default(),
+        support_graph::graph::store::AnnotationFolder::new(dir.join("ann")),
+    );
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1400.0, 820.0))
+        .build_ui_state(|ui, app: &mut ViewerApp| app.show(ui), app);
+    wait_for(&mut harness, "not inferred");
+    let app = harness.state();
+    let r = app.current.as_ref().expect("the frame opened");
+    assert!(r.inference.is_none(), "a frame without depth was inferred");
+    let ed = app.editor.as_ref().expect("an editor");
+    assert_eq!(ed.annotation.objects.len(), r.base_regions.len());
+    assert!(harness.query_by_label_contains("not inferred").is_some());
+    let _ = std::fs::remove_dir_all(&dir);
+}

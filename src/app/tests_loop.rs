@@ -214,6 +214,15 @@ fn the_jump_key_selects_the_least_confident_object_then_the_next() {
     h.key_press(egui::Key::J);
     h.run();
     assert_eq!(h.state().selected, Some(order[1].0));
+    // From an object selected by a click, J goes to the least confident one (issue 37, 7:
+    // it went on to the next more confident after the clicked); Escape clears the selection.
+    h.state_mut().selected = Some(order[order.len() - 2].0);
+    h.key_press(egui::Key::J);
+    h.run();
+    assert_eq!(h.state().selected, Some(order[1].0));
+    h.key_press(egui::Key::Escape);
+    h.run();
+    assert_eq!(h.state().selected, None);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

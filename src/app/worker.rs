@@ -385,6 +385,9 @@ fn prepare(
         (f, o)
     };
     let basis = RegionBasis::of(origin, &f.regions, f.frame.width(), f.frame.height());
+    // Without usable depth the energy's geometry means nothing: no inference, the frame
+    // opens for annotation from its labels (the inspector says why).
+    let models = models.filter(|_| has_usable_depth(&f.frame));
     let inference = models.map(|m| {
         pipeline::infer_cached(
             &f,
@@ -397,6 +400,11 @@ fn prepare(
         )
     });
     Ok((f, basis, annotation.map(|a| a.problems), inference))
+}
+
+/// Whether a frame has depth enough for geometry ([`support_graph::frame::MIN_DEPTH_SHARE`]).
+fn has_usable_depth(frame: &support_graph::frame::Frame) -> bool {
+    1.0 - frame.depth.missing_share() >= support_graph::frame::MIN_DEPTH_SHARE
 }
 
 /// The class classifier's top class (id) and its probability for each region of `f`, as
@@ -426,7 +434,7 @@ fn infer_frame(
 ) -> Result<FrameInference, String> {
     prepare(dataset, Some(models), index, request, None, classes)?
         .3
-        .ok_or_else(|| "no inference".to_owned())
+        .ok_or_else(|| "no usable depth: not inferred".to_owned())
 }
 
 pub(super) fn load(
@@ -445,7 +453,7 @@ pub(super) fn load(
     // inferred (the features kept).
     let cached = cached.filter(|c| c.regions.len() == f.regions.len());
     if cached.is_none()
-        && let Some(m) = models
+        && let Some(m) = models.filter(|_| has_usable_depth(&f.frame))
     {
         inferred = Some(pipeline::infer_cached(
             &f,
