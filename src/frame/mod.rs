@@ -345,4 +345,77 @@ impl Frame {
         }
         Ok(())
     }
+
+    /// A frame from raw buffers (a program's own arrays): `rgb` row-major RGB bytes of a
+    /// `width` x `height` image, `depth` in metres (NaN where missing), `labels` working class
+    /// ids and `instances` instance ids (0 = none), both row-major. Instances are derived from
+    /// the labels (connected components) where only labels are given. The frame is checked as
+    /// [`Self::validate`] checks a loaded one; `source.name` names it in errors.
+    #[allow(clippy::too_many_arguments)]
+    pub fn from_buffers(
+        width: u32,
+        height: u32,
+        rgb: Vec<u8>,
+        depth: Vec<f32>,
+        labels: Option<Vec<u16>>,
+        instances: Option<Vec<u16>>,
+        intrinsics: Intrinsics,
+        source: FrameSource,
+    ) -> Result<Frame, FrameError> {
+        let origin = std::path::PathBuf::from(&source.name);
+        let pixels = width as usize * height as usize;
+        let length = |what: &str, len: usize, per: usize| {
+            if len == pixels * per {
+                Ok(())
+            } else {
+                Err(FrameError::format(
+                    &origin,
+                    format!(
+                        "{what} has {len} values, expected {} for a {width}x{height} image",
+                        pixels * per
+                    ),
+                ))
+            }
+        };
+        length("rgb", rgb.len(), 3)?;
+        length("depth", depth.len(), 1)?;
+        let rgb = image::RgbImage::from_raw(width, height, rgb).ok_or_else(|| {
+            FrameError::format(&origin, "rgb buffer length differs from its size")
+        })?;
+        let map = |values: Vec<u16>| LabelMap {
+            width,
+            height,
+            values,
+        };
+        if let Some(l) = &labels {
+            length("labels", l.len(), 1)?;
+        }
+        if let Some(i) = &instances {
+            length("instances", i.len(), 1)?;
+        }
+        let labels = labels.map(map);
+        let instances = match instances {
+            Some(i) => Some(InstanceMap {
+                map: map(i),
+                derived: false,
+            }),
+            None => labels.as_ref().map(instances::derive_instances),
+        };
+        let frame = Frame {
+            rgb,
+            depth: DepthMap {
+                width,
+                height,
+                metres: depth,
+            },
+            labels,
+            instances,
+            intrinsics,
+            crop: CropOffset::default(),
+            scene_type: None,
+            source,
+        };
+        frame.validate(&origin)?;
+        Ok(frame)
+    }
 }

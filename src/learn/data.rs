@@ -16,6 +16,6 @@ pub fn load_annotated(
 ) -> Result<Vec<AnnotatedFrame>, LearnError> {
     crate::pipeline::prepare_all(dataset, indices, progress).map_err(|e| match e {
         crate::pipeline::PipelineError::Frame(e) => LearnError::Frame(e),
-        e @ crate::pipeline::PipelineError::Panicked => LearnError::Invalid(e.to_string()),
+        e => LearnError::Invalid(e.to_string()),
     })
 }

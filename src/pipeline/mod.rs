@@ -19,9 +19,13 @@ mod prepare;
 
 pub use prepare::{DetectedFrame, PipelineError, PreparedFrame, prepare_all, prepare_detected};
 
+use crate::frame::Frame;
+use crate::frame::support::FrameAnnotation;
 use crate::graph::SceneGraph;
 use crate::graph::build::{GraphConfig, from_inference, from_truth};
 use crate::regions::ClassCondition;
+use crate::regions::detections::FrameDetections;
+use crate::regions::simulate::SimulatedDetector;
 use crate::support::cache::FeatureCache;
 use crate::support::energy::{FrameInference, HeldSupport, InferenceInput, infer_cached as energy};
 use crate::support::{Method, Models, SupportConfig};
@@ -82,6 +86,87 @@ pub fn inferred_graph(
 pub fn truth_graph(f: &PreparedFrame, cfg: &GraphConfig) -> SceneGraph {
     from_truth(f, cfg)
 }
+
+/// Where [`infer_frame`] takes a frame's regions from.
+#[derive(Clone, Debug)]
+pub enum RegionChoice {
+    /// The label regions (the ground-truth segmentation).
+    Labels,
+    /// The automatic class-agnostic segmentation, as on a frame without labels (the room
+    /// aligned without the labels' cue).
+    Automatic,
+    /// Regions from these detections plus superpixels.
+    Detections(FrameDetections),
+    /// Detections of the simulated detector, made from the frame's labels (an oracle: the
+    /// graph's provenance says so).
+    Simulated,
+}
+
+/// A frame taken through every stage by [`infer_frame`].
+pub struct FrameRun {
+    pub prepared: PreparedFrame,
+    pub inference: FrameInference,
+    pub graph: SceneGraph,
+}
+
+/// One frame through every stage as `support-graph infer` takes each frame: geometry, the
+/// regions `regions` names, inference, and the scene graph that `infer --out` writes as
+/// `FRAME.graph.json`. The frame's warnings (no usable depth, the segmentation's) are in the
+/// inference's flags.
+pub fn infer_frame(
+    index: usize,
+    frame: Frame,
+    annotation: Option<&FrameAnnotation>,
+    models: &Models,
+    cfg: &SupportConfig,
+    method: Method,
+    classes: ClassCondition,
+    regions: RegionChoice,
+) -> Result<FrameRun, PipelineError> {
+    if classes == ClassCondition::Given && !matches!(regions, RegionChoice::Labels) {
+        return Err(PipelineError::GivenClassesNeedLabelRegions);
+    }
+    let mut f = PreparedFrame::prepare(index, frame, annotation);
+    let mut warnings: Vec<String> = f.frame.depth_warning().into_iter().collect();
+    let mut oracle = None;
+    match regions {
+        RegionChoice::Labels => {}
+        RegionChoice::Automatic => f.use_automatic(),
+        RegionChoice::Detections(dets) => {
+            warnings.extend(f.use_detected(prepare_detected(&f.frame, &dets)));
+        }
+        RegionChoice::Simulated => {
+            if f.frame.labels.is_none() {
+                return Err(PipelineError::NoLabelsToSimulate(
+                    f.frame.source.name.clone(),
+                ));
+            }
+            oracle = Some(SIMULATED_DETECTOR.to_owned());
+            let dets = SimulatedDetector::default().detect(&f.frame);
+            warnings.extend(f.use_detected(prepare_detected(&f.frame, &dets)));
+        }
+    }
+    let mut inference = infer(&f, models, cfg, method, classes);
+    inference.flags.extend(warnings);
+    if let Some(o) = &oracle {
+        inference
+            .flags
+            .push(format!("{o}: its figures are an oracle's"));
+    }
+    let mut graph = inferred_graph(&f, &inference, &GraphConfig::default());
+    if oracle.is_some() {
+        graph.provenance.oracle = oracle;
+    }
+    Ok(FrameRun {
+        prepared: f,
+        inference,
+        graph,
+    })
+}
+
+/// How detected regions from the simulated detector are named: its boxes and classes come
+/// from the ground truth.
+pub const SIMULATED_DETECTOR: &str = "detected regions (simulated detector: oracle-derived)";
 
 #[cfg(test)]
 mod tests {

@@ -17,6 +17,12 @@ pub enum PipelineError {
     Frame(#[from] FrameError),
     #[error("a worker thread panicked while preparing frames")]
     Panicked,
+    #[error(
+        "classes given gives label regions their true classes; detected and automatic regions have no true class to give"
+    )]
+    GivenClassesNeedLabelRegions,
+    #[error("{0}: no labels for the simulated detector; give detections")]
+    NoLabelsToSimulate(String),
 }
 
 /// One frame with its geometry and label regions, and its ground truth mapped onto them.

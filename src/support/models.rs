@@ -34,36 +34,57 @@ impl Models {
     /// (the model files `support-graph train all --out DIR` writes) from a folder, checking
     /// each model's version, class list and sizes.
     pub fn load(dir: &Path) -> Result<Self, LearnError> {
+        Self::from_texts(dir, |kind| {
+            let path = dir.join(kind.asset_file());
+            std::fs::read_to_string(&path).map_err(|e| LearnError::Model {
+                path,
+                message: e.to_string(),
+            })
+        })
+    }
+
+    /// The five models from their files' texts, as [`Self::load`] reads them (`text` gives
+    /// a kind's `KIND-model.json`; errors name that file in `dir`), for a program that
+    /// carries the model files in itself (the Python extension's wheel).
+    pub fn from_texts(
+        dir: &Path,
+        text: impl Fn(ModelKind) -> Result<String, LearnError>,
+    ) -> Result<Self, LearnError> {
         // A model that reads but does not hold together: the error names its file.
         let named = |kind: ModelKind, e: &LearnError| LearnError::Model {
             path: dir.join(kind.asset_file()),
             message: e.to_string(),
         };
-        let support = ModelFile::<SupportClassifier>::load(
+        let support = ModelFile::<SupportClassifier>::parse(
+            &text(ModelKind::Support)?,
             &dir.join(ModelKind::Support.asset_file()),
             ModelKind::Support,
         )?
         .model;
         support.check().map_err(|e| named(ModelKind::Support, &e))?;
-        let classes = ModelFile::<ClassClassifier>::load(
+        let classes = ModelFile::<ClassClassifier>::parse(
+            &text(ModelKind::Classes)?,
             &dir.join(ModelKind::Classes.asset_file()),
             ModelKind::Classes,
         )?
         .model;
         classes.check().map_err(|e| named(ModelKind::Classes, &e))?;
-        let scenes = ModelFile::<SceneClassifier>::load(
+        let scenes = ModelFile::<SceneClassifier>::parse(
+            &text(ModelKind::Scenes)?,
             &dir.join(ModelKind::Scenes.asset_file()),
             ModelKind::Scenes,
         )?
         .model;
         scenes.check().map_err(|e| named(ModelKind::Scenes, &e))?;
-        let priors = ModelFile::<Priors>::load(
+        let priors = ModelFile::<Priors>::parse(
+            &text(ModelKind::Priors)?,
             &dir.join(ModelKind::Priors.asset_file()),
             ModelKind::Priors,
         )?
         .model;
         priors.check().map_err(|e| named(ModelKind::Priors, &e))?;
-        let colours = ModelFile::<ColourClassifier>::load(
+        let colours = ModelFile::<ColourClassifier>::parse(
+            &text(ModelKind::Colours)?,
             &dir.join(ModelKind::Colours.asset_file()),
             ModelKind::Colours,
         )?
