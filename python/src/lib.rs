@@ -833,6 +833,26 @@ impl SceneGraph {
         self.inner.vertices.len()
     }
 
+    /// A networkx `DiGraph`: the vertices with their attributes, an edge supporter ->
+    /// supported per support (`support` "below" or "behind", `structural`), and each
+    /// relative position subject -> object in the edge's `relations` list (pure Python,
+    /// `support_graph._convert`).
+    fn to_networkx<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyAny>> {
+        slf.py()
+            .import("support_graph._convert")?
+            .call_method1("to_networkx", (slf,))
+    }
+
+    /// PyTorch Geometric arrays (`edge_index`, `edge_type`, `x`, `node_class`, ...): a
+    /// `torch_geometric.data.Data` where that package is installed (or `data=True`), else a
+    /// dict of NumPy arrays (or `data=False`).
+    #[pyo3(signature = (data=None))]
+    fn to_pyg<'py>(slf: &Bound<'py, Self>, data: Option<bool>) -> PyResult<Bound<'py, PyAny>> {
+        slf.py()
+            .import("support_graph._convert")?
+            .call_method1("to_pyg", (slf, data))
+    }
+
     /// The graph file's text, exactly as `support-graph infer --out` writes it.
     fn to_json(&self) -> String {
         file::to_json(&self.inner)
