@@ -424,9 +424,11 @@ fn run(
                 annotation.as_ref(),
                 &models,
                 &cfg,
-                method,
-                classes,
-                regions,
+                pipeline::FrameOptions {
+                    method,
+                    classes,
+                    regions,
+                },
             )
         })
         .map_err(pipeline_error)?;

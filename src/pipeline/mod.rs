@@ -102,6 +102,14 @@ pub enum RegionChoice {
     Simulated,
 }
 
+/// How [`infer_frame`] runs: `support-graph infer`'s `--method`, `--classes` and `--regions`.
+#[derive(Clone, Debug)]
+pub struct FrameOptions {
+    pub method: Method,
+    pub classes: ClassCondition,
+    pub regions: RegionChoice,
+}
+
 /// A frame taken through every stage by [`infer_frame`].
 pub struct FrameRun {
     pub prepared: PreparedFrame,
@@ -119,10 +127,13 @@ pub fn infer_frame(
     annotation: Option<&FrameAnnotation>,
     models: &Models,
     cfg: &SupportConfig,
-    method: Method,
-    classes: ClassCondition,
-    regions: RegionChoice,
+    options: FrameOptions,
 ) -> Result<FrameRun, PipelineError> {
+    let FrameOptions {
+        method,
+        classes,
+        regions,
+    } = options;
     if classes == ClassCondition::Given && !matches!(regions, RegionChoice::Labels) {
         return Err(PipelineError::GivenClassesNeedLabelRegions);
     }
