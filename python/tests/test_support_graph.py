@@ -242,3 +242,24 @@ def test_arrays_without_labels_take_automatic_regions(frame):
     assert g.vertices == auto.vertices and g.supports == auto.supports
     with pytest.raises(ValueError, match="no labels for the simulated detector"):
         sg.infer(frame.rgb, frame.depth, frame.intrinsics, regions="detections")
+
+
+def test_the_gil_is_released_while_the_method_runs(frame):
+    import threading
+    import time
+
+    done = threading.Event()
+    ticks = 0
+
+    def work():
+        frame.infer()
+        done.set()
+
+    t = threading.Thread(target=work)
+    t.start()
+    while not done.is_set():
+        ticks += 1
+        time.sleep(0.0005)
+    t.join()
+    # Holding the GIL, the inference would let this thread run once or twice at most.
+    assert ticks > 5
