@@ -182,6 +182,7 @@ pub const SIMULATED_DETECTOR: &str = "detected regions (simulated detector: orac
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::frame::Dataset;
     use crate::regions::RegionSource;
     use crate::regions::simulate::SimulatedDetector;
     use crate::regions::truth::RegionSupporter;
@@ -255,5 +256,87 @@ mod tests {
         assert_eq!(f.supporters, vec![RegionSupporter::Unknown; n]);
         assert_eq!(f.colours, vec![None; n]);
         assert!(f.alternatives.is_empty());
+    }
+
+    #[test]
+    fn infer_frame_is_the_stages_one_after_another() {
+        let d = SynthDataset::new(11, 1, SynthConfig::default());
+        let (frame, annotation) = d.load_annotated(0).expect("frame 0");
+        let models = Models::shipped().expect("shipped models");
+        let cfg = SupportConfig::default();
+        let run = infer_frame(
+            0,
+            frame.clone(),
+            annotation.as_ref(),
+            &models,
+            &cfg,
+            FrameOptions {
+                method: Method::Full,
+                classes: ClassCondition::Inferred,
+                regions: RegionChoice::Labels,
+            },
+        )
+        .expect("inference");
+        let f = PreparedFrame::prepare(0, frame.clone(), annotation.as_ref());
+        let inf = infer(&f, &models, &cfg, Method::Full, ClassCondition::Inferred);
+        let g = inferred_graph(&f, &inf, &GraphConfig::default());
+        assert_eq!(run.graph, g);
+        assert_eq!(run.inference.regions, inf.regions);
+        // Classes given need label regions, as `infer --classes given` says.
+        let given = infer_frame(
+            0,
+            frame,
+            None,
+            &models,
+            &cfg,
+            FrameOptions {
+                method: Method::Full,
+                classes: ClassCondition::Given,
+                regions: RegionChoice::Automatic,
+            },
+        );
+        assert!(matches!(
+            given,
+            Err(PipelineError::GivenClassesNeedLabelRegions)
+        ));
+    }
+
+    #[test]
+    fn frames_from_buffers_are_checked_and_get_derived_instances() {
+        use crate::frame::{FrameSource, Intrinsics};
+        let d = SynthDataset::new(11, 1, SynthConfig::default());
+        let frame = d.load(0).expect("frame 0");
+        let (w, h) = (frame.width(), frame.height());
+        let source = FrameSource {
+            name: "mine".into(),
+            ..FrameSource::default()
+        };
+        let labels = frame.labels.clone().expect("labels");
+        let built = Frame::from_buffers(
+            w,
+            h,
+            frame.rgb.clone().into_raw(),
+            frame.depth.metres.clone(),
+            Some(labels.values.clone()),
+            None,
+            frame.intrinsics,
+            source.clone(),
+        )
+        .expect("a valid frame");
+        let derived = built.instances.expect("instances derived from the labels");
+        assert!(derived.derived);
+        assert_eq!(derived, crate::frame::instances::derive_instances(&labels));
+        let short = Frame::from_buffers(
+            w,
+            h,
+            vec![0; 3],
+            frame.depth.metres.clone(),
+            None,
+            None,
+            Intrinsics::NYUV2,
+            source,
+        );
+        let message = short.err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(message.contains("rgb has 3 values"), "{message}");
     }
 }
