@@ -80,10 +80,14 @@ def test_inference_equals_the_command_line_byte_for_byte(tmp_path, frame, graph)
     assert truth.to_json() == only(tmp_path / "truth").read_text()
 
 
-def test_automatic_regions_equal_the_command_line(tmp_path, frame):
-    cli("infer", DATASET, "--regions", "automatic", "--out", tmp_path)
-    g = frame.infer(regions="automatic")
+@pytest.mark.parametrize("regions", ["automatic", "detections"])
+def test_other_regions_equal_the_command_line(tmp_path, frame, regions):
+    cli("infer", DATASET, "--regions", regions, "--out", tmp_path)
+    g = frame.infer(regions=regions)
     assert g.to_json() == only(tmp_path).read_text()
+    if regions == "detections":
+        # The simulated detector reads the ground truth: the graph says so.
+        assert "oracle" in g.provenance and any("oracle" in f for f in g.flags)
 
 
 def test_infer_on_arrays_is_frame_infer(frame, graph):
