@@ -517,6 +517,13 @@ impl Dataset {
         Frame::of(py, k, frame, annotation)
     }
 
+    fn __iter__(slf: Bound<'_, Self>) -> DatasetIter {
+        DatasetIter {
+            dataset: slf.unbind(),
+            next: std::sync::atomic::AtomicUsize::new(0),
+        }
+    }
+
     /// The frames' names, in order.
     #[getter]
     fn names(&self) -> Vec<String> {
@@ -525,6 +532,29 @@ impl Dataset {
 
     fn __repr__(&self) -> String {
         format!("<support_graph.Dataset {}>", self.inner.describe())
+    }
+}
+
+/// The frames of a dataset, one after another, each loaded when it is reached.
+#[pyclass(module = "support_graph", frozen)]
+struct DatasetIter {
+    dataset: Py<Dataset>,
+    next: std::sync::atomic::AtomicUsize,
+}
+
+#[pymethods]
+impl DatasetIter {
+    fn __iter__(slf: Bound<'_, Self>) -> Bound<'_, Self> {
+        slf
+    }
+
+    fn __next__(&self, py: Python<'_>) -> PyResult<Option<Frame>> {
+        let k = self.next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let dataset = self.dataset.get();
+        if k >= dataset.inner.len() {
+            return Ok(None);
+        }
+        dataset.__getitem__(py, k as isize).map(Some)
     }
 }
 

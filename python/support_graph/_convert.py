@@ -30,7 +30,7 @@ FEATURES = tuple(f"kind={k}" for k in VERTEX_KINDS) + (
 
 def to_networkx(graph: Any) -> Any:
     """A networkx DiGraph of a SceneGraph (see SceneGraph.to_networkx)."""
-    import networkx as nx
+    import networkx as nx  # type: ignore[import-untyped]
 
     g = nx.DiGraph(
         frame=graph.frame, scene_type=graph.scene_type, provenance=graph.provenance
@@ -97,8 +97,8 @@ def to_pyg(graph: Any, data: bool | None = None) -> Any:
     if data is False:
         return arrays
     try:
-        import torch
-        from torch_geometric.data import Data
+        import torch  # type: ignore[import-not-found]
+        from torch_geometric.data import Data  # type: ignore[import-not-found]
     except ImportError:
         if data:
             raise

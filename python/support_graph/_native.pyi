@@ -1,19 +1,19 @@
-"""Type stubs of support_graph (the native module and the Python part)."""
+"""Type stubs of support_graph._native, the extension module (re-exported by support_graph)."""
 
 import os
-from typing import Any, Iterator, Literal, Sequence, overload
+from typing import Any, Iterator, Literal, Sequence, final, overload
 
 import numpy as np
 import numpy.typing as npt
 
-StrPath = str | os.PathLike[str]
-Intrinsics = (
+_StrPath = str | os.PathLike[str]
+_Intrinsics = (
     tuple[float, float, float, float] | Sequence[float] | dict[str, float] | npt.ArrayLike
 )
-Regions = Literal["labels", "automatic", "detections"] | StrPath | None
-ModelsArg = Models | StrPath | None
-Classes = Literal["inferred", "given"]
-Method = Literal["full", "structure", "nearest"]
+_Regions = Literal["labels", "automatic", "detections"] | _StrPath | None
+_ModelsArg = Models | _StrPath | None
+_Classes = Literal["inferred", "given"]
+_Method = Literal["full", "structure", "nearest"]
 
 #: Working class names by id: CLASSES[label] names a pixel's label (0 = "unlabeled").
 CLASSES: list[str]
@@ -21,23 +21,34 @@ CLASSES: list[str]
 SCENE_TYPES: list[str]
 #: The colour names of vertices.
 COLOURS: list[str]
-#: edge_type codes of to_pyg: the two support types, then the six relations.
-EDGE_TYPES: tuple[str, ...]
-SUPPORT_TYPES: tuple[str, ...]
-RELATIONS: tuple[str, ...]
-VERTEX_KINDS: tuple[str, ...]
 VERSION: str
-__version__: str
 
+__all__ = [
+    "CLASSES",
+    "COLOURS",
+    "Dataset",
+    "Frame",
+    "Models",
+    "SCENE_TYPES",
+    "SceneGraph",
+    "VERSION",
+    "eval",
+    "infer",
+    "load_models",
+    "open",
+]
+
+@final
 class Models:
     """The five learned models of the energy."""
 
     @property
     def path(self) -> str | None: ...
 
-def load_models(path: StrPath | None = None) -> Models:
+def load_models(path: _StrPath | None = None) -> Models:
     """Reads the five KIND-model.json files of a folder; None gives the shipped models."""
 
+@final
 class SceneGraph:
     """A scene graph in the project's graph format (*.graph.json)."""
 
@@ -63,14 +74,14 @@ class SceneGraph:
     def adjacency(self) -> npt.NDArray[np.uint8]:
         """(N, N): rows supported, columns supporting; 1 below, 2 behind."""
     def __len__(self) -> int: ...
-    def __eq__(self, other: object) -> bool: ...
+    def __eq__(self, other: object, /) -> bool: ...
     def to_json(self) -> str:
         """The graph file's text, exactly as `support-graph infer --out` writes it."""
     @staticmethod
     def from_json(text: str) -> SceneGraph: ...
     @staticmethod
-    def read(path: StrPath) -> SceneGraph: ...
-    def write(self, path: StrPath) -> None: ...
+    def read(path: _StrPath) -> SceneGraph: ...
+    def write(self, path: _StrPath) -> None: ...
     def to_networkx(self) -> Any:
         """A networkx.DiGraph with the vertex and edge attributes."""
     @overload
@@ -79,6 +90,7 @@ class SceneGraph:
     def to_pyg(self, data: bool | None = None) -> Any:
         """torch_geometric.data.Data where installed, else a dict of NumPy arrays."""
 
+@final
 class Frame:
     """One RGB-D frame of a dataset."""
 
@@ -107,39 +119,40 @@ class Frame:
     def infer(
         self,
         *,
-        classes: Classes = "inferred",
-        regions: Regions = None,
-        models: ModelsArg = None,
-        method: Method = "full",
+        classes: _Classes = "inferred",
+        regions: _Regions = None,
+        models: _ModelsArg = None,
+        method: _Method = "full",
         exact: bool = False,
     ) -> SceneGraph:
         """The method on this frame, as `support-graph infer` runs it."""
     def truth(self) -> SceneGraph | None:
         """The ground-truth graph of the frame's annotation, or None."""
 
+@final
 class Dataset:
     """Frames of a dataset: len(), indexing and iteration."""
 
     def __len__(self) -> int: ...
-    def __getitem__(self, index: int) -> Frame: ...
+    def __getitem__(self, index: int, /) -> Frame: ...
     def __iter__(self) -> Iterator[Frame]: ...
     @property
     def names(self) -> list[str]: ...
 
-def open(path: StrPath, support: StrPath | None = None) -> Dataset:
+def open(path: _StrPath, support: _StrPath | None = None) -> Dataset:
     """A NYUv2 labeled .mat, the NYUv2 samples, frame folders, `builtin` or `synth:SEED:N`."""
 
 def infer(
     rgb: npt.NDArray[np.uint8],
     depth: npt.NDArray[np.float32],
-    intrinsics: Intrinsics,
+    intrinsics: _Intrinsics,
     labels: npt.NDArray[np.uint16] | None = None,
     instances: npt.NDArray[np.uint16] | None = None,
     *,
-    classes: Classes = "inferred",
-    regions: Regions = None,
-    models: ModelsArg = None,
-    method: Method = "full",
+    classes: _Classes = "inferred",
+    regions: _Regions = None,
+    models: _ModelsArg = None,
+    method: _Method = "full",
     exact: bool = False,
     name: str = "frame",
 ) -> SceneGraph:
