@@ -2,7 +2,7 @@
 //! library. It converts NumPy arrays and Python values to the library's types and back, and
 //! the library's errors to Python exceptions; every stage of the method is the library's
 //! (`support_graph::pipeline::infer_frame`, the one `support-graph infer` runs per frame).
-//! The pure-Python part of the package (`support_graph/__init__.py`) adds networkx and
+//! The pure-Python part of the package (`support_graph/_convert.py`) adds the networkx and
 //! PyTorch Geometric conversions on top.
 
 use std::path::{Path, PathBuf};
@@ -759,13 +759,12 @@ impl Frame {
         }))
     }
 
-    fn __repr__(&self) -> String {
-        let shape = |a: &Py<PyArray3<u8>>| Python::attach(|py| a.bind(py).shape().to_vec());
+    fn __repr__(&self, py: Python<'_>) -> String {
         format!(
             "<support_graph.Frame {} ({}), {:?}>",
             self.index,
             self.source.name,
-            shape(&self.rgb)
+            self.rgb.bind(py).shape()
         )
     }
 }
