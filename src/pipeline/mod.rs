@@ -19,9 +19,13 @@ mod prepare;
 
 pub use prepare::{DetectedFrame, PipelineError, PreparedFrame, prepare_all, prepare_detected};
 
+use crate::frame::Frame;
+use crate::frame::support::FrameAnnotation;
 use crate::graph::SceneGraph;
 use crate::graph::build::{GraphConfig, from_inference, from_truth};
 use crate::regions::ClassCondition;
+use crate::regions::detections::FrameDetections;
+use crate::regions::simulate::SimulatedDetector;
 use crate::support::cache::FeatureCache;
 use crate::support::energy::{FrameInference, HeldSupport, InferenceInput, infer_cached as energy};
 use crate::support::{Method, Models, SupportConfig};
@@ -83,9 +87,102 @@ pub fn truth_graph(f: &PreparedFrame, cfg: &GraphConfig) -> SceneGraph {
     from_truth(f, cfg)
 }
 
+/// Where [`infer_frame`] takes a frame's regions from.
+#[derive(Clone, Debug)]
+pub enum RegionChoice {
+    /// The label regions (the ground-truth segmentation).
+    Labels,
+    /// The automatic class-agnostic segmentation, as on a frame without labels (the room
+    /// aligned without the labels' cue).
+    Automatic,
+    /// Regions from these detections plus superpixels.
+    Detections(FrameDetections),
+    /// Detections of the simulated detector, made from the frame's labels (an oracle: the
+    /// graph's provenance says so).
+    Simulated,
+}
+
+/// How [`infer_frame`] runs: `support-graph infer`'s `--method`, `--classes` and `--regions`.
+#[derive(Clone, Debug)]
+pub struct FrameOptions {
+    pub method: Method,
+    pub classes: ClassCondition,
+    pub regions: RegionChoice,
+}
+
+/// A frame taken through every stage by [`infer_frame`].
+pub struct FrameRun {
+    pub prepared: PreparedFrame,
+    pub inference: FrameInference,
+    pub graph: SceneGraph,
+}
+
+/// One frame through every stage as `support-graph infer` takes each frame: geometry, the
+/// regions `regions` names, inference, and the scene graph that `infer --out` writes as
+/// `FRAME.graph.json`. The frame's warnings (no usable depth, the segmentation's) are in the
+/// inference's flags.
+pub fn infer_frame(
+    index: usize,
+    frame: Frame,
+    annotation: Option<&FrameAnnotation>,
+    models: &Models,
+    cfg: &SupportConfig,
+    options: FrameOptions,
+) -> Result<FrameRun, PipelineError> {
+    let FrameOptions {
+        method,
+        classes,
+        regions,
+    } = options;
+    if classes == ClassCondition::Given && !matches!(regions, RegionChoice::Labels) {
+        return Err(PipelineError::GivenClassesNeedLabelRegions);
+    }
+    let mut f = PreparedFrame::prepare(index, frame, annotation);
+    let mut warnings: Vec<String> = f.frame.depth_warning().into_iter().collect();
+    let mut oracle = None;
+    match regions {
+        RegionChoice::Labels => {}
+        RegionChoice::Automatic => f.use_automatic(),
+        RegionChoice::Detections(dets) => {
+            warnings.extend(f.use_detected(prepare_detected(&f.frame, &dets)));
+        }
+        RegionChoice::Simulated => {
+            if f.frame.labels.is_none() {
+                return Err(PipelineError::NoLabelsToSimulate(
+                    f.frame.source.name.clone(),
+                ));
+            }
+            oracle = Some(SIMULATED_DETECTOR.to_owned());
+            let dets = SimulatedDetector::default().detect(&f.frame);
+            warnings.extend(f.use_detected(prepare_detected(&f.frame, &dets)));
+        }
+    }
+    let mut inference = infer(&f, models, cfg, method, classes);
+    inference.flags.extend(warnings);
+    if let Some(o) = &oracle {
+        inference
+            .flags
+            .push(format!("{o}: its figures are an oracle's"));
+    }
+    let mut graph = inferred_graph(&f, &inference, &GraphConfig::default());
+    if oracle.is_some() {
+        graph.provenance.oracle = oracle;
+    }
+    Ok(FrameRun {
+        prepared: f,
+        inference,
+        graph,
+    })
+}
+
+/// How detected regions from the simulated detector are named: its boxes and classes come
+/// from the ground truth.
+pub const SIMULATED_DETECTOR: &str = "detected regions (simulated detector: oracle-derived)";
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::frame::Dataset;
     use crate::regions::RegionSource;
     use crate::regions::simulate::SimulatedDetector;
     use crate::regions::truth::RegionSupporter;
@@ -159,5 +256,87 @@ mod tests {
         assert_eq!(f.supporters, vec![RegionSupporter::Unknown; n]);
         assert_eq!(f.colours, vec![None; n]);
         assert!(f.alternatives.is_empty());
+    }
+
+    #[test]
+    fn infer_frame_is_the_stages_one_after_another() {
+        let d = SynthDataset::new(11, 1, SynthConfig::default());
+        let (frame, annotation) = d.load_annotated(0).expect("frame 0");
+        let models = Models::shipped().expect("shipped models");
+        let cfg = SupportConfig::default();
+        let run = infer_frame(
+            0,
+            frame.clone(),
+            annotation.as_ref(),
+            &models,
+            &cfg,
+            FrameOptions {
+                method: Method::Full,
+                classes: ClassCondition::Inferred,
+                regions: RegionChoice::Labels,
+            },
+        )
+        .expect("inference");
+        let f = PreparedFrame::prepare(0, frame.clone(), annotation.as_ref());
+        let inf = infer(&f, &models, &cfg, Method::Full, ClassCondition::Inferred);
+        let g = inferred_graph(&f, &inf, &GraphConfig::default());
+        assert_eq!(run.graph, g);
+        assert_eq!(run.inference.regions, inf.regions);
+        // Classes given need label regions, as `infer --classes given` says.
+        let given = infer_frame(
+            0,
+            frame,
+            None,
+            &models,
+            &cfg,
+            FrameOptions {
+                method: Method::Full,
+                classes: ClassCondition::Given,
+                regions: RegionChoice::Automatic,
+            },
+        );
+        assert!(matches!(
+            given,
+            Err(PipelineError::GivenClassesNeedLabelRegions)
+        ));
+    }
+
+    #[test]
+    fn frames_from_buffers_are_checked_and_get_derived_instances() {
+        use crate::frame::{FrameSource, Intrinsics};
+        let d = SynthDataset::new(11, 1, SynthConfig::default());
+        let frame = d.load(0).expect("frame 0");
+        let (w, h) = (frame.width(), frame.height());
+        let source = FrameSource {
+            name: "mine".into(),
+            ..FrameSource::default()
+        };
+        let labels = frame.labels.clone().expect("labels");
+        let built = Frame::from_buffers(
+            w,
+            h,
+            frame.rgb.clone().into_raw(),
+            frame.depth.metres.clone(),
+            Some(labels.values.clone()),
+            None,
+            frame.intrinsics,
+            source.clone(),
+        )
+        .expect("a valid frame");
+        let derived = built.instances.expect("instances derived from the labels");
+        assert!(derived.derived);
+        assert_eq!(derived, crate::frame::instances::derive_instances(&labels));
+        let short = Frame::from_buffers(
+            w,
+            h,
+            vec![0; 3],
+            frame.depth.metres.clone(),
+            None,
+            None,
+            Intrinsics::NYUV2,
+            source,
+        );
+        let message = short.err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(message.contains("rgb has 3 values"), "{message}");
     }
 }
