@@ -108,6 +108,9 @@ pub struct Settings {
     pub graph_focus: bool,
     /// How the central area shows the views.
     pub layout: ViewLayout,
+    /// The model set last switched to (its folder); none for the shipped set. The viewer
+    /// opens with it again.
+    pub models_dir: Option<PathBuf>,
 }
 
 /// How the central area shows the image, the point cloud and the graph.
@@ -149,6 +152,7 @@ impl Default for Settings {
             doubt_order: false,
             graph_focus: false,
             layout: ViewLayout::SideBySide,
+            models_dir: None,
         }
     }
 }
@@ -252,12 +256,30 @@ impl ViewerApp {
         settings: Settings,
         folder: AnnotationFolder,
     ) -> Self {
-        let (set, models_error) = match models {
-            Ok(m) => (Some(model_set::ModelSet::shipped(m)), None),
-            Err(e) => (None, Some(e)),
+        let mut settings = settings;
+        // The set chosen in an earlier run, where it still loads; else the shipped one, and
+        // the notice says why.
+        let mut chosen_error = None;
+        let chosen = settings
+            .models_dir
+            .clone()
+            .and_then(|dir| match model_set::ModelSet::load(&dir) {
+                Ok(set) => Some(set),
+                Err(e) => {
+                    chosen_error = Some(format!(
+                        "the model set chosen before ({}) did not load: {e}; inferring with the shipped models",
+                        dir.display()
+                    ));
+                    settings.models_dir = None;
+                    None
+                }
+            });
+        let (set, models_error) = match (chosen, models) {
+            (Some(set), _) => (Some(set), None),
+            (None, Ok(m)) => (Some(model_set::ModelSet::shipped(m)), None),
+            (None, Err(e)) => (None, Some(e)),
         };
         let models = set.as_ref().map(|s| Arc::clone(&s.models));
-        let mut settings = settings;
         if settings.frame >= dataset.len() {
             settings.frame = 0;
         }
@@ -310,6 +332,9 @@ impl ViewerApp {
         };
         app.worker.models_name = app.model_sets.current_name();
         app.read_statuses();
+        if let Some(e) = chosen_error {
+            app.tell_error(e);
+        }
         app
     }
 

@@ -15,6 +15,10 @@ use super::dataset_panel::Status;
 use super::model_set::{KINDS, ModelSet, Retrain, RetrainProgress, Retrained, TrainJob, percent};
 use super::{UiCommand, ViewerApp};
 
+/// Frames with truth a model set needs before a switch to it is allowed: with every fifth
+/// held out ([`support_graph::learn::is_held_out`]), five give one held-out frame.
+const MIN_FRAMES_TO_MEASURE: usize = 5;
+
 impl ViewerApp {
     /// The Models menu's commands and the confidence commands.
     pub(super) fn apply_loop_command(&mut self, ctx: &egui::Context, cmd: &UiCommand) {
@@ -121,10 +125,41 @@ impl ViewerApp {
         }
     }
 
+    /// Switches to the new set, unless it was trained on too few frames to be measured
+    /// (none held out): then it stays the candidate and the notice says how many frames it
+    /// needs. A new set whose held-out support accuracy is below the set in use's is taken
+    /// with a warning (each measured on its own held-out frames).
     fn switch_models(&mut self, ctx: &egui::Context) {
-        match self.model_sets.candidate.take() {
-            Some(c) => self.use_model_set(ctx, c.set),
-            None => self.tell("no new models: retrain (Ctrl+R) or load a set first"),
+        use support_graph::learn::ModelKind;
+        let Some(c) = self.model_sets.candidate.take() else {
+            return self.tell("no new models: retrain (Ctrl+R) or load a set first");
+        };
+        let record = c.set.headers.iter().find(|(k, _)| *k == ModelKind::Support);
+        let training = record
+            .and_then(|(_, h)| h.as_ref())
+            .and_then(|h| h.training.clone());
+        let held_out = c.set.held_out(ModelKind::Support);
+        if held_out.is_none() || training.as_ref().is_some_and(|t| t.held_out_frames == 0) {
+            let frames = training.as_ref().map_or(0, |t| t.frames);
+            self.model_sets.candidate = Some(c);
+            return self.tell_error(format!(
+                "not switched: the new models were trained on {frames} frame(s) with none held out, so nothing measures them; \
+                 they need at least {MIN_FRAMES_TO_MEASURE} frames with truth (every fifth is held out): verify more frames and retrain"
+            ));
+        }
+        let before = self
+            .model_sets
+            .current
+            .as_ref()
+            .and_then(|s| s.held_out(ModelKind::Support));
+        self.use_model_set(ctx, c.set);
+        if let (Some(new), Some(old)) = (held_out, before)
+            && new < old
+        {
+            self.tell_error(format!(
+                "switched, but the new models' held-out support accuracy {new:.3} is below the previous set's {old:.3} \
+                 (each on its own held-out frames); Models > Load models... goes back"
+            ));
         }
     }
 
@@ -192,6 +227,9 @@ impl ViewerApp {
             b.cancel.store(true, Ordering::Relaxed);
         }
         let set = Arc::new(set);
+        // The choice persists: the next run opens with this set (the shipped one: none).
+        self.settings.models_dir =
+            (set.name != "shipped").then(|| std::path::PathBuf::from(&set.name));
         self.worker.models = Some(Arc::clone(&set.models));
         self.worker.models_name = Some(set.name.clone());
         let name = set.name.clone();

@@ -459,3 +459,65 @@ fn renders_real_frame_433_with_confidence_and_the_models_window() {
     assert!(ringed > 200, "{ringed} ring pixels");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 37: a set trained on too few frames to measure is refused, saying what it needs;
+/// a switch persists in the settings, and a chosen set that no longer loads falls back to
+/// the shipped one with a notice.
+#[test]
+fn a_set_nothing_measures_is_refused_and_the_choice_persists() {
+    let dir = folder("safe-switch");
+    let mut h = open_frame_3(&dir);
+    let mut unmeasured = other_models();
+    unmeasured.name = "few-frames".into();
+    // Headers as a retrain on one verified frame writes them: nothing held out.
+    let header = super::model_set::ModelHeader {
+        trained_on: "builtin".into(),
+        held_out_accuracy: None,
+        training: None,
+    };
+    unmeasured.headers = super::model_set::KINDS
+        .iter()
+        .map(|&k| (k, Some(header.clone())))
+        .collect();
+    h.state_mut().model_sets.candidate = Some(super::model_set::Retrained {
+        set: unmeasured,
+        report: Vec::new(),
+    });
+    h.key_press_modifiers(
+        egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+        egui::Key::R,
+    );
+    h.run();
+    let app = h.state();
+    assert_eq!(app.model_sets.current_name().as_deref(), Some("shipped"));
+    assert!(
+        app.model_sets.candidate.is_some(),
+        "the candidate was dropped"
+    );
+    let notice = app.notice.as_ref().unwrap();
+    assert!(
+        notice.error && notice.text.contains("not switched") && notice.text.contains("at least 5"),
+        "{}",
+        notice.text
+    );
+    let ctx = h.ctx.clone();
+    h.state_mut().use_model_set(&ctx, other_models());
+    assert_eq!(
+        h.state().settings.models_dir,
+        Some(std::path::PathBuf::from("other-models"))
+    );
+    // The next run: the chosen folder is gone, so the shipped set with a notice.
+    let settings = h.state().settings.clone();
+    drop(h);
+    let app = ViewerApp::new(
+        Arc::new(support_graph::synth::SynthDataset::builtin()),
+        Models::shipped().map_err(|e| e.to_string()),
+        settings,
+        support_graph::graph::store::AnnotationFolder::new(&dir),
+    );
+    assert_eq!(app.model_sets.current_name().as_deref(), Some("shipped"));
+    assert_eq!(app.settings.models_dir, None);
+    let notice = app.notice.as_ref().unwrap();
+    assert!(notice.text.contains("did not load"), "{}", notice.text);
+    let _ = std::fs::remove_dir_all(&dir);
+}
