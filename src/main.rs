@@ -35,6 +35,7 @@ enum Command {
     RegionsAccuracy(cli::regions::RegionsAccuracyArgs),
     DomainGap(cli::domain_gap::DomainGapArgs),
     ClassAccuracy(cli::class_accuracy::ClassAccuracyArgs),
+    AnnotationCost(cli::annotation_cost::AnnotationCostArgs),
     /// Compare predicted scene graphs with ground-truth ones (folders of *.graph.json).
     Eval(cli::eval::EvalArgs),
     /// The paper's Tables 2 and 3 and the time per stage on a dataset with support ground truth.
@@ -117,6 +118,7 @@ fn run() -> Result<()> {
         Command::RegionsAccuracy(a) => cli::regions::regions_accuracy(&a),
         Command::DomainGap(a) => cli::domain_gap::run(&a),
         Command::ClassAccuracy(a) => cli::class_accuracy::run(&a),
+        Command::AnnotationCost(a) => cli::annotation_cost::run(&a),
         Command::Eval(a) => cli::eval::eval(&a),
         Command::Benchmark(a) => cli::benchmark::benchmark(&a),
         Command::Graph(a) => cli::graph::run(&a),

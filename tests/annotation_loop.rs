@@ -749,3 +749,43 @@ mod style {
         assert!(err.contains("style=b"), "{err}");
     }
 }
+
+/// `annotation-cost` (issue 37): the corrections from the frame as the viewer opens it to its
+/// truth, with classes from the labels and from the classifier; from the labels no class
+/// needs correcting, and the classifier's start needs at least as many corrections.
+#[test]
+fn annotation_cost_counts_corrections_from_both_starting_points() {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_support-graph"))
+        .args(["annotation-cost", "synth:5000:3"])
+        .output()
+        .expect("run support-graph");
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let rows: Vec<&str> = text
+        .lines()
+        .filter(|l| l.starts_with("synth-5000-"))
+        .collect();
+    assert_eq!(rows.len(), 3, "{text}");
+    let all = text
+        .lines()
+        .find(|l| l.starts_with("all "))
+        .expect("a total row");
+    // "all  OBJECTS  c / s / t = N  c / s / t = M"
+    let sums: Vec<usize> = all
+        .split('=')
+        .skip(1)
+        .filter_map(|x| x.split_whitespace().next()?.parse().ok())
+        .collect();
+    assert_eq!(sums.len(), 2, "{all}");
+    assert!(sums[0] <= sums[1], "{all}");
+    let labels_classes: usize = all
+        .split_whitespace()
+        .nth(2)
+        .and_then(|x| x.parse().ok())
+        .expect("class corrections");
+    assert_eq!(labels_classes, 0, "{all}");
+}

@@ -30,6 +30,7 @@ macro_rules! outln {
 
 pub mod align;
 pub mod annotate;
+pub mod annotation_cost;
 pub mod annotation_curve;
 pub mod annotations;
 pub mod assets;
