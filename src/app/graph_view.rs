@@ -61,6 +61,9 @@ pub struct GraphViewState {
     pub fitted: bool,
     /// The vertex focus mode showed last (the view is fitted again when it changes).
     pub focus: Option<usize>,
+    /// The panel's size when the view was last fitted: a resize fits it again, so that a
+    /// smaller window never clips the graph.
+    pub fitted_size: Option<Vec2>,
 }
 
 /// What the user did in the graph view.
@@ -222,7 +225,14 @@ pub fn show(
     judged: Option<&support_graph::eval::compare::EdgeJudgements>,
     focus: bool,
 ) -> GraphOutput {
-    let size = ui.available_size();
+    // Only what can be seen: a column wider than its panel (a narrow window) would draw the
+    // graph's right part under the inspector.
+    let visible = ui.available_rect_before_wrap().intersect(ui.clip_rect());
+    let size = if visible.is_positive() {
+        visible.size()
+    } else {
+        ui.available_size()
+    };
     let (response, painter) = ui.allocate_painter(size, Sense::click_and_drag());
     let painter = painter.with_clip_rect(response.rect);
     if state.zoom <= 0.0 {
@@ -270,10 +280,17 @@ pub fn show(
         state.focus = focused;
         state.fitted = false;
     }
+    if state
+        .fitted_size
+        .is_some_and(|s| (s - r.size()).abs().max_elem() > 1.0)
+    {
+        state.fitted = false;
+    }
     if !state.fitted {
         (state.zoom, state.pan) = graph_layout::fit(graph_layout::bounds(&base_rects), r);
         state.moved.clear();
         state.fitted = true;
+        state.fitted_size = Some(r.size());
     }
     let base: Vec<Pos2> = base_rects.iter().map(Rect::center).collect();
     let centre = r.center();

@@ -4,6 +4,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
 use support_graph::graph::{SceneGraph, VertexKind};
 use support_graph::support::Models;
 
@@ -277,4 +278,60 @@ fn focus_region_433(shared: &std::path::Path) -> usize {
         })
         .and_then(|v| v.region)
         .unwrap()
+}
+
+/// Issue 37, 4: the three-views layout holds from 1024x640 to 1920x1080: the graph fits the
+/// part of its column that can be seen (at 1024x640 it ran under the inspector, its buttons
+/// clipped), and fits again when the window is resized.
+#[test]
+fn the_three_views_layout_holds_at_1024x640() {
+    three_views_at(1024.0, 640.0);
+}
+
+/// [`the_three_views_layout_holds_at_1024x640`] on a large window.
+#[test]
+fn the_three_views_layout_holds_at_1920x1080() {
+    three_views_at(1920.0, 1080.0);
+}
+
+fn three_views_at(w: f32, h: f32) {
+    if !adapter_for("the_three_views_layout_holds") {
+        return;
+    }
+    {
+        let state = egui_kittest::wgpu::create_render_state(
+            egui_kittest::wgpu::default_wgpu_setup(),
+            eframe::egui_wgpu::RendererOptions::PREDICTABLE,
+        );
+        super::cloud_view::init(&state);
+        let mut app = app();
+        app.settings.frame = 3;
+        app.settings.layout = ViewLayout::ThreeViews;
+        let mut harness = Harness::builder()
+            .with_size(egui::vec2(w, h))
+            .renderer(egui_kittest::wgpu::WgpuTestRenderer::from_render_state(
+                state,
+            ))
+            .build_ui_state(|ui, app: &mut ViewerApp| app.show(ui), app);
+        wait_for(&mut harness, "synth-1-0003: ");
+        harness.run();
+        harness.run();
+        // Every vertex lies left of the inspector (which starts at least 250 pixels from the
+        // right edge) and inside the window.
+        let drawn = harness.state().graph_state.drawn.clone();
+        assert!(!drawn.is_empty());
+        for r in &drawn {
+            assert!(
+                r.max.x <= w - 250.0 && r.max.y <= h && r.min.x >= 0.0,
+                "{w}x{h}: a vertex at {r:?} leaves the graph's panel"
+            );
+        }
+        assert!(
+            harness.query_by_label_contains("ground truth").is_some()
+                && harness.query_by_label_contains("compare").is_some()
+        );
+        zero_times(harness.state_mut());
+        harness.run();
+        harness.snapshot_options(format!("viewer_three_views_{w}x{h}"), &snapshot_options());
+    }
 }

@@ -164,7 +164,8 @@ impl ViewerApp {
                 }
             }
             let Some(gc) = graph_col else { return };
-            cols[gc].horizontal(|ui| {
+            // Wrapped: in a narrow column the buttons take two rows instead of widening it.
+            cols[gc].horizontal_wrapped(|ui| {
                 ui.label("scene graph:");
                 ui.selectable_value(
                     &mut self.settings.graph_source,
