@@ -400,7 +400,7 @@ pub fn show(ui: &mut egui::Ui, data: &CloudData, orbit: &mut Orbit) {
             view_proj: m,
         },
     ));
-    // Floor grid (1 m) and the room axes from the origin: x red, y (up) green, z blue.
+    // Floor grid (1 m) and the room's axes: x red, y (up) green, z blue.
     let grid = Stroke::new(1.0, Color32::from_rgba_unmultiplied(120, 120, 120, 90));
     // Centred under the orbit target, on whole metres.
     let (gx, gz) = (orbit.target[0].round(), orbit.target[2].round());
@@ -415,11 +415,14 @@ pub fn show(ui: &mut egui::Ui, data: &CloudData, orbit: &mut Orbit) {
             }
         }
     }
-    let o = [0.0, 0.0, 0.0];
+    // The room's axes, 1 m long, at the grid's centre: at the room's origin, under the
+    // frame's camera and so close to the orbit's eye, the up axis ran off the view as a long
+    // green line from the cloud.
+    let o = [gx, 0.0, gz];
     for (axis, colour) in [
-        ([1.0, 0.0, 0.0], Color32::RED),
-        ([0.0, 1.0, 0.0], Color32::GREEN),
-        ([0.0, 0.0, 1.0], Color32::from_rgb(60, 120, 255)),
+        ([gx + 1.0, 0.0, gz], Color32::RED),
+        ([gx, 1.0, gz], Color32::GREEN),
+        ([gx, 0.0, gz + 1.0], Color32::from_rgb(60, 120, 255)),
     ] {
         if let (Some(a), Some(b)) = (project(o), project(axis)) {
             painter.line_segment([a, b], Stroke::new(2.0, colour));
