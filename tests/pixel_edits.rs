@@ -135,6 +135,17 @@ fn a_cut_splits_an_object_and_supporters_stay_consistent() {
             .iter()
             .all(|p| !p.objects.contains(&part) || !p.message.contains("no supporter"))
     );
+    // In the graph the new part names no instance of the labels (it was instance 0,
+    // NYUv2's "unlabelled"; issue 37, 9).
+    let g = a.graph(
+        &f.analysis,
+        &d,
+        &support_graph::graph::build::GraphConfig::default(),
+    );
+    assert!(
+        g.vertices.iter().all(|v| v.instance != Some(0)),
+        "a vertex names instance 0"
+    );
     // The annotation file keeps the pixels (runs) and reads back the same.
     let text = serde_json::to_string(&a).unwrap();
     let back: Annotation = serde_json::from_str(&text).unwrap();

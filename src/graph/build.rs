@@ -131,9 +131,12 @@ pub fn objects_from_regions(
             let finite = |v: [f64; 3]| v.iter().all(|x| x.is_finite()).then_some(v);
             GraphObject {
                 region: r.id,
+                // Instance 0 is NYUv2's "unlabelled": a region made by the annotator (a
+                // split piece, a drawn object) names no instance of the labels.
                 instance: (r.source == crate::regions::RegionSource::Labels)
                     .then(|| u16::try_from(r.origin).ok())
-                    .flatten(),
+                    .flatten()
+                    .filter(|&i| i != 0),
                 class: classes.get(k).copied().unwrap_or(r.class),
                 supporter: supporters
                     .get(k)
