@@ -610,29 +610,38 @@ impl ScoreSet {
     /// (about 2e-16 of a term at the axis) are left out: they cannot move S, and a normal along
     /// one axis makes one of its three terms that small.
     fn kernel_sum(&self, v: &Vector3<f64>, inv: f64) -> f64 {
-        let (vx, vy, vz) = (v.x, v.y, v.z);
-        let mut sum = Lanes::default();
-        // Blocks of plain element-wise arithmetic into a buffer (what the compiler vectorises),
-        // then summed in lanes.
-        let mut t = [0.0_f64; BLOCK];
-        for start in (0..self.len()).step_by(BLOCK) {
-            let end = (start + BLOCK).min(self.len());
-            let t = &mut t[..end - start];
-            let (x, y, z, b) = (
-                &self.x[start..end],
-                &self.y[start..end],
-                &self.z[start..end],
-                &self.bonus[start..end],
-            );
-            for ((((t, &x), &y), &z), &b) in t.iter_mut().zip(x).zip(y).zip(z).zip(b) {
-                let d = vx * x + vy * y + vz * z;
-                let e = b - d * d * inv;
-                *t = if e > -36.0 { exp_neg(e) } else { 0.0 };
-            }
-            sum.add(t);
-        }
-        sum.total()
+        kernel_sum(self, v, inv)
     }
+}
+
+/// [`ScoreSet::kernel_sum`].
+// Runs with AVX2 and FMA where the CPU has them (the same answers: no operation is fused).
+#[multiversion::multiversion(targets(
+    "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
+))]
+fn kernel_sum(set: &ScoreSet, v: &Vector3<f64>, inv: f64) -> f64 {
+    let (vx, vy, vz) = (v.x, v.y, v.z);
+    let mut sum = Lanes::default();
+    // Blocks of plain element-wise arithmetic into a buffer (what the compiler vectorises),
+    // then summed in lanes.
+    let mut t = [0.0_f64; BLOCK];
+    for start in (0..set.len()).step_by(BLOCK) {
+        let end = (start + BLOCK).min(set.len());
+        let t = &mut t[..end - start];
+        let (x, y, z, b) = (
+            &set.x[start..end],
+            &set.y[start..end],
+            &set.z[start..end],
+            &set.bonus[start..end],
+        );
+        for ((((t, &x), &y), &z), &b) in t.iter_mut().zip(x).zip(y).zip(z).zip(b) {
+            let d = vx * x + vy * y + vz * z;
+            let e = b - d * d * inv;
+            *t = if e > -36.0 { exp_neg(e) } else { 0.0 };
+        }
+        sum.add(t);
+    }
+    sum.total()
 }
 
 /// Elements per block of the vectorised kernels.

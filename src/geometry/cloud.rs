@@ -15,7 +15,11 @@ impl PointCloud {
     /// intrinsics, which already account for its crop: pixel (u, v) has its centre at 0-based
     /// (u, v). Missing depth stays missing (NaN).
     #[must_use]
-    pub fn from_depth(depth: &DepthMap, k: &Intrinsics) -> Self {
+    // Runs with AVX2 and FMA where the CPU has them (the same answers: no operation is fused).
+    #[multiversion::multiversion(targets(
+        "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
+    ))]
+    pub fn from_depth(depth: &DepthMap, k: &Intrinsics) -> PointCloud {
         let (w, h) = (depth.width as usize, depth.height as usize);
         let (ifx, ify) = (1.0 / k.fx, 1.0 / k.fy);
         // x / z of each column, once per column (the same f64 product, rounded to f32).
@@ -31,7 +35,7 @@ impl PointCloud {
                 }
             }));
         }
-        Self {
+        PointCloud {
             width: depth.width,
             height: depth.height,
             points,

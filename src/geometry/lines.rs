@@ -52,6 +52,10 @@ impl Default for LineConfig {
 
 /// Detects segments in `rgb` and gives them 3D directions from `cloud` (same size).
 #[must_use]
+// Runs with AVX2 and FMA where the CPU has them (the same answers: no operation is fused).
+#[multiversion::multiversion(targets(
+    "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
+))]
 pub fn detect(rgb: &image::RgbImage, cloud: &PointCloud, cfg: &LineConfig) -> Vec<LineSegment> {
     let (fw, fh) = (rgb.width() as usize, rgb.height() as usize);
     let (w, h) = (fw / 2, fh / 2);

@@ -160,6 +160,10 @@ fn normal_row(inp: &RowInputs, nx: &mut [f32], ny: &mut [f32], nz: &mut [f32]) {
 /// Estimates normals. `radius` is the half size of the averaging window in pixels;
 /// `edge_threshold` the relative depth jump (share of depth) that marks a depth edge.
 #[must_use]
+// Runs with AVX2 and FMA where the CPU has them (the same answers: no operation is fused).
+#[multiversion::multiversion(targets(
+    "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
+))]
 pub fn estimate(cloud: &PointCloud, radius: usize, edge_threshold: f64) -> Normals {
     let (w, h) = (cloud.width as usize, cloud.height as usize);
     let mut normals = vec![[f32::NAN; 3]; w * h];

@@ -22,7 +22,11 @@ impl RoomExtent {
     /// The sampled points of `cloud` (camera coordinates) in the room coordinates of
     /// `alignment`.
     #[must_use]
-    pub fn new(cloud: &PointCloud, alignment: &Alignment) -> Self {
+    // Runs with AVX2 and FMA where the CPU has them (the same answers: no operation is fused).
+    #[multiversion::multiversion(targets(
+        "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
+    ))]
+    pub fn new(cloud: &PointCloud, alignment: &Alignment) -> RoomExtent {
         let mut sorted: [Vec<f32>; 3] = Default::default();
         for p in cloud
             .points
@@ -38,7 +42,7 @@ impl RoomExtent {
         for axis in &mut sorted {
             axis.sort_unstable_by(f32::total_cmp);
         }
-        Self {
+        RoomExtent {
             sorted,
             camera: alignment.to_room([0.0, 0.0, 0.0]),
         }
