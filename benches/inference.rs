@@ -11,8 +11,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use support_graph::eval::compare::{CompareConfig, compare};
 use support_graph::frame::support::SupportType;
 use support_graph::graph::build::{GraphConfig, from_inference, from_truth};
-use support_graph::learn::data::AnnotatedFrame;
 use support_graph::regions::ClassCondition;
+use support_graph::regions::PreparedFrame;
 use support_graph::regions::truth::RegionSupporter;
 use support_graph::support::cache::FeatureCache;
 use support_graph::support::energy::{HeldSupport, infer_cached, support_problem};
@@ -21,7 +21,7 @@ use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infe
 use support_graph::synth::{self, SynthConfig};
 
 /// The first generated frame with `n` to `n + slack` regions.
-fn frame_with(n: usize, slack: usize, clutter: f64) -> AnnotatedFrame {
+fn frame_with(n: usize, slack: usize, clutter: f64) -> PreparedFrame {
     let cfg = SynthConfig {
         clutter,
         ..SynthConfig::default()
@@ -29,7 +29,7 @@ fn frame_with(n: usize, slack: usize, clutter: f64) -> AnnotatedFrame {
     for k in 0..200 {
         let f = synth::generate(77, k, &cfg);
         let a = f.truth.annotation();
-        let af = AnnotatedFrame::prepare(k, f.frame, Some(&a));
+        let af = PreparedFrame::prepare(k, f.frame, Some(&a));
         if af.regions.len() >= n && af.regions.len() <= n + slack {
             return af;
         }

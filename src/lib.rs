@@ -1,9 +1,13 @@
 //! support-graph: support relations and semantic scene graphs from RGB-D images.
 //!
 //! The library is the pipeline and knows nothing of the GUI. Data flows one way:
-//! frame -> geometry -> regions -> features -> support inference -> scene graph -> evaluation.
-//! Each stage has its own module, and each stage's types live in that stage.
+//! frame -> geometry -> regions -> features -> learn -> support inference -> scene graph ->
+//! evaluation, with `pipeline` (one frame through every stage) and `annotate` (authoring
+//! ground truth) above them. Each stage has its own module, and each stage's types live in
+//! that stage; a module imports only its own layer and those below (ARCHITECTURE.md, enforced
+//! by `tests/architecture.rs`).
 
+pub mod annotate;
 pub mod eval;
 pub mod features;
 pub mod frame;

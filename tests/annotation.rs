@@ -5,28 +5,28 @@
 
 use std::path::Path;
 
+use support_graph::annotate::store::{AnnotationFolder, AtomicWriter, FileWriter, FrameStatus};
+use support_graph::annotate::{Annotation, Edit, EditError};
 use support_graph::frame::classes::ClassList;
 use support_graph::frame::support::SupportType;
-use support_graph::graph::annotation::{Annotation, Edit, EditError};
 use support_graph::graph::build::GraphConfig;
-use support_graph::graph::store::{AnnotationFolder, AtomicWriter, FileWriter, FrameStatus};
-use support_graph::learn::data::{AnnotatedFrame, load_annotated};
 use support_graph::regions::truth::RegionSupporter;
+use support_graph::regions::{PreparedFrame, prepare_all};
 use support_graph::support::cache::FeatureCache;
 use support_graph::support::energy::{FrameInference, infer_cached, infer_with};
 use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
 use support_graph::synth::{SynthConfig, SynthDataset};
 
-fn frame(seed: u64) -> AnnotatedFrame {
+fn frame(seed: u64) -> PreparedFrame {
     let d = SynthDataset::new(seed, 1, SynthConfig::default());
-    load_annotated(&d, &[0], &|| {})
+    prepare_all(&d, &[0], &|| {})
         .unwrap()
         .into_iter()
         .next()
         .unwrap()
 }
 
-fn inferred(f: &AnnotatedFrame, models: &Models) -> Annotation {
+fn inferred(f: &PreparedFrame, models: &Models) -> Annotation {
     let inf = infer(
         &InferenceInput {
             frame: &f.frame,
@@ -478,21 +478,16 @@ fn derived_regions_name_neighbours_by_the_new_ids() {
 
 /// The regions of `f` with the other regions' basis.
 fn basis(
-    origin: support_graph::graph::annotation::RegionOrigin,
+    origin: support_graph::annotate::RegionOrigin,
     regions: &[support_graph::regions::Region],
-    f: &AnnotatedFrame,
-) -> support_graph::graph::annotation::RegionBasis {
-    support_graph::graph::annotation::RegionBasis::of(
-        origin,
-        regions,
-        f.frame.width(),
-        f.frame.height(),
-    )
+    f: &PreparedFrame,
+) -> support_graph::annotate::RegionBasis {
+    support_graph::annotate::RegionBasis::of(origin, regions, f.frame.width(), f.frame.height())
 }
 
 #[test]
 fn an_annotation_file_records_its_regions_and_refuses_other_regions() {
-    use support_graph::graph::annotation::RegionOrigin;
+    use support_graph::annotate::RegionOrigin;
     let models = Models::shipped().unwrap();
     let f = frame(6104);
     let a = inferred(&f, &models);
@@ -556,7 +551,7 @@ fn an_annotation_file_records_its_regions_and_refuses_other_regions() {
 
 #[test]
 fn automatic_regions_of_other_settings_refuse_an_annotation_made_on_the_defaults() {
-    use support_graph::graph::annotation::RegionOrigin;
+    use support_graph::annotate::RegionOrigin;
     use support_graph::regions::segment::{SegmentConfig, automatic_regions};
     use support_graph::regions::{FrameGeometry, RegionConfig};
     let f = frame(6105);
@@ -593,7 +588,7 @@ fn automatic_regions_of_other_settings_refuse_an_annotation_made_on_the_defaults
 
 #[test]
 fn a_version_1_file_reads_as_label_regions_unfingerprinted() {
-    use support_graph::graph::annotation::{RegionBasis, RegionOrigin};
+    use support_graph::annotate::{RegionBasis, RegionOrigin};
     let models = Models::shipped().unwrap();
     let f = frame(6106);
     let a = inferred(&f, &models);
@@ -605,7 +600,7 @@ fn a_version_1_file_reads_as_label_regions_unfingerprinted() {
     let _ = std::fs::create_dir_all(&dir);
     let path = dir.join("old.annotation.json");
     std::fs::write(&path, serde_json::to_string(&json).unwrap()).unwrap();
-    let old = support_graph::graph::store::read_annotation(&path)
+    let old = support_graph::annotate::store::read_annotation(&path)
         .unwrap()
         .unwrap();
     assert_eq!(old.regions, RegionBasis::default());
@@ -632,7 +627,7 @@ fn a_version_1_file_reads_as_label_regions_unfingerprinted() {
     // A version this build does not know: a clear error naming the file.
     obj_version(&mut json, 3);
     std::fs::write(&path, serde_json::to_string(&json).unwrap()).unwrap();
-    let err = support_graph::graph::store::read_annotation(&path)
+    let err = support_graph::annotate::store::read_annotation(&path)
         .unwrap_err()
         .to_string();
     assert!(

@@ -5,8 +5,8 @@
 
 use support_graph::eval::support::judge;
 use support_graph::frame::Dataset;
-use support_graph::learn::data::load_annotated;
-use support_graph::support::confidence::{DoubtMeasure, FrameDoubt, doubt_order};
+use support_graph::regions::prepare_all;
+use support_graph::support::doubt::{DoubtMeasure, FrameDoubt, doubt_order};
 use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
 use support_graph::synth::{SynthConfig, SynthDataset};
 
@@ -18,7 +18,7 @@ fn confidence_separates_right_from_wrong_supporters_and_the_doubt_order_is_deter
     let models = Models::shipped().unwrap();
     let cfg = SupportConfig::default();
     let d = SynthDataset::new(4250, 8, SynthConfig::default());
-    let fs = load_annotated(&d, &(0..d.len()).collect::<Vec<_>>(), &|| {}).unwrap();
+    let fs = prepare_all(&d, &(0..d.len()).collect::<Vec<_>>(), &|| {}).unwrap();
     let (mut right, mut wrong) = (Vec::new(), Vec::new());
     let mut doubts = Vec::new();
     for f in &fs {
@@ -81,18 +81,18 @@ fn confidence_separates_right_from_wrong_supporters_and_the_doubt_order_is_deter
 mod from_annotations {
     use std::sync::atomic::AtomicBool;
 
+    use support_graph::annotate::store::{AnnotationFolder, AtomicWriter};
+    use support_graph::annotate::training::{
+        CollectOptions, TrainProgress, collect, plan, train_from_annotations,
+    };
+    use support_graph::annotate::{Annotation, Edit};
     use support_graph::features::{SupportContext, support_features};
     use support_graph::frame::support::{FrameAnnotation, SupportType};
     use support_graph::frame::{Dataset, Frame, FrameError, FrameInfo};
-    use support_graph::graph::annotation::{Annotation, Edit};
     use support_graph::graph::build::GraphConfig;
-    use support_graph::graph::store::{AnnotationFolder, AtomicWriter};
-    use support_graph::learn::annotations::{
-        CollectOptions, TrainProgress, collect, plan, train_from_annotations,
-    };
-    use support_graph::learn::data::AnnotatedFrame;
     use support_graph::learn::support::{BEHIND, NONE};
     use support_graph::learn::{ModelKind, TrainConfig};
+    use support_graph::regions::PreparedFrame;
     use support_graph::regions::truth::RegionSupporter;
     use support_graph::synth::{SynthConfig, SynthDataset};
 
@@ -112,14 +112,14 @@ mod from_annotations {
         }
     }
 
-    fn prepared(d: &dyn Dataset, index: usize) -> (AnnotatedFrame, Option<FrameAnnotation>) {
+    fn prepared(d: &dyn Dataset, index: usize) -> (PreparedFrame, Option<FrameAnnotation>) {
         let (frame, truth) = d.load_annotated(index).unwrap();
-        (AnnotatedFrame::prepare(index, frame, truth.as_ref()), truth)
+        (PreparedFrame::prepare(index, frame, truth.as_ref()), truth)
     }
 
     /// The frame's annotation from its truth with one supporter changed: object `k` (a
     /// region supported from below by another region) now hangs from behind on region `m`.
-    fn edited(f: &AnnotatedFrame) -> (Annotation, usize, usize) {
+    fn edited(f: &PreparedFrame) -> (Annotation, usize, usize) {
         let cl = support_graph::frame::classes::ClassList::builtin();
         let colours: Vec<Option<String>> = f
             .colours
@@ -151,7 +151,7 @@ mod from_annotations {
         (a, k, m)
     }
 
-    fn save(folder: &AnnotationFolder, f: &AnnotatedFrame, a: &Annotation) {
+    fn save(folder: &AnnotationFolder, f: &PreparedFrame, a: &Annotation) {
         let d = a.derive(&f.frame, &f.analysis, &f.regions);
         let g = a.graph(&f.analysis, &d, &GraphConfig::default());
         folder.save(a, &g, &AtomicWriter).unwrap();
@@ -326,13 +326,13 @@ mod from_annotations {
         let d = a0.derive(&f0.frame, &f0.analysis, &f0.regions);
         assert!(d.regions.iter().all(|r| r.pixels.len() <= n as usize));
         let path = folder.annotation_path(&f0.frame.source.name);
-        std::fs::write(&path, support_graph::graph::store::annotation_json(&a0)).unwrap();
-        let e = support_graph::graph::store::read_annotation(&path).unwrap_err();
+        std::fs::write(&path, support_graph::annotate::store::annotation_json(&a0)).unwrap();
+        let e = support_graph::annotate::store::read_annotation(&path).unwrap_err();
         assert!(e.to_string().contains("objects[0].added"), "{e}");
         // Overlapping runs (a file the viewer never writes) are refused too.
         a0.objects[0].added = vec![[10, 5], [12, 3]];
-        std::fs::write(&path, support_graph::graph::store::annotation_json(&a0)).unwrap();
-        let e = support_graph::graph::store::read_annotation(&path).unwrap_err();
+        std::fs::write(&path, support_graph::annotate::store::annotation_json(&a0)).unwrap();
+        let e = support_graph::annotate::store::read_annotation(&path).unwrap_err();
         assert!(e.to_string().contains("overlaps"), "{e}");
     }
 
@@ -382,13 +382,13 @@ mod from_annotations {
 }
 
 mod statistics {
-    use support_graph::frame::support::SupportType;
-    use support_graph::graph::annotation::{Annotation, Edit};
-    use support_graph::graph::build::GraphConfig;
-    use support_graph::graph::store::{
+    use support_graph::annotate::store::{
         AnnotationFolder, AnnotationStats, AtomicWriter, FrameStatus,
     };
-    use support_graph::learn::data::load_annotated;
+    use support_graph::annotate::{Annotation, Edit};
+    use support_graph::frame::support::SupportType;
+    use support_graph::graph::build::GraphConfig;
+    use support_graph::regions::prepare_all;
     use support_graph::regions::truth::RegionSupporter;
     use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
     use support_graph::synth::{SynthConfig, SynthDataset};
@@ -399,7 +399,7 @@ mod statistics {
     #[test]
     fn statistics_are_counted_saved_and_old_status_files_still_read() {
         let d = SynthDataset::new(4280, 1, SynthConfig::default());
-        let f = load_annotated(&d, &[0], &|| {}).unwrap().remove(0);
+        let f = prepare_all(&d, &[0], &|| {}).unwrap().remove(0);
         let models = Models::shipped().unwrap();
         let inf = infer(
             &InferenceInput {
@@ -496,12 +496,12 @@ mod statistics {
 }
 
 mod command_line {
+    use support_graph::annotate::store::{AnnotationFolder, AnnotationStats, AtomicWriter};
+    use support_graph::annotate::{Annotation, Edit};
     use support_graph::frame::Dataset;
     use support_graph::frame::support::SupportType;
-    use support_graph::graph::annotation::{Annotation, Edit};
     use support_graph::graph::build::GraphConfig;
-    use support_graph::graph::store::{AnnotationFolder, AnnotationStats, AtomicWriter};
-    use support_graph::learn::data::load_annotated;
+    use support_graph::regions::prepare_all;
     use support_graph::regions::truth::RegionSupporter;
     use support_graph::synth::{SynthConfig, SynthDataset};
 
@@ -522,7 +522,7 @@ mod command_line {
     /// first frame; both verified with statistics.
     fn folders(root: &std::path::Path) -> (AnnotationFolder, AnnotationFolder) {
         let d = SynthDataset::new(4290, 6, SynthConfig::default());
-        let fs = load_annotated(&d, &[0, 1], &|| {}).unwrap();
+        let fs = prepare_all(&d, &[0, 1], &|| {}).unwrap();
         let cl = support_graph::frame::classes::ClassList::builtin();
         let (a, b) = (
             AnnotationFolder::new(root.join("a")),

@@ -707,16 +707,16 @@ fn several_supporters_never_score_and_bad_truth_is_named() {
 // 5: a broken status file stops a save before anything is written.
 #[test]
 fn a_broken_status_file_stops_the_save_before_anything_is_written() {
-    use support_graph::graph::store::{AnnotationFolder, AtomicWriter};
-    use support_graph::learn::data::load_annotated;
+    use support_graph::annotate::store::{AnnotationFolder, AtomicWriter};
+    use support_graph::regions::prepare_all;
     use support_graph::synth::{SynthConfig, SynthDataset};
     let d = SynthDataset::new(7, 1, SynthConfig::default());
-    let f = load_annotated(&d, &[0], &|| {})
+    let f = prepare_all(&d, &[0], &|| {})
         .expect("frame")
         .into_iter()
         .next()
         .expect("one");
-    let a = support_graph::graph::annotation::Annotation::from_regions(
+    let a = support_graph::annotate::Annotation::from_regions(
         &f.frame,
         &f.regions,
         &f.supporters,
@@ -1328,15 +1328,15 @@ fn benchmark_counts_frames_without_depth() {
 /// An annotation folder with frame 0 of `synth:4270:6` annotated from its truth and marked
 /// verified, saved as the viewer saves it.
 fn annotation_folder(dir: &Path) -> PathBuf {
+    use support_graph::annotate::{Annotation, Edit};
     use support_graph::frame::Dataset;
-    use support_graph::graph::annotation::{Annotation, Edit};
     let truth = support_graph::synth::SynthDataset::new(
         4270,
         6,
         support_graph::synth::SynthConfig::default(),
     );
     let (frame, ann) = truth.load_annotated(0).expect("frame");
-    let f = support_graph::learn::data::AnnotatedFrame::prepare(0, frame, ann.as_ref());
+    let f = support_graph::regions::PreparedFrame::prepare(0, frame, ann.as_ref());
     let cl = support_graph::frame::classes::ClassList::builtin();
     let colours: Vec<Option<String>> = f
         .colours
@@ -1353,8 +1353,8 @@ fn annotation_folder(dir: &Path) -> PathBuf {
         &support_graph::graph::build::GraphConfig::default(),
     );
     let ann_dir = dir.join("ann");
-    support_graph::graph::store::AnnotationFolder::new(&ann_dir)
-        .save(&a, &g, &support_graph::graph::store::AtomicWriter)
+    support_graph::annotate::store::AnnotationFolder::new(&ann_dir)
+        .save(&a, &g, &support_graph::annotate::store::AtomicWriter)
         .expect("save");
     ann_dir
 }

@@ -10,12 +10,12 @@ use support_graph::eval::{SupportScore, score_frame};
 use support_graph::frame::Dataset;
 use support_graph::frame::classes::ClassList;
 use support_graph::graph::build::{GraphConfig, from_inference, from_truth};
-use support_graph::learn::data::{AnnotatedFrame, load_annotated};
 use support_graph::learn::logistic::FitConfig;
 use support_graph::learn::priors::Priors;
 use support_graph::learn::samples::FrameSamples;
 use support_graph::learn::support::SupportClassifier;
 use support_graph::learn::{LearnError, MODEL_VERSION, ModelFile, ModelKind};
+use support_graph::regions::{PreparedFrame, prepare_all};
 use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
 use support_graph::synth::{SynthConfig, SynthDataset};
 
@@ -81,9 +81,9 @@ fn an_empty_training_set_is_an_error() {
     assert!(matches!(e, LearnError::EmptyTrainingSet), "{e}");
 }
 
-fn frames(seed: u64, count: usize) -> Vec<AnnotatedFrame> {
+fn frames(seed: u64, count: usize) -> Vec<PreparedFrame> {
     let d = SynthDataset::new(seed, count, SynthConfig::default());
-    load_annotated(&d, &(0..d.len()).collect::<Vec<_>>(), &|| {}).unwrap()
+    prepare_all(&d, &(0..d.len()).collect::<Vec<_>>(), &|| {}).unwrap()
 }
 
 #[test]

@@ -3,25 +3,25 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use support_graph::frame::classes::ClassList;
-use support_graph::graph::annotation::{
+use support_graph::annotate::{
     Annotation, Derived, Edit, EditError, PixelEdit, from_runs, line_pixels, to_runs,
 };
-use support_graph::learn::data::{AnnotatedFrame, load_annotated};
+use support_graph::frame::classes::ClassList;
 use support_graph::regions::truth::RegionSupporter;
+use support_graph::regions::{PreparedFrame, prepare_all};
 use support_graph::support::{InferenceInput, Method, Models, SupportConfig, infer};
 use support_graph::synth::{SynthConfig, SynthDataset};
 
-fn frame(seed: u64) -> AnnotatedFrame {
+fn frame(seed: u64) -> PreparedFrame {
     let d = SynthDataset::new(seed, 1, SynthConfig::default());
-    load_annotated(&d, &[0], &|| {})
+    prepare_all(&d, &[0], &|| {})
         .unwrap()
         .into_iter()
         .next()
         .unwrap()
 }
 
-fn inferred(f: &AnnotatedFrame) -> Annotation {
+fn inferred(f: &PreparedFrame) -> Annotation {
     let models = Models::shipped().unwrap();
     let inf = infer(
         &InferenceInput {

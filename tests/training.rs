@@ -10,7 +10,6 @@ use support_graph::features::colour::colour_features;
 use support_graph::features::region::region_features;
 use support_graph::features::scene::dense_descriptors;
 use support_graph::frame::Dataset;
-use support_graph::learn::data::{AnnotatedFrame, load_annotated};
 use support_graph::learn::samples::{
     FrameSamples, SAMPLES_VERSION, cache_file, load_samples, samples_of,
 };
@@ -19,6 +18,7 @@ use support_graph::learn::{
     ModelKind, TrainConfig, Trained, TrainedModels, is_held_out, train_all,
 };
 use support_graph::regions::ClassCondition;
+use support_graph::regions::{PreparedFrame, prepare_all};
 use support_graph::support::Models;
 use support_graph::synth::{SynthConfig, SynthDataset};
 
@@ -32,8 +32,8 @@ fn bits(v: &[f64]) -> Vec<u64> {
 #[test]
 fn samples_hold_what_the_frames_give() {
     let d = SynthDataset::new(31, 3, SynthConfig::default());
-    let mut frames: Vec<AnnotatedFrame> =
-        load_annotated(&d, &(0..d.len()).collect::<Vec<_>>(), &|| {}).unwrap();
+    let mut frames: Vec<PreparedFrame> =
+        prepare_all(&d, &(0..d.len()).collect::<Vec<_>>(), &|| {}).unwrap();
     // One region without class scores in each frame: P_C reads its features.
     for f in &mut frames {
         let r = f.regions.iter_mut().find(|r| r.class > 2).unwrap();
@@ -139,7 +139,7 @@ fn model_texts(t: &TrainedModels) -> Vec<String> {
 fn models_from_cached_samples_are_identical() {
     let d = SynthDataset::new(32, 10, SynthConfig::default());
     let indices: Vec<usize> = (0..d.len()).collect();
-    let frames = load_annotated(&d, &indices, &|| {}).unwrap();
+    let frames = prepare_all(&d, &indices, &|| {}).unwrap();
     let in_memory = samples_of(&frames);
     drop(frames);
     let cfg = TrainConfig::all("synth:32:10".into());
@@ -205,7 +205,7 @@ fn models_from_cached_samples_are_identical() {
     // Files of the folder that are not the cache's own stay.
     std::fs::write(dir.path().join("notes.samples"), b"mine").unwrap();
     std::fs::write(dir.path().join("frame-x.samples"), b"mine").unwrap();
-    let fresh: Vec<FrameSamples> = load_annotated(&other, &[0, 1, 2], &|| {})
+    let fresh: Vec<FrameSamples> = prepare_all(&other, &[0, 1, 2], &|| {})
         .map(|f| samples_of(&f))
         .unwrap();
     let read = load_samples(&other, &[0, 1, 2], Some(dir.path()), &|| {}).unwrap();

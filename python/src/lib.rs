@@ -428,6 +428,7 @@ fn run(
                     method,
                     classes,
                     regions,
+                    truth_graph: false,
                 },
             )
         })

@@ -2,24 +2,17 @@
 //! viewer shows the automatic class-agnostic segmentation ([`support_graph::regions::segment`])
 //! so that they can be inferred and annotated like labelled frames.
 
-use support_graph::learn::data::AnnotatedFrame;
-use support_graph::regions::segment::prepare_automatic;
-use support_graph::regions::truth::RegionSupporter;
+use support_graph::regions::PreparedFrame;
 
 /// `f` as it is when it has label regions; otherwise with the automatic regions (and the
 /// geometry they were found with: the room aligned without a label cue), every supporter
 /// unknown. The segmentation is deterministic, so an annotation saved over these regions
 /// names the same regions when the frame is opened again.
-pub fn with_automatic_regions(mut f: AnnotatedFrame) -> AnnotatedFrame {
+pub fn with_automatic_regions(mut f: PreparedFrame) -> PreparedFrame {
     if !f.regions.is_empty() || f.frame.labels.is_some() {
         return f;
     }
-    let (analysis, regions) = prepare_automatic(&f.frame);
-    f.supporters = vec![RegionSupporter::Unknown; regions.len()];
-    f.colours = vec![None; regions.len()];
-    f.alternatives = Vec::new();
-    f.analysis = analysis;
-    f.regions = regions;
+    f.use_automatic();
     f
 }
 
@@ -27,6 +20,7 @@ pub fn with_automatic_regions(mut f: AnnotatedFrame) -> AnnotatedFrame {
 mod tests {
     use super::*;
     use support_graph::regions::RegionSource;
+    use support_graph::regions::truth::RegionSupporter;
 
     #[test]
     fn a_frame_without_labels_gets_the_automatic_regions() {
@@ -36,7 +30,7 @@ mod tests {
         let mut bare = labelled.clone();
         bare.labels = None;
         bare.instances = None;
-        let f = with_automatic_regions(AnnotatedFrame::prepare(0, bare, None));
+        let f = with_automatic_regions(PreparedFrame::prepare(0, bare, None));
         assert!(f.regions.len() > 5, "{} regions", f.regions.len());
         assert!(
             f.regions
@@ -47,7 +41,7 @@ mod tests {
         assert_eq!(f.colours.len(), f.regions.len());
         assert!(f.supporters.iter().all(|s| *s == RegionSupporter::Unknown));
         // A labelled frame keeps its label regions.
-        let g = with_automatic_regions(AnnotatedFrame::prepare(0, labelled, None));
+        let g = with_automatic_regions(PreparedFrame::prepare(0, labelled, None));
         assert!(g.regions.iter().all(|r| r.source == RegionSource::Labels));
     }
 }

@@ -15,7 +15,7 @@ use support_graph::frame::colour::class_colour;
 use support_graph::frame::support::SupportType;
 use support_graph::regions::truth::RegionSupporter;
 
-use super::image_view::{BEHIND, BELOW, arrow};
+use super::paint::{BEHIND, BELOW, arrow};
 
 use super::worker::FrameResult;
 

@@ -3,7 +3,7 @@
 //! ([`UiCommand::Edit`]), so that undo, redo and saving see every change the same way.
 
 use egui::{Key, KeyboardShortcut, Modifiers};
-use support_graph::graph::annotation::Edit;
+use support_graph::annotate::Edit;
 
 /// What the user can ask the viewer to do.
 #[derive(Clone, Debug, PartialEq)]

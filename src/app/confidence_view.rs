@@ -9,17 +9,13 @@ use std::collections::BTreeMap;
 use egui::{Color32, Pos2, Rect, Stroke};
 use support_graph::frame::FrameInfo;
 use support_graph::graph::SceneGraph;
-use support_graph::support::confidence::{DoubtMeasure, FrameDoubt, doubt_order, region_order};
+use support_graph::support::doubt::{DoubtMeasure, FrameDoubt, doubt_order, region_order};
 
 use super::ViewerApp;
 use super::worker::FrameResult;
 
 /// How a frame's doubt is measured in the dataset panel: its least confident object.
 pub const PANEL_DOUBT: DoubtMeasure = DoubtMeasure::Lowest;
-
-/// The selected vertex's outline: magenta, which no confidence ring (red through yellow to
-/// green, [`colour`]) takes.
-pub const SELECTION_COLOUR: Color32 = Color32::from_rgb(255, 80, 255);
 
 /// Red at 0 through yellow at 0.5 to green at 1.
 pub fn colour(p: f64) -> Color32 {
@@ -80,7 +76,7 @@ impl ViewerApp {
     /// the object made of that one inferred region; `None` where the annotator set the
     /// supporter (held), for drawn or merged objects, and without an inference.
     pub(super) fn shown_confidence(&self) -> Vec<Option<f64>> {
-        let (Some(r), Some(ed)) = (&self.current, &self.editor) else {
+        let (Some(r), Some(ed)) = (&self.open.current, &self.open.editor) else {
             return Vec::new();
         };
         let inferred = r.inference.as_ref();
@@ -103,7 +99,7 @@ impl ViewerApp {
     /// region; [`region_order`]) after the selected one, starting over at the end; objects
     /// whose supporter the annotator set are passed over.
     pub(super) fn next_least_confident(&mut self) {
-        let (Some(r), Some(ed)) = (&self.current, &self.editor) else {
+        let (Some(r), Some(ed)) = (&self.open.current, &self.open.editor) else {
             return;
         };
         let Some(inf) = &r.inference else {
@@ -123,15 +119,16 @@ impl ViewerApp {
         // On from the object J last selected; from any other selection (a click), the least
         // confident object first, not the next more confident one after the clicked.
         let next = match self
+            .view
             .selected
-            .filter(|&s| self.jumped_to == Some(s))
+            .filter(|&s| self.view.jumped_to == Some(s))
             .and_then(|s| order.iter().position(|&k| k == s))
         {
             Some(at) => order[(at + 1) % order.len()],
             None => order[0],
         };
-        self.selected = Some(next);
-        self.jumped_to = Some(next);
+        self.view.selected = Some(next);
+        self.view.jumped_to = Some(next);
         if let Some(c) = confidence.get(next).copied().flatten() {
             let cl = support_graph::frame::classes::ClassList::builtin();
             let name = r

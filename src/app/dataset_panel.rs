@@ -1,10 +1,10 @@
 //! The dataset panel: the frames with their status (not annotated, inferred, edited,
 //! verified), filtered by scene type or to frames not verified; a click opens a frame.
 
+use support_graph::annotate::store::{AnnotationFolder, FrameStatus};
 use support_graph::frame::classes::ClassList;
 use support_graph::frame::{Dataset, FrameInfo};
 use support_graph::graph::file::GraphError;
-use support_graph::graph::store::{AnnotationFolder, FrameStatus};
 
 use super::{Settings, UiCommand, fonts};
 

@@ -8,8 +8,8 @@
 use std::sync::Arc;
 
 use egui_kittest::Harness;
+use support_graph::annotate::RegionOrigin;
 use support_graph::frame::Dataset;
-use support_graph::graph::annotation::RegionOrigin;
 use support_graph::regions::RegionSource;
 use support_graph::regions::detections::{DETECTIONS_FORMAT, DetectionFile};
 use support_graph::regions::simulate::SimulatedDetector;
@@ -24,7 +24,7 @@ fn harness(dir: &std::path::Path) -> Harness<'static, ViewerApp> {
         Arc::new(SynthDataset::builtin()),
         Models::shipped().map_err(|e| e.to_string()),
         Settings::default(),
-        support_graph::graph::store::AnnotationFolder::new(dir),
+        support_graph::annotate::store::AnnotationFolder::new(dir),
     );
     app.autosave_after = 0.0;
     let mut h = Harness::builder()
@@ -41,9 +41,9 @@ fn run_until_open(h: &mut Harness<'static, ViewerApp>, cmd: UiCommand, index: us
     for _ in 0..600 {
         h.run();
         let app = h.state();
-        if app.loading.is_none()
-            && app.editor.is_some()
-            && app.current.as_ref().is_some_and(|c| c.index == index)
+        if app.open.loading.is_none()
+            && app.open.editor.is_some()
+            && app.open.current.as_ref().is_some_and(|c| c.index == index)
         {
             return;
         }
@@ -53,7 +53,14 @@ fn run_until_open(h: &mut Harness<'static, ViewerApp>, cmd: UiCommand, index: us
 }
 
 fn origin(h: &Harness<'static, ViewerApp>) -> RegionOrigin {
-    h.state().current.as_ref().unwrap().basis.origin.clone()
+    h.state()
+        .open
+        .current
+        .as_ref()
+        .unwrap()
+        .basis
+        .origin
+        .clone()
 }
 
 #[test]
@@ -90,17 +97,17 @@ fn opened_detections_switch_frames_not_annotated_and_annotated_frames_keep_their
         RegionOrigin::Labels,
         "the annotated frame switched"
     );
-    assert!(h.state().editor.as_ref().unwrap().refused.is_none());
+    assert!(h.state().open.editor.as_ref().unwrap().refused.is_none());
     // Frame 1, not annotated: detection regions, and saved as made on them.
     run_until_open(&mut h, UiCommand::OpenFrame(1), 1);
     assert_eq!(origin(&h), on_detections);
-    let regions = &h.state().current.as_ref().unwrap().base_regions;
+    let regions = &h.state().open.current.as_ref().unwrap().base_regions;
     assert!(!regions.is_empty());
     assert!(regions.iter().all(|r| r.source != RegionSource::Labels));
     h.state_mut().apply(&ctx, UiCommand::Save);
     h.run();
     let saved_path = h.state().folder.annotation_path("synth-1-0001");
-    let saved = support_graph::graph::store::read_annotation(&saved_path)
+    let saved = support_graph::annotate::store::read_annotation(&saved_path)
         .unwrap()
         .unwrap();
     assert_eq!(saved.regions.origin, on_detections);
@@ -111,7 +118,15 @@ fn opened_detections_switch_frames_not_annotated_and_annotated_frames_keep_their
     let mut h = harness(&annotations);
     run_until_open(&mut h, UiCommand::OpenFrame(1), 1);
     assert_eq!(origin(&h), RegionOrigin::Labels);
-    let why = h.state().editor.as_ref().unwrap().refused.clone().unwrap();
+    let why = h
+        .state()
+        .open
+        .editor
+        .as_ref()
+        .unwrap()
+        .refused
+        .clone()
+        .unwrap();
     assert!(
         why.contains("synth-1-0001.annotation.json")
             && why.contains("detections from dets.json")
@@ -135,7 +150,7 @@ fn opened_detections_switch_frames_not_annotated_and_annotated_frames_keep_their
     // With the detections open the annotation opens on the regions it was made on.
     run_until_open(&mut h, UiCommand::LoadDetections(path), 1);
     assert_eq!(origin(&h), on_detections);
-    let ed = h.state().editor.as_ref().unwrap();
+    let ed = h.state().open.editor.as_ref().unwrap();
     assert!(ed.refused.is_none());
     assert_eq!(ed.annotation, saved);
     // A file that is not a detection file: an error naming it, nothing changed.

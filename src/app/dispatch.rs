@@ -3,7 +3,7 @@
 
 use std::sync::atomic::Ordering;
 
-use support_graph::graph::annotation::{Edit, PixelEdit};
+use support_graph::annotate::{Edit, PixelEdit};
 use support_graph::regions::truth::RegionSupporter;
 
 use super::cloud_view::{CloudColour, Orbit};
@@ -15,6 +15,8 @@ use super::{Mode, UiCommand, ViewLayout, ViewerApp};
 
 impl ViewerApp {
     /// Applies one command: the only place commands take effect.
+    // Long by design: one short arm per `UiCommand`, so that every command's effect is
+    // found in one match (rerun's command pattern).
     #[allow(clippy::too_many_lines)]
     pub fn apply(&mut self, ctx: &egui::Context, cmd: UiCommand) {
         let o = &mut self.settings.overlays;
@@ -35,10 +37,10 @@ impl ViewerApp {
             UiCommand::ToggleClassNames => o.class_names = !o.class_names,
             UiCommand::ToggleSupportArrows => o.arrows = !o.arrows,
             UiCommand::ResetView => {
-                self.view = ViewTransform::default();
-                self.orbit = Orbit::default();
-                self.graph_state = GraphViewState::default();
-                self.cloud_key = None;
+                self.view.transform = ViewTransform::default();
+                self.view.orbit = Orbit::default();
+                self.view.graph = GraphViewState::default();
+                self.view.cloud_key = None;
             }
             UiCommand::TogglePointCloud => self.settings.point_cloud = !self.settings.point_cloud,
             UiCommand::NextCloudColour => {
@@ -52,7 +54,7 @@ impl ViewerApp {
             UiCommand::ToggleCompare => self.settings.compare = !self.settings.compare,
             UiCommand::ToggleGraphFocus => {
                 self.settings.graph_focus = !self.settings.graph_focus;
-                if self.settings.graph_focus && self.selected.is_none() {
+                if self.settings.graph_focus && self.view.selected.is_none() {
                     self.tell("graph focus: select an object");
                 }
             }
@@ -75,38 +77,39 @@ impl ViewerApp {
             UiCommand::ToggleClassesFromLabels => self.toggle_classes_from_labels(ctx),
             UiCommand::Cancel => {
                 // With nothing to leave (no mode, dialog or run), Escape clears the selection.
-                let idle = self.mode == Mode::Normal
+                let idle = self.view.mode == Mode::Normal
                     && self.windows.class_search.is_none()
                     && !self.windows.help_open
                     && self.batch.is_none();
                 if idle {
-                    self.selected = None;
+                    self.view.selected = None;
                 }
                 if let Some(b) = &self.batch {
                     b.cancel.store(true, Ordering::Relaxed);
                 }
-                self.mode = Mode::Normal;
+                self.view.mode = Mode::Normal;
                 self.windows.class_search = None;
                 self.windows.help_open = false;
-                self.drag = DragState::default();
+                self.view.drag = DragState::default();
             }
             UiCommand::Undo => self.undo_redo(ctx, true),
             UiCommand::Redo => self.undo_redo(ctx, false),
             UiCommand::Save => self.save(),
             UiCommand::ToggleVerified => {
                 let verified = self
+                    .open
                     .editor
                     .as_ref()
                     .is_some_and(|e| !e.annotation.provenance.verified);
                 if verified
-                    && let Some(ed) = &self.editor
+                    && let Some(ed) = &self.open.editor
                     && !ed.problems.is_empty()
                 {
                     let n = ed.problems.len();
                     self.tell_error(format!("marked verified with {n} problem(s) left"));
                 }
                 self.edit(ctx, &Edit::SetVerified { verified });
-                if let Some(ed) = &self.editor {
+                if let Some(ed) = &self.open.editor {
                     self.clock
                         .verified(ed.index, ed.annotation.provenance.verified);
                 }
@@ -123,12 +126,12 @@ impl ViewerApp {
             }
             UiCommand::AcceptInferred => self.accept_inferred(ctx),
             UiCommand::NextUnsupported => {
-                if let Some(ed) = &self.editor {
+                if let Some(ed) = &self.open.editor {
                     match ed
                         .annotation
-                        .next_unsupported(self.selected.and_then(|s| ed.object_of(s)))
+                        .next_unsupported(self.view.selected.and_then(|s| ed.object_of(s)))
                     {
-                        Some(o) => self.selected = ed.region_of(o),
+                        Some(o) => self.view.selected = ed.region_of(o),
                         None => self.tell("every object has a supporter"),
                     }
                 }
@@ -136,7 +139,7 @@ impl ViewerApp {
             UiCommand::DeleteObject => {
                 if let Some(object) = self.selected_object() {
                     self.edit(ctx, &Edit::Delete { object });
-                    self.selected = None;
+                    self.view.selected = None;
                 }
             }
             UiCommand::PickClass => {
@@ -158,7 +161,7 @@ impl ViewerApp {
             }
             UiCommand::DrawObject => {
                 self.settings.point_cloud = false;
-                self.mode = Mode::Draw;
+                self.view.mode = Mode::Draw;
                 self.tell("drag a box on the image around the missed object (Esc cancels)");
             }
             UiCommand::OpenDataset => {
@@ -196,10 +199,10 @@ impl ViewerApp {
             | UiCommand::ToggleDoubtOrder => self.apply_loop_command(ctx, &cmd),
             UiCommand::Edit(e) => self.edit(ctx, &e),
             UiCommand::OpenFrame(index) => self.request(ctx, index),
-            UiCommand::Select(region) => self.selected = region,
+            UiCommand::Select(region) => self.view.selected = region,
             UiCommand::RecoverEdits => {
                 if let Some(a) = self.windows.recovery_offer.take() {
-                    if let Some(r) = self.current.as_ref()
+                    if let Some(r) = self.open.current.as_ref()
                         && let Err(e) = a.check_regions(&r.basis)
                     {
                         let p = self.folder.recovery_path(&a.frame.name);
@@ -208,9 +211,11 @@ impl ViewerApp {
                             p.display()
                         ));
                     }
-                    if let (Some(ed), Some(r)) = (self.editor.as_mut(), self.current.as_mut()) {
+                    if let (Some(ed), Some(r)) =
+                        (self.open.editor.as_mut(), self.open.current.as_mut())
+                    {
                         *ed = Editor::new(a, r, true);
-                        if let Some(t) = self.textures.as_mut() {
+                        if let Some(t) = self.open.textures.as_mut() {
                             t.update_outlines(r);
                         }
                     }
@@ -235,7 +240,7 @@ impl ViewerApp {
 
     pub(super) fn enter_mode(&mut self, mode: Mode) {
         if self.selected_object().is_some() {
-            self.mode = mode;
+            self.view.mode = mode;
             self.tell(match mode {
                 Mode::Merge => "click the region or vertex to merge into the selected object",
                 Mode::Cut => "draw a line across the selected object to split it (Esc cancels)",
@@ -248,24 +253,24 @@ impl ViewerApp {
     }
 
     pub(super) fn selected_object(&self) -> Option<usize> {
-        let ed = self.editor.as_ref()?;
-        ed.object_of(self.selected?)
+        let ed = self.open.editor.as_ref()?;
+        ed.object_of(self.view.selected?)
     }
 
     /// Runs one edit on the open frame; the selection follows its object.
     pub(super) fn edit(&mut self, ctx: &egui::Context, e: &Edit) {
-        let (Some(ed), Some(r)) = (self.editor.as_mut(), self.current.as_mut()) else {
+        let (Some(ed), Some(r)) = (self.open.editor.as_mut(), self.open.current.as_mut()) else {
             return;
         };
-        let keep = self.selected.and_then(|s| ed.object_of(s));
+        let keep = self.view.selected.and_then(|s| ed.object_of(s));
         let generation = ed.generation;
         match ed.edit(e, r) {
             Ok(()) => {
-                self.selected = keep.and_then(|o| ed.region_of(o));
+                self.view.selected = keep.and_then(|o| ed.region_of(o));
                 if let Edit::AddObject { .. } = e {
-                    self.selected = ed.region_of(ed.annotation.objects.len() - 1);
+                    self.view.selected = ed.region_of(ed.annotation.objects.len() - 1);
                 }
-                if let Some(t) = self.textures.as_mut() {
+                if let Some(t) = self.open.textures.as_mut() {
                     t.update_outlines(r);
                 }
                 self.notice = None;
@@ -287,7 +292,7 @@ impl ViewerApp {
         let Some(object) = self.selected_object() else {
             return;
         };
-        let edit = match self.mode {
+        let edit = match self.view.mode {
             Mode::Cut => PixelEdit::Split { object, cut: line },
             Mode::Brush => PixelEdit::Paint {
                 object,
@@ -296,19 +301,19 @@ impl ViewerApp {
             },
             _ => return,
         };
-        let (Some(ed), Some(r)) = (self.editor.as_mut(), self.current.as_mut()) else {
+        let (Some(ed), Some(r)) = (self.open.editor.as_mut(), self.open.current.as_mut()) else {
             return;
         };
         let generation = ed.generation;
         match ed.pixel_edit(&edit, r) {
             Ok(_) => {
-                self.selected = ed.region_of(object);
-                if let Some(t) = self.textures.as_mut() {
+                self.view.selected = ed.region_of(object);
+                if let Some(t) = self.open.textures.as_mut() {
                     t.update_outlines(r);
                 }
                 self.notice = None;
-                if self.mode == Mode::Cut {
-                    self.mode = Mode::Normal;
+                if self.view.mode == Mode::Cut {
+                    self.view.mode = Mode::Normal;
                 }
                 if self.settings.reinfer_on_edit
                     && ed.generation != generation
@@ -318,8 +323,8 @@ impl ViewerApp {
                 }
             }
             // A failed cut ends the mode as a good one does, saying so; the brush stays.
-            Err(err) if self.mode == Mode::Cut => {
-                self.mode = Mode::Normal;
+            Err(err) if self.view.mode == Mode::Cut => {
+                self.view.mode = Mode::Normal;
                 self.tell_error(format!("{err}: nothing split (Shift+S draws another cut)"));
             }
             Err(err) => self.tell_error(err.to_string()),
@@ -328,14 +333,14 @@ impl ViewerApp {
     }
 
     pub(super) fn undo_redo(&mut self, ctx: &egui::Context, undo: bool) {
-        let (Some(ed), Some(r)) = (self.editor.as_mut(), self.current.as_mut()) else {
+        let (Some(ed), Some(r)) = (self.open.editor.as_mut(), self.open.current.as_mut()) else {
             return;
         };
-        let keep = self.selected.and_then(|s| ed.object_of(s));
+        let keep = self.view.selected.and_then(|s| ed.object_of(s));
         let done = if undo { ed.undo(r) } else { ed.redo(r) };
         if done {
-            self.selected = keep.and_then(|o| ed.region_of(o));
-            if let Some(t) = self.textures.as_mut() {
+            self.view.selected = keep.and_then(|o| ed.region_of(o));
+            if let Some(t) = self.open.textures.as_mut() {
                 t.update_outlines(r);
             }
         } else {
@@ -352,7 +357,7 @@ impl ViewerApp {
         let Some(object) = self.selected_object() else {
             return;
         };
-        let (Some(ed), Some(r)) = (&self.editor, &self.current) else {
+        let (Some(ed), Some(r)) = (&self.open.editor, &self.open.current) else {
             return;
         };
         let o = &ed.annotation.objects[object];
@@ -387,10 +392,10 @@ impl ViewerApp {
     /// Inference again on the worker with the edits held; `after_edit`: its answer joins
     /// the last edit's undo step.
     pub(super) fn start_reinfer(&mut self, ctx: &egui::Context, after_edit: bool) {
-        let (Some(ed), Some(r)) = (&self.editor, &self.current) else {
+        let (Some(ed), Some(r)) = (&self.open.editor, &self.open.current) else {
             return;
         };
-        self.reinfer_joins = after_edit.then_some(ed.generation);
+        self.open.reinfer_joins = after_edit.then_some(ed.generation);
         let held = ed.annotation.held(&ed.derived);
         let ctx = ctx.clone();
         self.worker.reinfer(
@@ -402,7 +407,7 @@ impl ViewerApp {
                 ctx.request_repaint();
             },
         );
-        self.reinfer_asked = Some(std::time::Instant::now());
+        self.open.reinfer_asked = Some(std::time::Instant::now());
         self.tell("inference running, edits held...");
     }
 
@@ -423,7 +428,7 @@ impl ViewerApp {
     }
 
     pub(super) fn save(&mut self) {
-        let (Some(ed), Some(r)) = (self.editor.as_mut(), self.current.as_ref()) else {
+        let (Some(ed), Some(r)) = (self.open.editor.as_mut(), self.open.current.as_ref()) else {
             return;
         };
         if let Some(why) = ed.refused.clone() {
@@ -437,7 +442,7 @@ impl ViewerApp {
         let mut g = ed.graph.clone();
         g.provenance = a.provenance.clone();
         let stats = self.frame_stats(&a, r);
-        let Some(ed) = self.editor.as_mut() else {
+        let Some(ed) = self.open.editor.as_mut() else {
             return;
         };
         match self
@@ -490,7 +495,7 @@ impl ViewerApp {
             for g in &graphs {
                 let p = out.join(format!(
                     "{}.adjacency.csv",
-                    support_graph::graph::store::file_stem(&g.frame.name)
+                    support_graph::annotate::store::file_stem(&g.frame.name)
                 ));
                 self.writer
                     .write(

@@ -5,10 +5,8 @@
 use std::sync::Arc;
 use std::time::Instant;
 
+use support_graph::annotate::{Annotation, AnnotationProblem, Derived, Edit, EditError, PixelEdit};
 use support_graph::graph::SceneGraph;
-use support_graph::graph::annotation::{
-    Annotation, AnnotationProblem, Derived, Edit, EditError, PixelEdit,
-};
 use support_graph::graph::build::GraphConfig;
 use support_graph::regions::Region;
 use support_graph::support::energy::FrameInference;

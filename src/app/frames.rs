@@ -4,9 +4,9 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
+use support_graph::annotate::store::AnnotationFolder;
+use support_graph::annotate::{Annotation, RegionOrigin};
 use support_graph::frame::Dataset;
-use support_graph::graph::annotation::{Annotation, RegionOrigin};
-use support_graph::graph::store::AnnotationFolder;
 
 use super::editor::Editor;
 use super::graph_view::GraphViewState;
@@ -26,11 +26,11 @@ impl ViewerApp {
     }
 
     pub(super) fn request(&mut self, ctx: &egui::Context, index: usize) {
-        if index >= self.dataset.len() || self.loading == Some(index) {
+        if index >= self.dataset.len() || self.open.loading == Some(index) {
             return;
         }
         self.settings.frame = index;
-        self.loading = Some(index);
+        self.open.loading = Some(index);
         let ctx = ctx.clone();
         let cached = self.inferences.get(&index).cloned().map(|i| {
             let with = self.model_sets.inferred_with.get(&index).cloned().flatten();
@@ -85,9 +85,9 @@ impl ViewerApp {
         // Inference cached per frame was over the regions the frames had.
         self.inferences.clear();
         self.stash_editor();
-        self.current = None;
-        self.textures = None;
-        self.loading = None;
+        self.open.current = None;
+        self.open.textures = None;
+        self.open.loading = None;
         self.request(ctx, self.settings.frame);
         self.tell(format!(
             "opened {} ({n} frame(s)): frames not yet annotated open with its detections",
@@ -110,9 +110,9 @@ impl ViewerApp {
                 self.model_sets.inferred_with.clear();
                 self.dataset = d;
                 self.settings.frame = 0;
-                self.current = None;
-                self.textures = None;
-                self.loading = None;
+                self.open.current = None;
+                self.open.textures = None;
+                self.open.loading = None;
                 self.pending.clear();
                 self.inferences.clear();
                 // A detection file is for the dataset it was opened for.
@@ -130,19 +130,19 @@ impl ViewerApp {
         self.settings.annotation_dir = Some(dir.to_path_buf());
         self.read_statuses();
         // The open frame's annotation again, from its unsaved edits or the new folder.
-        if let Some(mut r) = self.current.take() {
+        if let Some(mut r) = self.open.current.take() {
             self.open_editor(&mut r);
-            if let Some(t) = self.textures.as_mut() {
+            if let Some(t) = self.open.textures.as_mut() {
                 t.update_outlines(&r);
             }
-            self.current = Some(r);
+            self.open.current = Some(r);
         }
         self.tell(format!("annotations go to {}", dir.display()));
     }
 
     /// Keeps the open frame's unsaved edits in memory and in the recovery file.
     pub(super) fn stash_editor(&mut self) {
-        if let Some(ed) = self.editor.take()
+        if let Some(ed) = self.open.editor.take()
             && ed.dirty
             && ed.refused.is_none()
         {
@@ -158,7 +158,7 @@ impl ViewerApp {
         let (a, dirty, refused) = self.open_annotation(r);
         let mut ed = Editor::new(a, r, dirty);
         ed.refused = refused;
-        self.editor = Some(ed);
+        self.open.editor = Some(ed);
     }
 
     /// The annotation a frame opens with: unsaved edits, a saved annotation, its inference,
@@ -267,7 +267,7 @@ impl ViewerApp {
     /// Waits up to [`REINFER_WAIT`] for inference again asked for in this frame, taking
     /// whatever else arrives meanwhile, so that the frame that asked shows the answer.
     pub(super) fn await_reinference(&mut self, ctx: &egui::Context) {
-        let Some(asked) = self.reinfer_asked.take() else {
+        let Some(asked) = self.open.reinfer_asked.take() else {
             return;
         };
         while let Some(left) = REINFER_WAIT.checked_sub(asked.elapsed()) {
@@ -282,12 +282,13 @@ impl ViewerApp {
         }
     }
 
+    // Long by design: one arm per message of the worker (loaded, inferred, trained, ...).
     #[allow(clippy::too_many_lines)]
     pub(super) fn take_message(&mut self, ctx: &egui::Context, m: Message) {
         match m {
             Message::Loaded(r) => {
-                if self.loading == Some(r.index) {
-                    self.loading = None;
+                if self.open.loading == Some(r.index) {
+                    self.open.loading = None;
                 }
                 let mut r = *r;
                 // An inference by a set switched away from meanwhile is not kept.
@@ -302,19 +303,19 @@ impl ViewerApp {
                 self.windows.recovery_offer = None;
                 self.open_editor(&mut r);
                 self.clock.open(r.index);
-                self.textures = Some(FrameTextures::new(ctx, &r));
-                self.error = None;
-                self.selected = None;
-                self.mode = Mode::Normal;
-                self.graph_state = GraphViewState::default();
+                self.open.textures = Some(FrameTextures::new(ctx, &r));
+                self.open.error = None;
+                self.view.selected = None;
+                self.view.mode = Mode::Normal;
+                self.view.graph = GraphViewState::default();
                 self.compare.clear();
-                self.current = Some(r);
+                self.open.current = Some(r);
             }
             Message::Failed { index, error } => {
-                if self.loading == Some(index) {
-                    self.loading = None;
+                if self.open.loading == Some(index) {
+                    self.open.loading = None;
                 }
-                self.error = Some(format!("frame {index}: {error}"));
+                self.open.error = Some(format!("frame {index}: {error}"));
             }
             Message::Reinferred {
                 index,
@@ -322,17 +323,17 @@ impl ViewerApp {
                 inference,
                 ms,
             } => {
-                self.reinfer_ms = Some(ms);
-                if let (Some(ed), Some(r)) = (self.editor.as_mut(), self.current.as_mut())
+                self.open.reinfer_ms = Some(ms);
+                if let (Some(ed), Some(r)) = (self.open.editor.as_mut(), self.open.current.as_mut())
                     && ed.index == index
                 {
                     if ed.generation == generation {
-                        let keep = self.selected.and_then(|s| ed.object_of(s));
-                        let joins = self.reinfer_joins.take() == Some(generation);
+                        let keep = self.view.selected.and_then(|s| ed.object_of(s));
+                        let joins = self.open.reinfer_joins.take() == Some(generation);
                         let models = self.worker.models_name.clone();
                         ed.take_inference(&inference, r, joins, models);
-                        self.selected = keep.and_then(|o| ed.region_of(o));
-                        if let Some(t) = self.textures.as_mut() {
+                        self.view.selected = keep.and_then(|o| ed.region_of(o));
+                        if let Some(t) = self.open.textures.as_mut() {
                             t.update_outlines(r);
                         }
                         self.tell_background(format!("inference again in {ms:.0} ms, edits held"));
@@ -367,7 +368,7 @@ impl ViewerApp {
 
     /// Writes the recovery file a few seconds after the last unsaved change.
     pub(super) fn autosave(&mut self, ctx: &egui::Context) {
-        let Some(ed) = self.editor.as_mut() else {
+        let Some(ed) = self.open.editor.as_mut() else {
             return;
         };
         if !ed.since_autosave || ed.refused.is_some() {
@@ -402,7 +403,7 @@ impl ViewerApp {
             if is_graph {
                 match support_graph::graph::file::load(&p) {
                     Ok(g) => {
-                        self.reference = Some(g);
+                        self.open.reference = Some(g);
                         self.compare.clear();
                         self.settings.compare = true;
                         self.tell(format!("comparing with {}", p.display()));

@@ -11,7 +11,7 @@ use support_graph::frame::support::SupportType;
 use support_graph::graph::{SceneGraph, VertexKind};
 
 use super::graph_layout;
-use super::image_view::{BEHIND, BELOW, arrow};
+use super::paint::{BEHIND, BELOW, arrow};
 
 /// The layer of each vertex: 0 root, 1 structure, then one more per support step.
 fn layers(g: &SceneGraph) -> Vec<usize> {
@@ -216,6 +216,9 @@ pub fn layout_input(g: &SceneGraph) -> (Vec<usize>, Vec<(usize, usize)>) {
 /// wrong (red) and missing (dashed yellow) against a ground truth. With `focus`, only the
 /// selected object's vertex with its supporter, what it supports and its relations
 /// ([`focus_set`]), the relations drawn too.
+// Long: one immediate-mode pass that lays out, hit-tests and paints the graph in the order
+// egui needs (input read before painting, edges under vertices, labels last); its steps
+// share the layout, the response and the painter.
 #[allow(clippy::too_many_lines)]
 pub fn show(
     ui: &mut egui::Ui,
@@ -479,7 +482,7 @@ pub fn show(
             Stroke::new(
                 if is_selected { 2.5 } else { 1.0 },
                 if is_selected {
-                    super::confidence_view::SELECTION_COLOUR
+                    super::paint::SELECTION_COLOUR
                 } else {
                     Color32::GRAY
                 },

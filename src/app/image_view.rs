@@ -8,6 +8,7 @@ use support_graph::frame::colour::class_colour;
 use support_graph::frame::support::SupportType;
 use support_graph::regions::truth::RegionSupporter;
 
+use super::paint::{BEHIND, BELOW, arrow};
 use super::worker::FrameResult;
 
 /// Which picture of the frame is shown.
@@ -55,25 +56,6 @@ impl Default for ViewTransform {
             screen: None,
         }
     }
-}
-
-pub const BELOW: Color32 = Color32::from_rgb(40, 200, 60);
-pub const BEHIND: Color32 = Color32::from_rgb(60, 140, 255);
-
-/// An arrow from `from` to `to` with a head of fixed size (egui's own scales its head with
-/// the length).
-pub fn arrow(painter: &egui::Painter, from: Pos2, to: Pos2, stroke: Stroke) {
-    let d = to - from;
-    let len = d.length();
-    if len < 1.0 {
-        return;
-    }
-    let dir = d / len;
-    let head = 8.0_f32.min(len / 2.0);
-    let normal = Vec2::new(-dir.y, dir.x);
-    painter.line_segment([from, to], stroke);
-    painter.line_segment([to, to - dir * head + normal * head * 0.5], stroke);
-    painter.line_segment([to, to - dir * head - normal * head * 0.5], stroke);
 }
 
 /// The textures of a frame, made once per frame change.
@@ -188,6 +170,8 @@ pub struct DragState {
 /// Draws the view. The primary button drags a support from a region to its supporter (or,
 /// with `draw` on, a box for a new object); the secondary or middle button pans; the wheel
 /// zooms.
+// Long: one immediate-mode pass that reads the pointer (pan, zoom, drags, the brush and
+// the cut) and then paints the image, masks, arrows and labels over it.
 #[allow(clippy::too_many_arguments)]
 pub fn show(
     ui: &mut egui::Ui,

@@ -6,8 +6,9 @@
 //! the [`UiCommand`]s asked for: [`menu`] and [`status_bar`] (the top bar), [`dataset_panel`],
 //! [`inspector`], [`views`] (image or point cloud beside the graph, with [`image_view`],
 //! [`cloud_view`], [`graph_view`] and [`compare`] mode), [`windows`] (class list, shortcuts,
-//! recovery). [`ViewerApp`] holds the shared state (dataset, open frame, editor, selection,
-//! settings); [`dispatch`] is where commands take effect, [`commands`] lists them with their
+//! recovery). [`ViewerApp`] holds the session's state: its options ([`settings`]), the open
+//! frame with its editor ([`open_frame`]), how it is viewed ([`view_state`]), the dataset,
+//! the unsaved annotations and the model sets; [`dispatch`] is where commands take effect, [`commands`] lists them with their
 //! shortcuts, and [`frames`] follows a frame from the worker into the editor.
 
 pub mod adapter;
@@ -29,10 +30,14 @@ mod inspector;
 mod menu;
 mod model_set;
 mod models_menu;
+mod open_frame;
+mod paint;
 pub mod render;
+mod settings;
 mod stats;
 mod status_bar;
 mod timing;
+mod view_state;
 mod views;
 mod windows;
 mod worker;
@@ -50,112 +55,21 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
 
+use support_graph::annotate::Annotation;
+use support_graph::annotate::store::{AnnotationFolder, AtomicWriter, FileWriter};
 use support_graph::frame::Dataset;
-use support_graph::graph::SceneGraph;
-use support_graph::graph::annotation::Annotation;
-use support_graph::graph::store::{AnnotationFolder, AtomicWriter, FileWriter};
 use support_graph::support::Models;
 use support_graph::support::energy::FrameInference;
 
-use cloud_view::{CloudColour, CloudData, Orbit};
 pub use commands::UiCommand;
 use compare::CompareMode;
 use dataset_panel::DatasetPanel;
-use editor::Editor;
-use graph_view::GraphViewState;
-use image_view::{Channel, DragState, FrameTextures, Overlays, ViewTransform};
+use open_frame::OpenFrame;
+pub use settings::{GraphSource, Settings, ViewLayout};
 use status_bar::Notice;
+use view_state::{Mode, ViewState};
 use windows::Windows;
-use worker::{BatchProgress, FrameResult, Worker};
-
-/// Which graph the graph view shows.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-pub enum GraphSource {
-    /// The annotation being edited.
-    Annotation,
-    Inferred,
-    /// The dataset's own ground truth (or a graph file dropped on the window).
-    Truth,
-}
-
-/// Settings that persist between runs (eframe storage).
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default)]
-pub struct Settings {
-    pub channel: Channel,
-    pub overlays: Overlays,
-    pub frame: usize,
-    pub scene_filter: Option<usize>,
-    pub graph_source: GraphSource,
-    pub point_cloud: bool,
-    pub cloud_colour: CloudColour,
-    /// The status filter of the dataset panel.
-    pub only_not_done: bool,
-    /// Compare mode: the inferred graph over the ground truth.
-    pub compare: bool,
-    /// The annotator's name, recorded in every saved graph.
-    pub annotator: String,
-    /// The annotation folder chosen in the GUI, over the default.
-    pub annotation_dir: Option<PathBuf>,
-    /// Inference again after every edit, its answer part of the edit's undo step.
-    pub reinfer_on_edit: bool,
-    /// Each object's supporter confidence drawn in the image and graph views.
-    pub show_confidence: bool,
-    /// The dataset panel lists frames by the model's doubt, least confident first.
-    pub doubt_order: bool,
-    /// The graph view shows the selected object with its supporter, what it supports and
-    /// its relations only.
-    pub graph_focus: bool,
-    /// How the central area shows the views.
-    pub layout: ViewLayout,
-    /// The model set last switched to (its folder); none for the shipped set. The viewer
-    /// opens with it again.
-    pub models_dir: Option<PathBuf>,
-}
-
-/// How the central area shows the image, the point cloud and the graph.
-#[derive(
-    Clone,
-    Copy,
-    Debug,
-    Default,
-    PartialEq,
-    Eq,
-    serde::Serialize,
-    serde::Deserialize,
-    clap::ValueEnum,
-)]
-pub enum ViewLayout {
-    /// The image or the point cloud (one at a time) beside the graph.
-    #[default]
-    SideBySide,
-    /// The image above the point cloud, beside the graph: all three at once.
-    ThreeViews,
-}
-
-impl Default for Settings {
-    fn default() -> Self {
-        Self {
-            channel: Channel::Rgb,
-            overlays: Overlays::default(),
-            frame: 0,
-            scene_filter: None,
-            graph_source: GraphSource::Annotation,
-            point_cloud: false,
-            cloud_colour: CloudColour::Rgb,
-            only_not_done: false,
-            compare: false,
-            annotator: String::new(),
-            annotation_dir: None,
-            reinfer_on_edit: false,
-            show_confidence: false,
-            doubt_order: false,
-            graph_focus: false,
-            layout: ViewLayout::SideBySide,
-            models_dir: None,
-        }
-    }
-}
+use worker::{BatchProgress, Worker};
 
 const SETTINGS_KEY: &str = "support-graph-viewer";
 /// Unsaved edits go to the recovery file this long after the last change.
@@ -167,69 +81,33 @@ const AUTOSAVE_SECS: f32 = 3.0;
 /// frame later, and the UI never waits longer than this.
 const REINFER_WAIT: std::time::Duration = std::time::Duration::from_millis(30);
 
-/// What the next click or drag in a view means.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Mode {
-    Normal,
-    PickSupporter,
-    Merge,
-    Draw,
-    /// A line drawn across the selected object splits it.
-    Cut,
-    /// Strokes move pixels to the selected object.
-    Brush,
-}
-
 /// The brush's radius, image pixels.
 const BRUSH_RADIUS: f32 = 4.0;
 
 pub struct ViewerApp {
     dataset: Arc<dyn Dataset>,
     worker: Worker,
+    /// The viewer's options: what the user chose, saved across runs.
     settings: Settings,
     /// The frames and their status.
     dataset_panel: DatasetPanel,
-    current: Option<FrameResult>,
-    textures: Option<FrameTextures>,
-    loading: Option<usize>,
-    error: Option<String>,
+    /// The frame open now: its load, its editor, what was inferred from it.
+    open: OpenFrame,
+    /// How the open frame is looked at: zoom, selection, orbit, the graph's layout, the mode.
+    view: ViewState,
     models_error: Option<String>,
-    view: ViewTransform,
-    selected: Option<usize>,
-    /// The object the last J (next least confident) selected: J goes on from it only.
-    jumped_to: Option<usize>,
-    hovered: Option<usize>,
-    cloud: Option<CloudData>,
-    cloud_key: Option<(usize, CloudColour, Option<usize>, u64)>,
-    cloud_generation: u64,
-    orbit: Orbit,
     folder: AnnotationFolder,
     writer: Arc<dyn FileWriter>,
-    editor: Option<Editor>,
     /// Unsaved annotations of frames the user left (also in their recovery files).
     pending: BTreeMap<usize, Annotation>,
     /// Inference per frame, from this frame's load or a run over all frames.
     inferences: BTreeMap<usize, FrameInference>,
     batch: Option<Arc<BatchProgress>>,
-    mode: Mode,
-    drag: DragState,
-    graph_state: GraphViewState,
     /// The class list, the shortcuts and the recovery offer.
     windows: Windows,
     notice: Option<Notice>,
-    /// A graph file dropped on the window: the ground truth to compare with.
-    reference: Option<SceneGraph>,
-    /// How long the last re-inference took, milliseconds.
-    reinfer_ms: Option<f64>,
-    /// When inference again was asked for in this frame (the frame waits a little for it).
-    reinfer_asked: Option<std::time::Instant>,
-    /// The editor generation whose inference again (after an edit, with
-    /// `reinfer_on_edit`) joins the edit's undo step.
-    reinfer_joins: Option<u64>,
     /// `gui --time-window`: frame and edit timings of the real window.
     window_timing: Option<timing::WindowTiming>,
-    /// Only this view, filling the window (headless rendering).
-    solo: Option<render::RenderView>,
     /// Seconds after the last change that unsaved edits go to the recovery file.
     autosave_after: f32,
     /// Asks for a folder (to open a dataset, to choose the annotation folder).
@@ -292,36 +170,17 @@ impl ViewerApp {
             dataset_panel: DatasetPanel::default(),
             dataset,
             settings,
-            current: None,
-            textures: None,
-            loading: None,
-            error: None,
+            open: OpenFrame::default(),
+            view: ViewState::default(),
             models_error,
-            view: ViewTransform::default(),
-            selected: None,
-            jumped_to: None,
-            hovered: None,
-            cloud: None,
-            cloud_key: None,
-            cloud_generation: 0,
-            orbit: Orbit::default(),
             folder,
             writer: Arc::new(AtomicWriter),
-            editor: None,
             pending: BTreeMap::new(),
             inferences: BTreeMap::new(),
             batch: None,
-            mode: Mode::Normal,
-            drag: DragState::default(),
-            graph_state: GraphViewState::default(),
             windows: Windows::default(),
             notice: None,
-            reference: None,
-            reinfer_ms: None,
-            reinfer_asked: None,
-            reinfer_joins: None,
             window_timing: None,
-            solo: None,
             autosave_after: AUTOSAVE_SECS,
             pick_folder: dialogs::native_folder_dialog(),
             pick_file: dialogs::native_json_dialog(),
@@ -374,9 +233,9 @@ impl ViewerApp {
         let ctx = ui.ctx().clone();
         self.receive(&ctx);
         self.dropped_files(&ctx);
-        if self.current.is_none()
-            && self.loading.is_none()
-            && self.error.is_none()
+        if self.open.current.is_none()
+            && self.open.loading.is_none()
+            && self.open.error.is_none()
             && !self.dataset.is_empty()
         {
             self.request(&ctx, self.settings.frame);
@@ -401,7 +260,7 @@ impl ViewerApp {
                 egui::Frame::central_panel(style).fill(egui::Color32::TRANSPARENT),
             )
         };
-        if self.solo.is_some() {
+        if self.view.solo.is_some() {
             egui::CentralPanel::default()
                 .frame(central)
                 .show(ui, |ui| self.views(ui));
@@ -416,7 +275,7 @@ impl ViewerApp {
             ui.horizontal(|ui| {
                 status_bar::StatusBar {
                     dataset: &self.dataset.describe(),
-                    loading: self.loading,
+                    loading: self.open.loading,
                     batch: self.batch.as_deref(),
                     models_error: self.models_error.as_deref(),
                     models: self.models_in_use(),
@@ -431,7 +290,7 @@ impl ViewerApp {
             .resizable(true)
             .default_size(220.0)
             .show(ui, |ui| {
-                let editor = self.editor.as_ref();
+                let editor = self.open.editor.as_ref();
                 let pending = &self.pending;
                 let unsaved = |i: usize| {
                     pending.contains_key(&i) || editor.is_some_and(|e| e.index == i && e.dirty)
@@ -453,14 +312,14 @@ impl ViewerApp {
                     let asked = inspector::ui(
                         ui,
                         inspector::Inspector {
-                            error: self.error.as_deref(),
-                            current: self.current.as_ref(),
-                            editor: self.editor.as_ref(),
+                            error: self.open.error.as_deref(),
+                            current: self.open.current.as_ref(),
+                            editor: self.open.editor.as_ref(),
                             folder: &self.folder.dir,
                             annotator: &mut self.settings.annotator,
-                            reinfer_ms: self.reinfer_ms,
-                            selected: self.selected,
-                            hovered: self.hovered,
+                            reinfer_ms: self.open.reinfer_ms,
+                            selected: self.view.selected,
+                            hovered: self.view.hovered,
                         },
                     );
                     self.run_all(&ctx, asked);
@@ -485,7 +344,7 @@ impl eframe::App for ViewerApp {
         if let Some(mut timing) = self.window_timing.take() {
             if let Some(cmd) = timing.step(self, ui.ctx()) {
                 if matches!(cmd, UiCommand::Reinfer | UiCommand::Edit(_)) {
-                    self.reinfer_ms = None;
+                    self.open.reinfer_ms = None;
                 }
                 let ctx = ui.ctx().clone();
                 self.apply(&ctx, cmd);
@@ -501,7 +360,7 @@ impl eframe::App for ViewerApp {
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
         eframe::set_value(storage, SETTINGS_KEY, &self.settings);
         // Unsaved edits go to the recovery file too (eframe saves on exit).
-        if let Some(ed) = &self.editor
+        if let Some(ed) = &self.open.editor
             && ed.dirty
             && let Err(e) = self.folder.autosave(&ed.annotation, self.writer.as_ref())
         {

@@ -8,7 +8,7 @@ use std::sync::atomic::Ordering;
 
 use egui::Color32;
 
-use support_graph::learn::annotations::{CollectOptions, TrainProgress, train_from_annotations};
+use support_graph::annotate::training::{CollectOptions, TrainProgress, train_from_annotations};
 use support_graph::learn::training::TrainConfig;
 
 use super::dataset_panel::Status;
@@ -39,7 +39,7 @@ impl ViewerApp {
     /// Whether nobody has touched frame `index`: no saved annotation (edited or verified), no
     /// unsaved edits, no recovery offered. Only such frames take a new model set's inference.
     pub(super) fn untouched(&self, index: usize) -> bool {
-        let open = self.editor.as_ref().filter(|e| e.index == index);
+        let open = self.open.editor.as_ref().filter(|e| e.index == index);
         matches!(
             self.dataset_panel.status.get(index),
             Some(Status::NotAnnotated | Status::Inferred)
@@ -91,7 +91,7 @@ impl ViewerApp {
         }));
         self.model_sets.window_open = true;
         let unsaved =
-            self.pending.len() + usize::from(self.editor.as_ref().is_some_and(|e| e.dirty));
+            self.pending.len() + usize::from(self.open.editor.as_ref().is_some_and(|e| e.dirty));
         if unsaved > 0 {
             self.tell(format!(
                 "retraining from the saved annotations ({unsaved} frame(s) with unsaved edits left out)"
@@ -201,10 +201,10 @@ impl ViewerApp {
             self.inferences.remove(i);
             self.model_sets.inferred_with.remove(i);
         }
-        let open = self.current.as_ref().map(|r| r.index);
+        let open = self.open.current.as_ref().map(|r| r.index);
         let reopened = open.filter(|&i| self.untouched(i));
         if let Some(i) = reopened {
-            self.loading = None;
+            self.open.loading = None;
             self.request(ctx, i);
         }
         let what = match self.worker.classes {
@@ -246,12 +246,13 @@ impl ViewerApp {
             self.model_sets.inferred_with.remove(i);
         }
         let open = self
+            .open
             .current
             .as_ref()
             .map(|r| r.index)
             .filter(|&i| self.untouched(i));
         if let Some(i) = open {
-            self.loading = None;
+            self.open.loading = None;
             self.request(ctx, i);
         }
         let rest: Vec<_> = again

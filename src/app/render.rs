@@ -6,8 +6,8 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use egui_kittest::Harness;
+use support_graph::annotate::store::AnnotationFolder;
 use support_graph::frame::Dataset;
-use support_graph::graph::store::AnnotationFolder;
 use support_graph::support::Models;
 
 use super::commands::UiCommand;
@@ -89,12 +89,12 @@ fn time_edit(harness: &mut Harness<'_, ViewerApp>) -> Result<EditLatency, String
     harness.step();
     harness.render()?;
     let edit_shown_ms = t.elapsed().as_secs_f64() * 1000.0;
-    harness.state_mut().reinfer_ms = None;
+    harness.state_mut().open.reinfer_ms = None;
     let t = Instant::now();
     harness.state_mut().apply(&ctx, UiCommand::Reinfer);
     loop {
         harness.step();
-        if let Some(ms) = harness.state().reinfer_ms {
+        if let Some(ms) = harness.state().open.reinfer_ms {
             harness.render()?;
             return Ok(EditLatency {
                 regions,
@@ -103,7 +103,7 @@ fn time_edit(harness: &mut Harness<'_, ViewerApp>) -> Result<EditLatency, String
                 reinference_ms: ms,
             });
         }
-        if let Some(e) = &harness.state().error {
+        if let Some(e) = &harness.state().open.error {
             return Err(e.clone());
         }
         if t.elapsed() > Duration::from_mins(1) {
@@ -217,7 +217,7 @@ pub fn render(
     support_graph::util::track_in_flight(private.path());
     let folder = AnnotationFolder::new(private.path());
     let mut app = ViewerApp::new(Arc::from(dataset), models, settings, folder);
-    app.solo = match view {
+    app.view.solo = match view {
         RenderView::All => None,
         v => Some(v),
     };
@@ -230,8 +230,8 @@ pub fn render(
         .build_ui_state(|ui, app: &mut ViewerApp| app.show(ui), app);
     super::fonts::install(&harness.ctx);
     let t = Instant::now();
-    while harness.state().current.is_none() {
-        if let Some(e) = &harness.state().error {
+    while harness.state().open.current.is_none() {
+        if let Some(e) = &harness.state().open.error {
             return Err(e.clone());
         }
         if t.elapsed() > Duration::from_mins(5) {
@@ -240,7 +240,12 @@ pub fn render(
         harness.step();
         std::thread::sleep(Duration::from_millis(10));
     }
-    let load_ms = harness.state().current.as_ref().map_or(0.0, |c| c.load_ms);
+    let load_ms = harness
+        .state()
+        .open
+        .current
+        .as_ref()
+        .map_or(0.0, |c| c.load_ms);
     if confidence {
         let ctx = harness.ctx.clone();
         harness
@@ -258,6 +263,7 @@ pub fn render(
     if let Some(region) = select {
         let regions = harness
             .state()
+            .open
             .current
             .as_ref()
             .map_or(0, |c| c.regions.len());
@@ -267,7 +273,7 @@ pub fn render(
                 regions.saturating_sub(1)
             ));
         }
-        harness.state_mut().selected = Some(region);
+        harness.state_mut().view.selected = Some(region);
     }
     harness.run_steps(4);
     let (mut times, mut ui, mut draw) = (Vec::new(), Vec::new(), Vec::new());
@@ -298,6 +304,11 @@ pub fn render(
         ui_ms: median(&mut ui),
         draw_ms: median(&mut draw),
         frames: times.len(),
-        points: harness.state().cloud.as_ref().map_or(0, |c| c.points.len()),
+        points: harness
+            .state()
+            .view
+            .cloud
+            .as_ref()
+            .map_or(0, |c| c.points.len()),
     })
 }

@@ -6,8 +6,8 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use support_graph::graph::annotation::Annotation;
-use support_graph::graph::store::AnnotationStats;
+use support_graph::annotate::Annotation;
+use support_graph::annotate::store::AnnotationStats;
 
 use super::ViewerApp;
 use super::worker::FrameResult;
@@ -84,7 +84,7 @@ impl ViewerApp {
                 .records()
                 .ok()
                 .and_then(|all| all.get(&a.frame.name).cloned())
-                .filter(|rec| rec.status == support_graph::graph::store::FrameStatus::Verified)
+                .filter(|rec| rec.status == support_graph::annotate::store::FrameStatus::Verified)
                 .and_then(|rec| rec.stats)
                 .and_then(|s| s.seconds_to_verified);
             stats.seconds_to_verified = earlier.or_else(|| {

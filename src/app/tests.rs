@@ -25,7 +25,7 @@ fn app_in(dir: &std::path::Path) -> ViewerApp {
         dataset,
         Models::shipped().map_err(|e| e.to_string()),
         Settings::default(),
-        support_graph::graph::store::AnnotationFolder::new(dir),
+        support_graph::annotate::store::AnnotationFolder::new(dir),
     )
 }
 
@@ -49,11 +49,11 @@ pub(super) fn wait_for<S>(harness: &mut Harness<'_, S>, text: &str) {
 
 /// Zeroes the measured times shown in the inspector: they differ from run to run.
 pub(super) fn zero_times(app: &mut ViewerApp) {
-    if let Some(inf) = app.current.as_mut().and_then(|c| c.inference.as_mut()) {
+    if let Some(inf) = app.open.current.as_mut().and_then(|c| c.inference.as_mut()) {
         inf.build_ms = 0.0;
         inf.solve_ms = 0.0;
     }
-    if let Some(c) = app.current.as_mut() {
+    if let Some(c) = app.open.current.as_mut() {
         c.load_ms = 0.0;
     }
 }
@@ -157,6 +157,7 @@ fn renders_the_point_cloud_through_wgpu() {
     assert!(
         harness
             .state()
+            .view
             .cloud
             .as_ref()
             .is_some_and(|c| c.points.len() > 100_000)
@@ -167,8 +168,8 @@ fn renders_the_point_cloud_through_wgpu() {
 /// Where region `region` of the shown frame is on screen: one of its own pixels (a centroid
 /// may fall on another region).
 fn region_on_screen(app: &ViewerApp, region: usize) -> egui::Pos2 {
-    let r = app.current.as_ref().unwrap();
-    let (origin, scale) = app.view.screen.unwrap();
+    let r = app.open.current.as_ref().unwrap();
+    let (origin, scale) = app.view.transform.screen.unwrap();
     let w = r.frame.width();
     let px = &r.regions[region].pixels;
     let p = px[px.len() / 2];
@@ -199,14 +200,17 @@ pub(super) fn open_frame_3(dir: &std::path::Path) -> Harness<'static, ViewerApp>
         .with_size(egui::vec2(1400.0, 820.0))
         .build_ui_state(|ui, app: &mut ViewerApp| app.show(ui), app);
     wait_for(&mut harness, "synth-1-0003: ");
-    assert!(harness.state().editor.is_some(), "no annotation opened");
+    assert!(
+        harness.state().open.editor.is_some(),
+        "no annotation opened"
+    );
     harness
 }
 
 /// An object supported by another object, and a wall that is neither, as shown regions.
 pub(super) fn supported_and_wall(app: &ViewerApp) -> (usize, usize) {
     let cl = support_graph::frame::classes::ClassList::builtin();
-    let ed = app.editor.as_ref().unwrap();
+    let ed = app.open.editor.as_ref().unwrap();
     let wall = cl.working_id("wall").unwrap();
     let (obj, sup) = ed
         .annotation
@@ -226,7 +230,7 @@ pub(super) fn supported_and_wall(app: &ViewerApp) -> (usize, usize) {
     (ed.region_of(obj).unwrap(), ed.region_of(w).unwrap())
 }
 
-use support_graph::graph::annotation::Edit;
+use support_graph::annotate::Edit;
 use support_graph::regions::truth::RegionSupporter;
 
 #[test]
@@ -240,11 +244,12 @@ fn drag_a_supporter_flip_undo_redo_and_save() {
     );
     drag(&mut harness, a, b);
     let object = |h: &Harness<'_, ViewerApp>| {
-        let ed = h.state().editor.as_ref().unwrap();
+        let ed = h.state().open.editor.as_ref().unwrap();
         ed.annotation.objects[ed.object_of(obj).unwrap()].clone()
     };
     let wall_object = harness
         .state()
+        .open
         .editor
         .as_ref()
         .unwrap()
@@ -257,7 +262,7 @@ fn drag_a_supporter_flip_undo_redo_and_save() {
     );
     // Select it, flip its type with F, undo (Ctrl+Z) and redo (Ctrl+Shift+Z).
     harness.get_by_label_contains("View"); // The UI is up.
-    harness.state_mut().selected = Some(obj);
+    harness.state_mut().view.selected = Some(obj);
     harness.key_press(egui::Key::F);
     harness.run();
     let flipped = object(&harness).supporter;
@@ -274,14 +279,11 @@ fn drag_a_supporter_flip_undo_redo_and_save() {
     // The same edits on the library's annotation give the expected matrix.
     let expected = {
         let app = harness.state();
-        let r = app.current.as_ref().unwrap();
+        let r = app.open.current.as_ref().unwrap();
         let inf = r.inference.as_ref().unwrap();
-        let mut a = support_graph::graph::annotation::Annotation::from_inference(
-            &r.frame,
-            &r.base_regions,
-            inf,
-        );
-        let o = app.editor.as_ref().unwrap().object_of(obj).unwrap();
+        let mut a =
+            support_graph::annotate::Annotation::from_inference(&r.frame, &r.base_regions, inf);
+        let o = app.open.editor.as_ref().unwrap().object_of(obj).unwrap();
         a.apply(&Edit::SetSupporter {
             object: o,
             supporter: dragged,
@@ -309,7 +311,7 @@ fn drag_a_supporter_flip_undo_redo_and_save() {
             .any(|e| !e.structural && e.support_type == flipped_type),
     );
     assert!(saved.provenance.edited && saved.provenance.modified.is_some());
-    assert!(!harness.state().editor.as_ref().unwrap().dirty);
+    assert!(!harness.state().open.editor.as_ref().unwrap().dirty);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -319,14 +321,14 @@ fn unsaved_edits_survive_a_crash_and_are_offered_back() {
     let edited = {
         let mut harness = open_frame_3(&dir);
         let (obj, _) = supported_and_wall(harness.state());
-        harness.state_mut().selected = Some(obj);
+        harness.state_mut().view.selected = Some(obj);
         harness.key_press(egui::Key::H);
         harness.run();
         harness.key_press(egui::Key::F);
         harness.run();
         // The autosave runs on the next frame after the (zero) delay.
         harness.run();
-        let ed = harness.state().editor.as_ref().unwrap();
+        let ed = harness.state().open.editor.as_ref().unwrap();
         assert!(ed.dirty && !ed.since_autosave, "not autosaved");
         ed.annotation.clone()
         // The harness and app are dropped here without saving: the crash.
@@ -335,7 +337,7 @@ fn unsaved_edits_survive_a_crash_and_are_offered_back() {
     wait_for(&mut harness, "Unsaved edits found");
     harness.get_by_label("Recover").click();
     harness.run();
-    let ed = harness.state().editor.as_ref().unwrap();
+    let ed = harness.state().open.editor.as_ref().unwrap();
     assert_eq!(ed.annotation, edited, "the recovered edits differ");
     assert!(ed.dirty);
     let _ = std::fs::remove_dir_all(&dir);
@@ -344,7 +346,7 @@ fn unsaved_edits_survive_a_crash_and_are_offered_back() {
 /// A writer that always fails, like a full disk.
 struct FullDisk;
 
-impl support_graph::graph::store::FileWriter for FullDisk {
+impl support_graph::annotate::store::FileWriter for FullDisk {
     fn write(&self, _: &std::path::Path, _: &[u8]) -> std::io::Result<()> {
         Err(std::io::Error::other("No space left on device"))
     }
@@ -360,7 +362,7 @@ fn a_full_disk_a_folder_that_cannot_be_made_and_broken_json_are_told_not_fatal()
     let path = dir.join("synth-1-0003.graph.json");
     let before = std::fs::read(&path).unwrap();
     let (obj, _) = supported_and_wall(harness.state());
-    harness.state_mut().selected = Some(obj);
+    harness.state_mut().view.selected = Some(obj);
     harness.key_press(egui::Key::H);
     harness.run();
     harness.state_mut().set_writer(Arc::new(FullDisk));
@@ -373,7 +375,7 @@ fn a_full_disk_a_folder_that_cannot_be_made_and_broken_json_are_told_not_fatal()
     );
     assert!(harness.query_by_label_contains("No space left").is_some());
     assert_eq!(std::fs::read(&path).unwrap(), before);
-    assert!(harness.state().editor.as_ref().unwrap().dirty);
+    assert!(harness.state().open.editor.as_ref().unwrap().dirty);
     drop(harness);
     // An annotation folder that cannot be made (a file is in its place).
     let blocked = folder("blocked");
@@ -404,6 +406,7 @@ fn a_full_disk_a_folder_that_cannot_be_made_and_broken_json_are_told_not_fatal()
     assert!(
         !harness
             .state()
+            .open
             .editor
             .as_ref()
             .unwrap()
@@ -435,11 +438,11 @@ fn renders_the_viewer_while_editing() {
         region_on_screen(harness.state(), wall),
     );
     drag(&mut harness, a, b);
-    harness.state_mut().selected = Some(obj);
+    harness.state_mut().view.selected = Some(obj);
     harness.key_press(egui::Key::T);
     harness.run();
     zero_times(harness.state_mut());
-    harness.state_mut().folder = support_graph::graph::store::AnnotationFolder::new(
+    harness.state_mut().folder = support_graph::annotate::store::AnnotationFolder::new(
         std::env::temp_dir().join("sg-app-snapshots"),
     );
     harness.run();
@@ -530,29 +533,29 @@ fn a_vertex_click_selects_its_region_and_view_commands_switch_views() {
     harness.run();
     let (vertex, region, rect) = {
         let app = harness.state();
-        let g = app.current.as_ref().unwrap().graph.as_ref().unwrap();
+        let g = app.open.current.as_ref().unwrap().graph.as_ref().unwrap();
         let v = g
             .vertices
             .iter()
             .find(|v| v.kind == support_graph::graph::VertexKind::Object)
             .unwrap();
-        (v.id, v.region.unwrap(), app.graph_state.drawn[v.id])
+        (v.id, v.region.unwrap(), app.view.graph.drawn[v.id])
     };
     harness.get_by_label_contains("View");
     harness.hover_at(rect.center());
     harness.run();
     // Hovering a vertex highlights its edges (the view records which vertex that is).
-    assert_eq!(harness.state().graph_state.hovered, Some(vertex));
+    assert_eq!(harness.state().view.graph.hovered, Some(vertex));
     harness.drag_at(rect.center());
     harness.drop_at(rect.center());
     harness.run();
     assert_eq!(
-        harness.state().selected,
+        harness.state().view.selected,
         Some(region),
         "clicking vertex {vertex} did not select region {region}"
     );
     // The image view outlines the selected region: its box is drawn whatever the overlays.
-    assert!(harness.state().view.screen.is_some());
+    assert!(harness.state().view.transform.screen.is_some());
     // C switches to the point cloud, K cycles the colouring, G turns compare mode on.
     let colour = harness.state().settings.cloud_colour;
     harness.key_press(egui::Key::C);
@@ -606,12 +609,12 @@ fn dropped_graph_files_compare_and_dropped_datasets_open() {
         .with_size(egui::vec2(1400.0, 820.0))
         .build_ui_state(|ui, app: &mut ViewerApp| app.show(ui), app_in(&dir));
     wait_for(&mut harness, "synth-1-0000: ");
-    let graph = harness.state().editor.as_ref().unwrap().graph.clone();
+    let graph = harness.state().open.editor.as_ref().unwrap().graph.clone();
     let good = dir.join("reference.graph.json");
     support_graph::graph::file::save(&graph, &good).unwrap();
     drop_file(&mut harness, &good);
     assert!(harness.state().settings.compare, "compare mode not on");
-    assert_eq!(harness.state().reference.as_ref(), Some(&graph));
+    assert_eq!(harness.state().open.reference.as_ref(), Some(&graph));
 
     let broken = dir.join("broken.graph.json");
     std::fs::write(&broken, "{ not json").unwrap();
@@ -619,7 +622,7 @@ fn dropped_graph_files_compare_and_dropped_datasets_open() {
     let notice = harness.state().notice.as_ref().unwrap();
     assert!(notice.error, "{}", notice.text);
     assert!(notice.text.contains("broken.graph.json"), "{}", notice.text);
-    assert_eq!(harness.state().reference.as_ref(), Some(&graph));
+    assert_eq!(harness.state().open.reference.as_ref(), Some(&graph));
 
     let data = dir.join("dropped-dataset");
     for k in 0..2 {
@@ -645,7 +648,7 @@ fn inference_after_every_edit_joins_the_edits_undo_step() {
     let (obj, _) = supported_and_wall(harness.state());
     // An object inference would class otherwise, not held: inference again restores it.
     let (stale, inferred_class) = {
-        let ed = harness.state_mut().editor.as_mut().unwrap();
+        let ed = harness.state_mut().open.editor.as_mut().unwrap();
         let (k, o) = ed
             .annotation
             .live_objects()
@@ -655,27 +658,42 @@ fn inference_after_every_edit_joins_the_edits_undo_step() {
         ed.annotation.objects[k].class = if o.class == 2 { 3 } else { 2 };
         (k, o.class)
     };
-    let before = harness.state().editor.as_ref().unwrap().annotation.clone();
+    let before = harness
+        .state()
+        .open
+        .editor
+        .as_ref()
+        .unwrap()
+        .annotation
+        .clone();
     harness.key_press_modifiers(egui::Modifiers::ALT, egui::Key::I);
     harness.run();
     assert!(harness.state().settings.reinfer_on_edit);
-    harness.state_mut().reinfer_ms = None;
-    harness.state_mut().selected = Some(obj);
+    harness.state_mut().open.reinfer_ms = None;
+    harness.state_mut().view.selected = Some(obj);
     harness.key_press(egui::Key::H);
     for _ in 0..600 {
         harness.run();
-        if harness.state().reinfer_ms.is_some() {
+        if harness.state().open.reinfer_ms.is_some() {
             break;
         }
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
     assert!(
-        harness.state().reinfer_ms.is_some(),
+        harness.state().open.reinfer_ms.is_some(),
         "no inference after the edit"
     );
-    let after = harness.state().editor.as_ref().unwrap().annotation.clone();
+    let after = harness
+        .state()
+        .open
+        .editor
+        .as_ref()
+        .unwrap()
+        .annotation
+        .clone();
     let o = harness
         .state()
+        .open
         .editor
         .as_ref()
         .unwrap()
@@ -689,13 +707,19 @@ fn inference_after_every_edit_joins_the_edits_undo_step() {
     assert_eq!(after.objects[stale].class, inferred_class);
     harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
     harness.run();
-    assert_eq!(harness.state().editor.as_ref().unwrap().annotation, before);
+    assert_eq!(
+        harness.state().open.editor.as_ref().unwrap().annotation,
+        before
+    );
     harness.key_press_modifiers(
         egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
         egui::Key::Z,
     );
     harness.run();
-    assert_eq!(harness.state().editor.as_ref().unwrap().annotation, after);
+    assert_eq!(
+        harness.state().open.editor.as_ref().unwrap().annotation,
+        after
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -744,14 +768,21 @@ fn the_folder_dialogs_open_a_dataset_and_choose_the_annotation_folder() {
     assert_eq!(harness.state().folder.dir, dir.join("first-annotations"));
     // An unsaved edit, then the other folder: the edit stays, and the next save has it.
     let (obj, _) = supported_and_wall(harness.state());
-    harness.state_mut().selected = Some(obj);
+    harness.state_mut().view.selected = Some(obj);
     harness.key_press(egui::Key::H);
     harness.run();
-    let edited = harness.state().editor.as_ref().unwrap().annotation.clone();
+    let edited = harness
+        .state()
+        .open
+        .editor
+        .as_ref()
+        .unwrap()
+        .annotation
+        .clone();
     harness.key_press_modifiers(shift, egui::Key::O);
     harness.run();
     assert_eq!(harness.state().folder.dir, annotations);
-    let ed = harness.state().editor.as_ref().unwrap();
+    let ed = harness.state().open.editor.as_ref().unwrap();
     assert!(
         ed.dirty && ed.annotation == edited,
         "the unsaved edit was lost"
@@ -835,7 +866,7 @@ fn a_broken_annotation_stays_told_over_background_news() {
 
 /// The screen point of image point (x, y).
 fn image_on_screen(app: &ViewerApp, x: f64, y: f64) -> egui::Pos2 {
-    let (origin, scale) = app.view.screen.unwrap();
+    let (origin, scale) = app.view.transform.screen.unwrap();
     origin + egui::vec2(x as f32, y as f32) * scale
 }
 
@@ -844,16 +875,24 @@ fn the_cut_splits_the_selected_object_and_the_brush_moves_pixels() {
     let dir = folder("pixel-tools");
     let mut harness = open_frame_3(&dir);
     harness.get_by_label_contains("View"); // The UI is up.
-    let objects =
-        |h: &Harness<'_, ViewerApp>| h.state().editor.as_ref().unwrap().annotation.objects.len();
+    let objects = |h: &Harness<'_, ViewerApp>| {
+        h.state()
+            .open
+            .editor
+            .as_ref()
+            .unwrap()
+            .annotation
+            .objects
+            .len()
+    };
     // The largest region, cut from top to bottom through the middle of its box.
     let (region, bbox, pixels) = {
-        let r = harness.state().current.as_ref().unwrap();
+        let r = harness.state().open.current.as_ref().unwrap();
         let big = r.regions.iter().max_by_key(|x| x.pixel_count).unwrap();
         (big.id, big.bbox, big.pixel_count)
     };
     let before = objects(&harness);
-    harness.state_mut().selected = Some(region);
+    harness.state_mut().view.selected = Some(region);
     harness.key_press_modifiers(egui::Modifiers::SHIFT, egui::Key::S);
     harness.run();
     let cx = f64::midpoint(bbox.x0, bbox.x1);
@@ -865,8 +904,8 @@ fn the_cut_splits_the_selected_object_and_the_brush_moves_pixels() {
     assert_eq!(objects(&harness), before + 1, "the cut made no new object");
     {
         let app = harness.state();
-        let ed = app.editor.as_ref().unwrap();
-        let r = app.current.as_ref().unwrap();
+        let ed = app.open.editor.as_ref().unwrap();
+        let r = app.open.current.as_ref().unwrap();
         let kept = ed.region_of(ed.object_of(region).unwrap()).unwrap();
         let new = ed.region_of(before).unwrap();
         assert_eq!(
@@ -880,7 +919,7 @@ fn the_cut_splits_the_selected_object_and_the_brush_moves_pixels() {
     assert_eq!(objects(&harness), before);
     // The brush: a stroke from another region's pixel moves pixels to the selected object.
     let (other, from) = {
-        let r = harness.state().current.as_ref().unwrap();
+        let r = harness.state().open.current.as_ref().unwrap();
         let o = r
             .regions
             .iter()
@@ -888,10 +927,10 @@ fn the_cut_splits_the_selected_object_and_the_brush_moves_pixels() {
             .unwrap();
         (o.id, o.pixels[o.pixels.len() / 2])
     };
-    let w = harness.state().current.as_ref().unwrap().frame.width();
+    let w = harness.state().open.current.as_ref().unwrap().frame.width();
     let (x, y) = (f64::from(from % w) + 0.5, f64::from(from / w) + 0.5);
-    let grown_before = harness.state().current.as_ref().unwrap().regions[region].pixel_count;
-    harness.state_mut().selected = Some(region);
+    let grown_before = harness.state().open.current.as_ref().unwrap().regions[region].pixel_count;
+    harness.state_mut().view.selected = Some(region);
     harness.key_press_modifiers(egui::Modifiers::SHIFT, egui::Key::B);
     harness.run();
     let (a, b) = (
@@ -900,8 +939,8 @@ fn the_cut_splits_the_selected_object_and_the_brush_moves_pixels() {
     );
     drag(&mut harness, a, b);
     let app = harness.state();
-    let ed = app.editor.as_ref().unwrap();
-    let r = app.current.as_ref().unwrap();
+    let ed = app.open.editor.as_ref().unwrap();
+    let r = app.open.current.as_ref().unwrap();
     let grown = ed.region_of(ed.object_of(region).unwrap()).unwrap();
     assert!(
         r.regions[grown].pixel_count > grown_before,
@@ -938,7 +977,7 @@ fn frames_of_one_name_are_never_saved_over_each_other() {
         dataset,
         Models::shipped().map_err(|e| e.to_string()),
         Settings::default(),
-        support_graph::graph::store::AnnotationFolder::new(&annotations),
+        support_graph::annotate::store::AnnotationFolder::new(&annotations),
     );
     app.autosave_after = 0.0;
     let mut harness = Harness::builder()
@@ -947,6 +986,7 @@ fn frames_of_one_name_are_never_saved_over_each_other() {
     wait_for(&mut harness, "kitchen: ");
     let refused = harness
         .state()
+        .open
         .editor
         .as_ref()
         .and_then(|e| e.refused.clone())
@@ -954,7 +994,7 @@ fn frames_of_one_name_are_never_saved_over_each_other() {
     assert!(refused.contains("both named \"kitchen\""), "{refused:?}");
     harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
     // An edit waiting for its autosave (the wait is 0 here): nothing is autosaved either.
-    if let Some(ed) = harness.state_mut().editor.as_mut() {
+    if let Some(ed) = harness.state_mut().open.editor.as_mut() {
         ed.since_autosave = true;
         ed.dirty = true;
     }
@@ -1009,7 +1049,7 @@ fn support_rows_left_out_of_the_truth_are_shown() {
         dataset,
         Models::shipped().map_err(|e| e.to_string()),
         Settings::default(),
-        support_graph::graph::store::AnnotationFolder::new(dir.join("ann")),
+        support_graph::annotate::store::AnnotationFolder::new(dir.join("ann")),
     );
     let mut harness = Harness::builder()
         .with_size(egui::vec2(1400.0, 820.0))
@@ -1044,9 +1084,9 @@ fn frames_open_with_the_dataset_classes_and_ctrl_l_shows_the_classifier() {
             app.worker.classes,
             support_graph::regions::ClassCondition::Given
         );
-        let ed = app.editor.as_ref().unwrap();
+        let ed = app.open.editor.as_ref().unwrap();
         assert_eq!(ed.annotation.scene_type, truth_scene);
-        let r = app.current.as_ref().unwrap();
+        let r = app.open.current.as_ref().unwrap();
         // Every label region's class is its label's.
         for (o, reg) in ed.annotation.objects.iter().zip(r.base_regions.iter()) {
             assert_eq!(o.class, reg.class, "region {}", reg.id);
@@ -1072,7 +1112,7 @@ fn frames_open_with_the_dataset_classes_and_ctrl_l_shows_the_classifier() {
     wait_for(&mut harness, "synth-1-0000: ");
     for _ in 0..100 {
         harness.run();
-        if harness.state().loading.is_none() {
+        if harness.state().open.loading.is_none() {
             break;
         }
         std::thread::sleep(std::time::Duration::from_millis(20));
@@ -1082,7 +1122,7 @@ fn frames_open_with_the_dataset_classes_and_ctrl_l_shows_the_classifier() {
     harness.run();
     harness.get_by_label_contains("the classifier's guess");
     // The scene type stays the dataset's.
-    let ed = harness.state().editor.as_ref().unwrap();
+    let ed = harness.state().open.editor.as_ref().unwrap();
     assert_eq!(ed.annotation.scene_type, truth_scene);
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -1105,16 +1145,16 @@ fn a_frame_without_depth_is_not_inferred() {
         dataset,
         Models::shipped().map_err(|e| e.to_string()),
         Settings::default(),
-        support_graph::graph::store::AnnotationFolder::new(dir.join("ann")),
+        support_graph::annotate::store::AnnotationFolder::new(dir.join("ann")),
     );
     let mut harness = Harness::builder()
         .with_size(egui::vec2(1400.0, 820.0))
         .build_ui_state(|ui, app: &mut ViewerApp| app.show(ui), app);
     wait_for(&mut harness, "not inferred");
     let app = harness.state();
-    let r = app.current.as_ref().expect("the frame opened");
+    let r = app.open.current.as_ref().expect("the frame opened");
     assert!(r.inference.is_none(), "a frame without depth was inferred");
-    let ed = app.editor.as_ref().expect("an editor");
+    let ed = app.open.editor.as_ref().expect("an editor");
     assert_eq!(ed.annotation.objects.len(), r.base_regions.len());
     assert!(harness.query_by_label_contains("not inferred").is_some());
     let _ = std::fs::remove_dir_all(&dir);

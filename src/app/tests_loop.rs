@@ -39,15 +39,15 @@ fn wait_until(harness: &mut Harness<'_, ViewerApp>, done: impl Fn(&ViewerApp) ->
 }
 
 fn open_index(h: &Harness<'_, ViewerApp>) -> Option<usize> {
-    h.state().current.as_ref().map(|r| r.index)
+    h.state().open.current.as_ref().map(|r| r.index)
 }
 
 /// What an annotator does before verifying a frame whose inference put two objects on each
 /// other (training leaves such an annotation out): the first of each pair marked hidden.
 fn break_mutual_supports(app: &mut ViewerApp) {
-    use support_graph::graph::annotation::Edit;
+    use support_graph::annotate::Edit;
     use support_graph::regions::truth::RegionSupporter;
-    let (Some(ed), Some(r)) = (app.editor.as_mut(), app.current.as_mut()) else {
+    let (Some(ed), Some(r)) = (app.open.editor.as_mut(), app.open.current.as_mut()) else {
         return;
     };
     let supporter = |k: usize| match ed.annotation.objects.get(k).map(|o| o.supporter) {
@@ -78,7 +78,7 @@ fn three_frames_then(
 ) -> Harness<'static, ViewerApp> {
     let mut h = open_frame_3(dir);
     let (obj, _) = supported_and_wall(h.state());
-    h.state_mut().selected = Some(obj);
+    h.state_mut().view.selected = Some(obj);
     h.key_press(egui::Key::F);
     h.run();
     break_mutual_supports(h.state_mut());
@@ -88,17 +88,17 @@ fn three_frames_then(
     h.run();
     let graph3 = dir.join("synth-1-0003.graph.json");
     let saved3 = std::fs::read(&graph3).unwrap();
-    let ann3 = h.state().editor.as_ref().unwrap().annotation.clone();
+    let ann3 = h.state().open.editor.as_ref().unwrap().annotation.clone();
     assert!(ann3.provenance.verified);
     assert_eq!(ann3.provenance.models.as_deref(), Some("shipped"));
     h.key_press(egui::Key::N);
     wait_until(&mut h, |a| open_index_of(a) == Some(4));
     let (obj4, _) = supported_and_wall(h.state());
-    h.state_mut().selected = Some(obj4);
+    h.state_mut().view.selected = Some(obj4);
     h.key_press(egui::Key::F);
     h.run();
-    let ann4 = h.state().editor.as_ref().unwrap().annotation.clone();
-    assert!(h.state().editor.as_ref().unwrap().dirty);
+    let ann4 = h.state().open.editor.as_ref().unwrap().annotation.clone();
+    assert!(h.state().open.editor.as_ref().unwrap().dirty);
     h.key_press(egui::Key::N);
     wait_until(&mut h, |a| open_index_of(a) == Some(5));
     let inf3 = h.state().inferences.get(&3).cloned().unwrap();
@@ -106,11 +106,12 @@ fn three_frames_then(
     let name = switch(&mut h);
     // The open, untouched frame reopens from the new set's inference.
     wait_until(&mut h, |a| {
-        a.current
+        a.open
+            .current
             .as_ref()
             .is_some_and(|r| r.index == 5 && r.inferred_with.as_deref() == Some(name.as_str()))
     });
-    let ed5 = h.state().editor.as_ref().unwrap();
+    let ed5 = h.state().open.editor.as_ref().unwrap();
     assert_eq!(
         ed5.annotation.provenance.models.as_deref(),
         Some(name.as_str())
@@ -121,18 +122,18 @@ fn three_frames_then(
     assert_eq!(h.state().pending.get(&4), Some(&ann4));
     h.key_press(egui::Key::P);
     wait_until(&mut h, |a| open_index_of(a) == Some(4));
-    let ed4 = h.state().editor.as_ref().unwrap();
+    let ed4 = h.state().open.editor.as_ref().unwrap();
     assert_eq!(ed4.annotation, ann4);
     assert!(ed4.dirty);
     h.key_press(egui::Key::P);
     wait_until(&mut h, |a| open_index_of(a) == Some(3));
-    assert_eq!(h.state().editor.as_ref().unwrap().annotation, ann3);
+    assert_eq!(h.state().open.editor.as_ref().unwrap().annotation, ann3);
     assert_eq!(std::fs::read(&graph3).unwrap(), saved3);
     h
 }
 
 fn open_index_of(a: &ViewerApp) -> Option<usize> {
-    a.current.as_ref().map(|r| r.index)
+    a.open.current.as_ref().map(|r| r.index)
 }
 
 #[test]
@@ -156,8 +157,8 @@ fn a_model_switch_never_changes_an_edited_or_verified_frame() {
 /// The shown regions in supporter confidence order as the test works it out from the frame's
 /// inference: least confident first, ties by region.
 fn by_confidence(app: &ViewerApp) -> Vec<(usize, f64)> {
-    let r = app.current.as_ref().unwrap();
-    let ed = app.editor.as_ref().unwrap();
+    let r = app.open.current.as_ref().unwrap();
+    let ed = app.open.editor.as_ref().unwrap();
     let mut v: Vec<(usize, f64)> = r
         .inference
         .as_ref()
@@ -182,16 +183,16 @@ fn the_jump_key_selects_the_least_confident_object_then_the_next() {
     assert!(order[0].1 < order[order.len() - 1].1, "{order:?}");
     h.key_press(egui::Key::J);
     h.run();
-    assert_eq!(h.state().selected, Some(order[0].0));
+    assert_eq!(h.state().view.selected, Some(order[0].0));
     assert!(
         h.query_by_label_contains("energy margin").is_some(),
         "the inspector shows no confidence"
     );
     h.key_press(egui::Key::J);
     h.run();
-    assert_eq!(h.state().selected, Some(order[1].0));
+    assert_eq!(h.state().view.selected, Some(order[1].0));
     // An object whose supporter the annotator set is passed over.
-    let ed = h.state().editor.as_ref().unwrap();
+    let ed = h.state().open.editor.as_ref().unwrap();
     let first = ed.object_of(order[0].0).unwrap();
     let floor = ed
         .annotation
@@ -202,7 +203,7 @@ fn the_jump_key_selects_the_least_confident_object_then_the_next() {
     let ctx = h.ctx.clone();
     h.state_mut().apply(
         &ctx,
-        super::UiCommand::Edit(support_graph::graph::annotation::Edit::SetSupporter {
+        super::UiCommand::Edit(support_graph::annotate::Edit::SetSupporter {
             object: first,
             supporter: support_graph::regions::truth::RegionSupporter::Region {
                 region: floor,
@@ -210,19 +211,19 @@ fn the_jump_key_selects_the_least_confident_object_then_the_next() {
             },
         }),
     );
-    h.state_mut().selected = None;
+    h.state_mut().view.selected = None;
     h.key_press(egui::Key::J);
     h.run();
-    assert_eq!(h.state().selected, Some(order[1].0));
+    assert_eq!(h.state().view.selected, Some(order[1].0));
     // From an object selected by a click, J goes to the least confident one (issue 37, 7:
     // it went on to the next more confident after the clicked); Escape clears the selection.
-    h.state_mut().selected = Some(order[order.len() - 2].0);
+    h.state_mut().view.selected = Some(order[order.len() - 2].0);
     h.key_press(egui::Key::J);
     h.run();
-    assert_eq!(h.state().selected, Some(order[1].0));
+    assert_eq!(h.state().view.selected, Some(order[1].0));
     h.key_press(egui::Key::Escape);
     h.run();
-    assert_eq!(h.state().selected, None);
+    assert_eq!(h.state().view.selected, None);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -333,17 +334,17 @@ fn statistics_are_written_after_an_edit_and_verify() {
     let mut h = open_frame_3(&dir);
     let t = std::time::Instant::now();
     let (obj, _) = supported_and_wall(h.state());
-    h.state_mut().selected = Some(obj);
+    h.state_mut().view.selected = Some(obj);
     h.key_press(egui::Key::F);
     h.run();
-    let ed = h.state().editor.as_ref().unwrap();
+    let ed = h.state().open.editor.as_ref().unwrap();
     let object = ed.object_of(obj).unwrap();
     let class = ed.annotation.objects[object].class;
     let other = if class == 1 { 2 } else { 1 };
     let ctx = h.ctx.clone();
     h.state_mut().apply(
         &ctx,
-        super::UiCommand::Edit(support_graph::graph::annotation::Edit::SetClass {
+        super::UiCommand::Edit(support_graph::annotate::Edit::SetClass {
             object,
             class: other,
         }),
@@ -354,13 +355,13 @@ fn statistics_are_written_after_an_edit_and_verify() {
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
     h.run();
     let open_for = t.elapsed().as_secs_f64();
-    let records = support_graph::graph::store::AnnotationFolder::new(&dir)
+    let records = support_graph::annotate::store::AnnotationFolder::new(&dir)
         .records()
         .unwrap();
     let rec = records.get("synth-1-0003").expect("no record of frame 3");
     assert_eq!(
         rec.status,
-        support_graph::graph::store::FrameStatus::Verified
+        support_graph::annotate::store::FrameStatus::Verified
     );
     let s = rec.stats.as_ref().expect("no statistics");
     assert_eq!(
@@ -382,7 +383,7 @@ fn statistics_are_written_after_an_edit_and_verify() {
     std::thread::sleep(std::time::Duration::from_millis(200));
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
     h.run();
-    let again = support_graph::graph::store::AnnotationFolder::new(&dir)
+    let again = support_graph::annotate::store::AnnotationFolder::new(&dir)
         .records()
         .unwrap();
     let s2 = again["synth-1-0003"].stats.clone().unwrap();
@@ -513,7 +514,7 @@ fn a_set_nothing_measures_is_refused_and_the_choice_persists() {
         Arc::new(support_graph::synth::SynthDataset::builtin()),
         Models::shipped().map_err(|e| e.to_string()),
         settings,
-        support_graph::graph::store::AnnotationFolder::new(&dir),
+        support_graph::annotate::store::AnnotationFolder::new(&dir),
     );
     assert_eq!(app.model_sets.current_name().as_deref(), Some("shipped"));
     assert_eq!(app.settings.models_dir, None);

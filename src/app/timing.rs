@@ -7,8 +7,8 @@
 
 use std::time::{Duration, Instant};
 
+use support_graph::annotate::Edit;
 use support_graph::frame::support::SupportType;
-use support_graph::graph::annotation::Edit;
 use support_graph::regions::truth::RegionSupporter;
 
 use super::ViewerApp;
@@ -21,7 +21,7 @@ const WARM_UP: usize = 5;
 /// The edit both timings make: the first object resting on another now rests on a hidden
 /// supporter (an annotator's correction), and how many regions the frame shows.
 pub fn edit_to_time(app: &ViewerApp) -> Option<(UiCommand, usize)> {
-    let ed = app.editor.as_ref()?;
+    let ed = app.open.editor.as_ref()?;
     let object = ed
         .annotation
         .live_objects()
@@ -110,7 +110,7 @@ impl WindowTiming {
         if matches!(
             self.stage,
             Stage::Reinferring(_) | Stage::EditAndInference(_)
-        ) && app.reinfer_ms.is_some()
+        ) && app.open.reinfer_ms.is_some()
         {
             ctx.request_repaint();
         }
@@ -133,7 +133,7 @@ impl WindowTiming {
         }
         match &mut self.stage {
             Stage::Loading => {
-                if app.current.is_some() && app.editor.is_some() {
+                if app.open.current.is_some() && app.open.editor.is_some() {
                     self.stage = Stage::WarmUp(0);
                 }
                 None
@@ -175,7 +175,7 @@ impl WindowTiming {
             }
             Stage::Reinferring(t) => {
                 // The answer was taken in the last frame, which has now been presented.
-                self.reinfer_worker_ms = app.reinfer_ms?;
+                self.reinfer_worker_ms = app.open.reinfer_ms?;
                 self.reinfer_ms = ms(*t);
                 self.stage = Stage::TurningOnReinferOnEdit;
                 (!app.settings.reinfer_on_edit).then_some(UiCommand::ToggleReinferOnEdit)
@@ -186,7 +186,7 @@ impl WindowTiming {
                 Some(cmd)
             }
             Stage::EditAndInference(t) => {
-                let worker_ms = app.reinfer_ms?;
+                let worker_ms = app.open.reinfer_ms?;
                 println!(
                     "window, {} regions: one frame {:.1} ms (median of {FRAMES}, repainting continuously); edit shown {:.1} ms after the command; inference again shown {:.1} ms after its command ({:.1} ms of it on the worker); with inference after every edit, an edit and its inference shown {:.1} ms after the edit ({:.1} ms on the worker)",
                     self.regions,

@@ -35,7 +35,7 @@ fn focus_mode_draws_the_selected_object_with_its_neighbours_only() {
     // several neighbours, so that the focus set is neither one vertex nor everything.
     let (vertex, region, all) = {
         let app = harness.state();
-        let g = app.current.as_ref().unwrap().graph.as_ref().unwrap();
+        let g = app.open.current.as_ref().unwrap().graph.as_ref().unwrap();
         let v = g
             .vertices
             .iter()
@@ -44,16 +44,16 @@ fn focus_mode_draws_the_selected_object_with_its_neighbours_only() {
             .unwrap();
         (v.id, v.region.unwrap(), g.vertices.len())
     };
-    harness.state_mut().selected = Some(region);
+    harness.state_mut().view.selected = Some(region);
     harness.key_press(egui::Key::X);
     harness.run();
     harness.run();
     let app = harness.state();
     assert!(app.settings.graph_focus, "X did not turn focus mode on");
-    let g = app.current.as_ref().unwrap().graph.as_ref().unwrap();
+    let g = app.open.current.as_ref().unwrap().graph.as_ref().unwrap();
     let keep = focus_set(g, vertex);
     let shown: Vec<usize> = (0..all)
-        .filter(|&i| app.graph_state.drawn[i].is_positive())
+        .filter(|&i| app.view.graph.drawn[i].is_positive())
         .collect();
     assert!(shown.contains(&vertex), "the focused vertex is not drawn");
     assert!(
@@ -69,7 +69,8 @@ fn focus_mode_draws_the_selected_object_with_its_neighbours_only() {
     }
     // The focus drawing is fitted to its panel: no two vertices overlap, none leaves it.
     let panel = app
-        .graph_state
+        .view
+        .graph
         .drawn
         .iter()
         .fold(egui::Rect::NOTHING, |a, r| {
@@ -78,11 +79,11 @@ fn focus_mode_draws_the_selected_object_with_its_neighbours_only() {
     assert!(panel.is_positive());
     for (k, &a) in shown.iter().enumerate() {
         for &b in &shown[k + 1..] {
-            let (ra, rb) = (app.graph_state.drawn[a], app.graph_state.drawn[b]);
+            let (ra, rb) = (app.view.graph.drawn[a], app.view.graph.drawn[b]);
             assert!(!ra.intersects(rb), "vertices {a} and {b} overlap");
         }
         assert!(
-            app.graph_state.drawn[a].max.x <= 1400.0 && app.graph_state.drawn[a].min.x >= 0.0,
+            app.view.graph.drawn[a].max.x <= 1400.0 && app.view.graph.drawn[a].min.x >= 0.0,
             "vertex {a} leaves the window"
         );
     }
@@ -93,7 +94,8 @@ fn focus_mode_draws_the_selected_object_with_its_neighbours_only() {
     let app = harness.state();
     assert!(!app.settings.graph_focus);
     assert_eq!(
-        app.graph_state
+        app.view
+            .graph
             .drawn
             .iter()
             .filter(|r| r.is_positive())
@@ -113,6 +115,7 @@ fn focus_mode_without_a_selection_draws_the_whole_graph() {
     harness.run();
     let app = harness.state();
     let all = app
+        .open
         .current
         .as_ref()
         .unwrap()
@@ -123,7 +126,8 @@ fn focus_mode_without_a_selection_draws_the_whole_graph() {
         .len();
     assert!(app.settings.graph_focus);
     assert_eq!(
-        app.graph_state
+        app.view
+            .graph
             .drawn
             .iter()
             .filter(|r| r.is_positive())
@@ -161,23 +165,23 @@ fn the_three_views_layout_shows_image_cloud_and_graph_at_once() {
     assert_eq!(harness.state().settings.layout, ViewLayout::ThreeViews);
     {
         let app = harness.state();
-        let r = app.current.as_ref().unwrap();
-        let (origin, scale) = app.view.screen.unwrap();
+        let r = app.open.current.as_ref().unwrap();
+        let (origin, scale) = app.view.transform.screen.unwrap();
         // The image fills its column's width (a 640x480 frame in a column of about
         // 440 pixels), at the frame's own aspect.
         let w = r.frame.width() as f32 * scale;
         assert!(w > 400.0, "image drawn {w} pixels wide");
         assert!(origin.x > 200.0 && origin.x < 260.0, "image at {origin:?}");
-        assert!(app.cloud.is_some(), "no point cloud built");
+        assert!(app.view.cloud.is_some(), "no point cloud built");
     }
     // Linked: selecting a region outlines it in the image, its vertex in the graph and
     // colours the cloud (the cloud's data is rebuilt for the selection).
-    let region = harness.state().current.as_ref().unwrap().regions.len() / 2;
-    let before = harness.state().cloud.as_ref().unwrap().generation;
-    harness.state_mut().selected = Some(region);
+    let region = harness.state().open.current.as_ref().unwrap().regions.len() / 2;
+    let before = harness.state().view.cloud.as_ref().unwrap().generation;
+    harness.state_mut().view.selected = Some(region);
     harness.run();
-    assert!(harness.state().cloud.as_ref().unwrap().generation > before);
-    harness.state_mut().selected = None;
+    assert!(harness.state().view.cloud.as_ref().unwrap().generation > before);
+    harness.state_mut().view.selected = None;
     harness.run();
     zero_times(harness.state_mut());
     harness.run();
@@ -318,7 +322,7 @@ fn three_views_at(w: f32, h: f32) {
         harness.run();
         // Every vertex lies left of the inspector (which starts at least 250 pixels from the
         // right edge) and inside the window.
-        let drawn = harness.state().graph_state.drawn.clone();
+        let drawn = harness.state().view.graph.drawn.clone();
         assert!(!drawn.is_empty());
         for r in &drawn {
             assert!(

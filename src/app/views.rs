@@ -3,10 +3,10 @@
 //! and what a click or drag there asks for.
 
 use egui::Color32;
+use support_graph::annotate::Edit;
 use support_graph::frame::classes::ClassList;
 use support_graph::frame::support::SupportType;
 use support_graph::graph::VertexKind;
-use support_graph::graph::annotation::Edit;
 use support_graph::regions::truth::RegionSupporter;
 
 use super::cloud_view::{self, CloudData, Orbit};
@@ -20,31 +20,34 @@ use super::{
 const IMAGE_SHARE: f32 = 0.62;
 
 impl ViewerApp {
+    // Long: the views' layout in one immediate-mode pass (cloud buffers, the columns, the
+    // image or cloud, the graph, the rings over them), each step borrowing several of the
+    // open frame's and the view state's fields at once.
     #[allow(clippy::too_many_lines)]
     pub(super) fn views(&mut self, ui: &mut egui::Ui) {
         let ctx = ui.ctx().clone();
-        let (Some(r), Some(tex)) = (&self.current, &self.textures) else {
+        let (Some(r), Some(tex)) = (&self.open.current, &self.open.textures) else {
             ui.centered_and_justified(|ui| ui.label("loading..."));
             return;
         };
-        let generation = self.editor.as_ref().map_or(0, |e| e.generation);
+        let generation = self.open.editor.as_ref().map_or(0, |e| e.generation);
         let confidence = if self.settings.show_confidence {
             self.shown_confidence()
         } else {
             Vec::new()
         };
-        let three = self.solo.is_none() && self.settings.layout == ViewLayout::ThreeViews;
+        let three = self.view.solo.is_none() && self.settings.layout == ViewLayout::ThreeViews;
         // The point cloud's vertices are rebuilt only when frame, colouring, selection or
         // the annotation change.
         if self.settings.point_cloud || three {
             let key = (
                 r.index,
                 self.settings.cloud_colour,
-                self.selected,
+                self.view.selected,
                 generation,
             );
-            if self.cloud_key != Some(key) {
-                if self.cloud_key.is_none_or(|k| k.0 != r.index) {
+            if self.view.cloud_key != Some(key) {
+                if self.view.cloud_key.is_none_or(|k| k.0 != r.index) {
                     let pts: Vec<[f32; 3]> = r
                         .room_points
                         .iter()
@@ -52,23 +55,23 @@ impl ViewerApp {
                         .filter(|p| p[0].is_finite())
                         .copied()
                         .collect();
-                    self.orbit = Orbit::framing(&pts, r.camera);
+                    self.view.orbit = Orbit::framing(&pts, r.camera);
                 }
-                self.cloud_generation += 1;
-                self.cloud = Some(CloudData::new(
+                self.view.cloud_generation += 1;
+                self.view.cloud = Some(CloudData::new(
                     r,
                     self.settings.cloud_colour,
-                    self.selected,
-                    self.cloud_generation,
+                    self.view.selected,
+                    self.view.cloud_generation,
                 ));
-                self.cloud_key = Some(key);
+                self.view.cloud_key = Some(key);
             }
         }
         let mut image_out = image_view::ImageOutput::default();
         let mut graph_out = graph_view::GraphOutput::default();
         let mut shown_graph = None;
-        let reference = self.reference.as_ref().or(r.truth_graph.as_ref());
-        let key = (r.index, self.reference.is_some());
+        let reference = self.open.reference.as_ref().or(r.truth_graph.as_ref());
+        let key = (r.index, self.open.reference.is_some());
         let (compare, judged) = match (self.settings.compare, r.inferred_graph.as_ref(), reference)
         {
             (true, Some(p), Some(g)) => {
@@ -79,13 +82,13 @@ impl ViewerApp {
         };
         // Which column shows the image (or cloud) and which the graph; one alone when
         // rendering a single view.
-        let (image_col, graph_col, n_cols) = match self.solo {
+        let (image_col, graph_col, n_cols) = match self.view.solo {
             None => (Some(0), Some(1), 2),
             Some(render::RenderView::Graph) => (None, Some(0), 1),
             Some(_) => (Some(0), None, 1),
         };
         // The cut and the brush draw lines on the image.
-        self.drag.stroke_tool = match self.mode {
+        self.view.drag.stroke_tool = match self.view.mode {
             Mode::Cut => Some(0.0),
             Mode::Brush => Some(super::BRUSH_RADIUS),
             _ => None,
@@ -99,7 +102,7 @@ impl ViewerApp {
                         ui.selectable_value(&mut self.settings.point_cloud, false, "image");
                         ui.selectable_value(&mut self.settings.point_cloud, true, "point cloud");
                     }
-                    let mode = match self.mode {
+                    let mode = match self.view.mode {
                         Mode::Normal => "",
                         Mode::PickSupporter => "picking a supporter: click it",
                         Mode::Merge => "merging: click the other object",
@@ -124,13 +127,13 @@ impl ViewerApp {
                                 tex,
                                 self.settings.channel,
                                 self.settings.overlays,
-                                &mut self.view,
-                                self.selected,
-                                &mut self.drag,
-                                self.mode == Mode::Draw,
+                                &mut self.view.transform,
+                                self.view.selected,
+                                &mut self.view.drag,
+                                self.view.mode == Mode::Draw,
                             );
                             if let (true, Some(screen)) =
-                                (self.settings.show_confidence, self.view.screen)
+                                (self.settings.show_confidence, self.view.transform.screen)
                             {
                                 let painter = ui.painter_at(area);
                                 confidence_view::image_rings(&painter, r, screen, &confidence);
@@ -138,11 +141,11 @@ impl ViewerApp {
                             out
                         })
                         .inner;
-                    if let Some(data) = &self.cloud {
-                        cloud_view::show(ui, data, &mut self.orbit);
+                    if let Some(data) = &self.view.cloud {
+                        cloud_view::show(ui, data, &mut self.view.orbit);
                     }
-                } else if let (Some(data), true) = (&self.cloud, self.settings.point_cloud) {
-                    cloud_view::show(&mut cols[ic], data, &mut self.orbit);
+                } else if let (Some(data), true) = (&self.view.cloud, self.settings.point_cloud) {
+                    cloud_view::show(&mut cols[ic], data, &mut self.view.orbit);
                 } else {
                     let area = cols[ic].available_rect_before_wrap();
                     image_out = image_view::show(
@@ -151,12 +154,13 @@ impl ViewerApp {
                         tex,
                         self.settings.channel,
                         self.settings.overlays,
-                        &mut self.view,
-                        self.selected,
-                        &mut self.drag,
-                        self.mode == Mode::Draw,
+                        &mut self.view.transform,
+                        self.view.selected,
+                        &mut self.view.drag,
+                        self.view.mode == Mode::Draw,
                     );
-                    if let (true, Some(screen)) = (self.settings.show_confidence, self.view.screen)
+                    if let (true, Some(screen)) =
+                        (self.settings.show_confidence, self.view.transform.screen)
                     {
                         let painter = cols[ic].painter_at(area);
                         confidence_view::image_rings(&painter, r, screen, &confidence);
@@ -197,8 +201,8 @@ impl ViewerApp {
                     graph_out = graph_view::show(
                         &mut cols[gc],
                         g,
-                        self.selected,
-                        &mut self.graph_state,
+                        self.view.selected,
+                        &mut self.view.graph,
                         judged,
                         self.settings.graph_focus,
                     );
@@ -207,9 +211,9 @@ impl ViewerApp {
                         // name the regions as loaded.
                         let own = compare.is_none()
                             && self.settings.graph_source == GraphSource::Annotation;
-                        let ed = self.editor.as_ref();
+                        let ed = self.open.editor.as_ref();
                         let painter = cols[gc].painter_at(rect);
-                        confidence_view::graph_rings(&painter, g, &self.graph_state.drawn, |v| {
+                        confidence_view::graph_rings(&painter, g, &self.view.graph.drawn, |v| {
                             let k = if own {
                                 v
                             } else {
@@ -232,7 +236,7 @@ impl ViewerApp {
                 }
             }
         });
-        self.hovered = image_out.hovered;
+        self.view.hovered = image_out.hovered;
         // Vertices stand for regions of the graph shown: the annotation's regions when it
         // is the annotation's graph, the loaded regions otherwise.
         let is_annotation =
@@ -243,7 +247,7 @@ impl ViewerApp {
             if is_annotation {
                 Some(region)
             } else {
-                let ed = self.editor.as_ref()?;
+                let ed = self.open.editor.as_ref()?;
                 ed.region_of(ed.object_of_base(region)?)
             }
         };
@@ -257,7 +261,7 @@ impl ViewerApp {
             .or_else(|| graph_out.clicked.and_then(vertex_region));
         let clicked_hidden = graph_out.clicked.is_some_and(vertex_is_hidden);
         let mut commands = Vec::new();
-        if let Some(ed) = &self.editor {
+        if let Some(ed) = &self.open.editor {
             let to_obj = |region: usize| ed.object_of(region);
             let support = |from: usize, to: usize| {
                 let support_type = ed.annotation.objects[from]
@@ -293,8 +297,8 @@ impl ViewerApp {
                     class,
                 }));
             }
-            let selected_obj = self.selected.and_then(to_obj);
-            match (self.mode, selected_obj) {
+            let selected_obj = self.view.selected.and_then(to_obj);
+            match (self.view.mode, selected_obj) {
                 (Mode::PickSupporter, Some(a)) if clicked_hidden => {
                     commands.push(UiCommand::Edit(Edit::MarkHidden { object: a }));
                 }
@@ -311,14 +315,14 @@ impl ViewerApp {
                 _ => {}
             }
         }
-        let picking = matches!(self.mode, Mode::PickSupporter | Mode::Merge);
+        let picking = matches!(self.view.mode, Mode::PickSupporter | Mode::Merge);
         if picking && (clicked.is_some() || clicked_hidden) {
-            self.mode = Mode::Normal;
+            self.view.mode = Mode::Normal;
         } else if clicked.is_some() {
-            self.selected = clicked;
+            self.view.selected = clicked;
         }
         if image_out.drawn_box.is_some() {
-            self.mode = Mode::Normal;
+            self.view.mode = Mode::Normal;
         }
         let drew = image_out.drawn_box.is_some();
         self.run_all(&ctx, commands);

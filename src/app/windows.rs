@@ -1,8 +1,8 @@
 //! The viewer's windows over the views: the class list with its search field, the keyboard
 //! shortcuts, and the offer of unsaved edits found in a recovery file.
 
+use support_graph::annotate::{Annotation, Edit};
 use support_graph::frame::classes::ClassList;
-use support_graph::graph::annotation::{Annotation, Edit};
 
 use super::{UiCommand, fonts};
 

@@ -7,10 +7,10 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 use support_graph::regions::ClassCondition;
 
+use support_graph::annotate::{RegionBasis, RegionOrigin};
 use support_graph::frame::{Dataset, Frame};
 use support_graph::geometry::FrameAnalysis;
 use support_graph::graph::SceneGraph;
-use support_graph::graph::annotation::{RegionBasis, RegionOrigin};
 use support_graph::graph::build::GraphConfig;
 use support_graph::pipeline::{self, PreparedFrame};
 use support_graph::regions::detections::DetectionFile;

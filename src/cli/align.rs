@@ -5,7 +5,6 @@ use std::path::{Path, PathBuf};
 use std::fmt::Write as _;
 
 use anyhow::{Context, Result, bail};
-use indicatif::{ProgressBar, ProgressStyle};
 use nalgebra::Vector3;
 use support_graph::geometry::{AlignConfig, Alignment, align_frame};
 use support_graph::synth::{self, SynthConfig};
@@ -139,11 +138,7 @@ fn percentile(v: &mut [f64], q: f64) -> f64 {
 fn accuracy(count: usize, seed: u64, without_labels: bool) -> Result<()> {
     let cfg = AlignConfig::default();
     let synth_cfg = SynthConfig::default();
-    let bar = ProgressBar::new(count as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{bar:30} {pos}/{len} frames {elapsed}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = super::common::progress_bar(count, "aligning");
     let (mut ups, mut walls, mut heights) = (Vec::new(), Vec::new(), Vec::new());
     let mut worst: Vec<(f64, usize, f64, usize)> = Vec::new();
     let mut steps: [Vec<f64>; 6] = Default::default();

@@ -8,8 +8,8 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
+use support_graph::annotate::{Annotation, Edit};
 use support_graph::frame::support::SupportType;
-use support_graph::graph::annotation::{Annotation, Edit};
 use support_graph::graph::build::GraphConfig;
 use support_graph::pipeline;
 use support_graph::regions::ClassCondition;

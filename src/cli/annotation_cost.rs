@@ -1,14 +1,14 @@
 //! `support-graph annotation-cost`: the corrections an annotator makes on each frame, from
 //! the frame as the viewer opens it to its ground truth (the simulated annotator of
-//! [`support_graph::learn::annotations::simulate_annotator`]: every wrong class, supporter and
+//! [`support_graph::annotate::simulated::simulate_annotator`]: every wrong class, supporter and
 //! support type set right), with label regions' classes from the labels (what the viewer
 //! starts from) and with the classifier's classes, side by side in one run.
 
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use support_graph::graph::store::AnnotationStats;
-use support_graph::learn::annotations::simulate_annotator;
+use support_graph::annotate::simulated::simulate_annotator;
+use support_graph::annotate::store::AnnotationStats;
 use support_graph::pipeline::{PreparedFrame, infer};
 use support_graph::regions::ClassCondition;
 use support_graph::support::{Method, SupportConfig};
@@ -50,7 +50,7 @@ fn cell(t: &AnnotationStats) -> String {
 pub fn run(a: &AnnotationCostArgs) -> Result<()> {
     let dataset = support_graph::open_dataset(&a.path)
         .with_context(|| format!("opening {}", a.path.display()))?;
-    let models = super::infer::load_models(a.models.as_deref())?;
+    let models = super::common::load_models(a.models.as_deref())?;
     let indices = super::frame_list(&a.frames, dataset.len())?;
     let conditions = [ClassCondition::Given, ClassCondition::Inferred];
     outln!(

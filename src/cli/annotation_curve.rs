@@ -9,15 +9,16 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
+use support_graph::annotate::simulated::simulate_annotator;
+use support_graph::annotate::training::authored_samples;
 use support_graph::eval::SupportScore;
-use support_graph::eval::support::{ACCURACY_DEFINITION, score_frame};
+use support_graph::eval::support::ACCURACY_DEFINITION;
 use support_graph::frame::Dataset;
-use support_graph::learn::annotations::{authored_samples, simulate_annotator};
 use support_graph::learn::samples::{FrameSamples, load_samples};
 use support_graph::learn::{TrainConfig, TrainedModels, is_held_out, train_all};
-use support_graph::pipeline::{PreparedFrame, infer};
+use support_graph::pipeline::{FrameOptions, PreparedFrame, RegionChoice, load_and_infer};
 use support_graph::regions::ClassCondition;
-use support_graph::support::confidence::{DoubtMeasure, FrameDoubt, doubt_order};
+use support_graph::support::doubt::{DoubtMeasure, FrameDoubt, doubt_order};
 use support_graph::support::energy::FrameInference;
 use support_graph::support::{Method, Models, SupportConfig};
 use support_graph::util::parallel_map;
@@ -120,17 +121,24 @@ fn open(p: &std::path::Path) -> Result<Box<dyn Dataset>> {
     support_graph::open_dataset(p).with_context(|| format!("opening {}", p.display()))
 }
 
+/// How every frame is inferred here: the full method, classes inferred, on label regions.
+fn options() -> FrameOptions {
+    FrameOptions {
+        method: Method::Full,
+        classes: ClassCondition::Inferred,
+        regions: RegionChoice::Labels,
+        truth_graph: false,
+    }
+}
+
 /// Support accuracy and corrections per frame of `models` on the test frames.
 fn evaluate(test: &dyn Dataset, models: &Models) -> Result<(SupportScore, [f64; 3])> {
     let cfg = SupportConfig::default();
     let results = parallel_map(test.len(), 0, |k| {
-        PreparedFrame::load(test, k).map(|(f, _)| {
-            let inf = infer(&f, models, &cfg, Method::Full, ClassCondition::Inferred);
-            let pred: Vec<_> = inf.regions.iter().map(|r| r.supporter).collect();
-            let classes: Vec<u16> = f.regions.iter().map(|r| r.class).collect();
+        load_and_infer(test, k, models, &cfg, options()).map(|run| {
             (
-                score_frame(&pred, &f.supporters, &classes),
-                corrections(&f, &inf),
+                run.score.unwrap_or_default(),
+                corrections(&run.prepared, &run.inference),
             )
         })
     });
@@ -162,7 +170,7 @@ pub fn run(a: &AnnotationCurveArgs) -> Result<()> {
     let test = open(&a.test)?;
     let mut inputs = support_graph::util::output::Inputs::new();
     for (path, d) in [(&a.train, &train), (&a.pool, &pool), (&a.test, &test)] {
-        inputs.add_dataset(path, d.as_ref());
+        inputs.add_dataset(path, d.sources());
     }
     support_graph::util::output::distinct_outputs(
         [("--plot", &a.plot), ("--json", &a.json)]
@@ -247,11 +255,8 @@ pub fn run(a: &AnnotationCurveArgs) -> Result<()> {
                     .collect(),
                 Order::Doubt => {
                     let doubts = parallel_map(remaining.len(), 0, |k| {
-                        PreparedFrame::load(pool.as_ref(), remaining[k]).map(|(f, _)| {
-                            let inf =
-                                infer(&f, &models, &scfg, Method::Full, ClassCondition::Inferred);
-                            FrameDoubt::of(remaining[k], &inf)
-                        })
+                        load_and_infer(pool.as_ref(), remaining[k], &models, &scfg, options())
+                            .map(|run| FrameDoubt::of(remaining[k], &run.inference))
                     });
                     let doubts: Vec<FrameDoubt> = doubts
                         .into_iter()
@@ -265,10 +270,9 @@ pub fn run(a: &AnnotationCurveArgs) -> Result<()> {
             };
             let t = Instant::now();
             let done = parallel_map(batch.len(), 0, |k| -> Result<(FrameSamples, [usize; 3])> {
-                let (f, _) = PreparedFrame::load(pool.as_ref(), batch[k])?;
-                let inf = infer(&f, &models, &scfg, Method::Full, ClassCondition::Inferred);
-                let (ann, stats) = simulate_annotator(&f, &inf)?;
-                let mut s = authored_samples(f, &ann).map_err(anyhow::Error::msg)?;
+                let run = load_and_infer(pool.as_ref(), batch[k], &models, &scfg, options())?;
+                let (ann, stats) = simulate_annotator(&run.prepared, &run.inference)?;
+                let mut s = authored_samples(run.prepared, &ann).map_err(anyhow::Error::msg)?;
                 s.index = offset + batch[k];
                 Ok((
                     s,

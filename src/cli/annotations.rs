@@ -5,11 +5,11 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
+use support_graph::annotate::campaign::{Campaign, agreement};
+use support_graph::annotate::store::AnnotationFolder;
 use support_graph::eval::compare::CompareConfig;
 use support_graph::eval::measures::MEASURES_DEFINITION;
 use support_graph::eval::support::ACCURACY_DEFINITION;
-use support_graph::graph::campaign::{Campaign, agreement};
-use support_graph::graph::store::AnnotationFolder;
 
 /// An annotation campaign's progress, and two annotators' agreement.
 ///

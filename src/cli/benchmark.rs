@@ -9,7 +9,6 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use support_graph::eval::compare::{CompareConfig, Comparison, compare};
 use support_graph::eval::measures::MEASURES_DEFINITION;
@@ -22,8 +21,8 @@ use support_graph::regions::ClassCondition;
 use support_graph::regions::simulate::{PRESETS, SimulatedDetector};
 use support_graph::support::{Method, Models, SupportConfig};
 
+use super::common::load_models;
 use super::eval::mean_var;
-use super::infer::load_models;
 
 #[derive(clap::Args, Debug)]
 pub struct BenchmarkArgs {
@@ -163,15 +162,6 @@ impl FrameResult {
         }
         None
     }
-}
-
-fn bar(len: usize, what: &str) -> ProgressBar {
-    let b = ProgressBar::new(len as u64).with_message(what.to_owned());
-    b.set_style(
-        ProgressStyle::with_template("{msg} {bar:30} {pos}/{len} {elapsed} (ETA {eta})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    b
 }
 
 fn ms(t: Instant) -> f64 {
@@ -471,7 +461,7 @@ pub fn benchmark(a: &BenchmarkArgs) -> Result<()> {
                 .map(|o| o.join("frames").join(format!("{stem}.json")))
         })
         .collect();
-    let progress = bar(test.len(), "testing");
+    let progress = super::common::progress_bar(test.len(), "testing");
     let reused = std::sync::atomic::AtomicUsize::new(0);
     let rejected = std::sync::Mutex::new(Vec::new());
     let threads = super::thread_count(a.threads);
@@ -928,7 +918,7 @@ fn train_split(
         .with_context(|| format!("creating {}", dir.display()))?;
     support_graph::util::create_dir_below(cache)
         .with_context(|| format!("creating {}", cache.display()))?;
-    let progress = bar(train.len(), "preparing the train split");
+    let progress = super::common::progress_bar(train.len(), "preparing the train split");
     let samples = load_samples(dataset, train, Some(cache), &|| progress.inc(1))?;
     progress.finish_and_clear();
     let annotated: Vec<_> = samples
@@ -963,7 +953,7 @@ fn train_split(
     if !has_colours {
         cfg.kinds.retain(|k| *k != ModelKind::Colours);
     }
-    let step = bar(1, "training");
+    let step = super::common::progress_bar(1, "training");
     let models = train_all(&annotated, |i| held.contains(&i), &cfg).with_context(|| {
         format!(
             "training on the train split{}",

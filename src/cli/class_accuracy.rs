@@ -223,11 +223,11 @@ pub fn run(a: &ClassAccuracyArgs) -> Result<()> {
         .with_context(|| format!("opening {}", a.path.display()))?;
     if let Some(json) = &a.json {
         let mut inputs = support_graph::util::output::Inputs::new();
-        inputs.add_dataset(&a.path, dataset.as_ref());
+        inputs.add_dataset(&a.path, dataset.sources());
         inputs.add(a.models.iter());
         inputs.check(json)?;
     }
-    let models = super::infer::load_models(a.models.as_deref())?;
+    let models = super::common::load_models(a.models.as_deref())?;
     let indices = super::frame_list(&a.frames, dataset.len())?;
     let mut rows = Vec::new();
     let mut skipped = Vec::new();

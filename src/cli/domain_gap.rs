@@ -5,7 +5,6 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use indicatif::ProgressBar;
 use support_graph::eval::domain_gap::{FeatureGap, table_gaps};
 use support_graph::features::SUPPORT_FEATURE_NAMES;
 use support_graph::features::region::region_feature_names;
@@ -105,7 +104,7 @@ fn samples_of(
     let dataset =
         support_graph::open_dataset(path).with_context(|| format!("opening {}", path.display()))?;
     let indices = super::frame_list(frames, dataset.len())?;
-    let bar = ProgressBar::new(indices.len() as u64).with_message(format!("preparing {what}"));
+    let bar = super::common::progress_bar(indices.len(), &format!("preparing {what}"));
     let all = support_graph::util::parallel_map(indices.len(), 0, |k| {
         let r = PreparedFrame::load(dataset.as_ref(), indices[k])
             .map(|(f, _)| (FrameSamples::new(&f), all_pairs(&f)));

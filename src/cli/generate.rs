@@ -4,7 +4,6 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use indicatif::{ProgressBar, ProgressStyle};
 use support_graph::frame::classes::ClassList;
 use support_graph::synth::{self, SynthConfig};
 
@@ -96,11 +95,7 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
         );
     }
     super::output_folder("the output folder", &args.out)?;
-    let bar = ProgressBar::new(args.count as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{bar:30} {pos}/{len} frames {elapsed} {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = super::common::progress_bar(args.count, "generating");
     let start = Instant::now();
     let mut generating = std::time::Duration::ZERO;
     for k in args.first..end {

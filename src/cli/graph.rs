@@ -11,7 +11,7 @@ use support_graph::regions::ClassCondition;
 use support_graph::support::{Method, Models, SupportConfig};
 use support_graph::util::output::Inputs;
 
-use super::infer::load_models;
+use super::common::load_models;
 
 #[derive(clap::Args, Debug)]
 pub struct GraphArgs {
@@ -122,7 +122,7 @@ pub fn run(a: &GraphArgs) -> Result<()> {
         outln!("problem: {} {:?}", p.message, p.vertices);
     }
     let mut inputs = Inputs::new();
-    inputs.add_dataset(&a.path, dataset.as_ref());
+    inputs.add_dataset(&a.path, dataset.sources());
     inputs.add(a.models.iter());
     if let Some(p) = &a.out {
         write(&inputs, p, &file::to_json(&g))?;
@@ -167,7 +167,7 @@ pub fn export(a: &ExportArgs) -> Result<()> {
     let dataset = support_graph::open_dataset_with_support(&a.path, a.support.as_deref())
         .with_context(|| format!("opening {}", a.path.display()))?;
     let mut inputs = Inputs::new();
-    inputs.add_dataset(&a.path, dataset.as_ref());
+    inputs.add_dataset(&a.path, dataset.sources());
     inputs.add(a.models.iter());
     inputs.check(&a.out)?;
     let models = if a.truth {

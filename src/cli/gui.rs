@@ -138,7 +138,7 @@ pub fn gui(a: GuiArgs) -> Result<()> {
                 target.display()
             );
         }
-        let folder = support_graph::graph::store::AnnotationFolder::new(dir);
+        let folder = support_graph::annotate::store::AnnotationFolder::new(dir);
         if let Err(e) = app::run(dataset, models, folder, time_window, classes, detections) {
             errln!("support-graph: could not open a window ({e}); listing the dataset instead");
             super::default_action()?;
@@ -189,7 +189,7 @@ pub fn render(a: &RenderArgs) -> Result<()> {
     // Check the output before the work: its format, and that it is not an input.
     support_graph::util::output::ImageKind::of(out)?;
     let mut inputs = support_graph::util::output::Inputs::new();
-    inputs.add_dataset(path, dataset.as_ref());
+    inputs.add_dataset(path, dataset.sources());
     inputs.check(out)?;
     let models = support_graph::support::Models::shipped().map_err(|e| e.to_string());
     let options = app::render::RenderOptions {

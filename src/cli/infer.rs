@@ -5,19 +5,18 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use indicatif::{ProgressBar, ProgressStyle};
 use support_graph::eval::support::ACCURACY_DEFINITION;
 use support_graph::eval::{SupportScore, score_frame};
-use support_graph::graph::GraphConfig;
 use support_graph::graph::file;
-use support_graph::pipeline::{self, PreparedFrame, prepare_detected};
+use support_graph::pipeline::{self, FrameOptions, RegionChoice};
 use support_graph::regions::ClassCondition;
 use support_graph::regions::detections::DetectionFile;
-use support_graph::regions::simulate::SimulatedDetector;
 use support_graph::support::energy::FrameInference;
-use support_graph::support::{Method, Models, SupportConfig};
+use support_graph::support::{Method, SupportConfig};
 use support_graph::util::names::UniqueStems;
 use support_graph::util::output::Inputs;
+
+use super::common::{Source, load_config, load_models, progress_bar};
 
 #[derive(clap::Args, Debug)]
 pub struct InferArgs {
@@ -29,8 +28,8 @@ pub struct InferArgs {
     #[arg(long, value_enum, default_value_t = Method::Full)]
     pub method: Method,
     /// Regions from the labels (ground-truth segmentation) or from detections plus superpixels.
-    #[arg(long, value_enum, default_value_t = super::regions::Source::Labels)]
-    pub regions: super::regions::Source,
+    #[arg(long, value_enum, default_value_t = Source::Labels)]
+    pub regions: Source,
     /// With label regions: each region's class inferred by the class classifier (the paper's
     /// protocol), or its true class given (an oracle).
     #[arg(long, value_enum, default_value_t = ClassCondition::Inferred)]
@@ -79,29 +78,6 @@ pub enum Split {
     Test,
 }
 
-pub fn load_models(dir: Option<&Path>) -> Result<Models> {
-    match dir {
-        Some(d) => Models::load(d).with_context(|| format!("loading the models in {}", d.display())),
-        None => Models::shipped().context(
-            "loading the shipped models (rebuild them with `support-graph train all --data synth:7:400 --out assets`)",
-        ),
-    }
-}
-
-pub fn load_config(path: Option<&Path>) -> Result<SupportConfig> {
-    let Some(p) = path else {
-        return Ok(SupportConfig::default());
-    };
-    let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-    let cfg: SupportConfig = serde_json::from_str(&text)
-        .with_context(|| format!("{}: not a support configuration", p.display()))?;
-    let problems = cfg.problems();
-    if !problems.is_empty() {
-        bail!("{}: {}", p.display(), problems.join("; "));
-    }
-    Ok(cfg)
-}
-
 fn parse_shard(s: &str) -> Result<(usize, usize)> {
     let (k, n) = s
         .split_once('/')
@@ -116,18 +92,8 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
     Ok((k, n))
 }
 
-fn progress(n: usize, what: &str) -> ProgressBar {
-    let bar = ProgressBar::new(n as u64).with_message(what.to_owned());
-    bar.set_style(
-        ProgressStyle::with_template("{msg} {bar:30} {pos}/{len} {elapsed}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    bar
-}
-
 /// How a run's regions are named where its figures are printed; oracles say so.
 fn condition_label(a: &InferArgs) -> String {
-    use super::regions::Source;
     match (a.regions, &a.detections) {
         (Source::Labels, _) => a.classes.label().to_owned(),
         (Source::Detections, Some(p)) => {
@@ -140,10 +106,10 @@ fn condition_label(a: &InferArgs) -> String {
 
 /// Detected regions from the simulated detector, whose boxes and classes come from the
 /// ground truth.
-const SIMULATED: &str = "detected regions (simulated detector: oracle-derived)";
+const SIMULATED: &str = pipeline::SIMULATED_DETECTOR;
 
 pub fn run(a: &InferArgs) -> Result<()> {
-    if a.classes == ClassCondition::Given && a.regions != super::regions::Source::Labels {
+    if a.classes == ClassCondition::Given && a.regions != Source::Labels {
         bail!(
             "--classes given gives label regions their true classes; detected and automatic regions have no true class to give"
         );
@@ -196,7 +162,7 @@ pub fn run(a: &InferArgs) -> Result<()> {
             .collect();
     }
     let mut inputs = Inputs::new();
-    inputs.add_dataset(&a.path, dataset.as_ref());
+    inputs.add_dataset(&a.path, dataset.sources());
     inputs.add(a.detections.iter().chain(&a.config));
     if let Some(out) = &a.out {
         super::output_folder("--out", out)?;
@@ -209,7 +175,7 @@ pub fn run(a: &InferArgs) -> Result<()> {
     } else {
         BTreeMap::new()
     };
-    let bar = progress(indices.len(), "inferring");
+    let bar = progress_bar(indices.len(), "inferring");
     let threads = super::thread_count(a.threads);
     let started = std::time::Instant::now();
     let results = support_graph::util::parallel_map(
@@ -217,71 +183,48 @@ pub fn run(a: &InferArgs) -> Result<()> {
         threads,
         |k| -> Result<(FrameInference, SupportScore, FrameOutputs)> {
             let index = indices[k];
-            let (mut f, annotation) = PreparedFrame::load(dataset.as_ref(), index)
+            let (frame, annotation) = dataset
+                .load_annotated(index)
                 .with_context(|| format!("loading frame {index}"))?;
-            let truth = f.supporters.clone();
-            let truth_classes: Vec<u16> = f.regions.iter().map(|r| r.class).collect();
-            let mut outputs = FrameOutputs {
-                index,
-                name: f.frame.source.name.clone(),
-                ..FrameOutputs::default()
-            };
-            if a.truth_out.is_some() && annotation.is_some() {
-                outputs.truth = Some(file::to_json(&pipeline::truth_graph(
-                    &f,
-                    &GraphConfig::default(),
-                )));
-            }
-            let mut warnings: Vec<String> = f.frame.depth_warning().into_iter().collect();
-            let mut score_regions = true;
-            let mut oracle = None;
-            if a.regions == super::regions::Source::Automatic {
-                // As on a frame without labels: the alignment without their cue too.
-                f.use_automatic();
-                score_regions = false;
-            } else if a.regions == super::regions::Source::Detections {
-                let dets = match &detections {
+            let regions = match a.regions {
+                Source::Labels => RegionChoice::Labels,
+                Source::Automatic => RegionChoice::Automatic,
+                Source::Detections => match &detections {
                     Some((p, file)) => {
-                        let d = file.for_frame(p, &f.frame.source.name, index)?;
-                        d.check_size(p, f.frame.width(), f.frame.height())?;
-                        d.clone()
+                        let d = file.for_frame(p, &frame.source.name, index)?;
+                        d.check_size(p, frame.width(), frame.height())?;
+                        RegionChoice::Detections(d.clone())
                     }
-                    None if f.frame.labels.is_some() => {
-                        oracle = Some(SIMULATED.to_owned());
-                        SimulatedDetector::default().detect(&f.frame)
-                    }
+                    None if frame.labels.is_some() => RegionChoice::Simulated,
                     None => bail!(
                         "{}: no labels for the simulated detector; pass --detections FILE",
-                        f.frame.source.name
+                        frame.source.name
                     ),
-                };
-                warnings.extend(f.use_detected(prepare_detected(&f.frame, &dets)));
-                score_regions = false;
-            }
-            let mut inf = pipeline::infer(&f, &models, &cfg, a.method, a.classes);
-            for w in &warnings {
+                },
+            };
+            let options = FrameOptions {
+                method: a.method,
+                classes: a.classes,
+                regions,
+                truth_graph: a.truth_out.is_some(),
+            };
+            let run =
+                pipeline::infer_frame(index, frame, annotation.as_ref(), &models, &cfg, options)?;
+            for w in &run.warnings {
                 errln!("warning: {w}");
             }
-            inf.flags.extend(warnings);
-            if let Some(o) = &oracle {
-                inf.flags.push(format!("{o}: its figures are an oracle's"));
-            }
-            let pred: Vec<_> = inf.regions.iter().map(|r| r.supporter).collect();
-            // Detected regions are scored against the truth by `benchmark` and `eval`, which
-            // match them to the ground-truth objects.
-            let score = if score_regions {
-                score_frame(&pred, &truth, &truth_classes)
-            } else {
-                SupportScore::default()
+            let outputs = FrameOutputs {
+                index,
+                name: run.prepared.frame.source.name.clone(),
+                support: match a.out {
+                    Some(_) => Some(serde_json::to_string_pretty(&run.inference)?),
+                    None => None,
+                },
+                graph: a.out.as_ref().map(|_| file::to_json(&run.graph)),
+                truth: run.truth.as_ref().map(file::to_json),
             };
-            if a.out.is_some() {
-                outputs.support = Some(serde_json::to_string_pretty(&inf)?);
-                let mut g = pipeline::inferred_graph(&f, &inf, &GraphConfig::default());
-                if oracle.is_some() {
-                    g.provenance.oracle = oracle;
-                }
-                outputs.graph = Some(file::to_json(&g));
-            }
+            let inf = run.inference;
+            let score = run.score.unwrap_or_default();
             bar.inc(1);
             Ok((inf, score, outputs))
         },
@@ -473,7 +416,7 @@ pub fn tune(a: &TuneArgs) -> Result<()> {
     let dataset = support_graph::open_dataset(&a.data)
         .with_context(|| format!("opening {}", a.data.display()))?;
     let indices: Vec<usize> = (0..dataset.len()).collect();
-    let bar = progress(indices.len(), "preparing");
+    let bar = progress_bar(indices.len(), "preparing");
     let frames = pipeline::prepare_all(dataset.as_ref(), &indices, &|| bar.inc(1))?;
     bar.finish_and_clear();
     let mut best: Option<(f64, SupportConfig)> = None;
@@ -529,7 +472,7 @@ pub fn tune(a: &TuneArgs) -> Result<()> {
         cfg.k_hidden
     );
     let mut inputs = Inputs::new();
-    inputs.add_dataset(&a.data, dataset.as_ref());
+    inputs.add_dataset(&a.data, dataset.sources());
     inputs.add(a.models.iter());
     inputs.write(&a.out, serde_json::to_string_pretty(&cfg)?.as_bytes())?;
     outln!("wrote {}", a.out.display());

@@ -5,7 +5,6 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use indicatif::{ProgressBar, ProgressStyle};
 use support_graph::frame::Dataset;
 use support_graph::frame::classes::ClassList;
 use support_graph::frame::matlab::{self, MatVersion};
@@ -117,11 +116,7 @@ fn run(path: &Path, only: &[usize], json: bool) -> Result<()> {
     let dataset = open_dataset(path)?;
     let classes = ClassList::builtin();
     let indices = super::frame_list(only, dataset.len())?;
-    let bar = ProgressBar::new(indices.len() as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{bar:30} {pos}/{len} frames {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = super::common::progress_bar(indices.len(), "reading");
     if json || indices.len() < 10 {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }

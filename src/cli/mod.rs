@@ -36,6 +36,7 @@ pub mod annotations;
 pub mod assets;
 pub mod benchmark;
 pub mod class_accuracy;
+pub mod common;
 pub mod domain_gap;
 pub mod eval;
 pub mod generate;

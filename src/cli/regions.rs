@@ -4,7 +4,6 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Result, bail};
-use indicatif::{ProgressBar, ProgressStyle};
 use support_graph::frame::Frame;
 use support_graph::frame::classes::ClassList;
 use support_graph::frame::colour;
@@ -13,7 +12,7 @@ use support_graph::regions::detections::{
     DetectionConfig, DetectionFile, detection_masks, regions_from_detections, regions_from_masks,
     surface_cue_of,
 };
-use support_graph::regions::segment::{SegmentConfig, automatic_regions, name_classes};
+use support_graph::regions::segment::{SegmentConfig, automatic_regions};
 use support_graph::regions::simulate::{PRESETS, SimulatedDetector};
 use support_graph::regions::slic::{SlicConfig, slic};
 use support_graph::regions::{FrameGeometry, Region, RegionConfig, from_labels};
@@ -21,14 +20,8 @@ use support_graph::synth::{self, SynthConfig};
 use support_graph::util::names::file_stem;
 use support_graph::util::output::Inputs;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum Source {
-    Labels,
-    Detections,
-    /// The automatic class-agnostic segmentation (no labels, no detections; classes from the
-    /// class classifier).
-    Automatic,
-}
+pub use super::common::Source;
+use super::common::load_models;
 
 /// The simulated detector: a named setting, and any knob overridden.
 #[derive(clap::Args, Debug, Clone)]
@@ -298,8 +291,8 @@ pub fn run(args: &RegionsArgs) -> Result<()> {
                 ..SegmentConfig::default()
             };
             let mut r = automatic_regions(&frame, &geo, &cfg, &rcfg);
-            let models = super::infer::load_models(None)?;
-            name_classes(&frame, &analysis, &mut r, &models.classes);
+            let models = load_models(None)?;
+            models.classes.name_regions(&frame, &analysis, &mut r);
             regions = r;
         }
     }
@@ -313,7 +306,7 @@ pub fn run(args: &RegionsArgs) -> Result<()> {
     let png = args.out.join(format!("{stem}-regions.png"));
     let json = args.out.join(format!("{stem}-regions.json"));
     let mut inputs = Inputs::new();
-    inputs.add_dataset(&args.path, dataset.as_ref());
+    inputs.add_dataset(&args.path, dataset.sources());
     inputs.add(args.detections.iter().chain(&args.coco_categories));
     inputs.check(&json)?;
     inputs.write_image(
@@ -388,11 +381,7 @@ fn accuracy(count: usize, seed: u64, source: Source, sim: &SimArgs) -> Result<()
     if source == Source::Labels {
         bail!("regions-accuracy measures --source detections or --source automatic");
     }
-    let bar = ProgressBar::new(count as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{bar:30} {pos}/{len} frames {elapsed}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = super::common::progress_bar(count, "finding regions");
     let detector = sim.detector()?;
     let classes = ClassList::builtin();
     let rcfg = RegionConfig::default();

@@ -29,7 +29,7 @@ fn run(path: &Path, index: usize, out: &Path) -> Result<()> {
     let frame = dataset.load(index)?;
     super::output_folder("--out", out)?;
     let mut inputs = Inputs::new();
-    inputs.add_dataset(path, dataset.as_ref());
+    inputs.add_dataset(path, dataset.sources());
     let name = file_stem(&frame.source.name);
     let save = |img: &image::RgbImage, what: &str| -> Result<()> {
         let p = out.join(format!("{name}-{what}.png"));

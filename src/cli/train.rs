@@ -5,7 +5,6 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use indicatif::{ProgressBar, ProgressStyle};
 use support_graph::learn::logistic::FitConfig;
 use support_graph::learn::samples::{FrameSamples, load_samples};
 use support_graph::learn::scenes::SceneConfig;
@@ -93,11 +92,7 @@ fn prepare(
         Some(p) => support_graph::frame::support::read_splits(p, dataset.len())?.train,
         None => (0..dataset.len()).collect(),
     };
-    let bar = ProgressBar::new(indices.len() as u64).with_message("preparing frames");
-    bar.set_style(
-        ProgressStyle::with_template("{msg} {bar:30} {pos}/{len} {elapsed} (eta {eta})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = super::common::progress_bar(indices.len(), "preparing frames");
     let samples = load_samples(dataset.as_ref(), &indices, None, &|| bar.inc(1))?;
     bar.finish_and_clear();
     let annotated = samples
@@ -139,8 +134,8 @@ fn from_annotations(
     a: &TrainArgs,
     cfg: &TrainConfig,
 ) -> Result<support_graph::learn::TrainedModels> {
-    use support_graph::graph::store::AnnotationFolder;
-    use support_graph::learn::annotations::{
+    use support_graph::annotate::store::AnnotationFolder;
+    use support_graph::annotate::training::{
         CollectOptions, TrainProgress, train_from_annotations,
     };
     if !dir.is_dir() {
@@ -148,11 +143,7 @@ fn from_annotations(
     }
     let dataset = support_graph::open_dataset_with_support(data, support)
         .with_context(|| format!("opening training data {}", data.display()))?;
-    let bar = ProgressBar::new(dataset.len() as u64).with_message("preparing frames");
-    bar.set_style(
-        ProgressStyle::with_template("{msg} {bar:30} {pos}/{len} {elapsed} (eta {eta})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = super::common::progress_bar(dataset.len(), "preparing frames");
     let progress = |p: TrainProgress| match p {
         TrainProgress::Frames { done, .. } => bar.set_position(done as u64),
         TrainProgress::Fitting => bar.set_message("fitting"),

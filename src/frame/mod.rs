@@ -12,11 +12,13 @@ pub mod folder;
 pub mod instances;
 pub mod matlab;
 pub mod nyuv2_mat;
+mod open;
 pub mod samples;
 pub mod support;
 
-pub use dataset::{Dataset, FrameInfo, open_dataset, open_dataset_with_support};
+pub use dataset::{Dataset, FrameInfo};
 pub use error::FrameError;
+pub use open::{open_dataset, open_dataset_with_support};
 
 use serde::{Deserialize, Serialize};
 

@@ -421,7 +421,7 @@ pub fn from_inference(
 /// The ground-truth graph of an annotated frame: label classes, annotated supporters and
 /// colours, the frame's own scene type.
 #[must_use]
-pub fn from_truth(f: &crate::pipeline::PreparedFrame, cfg: &GraphConfig) -> SceneGraph {
+pub fn from_truth(f: &crate::regions::PreparedFrame, cfg: &GraphConfig) -> SceneGraph {
     let cl = ClassList::builtin();
     let classes: Vec<u16> = f.regions.iter().map(|r| r.class).collect();
     let colours: Vec<Option<String>> = f

@@ -2,15 +2,12 @@
 //! layer (floor, walls, ceiling, hidden), and the objects, with support edges, relative
 //! positions and colour attributes; its construction (Algorithm 1), validation and files.
 
-pub mod annotation;
 pub mod build;
-pub mod campaign;
 pub mod export;
 pub mod file;
 pub mod model;
 pub mod relations;
 pub mod schema;
-pub mod store;
 pub mod validate;
 
 pub use build::{GraphConfig, build_graph};

@@ -94,6 +94,25 @@ fn samples<S: Borrow<FrameSamples>>(frames: &[S]) -> (Vec<Vec<f64>>, Vec<usize>)
 }
 
 impl ClassClassifier {
+    /// Names each region without class scores by this classifier's most probable class
+    /// (P_C), for display (the automatic regions'); the class scores stay empty, so inference
+    /// still takes P_C from the classifier (and a class set by hand later is told apart).
+    pub fn name_regions(
+        &self,
+        frame: &crate::frame::Frame,
+        analysis: &crate::geometry::FrameAnalysis,
+        regions: &mut [crate::regions::Region],
+    ) {
+        for r in regions.iter_mut().filter(|r| !r.has_class_scores()) {
+            let probs = self.region_probabilities(frame, analysis, r, ClassCondition::Given);
+            r.class = probs
+                .iter()
+                .enumerate()
+                .max_by(|a, b| a.1.total_cmp(b.1))
+                .map_or(0, |(i, _)| i as u16 + 1);
+        }
+    }
+
     /// Fits on the labelled regions of the frames' samples.
     pub fn train<S: Borrow<FrameSamples>>(
         frames: &[S],

@@ -3,11 +3,10 @@
 //! attribute. Each is trained by `support-graph train ...`, saved as a versioned JSON model
 //! ([`ModelFile`]) and shipped in `assets/` as a default trained on generated rooms.
 
-pub mod annotations;
 pub mod classes;
 pub mod colours;
-pub mod data;
 pub mod logistic;
+pub mod pairs;
 pub mod priors;
 pub mod samples;
 pub mod scenes;
@@ -113,9 +112,9 @@ pub struct TrainingRecord {
     /// Seconds the fit took (after the frames' samples were prepared).
     pub seconds: f64,
     /// The annotation folder and authored frames it was trained on, where it was
-    /// ([`annotations::train_from_annotations`]).
+    /// (`support_graph::annotate::training::train_from_annotations`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub annotations: Option<annotations::AnnotationRecord>,
+    pub annotations: Option<AnnotationRecord>,
 }
 
 impl<T: Serialize + DeserializeOwned> ModelFile<T> {
@@ -315,4 +314,19 @@ fn abbreviate(s: &str) -> String {
 #[must_use]
 pub fn is_held_out(index: usize) -> bool {
     index % 5 == 4
+}
+
+/// What an annotation-trained model set records of its training data.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AnnotationRecord {
+    /// The annotation folder, as given.
+    pub folder: String,
+    /// Whether edited, unverified frames were taken.
+    pub include_edited: bool,
+    /// Names of the frames trained on by truth source, and counts of those skipped.
+    pub verified: Vec<String>,
+    pub edited: Vec<String>,
+    pub dataset_frames: usize,
+    pub skipped_frames: usize,
+    pub warnings: usize,
 }

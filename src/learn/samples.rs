@@ -15,7 +15,7 @@ use crate::frame::Dataset;
 use crate::regions::truth::RegionSupporter;
 
 use super::LearnError;
-use crate::pipeline::PreparedFrame;
+use crate::regions::PreparedFrame;
 
 /// The schema version of [`FrameSamples`]: bump it whenever what the samples hold or how
 /// they are computed changes, so that cached samples of an older build are recomputed.
@@ -53,7 +53,7 @@ pub struct FrameSamples {
     /// what P(class | scene) counts.
     pub label_classes: Option<Vec<u16>>,
     /// Every labelled (region, candidate supporter) pair: D_SP's features and label
-    /// ([`super::support::frame_pairs`]).
+    /// ([`super::pairs::frame_pairs`]).
     pub support_pairs: Vec<([f64; 20], usize)>,
     /// Per region (by id).
     pub regions: Vec<RegionSamples>,
@@ -104,7 +104,7 @@ impl FrameSamples {
                 let set: BTreeSet<u16> = l.values.iter().copied().filter(|&c| c > 0).collect();
                 set.into_iter().collect()
             }),
-            support_pairs: super::support::frame_pairs(f),
+            support_pairs: super::pairs::frame_pairs(f),
             regions,
             descriptors,
         }

@@ -7,7 +7,6 @@ use std::time::Instant;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
-use super::annotations::AnnotationRecord;
 use super::classes::ClassClassifier;
 use super::colours::ColourClassifier;
 use super::logistic::FitConfig;
@@ -15,7 +14,7 @@ use super::priors::Priors;
 use super::samples::FrameSamples;
 use super::scenes::{SceneClassifier, SceneConfig};
 use super::support::SupportClassifier;
-use super::{Evaluation, LearnError, ModelFile, ModelKind, TrainingRecord};
+use super::{AnnotationRecord, Evaluation, LearnError, ModelFile, ModelKind, TrainingRecord};
 
 /// What to train and how.
 #[derive(Clone, Debug)]

@@ -15,12 +15,37 @@
 //! The command line, the viewer's worker, evaluation and training all take frames through
 //! here.
 
-mod prepare;
+pub use crate::regions::prepared::{
+    DetectedFrame, PrepareError, PreparedFrame, prepare_all, prepare_detected,
+};
 
-pub use prepare::{DetectedFrame, PipelineError, PreparedFrame, prepare_all, prepare_detected};
+/// Why a frame could not be taken through the pipeline.
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    #[error(transparent)]
+    Frame(#[from] crate::frame::FrameError),
+    #[error("a worker thread panicked while preparing frames")]
+    Panicked,
+    #[error(
+        "classes given gives label regions their true classes; detected and automatic regions have no true class to give"
+    )]
+    GivenClassesNeedLabelRegions,
+    #[error("{0}: no labels for the simulated detector; give detections")]
+    NoLabelsToSimulate(String),
+}
 
-use crate::frame::Frame;
+impl From<PrepareError> for PipelineError {
+    fn from(e: PrepareError) -> Self {
+        match e {
+            PrepareError::Frame(f) => Self::Frame(f),
+            PrepareError::Panicked => Self::Panicked,
+        }
+    }
+}
+
+use crate::eval::{SupportScore, score_frame};
 use crate::frame::support::FrameAnnotation;
+use crate::frame::{Dataset, Frame};
 use crate::graph::SceneGraph;
 use crate::graph::build::{GraphConfig, from_inference, from_truth};
 use crate::regions::ClassCondition;
@@ -102,12 +127,15 @@ pub enum RegionChoice {
     Simulated,
 }
 
-/// How [`infer_frame`] runs: `support-graph infer`'s `--method`, `--classes` and `--regions`.
+/// How [`infer_frame`] runs: `support-graph infer`'s `--method`, `--classes`, `--regions`
+/// and `--truth-out`.
 #[derive(Clone, Debug)]
 pub struct FrameOptions {
     pub method: Method,
     pub classes: ClassCondition,
     pub regions: RegionChoice,
+    /// Whether to build the graph of the frame's ground truth too ([`FrameRun::truth`]).
+    pub truth_graph: bool,
 }
 
 /// A frame taken through every stage by [`infer_frame`].
@@ -115,12 +143,34 @@ pub struct FrameRun {
     pub prepared: PreparedFrame,
     pub inference: FrameInference,
     pub graph: SceneGraph,
+    /// The graph of the frame's ground truth, where it has an annotation and
+    /// [`FrameOptions::truth_graph`] asked for it.
+    pub truth: Option<SceneGraph>,
+    /// The support accuracy on label regions against the frame's truth (an unannotated frame
+    /// scores no object); `None` for detected and automatic regions, which `eval` and
+    /// `benchmark` score by matching them to the true objects.
+    pub score: Option<SupportScore>,
+    /// The frame's warnings (no usable depth, the segmentation's), also in the inference's
+    /// flags.
+    pub warnings: Vec<String>,
+}
+
+/// [`infer_frame`] on frame `index` of a dataset, with its annotation.
+pub fn load_and_infer(
+    dataset: &dyn Dataset,
+    index: usize,
+    models: &Models,
+    cfg: &SupportConfig,
+    options: FrameOptions,
+) -> Result<FrameRun, PipelineError> {
+    let (frame, annotation) = dataset.load_annotated(index)?;
+    infer_frame(index, frame, annotation.as_ref(), models, cfg, options)
 }
 
 /// One frame through every stage as `support-graph infer` takes each frame: geometry, the
-/// regions `regions` names, inference, and the scene graph that `infer --out` writes as
-/// `FRAME.graph.json`. The frame's warnings (no usable depth, the segmentation's) are in the
-/// inference's flags.
+/// regions `regions` names, inference, the scene graph that `infer --out` writes as
+/// `FRAME.graph.json` and, on label regions, the support score against the frame's truth.
+/// The frame's warnings (no usable depth, the segmentation's) are in the inference's flags.
 pub fn infer_frame(
     index: usize,
     frame: Frame,
@@ -133,11 +183,19 @@ pub fn infer_frame(
         method,
         classes,
         regions,
+        truth_graph: want_truth,
     } = options;
     if classes == ClassCondition::Given && !matches!(regions, RegionChoice::Labels) {
         return Err(PipelineError::GivenClassesNeedLabelRegions);
     }
     let mut f = PreparedFrame::prepare(index, frame, annotation);
+    let truth =
+        (want_truth && annotation.is_some()).then(|| truth_graph(&f, &GraphConfig::default()));
+    // The label regions' truth, before other regions replace them.
+    let label_truth = matches!(regions, RegionChoice::Labels).then(|| {
+        let classes: Vec<u16> = f.regions.iter().map(|r| r.class).collect();
+        (f.supporters.clone(), classes)
+    });
     let mut warnings: Vec<String> = f.frame.depth_warning().into_iter().collect();
     let mut oracle = None;
     match regions {
@@ -158,12 +216,16 @@ pub fn infer_frame(
         }
     }
     let mut inference = infer(&f, models, cfg, method, classes);
-    inference.flags.extend(warnings);
+    inference.flags.extend(warnings.iter().cloned());
     if let Some(o) = &oracle {
         inference
             .flags
             .push(format!("{o}: its figures are an oracle's"));
     }
+    let score = label_truth.map(|(truth, classes)| {
+        let pred: Vec<_> = inference.regions.iter().map(|r| r.supporter).collect();
+        score_frame(&pred, &truth, &classes)
+    });
     let mut graph = inferred_graph(&f, &inference, &GraphConfig::default());
     if oracle.is_some() {
         graph.provenance.oracle = oracle;
@@ -172,6 +234,9 @@ pub fn infer_frame(
         prepared: f,
         inference,
         graph,
+        truth,
+        score,
+        warnings,
     })
 }
 
@@ -274,6 +339,7 @@ mod tests {
                 method: Method::Full,
                 classes: ClassCondition::Inferred,
                 regions: RegionChoice::Labels,
+                truth_graph: true,
             },
         )
         .expect("inference");
@@ -282,6 +348,17 @@ mod tests {
         let g = inferred_graph(&f, &inf, &GraphConfig::default());
         assert_eq!(run.graph, g);
         assert_eq!(run.inference.regions, inf.regions);
+        // The truth's graph and score are those of the frame's label regions.
+        assert_eq!(
+            run.truth.as_ref(),
+            annotation
+                .as_ref()
+                .map(|_| truth_graph(&f, &GraphConfig::default()))
+                .as_ref()
+        );
+        let pred: Vec<_> = inf.regions.iter().map(|r| r.supporter).collect();
+        let classes: Vec<u16> = f.regions.iter().map(|r| r.class).collect();
+        assert_eq!(run.score, Some(score_frame(&pred, &f.supporters, &classes)));
         // Classes given need label regions, as `infer --classes given` says.
         let given = infer_frame(
             0,
@@ -293,6 +370,7 @@ mod tests {
                 method: Method::Full,
                 classes: ClassCondition::Given,
                 regions: RegionChoice::Automatic,
+                truth_graph: false,
             },
         );
         assert!(matches!(

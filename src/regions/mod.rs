@@ -6,12 +6,15 @@
 pub mod detections;
 pub mod hull;
 pub mod planes;
+pub mod prepared;
 #[cfg(test)]
 mod reference;
 pub mod segment;
 pub mod simulate;
 pub mod slic;
 pub mod truth;
+
+pub use prepared::{DetectedFrame, PrepareError, PreparedFrame, prepare_all, prepare_detected};
 
 use serde::{Deserialize, Serialize};
 

@@ -18,8 +18,7 @@ use serde::{Deserialize, Serialize};
 
 use super::slic::{SlicConfig, Superpixels, lab, slic};
 use super::{
-    ClassCondition, FrameGeometry, Region, RegionConfig, RegionRequest, RegionSource,
-    build_regions, finish,
+    FrameGeometry, Region, RegionConfig, RegionRequest, RegionSource, build_regions, finish,
 };
 use crate::frame::Frame;
 use crate::frame::classes::ClassList;
@@ -294,25 +293,6 @@ pub fn automatic_regions(
     regions_from_segments(frame, geo, segment_superpixels(frame, geo, &sp, cfg), rcfg)
 }
 
-/// A frame's geometry and automatic regions as on a frame without labels: the room aligned
-/// without the labels' floor/wall cue, then [`automatic_regions`] with the default settings.
-#[must_use]
-pub fn prepare_automatic(frame: &Frame) -> (crate::geometry::FrameAnalysis, Vec<Region>) {
-    let analysis = crate::geometry::analyse(frame, None, &crate::geometry::AlignConfig::default());
-    let geo = FrameGeometry {
-        cloud: &analysis.cloud,
-        normals: &analysis.normals,
-        alignment: &analysis.alignment,
-    };
-    let regions = automatic_regions(
-        frame,
-        &geo,
-        &SegmentConfig::default(),
-        &RegionConfig::default(),
-    );
-    (analysis, regions)
-}
-
 /// Regions of source [`RegionSource::Segmentation`] from pixel lists, numbered and with their
 /// neighbours.
 #[must_use]
@@ -343,25 +323,6 @@ pub fn regions_from_segments(
         .collect();
     finish(&mut regions, frame.width(), frame.height());
     regions
-}
-
-/// Names each region without class scores by the class classifier's most probable class
-/// (P_C), for display; the class scores stay empty, so inference still takes P_C from the
-/// classifier (and a class set by hand later is told apart).
-pub fn name_classes(
-    frame: &Frame,
-    analysis: &crate::geometry::FrameAnalysis,
-    regions: &mut [Region],
-    classifier: &crate::learn::classes::ClassClassifier,
-) {
-    for r in regions.iter_mut().filter(|r| !r.has_class_scores()) {
-        let probs = classifier.region_probabilities(frame, analysis, r, ClassCondition::Given);
-        r.class = probs
-            .iter()
-            .enumerate()
-            .max_by(|a, b| a.1.total_cmp(b.1))
-            .map_or(0, |(i, _)| i as u16 + 1);
-    }
 }
 
 #[cfg(test)]

@@ -7,7 +7,7 @@ use crate::regions::hull;
 use crate::regions::truth::RegionSupporter;
 
 use super::Method;
-use super::energy::{FrameInference, InferenceInput, RegionInference};
+use super::inference::{FrameInference, InferenceInput, RegionInference, support_cycles};
 use super::lp::{LpStats, Optimality};
 use super::models::Models;
 
@@ -123,7 +123,7 @@ pub fn nearest_surface(input: &InferenceInput<'_>, models: &Models) -> FrameInfe
             confidence: None,
         });
     }
-    let flags = super::energy::support_cycles(&out);
+    let flags = support_cycles(&out);
     FrameInference {
         frame: input.frame.source.name.clone(),
         index: input.frame.source.index,

@@ -6,7 +6,9 @@
 pub mod baselines;
 pub mod cache;
 pub mod confidence;
+pub mod doubt;
 pub mod energy;
+pub mod inference;
 pub mod lp;
 pub mod models;
 pub mod problem;

@@ -189,12 +189,13 @@ impl Inputs {
         }
     }
 
-    /// Adds the files a dataset opened from `path` reads.
-    pub fn add_dataset(&mut self, path: &Path, dataset: &dyn crate::frame::Dataset) {
+    /// Adds the files a dataset opened from `path` reads (`sources`: its
+    /// `Dataset::sources`).
+    pub fn add_dataset(&mut self, path: &Path, sources: Vec<PathBuf>) {
         if path.is_file() {
             self.add([path]);
         }
-        self.add(dataset.sources());
+        self.add(sources);
     }
 
     /// An error when `out` is one of the inputs.

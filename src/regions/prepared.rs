@@ -1,28 +1,23 @@
-//! The first stages of the pipeline: a frame's geometry (cloud, normals, the room's
+//! A frame prepared for inference, the output of the first stages: its geometry (cloud, normals, the room's
 //! alignment: the paper's "Coordinate Alignment"), its regions (from the labels, or from
 //! detections plus superpixels: "Object Segmentation"), and the ground truth mapped onto the
 //! regions (each region's supporter and colour).
 
+use super::segment::SegmentConfig;
+use super::truth::{RegionSupporter, region_truth};
+use super::{FrameGeometry, Region, RegionConfig, from_labels};
 use crate::frame::classes::ClassList;
 use crate::frame::support::FrameAnnotation;
 use crate::frame::{Dataset, Frame, FrameError};
 use crate::geometry::{AlignConfig, FrameAnalysis, analyse};
-use crate::regions::truth::{RegionSupporter, region_truth};
-use crate::regions::{FrameGeometry, Region, RegionConfig, from_labels};
 
 /// Why frames could not be prepared.
 #[derive(Debug, thiserror::Error)]
-pub enum PipelineError {
+pub enum PrepareError {
     #[error(transparent)]
     Frame(#[from] FrameError),
     #[error("a worker thread panicked while preparing frames")]
     Panicked,
-    #[error(
-        "classes given gives label regions their true classes; detected and automatic regions have no true class to give"
-    )]
-    GivenClassesNeedLabelRegions,
-    #[error("{0}: no labels for the simulated detector; give detections")]
-    NoLabelsToSimulate(String),
 }
 
 /// One frame with its geometry and label regions, and its ground truth mapped onto them.
@@ -132,37 +127,41 @@ impl PreparedFrame {
     }
 
     /// The regions replaced by the automatic class-agnostic segmentation, as on a frame
-    /// without labels ([`crate::regions::segment::prepare_automatic`]: its geometry too, the
-    /// room aligned without the labels' cue), and no ground truth, as [`Self::use_detected`].
+    /// without labels (its geometry too, the room aligned without the labels' cue), and no
+    /// ground truth, as [`Self::use_detected`].
     pub fn use_automatic(&mut self) {
-        let (analysis, regions) = crate::regions::segment::prepare_automatic(&self.frame);
-        self.use_detected(DetectedFrame {
-            analysis,
-            regions,
-            warnings: Vec::new(),
-        });
+        self.use_automatic_with(&SegmentConfig::default());
     }
 
     /// [`Self::use_automatic`] with other settings of the segmentation than the defaults
     /// (those an annotation was made with).
-    pub fn use_automatic_with(&mut self, settings: &crate::regions::segment::SegmentConfig) {
+    pub fn use_automatic_with(&mut self, settings: &SegmentConfig) {
+        let automatic = self.automatic_regions(settings);
+        self.use_detected(automatic);
+    }
+
+    /// The automatic segmentation's regions of this frame with `settings`, and the geometry
+    /// they are found with (the room aligned without the labels' cue), not yet taken
+    /// ([`Self::use_detected`] takes them).
+    #[must_use]
+    pub fn automatic_regions(&self, settings: &SegmentConfig) -> DetectedFrame {
         let analysis = analyse(&self.frame, None, &AlignConfig::default());
         let geo = FrameGeometry {
             cloud: &analysis.cloud,
             normals: &analysis.normals,
             alignment: &analysis.alignment,
         };
-        let regions = crate::regions::segment::automatic_regions(
+        let regions = super::segment::automatic_regions(
             &self.frame,
             &geo,
             settings,
             &RegionConfig::default(),
         );
-        self.use_detected(DetectedFrame {
+        DetectedFrame {
             analysis,
             regions,
             warnings: Vec::new(),
-        });
+        }
     }
 }
 
@@ -172,18 +171,18 @@ pub fn prepare_all(
     dataset: &dyn Dataset,
     indices: &[usize],
     progress: &(dyn Fn() + Sync),
-) -> Result<Vec<PreparedFrame>, PipelineError> {
+) -> Result<Vec<PreparedFrame>, PrepareError> {
     let all = crate::util::parallel_map(indices.len(), 0, |k| {
         let index = indices[k];
         let r = dataset
             .load_annotated(index)
             .map(|(f, a)| PreparedFrame::prepare(index, f, a.as_ref()))
-            .map_err(PipelineError::from);
+            .map_err(PrepareError::from);
         progress();
         r
     });
     if all.len() != indices.len() {
-        return Err(PipelineError::Panicked);
+        return Err(PrepareError::Panicked);
     }
     all.into_iter().collect()
 }
@@ -198,14 +197,9 @@ pub struct DetectedFrame {
 
 /// Regions of a frame from detections.
 #[must_use]
-pub fn prepare_detected(
-    frame: &Frame,
-    dets: &crate::regions::detections::FrameDetections,
-) -> DetectedFrame {
-    use crate::regions::detections::{
-        DetectionConfig, detection_masks, regions_from_masks, surface_cue_of,
-    };
-    use crate::regions::slic::{SlicConfig, slic};
+pub fn prepare_detected(frame: &Frame, dets: &super::detections::FrameDetections) -> DetectedFrame {
+    use super::detections::{DetectionConfig, detection_masks, regions_from_masks, surface_cue_of};
+    use super::slic::{SlicConfig, slic};
     let dcfg = DetectionConfig::default();
     let sp = slic(&frame.rgb, &frame.depth, &SlicConfig::default());
     // Cleaned, suppressed and segmented once, for the cue and the regions.

@@ -1,5 +1,5 @@
 //! Training from an annotation folder (issue 19's annotation loop): the graphs authored in the
-//! viewer (`NAME.annotation.json` beside `NAME.graph.json`, [`crate::graph::store`]) together
+//! viewer (`NAME.annotation.json` beside `NAME.graph.json`, [`super::store`]) together
 //! with whatever ground truth the dataset carries. An authored annotation overrides the
 //! dataset's truth for its frame: its objects (merged, drawn, deleted), classes, colours,
 //! supporters, support types and scene type are what the trainers read. Verified frames are
@@ -8,7 +8,7 @@
 //! warning and its frame falls back to the dataset's truth, never failing the whole training.
 //!
 //! Frames are read one at a time per core and reduced to their samples
-//! ([`super::samples::FrameSamples`]) as `train all` does, so memory does not grow with
+//! ([`crate::learn::samples::FrameSamples`]) as `train all` does, so memory does not grow with
 //! the folder; [`train_from_annotations`] reports progress and stops when asked.
 
 use std::collections::BTreeSet;
@@ -18,16 +18,16 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
+use super::model::Annotation;
+use super::store::{AnnotationFolder, read_annotation};
 use crate::frame::Dataset;
 use crate::frame::classes::ClassList;
-use crate::graph::annotation::Annotation;
-use crate::graph::store::{AnnotationFolder, read_annotation};
 use crate::regions::RegionSource;
 
-use super::LearnError;
-use super::samples::FrameSamples;
-use super::training::{TrainConfig, TrainedModels, train_all};
-use crate::pipeline::PreparedFrame;
+use crate::learn::samples::FrameSamples;
+use crate::learn::training::{TrainConfig, TrainedModels, train_all};
+use crate::learn::{AnnotationRecord, LearnError};
+use crate::regions::PreparedFrame;
 
 /// Which authored frames to take.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -162,7 +162,7 @@ pub fn plan(
                 folder.status_path().display()
             ));
         }
-        let source = if status == Some(crate::graph::store::FrameStatus::Verified) {
+        let source = if status == Some(super::store::FrameStatus::Verified) {
             TruthSource::Verified
         } else if opts.include_edited {
             TruthSource::Edited
@@ -491,7 +491,7 @@ fn collect_one(
 /// viewer checks them ([`Annotation::check_regions`]: origin, count and fingerprint). `f` is
 /// left as it was on an error.
 fn onto_recorded_regions(f: &mut PreparedFrame, a: &Annotation) -> Result<(), String> {
-    use crate::graph::annotation::{RegionBasis, RegionOrigin};
+    use super::{RegionBasis, RegionOrigin};
     let (w, h) = (f.frame.width(), f.frame.height());
     match &a.regions.origin {
         RegionOrigin::Labels => {
@@ -499,26 +499,10 @@ fn onto_recorded_regions(f: &mut PreparedFrame, a: &Annotation) -> Result<(), St
             a.check_regions(&basis).map_err(|e| e.to_string())
         }
         RegionOrigin::Automatic { settings } => {
-            let analysis =
-                crate::geometry::analyse(&f.frame, None, &crate::geometry::AlignConfig::default());
-            let geo = crate::regions::FrameGeometry {
-                cloud: &analysis.cloud,
-                normals: &analysis.normals,
-                alignment: &analysis.alignment,
-            };
-            let regions = crate::regions::segment::automatic_regions(
-                &f.frame,
-                &geo,
-                settings,
-                &crate::regions::RegionConfig::default(),
-            );
-            let basis = RegionBasis::of(a.regions.origin.clone(), &regions, w, h);
+            let automatic = f.automatic_regions(settings);
+            let basis = RegionBasis::of(a.regions.origin.clone(), &automatic.regions, w, h);
             a.check_regions(&basis).map_err(|e| e.to_string())?;
-            f.use_detected(crate::pipeline::DetectedFrame {
-                analysis,
-                regions,
-                warnings: Vec::new(),
-            });
+            f.use_detected(automatic);
             Ok(())
         }
         RegionOrigin::Detections { .. } => Err(format!(
@@ -526,21 +510,6 @@ fn onto_recorded_regions(f: &mut PreparedFrame, a: &Annotation) -> Result<(), St
             a.regions.origin
         )),
     }
-}
-
-/// What an annotation-trained model set records of its training data.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct AnnotationRecord {
-    /// The annotation folder, as given.
-    pub folder: String,
-    /// Whether edited, unverified frames were taken.
-    pub include_edited: bool,
-    /// Names of the frames trained on by truth source, and counts of those skipped.
-    pub verified: Vec<String>,
-    pub edited: Vec<String>,
-    pub dataset_frames: usize,
-    pub skipped_frames: usize,
-    pub warnings: usize,
 }
 
 /// A model set trained from an annotation folder and its dataset.
@@ -562,7 +531,7 @@ impl AnnotationTraining {
 }
 
 /// Trains every model of `cfg.kinds` from `dataset` with the annotation folder's authored
-/// frames overriding the dataset's truth (the held-out split: [`super::is_held_out`] by frame
+/// frames overriding the dataset's truth (the held-out split: [`crate::learn::is_held_out`] by frame
 /// index). Safe to call off the UI thread: `progress` is called as frames are read and when
 /// fitting starts and ends; once `cancel` is set it stops with [`LearnError::Cancelled`]
 /// between frames or before the fit.
@@ -601,7 +570,7 @@ pub fn train_from_annotations(
     let t = Instant::now();
     // A fit that fails carries the folder's warnings: the run ends with the error, and a
     // stray or broken file may be why.
-    let mut models = train_all(&samples, super::is_held_out, cfg).map_err(|e| {
+    let mut models = train_all(&samples, crate::learn::is_held_out, cfg).map_err(|e| {
         if report.warnings.is_empty() {
             e
         } else {
@@ -643,51 +612,4 @@ pub fn train_from_annotations(
         samples_seconds,
         fit_seconds,
     })
-}
-
-/// A simulated annotator for the annotation loop's experiment: starting from the annotation
-/// inference gives a frame ([`Annotation::from_inference`]), it fixes every wrong supporter,
-/// support type and class (and the scene type) to the frame's ground truth, through the
-/// viewer's edits, and marks the frame verified. Returns the annotation and the corrections
-/// it took ([`AnnotationStats::corrections`]). Regions without a true supporter keep theirs.
-pub fn simulate_annotator(
-    f: &PreparedFrame,
-    inference: &crate::support::energy::FrameInference,
-) -> Result<(Annotation, crate::graph::store::AnnotationStats), crate::graph::annotation::EditError>
-{
-    use crate::graph::annotation::Edit;
-    use crate::regions::truth::RegionSupporter;
-    let cl = ClassList::builtin();
-    let inferred = Annotation::from_inference(&f.frame, &f.regions, inference);
-    let mut a = inferred.clone();
-    for (k, r) in f.regions.iter().enumerate() {
-        let Some(o) = a.objects.get(k) else { continue };
-        let truth = f
-            .supporters
-            .get(k)
-            .copied()
-            .unwrap_or(RegionSupporter::Unknown);
-        if truth != RegionSupporter::Unknown && o.supporter != truth {
-            a.apply(&Edit::SetSupporter {
-                object: k,
-                supporter: truth,
-            })?;
-        }
-        if r.class != 0 && a.objects[k].class != r.class {
-            a.apply(&Edit::SetClass {
-                object: k,
-                class: r.class,
-            })?;
-        }
-    }
-    if let Some(s) = f.frame.scene_type.and_then(|s| cl.scene_types.get(s))
-        && a.scene_type != *s
-    {
-        a.apply(&Edit::SetSceneType {
-            scene_type: s.clone(),
-        })?;
-    }
-    a.apply(&Edit::SetVerified { verified: true })?;
-    let stats = crate::graph::store::AnnotationStats::corrections(&inferred, &a);
-    Ok((a, stats))
 }

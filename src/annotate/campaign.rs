@@ -11,8 +11,9 @@ use serde::Serialize;
 use crate::eval::SupportScore;
 use crate::eval::compare::{CompareConfig, compare, ground_truth_problems};
 
-use super::file::GraphError;
-use super::model::SceneGraph;
+use crate::graph::file::GraphError;
+use crate::graph::model::SceneGraph;
+
 use super::store::{AnnotationFolder, FrameStatus};
 
 /// A folder's campaign so far.
@@ -146,7 +147,7 @@ fn graphs_by_name(dir: &Path) -> Result<(BTreeMap<String, SceneGraph>, Vec<Strin
     let mut out = BTreeMap::new();
     let mut bad = Vec::new();
     for p in paths {
-        match super::file::load(&p) {
+        match crate::graph::file::load(&p) {
             Ok(g) => {
                 if out.contains_key(&g.frame.name) {
                     bad.push(format!(

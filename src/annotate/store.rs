@@ -9,9 +9,10 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::annotation::{ANNOTATION_FORMAT, ANNOTATION_VERSION, Annotation};
-use super::file::{GraphError, to_json};
-use super::model::SceneGraph;
+use crate::graph::file::{GraphError, to_json};
+use crate::graph::model::SceneGraph;
+
+use super::model::{ANNOTATION_FORMAT, ANNOTATION_VERSION, Annotation};
 
 /// Writes a whole file (the store's only way to write).
 pub trait FileWriter: Send + Sync {
@@ -309,7 +310,7 @@ impl AnnotationFolder {
             })
             .collect();
         paths.sort();
-        paths.iter().map(|p| super::file::load(p)).collect()
+        paths.iter().map(|p| crate::graph::file::load(p)).collect()
     }
 }
 
