@@ -640,3 +640,76 @@ fn a_version_1_file_reads_as_label_regions_unfingerprinted() {
 fn obj_version(json: &mut serde_json::Value, v: u32) {
     json["version"] = v.into();
 }
+
+/// NYUv2's second supporters (the graph's `other_supports`) stay through edits of the
+/// object, follow merges, go with a deleted supporter, and are saved (issue 37, 9).
+#[test]
+fn further_supporters_are_kept_through_edits_and_saved() {
+    let models = Models::shipped().unwrap();
+    let f = frame(6101);
+    let (obj, sup) = supported_object(&inferred(&f, &models));
+    // A third object as the further supporter of `obj`, and the object's own supporter,
+    // which is no further one.
+    let third = (0..f.regions.len())
+        .find(|&k| k != obj && k != sup)
+        .unwrap();
+    let further = RegionSupporter::Region {
+        region: third,
+        support_type: SupportType::Behind,
+    };
+    let mut a =
+        inferred(&f, &models).with_other_supporters(&[(obj, further), (obj, a_supporter(sup))]);
+    assert_eq!(a.objects[obj].other_supporters, vec![further]);
+    let edge_count = |a: &Annotation| {
+        let d = a.derive(&f.frame, &f.analysis, &f.regions);
+        a.graph(&f.analysis, &d, &GraphConfig::default())
+            .other_supports
+            .len()
+    };
+    assert_eq!(edge_count(&a), 1);
+    // Editing the object's class and colour keeps it; so does a save and a read.
+    let cl = ClassList::builtin();
+    a.apply(&Edit::SetClass {
+        object: obj,
+        class: cl.working_id("box").unwrap(),
+    })
+    .unwrap();
+    let text = serde_json::to_string(&a).unwrap();
+    assert!(text.contains("other_supporters"), "{text}");
+    let read: Annotation = serde_json::from_str(&text).unwrap();
+    assert_eq!(read.objects[obj].other_supporters, vec![further]);
+    assert_eq!(edge_count(&read), 1);
+    // Merged into another object, the further supporter is that object.
+    let mut merged = read.clone();
+    let into = (0..f.regions.len())
+        .find(|&k| k != obj && k != sup && k != third)
+        .unwrap();
+    merged.apply(&Edit::Merge { into, from: third }).unwrap();
+    assert_eq!(
+        merged.objects[obj].other_supporters,
+        vec![RegionSupporter::Region {
+            region: into,
+            support_type: SupportType::Behind
+        }]
+    );
+    // Made the supporter, it is no longer a further one; deleted, it goes.
+    let mut chosen = read.clone();
+    chosen
+        .apply(&Edit::SetSupporter {
+            object: obj,
+            supporter: further,
+        })
+        .unwrap();
+    assert!(chosen.objects[obj].other_supporters.is_empty());
+    let mut deleted = read;
+    deleted.apply(&Edit::Delete { object: third }).unwrap();
+    assert!(deleted.objects[obj].other_supporters.is_empty());
+    assert_eq!(edge_count(&deleted), 0);
+}
+
+fn a_supporter(region: usize) -> RegionSupporter {
+    RegionSupporter::Region {
+        region,
+        support_type: SupportType::Below,
+    }
+}

@@ -5,7 +5,7 @@
 use crate::frame::Frame;
 use crate::frame::classes::ClassList;
 use crate::geometry::FrameAnalysis;
-use crate::graph::build::{GraphConfig, build_graph, objects_from_regions};
+use crate::graph::build::{GraphConfig, build_graph, objects_from_regions, other_supports};
 use crate::graph::model::{Provenance, RelationEdge, SceneGraph};
 use crate::regions::truth::RegionSupporter;
 use crate::regions::{FrameGeometry, Region, RegionConfig, RegionSource, build_region, finish};
@@ -41,6 +41,7 @@ impl Annotation {
                     class: ri.map_or(r.class, |x| x.class),
                     colour: ri.map(|x| x.colour.clone()).filter(|c| !c.is_empty()),
                     supporter: ri.map_or(RegionSupporter::Unknown, |x| x.supporter),
+                    other_supporters: Vec::new(),
                     class_held: false,
                     supporter_held: false,
                     deleted: false,
@@ -92,6 +93,7 @@ impl Annotation {
                     .get(r.id)
                     .copied()
                     .unwrap_or(RegionSupporter::Unknown),
+                other_supporters: Vec::new(),
                 class_held: false,
                 supporter_held: false,
                 deleted: false,
@@ -108,6 +110,26 @@ impl Annotation {
             objects,
             Provenance::default(),
         )
+    }
+
+    /// The annotation with the dataset's further supporters of its regions (NYUv2's second
+    /// supporters, [`crate::regions::PreparedFrame::alternatives`]: (region, supporter) over
+    /// the regions it started from, one object per region), each object's own supporter left
+    /// out.
+    #[must_use]
+    pub fn with_other_supporters(mut self, alternatives: &[(usize, RegionSupporter)]) -> Self {
+        for &(region, s) in alternatives {
+            let Some(o) = self.objects.get_mut(region) else {
+                continue;
+            };
+            if o.parts != [region] || o.supporter.same_target(&s) {
+                continue;
+            }
+            if !o.other_supporters.iter().any(|x| x.same_target(&s)) {
+                o.other_supporters.push(s);
+            }
+        }
+        self
     }
 
     /// The regions the objects stand for: an object of one region keeps it as it is; merged,
@@ -273,6 +295,27 @@ impl Annotation {
             &analysis.alignment,
         );
         let mut g = build_graph(self.frame.clone(), &self.scene_type, &objects, cfg);
+        // The further supporters, over the derived regions as the supporters are.
+        let alternatives: Vec<(usize, RegionSupporter)> = self
+            .live_objects()
+            .filter_map(|(k, o)| Some((d.region_of.get(k).copied().flatten()?, o)))
+            .flat_map(|(r, o)| {
+                o.other_supporters.iter().filter_map(move |s| {
+                    let s = match *s {
+                        RegionSupporter::Region {
+                            region,
+                            support_type,
+                        } => RegionSupporter::Region {
+                            region: d.region_of.get(region).copied().flatten()?,
+                            support_type,
+                        },
+                        s => s,
+                    };
+                    Some((r, s))
+                })
+            })
+            .collect();
+        g.other_supports = other_supports(&g, &alternatives);
         let vertex_of_object = |o: usize| {
             let r = d.region_of.get(o).copied().flatten()?;
             g.vertices

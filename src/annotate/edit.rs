@@ -130,6 +130,8 @@ impl Annotation {
                 let o = self.live_mut(*object)?;
                 o.supporter = *supporter;
                 o.supporter_held = true;
+                // A further supporter made the supporter is no longer a further one.
+                o.other_supporters.retain(|s| !s.same_target(supporter));
             }
             Edit::FlipSupportType { object } => {
                 let o = self.live_mut(*object)?;
@@ -172,6 +174,7 @@ impl Annotation {
                     class: *class,
                     colour: None,
                     supporter: RegionSupporter::Unknown,
+                    other_supporters: Vec::new(),
                     class_held: true,
                     supporter_held: false,
                     deleted: false,
@@ -187,6 +190,9 @@ impl Annotation {
                     {
                         o.supporter = RegionSupporter::Unknown;
                     }
+                    o.other_supporters.retain(
+                        |s| !matches!(s, RegionSupporter::Region { region, .. } if region == object),
+                    );
                 }
                 self.relations
                     .retain(|r| r.subject != *object && r.object != *object);
@@ -204,6 +210,7 @@ impl Annotation {
                 if target.drawn_box.is_none() {
                     target.drawn_box = taken.drawn_box;
                 }
+                target.other_supporters.extend(taken.other_supporters);
                 // The parts of two objects never share a pixel, so the union of what each
                 // took and gave away is what the merged object took and gave away.
                 for (mine, theirs) in [
@@ -233,6 +240,30 @@ impl Annotation {
                             }
                         };
                     }
+                    // Further supporters follow the merge too; none is the object itself,
+                    // its own supporter or named twice.
+                    let mut others: Vec<RegionSupporter> = Vec::new();
+                    for s in std::mem::take(&mut o.other_supporters) {
+                        let s = match s {
+                            RegionSupporter::Region {
+                                region,
+                                support_type,
+                            } if region == *from => RegionSupporter::Region {
+                                region: *into,
+                                support_type,
+                            },
+                            s => s,
+                        };
+                        let own =
+                            matches!(s, RegionSupporter::Region { region, .. } if region == k);
+                        if !own
+                            && !o.supporter.same_target(&s)
+                            && !others.iter().any(|x| x.same_target(&s))
+                        {
+                            others.push(s);
+                        }
+                    }
+                    o.other_supporters = others;
                 }
                 self.relations
                     .retain(|r| r.subject != *from && r.object != *from);

@@ -182,6 +182,10 @@ pub struct AnnotatedObject {
     pub colour: Option<String>,
     /// The supporter; `Region { region }` names another object by its index here.
     pub supporter: RegionSupporter,
+    /// Further supporters the dataset names (NYUv2's second supporters), as `supporter`
+    /// names objects: kept through edits and saved, the graph's `other_supports`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub other_supporters: Vec<RegionSupporter>,
     /// The annotator set the class (held fixed when inference runs again).
     #[serde(default)]
     pub class_held: bool,

@@ -120,6 +120,8 @@ impl Annotation {
                     .filter(|p| !new_set.contains(p))
                     .collect();
                 let mut part = self.objects[*object].clone();
+                // The dataset named further supporters for the object, not for the new piece.
+                part.other_supporters = Vec::new();
                 part.parts = Vec::new();
                 part.drawn_box = None;
                 part.added = to_runs(&new);

@@ -249,11 +249,13 @@ impl ViewerApp {
         }
         let a = match &r.inference {
             Some(inf) => {
-                let mut a = Annotation::from_inference(&r.frame, &r.base_regions, inf);
+                let mut a = Annotation::from_inference(&r.frame, &r.base_regions, inf)
+                    .with_other_supporters(&r.truth_alternatives);
                 a.provenance.models.clone_from(&r.inferred_with);
                 a
             }
-            None => Annotation::from_regions(&r.frame, &r.base_regions, &r.truth, &r.truth_colours),
+            None => Annotation::from_regions(&r.frame, &r.base_regions, &r.truth, &r.truth_colours)
+                .with_other_supporters(&r.truth_alternatives),
         };
         (a.on_regions(r.basis.clone()), false, refused)
     }

@@ -68,8 +68,10 @@ impl ViewerApp {
     /// corrections are counted against.
     pub(super) fn initial_annotation(r: &FrameResult) -> Annotation {
         match &r.inference {
-            Some(inf) => Annotation::from_inference(&r.frame, &r.base_regions, inf),
-            None => Annotation::from_regions(&r.frame, &r.base_regions, &r.truth, &r.truth_colours),
+            Some(inf) => Annotation::from_inference(&r.frame, &r.base_regions, inf)
+                .with_other_supporters(&r.truth_alternatives),
+            None => Annotation::from_regions(&r.frame, &r.base_regions, &r.truth, &r.truth_colours)
+                .with_other_supporters(&r.truth_alternatives),
         }
     }
 

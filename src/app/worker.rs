@@ -39,6 +39,9 @@ pub struct FrameResult {
     pub graph: Option<SceneGraph>,
     /// The dataset's ground truth over the base regions.
     pub truth: Vec<RegionSupporter>,
+    /// The dataset's further supporters over the base regions (NYUv2's second supporters):
+    /// (region, supporter).
+    pub truth_alternatives: Vec<(usize, RegionSupporter)>,
     /// The dataset's support rows that cannot be right for the frame (a cycle, a floor with
     /// a supporter), left out of its truth ([`support_graph::frame::support::check_rows`]).
     pub truth_problems: Vec<String>,
@@ -508,6 +511,7 @@ pub(super) fn load(
         index,
         camera_height: f.analysis.alignment.camera_height,
         truth: f.supporters.clone(),
+        truth_alternatives: f.alternatives.clone(),
         truth_problems: annotated.unwrap_or_default(),
         class_guesses: models.map_or_else(Vec::new, |m| class_guesses(m, &f)),
         truth_colours,

@@ -448,7 +448,11 @@ pub fn from_truth(f: &crate::regions::PreparedFrame, cfg: &GraphConfig) -> Scene
 
 /// The graph's edges for further ground-truth supporters of regions ([`SceneGraph::other_supports`]):
 /// region ids become vertex ids; a supporter without a vertex is left out.
-fn other_supports(g: &SceneGraph, alternatives: &[(usize, RegionSupporter)]) -> Vec<SupportEdge> {
+#[must_use]
+pub fn other_supports(
+    g: &SceneGraph,
+    alternatives: &[(usize, RegionSupporter)],
+) -> Vec<SupportEdge> {
     let vertex_of = |r: usize| {
         g.vertices
             .iter()
