@@ -64,15 +64,15 @@ impl DatasetPanel {
         }
     }
 
-    /// The panel over `frames` in the order given; `unsaved(index)` says whether a frame has
-    /// unsaved edits, `doubt(index)` the confidence shown beside it (in doubt order). Returns
-    /// the frame clicked, to open.
+    /// The panel over `frames` in the order given; `unsaved(index)` is the status a frame's
+    /// unsaved edits will be saved with (shown with a `*`), `doubt(index)` the confidence
+    /// shown beside it (in doubt order). Returns the frame clicked, to open.
     pub fn ui(
         &self,
         ui: &mut egui::Ui,
         settings: &mut Settings,
         frames: &[FrameInfo],
-        unsaved: impl Fn(usize) -> bool,
+        unsaved: impl Fn(usize) -> Option<Status>,
         doubt: impl Fn(usize) -> Option<f64>,
     ) -> Option<UiCommand> {
         let cl = ClassList::builtin();
@@ -121,7 +121,11 @@ impl DatasetPanel {
                     .scene_type
                     .and_then(|s| cl.scene_types.get(s))
                     .map_or("-", String::as_str);
-                let mark = if unsaved(f.index) { " *" } else { "" };
+                // Verified or edited and not saved yet: what it will be, marked unsaved.
+                let (status, mark) = match unsaved(f.index) {
+                    Some(s) => (s, " *"),
+                    None => (status, ""),
+                };
                 let doubt = doubt(f.index).map_or_else(String::new, |c| {
                     format!("  {}", super::confidence_view::percent(c))
                 });

@@ -8,8 +8,9 @@
 //! [`cloud_view`], [`graph_view`] and [`compare`] mode), [`windows`] (class list, shortcuts,
 //! recovery). [`ViewerApp`] holds the session's state: its options ([`settings`]), the open
 //! frame with its editor ([`open_frame`]), how it is viewed ([`view_state`]), the dataset,
-//! the unsaved annotations and the model sets; [`dispatch`] is where commands take effect, [`commands`] lists them with their
-//! shortcuts, and [`frames`] follows a frame from the worker into the editor.
+//! the unsaved annotations and the model sets; [`dispatch`] is where commands take effect,
+//! [`commands`] lists them with their shortcuts, and [`frames`] follows a frame from the
+//! worker into the editor.
 
 pub mod adapter;
 mod automatic;
@@ -292,8 +293,18 @@ impl ViewerApp {
             .show(ui, |ui| {
                 let editor = self.open.editor.as_ref();
                 let pending = &self.pending;
+                // The status an unsaved annotation will be saved with.
                 let unsaved = |i: usize| {
-                    pending.contains_key(&i) || editor.is_some_and(|e| e.index == i && e.dirty)
+                    let a = pending.get(&i).or_else(|| {
+                        editor
+                            .filter(|e| e.index == i && e.dirty)
+                            .map(|e| &e.annotation)
+                    })?;
+                    Some(if a.provenance.verified {
+                        dataset_panel::Status::Verified
+                    } else {
+                        dataset_panel::Status::Edited
+                    })
                 };
                 let frames = self.panel_frames();
                 let doubts = self.panel_doubts();

@@ -350,10 +350,22 @@ fn statistics_are_written_after_an_edit_and_verify() {
         }),
     );
     std::thread::sleep(std::time::Duration::from_millis(300));
+    h.run();
+    // Edited, then verified, and not saved yet: the frame list says what the frame will be
+    // saved as, marked unsaved (it said "(inferred) *").
+    assert!(
+        h.query_by_label_contains("(edited) *").is_some(),
+        "the frame list does not show the unsaved edit"
+    );
     h.key_press(egui::Key::V);
     h.run();
+    assert!(
+        h.query_by_label_contains("(verified) *").is_some(),
+        "the frame list does not show the unsaved verification"
+    );
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
     h.run();
+    assert!(h.query_by_label_contains("(verified) *").is_none());
     let open_for = t.elapsed().as_secs_f64();
     let records = support_graph::annotate::store::AnnotationFolder::new(&dir)
         .records()
