@@ -80,15 +80,27 @@ impl ViewerApp {
             return Vec::new();
         };
         let inferred = r.inference.as_ref();
+        let again = ed.current_reinference();
         (0..r.regions.len())
             .map(|k| {
                 let o = ed.annotation.objects.get(ed.object_of(k)?)?;
-                if o.supporter_held || o.drawn_box.is_some() {
+                if o.supporter_held {
                     return None;
                 }
+                // Inference again over the regions as they are now (Ctrl+I, or after an
+                // edit): every object's own confidence.
+                if let Some(again) = again {
+                    let ri = again.regions.iter().find(|x| x.region == k)?;
+                    return ri.confidence.map(|c| c.probability);
+                }
+                // Else the inference the frame loaded with, for objects still made of one
+                // loaded region as it was: not a drawn, merged, cut or brushed one.
                 let [b] = o.parts.as_slice() else {
                     return None;
                 };
+                if o.drawn_box.is_some() || !o.added.is_empty() || !o.removed.is_empty() {
+                    return None;
+                }
                 let ri = inferred?.regions.iter().find(|x| x.region == *b)?;
                 ri.confidence.map(|c| c.probability)
             })
@@ -107,11 +119,18 @@ impl ViewerApp {
             return;
         };
         let confidence = self.shown_confidence();
-        let order: Vec<usize> = region_order(inf)
-            .into_iter()
-            .filter_map(|b| ed.region_of(ed.object_of_base(b)?))
-            .filter(|&k| confidence.get(k).copied().flatten().is_some())
-            .collect();
+        // Over the regions as they are now where inference ran again since the last change,
+        // else over the loaded regions, mapped to the objects they became.
+        let order: Vec<usize> = match ed.current_reinference() {
+            Some(again) => region_order(again),
+            None => region_order(inf)
+                .into_iter()
+                .filter_map(|b| ed.region_of(ed.object_of_base(b)?))
+                .collect(),
+        }
+        .into_iter()
+        .filter(|&k| confidence.get(k).copied().flatten().is_some())
+        .collect();
         if order.is_empty() {
             self.tell("no object with a confidence left (the annotator set every supporter)");
             return;

@@ -36,6 +36,9 @@ pub struct Editor {
     /// Why the frame's saved annotation was not attached (it was made on other regions):
     /// saving and autosaving this frame are refused, so that the file stays as it is.
     pub refused: Option<String>,
+    /// The last inference again over the derived regions, with the generation it was taken
+    /// at: its confidences are the rings' while nothing changed since.
+    pub reinferred: Option<(u64, FrameInference)>,
 }
 
 impl Editor {
@@ -63,6 +66,7 @@ impl Editor {
             generation: 0,
             edit_ms: 0.0,
             refused: None,
+            reinferred: None,
         };
         e.refresh(r);
         e
@@ -185,6 +189,17 @@ impl Editor {
             }
             self.changed(r);
         }
+        self.reinferred = Some((self.generation, inference.clone()));
+    }
+
+    /// The inference again over the derived regions as they are now, if one was taken since
+    /// the last change.
+    #[must_use]
+    pub fn current_reinference(&self) -> Option<&FrameInference> {
+        self.reinferred
+            .as_ref()
+            .filter(|(g, _)| *g == self.generation)
+            .map(|(_, i)| i)
     }
 
     /// The derived regions as inference sees them under `classes`: with classes inferred,

@@ -534,3 +534,74 @@ fn a_set_nothing_measures_is_refused_and_the_choice_persists() {
     assert!(notice.text.contains("did not load"), "{}", notice.text);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Confidence rings (issue 37, 9): an object whose pixels the brush changed has no ring from
+/// the inference the frame loaded with (that was over its old pixels); inference again
+/// (Ctrl+I) gives every object its ring over the regions as they are now.
+#[test]
+fn rings_follow_inference_again_and_leave_out_a_brushed_object() {
+    let dir = folder("rings");
+    let mut h = open_frame_3(&dir);
+    h.state_mut().settings.reinfer_on_edit = false;
+    let (obj, _) = supported_and_wall(h.state());
+    assert!(
+        h.state()
+            .shown_confidence()
+            .get(obj)
+            .copied()
+            .flatten()
+            .is_some(),
+        "no ring on the object as loaded"
+    );
+    let object = h
+        .state()
+        .open
+        .editor
+        .as_ref()
+        .unwrap()
+        .object_of(obj)
+        .unwrap();
+    let b = h.state().open.current.as_ref().unwrap().regions[obj].bbox;
+    let y = f64::midpoint(b.y0, b.y1);
+    let stroke = vec![[b.x0 - 4.0, y], [b.x1 + 4.0, y]];
+    {
+        let app = h.state_mut();
+        let (Some(ed), Some(r)) = (app.open.editor.as_mut(), app.open.current.as_mut()) else {
+            panic!("no open frame");
+        };
+        ed.pixel_edit(
+            &support_graph::annotate::PixelEdit::Paint {
+                object,
+                stroke,
+                radius: 4.0,
+            },
+            r,
+        )
+        .unwrap();
+    }
+    h.run();
+    let ed = h.state().open.editor.as_ref().unwrap();
+    assert!(
+        !ed.annotation.objects[object].added.is_empty(),
+        "the stroke took no pixel"
+    );
+    let k = ed.region_of(object).unwrap();
+    assert_eq!(
+        h.state().shown_confidence().get(k).copied().flatten(),
+        None,
+        "a brushed object kept the ring of its loaded region"
+    );
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::I);
+    wait_until(&mut h, |a| {
+        a.open
+            .editor
+            .as_ref()
+            .is_some_and(|e| e.current_reinference().is_some())
+    });
+    let rings = h.state().shown_confidence();
+    assert!(
+        rings.get(k).copied().flatten().is_some(),
+        "no ring on the brushed object after inference again"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
