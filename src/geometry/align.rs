@@ -560,50 +560,7 @@ impl ScoreSet {
     /// directions within the cut (|d_i . m| >= `cut`), K = exp(-2 (1 - |d_i . m|) / h^2), with
     /// the count of those directions.
     fn mean_shift_step(&self, m: &Vector3<f64>, cut: f64, h2: f64) -> (Vector3<f64>, usize) {
-        let (mx, my, mz) = (m.x, m.y, m.z);
-        let inv = 2.0 / h2;
-        let (mut ax, mut ay, mut az) = (Lanes::default(), Lanes::default(), Lanes::default());
-        let mut count = 0_usize;
-        let (mut wx, mut wy, mut wz) = ([0.0_f64; BLOCK], [0.0_f64; BLOCK], [0.0_f64; BLOCK]);
-        for start in (0..self.len()).step_by(BLOCK) {
-            let end = (start + BLOCK).min(self.len());
-            let (x, y, z) = (
-                &self.x[start..end],
-                &self.y[start..end],
-                &self.z[start..end],
-            );
-            let (wx, wy, wz) = (
-                &mut wx[..end - start],
-                &mut wy[..end - start],
-                &mut wz[..end - start],
-            );
-            for (((((ox, oy), oz), &x), &y), &z) in wx
-                .iter_mut()
-                .zip(wy.iter_mut())
-                .zip(wz.iter_mut())
-                .zip(x)
-                .zip(y)
-                .zip(z)
-            {
-                let c = mx * x + my * y + mz * z;
-                let a = c.abs();
-                let w = exp_neg(-(1.0 - a) * inv);
-                let w = if a >= cut { w.copysign(c) } else { 0.0 };
-                *ox = w * x;
-                *oy = w * y;
-                *oz = w * z;
-            }
-            count += x
-                .iter()
-                .zip(y)
-                .zip(z)
-                .filter(|&((&x, &y), &z)| (mx * x + my * y + mz * z).abs() >= cut)
-                .count();
-            ax.add(wx);
-            ay.add(wy);
-            az.add(wz);
-        }
-        (Vector3::new(ax.total(), ay.total(), az.total()), count)
+        mean_shift_step(self, m, cut, h2)
     }
 
     /// sum_i exp(-(d_i . v)^2 / sigma^2 + bonus_i), with `inv` = 1 / sigma^2. Terms below e^-36
@@ -612,6 +569,54 @@ impl ScoreSet {
     fn kernel_sum(&self, v: &Vector3<f64>, inv: f64) -> f64 {
         kernel_sum(self, v, inv)
     }
+}
+
+/// [`ScoreSet::mean_shift_step`].
+// Runs with AVX2 and FMA where the CPU has them (the same answers: no operation is fused).
+#[multiversion::multiversion(targets(
+    "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
+))]
+fn mean_shift_step(set: &ScoreSet, m: &Vector3<f64>, cut: f64, h2: f64) -> (Vector3<f64>, usize) {
+    let (mx, my, mz) = (m.x, m.y, m.z);
+    let inv = 2.0 / h2;
+    let (mut ax, mut ay, mut az) = (Lanes::default(), Lanes::default(), Lanes::default());
+    let mut count = 0_usize;
+    let (mut wx, mut wy, mut wz) = ([0.0_f64; BLOCK], [0.0_f64; BLOCK], [0.0_f64; BLOCK]);
+    for start in (0..set.len()).step_by(BLOCK) {
+        let end = (start + BLOCK).min(set.len());
+        let (x, y, z) = (&set.x[start..end], &set.y[start..end], &set.z[start..end]);
+        let (wx, wy, wz) = (
+            &mut wx[..end - start],
+            &mut wy[..end - start],
+            &mut wz[..end - start],
+        );
+        for (((((ox, oy), oz), &x), &y), &z) in wx
+            .iter_mut()
+            .zip(wy.iter_mut())
+            .zip(wz.iter_mut())
+            .zip(x)
+            .zip(y)
+            .zip(z)
+        {
+            let c = mx * x + my * y + mz * z;
+            let a = c.abs();
+            let w = exp_neg(-(1.0 - a) * inv);
+            let w = if a >= cut { w.copysign(c) } else { 0.0 };
+            *ox = w * x;
+            *oy = w * y;
+            *oz = w * z;
+        }
+        count += x
+            .iter()
+            .zip(y)
+            .zip(z)
+            .filter(|&((&x, &y), &z)| (mx * x + my * y + mz * z).abs() >= cut)
+            .count();
+        ax.add(wx);
+        ay.add(wy);
+        az.add(wz);
+    }
+    (Vector3::new(ax.total(), ay.total(), az.total()), count)
 }
 
 /// [`ScoreSet::kernel_sum`].
@@ -652,6 +657,9 @@ const BLOCK: usize = 64;
 struct Lanes([f64; 4]);
 
 impl Lanes {
+    // Inlined into the multiversioned kernels, as `exp_neg`.
+    #[inline(always)]
+    #[allow(clippy::inline_always)]
     fn add(&mut self, values: &[f64]) {
         let mut chunks = values.chunks_exact(4);
         for c in &mut chunks {
@@ -664,6 +672,8 @@ impl Lanes {
         }
     }
 
+    #[inline(always)]
+    #[allow(clippy::inline_always)]
     fn total(&self) -> f64 {
         (self.0[0] + self.0[1]) + (self.0[2] + self.0[3])
     }
@@ -673,7 +683,10 @@ impl Lanes {
 /// under 1e-14: x = k ln 2 + r with |r| <= ln 2 / 2, e^r by its Taylor polynomial of degree
 /// 11, 2^k by building the float's exponent. Plain arithmetic that the compiler vectorises,
 /// unlike a call to the system's exp.
-#[inline]
+// Inlined into its multiversioned caller, so that it is compiled for the caller's
+// instruction set too (a call out would run the baseline's code).
+#[inline(always)]
+#[allow(clippy::inline_always)]
 fn exp_neg(x: f64) -> f64 {
     // 1.5 * 2^52: adding it rounds to an integer held in the low bits of the mantissa.
     const SHIFT: f64 = 6_755_399_441_055_744.0;

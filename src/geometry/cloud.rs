@@ -24,16 +24,24 @@ impl PointCloud {
         let (ifx, ify) = (1.0 / k.fx, 1.0 / k.fy);
         // x / z of each column, once per column (the same f64 product, rounded to f32).
         let xs: Vec<f32> = (0..w).map(|u| ((u as f64 - k.cx) * ifx) as f32).collect();
-        let mut points = Vec::with_capacity(w * h);
-        for (v, row) in depth.metres.chunks_exact(w.max(1)).take(h).enumerate() {
+        // Written in place by plain loops in this function's body, so that all of it is
+        // compiled for the chosen instruction set (no call out to generic code).
+        let rows = depth.metres.len() / w.max(1);
+        let mut points = vec![[0.0_f32; 3]; w * h.min(rows)];
+        for (v, (out, row)) in points
+            .chunks_exact_mut(w.max(1))
+            .zip(depth.metres.chunks_exact(w.max(1)))
+            .enumerate()
+        {
             let yk = ((v as f64 - k.cy) * ify) as f32;
-            points.extend(row.iter().zip(&xs).map(|(&z, &xk)| {
-                if z.is_finite() && z > 0.0 {
+            // A select, not a branch, so that the loop vectorises.
+            for ((p, &z), &xk) in out.iter_mut().zip(row).zip(&xs) {
+                *p = if z.is_finite() && z > 0.0 {
                     [xk * z, yk * z, z]
                 } else {
                     [f32::NAN; 3]
-                }
-            }));
+                };
+            }
         }
         PointCloud {
             width: depth.width,

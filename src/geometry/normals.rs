@@ -18,44 +18,16 @@ pub struct Normals {
 /// (row-major). The box sums run along rows, then along columns over whole rows, so that both
 /// passes are plain slice arithmetic the compiler vectorises; the row sums are kept for the
 /// last 2s+1 rows only (a ring of rows), which stays in the cache.
+// Inlined into its multiversioned caller, so that it is compiled for the caller's
+// instruction set too (a call out would run the baseline's code).
+#[inline(always)]
+#[allow(clippy::inline_always)]
 fn smoothed(cloud: &PointCloud, s: usize, min_count: f32) -> [Vec<f32>; 3] {
     let (w, h) = (cloud.width as usize, cloud.height as usize);
     let k = 2 * s + 1;
     // The row sums of x, y, z and the count of rows v - s..=v + s, row v in slot v % k.
     let mut ring: [Vec<f32>; 4] = std::array::from_fn(|_| vec![0.0_f32; k * w]);
     let mut line: [Vec<f32>; 4] = std::array::from_fn(|_| vec![0.0_f32; w]);
-    let mut row_sums = |v: usize, ring: &mut [Vec<f32>; 4]| {
-        let src = &cloud.points[v * w..(v + 1) * w];
-        let [lx, ly, lz, ln] = &mut line;
-        for ((((p, x), y), z), n) in src
-            .iter()
-            .zip(lx.iter_mut())
-            .zip(ly.iter_mut())
-            .zip(lz.iter_mut())
-            .zip(ln.iter_mut())
-        {
-            let ok = p[2].is_finite();
-            *x = if ok { p[0] } else { 0.0 };
-            *y = if ok { p[1] } else { 0.0 };
-            *z = if ok { p[2] } else { 0.0 };
-            *n = if ok { 1.0 } else { 0.0 };
-        }
-        let slot = v % k;
-        for (plane, l) in ring.iter_mut().zip(&line) {
-            row_box_sum(l, s, &mut plane[slot * w..(slot + 1) * w]);
-        }
-    };
-    // Output row v is the sum of the row sums of rows v-s..=v+s (clipped), added from the
-    // top down.
-    let column_sum = |ring: &[f32], v0: usize, v1: usize, o: &mut [f32]| {
-        let row = |r: usize| &ring[(r % k) * w..(r % k + 1) * w];
-        o.copy_from_slice(row(v0));
-        for r in v0 + 1..v1 {
-            for (a, b) in o.iter_mut().zip(row(r)) {
-                *a += b;
-            }
-        }
-    };
     let mut means: [Vec<f32>; 3] = std::array::from_fn(|_| vec![0.0_f32; w * h]);
     let mut sum = vec![0.0_f32; w];
     let mut count = vec![0.0_f32; w];
@@ -63,12 +35,12 @@ fn smoothed(cloud: &PointCloud, s: usize, min_count: f32) -> [Vec<f32>; 3] {
     for v in 0..h {
         let (v0, v1) = (v.saturating_sub(s), (v + s + 1).min(h));
         while filled < v1 {
-            row_sums(filled, &mut ring);
+            row_sums(cloud, filled, s, &mut line, &mut ring);
             filled += 1;
         }
-        column_sum(&ring[3], v0, v1, &mut count);
+        column_sum(&ring[3], w, k, v0..v1, &mut count);
         for (plane, mean) in ring.iter().zip(means.iter_mut()) {
-            column_sum(plane, v0, v1, &mut sum);
+            column_sum(plane, w, k, v0..v1, &mut sum);
             for ((m, &a), &n) in mean[v * w..(v + 1) * w].iter_mut().zip(&sum).zip(&count) {
                 *m = if n >= min_count { a / n } else { f32::NAN };
             }
@@ -77,7 +49,58 @@ fn smoothed(cloud: &PointCloud, s: usize, min_count: f32) -> [Vec<f32>; 3] {
     means
 }
 
+/// The row sums of x, y, z and the count of points of row `v` into the ring of rows, row v in
+/// slot v % (2s+1), with `line` as scratch space.
+#[inline(always)]
+#[allow(clippy::inline_always)]
+fn row_sums(
+    cloud: &PointCloud,
+    v: usize,
+    s: usize,
+    line: &mut [Vec<f32>; 4],
+    ring: &mut [Vec<f32>; 4],
+) {
+    let w = cloud.width as usize;
+    let k = 2 * s + 1;
+    let src = &cloud.points[v * w..(v + 1) * w];
+    let [lx, ly, lz, ln] = line;
+    for ((((p, x), y), z), n) in src
+        .iter()
+        .zip(lx.iter_mut())
+        .zip(ly.iter_mut())
+        .zip(lz.iter_mut())
+        .zip(ln.iter_mut())
+    {
+        let ok = p[2].is_finite();
+        *x = if ok { p[0] } else { 0.0 };
+        *y = if ok { p[1] } else { 0.0 };
+        *z = if ok { p[2] } else { 0.0 };
+        *n = if ok { 1.0 } else { 0.0 };
+    }
+    let slot = v % k;
+    for (plane, l) in ring.iter_mut().zip(line.iter()) {
+        row_box_sum(l, s, &mut plane[slot * w..(slot + 1) * w]);
+    }
+}
+
+/// Output row `o` as the sum of the ring's row sums of `rows` (clipped), added from the top
+/// down; the ring holds `k` rows of `w`, row r in slot r % k.
+#[inline(always)]
+#[allow(clippy::inline_always)]
+fn column_sum(ring: &[f32], w: usize, k: usize, rows: std::ops::Range<usize>, o: &mut [f32]) {
+    let first = (rows.start % k) * w;
+    o.copy_from_slice(&ring[first..first + w]);
+    for r in rows.start + 1..rows.end {
+        let at = (r % k) * w;
+        for (a, b) in o.iter_mut().zip(&ring[at..at + w]) {
+            *a += b;
+        }
+    }
+}
+
 /// `out[u]` = sum of `line[u-s..=u+s]`, clipped to the line.
+#[inline(always)]
+#[allow(clippy::inline_always)]
 fn row_box_sum(line: &[f32], s: usize, out: &mut [f32]) {
     let w = line.len();
     for (u, o) in out.iter_mut().enumerate() {
@@ -114,6 +137,10 @@ struct RowInputs<'a> {
 /// axis is the central difference of the smoothed points either side, or the one-sided one
 /// where a depth edge cuts one side off; NaN where both sides are cut off, where the pixel or
 /// its smoothed point is missing, or where the tangents are parallel.
+// Inlined into its multiversioned caller, so that it is compiled for the caller's
+// instruction set too (a call out would run the baseline's code).
+#[inline(always)]
+#[allow(clippy::inline_always)]
 fn normal_row(inp: &RowInputs, nx: &mut [f32], ny: &mut [f32], nz: &mut [f32]) {
     let span = nx.len().min(ny.len()).min(nz.len());
     let [cx, cy, cz] = inp.centre.map(|p| &p[..span]);
