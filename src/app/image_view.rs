@@ -3,11 +3,12 @@
 //! supported region to its supporter (green from below, blue from behind, a cross for a
 //! hidden supporter), as in the paper's figures.
 
-use egui::{Align2, Color32, FontId, Pos2, Rect, Sense, Stroke, StrokeKind, TextureHandle, Vec2};
+use egui::{Color32, FontId, Pos2, Rect, Sense, Stroke, StrokeKind, TextureHandle, Vec2};
 use support_graph::frame::colour::class_colour;
 use support_graph::frame::support::SupportType;
 use support_graph::regions::truth::RegionSupporter;
 
+use super::labels::{self, LabelRequest, PlacedLabel};
 use super::paint::{BEHIND, BELOW, arrow};
 use super::worker::FrameResult;
 
@@ -148,6 +149,9 @@ pub struct ImageOutput {
     pub drawn_box: Option<[f64; 4]>,
     /// A line drawn with the cut or the brush ([`DragState::stroke_tool`]), image points.
     pub stroke: Option<Vec<[f64; 2]>>,
+    /// The class names, placed: the caller draws them over whatever it draws on the image
+    /// ([`labels::paint`]).
+    pub labels: Vec<PlacedLabel>,
 }
 
 /// Where a drag on the image started (kept between frames of the UI).
@@ -165,6 +169,59 @@ pub struct DragState {
     /// The last screen point the pointer was seen at during the drag (the pointer may be
     /// gone when the button is released).
     pub last: Option<Pos2>,
+}
+
+/// The class names of the regions placed on screen ([`labels::place`]): around the regions'
+/// centres, clear of the support arrows where those are drawn, those of `always` (the
+/// selected and the hovered region) whatever their size.
+fn class_labels(
+    painter: &egui::Painter,
+    r: &FrameResult,
+    (centres, to_screen): (&[Pos2], &dyn Fn(Pos2) -> Pos2),
+    arrows_drawn: bool,
+    always: [Option<usize>; 2],
+    bounds: Rect,
+) -> Vec<PlacedLabel> {
+    let cl = support_graph::frame::classes::ClassList::builtin();
+    let font = FontId::proportional(labels::FONT_SIZE);
+    let requests: Vec<LabelRequest> = r
+        .regions
+        .iter()
+        .map(|reg| {
+            let text = cl.working_name(reg.class).to_owned();
+            let size = painter
+                .layout_no_wrap(text.clone(), font.clone(), Color32::WHITE)
+                .size();
+            let b = Rect::from_min_max(
+                to_screen(Pos2::new(reg.bbox.x0 as f32, reg.bbox.y0 as f32)),
+                to_screen(Pos2::new(reg.bbox.x1 as f32, reg.bbox.y1 as f32)),
+            );
+            LabelRequest {
+                region: reg.id,
+                anchor: to_screen(centres[reg.id]),
+                size,
+                area: b.area(),
+                text,
+                always: always.contains(&Some(reg.id)),
+            }
+        })
+        .collect();
+    let arrows: Vec<[Pos2; 2]> = if arrows_drawn {
+        r.supporters
+            .iter()
+            .enumerate()
+            .filter_map(|(k, s)| match *s {
+                RegionSupporter::Region { region, .. } => Some([
+                    to_screen(*centres.get(k)?),
+                    to_screen(*centres.get(region)?),
+                ]),
+                _ => None,
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    labels::place(&requests, &arrows, bounds)
 }
 
 /// Draws the view. The primary button drags a support from a region to its supporter (or,
@@ -236,15 +293,6 @@ pub fn show(
                 StrokeKind::Inside,
             );
         }
-        if overlays.class_names {
-            painter.text(
-                to_screen(centres[reg.id]),
-                Align2::CENTER_CENTER,
-                cl.working_name(reg.class),
-                FontId::proportional(12.0),
-                Color32::WHITE,
-            );
-        }
     }
     if overlays.arrows {
         for (k, s) in r.supporters.iter().enumerate() {
@@ -285,11 +333,21 @@ pub fn show(
         (o != u32::MAX).then_some(o as usize)
     };
     let hovered = response.hover_pos().and_then(region_at);
+    let mut out = ImageOutput::default();
+    if overlays.class_names {
+        out.labels = class_labels(
+            &painter,
+            r,
+            (&centres, &to_screen),
+            overlays.arrows,
+            [selected, hovered],
+            response.rect,
+        );
+    }
     let to_image = |pos: Pos2| {
         let p = (pos - origin) / scale;
         Pos2::new(p.x.clamp(0.0, w), p.y.clamp(0.0, h))
     };
-    let mut out = ImageOutput::default();
     if response.drag_started() && primary {
         // Where the button went down: egui tells a drag only once the pointer has moved past
         // its threshold, by when it may be over another region.

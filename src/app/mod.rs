@@ -28,6 +28,7 @@ mod graph_layout;
 mod graph_view;
 mod image_view;
 mod inspector;
+mod labels;
 mod menu;
 mod model_set;
 mod models_menu;

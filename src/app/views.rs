@@ -12,7 +12,7 @@ use support_graph::regions::truth::RegionSupporter;
 use super::cloud_view::{self, CloudData, Orbit};
 use super::{
     GraphSource, Mode, UiCommand, ViewLayout, ViewerApp, compare, confidence_view, graph_view,
-    image_view, render,
+    image_view, labels, render,
 };
 
 /// In the three-views layout, the most of the image column's height the image takes; the
@@ -132,12 +132,14 @@ impl ViewerApp {
                                 &mut self.view.drag,
                                 self.view.mode == Mode::Draw,
                             );
+                            let painter = ui.painter_at(area);
                             if let (true, Some(screen)) =
                                 (self.settings.show_confidence, self.view.transform.screen)
                             {
-                                let painter = ui.painter_at(area);
                                 confidence_view::image_rings(&painter, r, screen, &confidence);
                             }
+                            // The class names over the rings.
+                            labels::paint(&painter, &out.labels);
                             out
                         })
                         .inner;
@@ -159,12 +161,14 @@ impl ViewerApp {
                         &mut self.view.drag,
                         self.view.mode == Mode::Draw,
                     );
+                    let painter = cols[ic].painter_at(area);
                     if let (true, Some(screen)) =
                         (self.settings.show_confidence, self.view.transform.screen)
                     {
-                        let painter = cols[ic].painter_at(area);
                         confidence_view::image_rings(&painter, r, screen, &confidence);
                     }
+                    // The class names over the rings.
+                    labels::paint(&painter, &image_out.labels);
                 }
             }
             let Some(gc) = graph_col else { return };
