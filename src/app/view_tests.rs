@@ -339,3 +339,31 @@ fn three_views_at(w: f32, h: f32) {
         harness.snapshot_options(format!("viewer_three_views_{w}x{h}"), &snapshot_options());
     }
 }
+
+/// The shortcuts window (F1) fits a 1024x640 window and scrolls its list (issue 37, 4): its
+/// end was cut off at the bottom of a small window.
+#[test]
+fn the_shortcuts_window_fits_a_small_window() {
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1024.0, 640.0))
+        .build_ui_state(|ui, app: &mut ViewerApp| app.show(ui), app());
+    wait_for(&mut harness, "regions, camera");
+    let ctx = harness.ctx.clone();
+    harness.state_mut().apply(&ctx, UiCommand::Help);
+    harness.run();
+    harness.run();
+    assert!(
+        harness
+            .query_by_label_contains("onto its supporter")
+            .is_some(),
+        "the shortcuts window did not open"
+    );
+    let rect = harness
+        .ctx
+        .memory(|m| m.area_rect(egui::Id::unique(super::windows::SHORTCUTS_WINDOW)))
+        .expect("no area for the shortcuts window");
+    assert!(
+        rect.bottom() <= 640.5 && rect.top() >= -0.5,
+        "the shortcuts window runs off a 1024x640 window: {rect:?}"
+    );
+}

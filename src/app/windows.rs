@@ -6,6 +6,9 @@ use support_graph::frame::classes::ClassList;
 
 use super::{UiCommand, fonts};
 
+/// The shortcuts window's id.
+pub const SHORTCUTS_WINDOW: &str = "shortcuts-window";
+
 /// Which windows are open, with their state.
 #[derive(Default)]
 pub struct Windows {
@@ -64,19 +67,27 @@ impl Windows {
         }
         if self.help_open {
             let mut open = true;
+            // At most the window's height, the list scrolling within it (in a small window
+            // its end was cut off).
             egui::Window::new("Keyboard shortcuts")
+            .id(egui::Id::unique(SHORTCUTS_WINDOW))
             .open(&mut open)
+            .max_height((ctx.content_rect().height() - 80.0).max(120.0))
             .show(ctx, |ui| {
-                egui::Grid::new("help").striped(true).show(ui, |ui| {
-                    for c in UiCommand::ALL {
-                        let keys: Vec<String> =
-                            c.shortcuts().iter().map(|s| ctx.format_shortcut(s)).collect();
-                        ui.label(keys.join(", "));
-                        ui.label(c.label());
-                        ui.end_row();
-                    }
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    egui::Grid::new("help").striped(true).show(ui, |ui| {
+                        for c in UiCommand::ALL {
+                            let keys: Vec<String> =
+                                c.shortcuts().iter().map(|s| ctx.format_shortcut(s)).collect();
+                            ui.label(keys.join(", "));
+                            ui.label(c.label());
+                            ui.end_row();
+                        }
+                    });
+                    ui.label(
+                        "Drag from a region (or Shift/right-drag from a vertex) onto its supporter.",
+                    );
                 });
-                ui.label("Drag from a region (or Shift/right-drag from a vertex) onto its supporter.");
             });
             self.help_open = open;
         }
