@@ -377,7 +377,31 @@ mod from_annotations {
             assert_eq!(a["dataset_frames"], 5);
             assert_eq!(v["training"]["dataset"], "synth:4270:6");
         }
-        support_graph::support::Models::load(&out).unwrap();
+        let m = support_graph::support::Models::load(&out).unwrap();
+        // The held-out frames' samples measure the new set as its files record, so the set
+        // in use measured on them (the Models window) is measured alike.
+        assert!(!t.held_out.is_empty());
+        assert!(
+            t.held_out
+                .iter()
+                .all(|s| support_graph::learn::is_held_out(s.index))
+        );
+        let on_same = support_graph::annotate::training::held_out_accuracy(&m, &t.held_out);
+        let recorded = |e: Option<&support_graph::learn::Evaluation>| e.unwrap().accuracy();
+        assert_eq!(
+            on_same[0],
+            (
+                ModelKind::Support,
+                recorded(t.models.support.as_ref().unwrap().held_out.as_ref())
+            )
+        );
+        assert_eq!(
+            on_same[1],
+            (
+                ModelKind::Classes,
+                recorded(t.models.classes.as_ref().unwrap().held_out.as_ref())
+            )
+        );
     }
 }
 

@@ -516,6 +516,10 @@ fn onto_recorded_regions(f: &mut PreparedFrame, a: &Annotation) -> Result<(), St
 #[derive(Clone, Debug)]
 pub struct AnnotationTraining {
     pub models: TrainedModels,
+    /// The samples of the frames held out ([`crate::learn::is_held_out`]): what the models'
+    /// held-out figures are measured on, and another set can be measured on
+    /// ([`held_out_accuracy`]).
+    pub held_out: Vec<FrameSamples>,
     pub report: CollectReport,
     /// Seconds reading frames into samples, and fitting.
     pub samples_seconds: f64,
@@ -606,10 +610,45 @@ pub fn train_from_annotations(
         warnings: report.warnings.len(),
     });
     progress(TrainProgress::Done);
+    let held_out = samples
+        .into_iter()
+        .filter(|s| crate::learn::is_held_out(s.index))
+        .collect();
     Ok(AnnotationTraining {
         models,
+        held_out,
         report,
         samples_seconds,
         fit_seconds,
     })
+}
+
+/// The accuracy of each classifier of `models` on `samples` (a new set's held-out frames,
+/// [`AnnotationTraining::held_out`]), as a set's own held-out figures are measured: so that
+/// the set in use and a new one are compared on the same frames. The priors are counts and
+/// have none.
+#[must_use]
+pub fn held_out_accuracy(
+    models: &crate::support::Models,
+    samples: &[FrameSamples],
+) -> Vec<(crate::learn::ModelKind, f64)> {
+    use crate::learn::ModelKind;
+    vec![
+        (
+            ModelKind::Support,
+            models.support.evaluate(samples).accuracy(),
+        ),
+        (
+            ModelKind::Classes,
+            models.classes.evaluate(samples).accuracy(),
+        ),
+        (
+            ModelKind::Scenes,
+            models.scenes.evaluate(samples, &models.classes).accuracy(),
+        ),
+        (
+            ModelKind::Colours,
+            models.colours.evaluate(samples).accuracy(),
+        ),
+    ]
 }

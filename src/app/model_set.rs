@@ -139,6 +139,25 @@ impl RetrainProgress {
 pub struct Retrained {
     pub set: ModelSet,
     pub report: Vec<String>,
+    /// The set in use measured on this set's held-out frames (a retrain in the viewer), so
+    /// that the two are compared on the same frames; `None` for a set loaded from a folder.
+    pub in_use_on_same: Option<SameFrames>,
+}
+
+/// A set's accuracy per classifier on another set's held-out frames.
+#[derive(Clone, Debug)]
+pub struct SameFrames {
+    pub frames: usize,
+    pub accuracy: Vec<(ModelKind, f64)>,
+}
+
+impl SameFrames {
+    pub fn of(&self, kind: ModelKind) -> Option<f64> {
+        self.accuracy
+            .iter()
+            .find(|(k, _)| *k == kind)
+            .map(|(_, a)| *a)
+    }
 }
 
 /// Trains a set on its own thread, reporting through the progress; `Err` on failure or

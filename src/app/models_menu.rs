@@ -8,11 +8,15 @@ use std::sync::atomic::Ordering;
 
 use egui::Color32;
 
-use support_graph::annotate::training::{CollectOptions, TrainProgress, train_from_annotations};
+use support_graph::annotate::training::{
+    CollectOptions, TrainProgress, held_out_accuracy, train_from_annotations,
+};
 use support_graph::learn::training::TrainConfig;
 
 use super::dataset_panel::Status;
-use super::model_set::{KINDS, ModelSet, Retrain, RetrainProgress, Retrained, TrainJob, percent};
+use super::model_set::{
+    KINDS, ModelSet, Retrain, RetrainProgress, Retrained, SameFrames, TrainJob, percent,
+};
 use super::{UiCommand, ViewerApp};
 
 /// Frames with truth a model set needs before a switch to it is allowed: with every fifth
@@ -68,6 +72,7 @@ impl ViewerApp {
                 self.model_sets.candidate = Some(Retrained {
                     set,
                     report: vec![format!("loaded from {}", dir.display())],
+                    in_use_on_same: None,
                 });
                 self.model_sets.window_open = true;
                 self.tell("new models loaded: compare them in the Models window, switch with Ctrl+Shift+R");
@@ -128,7 +133,8 @@ impl ViewerApp {
     /// Switches to the new set, unless it was trained on too few frames to be measured
     /// (none held out): then it stays the candidate and the notice says how many frames it
     /// needs. A new set whose held-out support accuracy is below the set in use's is taken
-    /// with a warning (each measured on its own held-out frames).
+    /// with a warning (both on the new set's held-out frames after a retrain in the viewer,
+    /// else each on its own).
     fn switch_models(&mut self, ctx: &egui::Context) {
         use support_graph::learn::ModelKind;
         let Some(c) = self.model_sets.candidate.take() else {
@@ -147,18 +153,28 @@ impl ViewerApp {
                  they need at least {MIN_FRAMES_TO_MEASURE} frames with truth (every fifth is held out): verify more frames and retrain"
             ));
         }
-        let before = self
-            .model_sets
-            .current
-            .as_ref()
-            .and_then(|s| s.held_out(ModelKind::Support));
+        // On the new set's held-out frames where the retrain measured the set in use there,
+        // else each set on its own held-out frames.
+        let (before, frames) = match &c.in_use_on_same {
+            Some(same) => (
+                same.of(ModelKind::Support),
+                format!("both on the new set's {} held-out frame(s)", same.frames),
+            ),
+            None => (
+                self.model_sets
+                    .current
+                    .as_ref()
+                    .and_then(|s| s.held_out(ModelKind::Support)),
+                "each on its own held-out frames".to_owned(),
+            ),
+        };
         self.use_model_set(ctx, c.set);
         if let (Some(new), Some(old)) = (held_out, before)
             && new < old
         {
             self.tell_error(format!(
                 "switched, but the new models' held-out support accuracy {new:.3} is below the previous set's {old:.3} \
-                 (each on its own held-out frames); Models > Load models... goes back"
+                 ({frames}); Models > Load models... goes back"
             ));
         }
     }
@@ -303,15 +319,26 @@ impl ViewerApp {
             .show(ctx, |ui| {
                 let current = self.model_sets.current.as_deref();
                 let new = self.model_sets.candidate.as_ref().map(|c| &c.set);
+                let same = self
+                    .model_sets
+                    .candidate
+                    .as_ref()
+                    .and_then(|c| c.in_use_on_same.as_ref());
                 egui::Grid::new("models-grid").striped(true).show(ui, |ui| {
                     ui.label("held-out accuracy");
                     ui.strong("in use");
                     ui.strong("new");
+                    if let Some(s) = same {
+                        ui.strong(format!("in use, new's {} frames", s.frames));
+                    }
                     ui.end_row();
                     for k in KINDS {
                         ui.label(k.name());
                         ui.label(percent(current.and_then(|s| s.held_out(k))));
                         ui.label(percent(new.and_then(|s| s.held_out(k))));
+                        if let Some(s) = same {
+                            ui.label(percent(s.of(k)));
+                        }
                         ui.end_row();
                     }
                     ui.label("trained on");
@@ -390,6 +417,12 @@ impl ViewerApp {
             include_edited: self.model_sets.include_edited,
         };
         let cfg = TrainConfig::new(dataset.describe(), KINDS.to_vec());
+        // The set in use, measured on the new set's held-out frames when it is done.
+        let in_use = self
+            .model_sets
+            .current
+            .as_ref()
+            .map(|s| Arc::clone(&s.models));
         Box::new(move |p: &RetrainProgress| {
             let progress = |t: TrainProgress| match t {
                 TrainProgress::Frames { done, total } => {
@@ -430,7 +463,18 @@ impl ViewerApp {
                 ));
             }
             report.extend(r.warnings.iter().map(|w| format!("skipped: {w}")));
-            Ok(Retrained { set, report })
+            let in_use_on_same = in_use.filter(|_| !t.held_out.is_empty()).map(|m| {
+                p.set_stage("measuring the set in use on the same frames");
+                SameFrames {
+                    frames: t.held_out.len(),
+                    accuracy: held_out_accuracy(&m, &t.held_out),
+                }
+            });
+            Ok(Retrained {
+                set,
+                report,
+                in_use_on_same,
+            })
         })
     }
 }

@@ -258,6 +258,7 @@ pub fn render(
         harness.state_mut().model_sets.candidate = Some(super::model_set::Retrained {
             set,
             report: vec![format!("loaded from {}", dir.display())],
+            in_use_on_same: None,
         });
     }
     if let Some(region) = select {

@@ -300,10 +300,25 @@ fn a_retrain_in_the_viewer_never_changes_an_edited_or_verified_frame() {
                 .held_out(support_graph::learn::ModelKind::Support)
                 .is_some()
         );
+        // The set in use was measured on the new set's held-out frames too, and the Models
+        // window shows it beside the new set's figures.
+        let same = c
+            .in_use_on_same
+            .as_ref()
+            .expect("the set in use was not measured");
+        assert!(same.frames > 0);
+        assert!(
+            same.of(support_graph::learn::ModelKind::Support)
+                .is_some_and(|a| (0.0..=1.0).contains(&a))
+        );
         h.run();
         assert!(
             h.query_by_label_contains("Switch to the new models")
                 .is_some()
+        );
+        assert!(
+            h.query_by_label_contains("in use, new's").is_some(),
+            "the Models window does not show the set in use on the new set's frames"
         );
         h.key_press_modifiers(
             egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
@@ -495,6 +510,7 @@ fn a_set_nothing_measures_is_refused_and_the_choice_persists() {
     h.state_mut().model_sets.candidate = Some(super::model_set::Retrained {
         set: unmeasured,
         report: Vec::new(),
+        in_use_on_same: None,
     });
     h.key_press_modifiers(
         egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
