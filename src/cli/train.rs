@@ -5,6 +5,8 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
+use support_graph::learn::classes::ClassFit;
+use support_graph::learn::forest::ForestConfig;
 use support_graph::learn::logistic::FitConfig;
 use support_graph::learn::samples::{FrameSamples, load_samples};
 use support_graph::learn::scenes::SceneConfig;
@@ -56,6 +58,23 @@ pub struct TrainArgs {
     /// support inference (see the README).
     #[arg(long)]
     pub balanced: bool,
+    /// The class classifier P_C's model: a random forest (the shipped one), or a multinomial
+    /// logistic regression (with `--l2` and `--balanced`).
+    #[arg(long, value_enum, default_value_t = ClassModelKind::Forest)]
+    pub class_model: ClassModelKind,
+    /// With `--class-model forest`: trees in the forest.
+    #[arg(long, default_value_t = ForestConfig::default().trees)]
+    pub trees: usize,
+    /// With `--class-model forest`: the depth at most of a tree.
+    #[arg(long, default_value_t = ForestConfig::default().max_depth)]
+    pub max_depth: usize,
+    /// With `--class-model forest`: training regions at least in a leaf.
+    #[arg(long, default_value_t = ForestConfig::default().min_leaf)]
+    pub min_leaf: usize,
+    /// With `--class-model forest`: features tried at each split (default: the square root
+    /// of the features).
+    #[arg(long)]
+    pub features_per_split: Option<usize>,
     /// L2 penalty of the scene classifier (many more features than frames).
     #[arg(long, default_value_t = 1.0)]
     pub scene_l2: f64,
@@ -208,6 +227,9 @@ fn report<T>(name: &str, t: &Trained<T>, full_table: bool) -> anyhow::Result<()>
         e.accuracy(),
         e.total()
     );
+    if let Some(r) = &e.reliability {
+        out!("{}", r.table());
+    }
     if full_table {
         out!("{}", e.table());
     } else {
@@ -259,7 +281,17 @@ fn check_outputs(a: &TrainArgs) -> Result<()> {
     Ok(())
 }
 
+/// The model P_C fits (`train --class-model`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ClassModelKind {
+    Forest,
+    Logistic,
+}
+
 pub fn run(a: &TrainArgs) -> Result<()> {
+    if a.trees == 0 || a.min_leaf == 0 || a.features_per_split == Some(0) {
+        bail!("--trees, --min-leaf and --features-per-split must be at least 1");
+    }
     check_outputs(a)?;
     let fit = FitConfig {
         l2: a.l2,
@@ -283,6 +315,16 @@ pub fn run(a: &TrainArgs) -> Result<()> {
         dataset: data_name,
         kinds,
         fit,
+        classes: match a.class_model {
+            ClassModelKind::Forest => ClassFit::Forest(ForestConfig {
+                trees: a.trees,
+                max_depth: a.max_depth,
+                min_leaf: a.min_leaf,
+                features_per_split: a.features_per_split,
+                ..ForestConfig::default()
+            }),
+            ClassModelKind::Logistic => ClassFit::Logistic(fit),
+        },
         scene_fit: FitConfig {
             l2: a.scene_l2,
             ..fit

@@ -1,5 +1,6 @@
-//! The region class classifier P_C for regions without detector scores: multinomial logistic
-//! regression on the region features of [`crate::features::region`] over the working classes.
+//! The region class classifier P_C for regions without detector scores: a random forest (or,
+//! in older model files, a multinomial logistic regression) on the region features of
+//! [`crate::features::region`] over the working classes, behind the structure gate.
 
 use std::borrow::Borrow;
 
@@ -11,17 +12,156 @@ use crate::features::structure::{GateInputs, STRUCTURE_FEATURE_NAMES, StructureG
 use crate::frame::classes::ClassList;
 use crate::regions::ClassCondition;
 
+use super::calibration::Reliability;
+use super::forest::{ForestConfig, RandomForest};
 use super::logistic::{FitConfig, LogisticModel};
 use super::samples::{FrameSamples, RegionSamples};
 use super::{Evaluation, LearnError};
 
 /// A trained P_C.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "ClassClassifierFile", into = "ClassClassifierFile")]
 pub struct ClassClassifier {
-    pub model: LogisticModel,
+    pub model: ClassModel,
     /// Working class ids never seen in training: they get only the smoothing floor.
     pub unseen: Vec<u16>,
+    /// How the model's probabilities are calibrated before the structure gate; none in
+    /// older files.
+    pub calibration: Option<Calibration>,
 }
+
+/// The model of P_C's classes: a random forest (what `train` fits) or a multinomial
+/// logistic regression (model files written before, `train --class-model logistic`).
+#[derive(Clone, Debug, PartialEq)]
+pub enum ClassModel {
+    Forest(RandomForest),
+    Logistic(LogisticModel),
+}
+
+/// [`ClassClassifier`] as saved: the model under its kind's name, `forest`, or `model` for
+/// a logistic regression (as files written before forests were). Read field by field, so a
+/// large forest is not buffered as serde's internally tagged or flattened forms would.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct ClassClassifierFile {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    forest: Option<RandomForest>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    model: Option<LogisticModel>,
+    unseen: Vec<u16>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    calibration: Option<Calibration>,
+}
+
+impl TryFrom<ClassClassifierFile> for ClassClassifier {
+    type Error = String;
+
+    fn try_from(f: ClassClassifierFile) -> Result<Self, String> {
+        let model = match (f.forest, f.model) {
+            (Some(forest), None) => ClassModel::Forest(forest),
+            (None, Some(m)) => ClassModel::Logistic(m),
+            _ => {
+                return Err(
+                    "a class model holds exactly one of `forest` and `model` (a logistic regression)"
+                        .into(),
+                );
+            }
+        };
+        Ok(Self {
+            model,
+            unseen: f.unseen,
+            calibration: f.calibration,
+        })
+    }
+}
+
+impl From<ClassClassifier> for ClassClassifierFile {
+    fn from(c: ClassClassifier) -> Self {
+        let (forest, model) = match c.model {
+            ClassModel::Forest(f) => (Some(f), None),
+            ClassModel::Logistic(m) => (None, Some(m)),
+        };
+        Self {
+            forest,
+            model,
+            unseen: c.unseen,
+            calibration: c.calibration,
+        }
+    }
+}
+
+/// Which model P_C fits, with its settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ClassFit {
+    Forest(ForestConfig),
+    Logistic(FitConfig),
+}
+
+impl ClassModel {
+    /// The label names (the working classes), in order.
+    #[must_use]
+    pub fn labels(&self) -> &[String] {
+        match self {
+            ClassModel::Forest(f) => &f.labels,
+            ClassModel::Logistic(m) => &m.labels,
+        }
+    }
+
+    /// The feature names, in order.
+    #[must_use]
+    pub fn feature_names(&self) -> &[String] {
+        match self {
+            ClassModel::Forest(f) => &f.feature_names,
+            ClassModel::Logistic(m) => &m.feature_names,
+        }
+    }
+
+    /// P(class | features) for every working class.
+    #[must_use]
+    pub fn predict(&self, row: &[f64]) -> Vec<f64> {
+        match self {
+            ClassModel::Forest(f) => f.predict(row),
+            ClassModel::Logistic(m) => m.predict(row),
+        }
+    }
+
+    fn check(&self) -> Result<(), LearnError> {
+        match self {
+            ClassModel::Forest(f) => f.check(),
+            ClassModel::Logistic(m) => m.check(),
+        }
+    }
+}
+
+/// The calibration of P_C: p_k ∝ ((1 - smoothing) p_k + smoothing / K)^(1 / temperature),
+/// both chosen for the lowest log-loss on a fifth of the training frames, the model fitted
+/// on the others. A temperature below 1 sharpens a forest's averaged leaves, which are
+/// less confident than they are right (temperature scaling, Guo et al. 2017); smoothing
+/// lifts the classes a forest's leaves give exactly zero, which the energy would read as
+/// impossible.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Calibration {
+    pub smoothing: f64,
+    pub temperature: f64,
+}
+
+impl Calibration {
+    fn apply(self, p: &mut [f64]) {
+        let even = self.smoothing / p.len().max(1) as f64;
+        for v in p.iter_mut() {
+            *v = ((1.0 - self.smoothing) * *v + even).powf(1.0 / self.temperature);
+        }
+        let s: f64 = p.iter().sum();
+        if s > 0.0 {
+            for v in p.iter_mut() {
+                *v /= s;
+            }
+        }
+    }
+}
+
+/// The smoothing shares and temperatures tried (see [`Calibration`]).
+const SMOOTHING_GRID: [f64; 8] = [0.0, 0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5];
+const TEMPERATURE_GRID: [f64; 9] = [0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.2];
 
 /// Region features P_C does not read, though they are computed for every region: generated
 /// rooms are rendered flat-shaded, without texture, so the within-region colour spread of a
@@ -116,8 +256,59 @@ impl ClassClassifier {
     /// Fits on the labelled regions of the frames' samples.
     pub fn train<S: Borrow<FrameSamples>>(
         frames: &[S],
-        cfg: &FitConfig,
+        fit: &ClassFit,
     ) -> Result<Self, LearnError> {
+        let mut c = Self::fit(frames, fit)?;
+        if matches!(fit, ClassFit::Forest(_)) {
+            c.calibration = Self::calibrate(frames, fit)?;
+        }
+        Ok(c)
+    }
+
+    /// The [`Calibration`] of the grids with the lowest mean log-loss of P_C (the gate
+    /// included) on every fifth of `frames`, the model fitted on the others; none where
+    /// there are too few frames to hold a fifth out.
+    fn calibrate<S: Borrow<FrameSamples>>(
+        frames: &[S],
+        fit: &ClassFit,
+    ) -> Result<Option<Calibration>, LearnError> {
+        let part = |held: bool| -> Vec<&FrameSamples> {
+            frames
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| (i % 5 == 4) == held)
+                .map(|(_, f)| f.borrow())
+                .collect()
+        };
+        let (check, rest) = (part(true), part(false));
+        let (x, y) = samples(&check);
+        if x.is_empty() || samples(&rest).0.is_empty() {
+            return Ok(None);
+        }
+        let mut c = Self::fit(&rest, fit)?;
+        let mut best = (f64::INFINITY, None);
+        for smoothing in SMOOTHING_GRID {
+            for temperature in TEMPERATURE_GRID {
+                c.calibration = Some(Calibration {
+                    smoothing,
+                    temperature,
+                });
+                let loss = x
+                    .iter()
+                    .zip(&y)
+                    .map(|(r, &l)| -c.probabilities(r)[l].max(1e-12).ln())
+                    .sum::<f64>()
+                    / x.len() as f64;
+                if loss < best.0 {
+                    best = (loss, c.calibration);
+                }
+            }
+        }
+        Ok(best.1)
+    }
+
+    /// The model fitted on the frames' labelled regions, without smoothing.
+    fn fit<S: Borrow<FrameSamples>>(frames: &[S], fit: &ClassFit) -> Result<Self, LearnError> {
         let (x, y) = samples(frames);
         let mut x: Vec<Vec<f64>> = x.iter().map(|r| class_row(r)).collect();
         // Regions without depth have NaN geometry; they train with the column means.
@@ -134,23 +325,32 @@ impl ClassClassifier {
             .filter(|c| !seen[usize::from(c.id) - 1])
             .map(|c| c.id)
             .collect();
-        let model = LogisticModel::fit(
-            &x,
-            &y,
-            cl.working.iter().map(|c| c.name.clone()).collect(),
-            names,
-            cfg,
-        )?;
-        Ok(Self { model, unseen })
+        let labels = cl.working.iter().map(|c| c.name.clone()).collect();
+        let model = match fit {
+            ClassFit::Forest(cfg) => {
+                ClassModel::Forest(RandomForest::fit(&x, &y, labels, names, cfg)?)
+            }
+            ClassFit::Logistic(cfg) => {
+                ClassModel::Logistic(LogisticModel::fit(&x, &y, labels, names, cfg)?)
+            }
+        };
+        Ok(Self {
+            model,
+            unseen,
+            calibration: None,
+        })
     }
 
     /// P_C over the working classes (index = id - 1), floored at [`PROBABILITY_FLOOR`] and
     /// renormalised. Where the region has depth, the geometric first stage
     /// ([`StructureGate`]) decides how much of the mass goes to floor, wall and ceiling, and
-    /// the logistic model shares the rest among the other classes.
+    /// the model shares the rest among the other classes.
     #[must_use]
     pub fn probabilities(&self, features: &[f64]) -> Vec<f64> {
         let mut p = self.model.predict(&class_row(features));
+        if let Some(c) = self.calibration {
+            c.apply(&mut p);
+        }
         if let Some(gate) = self.gate(features) {
             let cl = ClassList::builtin();
             let id = |name: &str| cl.working_id(name).map(|c| usize::from(c) - 1);
@@ -258,21 +458,37 @@ impl ClassClassifier {
         }
     }
 
-    /// Accuracy and confusion of P_C as inference uses it (the structure gate included).
+    /// Accuracy, confusion and reliability of P_C as inference uses it (the structure gate
+    /// included).
     #[must_use]
     pub fn evaluate<S: Borrow<FrameSamples>>(&self, frames: &[S]) -> Evaluation {
         let (x, y) = samples(frames);
-        Evaluation::new(
-            self.model.labels.clone(),
-            x.iter()
-                .zip(y)
-                .map(|(r, l)| (l, super::logistic::argmax(&self.probabilities(r)))),
-        )
+        let p: Vec<Vec<f64>> = x.iter().map(|r| self.probabilities(r)).collect();
+        let mut e = Evaluation::new(
+            self.model.labels().to_vec(),
+            p.iter()
+                .zip(&y)
+                .map(|(p, &l)| (l, super::logistic::argmax(p))),
+        );
+        e.reliability = Some(Reliability::new(
+            p.iter().zip(&y).map(|(p, &l)| (p.as_slice(), l)),
+        ));
+        e
     }
 
     pub fn check(&self) -> Result<(), LearnError> {
         self.model.check()?;
-        if self.model.feature_names != class_feature_names() {
+        if let Some(c) = self.calibration
+            && !((0.0..1.0).contains(&c.smoothing)
+                && c.temperature.is_finite()
+                && c.temperature > 0.0)
+        {
+            return Err(LearnError::Invalid(format!(
+                "class model: calibration smoothing {} (0 to 1) or temperature {} (above 0) out of range",
+                c.smoothing, c.temperature
+            )));
+        }
+        if self.model.feature_names() != class_feature_names() {
             return Err(LearnError::Invalid(
                 "class model: features differ from this build's region features".into(),
             ));
@@ -284,4 +500,79 @@ impl ClassClassifier {
 /// A region's own class scores as P_C.
 fn scores(region: &crate::regions::Region) -> Vec<f64> {
     region.class_probs.iter().map(|&p| f64::from(p)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::learn::forest::{Node, Tree};
+
+    fn forest() -> ClassClassifier {
+        let names = class_feature_names();
+        let labels: Vec<String> = ClassList::builtin()
+            .working
+            .iter()
+            .map(|c| c.name.clone())
+            .collect();
+        ClassClassifier {
+            model: ClassModel::Forest(RandomForest {
+                labels,
+                fill: vec![0.0; names.len()],
+                feature_names: names,
+                trees: vec![Tree {
+                    nodes: vec![Node::Leaf(vec![(6, 1.0)])],
+                }],
+            }),
+            unseen: vec![],
+            calibration: Some(Calibration {
+                smoothing: 0.2,
+                temperature: 0.6,
+            }),
+        }
+    }
+
+    /// A forest is saved under `forest`, a logistic regression under `model` (so files
+    /// written before forests still load); a file with both or neither is refused.
+    #[test]
+    fn class_model_files_name_their_kind() {
+        let c = forest();
+        c.check().expect("consistent");
+        let json = serde_json::to_value(&c).expect("json");
+        assert!(json.get("forest").is_some() && json.get("model").is_none());
+        let back: ClassClassifier = serde_json::from_value(json.clone()).expect("read");
+        assert_eq!(back, c);
+        let mut both = json.clone();
+        both["model"] = both["forest"].clone();
+        assert!(serde_json::from_value::<ClassClassifier>(both).is_err());
+        let mut neither = json;
+        neither.as_object_mut().expect("object").remove("forest");
+        assert!(serde_json::from_value::<ClassClassifier>(neither).is_err());
+    }
+
+    /// Calibration keeps the ranking and the sum, and a calibration out of range is refused.
+    #[test]
+    fn calibration_keeps_the_ranking() {
+        let mut p = vec![0.5, 0.3, 0.2, 0.0];
+        Calibration {
+            smoothing: 0.2,
+            temperature: 0.6,
+        }
+        .apply(&mut p);
+        assert!((p.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        assert!(
+            p[0] > p[1] && p[1] > p[2] && p[2] > p[3] && p[3] > 0.0,
+            "{p:?}"
+        );
+        let mut bad = forest();
+        bad.calibration = Some(Calibration {
+            smoothing: 1.5,
+            temperature: 0.6,
+        });
+        assert!(bad.check().is_err());
+        bad.calibration = Some(Calibration {
+            smoothing: 0.1,
+            temperature: 0.0,
+        });
+        assert!(bad.check().is_err());
+    }
 }

@@ -3,8 +3,10 @@
 //! attribute. Each is trained by `support-graph train ...`, saved as a versioned JSON model
 //! ([`ModelFile`]) and shipped in `assets/` as a default trained on generated rooms.
 
+pub mod calibration;
 pub mod classes;
 pub mod colours;
+pub mod forest;
 pub mod logistic;
 pub mod pairs;
 pub mod priors;
@@ -166,32 +168,35 @@ impl<T: Serialize + DeserializeOwned> ModelFile<T> {
             path: path.to_path_buf(),
             message,
         };
-        let head: serde_json::Value =
+        // The envelope first, the rest of the file skipped unread (a forest or a codebook is
+        // megabytes of numbers, which a `serde_json::Value` of the whole file would hold
+        // several times over in memory).
+        let head: Head =
             serde_json::from_str(text).map_err(|e| err(format!("invalid JSON: {e}")))?;
-        let format = head.get("format").and_then(|v| v.as_str()).unwrap_or("");
+        let field = |v: &Option<serde_json::Value>| v.clone().unwrap_or(serde_json::Value::Null);
+        let (format_value, version_value, kind_value) =
+            (field(&head.format), field(&head.version), field(&head.kind));
+        let format = format_value.as_str().unwrap_or("");
         if format != MODEL_FORMAT {
             return Err(err(format!(
                 "not a model file (format {format:?}, expected {MODEL_FORMAT:?})"
             )));
         }
-        let version = head
-            .get("version")
-            .and_then(serde_json::Value::as_u64)
-            .unwrap_or(0);
+        let version = version_value.as_u64().unwrap_or(0);
         if version != u64::from(MODEL_VERSION) {
             return Err(err(format!(
                 "model version {version}, but this build reads version {MODEL_VERSION}: retrain it with `support-graph train {}`",
                 kind.name()
             )));
         }
-        let found = head.get("kind").and_then(|v| v.as_str()).unwrap_or("");
+        let found = kind_value.as_str().unwrap_or("");
         if found != kind.name() {
             return Err(err(format!(
                 "a {found:?} model, expected a {:?} model",
                 kind.name()
             )));
         }
-        let file: Self = serde_json::from_value(head).map_err(|e| err(format!("{e}")))?;
+        let file: Self = serde_json::from_str(text).map_err(|e| err(format!("{e}")))?;
         let cl = ClassList::builtin();
         let names: Vec<&str> = cl.working.iter().map(|c| c.name.as_str()).collect();
         if file
@@ -219,12 +224,27 @@ impl<T: Serialize + DeserializeOwned> ModelFile<T> {
     }
 }
 
+/// The envelope of a model file, read before the rest: any JSON value for each field, the
+/// other fields skipped.
+#[derive(Deserialize)]
+struct Head {
+    #[serde(default)]
+    format: Option<serde_json::Value>,
+    #[serde(default)]
+    version: Option<serde_json::Value>,
+    #[serde(default)]
+    kind: Option<serde_json::Value>,
+}
+
 /// Accuracy, per-label recall and the confusion table of a classifier on held-out samples.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Evaluation {
     pub labels: Vec<String>,
     /// `confusion[truth][predicted]`.
     pub confusion: Vec<Vec<usize>>,
+    /// How well the probabilities match the accuracy, where the evaluation measured it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reliability: Option<calibration::Reliability>,
 }
 
 impl Evaluation {
@@ -237,7 +257,11 @@ impl Evaluation {
                 confusion[t][p] += 1;
             }
         }
-        Self { labels, confusion }
+        Self {
+            labels,
+            confusion,
+            reliability: None,
+        }
     }
 
     #[must_use]

@@ -7,8 +7,9 @@ use std::time::Instant;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
-use super::classes::ClassClassifier;
+use super::classes::{ClassClassifier, ClassFit};
 use super::colours::ColourClassifier;
+use super::forest::ForestConfig;
 use super::logistic::FitConfig;
 use super::priors::Priors;
 use super::samples::FrameSamples;
@@ -24,8 +25,10 @@ pub struct TrainConfig {
     /// The models to train (the scene classifier trains a class classifier for its object
     /// presence whether or not the class classifier is among them).
     pub kinds: Vec<ModelKind>,
-    /// The logistic regressions of D_SP, P_C and the colours.
+    /// The logistic regressions of D_SP and the colours.
     pub fit: FitConfig,
+    /// P_C's model: a random forest by default.
+    pub classes: ClassFit,
     /// The scene classifier's logistic regressions (many more features than frames).
     pub scene_fit: FitConfig,
     pub scene: SceneConfig,
@@ -47,6 +50,7 @@ impl TrainConfig {
             dataset,
             kinds,
             fit,
+            classes: ClassFit::Forest(ForestConfig::default()),
             scene_fit: FitConfig { l2: 1.0, ..fit },
             scene: SceneConfig {
                 words: 128,
@@ -257,7 +261,7 @@ pub fn train_all(
     let classes = needs_classes
         .then(|| {
             timed(n, m, || {
-                let model = ClassClassifier::train(&train, &cfg.fit)?;
+                let model = ClassClassifier::train(&train, &cfg.classes)?;
                 let e = model.evaluate(&test);
                 Ok((model, Some(e)))
             })
