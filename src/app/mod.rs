@@ -86,6 +86,10 @@ const REINFER_WAIT: std::time::Duration = std::time::Duration::from_millis(30);
 /// The brush's radius, image pixels.
 const BRUSH_RADIUS: f32 = 4.0;
 
+/// The largest share of the window's width a side panel (the frame list, the inspector) may
+/// take; the views keep the rest.
+const SIDE_PANEL_SHARE: f32 = 0.3;
+
 pub struct ViewerApp {
     dataset: Arc<dyn Dataset>,
     worker: Worker,
@@ -287,10 +291,16 @@ impl ViewerApp {
                 self.retrain_progress(ui);
             });
         });
+        // Each side panel takes at most this share of the window's width, so that a panel
+        // widened on a large window shrinks with the window instead of squeezing the views
+        // out (egui only keeps a panel within the space left to it).
+        let widest = ui.available_width() * SIDE_PANEL_SHARE;
+        let most = |least: f32| least..=widest.max(least);
         egui::Panel::left("dataset")
             .frame(side)
             .resizable(true)
             .default_size(220.0)
+            .size_range(most(160.0))
             .show(ui, |ui| {
                 let editor = self.open.editor.as_ref();
                 let pending = &self.pending;
@@ -319,6 +329,7 @@ impl ViewerApp {
             .frame(side)
             .resizable(true)
             .default_size(280.0)
+            .size_range(most(200.0))
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| {
                     let asked = inspector::ui(

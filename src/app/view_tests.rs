@@ -367,3 +367,48 @@ fn the_shortcuts_window_fits_a_small_window() {
         "the shortcuts window runs off a 1024x640 window: {rect:?}"
     );
 }
+
+/// Side panels shrink with the window (issue 37, 4): the inspector, widened by dragging its
+/// edge on a 1920x1080 window, keeps at most 30% of the width, and when the window shrinks to
+/// 1024x640 it shrinks with it, leaving the views their room (egui alone kept it as wide as
+/// the window allowed, the views squeezed to nothing).
+#[test]
+fn side_panels_shrink_with_the_window() {
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1920.0, 1080.0))
+        .build_ui_state(|ui, app: &mut ViewerApp| app.show(ui), app());
+    wait_for(&mut harness, "regions, camera");
+    harness.run();
+    let left_of = |h: &Harness<'_, ViewerApp>| h.get_by_label("Inspector").rect().min.x;
+    // The inspector's edge lies just left of its heading; drag it most of the way across.
+    let edge = left_of(&harness) - 9.0;
+    let (a, b) = (egui::pos2(edge, 600.0), egui::pos2(300.0, 600.0));
+    harness.hover_at(a);
+    harness.run();
+    harness.drag_at(a);
+    harness.run();
+    for k in 1..=5 {
+        harness.hover_at(a + (b - a) * (k as f32 / 5.0));
+        harness.run();
+    }
+    harness.drop_at(b);
+    harness.run();
+    harness.run();
+    let wide = left_of(&harness);
+    assert!(
+        wide < edge - 100.0,
+        "the drag did not widen the inspector: {edge} -> {wide}"
+    );
+    assert!(
+        wide > 1920.0 * 0.7 - 20.0,
+        "the inspector takes more than 30% of 1920: from {wide}"
+    );
+    harness.set_size(egui::vec2(1024.0, 640.0));
+    harness.run();
+    harness.run();
+    let small = left_of(&harness);
+    assert!(
+        small > 1024.0 * 0.7 - 20.0,
+        "at 1024x640 the inspector starts at {small}: the views are squeezed"
+    );
+}
