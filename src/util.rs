@@ -3,6 +3,7 @@
 pub mod components;
 pub mod names;
 pub mod output;
+pub mod progress;
 
 use std::collections::BTreeSet;
 use std::io::Write;

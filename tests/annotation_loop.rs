@@ -18,7 +18,7 @@ fn confidence_separates_right_from_wrong_supporters_and_the_doubt_order_is_deter
     let models = Models::shipped().unwrap();
     let cfg = SupportConfig::default();
     let d = SynthDataset::new(4250, 8, SynthConfig::default());
-    let fs = prepare_all(&d, &(0..d.len()).collect::<Vec<_>>(), &|| {}).unwrap();
+    let fs = prepare_all(&d, &(0..d.len()).collect::<Vec<_>>(), &|_| {}).unwrap();
     let (mut right, mut wrong) = (Vec::new(), Vec::new());
     let mut doubts = Vec::new();
     for f in &fs {
@@ -83,7 +83,7 @@ mod from_annotations {
 
     use support_graph::annotate::store::{AnnotationFolder, AtomicWriter};
     use support_graph::annotate::training::{
-        CollectOptions, TrainProgress, collect, plan, train_from_annotations,
+        CollectOptions, collect, plan, train_from_annotations,
     };
     use support_graph::annotate::{Annotation, Edit};
     use support_graph::features::{SupportContext, support_features};
@@ -95,6 +95,7 @@ mod from_annotations {
     use support_graph::regions::PreparedFrame;
     use support_graph::regions::truth::RegionSupporter;
     use support_graph::synth::{SynthConfig, SynthDataset};
+    use support_graph::util::progress::Progress;
 
     /// A dataset whose frames carry no ground truth of their own (as real frames nobody
     /// has annotated).
@@ -358,8 +359,8 @@ mod from_annotations {
         )
         .unwrap();
         let seen = seen.into_inner().unwrap();
-        assert_eq!(seen.last(), Some(&TrainProgress::Done));
-        assert!(seen.contains(&TrainProgress::Frames { done: 6, total: 6 }));
+        assert_eq!(seen.last(), Some(&Progress::Done));
+        assert!(seen.contains(&Progress::Frames { done: 6, total: 6 }));
         let out = dir.path().join("models");
         let written = t.save_all(&out).unwrap();
         assert_eq!(written.len(), 5);
@@ -423,7 +424,7 @@ mod statistics {
     #[test]
     fn statistics_are_counted_saved_and_old_status_files_still_read() {
         let d = SynthDataset::new(4280, 1, SynthConfig::default());
-        let f = prepare_all(&d, &[0], &|| {}).unwrap().remove(0);
+        let f = prepare_all(&d, &[0], &|_| {}).unwrap().remove(0);
         let models = Models::shipped().unwrap();
         let inf = infer(
             &InferenceInput {
@@ -546,7 +547,7 @@ mod command_line {
     /// first frame; both verified with statistics.
     fn folders(root: &std::path::Path) -> (AnnotationFolder, AnnotationFolder) {
         let d = SynthDataset::new(4290, 6, SynthConfig::default());
-        let fs = prepare_all(&d, &[0, 1], &|| {}).unwrap();
+        let fs = prepare_all(&d, &[0, 1], &|_| {}).unwrap();
         let cl = support_graph::frame::classes::ClassList::builtin();
         let (a, b) = (
             AnnotationFolder::new(root.join("a")),

@@ -711,7 +711,7 @@ fn a_broken_status_file_stops_the_save_before_anything_is_written() {
     use support_graph::regions::prepare_all;
     use support_graph::synth::{SynthConfig, SynthDataset};
     let d = SynthDataset::new(7, 1, SynthConfig::default());
-    let f = prepare_all(&d, &[0], &|| {})
+    let f = prepare_all(&d, &[0], &|_| {})
         .expect("frame")
         .into_iter()
         .next()

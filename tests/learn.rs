@@ -83,7 +83,7 @@ fn an_empty_training_set_is_an_error() {
 
 fn frames(seed: u64, count: usize) -> Vec<PreparedFrame> {
     let d = SynthDataset::new(seed, count, SynthConfig::default());
-    prepare_all(&d, &(0..d.len()).collect::<Vec<_>>(), &|| {}).unwrap()
+    prepare_all(&d, &(0..d.len()).collect::<Vec<_>>(), &|_| {}).unwrap()
 }
 
 #[test]

@@ -14,7 +14,7 @@ use support_graph::synth::{SynthConfig, SynthDataset};
 
 fn frame(seed: u64) -> PreparedFrame {
     let d = SynthDataset::new(seed, 1, SynthConfig::default());
-    prepare_all(&d, &[0], &|| {})
+    prepare_all(&d, &[0], &|_| {})
         .unwrap()
         .into_iter()
         .next()

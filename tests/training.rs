@@ -33,7 +33,7 @@ fn bits(v: &[f64]) -> Vec<u64> {
 fn samples_hold_what_the_frames_give() {
     let d = SynthDataset::new(31, 3, SynthConfig::default());
     let mut frames: Vec<PreparedFrame> =
-        prepare_all(&d, &(0..d.len()).collect::<Vec<_>>(), &|| {}).unwrap();
+        prepare_all(&d, &(0..d.len()).collect::<Vec<_>>(), &|_| {}).unwrap();
     // One region without class scores in each frame: P_C reads its features.
     for f in &mut frames {
         let r = f.regions.iter_mut().find(|r| r.class > 2).unwrap();
@@ -139,7 +139,7 @@ fn model_texts(t: &TrainedModels) -> Vec<String> {
 fn models_from_cached_samples_are_identical() {
     let d = SynthDataset::new(32, 10, SynthConfig::default());
     let indices: Vec<usize> = (0..d.len()).collect();
-    let frames = prepare_all(&d, &indices, &|| {}).unwrap();
+    let frames = prepare_all(&d, &indices, &|_| {}).unwrap();
     let in_memory = samples_of(&frames);
     drop(frames);
     let cfg = TrainConfig::all("synth:32:10".into());
@@ -153,12 +153,18 @@ fn models_from_cached_samples_are_identical() {
     );
 
     let dir = tempfile::tempdir().unwrap();
-    let count = std::sync::atomic::AtomicUsize::new(0);
-    let progress = || {
-        count.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    };
+    // Every frame done is reported, the last as all of them.
+    let seen = std::sync::Mutex::new(Vec::new());
+    let progress = |p: support_graph::util::progress::Progress| seen.lock().unwrap().push(p);
     let first = load_samples(&d, &indices, Some(dir.path()), &progress).unwrap();
-    assert_eq!(count.into_inner(), indices.len());
+    let seen = seen.into_inner().unwrap();
+    assert_eq!(seen.len(), indices.len());
+    assert!(
+        seen.contains(&support_graph::util::progress::Progress::Frames {
+            done: indices.len(),
+            total: indices.len()
+        })
+    );
     for &k in &indices {
         assert!(cache_file(dir.path(), k).is_file());
     }
@@ -167,7 +173,7 @@ fn models_from_cached_samples_are_identical() {
     let mut swapped = FrameSamples::load(&cache_file(dir.path(), 1)).unwrap();
     swapped.index = 0;
     swapped.save(&cache_file(dir.path(), 0)).unwrap();
-    let read = load_samples(&d, &indices, Some(dir.path()), &|| {}).unwrap();
+    let read = load_samples(&d, &indices, Some(dir.path()), &|_| {}).unwrap();
     assert_eq!(read[0].regions.len(), first[1].regions.len());
     // Put frame 0 back by damaging its file and giving another version to frame 2.
     std::fs::write(cache_file(dir.path(), 0), b"not samples").unwrap();
@@ -178,7 +184,7 @@ fn models_from_cached_samples_are_identical() {
     old.save(&cache_file(dir.path(), 2)).unwrap();
     let e = FrameSamples::load(&cache_file(dir.path(), 2)).unwrap_err();
     assert!(e.to_string().contains("version"), "{e}");
-    let cached = load_samples(&d, &indices, Some(dir.path()), &|| {}).unwrap();
+    let cached = load_samples(&d, &indices, Some(dir.path()), &|_| {}).unwrap();
     assert_eq!(
         FrameSamples::load(&cache_file(dir.path(), 2))
             .unwrap()
@@ -205,10 +211,10 @@ fn models_from_cached_samples_are_identical() {
     // Files of the folder that are not the cache's own stay.
     std::fs::write(dir.path().join("notes.samples"), b"mine").unwrap();
     std::fs::write(dir.path().join("frame-x.samples"), b"mine").unwrap();
-    let fresh: Vec<FrameSamples> = prepare_all(&other, &[0, 1, 2], &|| {})
+    let fresh: Vec<FrameSamples> = prepare_all(&other, &[0, 1, 2], &|_| {})
         .map(|f| samples_of(&f))
         .unwrap();
-    let read = load_samples(&other, &[0, 1, 2], Some(dir.path()), &|| {}).unwrap();
+    let read = load_samples(&other, &[0, 1, 2], Some(dir.path()), &|_| {}).unwrap();
     for (a, b) in read.iter().zip(&fresh) {
         assert_eq!(
             a.to_bytes().unwrap(),
@@ -231,7 +237,7 @@ fn models_from_cached_samples_are_identical() {
 #[test]
 fn train_all_trains_what_is_asked_and_records_it() {
     let d = SynthDataset::new(33, 6, SynthConfig::default());
-    let samples = load_samples(&d, &(0..d.len()).collect::<Vec<_>>(), None, &|| {}).unwrap();
+    let samples = load_samples(&d, &(0..d.len()).collect::<Vec<_>>(), None, &|_| {}).unwrap();
     let cfg = TrainConfig::new("synth:33:6".into(), vec![ModelKind::Scenes]);
     let t = train_all(&samples, |_| false, &cfg).unwrap();
     assert!(

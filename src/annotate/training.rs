@@ -23,6 +23,7 @@ use super::store::{AnnotationFolder, read_annotation};
 use crate::frame::Dataset;
 use crate::frame::classes::ClassList;
 use crate::regions::RegionSource;
+use crate::util::progress::{OnProgress, Progress};
 
 use crate::learn::samples::FrameSamples;
 use crate::learn::training::{TrainConfig, TrainedModels, train_all};
@@ -354,19 +355,6 @@ fn warning_lines(warnings: &[String]) -> String {
     s
 }
 
-/// Progress of a training run, for a progress bar.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum TrainProgress {
-    /// Frames read into samples so far, of all.
-    Frames {
-        done: usize,
-        total: usize,
-    },
-    /// The models are being fitted (one step: the fit does not report its own progress).
-    Fitting,
-    Done,
-}
-
 /// The samples of every frame of `dataset` with truth: the authored annotation of `plan`
 /// where there is one, the dataset's own truth otherwise. One frame at a time per core; a
 /// frame that fails to load or whose annotation does not fit the frame is a warning. Stops
@@ -374,7 +362,7 @@ pub enum TrainProgress {
 pub fn collect(
     dataset: &dyn Dataset,
     plan: &AnnotationPlan,
-    progress: &(dyn Fn(TrainProgress) + Sync),
+    progress: OnProgress<'_>,
     cancel: &AtomicBool,
 ) -> Result<(Vec<FrameSamples>, CollectReport), LearnError> {
     if let Some(e) = &plan.status_error {
@@ -392,7 +380,7 @@ pub fn collect(
             plan.authored.get(index).and_then(Option::as_ref),
         );
         let k = done.fetch_add(1, Ordering::Relaxed) + 1;
-        progress(TrainProgress::Frames { done: k, total: n });
+        progress(Progress::Frames { done: k, total: n });
         r.map_err(Some)
     });
     if cancel.load(Ordering::Relaxed) {
@@ -544,7 +532,7 @@ pub fn train_from_annotations(
     folder: &AnnotationFolder,
     opts: CollectOptions,
     cfg: &TrainConfig,
-    progress: &(dyn Fn(TrainProgress) + Sync),
+    progress: OnProgress<'_>,
     cancel: &AtomicBool,
 ) -> Result<AnnotationTraining, LearnError> {
     let t = Instant::now();
@@ -570,7 +558,7 @@ pub fn train_from_annotations(
     if cancel.load(Ordering::Relaxed) {
         return Err(LearnError::Cancelled);
     }
-    progress(TrainProgress::Fitting);
+    progress(Progress::Fitting);
     let t = Instant::now();
     // A fit that fails carries the folder's warnings: the run ends with the error, and a
     // stray or broken file may be why.
@@ -609,7 +597,7 @@ pub fn train_from_annotations(
         skipped_frames: report.skipped.len(),
         warnings: report.warnings.len(),
     });
-    progress(TrainProgress::Done);
+    progress(Progress::Done);
     let held_out = samples
         .into_iter()
         .filter(|s| crate::learn::is_held_out(s.index))

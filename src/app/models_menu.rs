@@ -9,9 +9,10 @@ use std::sync::atomic::Ordering;
 use egui::Color32;
 
 use support_graph::annotate::training::{
-    CollectOptions, TrainProgress, held_out_accuracy, train_from_annotations,
+    CollectOptions, held_out_accuracy, train_from_annotations,
 };
 use support_graph::learn::training::TrainConfig;
+use support_graph::util::progress::Progress;
 
 use super::dataset_panel::Status;
 use super::model_set::{
@@ -424,15 +425,15 @@ impl ViewerApp {
             .as_ref()
             .map(|s| Arc::clone(&s.models));
         Box::new(move |p: &RetrainProgress| {
-            let progress = |t: TrainProgress| match t {
-                TrainProgress::Frames { done, total } => {
+            let progress = |t: Progress| match t {
+                Progress::Frames { done, total } => {
                     // One more step for the fit.
                     p.total.store(total + 1, Ordering::Relaxed);
                     p.done.store(done, Ordering::Relaxed);
                     p.set_stage(format!("reading frames {done}/{total}"));
                 }
-                TrainProgress::Fitting => p.set_stage("fitting the models"),
-                TrainProgress::Done => {
+                Progress::Fitting => p.set_stage("fitting the models"),
+                Progress::Done => {
                     p.done
                         .store(p.total.load(Ordering::Relaxed), Ordering::Relaxed);
                     p.set_stage("saving");

@@ -34,7 +34,7 @@ pub fn run(args: &EditBenchArgs) -> Result<()> {
     let frames = pipeline::prepare_all(
         dataset.as_ref(),
         &(0..dataset.len()).collect::<Vec<_>>(),
-        &|| {},
+        &|_| {},
     )?;
     let cfg = SupportConfig::default();
     // (regions, derive+graph ms, re-inference ms)

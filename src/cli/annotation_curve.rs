@@ -194,7 +194,7 @@ pub fn run(a: &AnnotationCurveArgs) -> Result<()> {
         train.as_ref(),
         &(0..train.len()).collect::<Vec<_>>(),
         a.cache.as_deref(),
-        &|| {},
+        &|_| {},
     )
     .context("the training data's samples")?;
     errln!(

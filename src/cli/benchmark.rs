@@ -16,7 +16,7 @@ use support_graph::eval::{SupportScore, plots};
 use support_graph::frame::Dataset;
 use support_graph::frame::support::read_splits;
 use support_graph::graph::build::GraphConfig;
-use support_graph::pipeline::{self, PreparedFrame, prepare_detected};
+use support_graph::pipeline::{self, PreparedFrame, RegionChoice};
 use support_graph::regions::ClassCondition;
 use support_graph::regions::simulate::{PRESETS, SimulatedDetector};
 use support_graph::support::{Method, Models, SupportConfig};
@@ -233,18 +233,18 @@ fn run_frame(
         depth_warning,
         check: String::new(),
     };
+    // Every condition takes the frame through the pipeline's one step, `infer_and_graph`;
+    // the frame is prepared once and its regions replaced condition by condition.
+    let labels = pipeline::use_regions(&mut f, RegionChoice::Labels)?;
     for condition in [ClassCondition::Inferred, ClassCondition::Given] {
         for (k, m) in METHODS.iter().enumerate() {
-            let inf = pipeline::infer(&f, models, &scfg, *m, condition);
-            let t = Instant::now();
-            let g = pipeline::inferred_graph(&f, &inf, &gcfg);
-            let graph_ms = ms(t);
-            let c = compare(&g, &truth, &ccfg);
+            let run = pipeline::infer_and_graph(&f, models, &scfg, *m, condition, &labels);
+            let (inf, c) = (&run.inference, compare(&run.graph, &truth, &ccfg));
             if condition == ClassCondition::Inferred {
                 if *m == Method::Full {
                     result.times[3] = inf.build_ms;
                     result.times[4] = inf.solve_ms;
-                    result.times[5] = graph_ms;
+                    result.times[5] = run.graph_ms;
                     result.lp_integral =
                         inf.optimality == support_graph::support::lp::Optimality::Integral;
                     result.lp_gap = (inf.energy - inf.lp_bound).max(0.0);
@@ -257,23 +257,22 @@ fn run_frame(
     }
     let t = Instant::now();
     let dets = detector.detect(&f.frame);
-    let d = prepare_detected(&f.frame, &dets);
-    result.times[2] = ms(t);
     // Detected regions keep their classifier's scores under either condition.
-    f.use_detected(d);
+    let detected = pipeline::use_regions(&mut f, RegionChoice::Detections(dets))?;
+    result.times[2] = ms(t);
     for (k, m) in METHODS.iter().enumerate() {
-        let inf = pipeline::infer(&f, models, &scfg, *m, ClassCondition::Inferred);
-        let g = pipeline::inferred_graph(&f, &inf, &gcfg);
-        result.detected[k] = compare(&g, &truth, &ccfg);
+        let run =
+            pipeline::infer_and_graph(&f, models, &scfg, *m, ClassCondition::Inferred, &detected);
+        result.detected[k] = compare(&run.graph, &truth, &ccfg);
     }
     // The initial segmentation: the frame as if it had no labels.
     let t = Instant::now();
-    f.use_automatic();
+    let automatic = pipeline::use_regions(&mut f, RegionChoice::Automatic)?;
     result.times[6] = ms(t);
     for (k, m) in METHODS.iter().enumerate() {
-        let inf = pipeline::infer(&f, models, &scfg, *m, ClassCondition::Inferred);
-        let g = pipeline::inferred_graph(&f, &inf, &gcfg);
-        result.automatic[k] = compare(&g, &truth, &ccfg);
+        let run =
+            pipeline::infer_and_graph(&f, models, &scfg, *m, ClassCondition::Inferred, &automatic);
+        result.automatic[k] = compare(&run.graph, &truth, &ccfg);
     }
     result.check = result.checksum()?;
     Ok(Some(result))
@@ -919,7 +918,12 @@ fn train_split(
     support_graph::util::create_dir_below(cache)
         .with_context(|| format!("creating {}", cache.display()))?;
     let progress = super::common::progress_bar(train.len(), "preparing the train split");
-    let samples = load_samples(dataset, train, Some(cache), &|| progress.inc(1))?;
+    let samples = load_samples(
+        dataset,
+        train,
+        Some(cache),
+        &super::common::on_progress(&progress),
+    )?;
     progress.finish_and_clear();
     let annotated: Vec<_> = samples
         .into_iter()

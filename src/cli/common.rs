@@ -6,6 +6,7 @@ use std::path::Path;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use support_graph::support::{Models, SupportConfig};
+use support_graph::util::progress::Progress;
 
 /// Where a frame's regions come from (`--regions`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -40,6 +41,16 @@ pub fn load_config(path: Option<&Path>) -> Result<SupportConfig> {
         bail!("{}: {}", p.display(), problems.join("; "));
     }
     Ok(cfg)
+}
+
+/// A progress bar as the library's progress callback: frames done set its position, fitting
+/// its message, done clears it.
+pub fn on_progress(bar: &ProgressBar) -> impl Fn(Progress) + Sync + '_ {
+    move |p| match p {
+        Progress::Frames { done, .. } => bar.set_position(done as u64),
+        Progress::Fitting => bar.set_message("fitting"),
+        Progress::Done => bar.finish_and_clear(),
+    }
 }
 
 /// The progress bar every subcommand shows on standard error: what it does, the bar, done of

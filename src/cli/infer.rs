@@ -417,7 +417,11 @@ pub fn tune(a: &TuneArgs) -> Result<()> {
         .with_context(|| format!("opening {}", a.data.display()))?;
     let indices: Vec<usize> = (0..dataset.len()).collect();
     let bar = progress_bar(indices.len(), "preparing");
-    let frames = pipeline::prepare_all(dataset.as_ref(), &indices, &|| bar.inc(1))?;
+    let frames = pipeline::prepare_all(
+        dataset.as_ref(),
+        &indices,
+        &super::common::on_progress(&bar),
+    )?;
     bar.finish_and_clear();
     let mut best: Option<(f64, SupportConfig)> = None;
     outln!(

@@ -112,7 +112,12 @@ fn prepare(
         None => (0..dataset.len()).collect(),
     };
     let bar = super::common::progress_bar(indices.len(), "preparing frames");
-    let samples = load_samples(dataset.as_ref(), &indices, None, &|| bar.inc(1))?;
+    let samples = load_samples(
+        dataset.as_ref(),
+        &indices,
+        None,
+        &super::common::on_progress(&bar),
+    )?;
     bar.finish_and_clear();
     let annotated = samples
         .iter()
@@ -154,20 +159,14 @@ fn from_annotations(
     cfg: &TrainConfig,
 ) -> Result<support_graph::learn::TrainedModels> {
     use support_graph::annotate::store::AnnotationFolder;
-    use support_graph::annotate::training::{
-        CollectOptions, TrainProgress, train_from_annotations,
-    };
+    use support_graph::annotate::training::{CollectOptions, train_from_annotations};
     if !dir.is_dir() {
         bail!("--annotations {}: not a folder", dir.display());
     }
     let dataset = support_graph::open_dataset_with_support(data, support)
         .with_context(|| format!("opening training data {}", data.display()))?;
     let bar = super::common::progress_bar(dataset.len(), "preparing frames");
-    let progress = |p: TrainProgress| match p {
-        TrainProgress::Frames { done, .. } => bar.set_position(done as u64),
-        TrainProgress::Fitting => bar.set_message("fitting"),
-        TrainProgress::Done => bar.finish_and_clear(),
-    };
+    let progress = super::common::on_progress(&bar);
     let never = std::sync::atomic::AtomicBool::new(false);
     let t = train_from_annotations(
         dataset.as_ref(),

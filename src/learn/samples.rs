@@ -13,6 +13,7 @@ use crate::features::region::region_features_with_colour;
 use crate::features::scene::{DESCRIPTOR_LEN, Descriptor, dense_descriptors};
 use crate::frame::Dataset;
 use crate::regions::truth::RegionSupporter;
+use crate::util::progress::{OnProgress, Progress};
 
 use super::LearnError;
 use crate::regions::PreparedFrame;
@@ -239,12 +240,12 @@ pub fn frame_samples(dataset: &dyn Dataset, index: usize) -> Result<FrameSamples
 /// from there, never recomputed, and every computed one is saved there (atomically). The
 /// folder keeps the dataset's [`crate::frame::dataset::fingerprint`] in `dataset.key`: where
 /// it names another dataset (or other versions of its files), the folder's samples are
-/// removed first, never taken. `progress` is called once per frame.
+/// removed first, never taken. `progress` hears of every frame done ([`Progress::Frames`]).
 pub fn load_samples(
     dataset: &dyn Dataset,
     indices: &[usize],
     cache: Option<&Path>,
-    progress: &(dyn Fn() + Sync),
+    progress: OnProgress<'_>,
 ) -> Result<Vec<FrameSamples>, LearnError> {
     if let Some(dir) = cache {
         std::fs::create_dir_all(dir).map_err(|e| LearnError::Model {
@@ -253,7 +254,9 @@ pub fn load_samples(
         })?;
         claim_cache(dir, &crate::frame::dataset::fingerprint(dataset))?;
     }
-    let all = crate::util::parallel_map(indices.len(), 0, |k| {
+    let total = indices.len();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let all = crate::util::parallel_map(total, 0, |k| {
         let index = indices[k];
         let r = match cache {
             Some(dir) => {
@@ -266,7 +269,8 @@ pub fn load_samples(
             }
             None => frame_samples(dataset, index),
         };
-        progress();
+        let done = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        progress(Progress::Frames { done, total });
         r
     });
     if all.len() != indices.len() {

@@ -196,13 +196,48 @@ pub fn infer_frame(
         let classes: Vec<u16> = f.regions.iter().map(|r| r.class).collect();
         (f.supporters.clone(), classes)
     });
-    let mut warnings: Vec<String> = f.frame.depth_warning().into_iter().collect();
-    let mut oracle = None;
+    let used = use_regions(&mut f, regions)?;
+    let MethodRun {
+        inference, graph, ..
+    } = infer_and_graph(&f, models, cfg, method, classes, &used);
+    let score = label_truth.map(|(truth, classes)| {
+        let pred: Vec<_> = inference.regions.iter().map(|r| r.supporter).collect();
+        score_frame(&pred, &truth, &classes)
+    });
+    Ok(FrameRun {
+        prepared: f,
+        inference,
+        graph,
+        truth,
+        score,
+        warnings: used.warnings,
+    })
+}
+
+/// What [`use_regions`] did to a prepared frame: its warnings (no usable depth, the
+/// segmentation's) and, for the simulated detector's regions, the oracle's name.
+#[derive(Clone, Debug, Default)]
+pub struct UsedRegions {
+    pub warnings: Vec<String>,
+    pub oracle: Option<String>,
+}
+
+/// Stage 3's choice: the prepared frame's label regions replaced by the regions `regions`
+/// names (`Labels` keeps them), as [`infer_frame`] and `benchmark` take each condition.
+pub fn use_regions(
+    f: &mut PreparedFrame,
+    regions: RegionChoice,
+) -> Result<UsedRegions, PipelineError> {
+    let mut used = UsedRegions {
+        warnings: f.frame.depth_warning().into_iter().collect(),
+        oracle: None,
+    };
     match regions {
         RegionChoice::Labels => {}
         RegionChoice::Automatic => f.use_automatic(),
         RegionChoice::Detections(dets) => {
-            warnings.extend(f.use_detected(prepare_detected(&f.frame, &dets)));
+            used.warnings
+                .extend(f.use_detected(prepare_detected(&f.frame, &dets)));
         }
         RegionChoice::Simulated => {
             if f.frame.labels.is_none() {
@@ -210,34 +245,55 @@ pub fn infer_frame(
                     f.frame.source.name.clone(),
                 ));
             }
-            oracle = Some(SIMULATED_DETECTOR.to_owned());
+            used.oracle = Some(SIMULATED_DETECTOR.to_owned());
             let dets = SimulatedDetector::default().detect(&f.frame);
-            warnings.extend(f.use_detected(prepare_detected(&f.frame, &dets)));
+            used.warnings
+                .extend(f.use_detected(prepare_detected(&f.frame, &dets)));
         }
     }
-    let mut inference = infer(&f, models, cfg, method, classes);
-    inference.flags.extend(warnings.iter().cloned());
-    if let Some(o) = &oracle {
+    Ok(used)
+}
+
+/// One method's result on a prepared frame ([`infer_and_graph`]).
+pub struct MethodRun {
+    pub inference: FrameInference,
+    pub graph: SceneGraph,
+    /// Milliseconds building the graph took.
+    pub graph_ms: f64,
+}
+
+/// Stages 4 and 5 on a prepared frame: one method's inference, with the warnings of
+/// [`use_regions`] in its flags, and the scene graph of it (its provenance naming the
+/// oracle, for the simulated detector's regions). `infer_frame` takes each frame through
+/// this once; `benchmark` takes each prepared frame through it for every method and
+/// condition.
+#[must_use]
+pub fn infer_and_graph(
+    f: &PreparedFrame,
+    models: &Models,
+    cfg: &SupportConfig,
+    method: Method,
+    classes: ClassCondition,
+    used: &UsedRegions,
+) -> MethodRun {
+    let mut inference = infer(f, models, cfg, method, classes);
+    inference.flags.extend(used.warnings.iter().cloned());
+    if let Some(o) = &used.oracle {
         inference
             .flags
             .push(format!("{o}: its figures are an oracle's"));
     }
-    let score = label_truth.map(|(truth, classes)| {
-        let pred: Vec<_> = inference.regions.iter().map(|r| r.supporter).collect();
-        score_frame(&pred, &truth, &classes)
-    });
-    let mut graph = inferred_graph(&f, &inference, &GraphConfig::default());
-    if oracle.is_some() {
-        graph.provenance.oracle = oracle;
+    let t = std::time::Instant::now();
+    let mut graph = inferred_graph(f, &inference, &GraphConfig::default());
+    let graph_ms = t.elapsed().as_secs_f64() * 1000.0;
+    if used.oracle.is_some() {
+        graph.provenance.oracle.clone_from(&used.oracle);
     }
-    Ok(FrameRun {
-        prepared: f,
+    MethodRun {
         inference,
         graph,
-        truth,
-        score,
-        warnings,
-    })
+        graph_ms,
+    }
 }
 
 /// How detected regions from the simulated detector are named: its boxes and classes come

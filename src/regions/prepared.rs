@@ -10,6 +10,7 @@ use crate::frame::classes::ClassList;
 use crate::frame::support::FrameAnnotation;
 use crate::frame::{Dataset, Frame, FrameError};
 use crate::geometry::{AlignConfig, FrameAnalysis, analyse};
+use crate::util::progress::{OnProgress, Progress};
 
 /// Why frames could not be prepared.
 #[derive(Debug, thiserror::Error)]
@@ -166,19 +167,22 @@ impl PreparedFrame {
 }
 
 /// Loads and prepares frames `indices` of a dataset on every core, in index order. A frame
-/// that fails to load is an error naming it.
+/// that fails to load is an error naming it. `progress` hears of every frame done.
 pub fn prepare_all(
     dataset: &dyn Dataset,
     indices: &[usize],
-    progress: &(dyn Fn() + Sync),
+    progress: OnProgress<'_>,
 ) -> Result<Vec<PreparedFrame>, PrepareError> {
-    let all = crate::util::parallel_map(indices.len(), 0, |k| {
+    let total = indices.len();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let all = crate::util::parallel_map(total, 0, |k| {
         let index = indices[k];
         let r = dataset
             .load_annotated(index)
             .map(|(f, a)| PreparedFrame::prepare(index, f, a.as_ref()))
             .map_err(PrepareError::from);
-        progress();
+        let done = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        progress(Progress::Frames { done, total });
         r
     });
     if all.len() != indices.len() {
