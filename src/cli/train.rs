@@ -65,7 +65,7 @@ pub struct TrainArgs {
     /// With `--class-model forest`: trees in the forest.
     #[arg(long, default_value_t = ForestConfig::default().trees)]
     pub trees: usize,
-    /// With `--class-model forest`: the depth at most of a tree.
+    /// With `--class-model forest`: the depth at most of a tree (up to 64).
     #[arg(long, default_value_t = ForestConfig::default().max_depth)]
     pub max_depth: usize,
     /// With `--class-model forest`: training regions at least in a leaf.
@@ -290,6 +290,13 @@ pub enum ClassModelKind {
 pub fn run(a: &TrainArgs) -> Result<()> {
     if a.trees == 0 || a.min_leaf == 0 || a.features_per_split == Some(0) {
         bail!("--trees, --min-leaf and --features-per-split must be at least 1");
+    }
+    if a.max_depth > support_graph::learn::forest::MAX_DEPTH {
+        bail!(
+            "--max-depth {}: at most {}",
+            a.max_depth,
+            support_graph::learn::forest::MAX_DEPTH
+        );
     }
     check_outputs(a)?;
     let fit = FitConfig {

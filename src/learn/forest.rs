@@ -11,6 +11,9 @@ use serde::{Deserialize, Serialize};
 use super::LearnError;
 use crate::synth::rng::Rng;
 
+/// The largest depth a tree may be given ([`ForestConfig::max_depth`]).
+pub const MAX_DEPTH: usize = 64;
+
 /// Settings of a forest's fit.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ForestConfig {
@@ -90,6 +93,13 @@ impl RandomForest {
             return Err(LearnError::Invalid(
                 "a forest needs at least one tree and one sample a leaf".into(),
             ));
+        }
+        // Trees grow by recursion on worker threads: a bound keeps their stacks safe.
+        if cfg.max_depth > MAX_DEPTH {
+            return Err(LearnError::Invalid(format!(
+                "a tree's depth is at most {MAX_DEPTH}, got {}",
+                cfg.max_depth
+            )));
         }
         if x.len() != y.len() {
             return Err(LearnError::Invalid(format!(
@@ -494,6 +504,39 @@ mod tests {
         let json = serde_json::to_string(&a).expect("json");
         let back: RandomForest = serde_json::from_str(&json).expect("read");
         assert_eq!(a, back);
+    }
+
+    /// Settings a forest cannot grow with are refused, not run.
+    #[test]
+    fn impossible_settings_are_refused() {
+        let x = vec![vec![0.0], vec![1.0]];
+        let y = vec![0, 1];
+        for cfg in [
+            ForestConfig {
+                trees: 0,
+                ..ForestConfig::default()
+            },
+            ForestConfig {
+                min_leaf: 0,
+                ..ForestConfig::default()
+            },
+            ForestConfig {
+                max_depth: MAX_DEPTH + 1,
+                ..ForestConfig::default()
+            },
+        ] {
+            assert!(RandomForest::fit(&x, &y, names(2, "c"), names(1, "f"), &cfg).is_err());
+        }
+        assert!(
+            RandomForest::fit(
+                &[],
+                &[],
+                names(2, "c"),
+                names(1, "f"),
+                &ForestConfig::default()
+            )
+            .is_err()
+        );
     }
 
     /// A file whose split points back (a loop) or past its tree is refused.
