@@ -493,6 +493,21 @@ impl ClassClassifier {
                 "class model: features differ from this build's region features".into(),
             ));
         }
+        let working = &ClassList::builtin().working;
+        if self.model.labels().len() != working.len()
+            || self
+                .model
+                .labels()
+                .iter()
+                .zip(working)
+                .any(|(l, c)| *l != c.name)
+        {
+            return Err(LearnError::Invalid(format!(
+                "class model: {} labels, not the {} working classes of assets/classes.json",
+                self.model.labels().len(),
+                working.len()
+            )));
+        }
         Ok(())
     }
 }
@@ -574,5 +589,16 @@ mod tests {
             temperature: 0.0,
         });
         assert!(bad.check().is_err());
+    }
+
+    /// A model over other labels than the working classes is refused: inference indexes
+    /// P_C by working class.
+    #[test]
+    fn a_model_of_other_labels_is_refused() {
+        let mut c = forest();
+        if let ClassModel::Forest(f) = &mut c.model {
+            f.labels.truncate(3);
+        }
+        assert!(c.check().is_err());
     }
 }
