@@ -362,21 +362,16 @@ fn classes_of(name: &str) -> PyResult<ClassCondition> {
 /// "automatic", "detections" (the simulated detector, from the labels) or a detection file.
 fn regions_of(
     obj: Option<&Bound<'_, PyAny>>,
-    has_labels: bool,
     source: &FrameSource,
 ) -> PyResult<RegionChoice> {
     let Some(obj) = optional(obj) else {
-        return Ok(if has_labels {
-            RegionChoice::Labels
-        } else {
-            RegionChoice::Automatic
-        });
+        return Ok(RegionChoice::LabelsOrAutomatic);
     };
     if let Ok(name) = obj.extract::<String>() {
         match name.as_str() {
             "labels" => return Ok(RegionChoice::Labels),
-            "automatic" => return Ok(RegionChoice::Automatic),
-            "detections" => return Ok(RegionChoice::Simulated),
+            "automatic" => return Ok(RegionChoice::automatic()),
+            "detections" => return Ok(RegionChoice::simulated()),
             _ => {}
         }
     }
@@ -389,7 +384,7 @@ fn regions_of(
     let dets = file
         .for_frame(&path, &source.name, source.index)
         .map_err(detection_error)?;
-    Ok(RegionChoice::Detections(dets.clone()))
+    Ok(RegionChoice::detections(dets.clone()))
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -406,8 +401,8 @@ fn run(
 ) -> PyResult<SceneGraph> {
     let classes = classes_of(classes)?;
     let method = method_of(method)?;
-    let regions = regions_of(regions, frame.labels.is_some(), &frame.source)?;
-    if let RegionChoice::Detections(d) = &regions {
+    let regions = regions_of(regions, &frame.source)?;
+    if let RegionChoice::Detections { detections: d, .. } = &regions {
         d.check_size(Path::new(&frame.source.name), frame.width(), frame.height())
             .map_err(detection_error)?;
     }

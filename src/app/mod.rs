@@ -13,7 +13,6 @@
 //! worker into the editor.
 
 pub mod adapter;
-mod automatic;
 mod cloud_view;
 mod commands;
 mod compare;

@@ -12,7 +12,7 @@ use support_graph::frame::{Dataset, Frame};
 use support_graph::geometry::FrameAnalysis;
 use support_graph::graph::SceneGraph;
 use support_graph::graph::build::GraphConfig;
-use support_graph::pipeline::{self, PreparedFrame};
+use support_graph::pipeline::{self, PreparedFrame, RegionChoice};
 use support_graph::regions::detections::DetectionFile;
 use support_graph::regions::segment::SegmentConfig;
 use support_graph::regions::truth::RegionSupporter;
@@ -350,43 +350,51 @@ fn prepare(
     classes: ClassCondition,
 ) -> Result<Prepared, String> {
     let (mut f, annotation) = PreparedFrame::load(dataset, index).map_err(|e| e.to_string())?;
-    let origin = match request {
+    // The regions the request names, through the pipeline's step (the frame's own where a
+    // detection file has none for it).
+    let (choice, origin) = match request {
         RegionRequest::Detections(d) => {
-            let name = f.frame.source.name.clone();
-            match d.file.for_frame(&d.path, &name, index) {
+            let name = &f.frame.source.name;
+            match d.file.for_frame(&d.path, name, index) {
                 Ok(dets) => {
                     dets.check_size(&d.path, f.frame.width(), f.frame.height())
                         .map_err(|e| e.to_string())?;
-                    for w in f.use_detected(pipeline::prepare_detected(&f.frame, dets)) {
-                        eprintln!("support-graph: {name}: {w}");
-                    }
-                    Some(RegionOrigin::Detections { file: d.name() })
+                    (
+                        RegionChoice::detections(dets.clone()),
+                        Some(RegionOrigin::Detections { file: d.name() }),
+                    )
                 }
                 // A detection file need not cover every frame.
-                Err(_) => None,
+                Err(_) => (RegionChoice::LabelsOrAutomatic, None),
             }
         }
-        RegionRequest::Automatic(settings) if *settings != SegmentConfig::default() => {
-            f.use_automatic_with(settings);
+        RegionRequest::Automatic(settings) if *settings != SegmentConfig::default() => (
+            RegionChoice::Automatic(*settings),
             Some(RegionOrigin::Automatic {
                 settings: *settings,
-            })
-        }
-        RegionRequest::Automatic(_) | RegionRequest::Own => None,
+            }),
+        ),
+        RegionRequest::Automatic(_) | RegionRequest::Own => (RegionChoice::LabelsOrAutomatic, None),
     };
-    let (f, origin) = if let Some(o) = origin {
-        (f, o)
-    } else {
-        let f = super::automatic::with_automatic_regions(f);
-        let o = if f.regions.iter().all(|r| r.source == RegionSource::Labels) {
+    let used = pipeline::use_regions(&mut f, choice).map_err(|e| e.to_string())?;
+    // The depth warning is the inspector's to show; the segmentation's go to the log.
+    let depth_warning = f.frame.depth_warning();
+    for w in used
+        .warnings
+        .iter()
+        .filter(|w| Some(*w) != depth_warning.as_ref())
+    {
+        eprintln!("support-graph: {}: {w}", f.frame.source.name);
+    }
+    let origin = origin.unwrap_or_else(|| {
+        if f.regions.iter().all(|r| r.source == RegionSource::Labels) {
             RegionOrigin::Labels
         } else {
             RegionOrigin::Automatic {
                 settings: SegmentConfig::default(),
             }
-        };
-        (f, o)
-    };
+        }
+    });
     let basis = RegionBasis::of(origin, &f.regions, f.frame.width(), f.frame.height());
     // Without usable depth the energy's geometry means nothing: no inference, the frame
     // opens for annotation from its labels (the inspector says why).

@@ -258,7 +258,7 @@ fn run_frame(
     let t = Instant::now();
     let dets = detector.detect(&f.frame);
     // Detected regions keep their classifier's scores under either condition.
-    let detected = pipeline::use_regions(&mut f, RegionChoice::Detections(dets))?;
+    let detected = pipeline::use_regions(&mut f, RegionChoice::detections(dets))?;
     result.times[2] = ms(t);
     for (k, m) in METHODS.iter().enumerate() {
         let run =
@@ -267,7 +267,7 @@ fn run_frame(
     }
     // The initial segmentation: the frame as if it had no labels.
     let t = Instant::now();
-    let automatic = pipeline::use_regions(&mut f, RegionChoice::Automatic)?;
+    let automatic = pipeline::use_regions(&mut f, RegionChoice::automatic())?;
     result.times[6] = ms(t);
     for (k, m) in METHODS.iter().enumerate() {
         let run =

@@ -188,14 +188,14 @@ pub fn run(a: &InferArgs) -> Result<()> {
                 .with_context(|| format!("loading frame {index}"))?;
             let regions = match a.regions {
                 Source::Labels => RegionChoice::Labels,
-                Source::Automatic => RegionChoice::Automatic,
+                Source::Automatic => RegionChoice::automatic(),
                 Source::Detections => match &detections {
                     Some((p, file)) => {
                         let d = file.for_frame(p, &frame.source.name, index)?;
                         d.check_size(p, frame.width(), frame.height())?;
-                        RegionChoice::Detections(d.clone())
+                        RegionChoice::detections(d.clone())
                     }
-                    None if frame.labels.is_some() => RegionChoice::Simulated,
+                    None if frame.labels.is_some() => RegionChoice::simulated(),
                     None => bail!(
                         "{}: no labels for the simulated detector; pass --detections FILE",
                         frame.source.name

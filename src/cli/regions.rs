@@ -8,10 +8,8 @@ use support_graph::frame::Frame;
 use support_graph::frame::classes::ClassList;
 use support_graph::frame::colour;
 use support_graph::geometry::{AlignConfig, Alignment, Normals, PointCloud, SurfaceCue, analyse};
-use support_graph::regions::detections::{
-    DetectionConfig, DetectionFile, detection_masks, regions_from_detections, regions_from_masks,
-    surface_cue_of,
-};
+use support_graph::pipeline::{self, PreparedFrame, RegionChoice};
+use support_graph::regions::detections::{DetectionConfig, DetectionFile, regions_from_detections};
 use support_graph::regions::segment::{SegmentConfig, automatic_regions};
 use support_graph::regions::simulate::{PRESETS, SimulatedDetector};
 use support_graph::regions::slic::{SlicConfig, slic};
@@ -197,7 +195,6 @@ fn overlay(frame: &Frame, regions: &[Region]) -> image::RgbImage {
     img
 }
 
-#[allow(clippy::single_match_else)]
 pub fn run(args: &RegionsArgs) -> Result<()> {
     let dataset = support_graph::open_dataset(&args.path)?;
     let frame = dataset.load(args.frame)?;
@@ -213,16 +210,12 @@ pub fn run(args: &RegionsArgs) -> Result<()> {
             args.compactness
         );
     }
-    let rcfg = RegionConfig::default();
-    let dcfg = DetectionConfig::default();
-    let scfg = SlicConfig {
+    let superpixels = SlicConfig {
         step: args.superpixel_step,
         compactness: args.compactness,
         ..SlicConfig::default()
     };
-    let regions;
-    let mut warnings;
-    match args.source {
+    let choice = match args.source {
         Source::Labels => {
             if frame.labels.is_none() {
                 bail!(
@@ -230,76 +223,59 @@ pub fn run(args: &RegionsArgs) -> Result<()> {
                     frame.source.name
                 );
             }
-            let (cloud, normals, alignment) =
-                geometry(&frame, SurfaceCue::from_labels(&frame).as_ref());
-            let geo = FrameGeometry {
-                cloud: &cloud,
-                normals: &normals,
-                alignment: &alignment,
-            };
-            warnings = alignment.warnings.clone();
-            regions = from_labels(&frame, &geo, &rcfg);
+            RegionChoice::Labels
         }
         Source::Detections => {
-            let dets = match &args.detections {
-                Some(p) => {
-                    let file = DetectionFile::read(p, args.coco_categories.as_deref())?;
-                    let d = file.for_frame(p, &frame.source.name, args.frame)?;
-                    d.check_size(p, frame.width(), frame.height())?;
-                    d.clone()
+            if let Some(p) = &args.detections {
+                let file = DetectionFile::read(p, args.coco_categories.as_deref())?;
+                let d = file.for_frame(p, &frame.source.name, args.frame)?;
+                d.check_size(p, frame.width(), frame.height())?;
+                RegionChoice::Detections {
+                    detections: d.clone(),
+                    superpixels,
                 }
-                None => {
-                    if frame.labels.is_none() {
-                        bail!(
-                            "{} has no ground truth for the simulated detector; pass --detections FILE",
-                            frame.source.name
-                        );
-                    }
-                    outln!(
-                        "no --detections: using the simulated detector on the frame's ground truth"
+            } else {
+                if frame.labels.is_none() {
+                    bail!(
+                        "{} has no ground truth for the simulated detector; pass --detections FILE",
+                        frame.source.name
                     );
-                    args.sim.detector()?.detect(&frame)
                 }
-            };
-            let sp = slic(&frame.rgb, &frame.depth, &scfg);
-            // The detections' floor and wall scores are the alignment's cue here.
-            // The detections are cleaned, suppressed and segmented once, for both.
-            let masks = detection_masks(&frame, &dets, &sp, &dcfg);
-            let cue = surface_cue_of(&frame, &masks);
-            let (cloud, normals, alignment) = geometry(&frame, Some(&cue));
-            let geo = FrameGeometry {
-                cloud: &cloud,
-                normals: &normals,
-                alignment: &alignment,
-            };
-            warnings = alignment.warnings.clone();
-            let (r, w) = regions_from_masks(&frame, &geo, masks, &dcfg, &rcfg);
-            warnings.extend(w);
-            regions = r;
+                outln!("no --detections: using the simulated detector on the frame's ground truth");
+                RegionChoice::Simulated {
+                    detector: args.sim.detector()?,
+                    superpixels,
+                }
+            }
         }
-        Source::Automatic => {
-            // The frame's labels, if any, are not looked at: not for the alignment either.
-            let analysis = analyse(&frame, None, &AlignConfig::default());
-            let geo = FrameGeometry {
-                cloud: &analysis.cloud,
-                normals: &analysis.normals,
-                alignment: &analysis.alignment,
-            };
-            warnings = analysis.alignment.warnings.clone();
-            let cfg = SegmentConfig {
-                slic: scfg,
-                ..SegmentConfig::default()
-            };
-            let mut r = automatic_regions(&frame, &geo, &cfg, &rcfg);
-            let models = load_models(None)?;
-            models.classes.name_regions(&frame, &analysis, &mut r);
-            regions = r;
-        }
+        // The frame's labels, if any, are not looked at: not for the alignment either.
+        Source::Automatic => RegionChoice::Automatic(SegmentConfig {
+            slic: superpixels,
+            ..SegmentConfig::default()
+        }),
+    };
+    // The frame through the pipeline's regions step, as `infer --regions` takes it.
+    let mut f = PreparedFrame::prepare(args.frame, frame, None);
+    let used = pipeline::use_regions(&mut f, choice)?;
+    if args.source == Source::Automatic {
+        let models = load_models(None)?;
+        models
+            .classes
+            .name_regions(&f.frame, &f.analysis, &mut f.regions);
     }
-    warnings.extend(frame.depth_warning());
+    // The alignment's warnings, the segmentation's, then the depth's.
+    let depth = f.frame.depth_warning();
+    let mut warnings = f.analysis.alignment.warnings.clone();
+    warnings.extend(
+        used.warnings
+            .into_iter()
+            .filter(|w| Some(w) != depth.as_ref()),
+    );
+    warnings.extend(depth);
     for w in &warnings {
         errln!("warning: {w}");
     }
+    let PreparedFrame { frame, regions, .. } = f;
     super::output_folder("--out", &args.out)?;
     let name = &frame.source.name;
     let stem = file_stem(name);

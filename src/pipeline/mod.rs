@@ -5,7 +5,7 @@
 //! 3. the ground truth, where the frame has some, mapped onto the regions;
 //!
 //! (the three of them [`PreparedFrame::prepare`], or [`PreparedFrame::load`] from a dataset;
-//! [`prepare_detected`] and [`PreparedFrame::use_detected`] for detected regions), then
+//! [`use_regions`] then replaces the label regions by those a [`RegionChoice`] names), then
 //!
 //! 4. inference of every region's supporter, support type and class by the energy
 //!    ("Modeling Support Relationships", "Energy minimization"): [`infer`], [`infer_cached`];
@@ -17,6 +17,7 @@
 
 pub use crate::regions::prepared::{
     DetectedFrame, PrepareError, PreparedFrame, prepare_all, prepare_detected,
+    prepare_detected_with,
 };
 
 /// Why a frame could not be taken through the pipeline.
@@ -50,7 +51,9 @@ use crate::graph::SceneGraph;
 use crate::graph::build::{GraphConfig, from_inference, from_truth};
 use crate::regions::ClassCondition;
 use crate::regions::detections::FrameDetections;
+use crate::regions::segment::SegmentConfig;
 use crate::regions::simulate::SimulatedDetector;
+use crate::regions::slic::SlicConfig;
 use crate::support::cache::FeatureCache;
 use crate::support::energy::{FrameInference, HeldSupport, InferenceInput, infer_cached as energy};
 use crate::support::{Method, Models, SupportConfig};
@@ -117,14 +120,49 @@ pub fn truth_graph(f: &PreparedFrame, cfg: &GraphConfig) -> SceneGraph {
 pub enum RegionChoice {
     /// The label regions (the ground-truth segmentation).
     Labels,
-    /// The automatic class-agnostic segmentation, as on a frame without labels (the room
-    /// aligned without the labels' cue).
-    Automatic,
-    /// Regions from these detections plus superpixels.
-    Detections(FrameDetections),
-    /// Detections of the simulated detector, made from the frame's labels (an oracle: the
-    /// graph's provenance says so).
-    Simulated,
+    /// The label regions, or the automatic segmentation (default settings) where the frame
+    /// has no labels: how the viewer opens a frame.
+    LabelsOrAutomatic,
+    /// The automatic class-agnostic segmentation with these settings, as on a frame without
+    /// labels (the room aligned without the labels' cue).
+    Automatic(SegmentConfig),
+    /// Regions from these detections plus superpixels of these settings.
+    Detections {
+        detections: FrameDetections,
+        superpixels: SlicConfig,
+    },
+    /// Detections of this simulated detector, made from the frame's labels (an oracle: the
+    /// graph's provenance says so), plus superpixels of these settings.
+    Simulated {
+        detector: SimulatedDetector,
+        superpixels: SlicConfig,
+    },
+}
+
+impl RegionChoice {
+    /// The automatic segmentation with its default settings.
+    #[must_use]
+    pub fn automatic() -> Self {
+        Self::Automatic(SegmentConfig::default())
+    }
+
+    /// Regions from `detections` plus the default superpixels.
+    #[must_use]
+    pub fn detections(detections: FrameDetections) -> Self {
+        Self::Detections {
+            detections,
+            superpixels: SlicConfig::default(),
+        }
+    }
+
+    /// The default simulated detector's regions, with the default superpixels.
+    #[must_use]
+    pub fn simulated() -> Self {
+        Self::Simulated {
+            detector: SimulatedDetector::default(),
+            superpixels: SlicConfig::default(),
+        }
+    }
 }
 
 /// How [`infer_frame`] runs: `support-graph infer`'s `--method`, `--classes`, `--regions`
@@ -234,21 +272,38 @@ pub fn use_regions(
     };
     match regions {
         RegionChoice::Labels => {}
-        RegionChoice::Automatic => f.use_automatic(),
-        RegionChoice::Detections(dets) => {
-            used.warnings
-                .extend(f.use_detected(prepare_detected(&f.frame, &dets)));
+        RegionChoice::LabelsOrAutomatic => {
+            if f.regions.is_empty() && f.frame.labels.is_none() {
+                f.use_automatic();
+            }
         }
-        RegionChoice::Simulated => {
+        RegionChoice::Automatic(settings) => f.use_automatic_with(&settings),
+        RegionChoice::Detections {
+            detections,
+            superpixels,
+        } => {
+            used.warnings.extend(f.use_detected(prepare_detected_with(
+                &f.frame,
+                &detections,
+                &superpixels,
+            )));
+        }
+        RegionChoice::Simulated {
+            detector,
+            superpixels,
+        } => {
             if f.frame.labels.is_none() {
                 return Err(PipelineError::NoLabelsToSimulate(
                     f.frame.source.name.clone(),
                 ));
             }
             used.oracle = Some(SIMULATED_DETECTOR.to_owned());
-            let dets = SimulatedDetector::default().detect(&f.frame);
-            used.warnings
-                .extend(f.use_detected(prepare_detected(&f.frame, &dets)));
+            let dets = detector.detect(&f.frame);
+            used.warnings.extend(f.use_detected(prepare_detected_with(
+                &f.frame,
+                &dets,
+                &superpixels,
+            )));
         }
     }
     Ok(used)
@@ -425,13 +480,41 @@ mod tests {
             FrameOptions {
                 method: Method::Full,
                 classes: ClassCondition::Given,
-                regions: RegionChoice::Automatic,
+                regions: RegionChoice::automatic(),
                 truth_graph: false,
             },
         );
         assert!(matches!(
             given,
             Err(PipelineError::GivenClassesNeedLabelRegions)
+        ));
+    }
+
+    #[test]
+    fn a_frame_without_labels_gets_the_automatic_regions() {
+        let labelled = crate::synth::generate(4100, 0, &SynthConfig::default()).frame;
+        let mut bare = labelled.clone();
+        bare.labels = None;
+        bare.instances = None;
+        let mut f = PreparedFrame::prepare(0, bare, None);
+        use_regions(&mut f, RegionChoice::LabelsOrAutomatic).expect("regions");
+        assert!(f.regions.len() > 5, "{} regions", f.regions.len());
+        assert!(
+            f.regions
+                .iter()
+                .all(|r| r.source == RegionSource::Segmentation)
+        );
+        assert_eq!(f.supporters.len(), f.regions.len());
+        assert_eq!(f.colours.len(), f.regions.len());
+        assert!(f.supporters.iter().all(|s| *s == RegionSupporter::Unknown));
+        // A labelled frame keeps its label regions.
+        let mut g = PreparedFrame::prepare(0, labelled, None);
+        use_regions(&mut g, RegionChoice::LabelsOrAutomatic).expect("regions");
+        assert!(g.regions.iter().all(|r| r.source == RegionSource::Labels));
+        // The simulated detector needs labels to simulate from.
+        assert!(matches!(
+            use_regions(&mut f, RegionChoice::simulated()),
+            Err(PipelineError::NoLabelsToSimulate(_))
         ));
     }
 

@@ -202,10 +202,19 @@ pub struct DetectedFrame {
 /// Regions of a frame from detections.
 #[must_use]
 pub fn prepare_detected(frame: &Frame, dets: &super::detections::FrameDetections) -> DetectedFrame {
+    prepare_detected_with(frame, dets, &super::slic::SlicConfig::default())
+}
+
+/// [`prepare_detected`] with superpixels of other settings than the defaults.
+#[must_use]
+pub fn prepare_detected_with(
+    frame: &Frame,
+    dets: &super::detections::FrameDetections,
+    superpixels: &super::slic::SlicConfig,
+) -> DetectedFrame {
     use super::detections::{DetectionConfig, detection_masks, regions_from_masks, surface_cue_of};
-    use super::slic::{SlicConfig, slic};
     let dcfg = DetectionConfig::default();
-    let sp = slic(&frame.rgb, &frame.depth, &SlicConfig::default());
+    let sp = super::slic::slic(&frame.rgb, &frame.depth, superpixels);
     // Cleaned, suppressed and segmented once, for the cue and the regions.
     let masks = detection_masks(frame, dets, &sp, &dcfg);
     let cue = surface_cue_of(frame, &masks);
