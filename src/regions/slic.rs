@@ -317,6 +317,13 @@ impl TileCentres {
 /// the first of equals in the centres' order (a pixel in no window keeps its label). A tile
 /// at a time, its centres in order, eight pixels at a time: each pixel meets its centres in
 /// the same order, with the same arithmetic, as in the plain loop over centres.
+// Runs with AVX2 where the CPU has them (the same answers: no operation is fused or
+// reordered). `wide`'s vectors are chosen when that crate is compiled (two SSE halves on the
+// x86-64 baseline), so the AVX2 version takes each group of eight pixels through AVX
+// intrinsics instead ([`nearer_avx2`]).
+#[multiversion::multiversion(targets(
+    "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
+))]
 fn assign(
     p: &Planes,
     tiles: &Tiles,
@@ -326,11 +333,34 @@ fn assign(
     labels: &mut [u32],
     lists: &mut TileCentres,
 ) {
+    // The group step of this version: AVX intrinsics in the AVX2 version of a build for the
+    // x86-64 baseline; `wide`'s vectors otherwise (AVX themselves in a build for a CPU with
+    // AVX2).
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    #[multiversion::target::target_cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    #[multiversion::inherit_target]
+    #[inline]
+    fn nearer(group: &Group, old: [f32; 8], owner: [u32; 8]) -> Option<([f32; 8], [u32; 8])> {
+        nearer_avx2(group, old, owner)
+    }
+    #[cfg(not(all(target_arch = "x86_64", not(target_feature = "avx2"))))]
+    #[inline(always)]
+    #[allow(clippy::inline_always)]
+    fn nearer(group: &Group, old: [f32; 8], owner: [u32; 8]) -> Option<([f32; 8], [u32; 8])> {
+        nearer_wide(group, old, owner)
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    #[multiversion::target::target_cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+    #[inline(always)]
+    #[allow(clippy::inline_always)]
+    fn nearer(group: &Group, old: [f32; 8], owner: [u32; 8]) -> Option<([f32; 8], [u32; 8])> {
+        nearer_wide(group, old, owner)
+    }
+
     let (w, h) = (p.w, p.h);
     let windows: Vec<[usize; 4]> = centres.iter().map(|c| window(c, s, w, h)).collect();
     lists.fill(&windows, tiles);
     let lanes = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
-    let sp8 = f32x8::splat(spatial);
     // A tile's distances so far and owners (its owners outside the image are never read back,
     // so they are left from the tile before).
     let mut best = [[f32::INFINITY; 8]; TILE / 8];
@@ -362,49 +392,34 @@ fn assign(
             // others changes nothing).
             let (first, last) = (f32x8::splat(win[0] as f32), f32x8::splat(win[1] as f32));
             let cx8 = f32x8::splat(c[4]);
-            let mut dx2 = [f32x8::ZERO; GROUPS];
-            let mut outside = [f32x8::ZERO; GROUPS];
+            let mut dx2 = [[0.0; 8]; GROUPS];
+            let mut outside = [[0.0; 8]; GROUPS];
             for g in g0..=g1 {
                 let x = f32x8::splat((tx0 + 8 * g) as f32) + lanes;
                 let dx = x - cx8;
-                dx2[g] = dx * dx;
+                dx2[g] = (dx * dx).to_array();
                 let inside = x.simd_ge(first) & x.simd_le(last);
-                outside[g] = inside.select(f32x8::ZERO, f32x8::splat(f32::INFINITY));
+                outside[g] = inside
+                    .select(f32x8::ZERO, f32x8::splat(f32::INFINITY))
+                    .to_array();
             }
-            let (cl, ca, cb, cd) = (
-                f32x8::splat(c[0]),
-                f32x8::splat(c[1]),
-                f32x8::splat(c[2]),
-                f32x8::splat(c[3]),
-            );
-            let k8 = u32x8::splat(k);
             for r in r0..=r1 {
                 let dy = (ty0 + r) as f32 - c[5];
-                let dy8 = f32x8::splat(dy * dy);
                 for g in g0..=g1 {
                     let i = r * GROUPS + g;
-                    let spatial8 = sp8 * (dx2[g] + dy8) + outside[g];
-                    let old = f32x8::new(best[i]);
-                    // The distance is its colour and depth part, a sum of squares, plus this
-                    // spatial part; rounding is monotone, so the sum is not below the
-                    // spatial part, and where that is not below a pixel's distance so far,
-                    // the pixel stays as it is. Eight such pixels are left without the
-                    // colour part.
-                    if spatial8.simd_ge(old).all() {
-                        continue;
+                    let group = Group {
+                        pixels: [l8[i], a8[i], b8[i], d8[i]],
+                        centre: [c[0], c[1], c[2], c[3]],
+                        k,
+                        dx2: dx2[g],
+                        outside: outside[g],
+                        spatial,
+                        dy2: dy * dy,
+                    };
+                    if let Some((b, o)) = nearer(&group, best[i], owner[i]) {
+                        best[i] = b;
+                        owner[i] = o;
                     }
-                    let dl = f32x8::new(l8[i]) - cl;
-                    let da = f32x8::new(a8[i]) - ca;
-                    let db = f32x8::new(b8[i]) - cb;
-                    let dd = f32x8::new(d8[i]) - cd;
-                    let dd2 = dd.is_finite().select(dd * dd, f32x8::ZERO);
-                    let e = dl * dl + da * da + db * db + dd2 + spatial8;
-                    let closer = e.simd_lt(old);
-                    // `e < old ? e : old` by the minimum instruction, which is exactly that
-                    // (a select of the old value would be compiled to a masked store, slow
-                    // on some CPUs).
-                    best[i] = e.fast_min(old).to_array();
-                    owner[i] = closer.select(k8, u32x8::new(owner[i])).to_array();
                 }
             }
         }
@@ -414,6 +429,103 @@ fn assign(
             copy_run::<u32, TILE_W>(&mut labels[i..i + cols], row);
         }
     }
+}
+
+/// Eight pixels of a tile row against one centre, in [`assign`].
+struct Group {
+    /// The pixels' L, a, b and weighted depth.
+    pixels: [[f32; 8]; 4],
+    /// The centre's L, a, b and weighted depth.
+    centre: [f32; 4],
+    /// The centre's index.
+    k: u32,
+    /// Each pixel's dx^2 to the centre, and infinity where it is outside the centre's window
+    /// (zero inside).
+    dx2: [f32; 8],
+    outside: [f32; 8],
+    /// The weight of the spatial distance, and the row's dy^2.
+    spatial: f32,
+    dy2: f32,
+}
+
+/// The group's new distances and owners against its centre (the first of equals kept), or
+/// `None` where the spatial part alone leaves every pixel as it is. The distance is its colour
+/// and depth part, a sum of squares, plus the spatial part; rounding is monotone, so the sum
+/// is not below the spatial part, and where that is not below a pixel's distance so far, the
+/// pixel stays as it is.
+// Inlined into its multiversioned caller, so that it is compiled for the caller's
+// instruction set too.
+#[inline(always)]
+#[allow(clippy::inline_always)]
+fn nearer_wide(g: &Group, old: [f32; 8], owner: [u32; 8]) -> Option<([f32; 8], [u32; 8])> {
+    let spatial8 =
+        f32x8::splat(g.spatial) * (f32x8::new(g.dx2) + f32x8::splat(g.dy2)) + f32x8::new(g.outside);
+    let old = f32x8::new(old);
+    if spatial8.simd_ge(old).all() {
+        return None;
+    }
+    let [l, a, b, d] = g.pixels.map(f32x8::new);
+    let dl = l - f32x8::splat(g.centre[0]);
+    let da = a - f32x8::splat(g.centre[1]);
+    let db = b - f32x8::splat(g.centre[2]);
+    let dd = d - f32x8::splat(g.centre[3]);
+    let dd2 = dd.is_finite().select(dd * dd, f32x8::ZERO);
+    let e = dl * dl + da * da + db * db + dd2 + spatial8;
+    let closer = e.simd_lt(old);
+    // `e < old ? e : old` by the minimum instruction, which is exactly that (a select of the
+    // old value would be compiled to a masked store, slow on some CPUs).
+    Some((
+        e.fast_min(old).to_array(),
+        closer
+            .select(u32x8::splat(g.k), u32x8::new(owner))
+            .to_array(),
+    ))
+}
+
+/// [`nearer_wide`] by AVX intrinsics, the same operations in the same order.
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+#[target_feature(enable = "avx,avx2")]
+#[inline]
+fn nearer_avx2(g: &Group, old: [f32; 8], owner: [u32; 8]) -> Option<([f32; 8], [u32; 8])> {
+    use std::arch::x86_64::{
+        __m256, _CMP_GE_OQ, _CMP_LT_OQ, _mm256_add_ps, _mm256_and_ps, _mm256_blendv_ps,
+        _mm256_castsi256_ps, _mm256_cmp_ps, _mm256_min_ps, _mm256_movemask_ps, _mm256_mul_ps,
+        _mm256_set1_epi32, _mm256_set1_ps, _mm256_sub_ps,
+    };
+    let v = |x: [f32; 8]| -> __m256 { bytemuck::cast(x) };
+    let spatial8 = _mm256_add_ps(
+        _mm256_mul_ps(
+            _mm256_set1_ps(g.spatial),
+            _mm256_add_ps(v(g.dx2), _mm256_set1_ps(g.dy2)),
+        ),
+        v(g.outside),
+    );
+    let old = v(old);
+    if _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_GE_OQ>(spatial8, old)) == 0xff {
+        return None;
+    }
+    let dl = _mm256_sub_ps(v(g.pixels[0]), _mm256_set1_ps(g.centre[0]));
+    let da = _mm256_sub_ps(v(g.pixels[1]), _mm256_set1_ps(g.centre[1]));
+    let db = _mm256_sub_ps(v(g.pixels[2]), _mm256_set1_ps(g.centre[2]));
+    let dd = _mm256_sub_ps(v(g.pixels[3]), _mm256_set1_ps(g.centre[3]));
+    // Finite: below infinity once the sign is cleared (NaN compares false).
+    let magnitude = _mm256_and_ps(dd, _mm256_castsi256_ps(_mm256_set1_epi32(0x7fff_ffff)));
+    let finite = _mm256_cmp_ps::<_CMP_LT_OQ>(magnitude, _mm256_set1_ps(f32::INFINITY));
+    let dd2 = _mm256_and_ps(finite, _mm256_mul_ps(dd, dd));
+    let e = _mm256_add_ps(
+        _mm256_add_ps(
+            _mm256_add_ps(
+                _mm256_add_ps(_mm256_mul_ps(dl, dl), _mm256_mul_ps(da, da)),
+                _mm256_mul_ps(db, db),
+            ),
+            dd2,
+        ),
+        spatial8,
+    );
+    let closer = _mm256_cmp_ps::<_CMP_LT_OQ>(e, old);
+    let k = _mm256_castsi256_ps(_mm256_set1_epi32(i32::from_ne_bytes(g.k.to_ne_bytes())));
+    let owner = _mm256_blendv_ps(bytemuck::cast(owner), k, closer);
+    Some((bytemuck::cast(_mm256_min_ps(e, old)), bytemuck::cast(owner)))
 }
 
 /// SLIC's update step: each centre to the mean of its pixels (the depth mean over pixels
@@ -820,6 +932,108 @@ mod tests {
                 "{w}x{h}, step {step}, noise {noise}"
             );
         }
+    }
+
+    /// The assignment's group step by AVX intrinsics (the version this CPU runs where it has
+    /// AVX2) gives what the portable one gives, bit for bit: distances, owners and the groups
+    /// it leaves alone, with missing depth, pixels outside the window, ties and far centres.
+    #[test]
+    fn the_avx2_group_step_is_the_portable_one() {
+        #[multiversion::multiversion(targets("x86_64+avx+avx2"))]
+        fn fast(group: &Group, old: [f32; 8], owner: [u32; 8]) -> Option<([f32; 8], [u32; 8])> {
+            #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+            #[multiversion::target::target_cfg(all(
+                target_arch = "x86_64",
+                target_feature = "avx2"
+            ))]
+            #[multiversion::inherit_target]
+            fn step(g: &Group, old: [f32; 8], owner: [u32; 8]) -> Option<([f32; 8], [u32; 8])> {
+                nearer_avx2(g, old, owner)
+            }
+            #[cfg(not(all(target_arch = "x86_64", not(target_feature = "avx2"))))]
+            fn step(g: &Group, old: [f32; 8], owner: [u32; 8]) -> Option<([f32; 8], [u32; 8])> {
+                nearer_wide(g, old, owner)
+            }
+            #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+            #[multiversion::target::target_cfg(not(all(
+                target_arch = "x86_64",
+                target_feature = "avx2"
+            )))]
+            fn step(g: &Group, old: [f32; 8], owner: [u32; 8]) -> Option<([f32; 8], [u32; 8])> {
+                nearer_wide(g, old, owner)
+            }
+            step(group, old, owner)
+        }
+        fn unit(seed: &mut u64) -> f32 {
+            *seed = seed
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (*seed >> 40) as f32 / (1_u64 << 24) as f32
+        }
+        fn lanes(seed: &mut u64, scale: f32) -> [f32; 8] {
+            std::array::from_fn(|_| scale * unit(seed))
+        }
+        let bits = |r: Option<([f32; 8], [u32; 8])>| r.map(|(b, o)| (b.map(f32::to_bits), o));
+        let mut seed = 7_u64;
+        let (mut left_alone, mut changed) = (0, 0);
+        for case in 0..4000 {
+            let r = &mut seed;
+            let mut pixels = [
+                lanes(r, 100.0),
+                lanes(r, 40.0),
+                lanes(r, 40.0),
+                lanes(r, 30.0),
+            ];
+            for (j, d) in pixels[3].iter_mut().enumerate() {
+                if (case + j) % 5 == 0 {
+                    *d = f32::NAN;
+                }
+            }
+            let outside = std::array::from_fn(|j| {
+                if (case + j) % 7 == 0 {
+                    f32::INFINITY
+                } else {
+                    0.0
+                }
+            });
+            let group = Group {
+                pixels,
+                centre: [
+                    50.0 * unit(r),
+                    20.0 * unit(r),
+                    20.0 * unit(r),
+                    15.0 * unit(r),
+                ],
+                k: case as u32,
+                dx2: lanes(r, 300.0),
+                outside,
+                spatial: 2.0 * unit(r),
+                dy2: 300.0 * unit(r),
+            };
+            let owner = std::array::from_fn(|j| j as u32);
+            // Pixels not yet reached, pixels already near another centre (nearer than the
+            // spatial part alone, or some of them), and a tie.
+            let mut olds = vec![[f32::INFINITY; 8], lanes(r, 3000.0), lanes(r, 1.0)];
+            if let Some((tie, _)) = nearer_wide(&group, [f32::INFINITY; 8], owner) {
+                olds.push(tie);
+            }
+            for old in olds {
+                let portable = nearer_wide(&group, old, owner);
+                assert_eq!(
+                    bits(fast(&group, old, owner)),
+                    bits(portable),
+                    "case {case}"
+                );
+                match portable {
+                    None => left_alone += 1,
+                    Some(_) => changed += 1,
+                }
+            }
+        }
+        assert!(
+            left_alone > 100 && changed > 100,
+            "{left_alone} / {changed}"
+        );
     }
 
     #[test]
