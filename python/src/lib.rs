@@ -360,10 +360,7 @@ fn classes_of(name: &str) -> PyResult<ClassCondition> {
 
 /// The regions argument: None (labels where the frame has them, else automatic), "labels",
 /// "automatic", "detections" (the simulated detector, from the labels) or a detection file.
-fn regions_of(
-    obj: Option<&Bound<'_, PyAny>>,
-    source: &FrameSource,
-) -> PyResult<RegionChoice> {
+fn regions_of(obj: Option<&Bound<'_, PyAny>>, source: &FrameSource) -> PyResult<RegionChoice> {
     let Some(obj) = optional(obj) else {
         return Ok(RegionChoice::LabelsOrAutomatic);
     };
