@@ -68,9 +68,60 @@ fn cube_root_x8(t: f32x8) -> f32x8 {
 
 /// CIELAB (D65) of a run of sRGB pixels (`rgb` three bytes a pixel) into `l`, `a` and `b`,
 /// in single precision, eight pixels at a time: [`lab`] to about 1e-4 Lab units.
+// Runs with AVX2 where the CPU has them, through AVX intrinsics ([`lab8_avx2`]) for the
+// reason [`assign`] gives; the same operations in the same order, so the same answers.
+#[multiversion::multiversion(targets(
+    "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
+))]
 fn lab_run(rgb: &[u8], l: &mut [f32], a: &mut [f32], b: &mut [f32]) {
+    // The eight-pixel step of this version, chosen as in `assign`.
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    #[multiversion::target::target_cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    #[multiversion::inherit_target]
+    #[inline]
+    fn lab8(linear: [[f32; 8]; 3]) -> [[f32; 8]; 3] {
+        lab8_avx2(linear)
+    }
+    #[cfg(not(all(target_arch = "x86_64", not(target_feature = "avx2"))))]
+    #[inline(always)]
+    #[allow(clippy::inline_always)]
+    fn lab8(linear: [[f32; 8]; 3]) -> [[f32; 8]; 3] {
+        lab8_wide(linear)
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    #[multiversion::target::target_cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+    #[inline(always)]
+    #[allow(clippy::inline_always)]
+    fn lab8(linear: [[f32; 8]; 3]) -> [[f32; 8]; 3] {
+        lab8_wide(linear)
+    }
+
     let lut = &*SRGB_TO_LINEAR_F32;
     let n = (rgb.len() / 3).min(l.len()).min(a.len()).min(b.len());
+    let mut i = 0;
+    while i < n {
+        let m = (n - i).min(8);
+        let mut linear = [[0.0_f32; 8]; 3];
+        for k in 0..m {
+            let px = &rgb[3 * (i + k)..3 * (i + k) + 3];
+            for (c, v) in linear.iter_mut().zip(px) {
+                c[k] = lut[usize::from(*v)];
+            }
+        }
+        let [ll, aa, bb] = lab8(linear);
+        copy_run::<f32, 8>(&mut l[i..i + m], &ll);
+        copy_run::<f32, 8>(&mut a[i..i + m], &aa);
+        copy_run::<f32, 8>(&mut b[i..i + m], &bb);
+        i += m;
+    }
+}
+
+/// CIELAB of eight pixels from their linear red, green and blue (the step of [`lab_run`]),
+/// by `wide`'s vectors.
+// Inlined into its multiversioned caller, so that it is compiled for the caller's target.
+#[inline(always)]
+#[allow(clippy::inline_always)]
+fn lab8_wide([r, g, bl]: [[f32; 8]; 3]) -> [[f32; 8]; 3] {
     let knee = f32x8::splat(0.008_856);
     let f = |t: f32x8| {
         // The cube root of a clamped value, so that it stays positive; the linear part below
@@ -79,31 +130,68 @@ fn lab_run(rgb: &[u8], l: &mut [f32], a: &mut [f32], b: &mut [f32]) {
         let linear = t * 7.787 + 16.0 / 116.0;
         t.simd_gt(knee).select(root, linear)
     };
-    let mut i = 0;
-    while i < n {
-        let m = (n - i).min(8);
-        let (mut r, mut g, mut bl) = ([0.0_f32; 8], [0.0_f32; 8], [0.0_f32; 8]);
-        for k in 0..m {
-            let px = &rgb[3 * (i + k)..3 * (i + k) + 3];
-            r[k] = lut[usize::from(px[0])];
-            g[k] = lut[usize::from(px[1])];
-            bl[k] = lut[usize::from(px[2])];
+    let (r, g, bl) = (f32x8::new(r), f32x8::new(g), f32x8::new(bl));
+    let x = (r * 0.412_456_4 + g * 0.357_576_1 + bl * 0.180_437_5) / 0.950_47;
+    let y = r * 0.212_672_9 + g * 0.715_152_2 + bl * 0.072_175;
+    let z = (r * 0.019_333_9 + g * 0.119_192 + bl * 0.950_304_1) / 1.088_83;
+    let (fx, fy, fz) = (f(x), f(y), f(z));
+    [
+        (fy * 116.0 - 16.0).to_array(),
+        ((fx - fy) * 500.0).to_array(),
+        ((fy - fz) * 200.0).to_array(),
+    ]
+}
+
+/// [`lab8_wide`] by AVX intrinsics, the same operations in the same order (the cube root's
+/// first guess is [`cube_root_x8`]'s, its high words of the products by two even-lane
+/// multiplications).
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+#[target_feature(enable = "avx,avx2")]
+#[inline]
+fn lab8_avx2([r, g, bl]: [[f32; 8]; 3]) -> [[f32; 8]; 3] {
+    use std::arch::x86_64::{
+        __m256, _CMP_GT_OQ, _mm256_add_epi32, _mm256_add_ps, _mm256_blend_epi32, _mm256_blendv_ps,
+        _mm256_castps_si256, _mm256_castsi256_ps, _mm256_cmp_ps, _mm256_div_ps, _mm256_max_ps,
+        _mm256_mul_epu32, _mm256_mul_ps, _mm256_set1_epi32, _mm256_set1_ps, _mm256_srli_epi32,
+        _mm256_srli_epi64, _mm256_sub_ps,
+    };
+    let v = |x: [f32; 8]| -> __m256 { bytemuck::cast(x) };
+    let k = |c: f32| _mm256_set1_ps(c);
+    let mul = |a: __m256, c: f32| _mm256_mul_ps(a, k(c));
+    let cube_root = |t: __m256| {
+        let bits = _mm256_castps_si256(t);
+        let third = _mm256_set1_epi32(0xaaaa_aaab_u32.cast_signed());
+        let even = _mm256_srli_epi64::<32>(_mm256_mul_epu32(bits, third));
+        let odd = _mm256_mul_epu32(_mm256_srli_epi64::<32>(bits), third);
+        let high = _mm256_blend_epi32::<0b1010_1010>(even, odd);
+        let guess = _mm256_add_epi32(_mm256_srli_epi32::<1>(high), _mm256_set1_epi32(0x2a51_37a0));
+        let mut y = _mm256_castsi256_ps(guess);
+        for _ in 0..2 {
+            let y3 = _mm256_mul_ps(_mm256_mul_ps(y, y), y);
+            let num = _mm256_add_ps(_mm256_add_ps(y3, t), t);
+            let den = _mm256_add_ps(_mm256_add_ps(y3, y3), t);
+            y = _mm256_mul_ps(y, _mm256_div_ps(num, den));
         }
-        let (r, g, bl) = (f32x8::new(r), f32x8::new(g), f32x8::new(bl));
-        let x = (r * 0.412_456_4 + g * 0.357_576_1 + bl * 0.180_437_5) / 0.950_47;
-        let y = r * 0.212_672_9 + g * 0.715_152_2 + bl * 0.072_175;
-        let z = (r * 0.019_333_9 + g * 0.119_192 + bl * 0.950_304_1) / 1.088_83;
-        let (fx, fy, fz) = (f(x), f(y), f(z));
-        let (ll, aa, bb) = (
-            (fy * 116.0 - 16.0).to_array(),
-            ((fx - fy) * 500.0).to_array(),
-            ((fy - fz) * 200.0).to_array(),
-        );
-        copy_run::<f32, 8>(&mut l[i..i + m], &ll);
-        copy_run::<f32, 8>(&mut a[i..i + m], &aa);
-        copy_run::<f32, 8>(&mut b[i..i + m], &bb);
-        i += m;
-    }
+        y
+    };
+    let f = |t: __m256| {
+        let root = cube_root(_mm256_max_ps(t, k(1e-6)));
+        let linear = _mm256_add_ps(mul(t, 7.787), k(16.0 / 116.0));
+        _mm256_blendv_ps(linear, root, _mm256_cmp_ps::<_CMP_GT_OQ>(t, k(0.008_856)))
+    };
+    let (r, g, bl) = (v(r), v(g), v(bl));
+    let sum3 = |cr: f32, cg: f32, cb: f32| {
+        _mm256_add_ps(_mm256_add_ps(mul(r, cr), mul(g, cg)), mul(bl, cb))
+    };
+    let x = _mm256_div_ps(sum3(0.412_456_4, 0.357_576_1, 0.180_437_5), k(0.950_47));
+    let y = sum3(0.212_672_9, 0.715_152_2, 0.072_175);
+    let z = _mm256_div_ps(sum3(0.019_333_9, 0.119_192, 0.950_304_1), k(1.088_83));
+    let (fx, fy, fz) = (f(x), f(y), f(z));
+    [
+        bytemuck::cast(_mm256_sub_ps(mul(fy, 116.0), k(16.0))),
+        bytemuck::cast(mul(_mm256_sub_ps(fx, fy), 500.0)),
+        bytemuck::cast(mul(_mm256_sub_ps(fy, fz), 200.0)),
+    ]
 }
 
 /// The features of an image, one plane each (L, a, b, and depth times its weight, NaN where
@@ -762,6 +850,56 @@ mod tests {
             }
         }
         assert!(worst < 1e-3, "worst difference {worst} Lab units");
+    }
+
+    /// The Lab step by AVX intrinsics (the version this CPU runs where it has AVX2) gives what
+    /// the portable one gives, bit for bit, for every one of the 2^24 sRGB colours.
+    #[test]
+    fn the_avx2_lab_step_is_the_portable_one() {
+        #[multiversion::multiversion(targets("x86_64+avx+avx2"))]
+        fn fast(linear: [[f32; 8]; 3]) -> [[f32; 8]; 3] {
+            #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+            #[multiversion::target::target_cfg(all(
+                target_arch = "x86_64",
+                target_feature = "avx2"
+            ))]
+            #[multiversion::inherit_target]
+            fn step(linear: [[f32; 8]; 3]) -> [[f32; 8]; 3] {
+                lab8_avx2(linear)
+            }
+            #[cfg(not(all(target_arch = "x86_64", not(target_feature = "avx2"))))]
+            fn step(linear: [[f32; 8]; 3]) -> [[f32; 8]; 3] {
+                lab8_wide(linear)
+            }
+            #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+            #[multiversion::target::target_cfg(not(all(
+                target_arch = "x86_64",
+                target_feature = "avx2"
+            )))]
+            fn step(linear: [[f32; 8]; 3]) -> [[f32; 8]; 3] {
+                lab8_wide(linear)
+            }
+            step(linear)
+        }
+        let lut = &*SRGB_TO_LINEAR_F32;
+        let bits = |lab: [[f32; 8]; 3]| lab.map(|c| c.map(f32::to_bits));
+        let mut differ = 0_u32;
+        // Eight blues a group, every red and green.
+        for r in 0..256 {
+            for g in 0..256 {
+                for b0 in (0..256).step_by(8) {
+                    let linear = [
+                        [lut[r]; 8],
+                        [lut[g]; 8],
+                        std::array::from_fn(|k| lut[b0 + k]),
+                    ];
+                    if bits(fast(linear)) != bits(lab8_wide(linear)) {
+                        differ += 1;
+                    }
+                }
+            }
+        }
+        assert_eq!(differ, 0, "groups of eight colours that differ");
     }
 
     /// The assignment step one pixel at a time, with the same update and connectivity pass:
