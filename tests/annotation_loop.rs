@@ -684,7 +684,7 @@ mod style {
     fn the_default_style_is_unchanged() {
         // FNV-1a of the concatenated files but rgb.png of frame folders 0000..0003, as the
         // build before the style knob wrote them (commit bc02170's generator), and of rgb.png
-        // as the textured, lamp-lit shading writes it.
+        // as the shading writes it with material patterns and cast shadows.
         let before = [
             0x4cdf_4f1d_9e6a_3ffe_u64,
             0x75cc_8436_8a52_5d15,
@@ -692,10 +692,10 @@ mod style {
             0x754d_79b6_8a2a_05fc,
         ];
         let rgb = [
-            0xad08_498c_6b5f_08d9_u64,
-            0xb0a7_fb92_355a_42d0,
-            0x5341_c555_fc03_b5b5,
-            0x10ac_0a34_b0aa_f738,
+            0x5d5d_ced1_7c7c_5342_u64,
+            0xf8e0_ac8d_9544_def9,
+            0xba62_6492_02ba_32d5,
+            0x2f4b_960b_d7c2_33e3,
         ];
         let dir = tempfile::tempdir().unwrap();
         for (k, (want, want_rgb)) in before.iter().zip(rgb).enumerate() {

@@ -163,18 +163,16 @@ impl Calibration {
 const SMOOTHING_GRID: [f64; 8] = [0.0, 0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5];
 const TEMPERATURE_GRID: [f64; 9] = [0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.2];
 
-/// Region features P_C does not read, though they are computed for every region: generated
-/// rooms are rendered flat-shaded, without texture, so the within-region colour spread of a
-/// real region lies four to six generated standard deviations away (`support-graph
-/// domain-gap`); and NYUv2's labels leave a band without labels or depth along the image
-/// border, so no real label region touches the border while half of the generated ones do.
-/// A model fitted on generated rooms would read both as evidence it never saw.
-pub const CLASS_FEATURES_LEFT_OUT: [&str; 4] = [
-    "colour_std_l",
-    "colour_std_a",
-    "colour_std_b",
-    "touches_border",
-];
+/// Region features P_C does not read, though they are computed for every region: those whose
+/// real median lies more than one generated standard deviation from the generated rooms'
+/// (`support-graph domain-gap` on the shared real frames against `synth:7:40`, the aim of
+/// issue 35's generator), which a model fitted on generated rooms would read as evidence it
+/// never saw. The brightness spread within a region (real median 1.9 generated sd above the
+/// generated rooms' with their material patterns); and `touches_border`: NYUv2's labels
+/// leave a band without labels or depth along the image border, so no real label region
+/// touches the border while half of the generated ones do. The colour spreads in a and b lie
+/// within 0.2 sd and are read.
+pub const CLASS_FEATURES_LEFT_OUT: [&str; 2] = ["colour_std_l", "touches_border"];
 
 /// The positions in [`region_feature_names`] of the features P_C reads.
 fn class_columns() -> &'static [usize] {

@@ -9,6 +9,7 @@
 //! and every object's 3D box and colour name.
 
 pub mod layout;
+pub mod material;
 pub mod render;
 pub mod rng;
 

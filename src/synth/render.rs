@@ -1,13 +1,15 @@
 //! Ray casting of a room at the camera's resolution: nearest part per pixel (a z-buffer over
 //! each part's screen rectangle, with exact ray-box intersection), shading with a window
-//! light, a ceiling lamp, textured materials and a camera's exposure, white balance,
-//! vignetting and sensor noise, and depth with Kinect-like errors: axial noise growing with the square of
+//! light, a ceiling lamp and a side lamp with cast shadows, patterned and textured materials
+//! ([`super::material`]) and a camera's exposure, white balance, vignetting and sensor noise,
+//! and depth with Kinect-like errors: axial noise growing with the square of
 //! distance (Nguyen et al. 2012), disparity quantisation, and holes at depth edges, on dark and
 //! glancing surfaces and beyond 10 m.
 
 use nalgebra::{Matrix3, Vector3};
 
 use super::layout::{Aabb, Room};
+use super::material::{Pattern, albedo_at, pattern_of, smooth_noise};
 use super::rng::{Rng, hash3};
 use crate::frame::Intrinsics;
 
@@ -176,13 +178,16 @@ pub fn cast(room: &Room, cam: &Camera) -> Vec<Hit> {
 
 /// Shades the hits as a camera sees a lit room, with domain randomisation where the real
 /// value is unknown:
-/// - light: ambient, a distant window light (Lambert) and a ceiling lamp whose irradiance
-///   falls off with the square of distance, so walls and floors carry gradients;
+/// - light: ambient, a distant window light (Lambert; an area of sky about 17 degrees
+///   across), a ceiling lamp and a table or floor lamp near a wall whose irradiance falls off
+///   with the square of distance, so walls and floors carry gradients; every object but the
+///   floor, walls and ceiling casts shadows from the three;
 /// - light colour: the lamp warm (about 2700-3500 K), the window light cool (about
 ///   6500-9000 K), so a surface's tint follows the light that reaches it;
-/// - materials: each object's texture contrast drawn from 5% to 60% (most mild, some strong:
-///   plain paint to wood grain, fabric patterns and book spines), three octaves of smooth
-///   value noise (2, 6 and 20 cm) in brightness and a weaker one (10 cm) in each channel;
+/// - materials: a pattern by class ([`super::material::pattern_of`]: tiles, planks with
+///   grain, carpet, stripes, pictures with frames and content, book spines, paint), and over
+///   it each object's texture contrast drawn from 5% to 60%, three octaves of smooth value
+///   noise (2, 6 and 20 cm) in brightness and a weaker one (10 cm) in each channel;
 /// - the camera: exposure, white balance (each channel's gain 0.9-1.1), vignetting (10-35% at
 ///   the corners) and sensor noise (1.5-4 sRGB levels per channel).
 ///
@@ -201,6 +206,22 @@ pub fn shade(room: &Room, cam: &Camera, hits: &[Hit], rng: &mut Rng) -> Vec<u8> 
         room.size[2] * (0.2 + 0.6 * draw(2)),
     );
     let lamp_power = 0.25 + 0.35 * draw(3);
+    // A second lamp, a table or floor lamp: 0.8-1.7 m high, 0.3-1.0 m out from one of the
+    // walls, its irradiance falling off with the square of distance (softened within about
+    // 40 cm, the size of a shade).
+    let wall = (draw(13) * 4.0) as usize % 4;
+    let (along, out, height) = (
+        0.2 + 0.6 * draw(14),
+        0.3 + 0.7 * draw(15),
+        0.8 + 0.9 * draw(16),
+    );
+    let side_lamp = match wall {
+        0 => Vector3::new(out, height, room.size[2] * along),
+        1 => Vector3::new(room.size[0] - out, height, room.size[2] * along),
+        2 => Vector3::new(room.size[0] * along, height, out),
+        _ => Vector3::new(room.size[0] * along, height, room.size[2] - out),
+    };
+    let side_power = 0.08 + 0.22 * draw(17);
     let ambient = 0.25 + 0.15 * draw(4);
     let window = 0.25 + 0.25 * draw(5);
     let white = [
@@ -219,6 +240,19 @@ pub fn shade(room: &Room, cam: &Camera, hits: &[Hit], rng: &mut Rng) -> Vec<u8> 
     let white_light = [1.0, 1.0, 1.0];
     let (cx, cy) = (f64::from(cam.width) / 2.0, f64::from(cam.height) / 2.0);
     let corner2 = cx * cx + cy * cy;
+    // Everything but the floor, walls and ceiling casts shadows; the window light comes
+    // from an area of the sky about 17 degrees across (four directions around its centre).
+    let occluders = Occluders::of(room);
+    let patterns: Vec<Pattern> = room
+        .objects
+        .iter()
+        .enumerate()
+        .map(|(k, o)| pattern_of(o.class, hash3(k as i64, -3, -3, salt)))
+        .collect();
+    let sky_directions: Vec<Vector3<f64>> = [[1.0, 1.0], [1.0, -1.0], [-1.0, 1.0], [-1.0, -1.0]]
+        .iter()
+        .map(|[a, b]| (light + Vector3::new(0.075 * a, 0.0, 0.075 * b)).normalize())
+        .collect();
     let mut out = Vec::with_capacity(hits.len() * 3);
     for (p, hit) in hits.iter().enumerate() {
         let Some(obj) = room.objects.get(hit.object) else {
@@ -236,7 +270,31 @@ pub fn shade(room: &Room, cam: &Camera, hits: &[Hit], rng: &mut Rng) -> Vec<u8> 
         let d2 = to_lamp.norm_squared().max(0.05);
         let lamp_term = lamp_power * n.dot(&to_lamp.normalize()).max(0.0) * 4.0 / (1.0 + d2);
         let facing = n.dot(&view).max(0.0);
-        let window_term = window * n.dot(&light).max(0.0);
+        // Cast shadows: what lies between the point and the lamp, or between the point and
+        // the sky (the window light, an area source: the share of its directions blocked).
+        let from = point + n * SHADOW_OFFSET;
+        let lit_by_lamp = if occluded(&from, &to_lamp, 1.0, &occluders) {
+            0.0
+        } else {
+            1.0
+        };
+        let to_side = side_lamp - point;
+        let side_term = if occluded(&from, &to_side, 1.0, &occluders) {
+            0.0
+        } else {
+            side_power * n.dot(&to_side.normalize()).max(0.0) / (0.15 + to_side.norm_squared())
+        };
+        let lamp_term = lamp_term * lit_by_lamp + side_term;
+        let lit_by_sky = if n.dot(&light) > 0.0 {
+            sky_directions
+                .iter()
+                .filter(|d| !occluded(&from, d, f64::INFINITY, &occluders))
+                .count() as f64
+                / sky_directions.len() as f64
+        } else {
+            0.0
+        };
+        let window_term = window * n.dot(&light).max(0.0) * lit_by_sky;
         let shade = ambient + window_term + lamp_term + 0.1 * facing;
         // Material texture: three octaves of smooth lattice noise in brightness, one in
         // each colour channel, at the object's own contrast.
@@ -251,6 +309,14 @@ pub fn shade(room: &Room, cam: &Camera, hits: &[Hit], rng: &mut Rng) -> Vec<u8> 
         };
         let octaves = 0.25 * noise(0.02, 0) + 0.35 * noise(0.06, 0) + 0.40 * noise(0.20, 0);
         let texture = (1.0 + contrast * 2.2 * octaves).max(0.05);
+        let axis = hit.normal.iter().position(|c| *c != 0.0).unwrap_or(1);
+        let albedo = albedo_at(
+            obj,
+            patterns.get(hit.object).copied().unwrap_or(Pattern::Paint),
+            hit.point,
+            axis,
+            object_salt,
+        );
         let r2 = ((u - cx).powi(2) + (v - cy).powi(2)) / corner2;
         let lens = 1.0 - vignette * r2;
         for c in 0..3 {
@@ -260,8 +326,8 @@ pub fn shade(room: &Room, cam: &Camera, hits: &[Hit], rng: &mut Rng) -> Vec<u8> 
                 (ambient * white_light[c] + window_term * sky[c] + lamp_term * warm[c])
                     / (ambient + window_term + lamp_term).max(1e-9);
             let shade = shade * light_colour;
-            let linear = (obj.albedo[c] * shade * texture * chroma * exposure * white[c] * lens)
-                .clamp(0.0, 1.0);
+            let linear =
+                (albedo[c] * shade * texture * chroma * exposure * white[c] * lens).clamp(0.0, 1.0);
             let srgb = if linear <= 0.003_130_8 {
                 12.92 * linear
             } else {
@@ -278,30 +344,58 @@ pub fn shade(room: &Room, cam: &Camera, hits: &[Hit], rng: &mut Rng) -> Vec<u8> 
     out
 }
 
-/// Smooth value noise in [-1, 1] at a point: the lattice of cell size `scale` (metres) with a
-/// hashed value at each corner, interpolated trilinearly with a smoothstep.
-fn smooth_noise(p: [f64; 3], scale: f64, salt: u64) -> f64 {
-    let g = [p[0] / scale, p[1] / scale, p[2] / scale];
-    let base = [g[0].floor(), g[1].floor(), g[2].floor()];
-    let t = [
-        smoothstep(g[0] - base[0]),
-        smoothstep(g[1] - base[1]),
-        smoothstep(g[2] - base[2]),
-    ];
-    let (x, y, z) = (base[0] as i64, base[1] as i64, base[2] as i64);
-    let mut sum = 0.0;
-    for corner in 0..8_i64 {
-        let (dx, dy, dz) = (corner & 1, (corner >> 1) & 1, (corner >> 2) & 1);
-        let w = (if dx == 1 { t[0] } else { 1.0 - t[0] })
-            * (if dy == 1 { t[1] } else { 1.0 - t[1] })
-            * (if dz == 1 { t[2] } else { 1.0 - t[2] });
-        sum += w * hash3(x + dx, y + dy, z + dz, salt);
-    }
-    2.0 * sum - 1.0
+/// A shadow ray starts this far out of its surface, metres, so that it does not hit the
+/// part it starts on.
+const SHADOW_OFFSET: f64 = 1e-3;
+
+/// The parts that cast shadows (those of every object but the floor, walls and ceiling),
+/// with the room's box, which every shadow ray ends in.
+struct Occluders {
+    parts: Vec<Aabb>,
+    room: [f64; 3],
 }
 
-fn smoothstep(t: f64) -> f64 {
-    t * t * (3.0 - 2.0 * t)
+impl Occluders {
+    fn of(room: &Room) -> Self {
+        let parts = room
+            .objects
+            .iter()
+            .filter(|o| o.structure.is_none())
+            .flat_map(|o| o.parts.iter().copied())
+            .collect();
+        Self {
+            parts,
+            room: room.size,
+        }
+    }
+}
+
+/// Whether any occluder lies on the ray `from + t d`, 0 < t < `t_max` (clipped to the room).
+fn occluded(from: &Vector3<f64>, d: &Vector3<f64>, t_max: f64, occ: &Occluders) -> bool {
+    let o = [from.x, from.y, from.z];
+    let d = [d.x, d.y, d.z];
+    let inv = [1.0 / d[0], 1.0 / d[1], 1.0 / d[2]];
+    // The ray's end: at `t_max` or where it leaves the room's box.
+    let mut t_end = t_max;
+    for a in 0..3 {
+        let exit = if d[a] > 0.0 {
+            (occ.room[a] - o[a]) * inv[a]
+        } else if d[a] < 0.0 {
+            -o[a] * inv[a]
+        } else {
+            f64::INFINITY
+        };
+        t_end = t_end.min(exit.max(0.0));
+    }
+    let (mut lo, mut hi) = ([0.0; 3], [0.0; 3]);
+    for a in 0..3 {
+        let end = o[a] + t_end * d[a];
+        (lo[a], hi[a]) = (o[a].min(end), o[a].max(end));
+    }
+    occ.parts.iter().any(|b| {
+        (0..3).all(|a| b.max[a] >= lo[a] && b.min[a] <= hi[a])
+            && ray_box(&o, &inv, b).is_some_and(|(t, _, _)| t < t_end)
+    })
 }
 
 /// Kinect v1's focal length times baseline (pixels times metres), for disparity quantisation.
