@@ -74,6 +74,6 @@ fn shipped_models_name_real_frames_as_the_readme_reports() {
 }
 
 /// The README's figures.
-const CLASSES_RIGHT: usize = 16;
-const FOUR_RIGHT: usize = 35;
-const FWC_RIGHT: usize = 6;
+const CLASSES_RIGHT: usize = 21;
+const FOUR_RIGHT: usize = 41;
+const FWC_RIGHT: usize = 7;
