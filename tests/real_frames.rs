@@ -77,3 +77,55 @@ fn shipped_models_name_real_frames_as_the_readme_reports() {
 const CLASSES_RIGHT: usize = 21;
 const FOUR_RIGHT: usize = 41;
 const FWC_RIGHT: usize = 7;
+
+/// The generator's aim (issue 35): every region feature P_C reads has its real median within
+/// one generated standard deviation of generated rooms' (`domain-gap ../shared/nyuv2 --frames
+/// 0,1,7 --against synth:7:40`, docs/real-frames.md); the features beyond it are the ones P_C
+/// leaves out. A change to the generator or to the features that moves a read feature past
+/// it fails here.
+#[test]
+fn every_feature_the_class_classifier_reads_lies_within_one_generated_sd_of_real_frames() {
+    let Some(shared) = common::shared_dir(
+        "every_feature_the_class_classifier_reads_lies_within_one_generated_sd_of_real_frames",
+    ) else {
+        return;
+    };
+    let out = tempfile::tempdir().unwrap();
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_support-graph"))
+        .arg("domain-gap")
+        .arg(shared.join("nyuv2"))
+        .args(["--frames", "0,1,7", "--against", "synth:7:40", "--out"])
+        .arg(out.path())
+        .output()
+        .unwrap();
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let csv = std::fs::read_to_string(out.path().join("gaps.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (group, feature, offset) = (col("group"), col("feature"), col("median_offset"));
+    let read = support_graph::learn::classes::class_feature_names();
+    let mut checked = 0;
+    let mut beyond = Vec::new();
+    for line in lines {
+        let cells: Vec<&str> = line.split(',').collect();
+        if cells[group] != "region" || !read.iter().any(|n| n == cells[feature]) {
+            continue;
+        }
+        checked += 1;
+        let shift: f64 = cells[offset].parse().unwrap();
+        if shift.abs() > 1.0 {
+            beyond.push(format!("{} {shift:.2}", cells[feature]));
+        }
+    }
+    assert_eq!(
+        checked,
+        read.len(),
+        "every feature P_C reads is in the report"
+    );
+    assert!(beyond.is_empty(), "read by P_C but over 1 sd: {beyond:?}");
+}
