@@ -229,6 +229,12 @@ fn report<T>(name: &str, t: &Trained<T>, full_table: bool) -> anyhow::Result<()>
     if let Some(r) = &e.reliability {
         out!("{}", r.table());
     }
+    if let Some(w) = &e.without_depth {
+        outln!(
+            "  with depth withheld (the part for regions without depth): held-out accuracy {:.3}",
+            w.accuracy()
+        );
+    }
     if full_table {
         out!("{}", e.table());
     } else {

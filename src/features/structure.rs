@@ -144,12 +144,21 @@ impl StructureGate {
         })
     }
 
-    /// P_C with this gate: `floor`, `wall` and `ceiling` of the mass go to those classes, the
-    /// rest to the classifier's P_C over the other classes, renormalised (a region that
+    /// P_C with this gate: `floor` and `ceiling` of the mass go to those classes, `wall` to
+    /// the wall and the classes that lie in a wall's plane (`in_wall_plane`: doors,
+    /// curtains, whiteboards, which geometry cannot tell from the wall around them), shared
+    /// as the classifier's P_C `p` shares it among them; the rest goes to the classifier's
+    /// P_C over the classes other than floor, wall and ceiling, renormalised (a region that
     /// geometry does not call structure is not called structure by its colour either).
     /// `structure_ids` are the 0-based indices of floor, wall and ceiling in `p`.
     #[must_use]
-    pub fn apply(&self, p: &[f64], structure_ids: [usize; 3], floor_p: f64) -> Vec<f64> {
+    pub fn apply(
+        &self,
+        p: &[f64],
+        structure_ids: [usize; 3],
+        in_wall_plane: &[usize],
+        floor_p: f64,
+    ) -> Vec<f64> {
         let [fi, wi, ci] = structure_ids;
         let rest: f64 = p
             .iter()
@@ -169,9 +178,29 @@ impl StructureGate {
                 }
             })
             .collect();
-        for (i, g) in [(fi, self.floor), (wi, self.wall), (ci, self.ceiling)] {
+        for (i, g) in [(fi, self.floor), (ci, self.ceiling)] {
             if let Some(v) = out.get_mut(i) {
                 *v = g;
+            }
+        }
+        // The wall's mass: to the wall alone where the classifier gives the others nothing.
+        let plane: Vec<usize> = in_wall_plane
+            .iter()
+            .copied()
+            .filter(|&i| ![fi, wi, ci].contains(&i) && i < p.len())
+            .chain(std::iter::once(wi))
+            .collect();
+        let in_plane: f64 = plane.iter().filter_map(|&i| p.get(i)).sum();
+        for &i in &plane {
+            let share = if in_plane > 0.0 {
+                p.get(i).copied().unwrap_or(0.0) / in_plane
+            } else if i == wi {
+                1.0
+            } else {
+                0.0
+            };
+            if let Some(v) = out.get_mut(i) {
+                *v += self.wall * share;
             }
         }
         for v in &mut out {
@@ -205,7 +234,7 @@ mod tests {
         // The classifier says bed (index 3); the gate gives the floor (index 1) the mass.
         let mut p = vec![0.01; 35];
         p[3] = 0.66;
-        let q = g.apply(&p, [1, 0, 17], 1e-4);
+        let q = g.apply(&p, [1, 0, 17], &[], 1e-4);
         assert!(q[1] > 0.95 && q[3] < 0.02, "{:?}", &q[..5]);
         assert!((q.iter().sum::<f64>() - 1.0).abs() < 1e-9);
     }
@@ -232,8 +261,40 @@ mod tests {
         assert!(g.wall < 0.01, "{g:?}");
         let mut p = vec![0.01; 35];
         p[0] = 0.5;
-        let q = g.apply(&p, [1, 0, 17], 1e-4);
+        let q = g.apply(&p, [1, 0, 17], &[], 1e-4);
         assert!(q[0] < 0.01, "{:?}", &q[..3]);
+    }
+
+    /// The wall's mass goes to the classes in a wall's plane as the classifier shares it
+    /// among them: a door in the wall stays a door, a wall the classifier calls a bed stays
+    /// a wall.
+    #[test]
+    fn a_door_in_the_wall_plane_is_a_door_and_a_bed_there_is_a_wall() {
+        let g = StructureGate {
+            floor: 0.0,
+            wall: 1.0,
+            ceiling: 0.0,
+        };
+        let (wall, door, bed) = (0, 7, 3);
+        let mut p = vec![0.01; 35];
+        p[door] = 0.6;
+        p[wall] = 0.1;
+        let q = g.apply(&p, [1, wall, 17], &[door], 1e-4);
+        assert!(
+            q[door] > 0.8 && q[wall] > 0.1 && q[bed] < 0.01,
+            "{:?}",
+            &q[..8]
+        );
+        assert!((q.iter().sum::<f64>() - 1.0).abs() < 1e-9);
+        let mut p = vec![0.01; 35];
+        p[bed] = 0.6;
+        p[wall] = 0.05;
+        let q = g.apply(&p, [1, wall, 17], &[door], 1e-4);
+        assert!(q[wall] > 0.5 && q[bed] < 0.01, "{:?}", &q[..8]);
+        // With nothing for the wall-plane classes, all of it to the wall.
+        let p = vec![0.0; 35];
+        let q = g.apply(&p, [1, wall, 17], &[door], 1e-4);
+        assert!(q[wall] > 0.99, "{:?}", &q[..8]);
     }
 
     #[test]

@@ -28,6 +28,21 @@ pub struct ClassClassifier {
     /// How the model's probabilities are calibrated before the structure gate; none in
     /// older files.
     pub calibration: Option<Calibration>,
+    /// P_C of regions without depth ([`WithoutDepth`]); none in older files and for a
+    /// logistic P_C, where such regions take the training means of their missing features.
+    pub without_depth: Option<WithoutDepth>,
+}
+
+/// P_C of a region without depth (a window, a screen, a far ceiling or a picture under glass,
+/// where the Kinect returns nothing): a forest on the features that need no depth (image
+/// position and size, colour), trained on every training region with its depth withheld, and
+/// calibrated as [`Calibration`] says. Without it such a region would read as the training
+/// means of its geometry: an average region, which P_C calls a chair.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WithoutDepth {
+    pub forest: RandomForest,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<Calibration>,
 }
 
 /// The model of P_C's classes: a random forest (what `train` fits) or a multinomial
@@ -50,6 +65,8 @@ struct ClassClassifierFile {
     unseen: Vec<u16>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     calibration: Option<Calibration>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    without_depth: Option<WithoutDepth>,
 }
 
 impl TryFrom<ClassClassifierFile> for ClassClassifier {
@@ -70,6 +87,7 @@ impl TryFrom<ClassClassifierFile> for ClassClassifier {
             model,
             unseen: f.unseen,
             calibration: f.calibration,
+            without_depth: f.without_depth,
         })
     }
 }
@@ -85,6 +103,7 @@ impl From<ClassClassifier> for ClassClassifierFile {
             model,
             unseen: c.unseen,
             calibration: c.calibration,
+            without_depth: c.without_depth,
         }
     }
 }
@@ -174,6 +193,11 @@ const TEMPERATURE_GRID: [f64; 9] = [0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.2]
 /// within 0.2 sd and are read.
 pub const CLASS_FEATURES_LEFT_OUT: [&str; 2] = ["colour_std_l", "touches_border"];
 
+/// The classes that lie in a wall's plane: thin, vertical, with nothing of the room behind
+/// them, as a wall is. The structure gate's wall mass goes to them and the wall as P_C's
+/// model shares it among them ([`StructureGate::apply`]).
+pub const IN_WALL_PLANE: [&str; 5] = ["door", "curtain", "mirror", "whiteboard", "picture"];
+
 /// The positions in [`region_feature_names`] of the features P_C reads.
 fn class_columns() -> &'static [usize] {
     static COLUMNS: std::sync::OnceLock<Vec<usize>> = std::sync::OnceLock::new();
@@ -200,6 +224,56 @@ fn class_row(features: &[f64]) -> Vec<f64> {
         .iter()
         .map(|&i| features.get(i).copied().unwrap_or(f64::NAN))
         .collect()
+}
+
+/// The geometric features of a region that need no depth: its box in the image and its
+/// size in pixels.
+const IMAGE_GEOMETRY: [&str; 5] = [
+    "centre_x",
+    "centre_y",
+    "box_width",
+    "box_height",
+    "log_pixels",
+];
+
+/// The positions in [`region_feature_names`] of the features [`WithoutDepth`] reads: those
+/// P_C reads that need no depth ([`IMAGE_GEOMETRY`] and colour).
+fn depth_free_columns() -> &'static [usize] {
+    static COLUMNS: std::sync::OnceLock<Vec<usize>> = std::sync::OnceLock::new();
+    COLUMNS.get_or_init(|| {
+        let all = region_feature_names();
+        class_columns()
+            .iter()
+            .copied()
+            .filter(|&i| IMAGE_GEOMETRY.contains(&all[i].as_str()) || all[i].starts_with("colour_"))
+            .collect()
+    })
+}
+
+/// The names of the features [`WithoutDepth`] reads, in order.
+#[must_use]
+pub fn depth_free_feature_names() -> Vec<String> {
+    let all = region_feature_names();
+    depth_free_columns()
+        .iter()
+        .map(|&i| all[i].clone())
+        .collect()
+}
+
+/// The features [`WithoutDepth`] reads of a region's features.
+fn depth_free_row(features: &[f64]) -> Vec<f64> {
+    depth_free_columns()
+        .iter()
+        .map(|&i| features.get(i).copied().unwrap_or(f64::NAN))
+        .collect()
+}
+
+/// Whether a region's features (all of [`region_feature_names`]) come from depth: its
+/// height above the floor is known.
+fn has_depth(features: &[f64]) -> bool {
+    position("bottom")
+        .and_then(|i| features.get(i))
+        .is_some_and(|v| v.is_finite())
 }
 
 /// The position of a region feature by name.
@@ -231,6 +305,114 @@ fn samples<S: Borrow<FrameSamples>>(frames: &[S]) -> (Vec<Vec<f64>>, Vec<usize>)
     (x, y)
 }
 
+/// The frames of P_C's calibration (every fifth) and the others.
+fn calibration_split<S: Borrow<FrameSamples>>(
+    frames: &[S],
+) -> (Vec<&FrameSamples>, Vec<&FrameSamples>) {
+    let part = |held: bool| -> Vec<&FrameSamples> {
+        frames
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| (i % 5 == 4) == held)
+            .map(|(_, f)| f.borrow())
+            .collect()
+    };
+    (part(true), part(false))
+}
+
+/// The [`Calibration`] of the grids with the lowest mean log-loss of `probabilities` on the
+/// rows `x` with labels `y`.
+fn best_calibration(
+    x: &[Vec<f64>],
+    y: &[usize],
+    probabilities: impl Fn(&[f64], Calibration) -> Vec<f64>,
+) -> Option<Calibration> {
+    let mut best = (f64::INFINITY, None);
+    for smoothing in SMOOTHING_GRID {
+        for temperature in TEMPERATURE_GRID {
+            let cal = Calibration {
+                smoothing,
+                temperature,
+            };
+            let loss = x
+                .iter()
+                .zip(y)
+                .map(|(r, &l)| -probabilities(r, cal)[l].max(1e-12).ln())
+                .sum::<f64>()
+                / x.len().max(1) as f64;
+            if loss < best.0 {
+                best = (loss, Some(cal));
+            }
+        }
+    }
+    best.1
+}
+
+/// `p` floored at [`PROBABILITY_FLOOR`] and renormalised.
+fn floored(mut p: Vec<f64>) -> Vec<f64> {
+    for v in &mut p {
+        *v = v.max(PROBABILITY_FLOOR);
+    }
+    let s: f64 = p.iter().sum();
+    if s > 0.0 {
+        for v in &mut p {
+            *v /= s;
+        }
+    }
+    p
+}
+
+impl WithoutDepth {
+    /// Fits the forest on every labelled region of `frames` with its depth withheld (the
+    /// features of [`depth_free_feature_names`]), and calibrates it on every fifth frame,
+    /// fitted on the others, as P_C is.
+    fn train<S: Borrow<FrameSamples>>(
+        frames: &[S],
+        cfg: &ForestConfig,
+    ) -> Result<Self, LearnError> {
+        let mut w = Self {
+            forest: Self::fit(frames, cfg)?,
+            calibration: None,
+        };
+        let (check, rest) = calibration_split(frames);
+        let (x, y) = samples(&check);
+        if !x.is_empty() && !samples(&rest).0.is_empty() {
+            let part = Self {
+                forest: Self::fit(&rest, cfg)?,
+                calibration: None,
+            };
+            w.calibration = best_calibration(&x, &y, |r, cal| part.probabilities(r, Some(cal)));
+        }
+        Ok(w)
+    }
+
+    fn fit<S: Borrow<FrameSamples>>(
+        frames: &[S],
+        cfg: &ForestConfig,
+    ) -> Result<RandomForest, LearnError> {
+        let (x, y) = samples(frames);
+        let mut x: Vec<Vec<f64>> = x.iter().map(|r| depth_free_row(r)).collect();
+        super::logistic::impute_missing(&mut x);
+        let labels = ClassList::builtin()
+            .working
+            .iter()
+            .map(|c| c.name.clone())
+            .collect();
+        RandomForest::fit(&x, &y, labels, depth_free_feature_names(), cfg)
+    }
+
+    /// P_C of a region from its features that need no depth (all of
+    /// [`region_feature_names`] given), calibrated by `calibration`.
+    #[must_use]
+    pub fn probabilities(&self, features: &[f64], calibration: Option<Calibration>) -> Vec<f64> {
+        let mut p = self.forest.predict(&depth_free_row(features));
+        if let Some(c) = calibration {
+            c.apply(&mut p);
+        }
+        floored(p)
+    }
+}
+
 impl ClassClassifier {
     /// Names each region without class scores by this classifier's most probable class
     /// (P_C), for display (the automatic regions'); the class scores stay empty, so inference
@@ -251,14 +433,16 @@ impl ClassClassifier {
         }
     }
 
-    /// Fits on the labelled regions of the frames' samples.
+    /// Fits on the labelled regions of the frames' samples. A forest's P_C is calibrated
+    /// and gets its [`WithoutDepth`] part.
     pub fn train<S: Borrow<FrameSamples>>(
         frames: &[S],
         fit: &ClassFit,
     ) -> Result<Self, LearnError> {
         let mut c = Self::fit(frames, fit)?;
-        if matches!(fit, ClassFit::Forest(_)) {
+        if let ClassFit::Forest(cfg) = fit {
             c.calibration = Self::calibrate(frames, fit)?;
+            c.without_depth = Some(WithoutDepth::train(frames, cfg)?);
         }
         Ok(c)
     }
@@ -270,39 +454,15 @@ impl ClassClassifier {
         frames: &[S],
         fit: &ClassFit,
     ) -> Result<Option<Calibration>, LearnError> {
-        let part = |held: bool| -> Vec<&FrameSamples> {
-            frames
-                .iter()
-                .enumerate()
-                .filter(|(i, _)| (i % 5 == 4) == held)
-                .map(|(_, f)| f.borrow())
-                .collect()
-        };
-        let (check, rest) = (part(true), part(false));
+        let (check, rest) = calibration_split(frames);
         let (x, y) = samples(&check);
         if x.is_empty() || samples(&rest).0.is_empty() {
             return Ok(None);
         }
-        let mut c = Self::fit(&rest, fit)?;
-        let mut best = (f64::INFINITY, None);
-        for smoothing in SMOOTHING_GRID {
-            for temperature in TEMPERATURE_GRID {
-                c.calibration = Some(Calibration {
-                    smoothing,
-                    temperature,
-                });
-                let loss = x
-                    .iter()
-                    .zip(&y)
-                    .map(|(r, &l)| -c.probabilities(r)[l].max(1e-12).ln())
-                    .sum::<f64>()
-                    / x.len() as f64;
-                if loss < best.0 {
-                    best = (loss, c.calibration);
-                }
-            }
-        }
-        Ok(best.1)
+        let c = Self::fit(&rest, fit)?;
+        Ok(best_calibration(&x, &y, |r, cal| {
+            c.with_depth(r, Some(cal))
+        }))
     }
 
     /// The model fitted on the frames' labelled regions, without smoothing.
@@ -336,34 +496,38 @@ impl ClassClassifier {
             model,
             unseen,
             calibration: None,
+            without_depth: None,
         })
     }
 
     /// P_C over the working classes (index = id - 1), floored at [`PROBABILITY_FLOOR`] and
     /// renormalised. Where the region has depth, the geometric first stage
     /// ([`StructureGate`]) decides how much of the mass goes to floor, wall and ceiling, and
-    /// the model shares the rest among the other classes.
+    /// the model shares the rest among the other classes; where it has none, its
+    /// [`WithoutDepth`] part (if any) decides from the image alone.
     #[must_use]
     pub fn probabilities(&self, features: &[f64]) -> Vec<f64> {
+        match &self.without_depth {
+            Some(w) if !has_depth(features) => w.probabilities(features, w.calibration),
+            _ => self.with_depth(features, self.calibration),
+        }
+    }
+
+    /// P_C of the model and the structure gate, calibrated by `calibration`.
+    fn with_depth(&self, features: &[f64], calibration: Option<Calibration>) -> Vec<f64> {
         let mut p = self.model.predict(&class_row(features));
-        if let Some(c) = self.calibration {
+        if let Some(c) = calibration {
             c.apply(&mut p);
         }
         if let Some(gate) = self.gate(features) {
             let cl = ClassList::builtin();
             let id = |name: &str| cl.working_id(name).map(|c| usize::from(c) - 1);
             if let (Some(f), Some(w), Some(c)) = (id("floor"), id("wall"), id("ceiling")) {
-                return gate.apply(&p, [f, w, c], PROBABILITY_FLOOR);
+                let plane: Vec<usize> = IN_WALL_PLANE.iter().filter_map(|n| id(n)).collect();
+                return gate.apply(&p, [f, w, c], &plane, PROBABILITY_FLOOR);
             }
         }
-        for v in &mut p {
-            *v = v.max(PROBABILITY_FLOOR);
-        }
-        let s: f64 = p.iter().sum();
-        for v in &mut p {
-            *v /= s;
-        }
-        p
+        floored(p)
     }
 
     /// The structure gate of a region's features (all of [`region_feature_names`]), where
@@ -474,17 +638,45 @@ impl ClassClassifier {
         e
     }
 
+    /// Accuracy of P_C on the frames' labelled regions with their depth withheld: its
+    /// [`WithoutDepth`] part's, where it has one.
+    #[must_use]
+    pub fn evaluate_without_depth<S: Borrow<FrameSamples>>(
+        &self,
+        frames: &[S],
+    ) -> Option<Evaluation> {
+        let w = self.without_depth.as_ref()?;
+        let (x, y) = samples(frames);
+        Some(Evaluation::new(
+            self.model.labels().to_vec(),
+            x.iter().zip(&y).map(|(r, &l)| {
+                (
+                    l,
+                    super::logistic::argmax(&w.probabilities(r, w.calibration)),
+                )
+            }),
+        ))
+    }
+
     pub fn check(&self) -> Result<(), LearnError> {
         self.model.check()?;
-        if let Some(c) = self.calibration
-            && !((0.0..1.0).contains(&c.smoothing)
-                && c.temperature.is_finite()
-                && c.temperature > 0.0)
-        {
-            return Err(LearnError::Invalid(format!(
-                "class model: calibration smoothing {} (0 to 1) or temperature {} (above 0) out of range",
-                c.smoothing, c.temperature
-            )));
+        if let Some(c) = self.calibration {
+            check_calibration(c)?;
+        }
+        if let Some(w) = &self.without_depth {
+            w.forest.check()?;
+            if w.forest.feature_names != depth_free_feature_names()
+                || w.forest.labels != self.model.labels()
+            {
+                return Err(LearnError::Invalid(
+                    "class model: the part for regions without depth reads other features or \
+                     labels than this build's"
+                        .into(),
+                ));
+            }
+            if let Some(c) = w.calibration {
+                check_calibration(c)?;
+            }
         }
         if self.model.feature_names() != class_feature_names() {
             return Err(LearnError::Invalid(
@@ -507,6 +699,18 @@ impl ClassClassifier {
             )));
         }
         Ok(())
+    }
+}
+
+/// A calibration out of range refused.
+fn check_calibration(c: Calibration) -> Result<(), LearnError> {
+    if (0.0..1.0).contains(&c.smoothing) && c.temperature.is_finite() && c.temperature > 0.0 {
+        Ok(())
+    } else {
+        Err(LearnError::Invalid(format!(
+            "class model: calibration smoothing {} (0 to 1) or temperature {} (above 0) out of range",
+            c.smoothing, c.temperature
+        )))
     }
 }
 
@@ -541,6 +745,7 @@ mod tests {
                 smoothing: 0.2,
                 temperature: 0.6,
             }),
+            without_depth: None,
         }
     }
 
@@ -587,6 +792,57 @@ mod tests {
             temperature: 0.0,
         });
         assert!(bad.check().is_err());
+    }
+
+    /// A region without depth takes P_C from the part for regions without depth, a region
+    /// with depth from the main model; a part reading other features is refused.
+    #[test]
+    fn regions_without_depth_take_the_image_only_part() {
+        let mut c = forest();
+        let labels = c.model.labels().to_vec();
+        let names = depth_free_feature_names();
+        assert!(
+            names
+                .iter()
+                .all(|n| !STRUCTURE_FEATURE_NAMES.contains(&n.as_str())
+                    && !CLASS_FEATURES_LEFT_OUT.contains(&n.as_str())
+                    && n != "bottom"
+                    && n != "distance")
+        );
+        assert!(
+            names.contains(&"centre_y".to_owned()) && names.contains(&"colour_mean_l".to_owned())
+        );
+        c.without_depth = Some(WithoutDepth {
+            forest: RandomForest {
+                labels,
+                fill: vec![0.0; names.len()],
+                feature_names: names,
+                trees: vec![Tree {
+                    nodes: vec![Node::Leaf(vec![(2, 1.0)])],
+                }],
+            },
+            calibration: None,
+        });
+        c.check().expect("consistent");
+        let all = region_feature_names();
+        let mut with_depth = vec![0.5; all.len()];
+        let argmax = |p: &[f64]| super::super::logistic::argmax(p);
+        // Far from the floor and small: no structure class, so the main model decides.
+        with_depth[position("bottom").expect("bottom")] = 0.7;
+        assert_eq!(argmax(&c.probabilities(&with_depth)), 6);
+        let mut without = with_depth.clone();
+        for name in ["bottom", "top", "height", "distance"] {
+            without[position(name).expect("named")] = f64::NAN;
+        }
+        assert_eq!(argmax(&c.probabilities(&without)), 2);
+        let back: ClassClassifier =
+            serde_json::from_value(serde_json::to_value(&c).expect("json")).expect("read");
+        assert_eq!(back, c);
+        if let Some(w) = &mut c.without_depth {
+            w.forest.feature_names.pop();
+            w.forest.fill.pop();
+        }
+        assert!(c.check().is_err());
     }
 
     /// A model over other labels than the working classes is refused: inference indexes

@@ -245,6 +245,10 @@ pub struct Evaluation {
     /// How well the probabilities match the accuracy, where the evaluation measured it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reliability: Option<calibration::Reliability>,
+    /// P_C's: the same samples with their depth withheld
+    /// ([`classes::ClassClassifier::evaluate_without_depth`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub without_depth: Option<Box<Evaluation>>,
 }
 
 impl Evaluation {
@@ -261,6 +265,7 @@ impl Evaluation {
             labels,
             confusion,
             reliability: None,
+            without_depth: None,
         }
     }
 

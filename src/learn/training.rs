@@ -262,7 +262,8 @@ pub fn train_all(
         .then(|| {
             timed(n, m, || {
                 let model = ClassClassifier::train(&train, &cfg.classes)?;
-                let e = model.evaluate(&test);
+                let mut e = model.evaluate(&test);
+                e.without_depth = model.evaluate_without_depth(&test).map(Box::new);
                 Ok((model, Some(e)))
             })
             .map_err(|e| name_empty(e, ModelKind::Classes, n, m))
