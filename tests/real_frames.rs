@@ -74,9 +74,9 @@ fn shipped_models_name_real_frames_as_the_readme_reports() {
 }
 
 /// The README's figures.
-const CLASSES_RIGHT: usize = 21;
+const CLASSES_RIGHT: usize = 22;
 const FOUR_RIGHT: usize = 41;
-const FWC_RIGHT: usize = 7;
+const FWC_RIGHT: usize = 8;
 
 /// The generator's aim (issue 35): every region feature P_C reads has its real median within
 /// one generated standard deviation of generated rooms' (`domain-gap ../shared/nyuv2 --frames
@@ -129,3 +129,55 @@ fn every_feature_the_class_classifier_reads_lies_within_one_generated_sd_of_real
     );
     assert!(beyond.is_empty(), "read by P_C but over 1 sd: {beyond:?}");
 }
+
+/// Support accuracy on the three frames over the objects judged by eye
+/// (`tests/data/nyu-judged-supports.csv`, `class-accuracy --supports`), with classes inferred
+/// and given: what the README reports, less one.
+#[test]
+fn supports_on_real_frames_match_the_judged_ones_as_the_readme_reports() {
+    let Some(shared) =
+        common::shared_dir("supports_on_real_frames_match_the_judged_ones_as_the_readme_reports")
+    else {
+        return;
+    };
+    let out = tempfile::tempdir().unwrap();
+    let json = out.path().join("figures.json");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_support-graph"))
+        .arg("class-accuracy")
+        .arg(shared.join("nyuv2"))
+        .args(["--frames", "0,1,7", "--supports"])
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/data/nyu-judged-supports.csv"
+        ))
+        .arg("--json")
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let total = &v["total"];
+    let count = |what: &str| {
+        (
+            total[what]["right"].as_u64().unwrap(),
+            total[what]["of"].as_u64().unwrap(),
+        )
+    };
+    let (inferred, of) = count("support");
+    let (given, of_given) = count("support_classes_given");
+    eprintln!("supports right: classes inferred {inferred}/{of}, given {given}/{of_given}");
+    assert_eq!((of, of_given), (39, 39), "judged objects");
+    assert!(
+        inferred + 1 >= SUPPORTS_RIGHT_INFERRED,
+        "classes inferred: {inferred}"
+    );
+    assert!(given + 1 >= SUPPORTS_RIGHT_GIVEN, "classes given: {given}");
+}
+
+/// The README's figures.
+const SUPPORTS_RIGHT_INFERRED: u64 = 34;
+const SUPPORTS_RIGHT_GIVEN: u64 = 36;

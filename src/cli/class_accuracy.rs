@@ -5,10 +5,12 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use serde::Serialize;
+use support_graph::eval::judged::{JudgedSupports, score_judged};
 use support_graph::eval::score_frame;
 use support_graph::frame::classes::ClassList;
 use support_graph::pipeline::{PreparedFrame, infer};
 use support_graph::regions::ClassCondition;
+use support_graph::regions::truth::RegionSupporter;
 use support_graph::support::{Method, SupportConfig};
 
 /// Class, structure-class and scene-type accuracy with classes inferred on label regions.
@@ -18,9 +20,11 @@ use support_graph::support::{Method, SupportConfig};
 /// the labels' floor/wall cue and every class comes from the class classifier and the energy.
 /// Reported: accuracy over the 35 working classes, over Silberman et al.'s four structure
 /// classes (floor / structure / furniture / prop), floors, walls and ceilings right, the
-/// scene type, and support accuracy where the frame has support labels.
+/// scene type, and support accuracy where the frame has support labels or supports judged by
+/// hand (`--supports`), with classes inferred and, as an oracle, given.
 ///
-/// Example: support-graph class-accuracy ../shared/nyuv2 --frames 0,1,7
+/// Example: support-graph class-accuracy ../shared/nyuv2 --frames 0,1,7 --supports
+/// tests/data/nyu-judged-supports.csv
 #[derive(clap::Args, Debug)]
 pub struct ClassAccuracyArgs {
     /// Any dataset with labels (a NYUv2 .mat, the NYUv2 samples, `synth:SEED:COUNT`, folders).
@@ -38,6 +42,11 @@ pub struct ClassAccuracyArgs {
     /// structure classes (the first stage of P_C).
     #[arg(long)]
     pub regions: bool,
+    /// Supports judged by hand, for frames without support labels: a CSV of
+    /// `frame,region,class,supporter,type` (see `tests/data/nyu-judged-supports.csv`); support
+    /// accuracy is counted over the objects it names.
+    #[arg(long)]
+    pub supports: Option<PathBuf>,
 }
 
 /// Right and counted.
@@ -84,8 +93,11 @@ pub struct ClassFigures {
     pub floor_wall_ceiling: Count,
     /// Frames whose inferred scene type is their true one.
     pub scene_type: Count,
-    /// Support accuracy (objects with a supporter right), where support labels exist.
+    /// Support accuracy (objects with a supporter right), where support labels or judged
+    /// supports exist.
     pub support: Count,
+    /// The same with the labels' classes given (an oracle).
+    pub support_classes_given: Count,
     pub inferred_scene: Option<String>,
     pub true_scene: Option<String>,
 }
@@ -97,10 +109,12 @@ impl ClassFigures {
         self.floor_wall_ceiling.merge(o.floor_wall_ceiling);
         self.scene_type.merge(o.scene_type);
         self.support.merge(o.support);
+        self.support_classes_given.merge(o.support_classes_given);
     }
 }
 
-/// One line per labelled region: classes and the structure gate's inputs and answer.
+/// One line per labelled region: its id (the region ids of `--supports` files), classes, box,
+/// inferred supporter, and the structure gate's inputs and answer.
 fn print_regions(
     f: &PreparedFrame,
     models: &support_graph::support::Models,
@@ -120,13 +134,15 @@ fn print_regions(
         "plane_thickness",
     ];
     outln!(
-        "  {:>3} {:<16} {:<16} {}  gate floor/wall/ceiling",
+        "  {:>3} {:<16} {:<16} {:<19} {:<16} {}  gate floor/wall/ceiling",
         "id",
         "true",
         "inferred",
+        "box x0,y0,x1,y1",
+        "supporter",
         shown.join(" ")
     );
-    for (r, ri) in f.regions.iter().zip(&inference.regions) {
+    for (i, (r, ri)) in f.regions.iter().zip(&inference.regions).enumerate() {
         if r.class == 0 {
             continue;
         }
@@ -150,9 +166,20 @@ fn print_regions(
         let gate = models.classes.gate(&features).map_or("-".into(), |g| {
             format!("{:.2}/{:.2}/{:.2}", g.floor, g.wall, g.ceiling)
         });
+        let b = &r.bbox;
+        let bbox = format!("{:.0},{:.0},{:.0},{:.0}", b.x0, b.y0, b.x1, b.y1);
+        let supporter = match ri.supporter {
+            RegionSupporter::Region {
+                region,
+                support_type,
+            } => format!("{region} {}", support_type.name()),
+            RegionSupporter::Hidden { support_type } => format!("hidden {}", support_type.name()),
+            RegionSupporter::Floor => "-".into(),
+            RegionSupporter::Unknown => "?".into(),
+        };
         outln!(
-            "  {:>3} {:<16} {:<16} {}  {gate}",
-            r.id,
+            "  {:>3} {:<16} {:<16} {bbox:<19} {supporter:<16} {}  {gate}",
+            i,
             cl.working_name(r.class),
             cl.working_name(ri.class),
             values.join(" ")
@@ -165,6 +192,7 @@ fn figures(
     f: &PreparedFrame,
     models: &support_graph::support::Models,
     regions: bool,
+    judged: Option<&JudgedSupports>,
 ) -> Result<ClassFigures> {
     let cl = ClassList::builtin();
     let inference = infer(
@@ -202,17 +230,37 @@ fn figures(
         out.true_scene = cl.scene_types.get(t).cloned();
     }
     out.inferred_scene = cl.scene_types.get(inference.scene_type).cloned();
-    if f.supporters
-        .iter()
-        .any(|s| *s != support_graph::regions::truth::RegionSupporter::Unknown)
-    {
-        let pred: Vec<_> = inference.regions.iter().map(|r| r.supporter).collect();
+    let judged_objects = match judged {
+        Some(j) => {
+            let names: Vec<&str> = f.regions.iter().map(|r| cl.working_name(r.class)).collect();
+            j.objects_of(&f.frame.source.name, &names)?
+        }
+        None => &[],
+    };
+    let labelled = f.supporters.iter().any(|s| *s != RegionSupporter::Unknown);
+    if labelled || !judged_objects.is_empty() {
+        let given = infer(
+            f,
+            models,
+            &SupportConfig::default(),
+            Method::Full,
+            ClassCondition::Given,
+        );
         let classes: Vec<u16> = f.regions.iter().map(|r| r.class).collect();
-        let s = score_frame(&pred, &f.supporters, &classes);
-        out.support = Count {
-            right: s.correct,
-            of: s.objects,
+        let score = |inference: &support_graph::support::energy::FrameInference| {
+            let pred: Vec<_> = inference.regions.iter().map(|r| r.supporter).collect();
+            let s = if labelled {
+                score_frame(&pred, &f.supporters, &classes)
+            } else {
+                score_judged(&pred, judged_objects)
+            };
+            Count {
+                right: s.correct,
+                of: s.objects,
+            }
         };
+        out.support = score(&inference);
+        out.support_classes_given = score(&given);
     }
     Ok(out)
 }
@@ -225,9 +273,15 @@ pub fn run(a: &ClassAccuracyArgs) -> Result<()> {
         let mut inputs = support_graph::util::output::Inputs::new();
         inputs.add_dataset(&a.path, dataset.sources());
         inputs.add(a.models.iter());
+        inputs.add(a.supports.iter());
         inputs.check(json)?;
     }
     let models = super::common::load_models(a.models.as_deref())?;
+    let judged = a
+        .supports
+        .as_deref()
+        .map(JudgedSupports::read)
+        .transpose()?;
     let indices = super::frame_list(&a.frames, dataset.len())?;
     let mut rows = Vec::new();
     let mut skipped = Vec::new();
@@ -242,7 +296,7 @@ pub fn run(a: &ClassAccuracyArgs) -> Result<()> {
             continue;
         }
         let f = PreparedFrame::prepare_without_label_cue(i, frame, annotation.as_ref());
-        rows.push(figures(&f, &models, a.regions)?);
+        rows.push(figures(&f, &models, a.regions, judged.as_ref())?);
     }
     if rows.is_empty() {
         anyhow::bail!(
@@ -259,14 +313,22 @@ pub fn run(a: &ClassAccuracyArgs) -> Result<()> {
         "class accuracy on {} with classes inferred on label regions (the ground-truth segmentation; no class of the labels in the input)",
         a.path.display()
     );
+    if let Some(j) = &judged {
+        outln!(
+            "support: over the objects judged by hand in {} ({})",
+            j.path.display(),
+            support_graph::eval::support::ACCURACY_DEFINITION
+        );
+    }
     outln!(
-        "{:<12} {:>18} {:>18} {:>18} {:>28} {:>18}",
+        "{:<12} {:>18} {:>18} {:>18} {:>28} {:>18} {:>18}",
         "frame",
         "35 classes",
         "4 structure",
         "floor/wall/ceil",
         "scene (inferred / true)",
-        "support"
+        "support",
+        "support, given"
     );
     let mut total = ClassFigures {
         frame: "all".into(),
@@ -279,28 +341,31 @@ pub fn run(a: &ClassAccuracyArgs) -> Result<()> {
             r.inferred_scene.as_deref().unwrap_or("-"),
             r.true_scene.as_deref().unwrap_or("-")
         );
+        let (support, given) = if r.support.of == 0 {
+            ("n/a (no labels)".into(), "n/a".into())
+        } else {
+            (r.support.show(), r.support_classes_given.show())
+        };
         outln!(
-            "{:<12} {:>18} {:>18} {:>18} {:>28} {:>18}",
+            "{:<12} {:>18} {:>18} {:>18} {:>28} {:>18} {:>18}",
             r.frame,
             r.classes.show(),
             r.structure_classes.show(),
             r.floor_wall_ceiling.show(),
             scene,
-            if r.support.of == 0 {
-                "n/a (no labels)".into()
-            } else {
-                r.support.show()
-            }
+            support,
+            given
         );
     }
     outln!(
-        "{:<12} {:>18} {:>18} {:>18} {:>28} {:>18}",
+        "{:<12} {:>18} {:>18} {:>18} {:>28} {:>18} {:>18}",
         "all",
         total.classes.show(),
         total.structure_classes.show(),
         total.floor_wall_ceiling.show(),
         format!("{} right", total.scene_type.show()),
-        total.support.show()
+        total.support.show(),
+        total.support_classes_given.show()
     );
     if !skipped.is_empty() {
         outln!("left out: {}", skipped.join(", "));

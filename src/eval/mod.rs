@@ -3,6 +3,7 @@
 
 pub mod compare;
 pub mod domain_gap;
+pub mod judged;
 pub mod measures;
 pub mod plots;
 pub mod support;
