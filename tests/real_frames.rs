@@ -132,12 +132,13 @@ fn every_feature_the_class_classifier_reads_lies_within_one_generated_sd_of_real
 
 /// Support accuracy on the three frames over the objects judged by eye
 /// (`tests/data/nyu-judged-supports.csv`, `class-accuracy --supports`), with classes inferred
-/// and given: what the README reports, less one.
+/// and given, and the colour attribute over the objects whose colour was judged
+/// (`tests/data/nyu-judged-colours.csv`, `--colours`): what the README reports, less one.
 #[test]
-fn supports_on_real_frames_match_the_judged_ones_as_the_readme_reports() {
-    let Some(shared) =
-        common::shared_dir("supports_on_real_frames_match_the_judged_ones_as_the_readme_reports")
-    else {
+fn supports_and_colours_on_real_frames_match_the_judged_ones_as_the_readme_reports() {
+    let Some(shared) = common::shared_dir(
+        "supports_and_colours_on_real_frames_match_the_judged_ones_as_the_readme_reports",
+    ) else {
         return;
     };
     let out = tempfile::tempdir().unwrap();
@@ -149,6 +150,11 @@ fn supports_on_real_frames_match_the_judged_ones_as_the_readme_reports() {
         .arg(concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/tests/data/nyu-judged-supports.csv"
+        ))
+        .arg("--colours")
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/data/nyu-judged-colours.csv"
         ))
         .arg("--json")
         .arg(&json)
@@ -176,8 +182,13 @@ fn supports_on_real_frames_match_the_judged_ones_as_the_readme_reports() {
         "classes inferred: {inferred}"
     );
     assert!(given + 1 >= SUPPORTS_RIGHT_GIVEN, "classes given: {given}");
+    let (colours, of_colours) = count("colour");
+    eprintln!("colours right: {colours}/{of_colours}");
+    assert_eq!(of_colours, 23, "judged colours");
+    assert!(colours + 1 >= COLOURS_RIGHT, "colours: {colours}");
 }
 
 /// The README's figures.
 const SUPPORTS_RIGHT_INFERRED: u64 = 34;
 const SUPPORTS_RIGHT_GIVEN: u64 = 36;
+const COLOURS_RIGHT: u64 = 20;

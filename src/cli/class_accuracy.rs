@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use serde::Serialize;
-use support_graph::eval::judged::{JudgedSupports, score_judged};
+use support_graph::eval::judged::{JudgedColours, JudgedSupports, score_judged};
 use support_graph::eval::score_frame;
 use support_graph::frame::classes::ClassList;
 use support_graph::pipeline::{PreparedFrame, infer};
@@ -47,6 +47,11 @@ pub struct ClassAccuracyArgs {
     /// accuracy is counted over the objects it names.
     #[arg(long)]
     pub supports: Option<PathBuf>,
+    /// Colours judged by hand: a CSV of `frame,region,class,colour` (see
+    /// `tests/data/nyu-judged-colours.csv`); the colour attribute's accuracy is counted over
+    /// the objects it names.
+    #[arg(long)]
+    pub colours: Option<PathBuf>,
 }
 
 /// Right and counted.
@@ -98,6 +103,8 @@ pub struct ClassFigures {
     pub support: Count,
     /// The same with the labels' classes given (an oracle).
     pub support_classes_given: Count,
+    /// Objects whose colour attribute is the judged one, where judged colours exist.
+    pub colour: Count,
     pub inferred_scene: Option<String>,
     pub true_scene: Option<String>,
 }
@@ -110,6 +117,7 @@ impl ClassFigures {
         self.scene_type.merge(o.scene_type);
         self.support.merge(o.support);
         self.support_classes_given.merge(o.support_classes_given);
+        self.colour.merge(o.colour);
     }
 }
 
@@ -193,6 +201,7 @@ fn figures(
     models: &support_graph::support::Models,
     regions: bool,
     judged: Option<&JudgedSupports>,
+    colours: Option<&JudgedColours>,
 ) -> Result<ClassFigures> {
     let cl = ClassList::builtin();
     let inference = infer(
@@ -230,13 +239,21 @@ fn figures(
         out.true_scene = cl.scene_types.get(t).cloned();
     }
     out.inferred_scene = cl.scene_types.get(inference.scene_type).cloned();
+    let names: Vec<&str> = f.regions.iter().map(|r| cl.working_name(r.class)).collect();
     let judged_objects = match judged {
-        Some(j) => {
-            let names: Vec<&str> = f.regions.iter().map(|r| cl.working_name(r.class)).collect();
-            j.objects_of(&f.frame.source.name, &names)?
-        }
+        Some(j) => j.objects_of(&f.frame.source.name, &names)?,
         None => &[],
     };
+    if let Some(c) = colours {
+        for o in c.objects_of(&f.frame.source.name, &names)? {
+            out.colour.add(
+                inference
+                    .regions
+                    .get(o.region)
+                    .is_some_and(|r| r.colour == o.colour),
+            );
+        }
+    }
     let labelled = f.supporters.iter().any(|s| *s != RegionSupporter::Unknown);
     if labelled || !judged_objects.is_empty() {
         let given = infer(
@@ -274,6 +291,7 @@ pub fn run(a: &ClassAccuracyArgs) -> Result<()> {
         inputs.add_dataset(&a.path, dataset.sources());
         inputs.add(a.models.iter());
         inputs.add(a.supports.iter());
+        inputs.add(a.colours.iter());
         inputs.check(json)?;
     }
     let models = super::common::load_models(a.models.as_deref())?;
@@ -282,6 +300,7 @@ pub fn run(a: &ClassAccuracyArgs) -> Result<()> {
         .as_deref()
         .map(JudgedSupports::read)
         .transpose()?;
+    let colours = a.colours.as_deref().map(JudgedColours::read).transpose()?;
     let indices = super::frame_list(&a.frames, dataset.len())?;
     let mut rows = Vec::new();
     let mut skipped = Vec::new();
@@ -296,7 +315,13 @@ pub fn run(a: &ClassAccuracyArgs) -> Result<()> {
             continue;
         }
         let f = PreparedFrame::prepare_without_label_cue(i, frame, annotation.as_ref());
-        rows.push(figures(&f, &models, a.regions, judged.as_ref())?);
+        rows.push(figures(
+            &f,
+            &models,
+            a.regions,
+            judged.as_ref(),
+            colours.as_ref(),
+        )?);
     }
     if rows.is_empty() {
         anyhow::bail!(
@@ -367,6 +392,19 @@ pub fn run(a: &ClassAccuracyArgs) -> Result<()> {
         total.support.show(),
         total.support_classes_given.show()
     );
+    if let Some(c) = &colours {
+        let per_frame: Vec<String> = rows
+            .iter()
+            .filter(|r| r.colour.of > 0)
+            .map(|r| format!("{} {}", r.frame, r.colour.show()))
+            .collect();
+        outln!(
+            "colour attribute right over the objects judged by hand in {}: {} ({})",
+            c.path.display(),
+            total.colour.show(),
+            per_frame.join(", ")
+        );
+    }
     if !skipped.is_empty() {
         outln!("left out: {}", skipped.join(", "));
     }

@@ -11,6 +11,10 @@
 //! supporting region's id, several separated by `|` where one surface is split into several
 //! regions (a wall behind a curtain, seen in pieces; any of them is right), or `hidden`, and
 //! `type` `below` or `behind`. Lines starting with `#` are comments.
+//!
+//! Colours judged by hand ([`JudgedColours`]) are a CSV of `frame,region,class,colour`, with
+//! `colour` one of the paper's eight colour attributes, for the objects whose colour is beyond
+//! doubt.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -166,33 +170,156 @@ impl JudgedSupports {
             return Ok(&[]);
         };
         for o in objects {
-            let regions = match &o.supporter {
-                JudgedSupporter::Regions(r) => r.as_slice(),
-                JudgedSupporter::Hidden => &[],
-            };
-            for &r in std::iter::once(&o.region).chain(regions) {
-                if r >= class_names.len() {
-                    return Err(JudgedError::Line {
-                        path: self.path.clone(),
-                        line: o.line,
-                        problem: format!("{name} has {} regions, no region {r}", class_names.len()),
-                    });
+            check_region(&self.path, o.line, name, o.region, &o.class, class_names)?;
+            if let JudgedSupporter::Regions(ids) = &o.supporter {
+                for &r in ids {
+                    if r >= class_names.len() {
+                        return Err(JudgedError::Line {
+                            path: self.path.clone(),
+                            line: o.line,
+                            problem: format!(
+                                "{name} has {} regions, no region {r}",
+                                class_names.len()
+                            ),
+                        });
+                    }
                 }
-            }
-            if class_names[o.region] != o.class {
-                return Err(JudgedError::Line {
-                    path: self.path.clone(),
-                    line: o.line,
-                    problem: format!(
-                        "region {} of {name} is `{}` in the labels, the file says `{}`: the \
-                         file was judged on other regions",
-                        o.region, class_names[o.region], o.class
-                    ),
-                });
             }
         }
         Ok(objects)
     }
+}
+
+/// One object's colour, judged.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct JudgedColour {
+    pub region: usize,
+    pub class: String,
+    pub colour: String,
+    pub line: usize,
+}
+
+/// A file of judged colours: the objects of each frame, by frame name (sorted).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct JudgedColours {
+    pub path: PathBuf,
+    pub frames: BTreeMap<String, Vec<JudgedColour>>,
+}
+
+impl JudgedColours {
+    /// Reads a file of judged colours.
+    pub fn read(path: &Path) -> Result<Self, JudgedError> {
+        let text = std::fs::read_to_string(path).map_err(|source| JudgedError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::parse(path, &text)
+    }
+
+    /// Parses a file of judged colours; `path` names it in errors.
+    pub fn parse(path: &Path, text: &str) -> Result<Self, JudgedError> {
+        let bad = |line: usize, problem: String| JudgedError::Line {
+            path: path.to_path_buf(),
+            line,
+            problem,
+        };
+        let colours = crate::frame::classes::COLOURS;
+        let mut out = Self {
+            path: path.to_path_buf(),
+            frames: BTreeMap::new(),
+        };
+        let mut header = false;
+        for (i, raw) in text.lines().enumerate() {
+            let line = i + 1;
+            let l = raw.trim();
+            if l.is_empty() || l.starts_with('#') {
+                continue;
+            }
+            let cells: Vec<&str> = l.split(',').map(str::trim).collect();
+            if !header {
+                if cells != ["frame", "region", "class", "colour"] {
+                    return Err(bad(
+                        line,
+                        "the header must be `frame,region,class,colour`".into(),
+                    ));
+                }
+                header = true;
+                continue;
+            }
+            let [frame, region, class, colour] = cells[..] else {
+                return Err(bad(line, format!("{} cells, expected 4", cells.len())));
+            };
+            let region = region
+                .parse::<usize>()
+                .map_err(|_| bad(line, format!("region `{region}` is not a region id")))?;
+            if !colours.contains(&colour) {
+                return Err(bad(
+                    line,
+                    format!("colour `{colour}`, expected one of {}", colours.join(", ")),
+                ));
+            }
+            let objects = out.frames.entry(frame.to_owned()).or_default();
+            if objects.iter().any(|o| o.region == region) {
+                return Err(bad(
+                    line,
+                    format!("region {region} of {frame} is judged twice"),
+                ));
+            }
+            objects.push(JudgedColour {
+                region,
+                class: class.to_owned(),
+                colour: colour.to_owned(),
+                line,
+            });
+        }
+        if !header {
+            return Err(bad(0, "no header and no judged object".into()));
+        }
+        Ok(out)
+    }
+
+    /// The judged objects of frame `name`, checked against its label regions' classes as
+    /// [`JudgedSupports::objects_of`] checks them.
+    pub fn objects_of(
+        &self,
+        name: &str,
+        class_names: &[&str],
+    ) -> Result<&[JudgedColour], JudgedError> {
+        let Some(objects) = self.frames.get(name) else {
+            return Ok(&[]);
+        };
+        for o in objects {
+            check_region(&self.path, o.line, name, o.region, &o.class, class_names)?;
+        }
+        Ok(objects)
+    }
+}
+
+/// Region `region` of frame `name` exists and has class `class` in the labels.
+fn check_region(
+    path: &Path,
+    line: usize,
+    name: &str,
+    region: usize,
+    class: &str,
+    class_names: &[&str],
+) -> Result<(), JudgedError> {
+    let problem = match class_names.get(region) {
+        None => format!(
+            "{name} has {} regions, no region {region}",
+            class_names.len()
+        ),
+        Some(&c) if c != class => format!(
+            "region {region} of {name} is `{c}` in the labels, the file says `{class}`: the \
+             file was judged on other regions"
+        ),
+        Some(_) => return Ok(()),
+    };
+    Err(JudgedError::Line {
+        path: path.to_path_buf(),
+        line,
+        problem,
+    })
 }
 
 /// Support accuracy of the predicted supporters (`pred[r]` for region `r`) over the judged
@@ -252,6 +379,27 @@ mod tests {
         assert_eq!((s.objects, s.correct, s.correct_with_type), (3, 3, 2));
         let wrong = [RegionSupporter::Unknown, on(2, SupportType::Behind)];
         assert_eq!(score_judged(&wrong, objects).correct, 0);
+    }
+
+    #[test]
+    fn judged_colours_are_read_and_checked() {
+        let text =
+            "frame,region,class,colour\nnyu-0001,1,picture,black\nnyu-0001,2,curtain,white\n";
+        let j = JudgedColours::parse(Path::new("c.csv"), text).expect("parse");
+        let objects = j
+            .objects_of("nyu-0001", &["wall", "picture", "curtain"])
+            .expect("regions match");
+        assert_eq!(objects[1].colour, "white");
+        let e = j
+            .objects_of("nyu-0001", &["wall", "picture"])
+            .expect_err("too few regions");
+        assert!(e.to_string().contains("c.csv, line 3"), "{e}");
+        let e = JudgedColours::parse(
+            Path::new("c.csv"),
+            "frame,region,class,colour\nf,1,a,purple\n",
+        )
+        .expect_err("not a colour attribute");
+        assert!(e.to_string().contains("purple"), "{e}");
     }
 
     #[test]
