@@ -1810,3 +1810,43 @@ fn repeated_support_edges_are_refused_in_bounded_memory() {
     );
     assert!(msg.lines().count() < 60, "{msg}");
 }
+
+/// `class-accuracy --json` onto a model file it reads is refused, the shipped models' too
+/// (no `--models`, their folder from `SUPPORT_GRAPH_ASSETS`), and leaves the file alone; a
+/// judged file that is a pipe is refused at once rather than read forever.
+#[test]
+fn class_accuracy_never_overwrites_the_models_it_reads_nor_waits_on_a_pipe() {
+    let dir = tempfile::tempdir().unwrap();
+    let assets = dir.path().join("assets");
+    std::fs::create_dir(&assets).unwrap();
+    for kind in ["support", "classes", "scenes", "colours", "priors"] {
+        let name = format!("{kind}-model.json");
+        std::fs::copy(
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("assets")
+                .join(&name),
+            assets.join(&name),
+        )
+        .unwrap();
+    }
+    let target = assets.join("colours-model.json");
+    let before = std::fs::read(&target).unwrap();
+    let o = bin()
+        .env("SUPPORT_GRAPH_ASSETS", &assets)
+        .args(["class-accuracy", "synth:3:1", "--json", s(&target)])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("refusing to overwrite"), "{}", text(&o));
+    assert_eq!(std::fs::read(&target).unwrap(), before);
+    let fifo = dir.path().join("judged.csv");
+    let made = Command::new("mkfifo").arg(&fifo).status();
+    if made.is_ok_and(|s| s.success()) {
+        let out = run_within(
+            &["class-accuracy", "synth:3:1", "--supports", s(&fifo)],
+            Duration::from_mins(1),
+        );
+        assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+        assert!(text(&out).contains("not a regular file"), "{}", text(&out));
+    }
+}

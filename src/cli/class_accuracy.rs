@@ -20,8 +20,9 @@ use support_graph::support::{Method, SupportConfig};
 /// the labels' floor/wall cue and every class comes from the class classifier and the energy.
 /// Reported: accuracy over the 35 working classes, over Silberman et al.'s four structure
 /// classes (floor / structure / furniture / prop), floors, walls and ceilings right, the
-/// scene type, and support accuracy where the frame has support labels or supports judged by
-/// hand (`--supports`), with classes inferred and, as an oracle, given.
+/// scene type (also with the labels' classes given, an oracle), and support accuracy where the
+/// frame has support labels or supports judged by hand (`--supports`), with classes inferred
+/// and, as an oracle, given.
 ///
 /// Example: support-graph class-accuracy ../shared/nyuv2 --frames 0,1,7 --supports
 /// tests/data/nyu-judged-supports.csv
@@ -43,13 +44,17 @@ pub struct ClassAccuracyArgs {
     #[arg(long)]
     pub regions: bool,
     /// Supports judged by hand, for frames without support labels: a CSV of
-    /// `frame,region,class,supporter,type` (see `tests/data/nyu-judged-supports.csv`); support
-    /// accuracy is counted over the objects it names.
+    /// `frame,region,class,supporter,type` (region ids as `--regions` prints them; supporter a
+    /// region id, several joined by `|` where any is right, or `hidden`; type `below` or
+    /// `behind`; `#` lines are comments; e.g. the repository's
+    /// `tests/data/nyu-judged-supports.csv`). Support accuracy is counted over the objects it
+    /// names; frames with support labels use those.
     #[arg(long)]
     pub supports: Option<PathBuf>,
-    /// Colours judged by hand: a CSV of `frame,region,class,colour` (see
-    /// `tests/data/nyu-judged-colours.csv`); the colour attribute's accuracy is counted over
-    /// the objects it names.
+    /// Colours judged by hand: a CSV of `frame,region,class,colour` (colour one of red, green,
+    /// blue, yellow, brown, black, white, gray; e.g. the repository's
+    /// `tests/data/nyu-judged-colours.csv`). The colour attribute's accuracy is counted over the
+    /// objects it names.
     #[arg(long)]
     pub colours: Option<PathBuf>,
 }
@@ -105,8 +110,13 @@ pub struct ClassFigures {
     pub support_classes_given: Count,
     /// Objects whose colour attribute is the judged one, where judged colours exist.
     pub colour: Count,
+    /// Whether the frame's support labels scored its supports.
+    pub support_labels: bool,
     pub inferred_scene: Option<String>,
     pub true_scene: Option<String>,
+    /// Frames whose scene type D_SC names right with the labels' classes given (an oracle).
+    pub scene_type_classes_given: Count,
+    pub scene_classes_given: Option<String>,
 }
 
 impl ClassFigures {
@@ -115,6 +125,8 @@ impl ClassFigures {
         self.structure_classes.merge(o.structure_classes);
         self.floor_wall_ceiling.merge(o.floor_wall_ceiling);
         self.scene_type.merge(o.scene_type);
+        self.scene_type_classes_given
+            .merge(o.scene_type_classes_given);
         self.support.merge(o.support);
         self.support_classes_given.merge(o.support_classes_given);
         self.colour.merge(o.colour);
@@ -234,11 +246,20 @@ fn figures(
             out.floor_wall_ceiling.add(ri.class == r.class);
         }
     }
+    let given = infer(
+        f,
+        models,
+        &SupportConfig::default(),
+        Method::Full,
+        ClassCondition::Given,
+    );
     if let Some(t) = f.frame.scene_type {
         out.scene_type.add(inference.scene_type == t);
+        out.scene_type_classes_given.add(given.scene_type == t);
         out.true_scene = cl.scene_types.get(t).cloned();
     }
     out.inferred_scene = cl.scene_types.get(inference.scene_type).cloned();
+    out.scene_classes_given = cl.scene_types.get(given.scene_type).cloned();
     let names: Vec<&str> = f.regions.iter().map(|r| cl.working_name(r.class)).collect();
     let judged_objects = match judged {
         Some(j) => j.objects_of(&f.frame.source.name, &names)?,
@@ -255,14 +276,8 @@ fn figures(
         }
     }
     let labelled = f.supporters.iter().any(|s| *s != RegionSupporter::Unknown);
+    out.support_labels = labelled;
     if labelled || !judged_objects.is_empty() {
-        let given = infer(
-            f,
-            models,
-            &SupportConfig::default(),
-            Method::Full,
-            ClassCondition::Given,
-        );
         let classes: Vec<u16> = f.regions.iter().map(|r| r.class).collect();
         let score = |inference: &support_graph::support::energy::FrameInference| {
             let pred: Vec<_> = inference.regions.iter().map(|r| r.supporter).collect();
@@ -289,7 +304,7 @@ pub fn run(a: &ClassAccuracyArgs) -> Result<()> {
     if let Some(json) = &a.json {
         let mut inputs = support_graph::util::output::Inputs::new();
         inputs.add_dataset(&a.path, dataset.sources());
-        inputs.add(a.models.iter());
+        inputs.add([super::common::models_dir(a.models.as_deref())]);
         inputs.add(a.supports.iter());
         inputs.add(a.colours.iter());
         inputs.check(json)?;
@@ -346,12 +361,13 @@ pub fn run(a: &ClassAccuracyArgs) -> Result<()> {
         );
     }
     outln!(
-        "{:<12} {:>18} {:>18} {:>18} {:>28} {:>18} {:>18}",
+        "{:<12} {:>18} {:>18} {:>18} {:>28} {:>18} {:>18} {:>18}",
         "frame",
         "35 classes",
         "4 structure",
         "floor/wall/ceil",
         "scene (inferred / true)",
+        "scene, given",
         "support",
         "support, given"
     );
@@ -372,38 +388,82 @@ pub fn run(a: &ClassAccuracyArgs) -> Result<()> {
             (r.support.show(), r.support_classes_given.show())
         };
         outln!(
-            "{:<12} {:>18} {:>18} {:>18} {:>28} {:>18} {:>18}",
+            "{:<12} {:>18} {:>18} {:>18} {:>28} {:>18} {:>18} {:>18}",
             r.frame,
             r.classes.show(),
             r.structure_classes.show(),
             r.floor_wall_ceiling.show(),
             scene,
+            r.scene_classes_given.as_deref().unwrap_or("-"),
             support,
             given
         );
     }
     outln!(
-        "{:<12} {:>18} {:>18} {:>18} {:>28} {:>18} {:>18}",
+        "{:<12} {:>18} {:>18} {:>18} {:>28} {:>18} {:>18} {:>18}",
         "all",
         total.classes.show(),
         total.structure_classes.show(),
         total.floor_wall_ceiling.show(),
         format!("{} right", total.scene_type.show()),
+        format!("{} right", total.scene_type_classes_given.show()),
         total.support.show(),
         total.support_classes_given.show()
     );
+    let labelled_frames: Vec<&str> = rows
+        .iter()
+        .filter(|r| r.support_labels)
+        .map(|r| r.frame.as_str())
+        .collect();
+    // Judged frames this run did not score: a typo in a frame name, or frames not asked for.
+    let run: std::collections::BTreeSet<&str> = rows.iter().map(|r| r.frame.as_str()).collect();
+    let judged_frames = judged
+        .iter()
+        .map(|j| (&j.path, j.frames.keys().collect::<Vec<_>>()))
+        .chain(
+            colours
+                .iter()
+                .map(|c| (&c.path, c.frames.keys().collect::<Vec<_>>())),
+        );
+    for (path, names) in judged_frames {
+        let missing: Vec<&str> = names
+            .iter()
+            .map(|n| n.as_str())
+            .filter(|n| !run.contains(n))
+            .collect();
+        if !missing.is_empty() {
+            errln!(
+                "note: {} judges frames not among those scored here (not in the dataset, or not asked for): {}",
+                path.display(),
+                missing.join(", ")
+            );
+        }
+    }
+    if judged.is_some() && !labelled_frames.is_empty() {
+        errln!(
+            "note: support labels, not the judged supports, score {}",
+            labelled_frames.join(", ")
+        );
+    }
     if let Some(c) = &colours {
         let per_frame: Vec<String> = rows
             .iter()
             .filter(|r| r.colour.of > 0)
             .map(|r| format!("{} {}", r.frame, r.colour.show()))
             .collect();
-        outln!(
-            "colour attribute right over the objects judged by hand in {}: {} ({})",
-            c.path.display(),
-            total.colour.show(),
-            per_frame.join(", ")
-        );
+        if total.colour.of == 0 {
+            outln!(
+                "colour attribute: {} judges no object of the frames scored here",
+                c.path.display()
+            );
+        } else {
+            outln!(
+                "colour attribute right over the objects judged by hand in {}: {} ({})",
+                c.path.display(),
+                total.colour.show(),
+                per_frame.join(", ")
+            );
+        }
     }
     if !skipped.is_empty() {
         outln!("left out: {}", skipped.join(", "));

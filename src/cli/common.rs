@@ -28,6 +28,15 @@ pub fn load_models(dir: Option<&Path>) -> Result<Models> {
     }
 }
 
+/// The folder the models are read from: `dir`, or the shipped models' (an input of every
+/// command that infers, which its outputs must not overwrite).
+pub fn models_dir(dir: Option<&Path>) -> std::path::PathBuf {
+    dir.map_or_else(
+        support_graph::support::models::assets_dir,
+        Path::to_path_buf,
+    )
+}
+
 /// The energy's configuration from `path` (`tune`'s output), or the default one.
 pub fn load_config(path: Option<&Path>) -> Result<SupportConfig> {
     let Some(p) = path else {

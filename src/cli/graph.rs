@@ -123,7 +123,7 @@ pub fn run(a: &GraphArgs) -> Result<()> {
     }
     let mut inputs = Inputs::new();
     inputs.add_dataset(&a.path, dataset.sources());
-    inputs.add(a.models.iter());
+    inputs.add([super::common::models_dir(a.models.as_deref())]);
     if let Some(p) = &a.out {
         write(&inputs, p, &file::to_json(&g))?;
     }
@@ -168,7 +168,7 @@ pub fn export(a: &ExportArgs) -> Result<()> {
         .with_context(|| format!("opening {}", a.path.display()))?;
     let mut inputs = Inputs::new();
     inputs.add_dataset(&a.path, dataset.sources());
-    inputs.add(a.models.iter());
+    inputs.add([super::common::models_dir(a.models.as_deref())]);
     inputs.check(&a.out)?;
     let models = if a.truth {
         None

@@ -477,7 +477,7 @@ pub fn tune(a: &TuneArgs) -> Result<()> {
     );
     let mut inputs = Inputs::new();
     inputs.add_dataset(&a.data, dataset.sources());
-    inputs.add(a.models.iter());
+    inputs.add([super::common::models_dir(a.models.as_deref())]);
     inputs.write(&a.out, serde_json::to_string_pretty(&cfg)?.as_bytes())?;
     outln!("wrote {}", a.out.display());
     Ok(())

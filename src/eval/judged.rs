@@ -32,6 +32,8 @@ pub enum JudgedError {
         path: PathBuf,
         source: std::io::Error,
     },
+    #[error("{path}: empty (no header, no judged object)")]
+    Empty { path: PathBuf },
     #[error("{path}, line {line}: {problem}")]
     Line {
         path: PathBuf,
@@ -71,10 +73,11 @@ pub struct JudgedSupports {
 impl JudgedSupports {
     /// Reads a judged file.
     pub fn read(path: &Path) -> Result<Self, JudgedError> {
-        let text = std::fs::read_to_string(path).map_err(|source| JudgedError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text =
+            crate::util::output::read_regular_string(path).map_err(|source| JudgedError::Io {
+                path: path.to_path_buf(),
+                source,
+            })?;
         Self::parse(path, &text)
     }
 
@@ -90,6 +93,8 @@ impl JudgedSupports {
             frames: BTreeMap::new(),
         };
         let mut header = false;
+        // A byte-order mark before the header is no part of it.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         for (i, raw) in text.lines().enumerate() {
             let line = i + 1;
             let l = raw.trim();
@@ -115,6 +120,14 @@ impl JudgedSupports {
                     .map_err(|_| bad(line, format!("{what} `{s}` is not a region id")))
             };
             let region = id(region, "region")?;
+            if matches!(class, "floor" | "wall" | "ceiling") {
+                return Err(bad(
+                    line,
+                    format!(
+                        "a {class}: support accuracy does not count floors, walls and ceilings; leave them out"
+                    ),
+                ));
+            }
             let supporter = if supporter == "hidden" {
                 JudgedSupporter::Hidden
             } else {
@@ -124,6 +137,9 @@ impl JudgedSupports {
                     .collect::<Result<Vec<_>, _>>()?;
                 if ids.contains(&region) {
                     return Err(bad(line, format!("region {region} supports itself")));
+                }
+                if ids.iter().enumerate().any(|(k, a)| ids[..k].contains(a)) {
+                    return Err(bad(line, "a supporter is listed twice".into()));
                 }
                 JudgedSupporter::Regions(ids)
             };
@@ -153,7 +169,9 @@ impl JudgedSupports {
             });
         }
         if !header {
-            return Err(bad(0, "no header and no judged object".into()));
+            return Err(JudgedError::Empty {
+                path: path.to_path_buf(),
+            });
         }
         Ok(out)
     }
@@ -209,10 +227,11 @@ pub struct JudgedColours {
 impl JudgedColours {
     /// Reads a file of judged colours.
     pub fn read(path: &Path) -> Result<Self, JudgedError> {
-        let text = std::fs::read_to_string(path).map_err(|source| JudgedError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text =
+            crate::util::output::read_regular_string(path).map_err(|source| JudgedError::Io {
+                path: path.to_path_buf(),
+                source,
+            })?;
         Self::parse(path, &text)
     }
 
@@ -229,6 +248,8 @@ impl JudgedColours {
             frames: BTreeMap::new(),
         };
         let mut header = false;
+        // A byte-order mark before the header is no part of it.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         for (i, raw) in text.lines().enumerate() {
             let line = i + 1;
             let l = raw.trim();
@@ -273,7 +294,9 @@ impl JudgedColours {
             });
         }
         if !header {
-            return Err(bad(0, "no header and no judged object".into()));
+            return Err(JudgedError::Empty {
+                path: path.to_path_buf(),
+            });
         }
         Ok(out)
     }
@@ -416,22 +439,30 @@ mod tests {
         for (text, says) in [
             ("frame,region\n", "header"),
             (
-                "frame,region,class,supporter,type\nf,x,wall,0,below\n",
+                "frame,region,class,supporter,type\nf,x,box,0,below\n",
                 "not a region id",
             ),
             (
-                "frame,region,class,supporter,type\nf,1,wall,1,below\n",
+                "frame,region,class,supporter,type\nf,1,box,1,below\n",
                 "supports itself",
             ),
             (
-                "frame,region,class,supporter,type\nf,1,wall,0,above\n",
+                "frame,region,class,supporter,type\nf,1,box,0,above\n",
                 "support type",
             ),
             (
                 "frame,region,class,supporter,type\nf,1,a,0,below\nf,1,a,0,below\n",
                 "twice",
             ),
-            ("", "no header"),
+            (
+                "\u{feff}frame,region,class,supporter,type\nf,1,a,0|0,below\n",
+                "listed twice",
+            ),
+            (
+                "frame,region,class,supporter,type\nf,1,wall,0,below\n",
+                "leave them out",
+            ),
+            ("", "empty"),
         ] {
             let e = JudgedSupports::parse(Path::new("j.csv"), text).expect_err(says);
             assert!(e.to_string().contains(says), "{says}: {e}");

@@ -45,6 +45,9 @@ enum LabelEncoding {
 }
 
 /// The sample folder as a dataset.
+/// The BTS file list that names each test frame's scene type, under the samples' root.
+const BTS_SCENE_LIST: &str = "cleinc-bts/train_test_inputs/nyudepthv2_test_files_with_gt.txt";
+
 pub struct NyuSamples {
     root: PathBuf,
     samples: Vec<Sample>,
@@ -127,9 +130,7 @@ impl NyuSamples {
                 "no NYUv2 sample frames found (expected DrSleep-multi-task-refinenet/examples/...)",
             ));
         }
-        let scene_types = read_bts_scene_types(
-            &root.join("cleinc-bts/train_test_inputs/nyudepthv2_test_files_with_gt.txt"),
-        );
+        let scene_types = read_bts_scene_types(&root.join(BTS_SCENE_LIST));
         let classes = ClassList::builtin();
         let frames = samples
             .iter()
@@ -259,6 +260,7 @@ impl Dataset for NyuSamples {
                     .chain(s.depth.clone())
                     .chain(s.labels.as_ref().map(|l| l.0.clone()))
             })
+            .chain(std::iter::once(self.root.join(BTS_SCENE_LIST)))
             .collect()
     }
 

@@ -664,7 +664,11 @@ impl ClassClassifier {
             check_calibration(c)?;
         }
         if let Some(w) = &self.without_depth {
-            w.forest.check()?;
+            w.forest.check().map_err(|e| {
+                LearnError::Invalid(format!(
+                    "class model, the part for regions without depth: {e}"
+                ))
+            })?;
             if w.forest.feature_names != depth_free_feature_names()
                 || w.forest.labels != self.model.labels()
             {
@@ -704,11 +708,11 @@ impl ClassClassifier {
 
 /// A calibration out of range refused.
 fn check_calibration(c: Calibration) -> Result<(), LearnError> {
-    if (0.0..1.0).contains(&c.smoothing) && c.temperature.is_finite() && c.temperature > 0.0 {
+    if (0.0..1.0).contains(&c.smoothing) && (0.01..=100.0).contains(&c.temperature) {
         Ok(())
     } else {
         Err(LearnError::Invalid(format!(
-            "class model: calibration smoothing {} (0 to 1) or temperature {} (above 0) out of range",
+            "class model: calibration smoothing {} (0 to 1) or temperature {} (0.01 to 100) out of range",
             c.smoothing, c.temperature
         )))
     }

@@ -251,13 +251,21 @@ impl RandomForest {
                             && (*right as usize) > i + 1
                             && (*right as usize) < len
                     }
-                    Node::Leaf(shares) => shares
-                        .iter()
-                        .all(|&(l, s)| usize::from(l) < k && s.is_finite() && s >= 0.0),
+                    Node::Leaf(shares) => {
+                        shares
+                            .iter()
+                            .all(|&(l, s)| usize::from(l) < k && s.is_finite() && s >= 0.0)
+                            // A leaf's label shares sum to one (a leaf no training
+                            // sample reached, which a tree may grow, holds none).
+                            && (shares.is_empty()
+                                || (shares.iter().map(|&(_, s)| f64::from(s)).sum::<f64>() - 1.0)
+                                    .abs()
+                                    < 1e-3)
+                    }
                 };
                 if !ok {
                     return bad(format!(
-                        "tree {t}, node {i}: a feature, label or child out of range, or a value not finite"
+                        "tree {t}, node {i}: a feature, label or child out of range, a value not finite, or a leaf's shares not summing to 1"
                     ));
                 }
             }
@@ -571,6 +579,16 @@ mod tests {
         );
         assert!(f(vec![Node::Leaf(vec![(2, 1.0)])]).check().is_err());
         assert!(f(vec![Node::Leaf(vec![(0, f32::NAN)])]).check().is_err());
+        assert!(
+            f(vec![Node::Leaf(vec![(0, 0.0), (1, 0.0)])])
+                .check()
+                .is_err()
+        );
+        assert!(
+            f(vec![Node::Leaf(vec![(0, 0.5), (1, 0.5)])])
+                .check()
+                .is_ok()
+        );
         assert!(f(vec![]).check().is_err());
     }
 }

@@ -216,10 +216,11 @@ impl<T: Serialize + DeserializeOwned> ModelFile<T> {
 
     /// Reads a model of `kind` from a file.
     pub fn load(path: &Path, kind: ModelKind) -> Result<Self, LearnError> {
-        let text = std::fs::read_to_string(path).map_err(|e| LearnError::Model {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
+        let text =
+            crate::util::output::read_regular_string(path).map_err(|e| LearnError::Model {
+                path: path.to_path_buf(),
+                message: e.to_string(),
+            })?;
         Self::parse(&text, path, kind)
     }
 }

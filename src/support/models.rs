@@ -36,7 +36,7 @@ impl Models {
     pub fn load(dir: &Path) -> Result<Self, LearnError> {
         Self::from_texts(dir, |kind| {
             let path = dir.join(kind.asset_file());
-            std::fs::read_to_string(&path).map_err(|e| LearnError::Model {
+            crate::util::output::read_regular_string(&path).map_err(|e| LearnError::Model {
                 path,
                 message: e.to_string(),
             })
