@@ -45,6 +45,10 @@ pub const COLOUR_FEATURE_NAMES: [&str; 17] = [
 /// nearest (in Lab) to each of the eight reference colours. At most 2000 pixels are read,
 /// evenly spaced. All zeros for an empty mask.
 #[must_use]
+// Runs with AVX2 and FMA where the CPU has them (the same answers: no operation is fused).
+#[multiversion::multiversion(targets(
+    "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
+))]
 pub fn colour_features(frame: &Frame, pixels: &[u32]) -> [f64; 17] {
     let mut out = [0.0; 17];
     if pixels.is_empty() {

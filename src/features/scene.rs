@@ -69,6 +69,10 @@ fn resample(
 /// operations in the same order per pixel), then added to their working pixels in the same
 /// order as there, and missing depth added as 0.0 (which leaves a sum of positive values
 /// as it is) rather than branched over.
+// Runs with AVX2 and FMA where the CPU has them (the same answers: no operation is fused).
+#[multiversion::multiversion(targets(
+    "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
+))]
 fn resample_grey_depth(raw: &[u8], depth: &[f32]) -> [Vec<f32>; 2] {
     const BLOCK: usize = 4;
     let w = WIDTH * BLOCK;
@@ -118,6 +122,7 @@ fn resample_grey_depth(raw: &[u8], depth: &[f32]) -> [Vec<f32>; 2] {
 }
 
 /// The grey image (0..1) and depth (NaN where missing) at the working resolution.
+#[inline]
 fn grey_and_depth(frame: &Frame) -> [Vec<f32>; 2] {
     let (w, h) = (frame.width() as usize, frame.height() as usize);
     let raw = frame.rgb.as_raw();
@@ -140,6 +145,9 @@ fn grey_and_depth(frame: &Frame) -> [Vec<f32>; 2] {
 
 /// The unsigned orientation bin (0..8 over 0..pi) of a gradient, by which side of each bin
 /// boundary it lies on (no arctangent: this runs for every working pixel of two channels).
+// Inlined into its multiversioned callers, so that it is compiled for their instruction set.
+#[inline(always)]
+#[allow(clippy::inline_always)]
 fn orientation_bin(gx: f32, gy: f32) -> u8 {
     // Fold onto the upper half plane: orientation is unsigned.
     let (gx, gy) = if gy < 0.0 || (gy == 0.0 && gx < 0.0) {
@@ -171,6 +179,10 @@ const BOUNDARIES: [(f32, f32); ORIENTATIONS - 1] = [
 /// The gradient of a channel at every working pixel: its magnitude and its unsigned
 /// orientation bin (8 bins over 0..pi), or magnitude 0 where a neighbour is missing or the
 /// pixel is on the border. Computed once per channel, not once per overlapping descriptor.
+// Runs with AVX2 and FMA where the CPU has them (the same answers: no operation is fused).
+#[multiversion::multiversion(targets(
+    "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
+))]
 fn gradients(channel: &[f32]) -> Vec<(f32, u8)> {
     let mut out = vec![(0.0, 0); WIDTH * HEIGHT];
     for y in 1..HEIGHT - 1 {
@@ -189,6 +201,7 @@ fn gradients(channel: &[f32]) -> Vec<(f32, u8)> {
 
 /// Gradient orientation histograms (unsigned, 8 bins, magnitude-weighted) of the 2 x 2 cells
 /// whose top-left cell is (cx, cy), L2-normalised with SIFT's clipping at 0.2.
+#[inline]
 fn hog(gradients: &[(f32, u8)], cx: usize, cy: usize, out: &mut [f32]) {
     for v in out.iter_mut() {
         *v = 0.0;
@@ -219,6 +232,10 @@ fn hog(gradients: &[(f32, u8)], cx: usize, cy: usize, out: &mut [f32]) {
 
 /// The dense descriptors of a frame, with its geometry.
 #[must_use]
+// Runs with AVX2 and FMA where the CPU has them (the same answers: no operation is fused).
+#[multiversion::multiversion(targets(
+    "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
+))]
 pub fn dense_descriptors(frame: &Frame, analysis: &FrameAnalysis) -> Vec<Descriptor> {
     let (w, h) = (frame.width() as usize, frame.height() as usize);
     // The grey image, and depth in log scale so that gradients are comparable near and far
@@ -357,6 +374,9 @@ pub struct Codebook {
 /// Squared Euclidean distance, summed in eight lanes so that the compiler can vectorise it
 /// (a single running sum forces one addition after another): word assignment is most of
 /// the scene classifier's time.
+// Inlined into its multiversioned callers, so that it is compiled for their instruction set.
+#[inline(always)]
+#[allow(clippy::inline_always)]
 fn distance2(a: &[f32], b: &[f32]) -> f32 {
     let mut lanes = [0.0f32; 8];
     let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
@@ -442,11 +462,13 @@ impl Codebook {
 
     /// The visual word of a whole descriptor.
     #[must_use]
+    #[inline]
     pub fn word(&self, d: &[f32]) -> usize {
         self.nearest(d.get(self.start..self.end).unwrap_or(&[]))
     }
 
     /// The nearest centre to a descriptor part.
+    #[inline]
     fn nearest(&self, d: &[f32]) -> usize {
         let mut best = (0, f32::INFINITY);
         for (i, c) in self.centres.iter().enumerate() {
@@ -463,31 +485,40 @@ impl Codebook {
     /// 1/2 (Lazebnik et al.), then square-rooted (Hellinger), 21 k values.
     #[must_use]
     pub fn pyramid(&self, descriptors: &[Descriptor]) -> Vec<f64> {
-        let k = self.centres.len();
-        let mut out = Vec::with_capacity(21 * k);
-        let words: Vec<usize> = descriptors.iter().map(|d| self.word(&d.values)).collect();
-        for (level, weight) in [(1usize, 0.25_f64), (2, 0.25), (4, 0.5)] {
-            let mut hist = vec![0.0_f64; level * level * k];
-            let mut counts = vec![0.0_f64; level * level];
-            for (d, &w) in descriptors.iter().zip(&words) {
-                let cx = ((d.x * level as f64) as usize).min(level - 1);
-                let cy = ((d.y * level as f64) as usize).min(level - 1);
-                hist[(cy * level + cx) * k + w] += 1.0;
-                counts[cy * level + cx] += 1.0;
-            }
-            for (cell, n) in counts.iter().enumerate() {
-                for v in &mut hist[cell * k..(cell + 1) * k] {
-                    *v = if *n > 0.0 {
-                        (weight * *v / n).sqrt()
-                    } else {
-                        0.0
-                    };
-                }
-            }
-            out.extend(hist);
-        }
-        out
+        pyramid(self, descriptors)
     }
+}
+
+/// [`Codebook::pyramid`].
+// Runs with AVX2 and FMA where the CPU has them (the same answers: no operation is fused).
+#[multiversion::multiversion(targets(
+    "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
+))]
+fn pyramid(book: &Codebook, descriptors: &[Descriptor]) -> Vec<f64> {
+    let k = book.centres.len();
+    let mut out = Vec::with_capacity(21 * k);
+    let words: Vec<usize> = descriptors.iter().map(|d| book.word(&d.values)).collect();
+    for (level, weight) in [(1usize, 0.25_f64), (2, 0.25), (4, 0.5)] {
+        let mut hist = vec![0.0_f64; level * level * k];
+        let mut counts = vec![0.0_f64; level * level];
+        for (d, &w) in descriptors.iter().zip(&words) {
+            let cx = ((d.x * level as f64) as usize).min(level - 1);
+            let cy = ((d.y * level as f64) as usize).min(level - 1);
+            hist[(cy * level + cx) * k + w] += 1.0;
+            counts[cy * level + cx] += 1.0;
+        }
+        for (cell, n) in counts.iter().enumerate() {
+            for v in &mut hist[cell * k..(cell + 1) * k] {
+                *v = if *n > 0.0 {
+                    (weight * *v / n).sqrt()
+                } else {
+                    0.0
+                };
+            }
+        }
+        out.extend(hist);
+    }
+    out
 }
 
 #[cfg(test)]

@@ -114,6 +114,10 @@ fn shape(r: &Region) -> [f64; 4] {
 }
 
 /// Share of the points of `sample` whose floor projection lies inside `polygon` (G5, G6).
+// Runs with AVX2 and FMA where the CPU has them (the same answers: no operation is fused).
+#[multiversion::multiversion(targets(
+    "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
+))]
 fn inside_share(sample: &[[f64; 3]], polygon: &[[f64; 2]]) -> f64 {
     if sample.is_empty() || polygon.len() < 3 {
         return 0.0;

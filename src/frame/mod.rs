@@ -197,12 +197,7 @@ impl DepthMap {
         if self.metres.is_empty() {
             return 1.0;
         }
-        let missing = self
-            .metres
-            .iter()
-            .filter(|d| !(d.is_finite() && **d > 0.0))
-            .count();
-        missing as f64 / self.metres.len() as f64
+        count_missing(&self.metres) as f64 / self.metres.len() as f64
     }
 
     /// Smallest and largest valid depth, if any.
@@ -292,11 +287,7 @@ impl Frame {
         }
         // Indoor RGB-D sensors see to about 10 m (NYUv2's Kinect): a frame mostly beyond it
         // is saturated or in another unit.
-        let (mut far, mut seen) = (0_usize, 0_usize);
-        for &d in self.depth.metres.iter().filter(|d| d.is_finite()) {
-            seen += 1;
-            far += usize::from(d > FAR_DEPTH_M);
-        }
+        let (far, seen) = count_far(&self.depth.metres);
         (far * 2 > seen).then(|| {
             format!(
                 "{}: {:.0}% of the depths are beyond {FAR_DEPTH_M} m, past an indoor sensor's range \
@@ -420,4 +411,32 @@ impl Frame {
         frame.validate(&origin)?;
         Ok(frame)
     }
+}
+
+/// The depths that are not valid (not finite, or not positive).
+// Runs with AVX2 and FMA where the CPU has them (the same answers: no operation is fused).
+#[multiversion::multiversion(targets(
+    "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
+))]
+fn count_missing(metres: &[f32]) -> usize {
+    let mut missing = 0_usize;
+    for &d in metres {
+        missing += usize::from(!(d.is_finite() && d > 0.0));
+    }
+    missing
+}
+
+/// Of the finite depths, those beyond [`FAR_DEPTH_M`], and all of them.
+// Runs with AVX2 and FMA where the CPU has them (the same answers: no operation is fused).
+#[multiversion::multiversion(targets(
+    "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
+))]
+fn count_far(metres: &[f32]) -> (usize, usize) {
+    let (mut far, mut seen) = (0_usize, 0_usize);
+    for &d in metres {
+        let finite = d.is_finite();
+        seen += usize::from(finite);
+        far += usize::from(finite && d > FAR_DEPTH_M);
+    }
+    (far, seen)
 }

@@ -5,6 +5,10 @@
 /// and are dropped before the sort (Akl and Toussaint's heuristic), so that the hull of a few
 /// thousand points sorts only those near its boundary.
 #[must_use]
+// Runs with AVX2 and FMA where the CPU has them (the same answers: no operation is fused).
+#[multiversion::multiversion(targets(
+    "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
+))]
 pub fn convex_hull(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
     let mut p: Vec<[f64; 2]> = points
         .iter()
@@ -49,6 +53,7 @@ pub fn convex_hull(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
 /// Drops the points strictly inside the polygon of the extreme points in eight directions
 /// (the axes and the diagonals), by a margin well above rounding: such a point is inside the
 /// hull, not a vertex of it, so the hull of what is left is the hull of all.
+#[inline]
 fn drop_interior(p: &mut Vec<[f64; 2]>) {
     // Directions in counter-clockwise order; the extreme point of each lies on the hull, and
     // in this order they go round it counter-clockwise.
@@ -104,6 +109,9 @@ fn drop_interior(p: &mut Vec<[f64; 2]>) {
 
 /// Whether `q` lies inside (or on) a counter-clockwise convex polygon.
 #[must_use]
+// Inlined into its multiversioned callers, so that it is compiled for their instruction set.
+#[inline(always)]
+#[allow(clippy::inline_always)]
 pub fn inside(hull: &[[f64; 2]], q: [f64; 2]) -> bool {
     if hull.len() < 3 {
         return false;
@@ -115,6 +123,9 @@ pub fn inside(hull: &[[f64; 2]], q: [f64; 2]) -> bool {
 
 /// The squared distance from `p` to the segment from `a` to `b`. The division is only for
 /// a foot strictly inside the segment; the ends are the clamped cases.
+// Inlined into its multiversioned callers, so that it is compiled for their instruction set.
+#[inline(always)]
+#[allow(clippy::inline_always)]
 fn segment_distance2(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     let len2 = dx * dx + dy * dy;
@@ -127,6 +138,9 @@ fn segment_distance2(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     (p[0] - a[0] - t * dx).powi(2) + (p[1] - a[1] - t * dy).powi(2)
 }
 
+// Inlined into its multiversioned callers, so that it is compiled for their instruction set.
+#[inline(always)]
+#[allow(clippy::inline_always)]
 fn segments_cross(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
     let orient = |p: [f64; 2], q: [f64; 2], r: [f64; 2]| {
         (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
@@ -141,6 +155,7 @@ fn segments_cross(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
 }
 
 /// The edges of a polygon given as a point list (a single point is one degenerate edge).
+#[inline]
 fn edges(p: &[[f64; 2]]) -> Vec<([f64; 2], [f64; 2])> {
     match p.len() {
         0 => Vec::new(),
@@ -153,6 +168,10 @@ fn edges(p: &[[f64; 2]]) -> Vec<([f64; 2], [f64; 2])> {
 /// The smallest distance between two convex polygons (0 where they overlap); infinite when
 /// either is empty.
 #[must_use]
+// Runs with AVX2 and FMA where the CPU has them (the same answers: no operation is fused).
+#[multiversion::multiversion(targets(
+    "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
+))]
 pub fn distance(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
     if a.is_empty() || b.is_empty() {
         return f64::INFINITY;
@@ -170,11 +189,16 @@ pub fn distance(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
     }
     // Apart: the nearest pair is a vertex of one and a point on an edge of the other. Each
     // vertex once, squared distances compared, one square root at the end (it is monotone).
+    // Plain loops, not an iterator adapter, so that all of it is compiled for the chosen
+    // instruction set.
     let nearest = |vertices: &[[f64; 2]], edges: &[([f64; 2], [f64; 2])]| {
-        vertices
-            .iter()
-            .flat_map(|&v| edges.iter().map(move |&(r, s)| segment_distance2(v, r, s)))
-            .fold(f64::INFINITY, f64::min)
+        let mut best = f64::INFINITY;
+        for &v in vertices {
+            for &(r, s) in edges {
+                best = best.min(segment_distance2(v, r, s));
+            }
+        }
+        best
     };
     nearest(a, &eb).min(nearest(b, &ea)).sqrt()
 }

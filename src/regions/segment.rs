@@ -16,7 +16,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use super::slic::{SlicConfig, Superpixels, lab, slic};
+use super::slic::{SlicConfig, Superpixels, lab_pixels, slic};
 use super::{
     FrameGeometry, Region, RegionConfig, RegionRequest, RegionSource, build_regions, finish,
 };
@@ -138,10 +138,10 @@ pub fn segment_superpixels(
     let valid = |p: usize| depth.get(p).is_some_and(|d| d.is_finite() && *d > 0.0);
     // Means per superpixel.
     let mut stats = vec![Stats::default(); n];
-    for (p, (&l, px)) in sp.labels.iter().zip(frame.rgb.pixels()).enumerate() {
+    let labs = lab_pixels(frame.rgb.as_raw());
+    for (p, (&l, c)) in sp.labels.iter().zip(labs).enumerate() {
         let s = &mut stats[l as usize];
         s.pixels += 1;
-        let c = lab(px.0);
         for (sum, v) in s.lab.iter_mut().zip(c) {
             *sum += f64::from(v);
         }

@@ -47,6 +47,28 @@ pub fn lab(rgb: [u8; 3]) -> [f32; 3] {
     [l[0] as f32, l[1] as f32, l[2] as f32]
 }
 
+/// [`lab`] of every pixel of an sRGB image (three bytes a pixel), bit for bit: four pixels
+/// at a time ([`crate::frame::colour::lab_x4`]).
+// Runs with AVX2 and FMA where the CPU has them (the same answers: no operation is fused).
+#[multiversion::multiversion(targets(
+    "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
+))]
+#[must_use]
+pub fn lab_pixels(raw: &[u8]) -> Vec<[f32; 3]> {
+    let mut out = Vec::with_capacity(raw.len() / 3);
+    for four in raw.chunks(12) {
+        let mut rgb = [[0u8; 3]; 4];
+        for (c, p) in rgb.iter_mut().zip(four.chunks_exact(3)) {
+            c.copy_from_slice(p);
+        }
+        let n = four.len() / 3;
+        for l in crate::frame::colour::lab_x4(rgb).iter().take(n) {
+            out.push([l[0] as f32, l[1] as f32, l[2] as f32]);
+        }
+    }
+    out
+}
+
 /// sRGB component to linear light in single precision, for each of the 256 values.
 static SRGB_TO_LINEAR_F32: std::sync::LazyLock<[f32; 256]> = std::sync::LazyLock::new(|| {
     std::array::from_fn(|i| crate::frame::colour::linear_rgb([i as u8, 0, 0])[0] as f32)
@@ -727,6 +749,32 @@ fn enforce_connectivity(labels: &[u32], w: usize, h: usize, min_size: usize) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The image-wide conversion (AVX2 where this CPU has it) gives each pixel's [`lab`]
+    /// bit for bit, over a lattice of the sRGB cube and a length that leaves a partial four.
+    #[test]
+    fn lab_pixels_is_lab_bit_for_bit() {
+        let values: Vec<u8> = (0..=255).step_by(5).chain([1, 2, 254]).collect();
+        let mut raw = Vec::new();
+        for &r in &values {
+            for &g in &values {
+                for &b in &values {
+                    raw.extend([r, g, b]);
+                }
+            }
+        }
+        raw.extend([7, 8, 9, 10, 11, 12]);
+        assert_ne!((raw.len() / 3) % 4, 0);
+        let got = lab_pixels(&raw);
+        assert_eq!(got.len(), raw.len() / 3);
+        for (p, l) in raw.chunks_exact(3).zip(got) {
+            assert_eq!(
+                l.map(f32::to_bits),
+                lab([p[0], p[1], p[2]]).map(f32::to_bits),
+                "{p:?}"
+            );
+        }
+    }
 
     /// The flood fill that [`enforce_connectivity`] replaced.
     fn enforce_connectivity_by_flood_fill(
