@@ -50,6 +50,28 @@ pub const COLOUR_FEATURE_NAMES: [&str; 17] = [
     "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
 ))]
 pub fn colour_features(frame: &Frame, pixels: &[u32]) -> [f64; 17] {
+    // Four colours' Lab in this version's instruction set: AVX intrinsics in the AVX2 one.
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    #[multiversion::target::target_cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    #[multiversion::inherit_target]
+    #[inline]
+    fn lab4(rgb: [[u8; 3]; 4]) -> [[f64; 3]; 4] {
+        crate::frame::colour::lab_x4_avx2(rgb)
+    }
+    #[cfg(not(all(target_arch = "x86_64", not(target_feature = "avx2"))))]
+    #[inline(always)]
+    #[allow(clippy::inline_always)]
+    fn lab4(rgb: [[u8; 3]; 4]) -> [[f64; 3]; 4] {
+        crate::frame::colour::lab_x4(rgb)
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    #[multiversion::target::target_cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+    #[inline(always)]
+    #[allow(clippy::inline_always)]
+    fn lab4(rgb: [[u8; 3]; 4]) -> [[f64; 3]; 4] {
+        crate::frame::colour::lab_x4(rgb)
+    }
+
     let mut out = [0.0; 17];
     if pixels.is_empty() {
         return out;
@@ -108,7 +130,7 @@ pub fn colour_features(frame: &Frame, pixels: &[u32]) -> [f64; 17] {
             let [_, r, g, b] = keys[i].to_be_bytes();
             *c = [r, g, b];
         }
-        for (&i, l) in four.iter().zip(crate::frame::colour::lab_x4(rgb)) {
+        for (&i, l) in four.iter().zip(lab4(rgb)) {
             found[i] = (l, nearest_of(&l));
         }
     }

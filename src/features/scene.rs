@@ -462,13 +462,17 @@ impl Codebook {
 
     /// The visual word of a whole descriptor.
     #[must_use]
-    #[inline]
+    // Inlined into the multiversioned pyramid, so that it is compiled for its instruction set.
+    #[inline(always)]
+    #[allow(clippy::inline_always)]
     pub fn word(&self, d: &[f32]) -> usize {
         self.nearest(d.get(self.start..self.end).unwrap_or(&[]))
     }
 
     /// The nearest centre to a descriptor part.
-    #[inline]
+    // Inlined into the multiversioned pyramid, so that it is compiled for its instruction set.
+    #[inline(always)]
+    #[allow(clippy::inline_always)]
     fn nearest(&self, d: &[f32]) -> usize {
         let mut best = (0, f32::INFINITY);
         for (i, c) in self.centres.iter().enumerate() {

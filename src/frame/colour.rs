@@ -122,54 +122,93 @@ pub fn lab(rgb: [u8; 3]) -> [f64; 3] {
 
 /// [`lab`] of four sRGB colours at once, bit for bit the same values: the same operations in
 /// the same order, a colour a lane (the exponent-thirding guess of [`cube_root`] a lane at a
-/// time, as vectors have no 64-bit division). Plain four-lane arrays, always inlined, so that
-/// the compiler vectorises them for its caller's instruction set (AVX2 in a multiversioned
-/// caller on a CPU that has it, SSE2 otherwise).
+/// time, as vectors have no 64-bit division).
 #[must_use]
-#[inline(always)]
-#[allow(clippy::inline_always)]
 pub fn lab_x4(rgb: [[u8; 3]; 4]) -> [[f64; 3]; 4] {
-    type X4 = [f64; 4];
-    #[inline(always)]
-    #[allow(clippy::inline_always)]
-    fn lanes(f: impl Fn(usize) -> f64) -> X4 {
-        [f(0), f(1), f(2), f(3)]
-    }
-    #[inline(always)]
-    #[allow(clippy::inline_always)]
-    fn f(t: X4) -> X4 {
+    use wide::f64x4;
+    let lin = rgb.map(linear_rgb);
+    let (r, g, b) = (
+        f64x4::new(lin.map(|c| c[0])),
+        f64x4::new(lin.map(|c| c[1])),
+        f64x4::new(lin.map(|c| c[2])),
+    );
+    let x = (f64x4::splat(0.412_456_4) * r
+        + f64x4::splat(0.357_576_1) * g
+        + f64x4::splat(0.180_437_5) * b)
+        / f64x4::splat(0.950_47);
+    let y =
+        f64x4::splat(0.212_672_9) * r + f64x4::splat(0.715_152_2) * g + f64x4::splat(0.072_175) * b;
+    let z = (f64x4::splat(0.019_333_9) * r
+        + f64x4::splat(0.119_192) * g
+        + f64x4::splat(0.950_304_1) * b)
+        / f64x4::splat(1.088_83);
+    let f = |t: f64x4| {
         // Every lane above the knee is positive and finite, so `cube_root`'s fallback is never
         // taken there; the lanes below take the linear part.
-        let mut root = lanes(|k| f64::from_bits(t[k].to_bits() / 3 + 0x2a9f_7893_782d_a1ce));
+        let guess = t
+            .to_array()
+            .map(|v| f64::from_bits(v.to_bits() / 3 + 0x2a9f_7893_782d_a1ce));
+        let mut root = f64x4::new(guess);
         for _ in 0..2 {
-            let y3 = lanes(|k| root[k] * root[k] * root[k]);
-            root = lanes(|k| root[k] * ((y3[k] + 2.0 * t[k]) / (2.0 * y3[k] + t[k])));
+            let y3 = root * root * root;
+            root *= (y3 + f64x4::splat(2.0) * t) / (f64x4::splat(2.0) * y3 + t);
         }
-        lanes(|k| {
-            if t[k] > 0.008_856 {
-                root[k]
-            } else {
-                7.787 * t[k] + 16.0 / 116.0
-            }
-        })
-    }
-    let lin = rgb.map(linear_rgb);
-    let (r, g, b): (X4, X4, X4) = (
-        lanes(|k| lin[k][0]),
-        lanes(|k| lin[k][1]),
-        lanes(|k| lin[k][2]),
-    );
-    let x = lanes(|k| (0.412_456_4 * r[k] + 0.357_576_1 * g[k] + 0.180_437_5 * b[k]) / 0.950_47);
-    let y = lanes(|k| 0.212_672_9 * r[k] + 0.715_152_2 * g[k] + 0.072_175 * b[k]);
-    let z = lanes(|k| (0.019_333_9 * r[k] + 0.119_192 * g[k] + 0.950_304_1 * b[k]) / 1.088_83);
+        let linear = f64x4::splat(7.787) * t + f64x4::splat(16.0 / 116.0);
+        t.simd_gt(f64x4::splat(0.008_856)).select(root, linear)
+    };
     let (fx, fy, fz) = (f(x), f(y), f(z));
-    std::array::from_fn(|k| {
-        [
-            116.0 * fy[k] - 16.0,
-            500.0 * (fx[k] - fy[k]),
-            200.0 * (fy[k] - fz[k]),
-        ]
-    })
+    let l = (f64x4::splat(116.0) * fy - f64x4::splat(16.0)).to_array();
+    let a = (f64x4::splat(500.0) * (fx - fy)).to_array();
+    let bb = (f64x4::splat(200.0) * (fy - fz)).to_array();
+    std::array::from_fn(|k| [l[k], a[k], bb[k]])
+}
+
+/// [`lab_x4`] by AVX intrinsics, for callers that choose AVX2 at run time (`wide`'s vectors
+/// are fixed when that crate is compiled: two SSE halves on the x86-64 baseline). The same
+/// operations in the same order, so the same bits.
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+#[target_feature(enable = "avx,avx2")]
+#[inline]
+#[must_use]
+pub(crate) fn lab_x4_avx2(rgb: [[u8; 3]; 4]) -> [[f64; 3]; 4] {
+    use std::arch::x86_64::{
+        __m256d, _CMP_GT_OQ, _mm256_add_pd, _mm256_blendv_pd, _mm256_cmp_pd, _mm256_div_pd,
+        _mm256_mul_pd, _mm256_set1_pd, _mm256_sub_pd,
+    };
+    let lin = rgb.map(linear_rgb);
+    let v = |x: [f64; 4]| -> __m256d { bytemuck::cast(x) };
+    let k = |c: f64| _mm256_set1_pd(c);
+    let (r, g, b) = (
+        v(lin.map(|c| c[0])),
+        v(lin.map(|c| c[1])),
+        v(lin.map(|c| c[2])),
+    );
+    let sum3 = |cr: f64, cg: f64, cb: f64| {
+        _mm256_add_pd(
+            _mm256_add_pd(_mm256_mul_pd(k(cr), r), _mm256_mul_pd(k(cg), g)),
+            _mm256_mul_pd(k(cb), b),
+        )
+    };
+    let x = _mm256_div_pd(sum3(0.412_456_4, 0.357_576_1, 0.180_437_5), k(0.950_47));
+    let y = sum3(0.212_672_9, 0.715_152_2, 0.072_175);
+    let z = _mm256_div_pd(sum3(0.019_333_9, 0.119_192, 0.950_304_1), k(1.088_83));
+    let f = |t: __m256d| {
+        let lanes: [f64; 4] = bytemuck::cast(t);
+        let mut root = v(lanes.map(|v| f64::from_bits(v.to_bits() / 3 + 0x2a9f_7893_782d_a1ce)));
+        for _ in 0..2 {
+            let y3 = _mm256_mul_pd(_mm256_mul_pd(root, root), root);
+            let num = _mm256_add_pd(y3, _mm256_mul_pd(k(2.0), t));
+            let den = _mm256_add_pd(_mm256_mul_pd(k(2.0), y3), t);
+            root = _mm256_mul_pd(root, _mm256_div_pd(num, den));
+        }
+        let linear = _mm256_add_pd(_mm256_mul_pd(k(7.787), t), k(16.0 / 116.0));
+        _mm256_blendv_pd(linear, root, _mm256_cmp_pd::<_CMP_GT_OQ>(t, k(0.008_856)))
+    };
+    let (fx, fy, fz) = (f(x), f(y), f(z));
+    let l: [f64; 4] = bytemuck::cast(_mm256_sub_pd(_mm256_mul_pd(k(116.0), fy), k(16.0)));
+    let a: [f64; 4] = bytemuck::cast(_mm256_mul_pd(k(500.0), _mm256_sub_pd(fx, fy)));
+    let bb: [f64; 4] = bytemuck::cast(_mm256_mul_pd(k(200.0), _mm256_sub_pd(fy, fz)));
+    std::array::from_fn(|i| [l[i], a[i], bb[i]])
 }
 
 /// CIELAB (D65) of a linear-light RGB colour (0..1), such as the mean of several pixels.

@@ -53,7 +53,6 @@ pub fn convex_hull(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
 /// Drops the points strictly inside the polygon of the extreme points in eight directions
 /// (the axes and the diagonals), by a margin well above rounding: such a point is inside the
 /// hull, not a vertex of it, so the hull of what is left is the hull of all.
-#[inline]
 fn drop_interior(p: &mut Vec<[f64; 2]>) {
     // Directions in counter-clockwise order; the extreme point of each lies on the hull, and
     // in this order they go round it counter-clockwise.
@@ -109,9 +108,6 @@ fn drop_interior(p: &mut Vec<[f64; 2]>) {
 
 /// Whether `q` lies inside (or on) a counter-clockwise convex polygon.
 #[must_use]
-// Inlined into its multiversioned callers, so that it is compiled for their instruction set.
-#[inline(always)]
-#[allow(clippy::inline_always)]
 pub fn inside(hull: &[[f64; 2]], q: [f64; 2]) -> bool {
     if hull.len() < 3 {
         return false;
@@ -123,9 +119,6 @@ pub fn inside(hull: &[[f64; 2]], q: [f64; 2]) -> bool {
 
 /// The squared distance from `p` to the segment from `a` to `b`. The division is only for
 /// a foot strictly inside the segment; the ends are the clamped cases.
-// Inlined into its multiversioned callers, so that it is compiled for their instruction set.
-#[inline(always)]
-#[allow(clippy::inline_always)]
 fn segment_distance2(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     let len2 = dx * dx + dy * dy;
@@ -138,9 +131,6 @@ fn segment_distance2(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     (p[0] - a[0] - t * dx).powi(2) + (p[1] - a[1] - t * dy).powi(2)
 }
 
-// Inlined into its multiversioned callers, so that it is compiled for their instruction set.
-#[inline(always)]
-#[allow(clippy::inline_always)]
 fn segments_cross(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
     let orient = |p: [f64; 2], q: [f64; 2], r: [f64; 2]| {
         (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
@@ -155,7 +145,6 @@ fn segments_cross(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
 }
 
 /// The edges of a polygon given as a point list (a single point is one degenerate edge).
-#[inline]
 fn edges(p: &[[f64; 2]]) -> Vec<([f64; 2], [f64; 2])> {
     match p.len() {
         0 => Vec::new(),
@@ -189,16 +178,11 @@ pub fn distance(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
     }
     // Apart: the nearest pair is a vertex of one and a point on an edge of the other. Each
     // vertex once, squared distances compared, one square root at the end (it is monotone).
-    // Plain loops, not an iterator adapter, so that all of it is compiled for the chosen
-    // instruction set.
     let nearest = |vertices: &[[f64; 2]], edges: &[([f64; 2], [f64; 2])]| {
-        let mut best = f64::INFINITY;
-        for &v in vertices {
-            for &(r, s) in edges {
-                best = best.min(segment_distance2(v, r, s));
-            }
-        }
-        best
+        vertices
+            .iter()
+            .flat_map(|&v| edges.iter().map(move |&(r, s)| segment_distance2(v, r, s)))
+            .fold(f64::INFINITY, f64::min)
     };
     nearest(a, &eb).min(nearest(b, &ea)).sqrt()
 }

@@ -48,22 +48,43 @@ pub fn lab(rgb: [u8; 3]) -> [f32; 3] {
 }
 
 /// [`lab`] of every pixel of an sRGB image (three bytes a pixel), bit for bit: four pixels
-/// at a time ([`crate::frame::colour::lab_x4`]).
+/// at a time ([`crate::frame::colour::lab_x4`], by AVX intrinsics where AVX2 is chosen).
 // Runs with AVX2 and FMA where the CPU has them (the same answers: no operation is fused).
 #[multiversion::multiversion(targets(
     "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
 ))]
 #[must_use]
 pub fn lab_pixels(raw: &[u8]) -> Vec<[f32; 3]> {
-    let mut out = Vec::with_capacity(raw.len() / 3);
-    for four in raw.chunks(12) {
+    // Four colours' Lab in this version's instruction set: AVX intrinsics in the AVX2 one.
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    #[multiversion::target::target_cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    #[multiversion::inherit_target]
+    #[inline]
+    fn lab4(rgb: [[u8; 3]; 4]) -> [[f64; 3]; 4] {
+        crate::frame::colour::lab_x4_avx2(rgb)
+    }
+    #[cfg(not(all(target_arch = "x86_64", not(target_feature = "avx2"))))]
+    #[inline(always)]
+    #[allow(clippy::inline_always)]
+    fn lab4(rgb: [[u8; 3]; 4]) -> [[f64; 3]; 4] {
+        crate::frame::colour::lab_x4(rgb)
+    }
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    #[multiversion::target::target_cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+    #[inline(always)]
+    #[allow(clippy::inline_always)]
+    fn lab4(rgb: [[u8; 3]; 4]) -> [[f64; 3]; 4] {
+        crate::frame::colour::lab_x4(rgb)
+    }
+
+    let mut out = vec![[0.0_f32; 3]; raw.len() / 3];
+    for (dst, four) in out.chunks_mut(4).zip(raw.chunks(12)) {
         let mut rgb = [[0u8; 3]; 4];
         for (c, p) in rgb.iter_mut().zip(four.chunks_exact(3)) {
             c.copy_from_slice(p);
         }
-        let n = four.len() / 3;
-        for l in crate::frame::colour::lab_x4(rgb).iter().take(n) {
-            out.push([l[0] as f32, l[1] as f32, l[2] as f32]);
+        for (d, l) in dst.iter_mut().zip(lab4(rgb)) {
+            *d = [l[0] as f32, l[1] as f32, l[2] as f32];
         }
     }
     out
