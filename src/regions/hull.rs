@@ -178,11 +178,16 @@ pub fn distance(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
     }
     // Apart: the nearest pair is a vertex of one and a point on an edge of the other. Each
     // vertex once, squared distances compared, one square root at the end (it is monotone).
+    // Plain loops rather than an iterator adapter (whose fold is a function of its own, not
+    // compiled for the multiversioned caller's instruction set).
     let nearest = |vertices: &[[f64; 2]], edges: &[([f64; 2], [f64; 2])]| {
-        vertices
-            .iter()
-            .flat_map(|&v| edges.iter().map(move |&(r, s)| segment_distance2(v, r, s)))
-            .fold(f64::INFINITY, f64::min)
+        let mut best = f64::INFINITY;
+        for &v in vertices {
+            for &(r, s) in edges {
+                best = best.min(segment_distance2(v, r, s));
+            }
+        }
+        best
     };
     nearest(a, &eb).min(nearest(b, &ea)).sqrt()
 }
