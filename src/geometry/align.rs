@@ -733,6 +733,10 @@ fn score(r: &Matrix3<f64>, normals: &ScoreSet, lines: &ScoreSet, cfg: &AlignConf
 
 /// One Procrustes step: assign each normal and line within `inlier` of an axis to it, and find
 /// the rotation that best maps them onto their axes.
+// Runs with AVX2 and FMA where the CPU has them (the same answers: no operation is fused).
+#[multiversion::multiversion(targets(
+    "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
+))]
 fn refine(
     r: &Matrix3<f64>,
     samples: &[Sample],
@@ -743,33 +747,14 @@ fn refine(
     let c = inlier.cos();
     let mut b = Matrix3::<f64>::zeros();
     let mut count = 0_usize;
-    // The axis the direction is nearest (the first of equals), if within the inlier angle;
-    // b's row of that axis gains weight * sign * d (the outer product e_a d^T), the others
-    // nothing. Written without branches, so that the loop runs straight.
-    let mut add = |d: &Vector3<f64>, weight: f64, b: &mut Matrix3<f64>| {
-        let p = r * d;
-        let (a0, a1, a2) = (p[0].abs(), p[1].abs(), p[2].abs());
-        let pick = [
-            a0 >= a1 && a0 >= a2 && a0 >= c,
-            a1 > a0 && a1 >= a2 && a1 >= c,
-            a2 > a0 && a2 > a1 && a2 >= c,
-        ];
-        for k in 0..3 {
-            let m = if pick[k] { weight * p[k].signum() } else { 0.0 };
-            for j in 0..3 {
-                b[(k, j)] += m * d[j];
-            }
-        }
-        count += usize::from(pick[0] || pick[1] || pick[2]);
-    };
     for s in samples {
-        add(&s.n, 1.0 + s.bonus, &mut b);
+        count += refine_add(r, c, &s.n, 1.0 + s.bonus, &mut b);
     }
     let line_weight = cfg.w_lines / cfg.w_normals.max(1e-9) * samples.len() as f64
         / lines.len().max(1) as f64
         * 0.2;
     for l in lines {
-        add(l, line_weight, &mut b);
+        count += refine_add(r, c, l, line_weight, &mut b);
     }
     if count < 10 {
         return *r;
@@ -783,7 +768,42 @@ fn refine(
     u * fix * vt
 }
 
+/// One direction's part of [`refine`]: the axis of `r` it is nearest (the first of equals),
+/// if within the inlier angle (cosine `c`); b's row of that axis gains weight * sign * d (the
+/// outer product e_a d^T), the others nothing. Written without branches, so that the loop
+/// runs straight. 1 where the direction is an inlier, else 0.
+// Inlined into its multiversioned caller, so that it is compiled for the caller's
+// instruction set too (a call out would run the baseline's code).
+#[inline(always)]
+#[allow(clippy::inline_always)]
+fn refine_add(
+    r: &Matrix3<f64>,
+    c: f64,
+    d: &Vector3<f64>,
+    weight: f64,
+    b: &mut Matrix3<f64>,
+) -> usize {
+    let p = r * d;
+    let (a0, a1, a2) = (p[0].abs(), p[1].abs(), p[2].abs());
+    let pick = [
+        a0 >= a1 && a0 >= a2 && a0 >= c,
+        a1 > a0 && a1 >= a2 && a1 >= c,
+        a2 > a0 && a2 > a1 && a2 >= c,
+    ];
+    for k in 0..3 {
+        let m = if pick[k] { weight * p[k].signum() } else { 0.0 };
+        for j in 0..3 {
+            b[(k, j)] += m * d[j];
+        }
+    }
+    usize::from(pick[0] || pick[1] || pick[2])
+}
+
 /// Mean-shift modes of axis directions on the sphere (n and -n are one axis).
+// Runs with AVX2 and FMA where the CPU has them (the same answers: no operation is fused).
+#[multiversion::multiversion(targets(
+    "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
+))]
 fn mean_shift_modes(dirs: &[Vector3<f64>], bandwidth: f64) -> Vec<Vector3<f64>> {
     let cut = (3.0 * bandwidth).cos();
     let h2 = bandwidth * bandwidth;

@@ -247,6 +247,10 @@ fn fit_segment(region: &[usize], mag: &[f32], w: usize, cfg: &LineConfig) -> Opt
 
 /// The 3D direction of a segment: for samples 2 pixels to either side, the principal axis of
 /// the back-projected points; the straighter side wins.
+// Inlined into its multiversioned caller, so that it is compiled for the caller's
+// instruction set too (a call out would run the baseline's code).
+#[inline(always)]
+#[allow(clippy::inline_always)]
 fn direction_3d(seg: &LineSegment, cloud: &PointCloud, min_points: usize) -> Option<[f64; 3]> {
     let (w, h) = (cloud.width as i64, cloud.height as i64);
     let len = seg.length();

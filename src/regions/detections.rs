@@ -755,6 +755,10 @@ impl Bins {
 /// `taken` by no detection are used. Returns (working class id, pixels) per region, the floor
 /// first, walls in the order +x, -x, +z, -z.
 #[must_use]
+// Runs with AVX2 and FMA where the CPU has them (the same answers: no operation is fused).
+#[multiversion::multiversion(targets(
+    "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
+))]
 pub fn structure_from_geometry(
     frame: &Frame,
     geo: &FrameGeometry<'_>,

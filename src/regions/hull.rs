@@ -53,6 +53,10 @@ pub fn convex_hull(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
 /// Drops the points strictly inside the polygon of the extreme points in eight directions
 /// (the axes and the diagonals), by a margin well above rounding: such a point is inside the
 /// hull, not a vertex of it, so the hull of what is left is the hull of all.
+// Inlined into its multiversioned caller, so that it is compiled for the caller's
+// instruction set too (a call out would run the baseline's code).
+#[inline(always)]
+#[allow(clippy::inline_always)]
 fn drop_interior(p: &mut Vec<[f64; 2]>) {
     // Directions in counter-clockwise order; the extreme point of each lies on the hull, and
     // in this order they go round it counter-clockwise.

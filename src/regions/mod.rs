@@ -505,6 +505,10 @@ pub fn build_region(
 /// Masks that overlap, are not ascending or reach outside the frame are built one at a time
 /// instead, which gives the same regions.
 #[must_use]
+// Runs with AVX2 and FMA where the CPU has them (the same answers: no operation is fused).
+#[multiversion::multiversion(targets(
+    "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
+))]
 pub fn build_regions(
     frame: &Frame,
     geo: &FrameGeometry<'_>,

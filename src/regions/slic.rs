@@ -275,6 +275,11 @@ impl Planes {
 /// Computes superpixels of an RGB image with its depth (missing depth leaves the depth term
 /// out).
 #[must_use]
+// Runs with AVX2 and FMA where the CPU has them (the same answers: no operation is fused;
+// the assignment and the Lab conversion choose their own versions).
+#[multiversion::multiversion(targets(
+    "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
+))]
 pub fn slic(rgb: &image::RgbImage, depth: &DepthMap, cfg: &SlicConfig) -> Superpixels {
     let planes = Planes::of(rgb, depth, cfg);
     let (w, h) = (planes.w, planes.h);
@@ -661,6 +666,10 @@ fn nearer_avx2(g: &Group, old: [f32; 8], owner: [u32; 8]) -> Option<([f32; 8], [
 
 /// SLIC's update step: each centre to the mean of its pixels (the depth mean over pixels
 /// that have depth), a row's run of one label at a time; `acc` is room for the sums.
+// Runs with AVX2 and FMA where the CPU has them (the same answers: no operation is fused).
+#[multiversion::multiversion(targets(
+    "x86_64+avx+avx2+fma+bmi1+bmi2+lzcnt+movbe+popcnt+sse3+ssse3+sse4.1+sse4.2+f16c"
+))]
 fn update(p: &Planes, labels: &[u32], centres: &mut [[f32; 6]], acc: &mut Vec<[f64; 8]>) {
     let (w, h) = (p.w, p.h);
     // Update centres (the depth mean over pixels that have depth), a row's run of one
