@@ -1850,3 +1850,125 @@ fn class_accuracy_never_overwrites_the_models_it_reads_nor_waits_on_a_pipe() {
         assert!(text(&out).contains("not a regular file"), "{}", text(&out));
     }
 }
+
+/// Numbers that would overflow, hang or write a model that cannot be read back are refused
+/// with a message naming the option or the file: a superpixel step past the largest frame
+/// side, a generated frame count past the largest dataset, a clutter of a billion, training
+/// settings that are not numbers (a NaN penalty or smoothing, no visual words), a scene model
+/// whose codebook range runs backwards, and correction counts at the largest integer in an
+/// annotation folder's `status.json` (summed without overflowing); and a frame folder's
+/// depth that links to a missing file is an error naming it, not a frame without depth.
+#[test]
+fn numbers_past_their_range_are_refused_or_saturate() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let msg = fails(&[
+        "regions",
+        "synth:1:1",
+        "--source",
+        "detections",
+        "--superpixel-step",
+        "4294967296",
+        "--out",
+        s(&out),
+    ]);
+    assert!(msg.contains("--superpixel-step 4294967296"), "{msg}");
+    let folder = dir.path().join("gen");
+    let msg = run_within(
+        &["generate", "--count", "99999999999", s(&folder)],
+        Duration::from_secs(30),
+    );
+    assert_eq!(msg.status.code(), Some(1), "{}", text(&msg));
+    assert!(text(&msg).contains("--count 99999999999"), "{}", text(&msg));
+    let msg = run_within(
+        &["generate", "--count", "1", "--clutter", "1e9", s(&folder)],
+        Duration::from_secs(30),
+    );
+    assert_eq!(msg.status.code(), Some(1), "{}", text(&msg));
+    assert!(text(&msg).contains("--clutter"), "{}", text(&msg));
+    for bad in [
+        ["train", "support", "--l2=NaN"],
+        ["train", "priors", "--smoothing=0"],
+        ["train", "scenes", "--words=0"],
+    ] {
+        let model = dir.path().join("m.json");
+        let mut args = bad.to_vec();
+        args.extend(["--data", "synth:1:2", "--out", s(&model)]);
+        let msg = fails(&args);
+        assert!(
+            msg.contains("--l2, --scene-l2, --smoothing or --words"),
+            "{msg}"
+        );
+        assert!(!model.exists(), "{bad:?} wrote {}", model.display());
+    }
+    // A scene model whose first codebook's range runs backwards.
+    let models = dir.path().join("models");
+    std::fs::create_dir(&models).unwrap();
+    for kind in ["support", "classes", "scenes", "colours", "priors"] {
+        let name = format!("{kind}-model.json");
+        std::fs::copy(
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("assets")
+                .join(&name),
+            models.join(&name),
+        )
+        .unwrap();
+    }
+    let scenes = models.join("scenes-model.json");
+    let mut v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&scenes).unwrap()).unwrap();
+    v["model"]["codebooks"][1]["start"] = serde_json::json!(50);
+    v["model"]["codebooks"][1]["end"] = serde_json::json!(10);
+    std::fs::write(&scenes, serde_json::to_vec(&v).unwrap()).unwrap();
+    let msg = fails(&[
+        "infer",
+        "synth:1:1",
+        "--models",
+        s(&models),
+        "--out",
+        s(&out),
+    ]);
+    assert!(msg.contains("scene model"), "{msg}");
+    // A frame folder's depth.png that links to a missing file.
+    #[cfg(unix)]
+    {
+        let (_, frames) = generated(dir.path(), 1);
+        let depth = frames[0].join("depth.png");
+        std::fs::remove_file(&depth).unwrap();
+        std::os::unix::fs::symlink(dir.path().join("missing.png"), &depth).unwrap();
+        let msg = fails(&["info", s(&frames[0])]);
+        assert!(msg.contains("depth.png"), "{msg}");
+    }
+    // Correction counts at u64::MAX in status.json.
+    let gt = dir.path().join("gt");
+    ok(&[
+        "infer",
+        "synth:1:2",
+        "--out",
+        s(&out),
+        "--truth-out",
+        s(&gt),
+    ]);
+    let ann = dir.path().join("ann");
+    std::fs::create_dir(&ann).unwrap();
+    for e in std::fs::read_dir(&gt).unwrap() {
+        let p = e.unwrap().path();
+        if p.to_string_lossy().ends_with(".graph.json") {
+            std::fs::copy(&p, ann.join(p.file_name().unwrap())).unwrap();
+        }
+    }
+    let max = u64::MAX;
+    std::fs::write(
+        ann.join("status.json"),
+        format!(
+            r#"{{"synth-1-0000":{{"status":"verified","stats":{{"supporter_corrections":{max},"type_corrections":{max},"class_corrections":{max}}}}}}}"#
+        ),
+    )
+    .unwrap();
+    let o = run(&["annotations", s(&ann), "--data", "synth:1:2"]);
+    assert!(
+        !text(&o).contains("panicked"),
+        "annotations panicked: {}",
+        text(&o)
+    );
+}

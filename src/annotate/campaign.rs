@@ -71,10 +71,11 @@ impl Campaign {
             }
             let Some(s) = &r.stats else { continue };
             c.with_stats += 1;
-            sup += s.supporter_corrections;
-            typ += s.type_corrections;
-            cls += s.class_corrections;
-            obj += s.objects;
+            // Saturating: the counts come from a file, which may hold any number.
+            sup = sup.saturating_add(s.supporter_corrections);
+            typ = typ.saturating_add(s.type_corrections);
+            cls = cls.saturating_add(s.class_corrections);
+            obj = obj.saturating_add(s.objects);
             if r.status == FrameStatus::Verified
                 && let Some(t) = s.seconds_to_verified.filter(|t| t.is_finite())
             {
@@ -85,7 +86,7 @@ impl Campaign {
         c.supporter_corrections = sup as f64 / n;
         c.type_corrections = typ as f64 / n;
         c.class_corrections = cls as f64 / n;
-        c.corrections = (sup + typ + cls) as f64 / n;
+        c.corrections = (sup as f64 + typ as f64 + cls as f64) / n;
         c.objects = obj as f64 / n;
         c.timed = times.len();
         if !times.is_empty() {

@@ -18,6 +18,7 @@ use support_graph::synth::{self, SynthConfig};
 pub struct GenerateArgs {
     /// Output folder (one sub-folder per frame).
     pub out: PathBuf,
+    /// Frames to generate (at most 1,000,000).
     #[arg(long, default_value_t = 10)]
     pub count: usize,
     #[arg(long, default_value_t = 1)]
@@ -26,7 +27,7 @@ pub struct GenerateArgs {
     /// office, home_office, classroom, bookstore, other).
     #[arg(long)]
     pub scene_type: Option<String>,
-    /// Scales the number of objects (1 = NYUv2-like).
+    /// Scales the number of objects (1 = NYUv2-like; at most 100).
     #[arg(long, default_value_t = 1.0)]
     pub clutter: f64,
     /// Scales the depth noise (1 = Kinect v1).
@@ -48,6 +49,10 @@ pub struct GenerateArgs {
     pub force: bool,
 }
 
+/// The largest `--clutter`: object counts scale with it, and far above NYUv2's 10-40 labelled
+/// objects a frame the room fills up and placing more only retries.
+const MAX_CLUTTER: f64 = 100.0;
+
 pub fn run(args: &GenerateArgs) -> Result<()> {
     let classes = ClassList::builtin();
     let scene_type = match &args.scene_type {
@@ -59,8 +64,18 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
             )
         })?),
     };
-    if !(args.clutter > 0.0 && args.clutter.is_finite()) {
-        bail!("--clutter must be a positive number");
+    if !(args.clutter > 0.0 && args.clutter <= MAX_CLUTTER) {
+        bail!(
+            "--clutter {}: must be above 0 and at most {MAX_CLUTTER}",
+            args.clutter
+        );
+    }
+    if args.count > support_graph::frame::MAX_FRAMES {
+        bail!(
+            "--count {}: at most {} frames",
+            args.count,
+            support_graph::frame::MAX_FRAMES
+        );
     }
     if !(args.noise >= 0.0 && args.noise.is_finite()) {
         bail!("--noise must be zero or positive");

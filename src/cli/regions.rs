@@ -98,7 +98,7 @@ pub struct RegionsArgs {
     pub coco_categories: Option<PathBuf>,
     #[command(flatten)]
     pub sim: SimArgs,
-    /// SLIC grid step (superpixel size) in pixels.
+    /// SLIC grid step (superpixel size) in pixels, 2 to 4096.
     #[arg(long, default_value_t = 12)]
     pub superpixel_step: usize,
     /// SLIC compactness (weight of distance against colour).
@@ -195,12 +195,16 @@ fn overlay(frame: &Frame, regions: &[Region]) -> image::RgbImage {
     img
 }
 
+/// The largest superpixel step `--superpixel-step` takes, pixels: past the largest frame side
+/// readers accept by default, one superpixel holds the whole frame.
+const MAX_SUPERPIXEL_STEP: usize = 4096;
+
 pub fn run(args: &RegionsArgs) -> Result<()> {
     let dataset = support_graph::open_dataset(&args.path)?;
     let frame = dataset.load(args.frame)?;
-    if args.superpixel_step < 2 {
+    if !(2..=MAX_SUPERPIXEL_STEP).contains(&args.superpixel_step) {
         bail!(
-            "--superpixel-step {}: at least 2 pixels",
+            "--superpixel-step {}: from 2 to {MAX_SUPERPIXEL_STEP} pixels",
             args.superpixel_step
         );
     }

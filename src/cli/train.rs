@@ -78,7 +78,7 @@ pub struct TrainArgs {
     /// L2 penalty of the scene classifier (many more features than frames).
     #[arg(long, default_value_t = 1.0)]
     pub scene_l2: f64,
-    /// Scene classifier: visual words.
+    /// Scene classifier: visual words (1 to 4096).
     #[arg(long, default_value_t = 128)]
     pub words: usize,
     /// Scene classifier: the spatial pyramids only, without the object presence.
@@ -348,6 +348,8 @@ pub fn run(a: &TrainArgs) -> Result<()> {
         },
         smoothing: a.smoothing,
     };
+    cfg.check()
+        .context("--l2, --scene-l2, --smoothing or --words")?;
     let mut trained = match (&a.data, &a.annotations) {
         (Some(d), Some(dir)) => from_annotations(d, a.support.as_deref(), dir, a, &cfg)?,
         (None, Some(_)) => {

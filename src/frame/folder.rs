@@ -132,7 +132,7 @@ pub fn read_frame(dir: &Path) -> Result<Frame, FrameError> {
         ));
     }
     let depth_path = dir.join("depth.png");
-    let depth = if depth_path.exists() {
+    let depth = if present(&depth_path) {
         let raw = match read_png(&depth_path)? {
             image::DynamicImage::ImageLuma16(g) => LabelMap {
                 width: g.width(),
@@ -177,13 +177,13 @@ pub fn read_frame(dir: &Path) -> Result<Frame, FrameError> {
         DepthMap::missing(rgb.width(), rgb.height())
     };
     let labels_path = dir.join("labels.png");
-    let labels = if labels_path.exists() {
+    let labels = if present(&labels_path) {
         Some(read_u16_map(&labels_path)?)
     } else {
         None
     };
     let inst_path = dir.join("instances.png");
-    let instances = if inst_path.exists() {
+    let instances = if present(&inst_path) {
         let map = read_u16_map(&inst_path)?;
         if (map.width, map.height) != rgb.dimensions() {
             return Err(FrameError::SizeMismatch {
@@ -416,4 +416,10 @@ impl Dataset for FolderDataset {
             });
         Ok((frame, annotation))
     }
+}
+
+/// Whether a frame folder holds `path`: a link to a missing file counts, so that reading it
+/// fails with the file named, rather than the frame losing its depth or labels unseen.
+fn present(path: &Path) -> bool {
+    path.symlink_metadata().is_ok()
 }

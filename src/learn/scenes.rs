@@ -148,6 +148,11 @@ impl SceneClassifier {
         if labelled.is_empty() {
             return Err(LearnError::EmptyTrainingSet);
         }
+        if cfg.words == 0 {
+            return Err(LearnError::Invalid(
+                "scene classifier: at least one visual word".into(),
+            ));
+        }
         let mut pool: Vec<[f32; DESCRIPTOR_LEN]> = Vec::new();
         for f in &labelled {
             let d = &f.descriptors;
@@ -299,7 +304,9 @@ impl SceneClassifier {
         }
         if self.model.feature_names.len() != 21 * words
             || self.codebooks.iter().any(|b| {
-                b.end > DESCRIPTOR_LEN || b.centres.iter().any(|c| c.len() != b.end - b.start)
+                b.start > b.end
+                    || b.end > DESCRIPTOR_LEN
+                    || b.centres.iter().any(|c| c.len() != b.end - b.start)
             })
         {
             return Err(LearnError::Invalid(

@@ -17,6 +17,9 @@ use super::scenes::{SceneClassifier, SceneConfig};
 use super::support::SupportClassifier;
 use super::{AnnotationRecord, Evaluation, LearnError, ModelFile, ModelKind, TrainingRecord};
 
+/// The most visual words a scene codebook may have (the shipped models have 128).
+pub const MAX_WORDS: usize = 4096;
+
 /// What to train and how.
 #[derive(Clone, Debug)]
 pub struct TrainConfig {
@@ -58,6 +61,38 @@ impl TrainConfig {
             },
             smoothing: 1.0,
         }
+    }
+
+    /// Refuses settings whose models could not be written or read back: a penalty that is not
+    /// a number or is negative, a smoothing that is not positive, no visual words or more
+    /// than [`MAX_WORDS`].
+    pub fn check(&self) -> Result<(), LearnError> {
+        let penalty = |l2: f64| l2.is_finite() && l2 >= 0.0;
+        let class_fit = match &self.classes {
+            ClassFit::Logistic(f) => Some(f),
+            ClassFit::Forest(_) => None,
+        };
+        if !penalty(self.fit.l2)
+            || !penalty(self.scene_fit.l2)
+            || class_fit.is_some_and(|f| !penalty(f.l2))
+        {
+            return Err(LearnError::Invalid(
+                "an L2 penalty must be zero or a positive number".into(),
+            ));
+        }
+        if !(self.smoothing.is_finite() && self.smoothing > 0.0) {
+            return Err(LearnError::Invalid(format!(
+                "the priors' smoothing {} must be a positive number",
+                self.smoothing
+            )));
+        }
+        if !(1..=MAX_WORDS).contains(&self.scene.words) {
+            return Err(LearnError::Invalid(format!(
+                "the scene classifier's visual words {}: from 1 to {MAX_WORDS}",
+                self.scene.words
+            )));
+        }
+        Ok(())
     }
 
     /// [`Self::new`] with all five models.
@@ -243,6 +278,7 @@ pub fn train_all(
     held_out: impl Fn(usize) -> bool,
     cfg: &TrainConfig,
 ) -> Result<TrainedModels, LearnError> {
+    cfg.check()?;
     let (test, train): (Vec<&FrameSamples>, Vec<&FrameSamples>) =
         samples.iter().partition(|s| held_out(s.index));
     let (n, m) = (train.len(), test.len());
