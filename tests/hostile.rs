@@ -1857,7 +1857,9 @@ fn class_accuracy_never_overwrites_the_models_it_reads_nor_waits_on_a_pipe() {
 /// settings that are not numbers (a NaN penalty or smoothing, no visual words), a scene model
 /// whose codebook range runs backwards, and correction counts at the largest integer in an
 /// annotation folder's `status.json` (summed without overflowing); and a frame folder's
-/// depth that links to a missing file is an error naming it, not a frame without depth.
+/// depth that links to a missing file is an error naming it, not a frame without depth; a
+/// `truth.json` of another format or a later version is refused, and a support row in it
+/// that names no region is said as it is left out.
 #[test]
 fn numbers_past_their_range_are_refused_or_saturate() {
     let dir = tempfile::tempdir().unwrap();
@@ -1939,6 +1941,31 @@ fn numbers_past_their_range_are_refused_or_saturate() {
         let msg = fails(&["info", s(&frames[0])]);
         assert!(msg.contains("depth.png"), "{msg}");
     }
+    // A truth.json of another format or a later version is refused; a support row that
+    // names no region is said and left out.
+    let (_, frames) = generated(&dir.path().join("truth"), 1);
+    let truth = frames[0].join("truth.json");
+    let original: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&truth).unwrap()).unwrap();
+    for (key, value) in [
+        ("format", serde_json::json!("x")),
+        ("version", serde_json::json!(9)),
+    ] {
+        let mut t = original.clone();
+        t[key] = value;
+        std::fs::write(&truth, serde_json::to_vec(&t).unwrap()).unwrap();
+        let msg = fails(&["infer", s(&frames[0]), "--out", s(&out)]);
+        assert!(msg.contains("truth.json"), "{key}: {msg}");
+    }
+    let mut t = original.clone();
+    let first = t["support_labels"][0][0].clone();
+    t["support_labels"]
+        .as_array_mut()
+        .unwrap()
+        .push(serde_json::json!([first, 9999, 1]));
+    std::fs::write(&truth, serde_json::to_vec(&t).unwrap()).unwrap();
+    let msg = ok(&["infer", s(&frames[0]), "--out", s(&out)]);
+    assert!(msg.contains("9999") && msg.contains("left out"), "{msg}");
     // Correction counts at u64::MAX in status.json.
     let gt = dir.path().join("gt");
     ok(&[

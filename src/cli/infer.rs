@@ -186,6 +186,14 @@ pub fn run(a: &InferArgs) -> Result<()> {
             let (frame, annotation) = dataset
                 .load_annotated(index)
                 .with_context(|| format!("loading frame {index}"))?;
+            // Support rows that cannot be right for the frame are left out of its score;
+            // each is said, as `graph` and `benchmark` say them.
+            for p in annotation.iter().flat_map(|ann| &ann.problems) {
+                errln!(
+                    "warning: {}: support labels: {p} (left out)",
+                    frame.source.name
+                );
+            }
             let regions = match a.regions {
                 Source::Labels => RegionChoice::Labels,
                 Source::Automatic => RegionChoice::automatic(),

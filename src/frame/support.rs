@@ -295,9 +295,20 @@ impl FrameAnnotation {
     }
 }
 
-/// The part of a generated frame's `truth.json` that a frame folder's annotation needs.
+/// Format name of `truth.json`.
+pub const TRUTH_FORMAT: &str = "support-graph/synth-truth";
+
+/// The version of `truth.json` this program writes and reads.
+pub const TRUTH_VERSION: u32 = 1;
+
+/// The part of a generated frame's `truth.json` that a frame folder's annotation needs (a
+/// file written by hand may leave out the format and version).
 #[derive(Deserialize)]
 struct TruthFile {
+    #[serde(default)]
+    format: Option<String>,
+    #[serde(default)]
+    version: Option<u32>,
     support_labels: Vec<[i32; 3]>,
     #[serde(default)]
     objects: Vec<TruthObject>,
@@ -322,6 +333,18 @@ pub fn read_folder_annotation(
         .map_err(|e| super::FrameError::io(&path, e))?;
     let t: TruthFile =
         serde_json::from_str(&text).map_err(|e| super::FrameError::json(&path, e))?;
+    if let Some(f) = t.format.as_ref().filter(|f| *f != TRUTH_FORMAT) {
+        return Err(super::FrameError::format(
+            &path,
+            format!("format is '{f}', expected '{TRUTH_FORMAT}'"),
+        ));
+    }
+    if let Some(v) = t.version.filter(|&v| v > TRUTH_VERSION) {
+        return Err(super::FrameError::format(
+            &path,
+            format!("format version {v} is newer than this program reads ({TRUTH_VERSION})"),
+        ));
+    }
     Ok(Some(FrameAnnotation {
         support_labels: t.support_labels,
         colours: t

@@ -108,8 +108,7 @@ pub struct ObjectTruth {
     pub support_type: Option<SupportType>,
 }
 
-/// Format name of `truth.json`.
-pub const TRUTH_FORMAT: &str = "support-graph/synth-truth";
+pub use crate::frame::support::{TRUTH_FORMAT, TRUTH_VERSION};
 
 /// Everything known about a generated frame.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -422,7 +421,7 @@ pub fn generate(seed: u64, index: usize, cfg: &SynthConfig) -> SynthFrame {
     };
     let truth = GroundTruth {
         format: TRUTH_FORMAT.to_owned(),
-        version: 1,
+        version: TRUTH_VERSION,
         seed,
         index,
         scene_type: classes.scene_types.get(scene).cloned().unwrap_or_default(),
