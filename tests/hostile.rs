@@ -1999,3 +1999,16 @@ fn numbers_past_their_range_are_refused_or_saturate() {
         text(&o)
     );
 }
+
+/// Commands given nothing to do say so and fail, rather than print a figure of nothing:
+/// `align-accuracy --count 0`, `edit-bench --repeats 0`, `domain-gap` against an empty
+/// dataset.
+#[test]
+fn nothing_to_measure_is_an_error() {
+    let msg = fails(&["align-accuracy", "--count", "0"]);
+    assert!(msg.contains("--count 0"), "{msg}");
+    let msg = fails(&["edit-bench", "synth:1:1", "--repeats", "0"]);
+    assert!(msg.contains("--repeats 0"), "{msg}");
+    let msg = fails(&["domain-gap", "synth:1:1", "--against", "synth:1:0"]);
+    assert!(msg.contains("synth:1:0: no frame"), "{msg}");
+}

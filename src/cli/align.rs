@@ -136,6 +136,9 @@ fn percentile(v: &mut [f64], q: f64) -> f64 {
 }
 
 fn accuracy(count: usize, seed: u64, without_labels: bool) -> Result<()> {
+    if count == 0 {
+        bail!("--count 0: no frame to align");
+    }
     let cfg = AlignConfig::default();
     let synth_cfg = SynthConfig::default();
     let bar = super::common::progress_bar(count, "aligning");

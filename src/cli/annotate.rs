@@ -7,7 +7,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use support_graph::annotate::{Annotation, Edit};
 use support_graph::frame::support::SupportType;
 use support_graph::graph::build::GraphConfig;
@@ -28,6 +28,9 @@ pub struct EditBenchArgs {
 }
 
 pub fn run(args: &EditBenchArgs) -> Result<()> {
+    if args.repeats == 0 {
+        bail!("--repeats 0: at least one repeat is timed");
+    }
     let dataset = support_graph::open_dataset(&args.path)
         .with_context(|| format!("opening {}", args.path.display()))?;
     let models = Models::shipped().context("loading the shipped models")?;
@@ -68,7 +71,7 @@ pub fn run(args: &EditBenchArgs) -> Result<()> {
         })?;
         let mut shown = Vec::new();
         let mut again = Vec::new();
-        for _ in 0..args.repeats.max(1) {
+        for _ in 0..args.repeats {
             let t = Instant::now();
             let d = a.derive(&f.frame, &f.analysis, &f.regions);
             let _graph = a.graph(&f.analysis, &d, &GraphConfig::default());

@@ -115,6 +115,9 @@ fn samples_of(
     if all.len() != indices.len() {
         anyhow::bail!("a worker thread panicked while preparing frames");
     }
+    if all.is_empty() {
+        anyhow::bail!("{}: no frame to compare ({what})", path.display());
+    }
     all.into_iter()
         .collect::<Result<Vec<_>, _>>()
         .with_context(|| format!("reading the features of {}", path.display()))
