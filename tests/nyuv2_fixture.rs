@@ -461,7 +461,8 @@ fn the_splits_file_is_the_real_layout() {
     );
 }
 
-/// A frame listed twice in a split would count twice in every figure: refused, naming it.
+/// A frame listed twice in a split would count twice in every figure, and an empty split
+/// would measure nothing: both refused, naming the list.
 #[test]
 fn a_split_that_lists_a_frame_twice_is_refused() {
     let dir = tempfile::tempdir().unwrap();
@@ -475,6 +476,10 @@ fn a_split_that_lists_a_frame_twice_is_refused() {
     );
     common::nyu_fixture::splits_file(&p, &[0, 2], &[1, 3]);
     assert!(support_graph::frame::support::read_splits(&p, 4).is_ok());
+    // A split that lists no frame would give a run of nothing.
+    common::nyu_fixture::splits_file(&p, &[0, 2], &[]);
+    let e = support_graph::frame::support::read_splits(&p, 4).unwrap_err();
+    assert!(e.to_string().contains("'testNdxs' lists no frame"), "{e}");
 }
 
 #[test]

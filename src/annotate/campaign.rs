@@ -77,7 +77,7 @@ impl Campaign {
             cls = cls.saturating_add(s.class_corrections);
             obj = obj.saturating_add(s.objects);
             if r.status == FrameStatus::Verified
-                && let Some(t) = s.seconds_to_verified.filter(|t| t.is_finite())
+                && let Some(t) = s.seconds_to_verified.filter(|t| t.is_finite() && *t >= 0.0)
             {
                 times.push(t);
             }

@@ -460,6 +460,9 @@ pub fn read_splits(path: &Path, frames: usize) -> Result<Splits, FrameError> {
         test: read("testNdxs")?,
     };
     for (name, list) in [("trainNdxs", &splits.train), ("testNdxs", &splits.test)] {
+        if list.is_empty() {
+            return Err(FrameError::format(path, format!("'{name}' lists no frame")));
+        }
         let mut seen = std::collections::BTreeSet::new();
         if let Some(k) = list.iter().find(|&&k| !seen.insert(k)) {
             return Err(FrameError::format(
