@@ -24,7 +24,9 @@ use std::path::Path;
 
 /// Opens a dataset by path, as the command line and the viewer take it: `builtin` (the
 /// built-in sample of generated rooms), `synth:SEED:COUNT` (generated rooms made on demand;
-/// `synth:SEED:COUNT:style=b` in the generator's other style, [`synth::layout::Style`]),
+/// `synth:SEED:COUNT:style=b` in the generator's other style, [`synth::layout::Style`];
+/// `:derived=SHARE` reads that share of them with instances derived from their labels, as
+/// NYUv2's 40-class label maps are read, [`synth::SynthDataset::with_derived_instances`]),
 /// or anything [`frame::open_dataset`] reads.
 pub fn open_dataset(path: &Path) -> Result<Box<dyn frame::Dataset>, frame::FrameError> {
     let text = path.to_string_lossy();
@@ -36,8 +38,20 @@ pub fn open_dataset(path: &Path) -> Result<Box<dyn frame::Dataset>, frame::Frame
         let seed = it.next().and_then(|s| s.parse().ok());
         let count = it.next().and_then(|s| s.parse().ok());
         let mut config = synth::SynthConfig::default();
+        let mut derived = 0.0;
         for option in it {
             match option.split_once('=') {
+                Some(("derived", share)) => match share.parse::<f64>() {
+                    Ok(v) if (0.0..=1.0).contains(&v) => derived = v,
+                    _ => {
+                        return Err(frame::FrameError::Format {
+                            path: path.to_path_buf(),
+                            message: format!(
+                                "derived={share}: expected the share of frames read with derived instances, 0 to 1"
+                            ),
+                        });
+                    }
+                },
                 Some(("style", name)) => match synth::layout::Style::parse(name) {
                     Some(style) => config.style = style,
                     None => {
@@ -51,7 +65,7 @@ pub fn open_dataset(path: &Path) -> Result<Box<dyn frame::Dataset>, frame::Frame
                     return Err(frame::FrameError::Format {
                         path: path.to_path_buf(),
                         message: format!(
-                            "{option:?}: expected synth:SEED:COUNT or synth:SEED:COUNT:style=b"
+                            "{option:?}: expected synth:SEED:COUNT, then style=b or derived=SHARE"
                         ),
                     });
                 }
@@ -65,9 +79,9 @@ pub fn open_dataset(path: &Path) -> Result<Box<dyn frame::Dataset>, frame::Frame
                     frame::MAX_FRAMES
                 ),
             }),
-            (Some(seed), Some(count)) => {
-                Ok(Box::new(synth::SynthDataset::new(seed, count, config)))
-            }
+            (Some(seed), Some(count)) => Ok(Box::new(
+                synth::SynthDataset::new(seed, count, config).with_derived_instances(derived),
+            )),
             _ => Err(frame::FrameError::Format {
                 path: path.to_path_buf(),
                 message: "expected synth:SEED:COUNT".into(),

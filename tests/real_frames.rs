@@ -74,9 +74,9 @@ fn shipped_models_name_real_frames_as_the_readme_reports() {
 }
 
 /// The README's figures.
-const CLASSES_RIGHT: usize = 22;
-const FOUR_RIGHT: usize = 41;
-const FWC_RIGHT: usize = 8;
+const CLASSES_RIGHT: usize = 25;
+const FOUR_RIGHT: usize = 43;
+const FWC_RIGHT: usize = 10;
 
 /// The generator's aim (issue 35): every region feature P_C reads has its real median within
 /// one generated standard deviation of generated rooms' (`domain-gap ../shared/nyuv2 --frames
@@ -189,6 +189,6 @@ fn supports_and_colours_on_real_frames_match_the_judged_ones_as_the_readme_repor
 }
 
 /// The README's figures.
-const SUPPORTS_RIGHT_INFERRED: u64 = 34;
+const SUPPORTS_RIGHT_INFERRED: u64 = 33;
 const SUPPORTS_RIGHT_GIVEN: u64 = 36;
 const COLOURS_RIGHT: u64 = 20;

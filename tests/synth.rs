@@ -262,3 +262,77 @@ fn same_seed_gives_the_same_bytes() {
     let truth = synth::read_truth(&dir.path().join("a")).expect("truth");
     assert_eq!(truth.seed, 3);
 }
+
+/// `synth:SEED:COUNT:derived=SHARE` reads that share of the rooms as NYUv2's 40-class label
+/// maps are read: instances derived from the labels (each class's connected pieces), each
+/// piece with the colour of the generated object holding most of it, no support rows; the
+/// rooms themselves are those of the plain reading.
+#[test]
+fn generated_rooms_read_with_derived_instances_are_the_same_rooms_cut_by_class() {
+    let open = |spec: &str| support_graph::open_dataset(std::path::Path::new(spec)).unwrap();
+    let plain = open("synth:7:10");
+    let all = open("synth:7:10:derived=1");
+    let some = open("synth:7:10:derived=0.3");
+    assert!(all.describe().contains("derived"), "{}", all.describe());
+    assert_ne!(
+        support_graph::frame::dataset::fingerprint(plain.as_ref()),
+        support_graph::frame::dataset::fingerprint(all.as_ref()),
+        "a samples cache must not take one reading for the other"
+    );
+    let mut derived_in_some = 0;
+    for i in 0..10 {
+        let (p, pa) = plain.load_annotated(i).unwrap();
+        let (d, da) = all.load_annotated(i).unwrap();
+        let (pa, da) = (pa.unwrap(), da.unwrap());
+        assert_eq!(p.rgb, d.rgb);
+        assert_eq!(p.labels, d.labels);
+        let (pi, di) = (p.instances.unwrap(), d.instances.unwrap());
+        assert!(!pi.derived && di.derived);
+        assert_eq!(
+            di,
+            support_graph::frame::instances::derive_instances(d.labels.as_ref().unwrap())
+        );
+        assert!(!pa.support_labels.is_empty() && da.support_labels.is_empty());
+        // Every derived piece has one class and the colour of the object that holds most of it.
+        let pieces: std::collections::BTreeSet<u16> =
+            di.map.values.iter().copied().filter(|&v| v > 0).collect();
+        for (&piece, colour) in &da.colours {
+            assert!(
+                pieces.contains(&piece),
+                "colour for a piece the frame lacks"
+            );
+            let mut held = std::collections::BTreeMap::<u16, usize>::default();
+            for (&dv, &pv) in di.map.values.iter().zip(&pi.map.values) {
+                if dv == piece && pv > 0 {
+                    *held.entry(pv).or_default() += 1;
+                }
+            }
+            let most = held
+                .iter()
+                .max_by_key(|&(k, n)| (*n, std::cmp::Reverse(*k)))
+                .unwrap();
+            assert_eq!(
+                pa.colours.get(most.0),
+                Some(colour),
+                "piece {piece} of frame {i}"
+            );
+        }
+        let (s, _) = some.load_annotated(i).unwrap();
+        derived_in_some += usize::from(s.instances.unwrap().derived);
+    }
+    assert!(
+        (1..10).contains(&derived_in_some),
+        "{derived_in_some} of 10"
+    );
+    for bad in [
+        "synth:7:10:derived=2",
+        "synth:7:10:derived=x",
+        "synth:7:10:derived=NaN",
+    ] {
+        let err = support_graph::open_dataset(std::path::Path::new(bad))
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(err.contains("derived"), "{bad}: {err}");
+    }
+}

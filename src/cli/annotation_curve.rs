@@ -30,7 +30,7 @@ use support_graph::util::parallel_map;
 #[derive(clap::Args, Debug)]
 pub struct AnnotationCurveArgs {
     /// The default-style training data (what the shipped models are trained on).
-    #[arg(long, default_value = "synth:7:400")]
+    #[arg(long, default_value = "synth:7:400:derived=0.3")]
     pub train: PathBuf,
     /// Frames the annotator may annotate (another style).
     #[arg(long, default_value = "synth:8100:60:style=b")]

@@ -152,9 +152,10 @@ fn print_regions(
         "ceiling_share",
         "beyond_plane_share",
         "plane_thickness",
+        "boundary_share",
     ];
     outln!(
-        "  {:>3} {:<16} {:<16} {:<19} {:<16} {}  gate floor/wall/ceiling",
+        "  {:>3} {:<16} {:<16} {:<19} {:<16} {}  gate floor/wall/ceiling (wall possible)",
         "id",
         "true",
         "inferred",
@@ -184,7 +185,10 @@ fn print_regions(
             })
             .collect();
         let gate = models.classes.gate(&features).map_or("-".into(), |g| {
-            format!("{:.2}/{:.2}/{:.2}", g.floor, g.wall, g.ceiling)
+            format!(
+                "{:.2}/{:.2}/{:.2} ({:.2})",
+                g.floor, g.wall, g.ceiling, g.wall_possible
+            )
         });
         let b = &r.bbox;
         let bbox = format!("{:.0},{:.0},{:.0},{:.0}", b.x0, b.y0, b.x1, b.y1);

@@ -19,12 +19,18 @@ pub const CEILING_TOLERANCE: f64 = 0.20;
 /// picture frame or a skirting board stands out of a wall, and twice the depth noise).
 pub const BEYOND_MARGIN: f64 = 0.15;
 
+/// A point is at the room's boundary where at most this share of the frame's points lies
+/// beyond it ([`BEYOND_MARGIN`]) along x or along z: the middle of the wall ramp on
+/// `beyond_plane_share` in [`StructureGate::new`].
+pub const BOUNDARY_BEYOND: f64 = 0.05;
+
 /// The names of [`structure_features`], in order.
-pub const STRUCTURE_FEATURE_NAMES: [&str; 4] = [
+pub const STRUCTURE_FEATURE_NAMES: [&str; 5] = [
     "floor_plane_share",
     "ceiling_share",
     "beyond_plane_share",
     "plane_thickness",
+    "boundary_share",
 ];
 
 /// At most this many of a region's points are read.
@@ -35,13 +41,17 @@ const MAX_POINTS: usize = 2000;
 /// - the share of its points near the room's top ([`CEILING_TOLERANCE`]);
 /// - along the wall axis (x or z) on which the region is thinnest, the share of the frame's
 ///   points that lie beyond the region's plane ([`BEYOND_MARGIN`]): about 0 for a wall;
-/// - the region's thickness along that axis (10th to 90th percentile), metres.
+/// - the region's thickness along that axis (10th to 90th percentile), metres;
+/// - the share of its points, each on its own, at the room's boundary ([`BOUNDARY_BEYOND`]
+///   along x or z): about 1 for a wall, and for two walls meeting in a corner read as one
+///   region (instances derived from class labels), which the plane of the thinnest axis
+///   misses.
 ///
 /// All NaN for a region without depth.
 #[must_use]
-pub fn structure_features(r: &Region, room: &RoomExtent) -> [f64; 4] {
+pub fn structure_features(r: &Region, room: &RoomExtent) -> [f64; 5] {
     if r.points.is_empty() || room.is_empty() {
-        return [f64::NAN; 4];
+        return [f64::NAN; 5];
     }
     let step = (r.points.len() / MAX_POINTS).max(1);
     let points: Vec<[f32; 3]> = r.points.iter().step_by(step).copied().collect();
@@ -72,7 +82,16 @@ pub fn structure_features(r: &Region, room: &RoomExtent) -> [f64; 4] {
         (2, thick_z, median_z)
     };
     let beyond = room.share_beyond(axis, plane, BEYOND_MARGIN);
-    [on_floor, near_top, beyond, thickness]
+    let at_boundary = points
+        .iter()
+        .filter(|p| {
+            [0, 2]
+                .iter()
+                .any(|&a| room.share_beyond(a, f64::from(p[a]), BEYOND_MARGIN) <= BOUNDARY_BEYOND)
+        })
+        .count() as f64
+        / n;
+    [on_floor, near_top, beyond, thickness, at_boundary]
 }
 
 /// A ramp from 0 at `lo` to 1 at `hi` (smoothstep); NaN stays NaN.
@@ -95,6 +114,11 @@ pub struct StructureGate {
     pub floor: f64,
     pub wall: f64,
     pub ceiling: f64,
+    /// How far geometry leaves the wall to the classifier where it does not assert one: a
+    /// plane at the room's boundary smaller than a wall must be (a piece of wall between
+    /// furniture, or what hangs on a wall). The classifier's own P_C(wall) keeps this share
+    /// within the mass that [`Self::apply`] gives the classes other than structure.
+    pub wall_possible: f64,
 }
 
 /// The inputs of [`StructureGate::new`], read from a region's features by name.
@@ -107,16 +131,18 @@ pub struct GateInputs {
     pub normal_up: f64,
     /// The mean normal's length across the floor plane.
     pub normal_across: f64,
-    pub structure: [f64; 4],
+    pub structure: [f64; 5],
 }
 
 impl StructureGate {
     #[must_use]
     pub fn new(g: &GateInputs) -> Option<Self> {
-        let [on_floor, near_top, beyond, thickness] = g.structure;
-        if [on_floor, near_top, beyond, thickness, g.bottom, g.top]
-            .iter()
-            .any(|v| !v.is_finite())
+        let [on_floor, near_top, beyond, thickness, boundary] = g.structure;
+        if [
+            on_floor, near_top, beyond, thickness, boundary, g.bottom, g.top,
+        ]
+        .iter()
+        .any(|v| !v.is_finite())
         {
             return None;
         }
@@ -131,16 +157,21 @@ impl StructureGate {
         let ceiling = ramp(near_top, 0.5, 0.8) * facing_down * ramp(g.bottom, 1.6, 2.0);
         // Walls are larger than what hangs on them (pictures, whiteboards, most windows).
         let extent = (g.top - g.bottom).max(g.size_x.max(g.size_z));
-        let wall = vertical
-            * (1.0 - ramp(beyond, 0.02, 0.08))
-            * (1.0 - ramp(thickness, 0.15, 0.35))
-            * ramp(extent, 1.0, 2.0);
+        // One plane at the boundary, or, point by point, a boundary that neither faces up nor
+        // down (two walls in a corner, whose mean normal is short).
+        let one_plane =
+            vertical * (1.0 - ramp(beyond, 0.02, 0.08)) * (1.0 - ramp(thickness, 0.15, 0.35));
+        let boundary = ramp(boundary, 0.6, 0.9) * (1.0 - ramp(g.normal_up.abs(), 0.3, 0.5));
+        let in_boundary_plane = one_plane.max(boundary);
+        let large = ramp(extent, 1.0, 2.0);
+        let wall = in_boundary_plane * large;
         let sum = floor + wall + ceiling;
         let scale = if sum > 1.0 { 1.0 / sum } else { 1.0 };
         Some(Self {
             floor: floor * scale,
             wall: wall * scale,
             ceiling: ceiling * scale,
+            wall_possible: in_boundary_plane * (1.0 - large) * (1.0 - floor) * (1.0 - ceiling),
         })
     }
 
@@ -149,7 +180,8 @@ impl StructureGate {
     /// curtains, whiteboards, which geometry cannot tell from the wall around them), shared
     /// as the classifier's P_C `p` shares it among them; the rest goes to the classifier's
     /// P_C over the classes other than floor, wall and ceiling, renormalised (a region that
-    /// geometry does not call structure is not called structure by its colour either).
+    /// geometry does not call structure is not called structure by its colour either), but
+    /// for the share [`Self::wall_possible`] of P_C(wall).
     /// `structure_ids` are the 0-based indices of floor, wall and ceiling in `p`.
     #[must_use]
     pub fn apply(
@@ -160,21 +192,26 @@ impl StructureGate {
         floor_p: f64,
     ) -> Vec<f64> {
         let [fi, wi, ci] = structure_ids;
-        let rest: f64 = p
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| ![fi, wi, ci].contains(i))
-            .map(|(_, v)| v)
-            .sum();
+        let possible = self.wall_possible.clamp(0.0, 1.0);
+        let kept = |i: usize, v: f64| {
+            if i == wi {
+                v * possible
+            } else if i == fi || i == ci {
+                0.0
+            } else {
+                v
+            }
+        };
+        let rest: f64 = p.iter().enumerate().map(|(i, &v)| kept(i, v)).sum();
         let objects = (1.0 - self.floor - self.wall - self.ceiling).max(0.0);
         let mut out: Vec<f64> = p
             .iter()
             .enumerate()
             .map(|(i, &v)| {
-                if [fi, wi, ci].contains(&i) || rest <= 0.0 {
+                if rest <= 0.0 {
                     0.0
                 } else {
-                    objects * v / rest
+                    objects * kept(i, v) / rest
                 }
             })
             .collect();
@@ -223,7 +260,7 @@ mod tests {
             size_z: 2.0,
             normal_up: 0.95,
             normal_across: 0.05,
-            structure: [0.95, 0.0, 0.3, 2.0],
+            structure: [0.95, 0.0, 0.3, 2.0, 0.2],
         }
     }
 
@@ -248,13 +285,13 @@ mod tests {
             size_z: 3.0,
             normal_up: 0.0,
             normal_across: 0.95,
-            structure: [0.0, 0.1, 0.0, 0.04],
+            structure: [0.0, 0.1, 0.0, 0.04, 0.95],
         };
         let g = StructureGate::new(&wall).expect("gate");
         assert!(g.wall > 0.99, "{g:?}");
         // The same plane with a fifth of the room behind it: a bookshelf's front, not a wall.
         let shelf = GateInputs {
-            structure: [0.0, 0.1, 0.2, 0.04],
+            structure: [0.0, 0.1, 0.2, 0.04, 0.0],
             ..wall
         };
         let g = StructureGate::new(&shelf).expect("gate");
@@ -263,6 +300,29 @@ mod tests {
         p[0] = 0.5;
         let q = g.apply(&p, [1, 0, 17], &[], 1e-4);
         assert!(q[0] < 0.01, "{:?}", &q[..3]);
+    }
+
+    /// Two walls meeting in a corner, read as one region (derived instances): thick along
+    /// both axes, a short mean normal, but every point at the room's boundary.
+    #[test]
+    fn two_walls_in_a_corner_read_as_one_region_are_a_wall() {
+        let corner = GateInputs {
+            bottom: 0.1,
+            top: 2.4,
+            size_x: 2.0,
+            size_z: 3.0,
+            normal_up: 0.0,
+            normal_across: 0.7,
+            structure: [0.0, 0.1, 0.4, 1.2, 0.95],
+        };
+        let g = StructureGate::new(&corner).expect("gate");
+        assert!(g.wall > 0.99, "{g:?}");
+        // The same shape with the room behind most of it: furniture, not a wall.
+        let cabinet = GateInputs {
+            structure: [0.0, 0.1, 0.4, 1.2, 0.3],
+            ..corner
+        };
+        assert!(StructureGate::new(&cabinet).expect("gate").wall < 0.01);
     }
 
     /// The wall's mass goes to the classes in a wall's plane as the classifier shares it
@@ -274,6 +334,7 @@ mod tests {
             floor: 0.0,
             wall: 1.0,
             ceiling: 0.0,
+            wall_possible: 0.0,
         };
         let (wall, door, bed) = (0, 7, 3);
         let mut p = vec![0.01; 35];
@@ -304,7 +365,7 @@ mod tests {
             top: 2.7,
             normal_up: -0.9,
             normal_across: 0.1,
-            structure: [0.0, 0.9, 0.0, 1.5],
+            structure: [0.0, 0.9, 0.0, 1.5, 0.5],
             ..inputs()
         };
         let g = StructureGate::new(&ceiling).expect("gate");

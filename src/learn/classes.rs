@@ -536,7 +536,7 @@ impl ClassClassifier {
     pub fn gate(&self, features: &[f64]) -> Option<StructureGate> {
         let at =
             |name: &str| -> Option<f64> { position(name).and_then(|i| features.get(i).copied()) };
-        let mut structure = [0.0; 4];
+        let mut structure = [0.0; 5];
         for (v, name) in structure.iter_mut().zip(STRUCTURE_FEATURE_NAMES) {
             *v = at(name)?;
         }

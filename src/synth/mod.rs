@@ -460,6 +460,52 @@ pub struct SynthDataset {
     seed: u64,
     config: SynthConfig,
     frames: Vec<FrameInfo>,
+    /// The share of frames read with instances derived from their labels
+    /// ([`Self::with_derived_instances`]).
+    derived_share: f64,
+}
+
+/// Mixed into the seed of the draw that chooses the frames read with derived instances.
+const DERIVED_STREAM: u64 = 0x6465_7269_7665_6400;
+
+/// A generated frame read with instances derived from its labels
+/// ([`SynthDataset::with_derived_instances`]): each derived piece takes the colour of the
+/// generated instance that holds most of its pixels; no support rows.
+fn read_derived(
+    mut frame: Frame,
+    annotation: &crate::frame::support::FrameAnnotation,
+) -> (Frame, crate::frame::support::FrameAnnotation) {
+    let Some(labels) = frame.labels.as_ref() else {
+        return (frame, annotation.clone());
+    };
+    let derived = crate::frame::instances::derive_instances(labels);
+    let mut overlap: std::collections::BTreeMap<(u16, u16), usize> =
+        std::collections::BTreeMap::new();
+    if let Some(own) = frame.instances.as_ref() {
+        for (&d, &o) in derived.map.values.iter().zip(&own.map.values) {
+            if d > 0 && o > 0 {
+                *overlap.entry((d, o)).or_default() += 1;
+            }
+        }
+    }
+    let mut most: std::collections::BTreeMap<u16, (usize, u16)> = std::collections::BTreeMap::new();
+    for (&(d, o), &n) in &overlap {
+        let best = most.entry(d).or_insert((0, 0));
+        if n > best.0 {
+            *best = (n, o);
+        }
+    }
+    let colours = most
+        .iter()
+        .filter_map(|(&d, &(_, o))| annotation.colours.get(&o).map(|c| (d, c.clone())))
+        .collect();
+    frame.instances = Some(derived);
+    let annotation = crate::frame::support::FrameAnnotation {
+        support_labels: Vec::new(),
+        colours,
+        problems: Vec::new(),
+    };
+    (frame, annotation)
 }
 
 /// Seed of the built-in sample.
@@ -488,7 +534,33 @@ impl SynthDataset {
             seed,
             config,
             frames,
+            derived_share: 0.0,
         }
+    }
+
+    /// The same rooms, a share of them (drawn per frame, `share` in [0, 1]) read as NYUv2's
+    /// 40-class label maps are, which have no instance maps: with instances derived from the
+    /// labels ([`crate::frame::instances::derive_instances`]: each class's connected pieces,
+    /// so a wall that furniture hides is several regions, and two walls meeting in a corner
+    /// one). Such a frame keeps its colours (each piece the colour of the object that holds
+    /// most of it) but, as NYUv2's frames read this way, no support annotation. The rooms
+    /// themselves are unchanged.
+    #[must_use]
+    pub fn with_derived_instances(mut self, share: f64) -> Self {
+        self.derived_share = if share.is_finite() {
+            share.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        self
+    }
+
+    /// Whether frame `index` is read with derived instances: a draw of its own stream, apart
+    /// from the one that makes the room.
+    #[must_use]
+    pub fn reads_derived(&self, index: usize) -> bool {
+        self.derived_share > 0.0
+            && Rng::for_item(self.seed ^ DERIVED_STREAM, index as u64).unit() < self.derived_share
     }
 
     /// The built-in sample: [`BUILTIN_FRAMES`] rooms of seed [`BUILTIN_SEED`].
@@ -516,8 +588,13 @@ impl Dataset for SynthDataset {
             layout::Style::Default => "",
             layout::Style::B => ", style b",
         };
+        let derived = if self.derived_share > 0.0 {
+            format!(", {} read with derived instances", self.derived_share)
+        } else {
+            String::new()
+        };
         format!(
-            "generated rooms (seed {}, {} frames{style})",
+            "generated rooms (seed {}, {} frames{style}{derived})",
             self.seed,
             self.frames.len()
         )
@@ -528,7 +605,7 @@ impl Dataset for SynthDataset {
     }
 
     fn load(&self, index: usize) -> Result<Frame, FrameError> {
-        self.generate(index).map(|f| f.frame)
+        self.load_annotated(index).map(|(f, _)| f)
     }
 
     fn load_annotated(
@@ -537,6 +614,10 @@ impl Dataset for SynthDataset {
     ) -> Result<(Frame, Option<crate::frame::support::FrameAnnotation>), FrameError> {
         let f = self.generate(index)?;
         let annotation = f.truth.annotation();
+        if self.reads_derived(index) {
+            let (frame, annotation) = read_derived(f.frame, &annotation);
+            return Ok((frame, Some(annotation)));
+        }
         Ok((f.frame, Some(annotation)))
     }
 }
