@@ -157,11 +157,12 @@ impl StructureGate {
         let ceiling = ramp(near_top, 0.5, 0.8) * facing_down * ramp(g.bottom, 1.6, 2.0);
         // Walls are larger than what hangs on them (pictures, whiteboards, most windows).
         let extent = (g.top - g.bottom).max(g.size_x.max(g.size_z));
-        // One plane at the boundary, or, point by point, a boundary that neither faces up nor
-        // down (two walls in a corner, whose mean normal is short).
+        // One plane at the boundary, or, point by point, a boundary whose mean normal lies
+        // within 6-15 degrees of horizontal (two walls in a corner, whose mean normal is
+        // short; not a shelf at the boundary, whose boards tilt it up).
         let one_plane =
             vertical * (1.0 - ramp(beyond, 0.02, 0.08)) * (1.0 - ramp(thickness, 0.15, 0.35));
-        let boundary = ramp(boundary, 0.6, 0.9) * (1.0 - ramp(g.normal_up.abs(), 0.3, 0.5));
+        let boundary = ramp(boundary, 0.6, 0.9) * (1.0 - ramp(g.normal_up.abs(), 0.1, 0.25));
         let in_boundary_plane = one_plane.max(boundary);
         let large = ramp(extent, 1.0, 2.0);
         let wall = in_boundary_plane * large;
@@ -323,6 +324,12 @@ mod tests {
             ..corner
         };
         assert!(StructureGate::new(&cabinet).expect("gate").wall < 0.01);
+        // At the boundary, but its shelves' boards tilt the mean normal up: not a wall.
+        let shelves = GateInputs {
+            normal_up: 0.3,
+            ..corner
+        };
+        assert!(StructureGate::new(&shelves).expect("gate").wall < 0.01);
     }
 
     /// The wall's mass goes to the classes in a wall's plane as the classifier shares it
