@@ -265,8 +265,9 @@ fn same_seed_gives_the_same_bytes() {
 
 /// `synth:SEED:COUNT:derived=SHARE` reads that share of the rooms as NYUv2's 40-class label
 /// maps are read: instances derived from the labels (each class's connected pieces), each
-/// piece with the colour of the generated object holding most of it, no support rows; the
-/// rooms themselves are those of the plain reading.
+/// piece with the colour and the support rows of the generated object holding most of it
+/// (each supporter a piece of the supporting object); the rooms themselves are those of the
+/// plain reading.
 #[test]
 fn generated_rooms_read_with_derived_instances_are_the_same_rooms_cut_by_class() {
     let open = |spec: &str| support_graph::open_dataset(std::path::Path::new(spec)).unwrap();
@@ -292,7 +293,7 @@ fn generated_rooms_read_with_derived_instances_are_the_same_rooms_cut_by_class()
             di,
             support_graph::frame::instances::derive_instances(d.labels.as_ref().unwrap())
         );
-        assert!(!pa.support_labels.is_empty() && da.support_labels.is_empty());
+        assert!(!pa.support_labels.is_empty() && !da.support_labels.is_empty());
         // Every derived piece has one class and the colour of the object that holds most of it.
         let pieces: std::collections::BTreeSet<u16> =
             di.map.values.iter().copied().filter(|&v| v > 0).collect();
@@ -315,6 +316,41 @@ fn generated_rooms_read_with_derived_instances_are_the_same_rooms_cut_by_class()
                 pa.colours.get(most.0),
                 Some(colour),
                 "piece {piece} of frame {i}"
+            );
+        }
+        // Every derived row is a row of the object holding most of its piece, the supporter
+        // a piece holding some of the supporting object (or hidden, or the floor's row).
+        let held_by = |piece: i32| {
+            let mut held = std::collections::BTreeMap::<u16, usize>::default();
+            for (&dv, &pv) in di.map.values.iter().zip(&pi.map.values) {
+                if i32::from(dv) == piece && pv > 0 {
+                    *held.entry(pv).or_default() += 1;
+                }
+            }
+            held
+        };
+        for row in &da.support_labels {
+            let held = held_by(row[0]);
+            let most = i32::from(
+                *held
+                    .iter()
+                    .max_by_key(|&(k, n)| (*n, std::cmp::Reverse(*k)))
+                    .unwrap()
+                    .0,
+            );
+            let own_rows: Vec<&[i32; 3]> =
+                pa.support_labels.iter().filter(|r| r[0] == most).collect();
+            let matched = own_rows.iter().any(|r| {
+                r[2] == row[2]
+                    && match row[1] {
+                        0 => r[1] == 0,
+                        s if s < 0 => true,
+                        s => u16::try_from(r[1]).is_ok_and(|o| held_by(s).contains_key(&o)),
+                    }
+            });
+            assert!(
+                matched,
+                "frame {i}: derived row {row:?}, own rows {own_rows:?}"
             );
         }
         let (s, _) = some.load_annotated(i).unwrap();

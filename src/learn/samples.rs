@@ -20,7 +20,7 @@ use crate::regions::PreparedFrame;
 
 /// The schema version of [`FrameSamples`]: bump it whenever what the samples hold or how
 /// they are computed changes, so that cached samples of an older build are recomputed.
-pub const SAMPLES_VERSION: u32 = 3;
+pub const SAMPLES_VERSION: u32 = 4;
 
 /// What the trainers read of one region.
 #[derive(Clone, Debug, Serialize, Deserialize)]

@@ -8,6 +8,7 @@
 //! support triples in the NYUv2 `support_labels` convention, the camera's rotation and height,
 //! and every object's 3D box and colour name.
 
+pub mod derived;
 pub mod layout;
 pub mod material;
 pub mod render;
@@ -468,46 +469,6 @@ pub struct SynthDataset {
 /// Mixed into the seed of the draw that chooses the frames read with derived instances.
 const DERIVED_STREAM: u64 = 0x6465_7269_7665_6400;
 
-/// A generated frame read with instances derived from its labels
-/// ([`SynthDataset::with_derived_instances`]): each derived piece takes the colour of the
-/// generated instance that holds most of its pixels; no support rows.
-fn read_derived(
-    mut frame: Frame,
-    annotation: &crate::frame::support::FrameAnnotation,
-) -> (Frame, crate::frame::support::FrameAnnotation) {
-    let Some(labels) = frame.labels.as_ref() else {
-        return (frame, annotation.clone());
-    };
-    let derived = crate::frame::instances::derive_instances(labels);
-    let mut overlap: std::collections::BTreeMap<(u16, u16), usize> =
-        std::collections::BTreeMap::new();
-    if let Some(own) = frame.instances.as_ref() {
-        for (&d, &o) in derived.map.values.iter().zip(&own.map.values) {
-            if d > 0 && o > 0 {
-                *overlap.entry((d, o)).or_default() += 1;
-            }
-        }
-    }
-    let mut most: std::collections::BTreeMap<u16, (usize, u16)> = std::collections::BTreeMap::new();
-    for (&(d, o), &n) in &overlap {
-        let best = most.entry(d).or_insert((0, 0));
-        if n > best.0 {
-            *best = (n, o);
-        }
-    }
-    let colours = most
-        .iter()
-        .filter_map(|(&d, &(_, o))| annotation.colours.get(&o).map(|c| (d, c.clone())))
-        .collect();
-    frame.instances = Some(derived);
-    let annotation = crate::frame::support::FrameAnnotation {
-        support_labels: Vec::new(),
-        colours,
-        problems: Vec::new(),
-    };
-    (frame, annotation)
-}
-
 /// Seed of the built-in sample.
 pub const BUILTIN_SEED: u64 = 1;
 /// Frames of the built-in sample.
@@ -542,9 +503,9 @@ impl SynthDataset {
     /// 40-class label maps are, which have no instance maps: with instances derived from the
     /// labels ([`crate::frame::instances::derive_instances`]: each class's connected pieces,
     /// so a wall that furniture hides is several regions, and two walls meeting in a corner
-    /// one). Such a frame keeps its colours (each piece the colour of the object that holds
-    /// most of it) but, as NYUv2's frames read this way, no support annotation. The rooms
-    /// themselves are unchanged.
+    /// one). Each piece stands for the object that holds most of it: its colour and its
+    /// support rows, each supporter named by the piece of the supporting object that touches
+    /// it most ([`derived::read_derived`]). The rooms themselves are unchanged.
     #[must_use]
     pub fn with_derived_instances(mut self, share: f64) -> Self {
         self.derived_share = if share.is_finite() {
@@ -615,7 +576,7 @@ impl Dataset for SynthDataset {
         let f = self.generate(index)?;
         let annotation = f.truth.annotation();
         if self.reads_derived(index) {
-            let (frame, annotation) = read_derived(f.frame, &annotation);
+            let (frame, annotation) = derived::read_derived(f.frame, &annotation);
             return Ok((frame, Some(annotation)));
         }
         Ok((f.frame, Some(annotation)))
