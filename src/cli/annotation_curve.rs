@@ -29,7 +29,8 @@ use support_graph::util::parallel_map;
 /// Example: support-graph annotation-curve --plot screenshots/annotation-curve.png
 #[derive(clap::Args, Debug)]
 pub struct AnnotationCurveArgs {
-    /// The default-style training data (what the shipped models are trained on).
+    /// The default-style training data (the shipped models' generator and reading, on half
+    /// as many frames, so that the ten retrainings stay quick).
     #[arg(long, default_value = "synth:7:400:derived=0.3")]
     pub train: PathBuf,
     /// Frames the annotator may annotate (another style).

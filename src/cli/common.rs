@@ -23,7 +23,7 @@ pub fn load_models(dir: Option<&Path>) -> Result<Models> {
     match dir {
         Some(d) => Models::load(d).with_context(|| format!("loading the models in {}", d.display())),
         None => Models::shipped().context(
-            "loading the shipped models (rebuild them with `support-graph train all --data synth:7:400:derived=0.3 --out assets`)",
+            "loading the shipped models (rebuild them with `support-graph train all --data synth:7:800:derived=0.3 --out assets`)",
         ),
     }
 }

@@ -32,8 +32,8 @@ pub struct ForestConfig {
 impl Default for ForestConfig {
     fn default() -> Self {
         Self {
-            trees: 60,
-            max_depth: 14,
+            trees: 100,
+            max_depth: 20,
             min_leaf: 3,
             features_per_split: None,
             seed: 1,

@@ -2,7 +2,8 @@
 //! from its labels (each class's connected pieces, [`derive_instances`]) in place of its own
 //! instance map. Each derived piece stands for the generated object that holds most of its
 //! pixels: it takes that object's colour and its support rows, each supporter named by the
-//! piece of the supporting object that touches it most.
+//! piece of the supporting object that touches it most (rows whose supporter touches it not
+//! at all are left out).
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -79,23 +80,27 @@ impl Overlap {
                     .map(|(&(p, _), _)| p),
             );
         }
-        let touching = |p: u16| {
-            self.touching
-                .get(&(p.min(d), p.max(d)))
-                .copied()
-                .unwrap_or(0)
-        };
         candidates
             .into_iter()
-            .max_by_key(|&p| (touching(p), held(p), std::cmp::Reverse(p)))
+            .max_by_key(|&p| (self.edges(p, d), held(p), std::cmp::Reverse(p)))
+    }
+
+    /// Pixel edges shared by pieces `a` and `b`.
+    fn edges(&self, a: u16, b: u16) -> usize {
+        self.touching
+            .get(&(a.min(b), a.max(b)))
+            .copied()
+            .unwrap_or(0)
     }
 }
 
 /// The support rows of the derived pieces: each piece takes the rows of the instance holding
 /// most of it, with the supporting instance replaced by its piece
 /// ([`Overlap::supporter_piece`]); a supporter no piece holds is hidden, as it is in the
-/// frame's own reading; a row whose supporter falls in the supported piece itself (two
-/// objects of one class read as one piece, as books on books) is left out.
+/// frame's own reading. Left out: a row whose supporter falls in the supported piece itself
+/// (two objects of one class read as one piece, as books on books), and one whose supporter's
+/// pieces do not touch the supported piece (the back of a chair that a table cuts off from
+/// its legs, a wall's piece between two pictures): which support such a piece shows is unclear.
 fn derived_rows(rows: &[[i32; 3]], overlap: &Overlap) -> Vec<[i32; 3]> {
     let mut out = Vec::new();
     let mut seen = BTreeSet::new();
@@ -111,7 +116,7 @@ fn derived_rows(rows: &[[i32; 3]], overlap: &Overlap) -> Vec<[i32; 3]> {
                 Supporter::Floor => [i32::from(d), 0, 0],
                 Supporter::Hidden(t) => [i32::from(d), -1, t.code()],
                 Supporter::Instance(s, t) => match overlap.supporter_piece(s, d) {
-                    Some(p) if p == d => continue,
+                    Some(p) if p == d || overlap.edges(p, d) == 0 => continue,
                     Some(p) => [i32::from(d), i32::from(p), t.code()],
                     None => [i32::from(d), -1, t.code()],
                 },
@@ -157,24 +162,36 @@ pub fn read_derived(mut frame: Frame, annotation: &FrameAnnotation) -> (Frame, F
 mod tests {
     use super::*;
 
-    /// Three objects in a row of a 4 x 2 image: a table (instance 1, two pieces split by a
-    /// chair, instance 2, of another class) and a cup (3) on the right piece; the derived
-    /// pieces are 1 (left table), 2 (chair), 3 (right table), 4 (cup).
+    /// A 4 x 3 image: a table (instance 1) that a chair (2) cuts in two, a cup (3) on the
+    /// table's right piece, all on the floor (5, the bottom row). Derived pieces, in scan
+    /// order: 1 the table's left piece, 2 the chair, 3 the table's right piece, 4 the cup, 5
+    /// the floor.
     #[test]
     fn a_supporter_split_in_two_is_the_piece_that_touches() {
-        let own = [1, 2, 1, 3, 1, 2, 1, 3];
-        let derived = [1, 2, 3, 4, 1, 2, 3, 4];
+        let own = [1, 2, 1, 3, 1, 2, 1, 3, 5, 5, 5, 5];
+        let derived = [1, 2, 3, 4, 1, 2, 3, 4, 5, 5, 5, 5];
         let overlap = Overlap::of(&derived, &own, 4);
         assert_eq!(overlap.majority.get(&4), Some(&3));
-        let rows = [[3, 1, 1], [1, 0, 0], [2, 0, 0]];
+        let rows = [[3, 1, 1], [1, 5, 1], [2, 5, 1], [5, 0, 0]];
         let out = derived_rows(&rows, &overlap);
-        // The cup's supporter is the right piece of the table, which it touches.
-        assert!(out.contains(&[4, 3, 1]), "{out:?}");
-        // Both pieces of the table, and the chair, stand on the floor.
-        for p in [1, 2, 3] {
-            assert!(out.contains(&[p, 0, 0]), "{out:?}");
+        // The cup's supporter is the right piece of the table, which it touches; both of
+        // the table's pieces and the chair stand on the floor; the floor's own row stays.
+        for row in [[4, 3, 1], [1, 5, 1], [3, 5, 1], [2, 5, 1], [5, 0, 0]] {
+            assert!(out.contains(&row), "{row:?} not in {out:?}");
         }
-        assert_eq!(out.len(), 4, "{out:?}");
+        assert_eq!(out.len(), 5, "{out:?}");
+    }
+
+    /// A column of one pixel: a chair's back (instance 1) above a table (2), the chair's legs
+    /// (1 again) below it, the floor (3) last; the pieces 1 to 4 from the top. The back
+    /// touches no floor, nor does the table: their rows are left out.
+    #[test]
+    fn a_piece_its_supporter_does_not_touch_has_no_row() {
+        let own = [1, 2, 1, 3];
+        let derived = [1, 2, 3, 4];
+        let overlap = Overlap::of(&derived, &own, 1);
+        let out = derived_rows(&[[1, 3, 1], [2, 3, 1], [3, 0, 0]], &overlap);
+        assert_eq!(out, vec![[3, 4, 1], [4, 0, 0]]);
     }
 
     /// Two books of one class read as one piece: the upper one's row (supported by the lower)
