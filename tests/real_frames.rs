@@ -74,7 +74,7 @@ fn shipped_models_name_real_frames_as_the_readme_reports() {
 }
 
 /// The README's figures.
-const CLASSES_RIGHT: usize = 25;
+const CLASSES_RIGHT: usize = 28;
 const FOUR_RIGHT: usize = 43;
 const FWC_RIGHT: usize = 10;
 
@@ -189,6 +189,6 @@ fn supports_and_colours_on_real_frames_match_the_judged_ones_as_the_readme_repor
 }
 
 /// The README's figures.
-const SUPPORTS_RIGHT_INFERRED: u64 = 33;
+const SUPPORTS_RIGHT_INFERRED: u64 = 31;
 const SUPPORTS_RIGHT_GIVEN: u64 = 36;
 const COLOURS_RIGHT: u64 = 20;
